@@ -1,0 +1,42 @@
+cmake_minimum_required(VERSION 3.20)
+project(sdfkit VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
+endif()
+
+option(SDFKIT_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(SDFKIT_BUILD_BENCH "Build the Google Benchmark targets" ON)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+# Debian ships only FindOpenVDB.cmake; it sets BUILD_SHARED_LIBS ON in our scope,
+# so every library below is declared STATIC explicitly.
+list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
+find_package(OpenVDB REQUIRED)
+find_package(TBB REQUIRED)
+find_package(glm REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(OpenMesh REQUIRED)
+find_package(TinyGLTF REQUIRED)
+find_package(CGAL REQUIRED)
+find_package(Threads REQUIRED)
+
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+add_compile_definitions(SDFKIT_VERSION="${PROJECT_VERSION}")
+
+add_subdirectory(lib)
+add_subdirectory(apps)
+if(SDFKIT_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,243 @@
+#include "commands.h"
+
+#include <tbb/global_control.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "core/process.h"
+#include "eval/program.h"
+#include "grid/level_set.h"
+#include "io/mesh_file.h"
+#include "mesh/vdb_mesher.h"
+#include "sdf/scene.h"
+
+namespace sdfkit::app {
+
+using Json = nlohmann::ordered_json;
+
+namespace {
+
+std::unique_ptr<tbb::global_control> limitThreads(int threads) {
+  if (threads < 0) throw Error(ErrorKind::InvalidInput, "--threads: expected a number >= 0 (0 = all cores)");
+  if (threads == 0) return nullptr;
+  return std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(threads));
+}
+
+bool endsWith(const std::string& s, const std::string& suffix) {
+  if (s.size() < suffix.size()) return false;
+  std::string tail = s.substr(s.size() - suffix.size());
+  for (char& c : tail) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return tail == suffix;
+}
+
+Json boxJson(const Aabb& b) {
+  return Json{{"min", {b.min.x, b.min.y, b.min.z}}, {"max", {b.max.x, b.max.y, b.max.z}}};
+}
+
+std::string withCommas(uint64_t v) {
+  std::string s = std::to_string(v);
+  for (int i = int(s.size()) - 3; i > 0; i -= 3) s.insert(size_t(i), ",");
+  return s;
+}
+
+struct Sampled {
+  grid::LevelSet levelSet;
+  grid::SampleStats stats;
+  double voxelSize = 0;
+  Aabb bounds;
+};
+
+Sampled sampleScene(const sdf::Scene& scene, const eval::Program& program, const ResolutionArgs& res, bool dense) {
+  Sampled s;
+  grid::SampleOptions opt;
+  opt.halfWidth = res.halfWidth;
+  if (!(res.halfWidth >= 1.0) || !(res.halfWidth <= 64.0))
+    throw Error(ErrorKind::InvalidInput, "--half-width: expected a number of voxels in [1, 64]");
+  s.bounds = grid::samplingBounds(program, scene.bounds, res.voxelSize, res.resolution, res.halfWidth, &s.voxelSize);
+  opt.voxelSize = s.voxelSize;
+  opt.boundsWS = s.bounds;
+  opt.dense = dense;
+  Vec3 cells = s.bounds.size() / s.voxelSize;
+  double total = cells.x * cells.y * cells.z;
+  if (total > 1e13)
+    throw Error(ErrorKind::InvalidInput, "the voxel size is too small for the bounds (" +
+                                             std::to_string(uint64_t(cells.x)) + " x " + std::to_string(uint64_t(cells.y)) +
+                                             " x " + std::to_string(uint64_t(cells.z)) + " cells)");
+  s.levelSet = grid::sample(program, opt, &s.stats);
+  return s;
+}
+
+}  // namespace
+
+int runMesh(const MeshArgs& a) {
+  Stopwatch total;
+  auto threads = limitThreads(a.threads);
+  io::MeshFormat format = io::meshFormatFromPath(a.output);  // fail before any work
+  checkWritableTarget(a.output);
+
+  Json report;
+  mesh::Mesh mesh;
+  double tSample = 0, tMesh = 0, tWrite = 0;
+  uint64_t evaluations = 0, activeVoxels = 0, leaves = 0;
+  double voxelSize = 0;
+  Stopwatch clock;
+  if (endsWith(a.input, ".vdb")) {
+    grid::LevelSet ls = grid::readVdb(a.input);
+    tSample = clock.seconds();
+    voxelSize = ls.voxelSize();
+    activeVoxels = ls.activeVoxelCount();
+    leaves = ls.leafCount();
+    clock.reset();
+    mesh::VdbMeshOptions mo;
+    mo.adaptivity = a.adaptivity;
+    mesh = mesh::meshLevelSet(ls, nullptr, mo);
+    tMesh = clock.seconds();
+  } else {
+    sdf::Scene scene = sdf::loadSceneFile(a.input);
+    eval::Program program = eval::compile(scene);
+    Sampled s = sampleScene(scene, program, a.res, false);
+    tSample = clock.seconds();
+    voxelSize = s.voxelSize;
+    activeVoxels = s.stats.activeVoxels;
+    leaves = s.stats.leafNodes;
+    clock.reset();
+    mesh::VdbMeshOptions mo;
+    mo.adaptivity = a.adaptivity;
+    mo.materials = scene.materials;
+    mesh = mesh::meshLevelSet(s.levelSet, &program, mo);
+    tMesh = clock.seconds();
+    evaluations = program.evaluationCount();
+    report["bounds"] = boxJson(s.bounds);
+  }
+  if (mesh.triangleCount() == 0)
+    std::cerr << "sdfkit: warning: the surface is empty inside the bounds; writing an empty mesh\n";
+  clock.reset();
+  io::WriteOptions wo;
+  wo.binary = !a.asciiOutput;
+  io::writeMesh(mesh, a.output, wo);
+  tWrite = clock.seconds();
+
+  report = Json{{"output", a.output},
+                {"format", io::formatName(format)},
+                {"triangles", mesh.triangleCount()},
+                {"vertices", mesh.vertexCount()},
+                {"active_voxels", activeVoxels},
+                {"leaf_nodes", leaves},
+                {"sdf_evaluations", evaluations},
+                {"voxel_size", voxelSize},
+                {"materials", mesh::materialRuns(mesh).size()},
+                {"bounds", report.contains("bounds") ? report["bounds"] : Json(nullptr)}};
+  if (a.topology) {
+    mesh::Topology t = mesh::analyzeTopology(mesh);
+    report["topology"] = Json{{"closed", t.closed()},
+                              {"manifold", t.manifold()},
+                              {"oriented", t.oriented()},
+                              {"boundary_edges", t.boundaryEdges},
+                              {"non_manifold_edges", t.nonManifoldEdges},
+                              {"non_manifold_vertices", t.nonManifoldVertices},
+                              {"components", t.components},
+                              {"euler", t.euler},
+                              {"volume", t.signedVolume},
+                              {"area", t.area}};
+  }
+  double seconds = total.seconds();
+  report["seconds"] = Json{{"sample", tSample}, {"mesh", tMesh}, {"write", tWrite}, {"total", seconds}};
+  report["peak_rss_mb"] = peakRssMb();
+  if (a.json) {
+    std::cout << report.dump(2) << "\n";
+  } else {
+    std::printf("wrote %s: %s triangles, %s vertices, %s active voxels (voxel %.6g), %.3f s (sample %.3f, mesh %.3f, write %.3f), peak %.0f MB\n",
+                a.output.c_str(), withCommas(mesh.triangleCount()).c_str(), withCommas(mesh.vertexCount()).c_str(),
+                withCommas(activeVoxels).c_str(), voxelSize, seconds, tSample, tMesh, tWrite, peakRssMb());
+    if (a.topology) {
+      const Json& t = report["topology"];
+      std::printf("topology: closed=%s manifold=%s oriented=%s components=%d euler=%lld volume=%.6g area=%.6g\n",
+                  t["closed"].get<bool>() ? "yes" : "no", t["manifold"].get<bool>() ? "yes" : "no",
+                  t["oriented"].get<bool>() ? "yes" : "no", t["components"].get<int>(), t["euler"].get<long long>(),
+                  t["volume"].get<double>(), t["area"].get<double>());
+    }
+  }
+  return 0;
+}
+
+int runSample(const SampleArgs& a) {
+  Stopwatch total;
+  auto threads = limitThreads(a.threads);
+  if (!endsWith(a.output, ".vdb"))
+    throw Error(ErrorKind::InvalidInput, a.output + ": expected an output path ending in .vdb");
+  checkWritableTarget(a.output);
+  sdf::Scene scene = sdf::loadSceneFile(a.input);
+  eval::Program program = eval::compile(scene);
+  Sampled s = sampleScene(scene, program, a.res, a.dense);
+  Stopwatch clock;
+  grid::writeVdb(s.levelSet, a.output);
+  double tWrite = clock.seconds();
+  Json report{{"output", a.output},
+              {"active_voxels", s.stats.activeVoxels},
+              {"leaf_nodes", s.stats.leafNodes},
+              {"leaves_evaluated", s.stats.leavesEvaluated},
+              {"inside_tiles", s.stats.insideTiles},
+              {"sdf_evaluations", s.stats.sdfEvaluations},
+              {"dense_voxels", s.stats.denseVoxels},
+              {"voxel_size", s.voxelSize},
+              {"background", s.levelSet.background()},
+              {"bounds", boxJson(s.bounds)},
+              {"grid_memory_mb", double(s.levelSet.memoryBytes()) / (1024.0 * 1024.0)},
+              {"seconds", Json{{"sample", s.stats.seconds}, {"write", tWrite}, {"total", total.seconds()}}},
+              {"peak_rss_mb", peakRssMb()}};
+  if (a.json) std::cout << report.dump(2) << "\n";
+  else
+    std::printf("wrote %s: %s active voxels in %s leaves (voxel %.6g), %s SDF evaluations (%.2f%% of dense), %.3f s, peak %.0f MB\n",
+                a.output.c_str(), withCommas(s.stats.activeVoxels).c_str(), withCommas(s.stats.leafNodes).c_str(),
+                s.voxelSize, withCommas(s.stats.sdfEvaluations).c_str(),
+                100.0 * double(s.stats.sdfEvaluations) / double(std::max<uint64_t>(1, s.stats.denseVoxels)),
+                total.seconds(), peakRssMb());
+  return 0;
+}
+
+int runInfo(const InfoArgs& a) {
+  sdf::Scene scene = sdf::loadSceneFile(a.input);
+  eval::Program program = eval::compile(scene);
+  Json mats = Json::array();
+  for (const Material& m : scene.materials)
+    mats.push_back(Json{{"name", m.name},
+                        {"base_color", {m.baseColor.x, m.baseColor.y, m.baseColor.z}},
+                        {"metallic", m.metallic},
+                        {"roughness", m.roughness}});
+  const Aabb& nb = program.bounds();
+  auto boxOrNull = [](const Aabb& b) { return b.finite() && !b.empty() ? boxJson(b) : Json(nullptr); };
+  Json report{{"nodes", sdf::countNodes(scene.root)},
+              {"bounds", boxOrNull(scene.bounds ? *scene.bounds : nb)},
+              {"node_bounds", boxOrNull(nb)},
+              {"lipschitz", program.lipschitz()},
+              {"exact", program.exact()},
+              {"instructions", program.code().size()},
+              {"registers", Json{{"point", program.pointRegisters()}, {"value", program.valueRegisters()}}},
+              {"materials", mats}};
+  if (a.json) {
+    std::cout << report.dump(2) << "\n";
+    return 0;
+  }
+  std::printf("%s: %zu nodes, %zu instructions, Lipschitz bound %g (%s)\n", a.input.c_str(), sdf::countNodes(scene.root),
+              program.code().size(), program.lipschitz(), program.exact() ? "exact distance" : "distance bound");
+  if (!report["bounds"].is_null()) {
+    const Json& b = report["bounds"];
+    std::printf("bounds: [%g, %g, %g] .. [%g, %g, %g]%s\n", b["min"][0].get<double>(), b["min"][1].get<double>(),
+                b["min"][2].get<double>(), b["max"][0].get<double>(), b["max"][1].get<double>(), b["max"][2].get<double>(),
+                scene.bounds ? " (from the scene file)" : " (from the nodes)");
+  } else {
+    std::printf("bounds: unbounded (add \"bounds\" to the scene to mesh it)\n");
+  }
+  std::printf("materials:");
+  for (const Material& m : scene.materials) std::printf(" %s", m.name.c_str());
+  std::printf("\n");
+  return 0;
+}
+
+}  // namespace sdfkit::app

@@ -1,0 +1,43 @@
+#pragma once
+// The subcommands, free of CLI parsing (main.cpp owns CLI11). Each returns the exit code.
+#include <optional>
+#include <string>
+
+namespace sdfkit::app {
+
+struct ResolutionArgs {
+  std::optional<double> voxelSize;
+  std::optional<int> resolution;
+  double halfWidth = 3.0;
+};
+
+struct MeshArgs {
+  std::string input;   ///< scene (.json) or level set (.vdb)
+  std::string output;  ///< .glb .gltf .obj .ply .stl .off
+  ResolutionArgs res;
+  double adaptivity = 0.0;
+  int threads = 0;
+  bool json = false;
+  bool topology = false;  ///< add a topology report (closed, manifold, volume, area)
+  bool asciiOutput = false;
+};
+
+struct SampleArgs {
+  std::string input;
+  std::string output;  ///< .vdb
+  ResolutionArgs res;
+  int threads = 0;
+  bool json = false;
+  bool dense = false;
+};
+
+struct InfoArgs {
+  std::string input;
+  bool json = false;
+};
+
+int runMesh(const MeshArgs& args);
+int runSample(const SampleArgs& args);
+int runInfo(const InfoArgs& args);
+
+}  // namespace sdfkit::app

@@ -1,0 +1,76 @@
+// sdfkit: the command line. CLI parsing only; the work is in commands.cpp over lib/.
+#include <CLI/CLI.hpp>
+
+#include <iostream>
+
+#include "commands.h"
+#include "core/error.h"
+
+namespace {
+
+void addResolution(CLI::App* cmd, sdfkit::app::ResolutionArgs& r) {
+  auto* vs = cmd->add_option("--voxel-size", r.voxelSize, "Voxel edge length in world units");
+  auto* rs = cmd->add_option("--resolution", r.resolution,
+                             "Voxels along the longest axis of the bounds (default 256)");
+  vs->excludes(rs);
+  cmd->add_option("--half-width", r.halfWidth, "Narrow-band half width in voxels (default 3)");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"sdfkit: signed distance functions to sparse level sets, meshes and images"};
+  app.set_version_flag("--version", std::string("sdfkit ") + SDFKIT_VERSION);
+  app.require_subcommand(1);
+
+  sdfkit::app::MeshArgs meshArgs;
+  auto* mesh = app.add_subcommand("mesh", "Sample a scene (or read a .vdb level set) and write a mesh");
+  mesh->add_option("input", meshArgs.input, "Scene file (.json) or level set (.vdb)")->required();
+  mesh->add_option("-o,--output", meshArgs.output, "Output mesh: .glb .gltf .obj .ply .stl .off")->required();
+  addResolution(mesh, meshArgs.res);
+  mesh->add_option("--adaptivity", meshArgs.adaptivity, "volumeToMesh adaptivity in [0, 1] (default 0)");
+  mesh->add_option("--threads", meshArgs.threads, "Worker threads (default 0: all cores)");
+  mesh->add_flag("--json", meshArgs.json, "Print one JSON report on stdout");
+  mesh->add_flag("--topology", meshArgs.topology, "Report closedness, manifoldness, volume and area");
+  mesh->add_flag("--ascii", meshArgs.asciiOutput, "Write .ply and .stl as text");
+
+  sdfkit::app::SampleArgs sampleArgs;
+  auto* sample = app.add_subcommand("sample", "Sample a scene into a sparse OpenVDB level set (.vdb)");
+  sample->add_option("input", sampleArgs.input, "Scene file (.json)")->required();
+  sample->add_option("-o,--output", sampleArgs.output, "Output level set (.vdb)")->required();
+  addResolution(sample, sampleArgs.res);
+  sample->add_option("--threads", sampleArgs.threads, "Worker threads (default 0: all cores)");
+  sample->add_flag("--json", sampleArgs.json, "Print one JSON report on stdout");
+  sample->add_flag("--dense", sampleArgs.dense, "Evaluate every voxel of the bounds (baseline for comparisons)");
+
+  sdfkit::app::InfoArgs infoArgs;
+  auto* info = app.add_subcommand("info", "Describe a scene: nodes, bounds, Lipschitz bound, materials");
+  info->add_option("input", infoArgs.input, "Scene file (.json)")->required();
+  info->add_flag("--json", infoArgs.json, "Print one JSON object on stdout");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);  // prints the message
+    return 2;
+  }
+
+  try {
+    if (*mesh) return sdfkit::app::runMesh(meshArgs);
+    if (*sample) return sdfkit::app::runSample(sampleArgs);
+    if (*info) return sdfkit::app::runInfo(infoArgs);
+  } catch (const sdfkit::Error& e) {
+    std::cerr << "sdfkit: error: " << e.what() << "\n";
+    return sdfkit::exitCodeFor(e.kind());
+  } catch (const std::exception& e) {
+    std::cerr << "sdfkit: internal error: " << e.what() << "\n";
+    return 4;
+  }
+  return 0;
+}

@@ -1,0 +1,23 @@
+#pragma once
+// Atomic output: every file sdfkit writes goes to a temporary file in the target's
+// folder and is renamed over the target only when complete. A failed or killed run
+// never leaves a partial file at the target path and never damages an existing one.
+#include <functional>
+#include <string>
+
+namespace sdfkit {
+
+/// Calls write(tmpPath) with a temporary path in the same folder as targetPath and with
+/// the same extension (libraries that choose a format by extension keep working), then
+/// renames it onto targetPath. On an exception from write, or when the rename fails, the
+/// temporary file is removed and the error propagates (as sdfkit::Error for I/O errors).
+/// Temporary files are also removed on SIGINT/SIGTERM.
+void writeFileAtomically(const std::string& targetPath, const std::function<void(const std::string& tmpPath)>& write);
+
+/// Writes bytes atomically.
+void writeBytesAtomically(const std::string& targetPath, const std::string& bytes);
+
+/// Checks early that the folder of targetPath exists and is writable; throws Error(Io).
+void checkWritableTarget(const std::string& targetPath);
+
+}  // namespace sdfkit

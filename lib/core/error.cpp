@@ -1,0 +1,46 @@
+#include "core/error.h"
+
+#include <algorithm>
+#include <vector>
+
+namespace sdfkit {
+
+int exitCodeFor(ErrorKind kind) {
+  switch (kind) {
+    case ErrorKind::InvalidInput: return 2;
+    case ErrorKind::Io: return 2;
+    case ErrorKind::Internal: return 4;
+  }
+  return 4;
+}
+
+static size_t editDistance(const std::string& a, const std::string& b) {
+  std::vector<size_t> prev(b.size() + 1), cur(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = i;
+    for (size_t j = 1; j <= b.size(); ++j) {
+      size_t sub = prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1);
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, sub});
+    }
+    std::swap(prev, cur);
+  }
+  return prev[b.size()];
+}
+
+std::string nearestName(const std::string& name, const char* const* candidates, int count) {
+  std::string best;
+  size_t bestDist = static_cast<size_t>(-1);
+  for (int i = 0; i < count; ++i) {
+    size_t d = editDistance(name, candidates[i]);
+    if (d < bestDist) {
+      bestDist = d;
+      best = candidates[i];
+    }
+  }
+  // Accept up to a third of the name length in edits (at least 2).
+  size_t limit = std::max<size_t>(2, name.size() / 3);
+  return bestDist <= limit ? best : std::string();
+}
+
+}  // namespace sdfkit

@@ -1,0 +1,40 @@
+#pragma once
+// Small math vocabulary shared by all modules, on top of GLM.
+#include <glm/glm.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace sdfkit {
+
+using Vec3 = glm::dvec3;
+using Vec3f = glm::vec3;
+using Mat3 = glm::dmat3;
+
+/// Axis-aligned box in world space. An empty box has min > max.
+struct Aabb {
+  Vec3 min{std::numeric_limits<double>::infinity()};
+  Vec3 max{-std::numeric_limits<double>::infinity()};
+
+  static Aabb infinite() {
+    const double inf = std::numeric_limits<double>::infinity();
+    return {Vec3(-inf), Vec3(inf)};
+  }
+  bool empty() const { return min.x > max.x || min.y > max.y || min.z > max.z; }
+  bool finite() const {
+    return std::isfinite(min.x) && std::isfinite(min.y) && std::isfinite(min.z) &&
+           std::isfinite(max.x) && std::isfinite(max.y) && std::isfinite(max.z);
+  }
+  Vec3 size() const { return max - min; }
+  Vec3 center() const { return 0.5 * (min + max); }
+  void extend(const Vec3& p) {
+    min = glm::min(min, p);
+    max = glm::max(max, p);
+  }
+  Aabb expanded(double margin) const { return {min - Vec3(margin), max + Vec3(margin)}; }
+  static Aabb unite(const Aabb& a, const Aabb& b) { return {glm::min(a.min, b.min), glm::max(a.max, b.max)}; }
+  static Aabb intersect(const Aabb& a, const Aabb& b) { return {glm::max(a.min, b.min), glm::min(a.max, b.max)}; }
+};
+
+}  // namespace sdfkit

@@ -1,0 +1,116 @@
+#pragma once
+// A compiled SDF: the tree flattened into a linear program of instructions over
+// register arrays, evaluated over batches of points (no virtual call per node per point;
+// each instruction runs one tight loop over the batch, which the compiler vectorises).
+//
+// Thread safety: a Program is immutable after compile() and may be shared by threads;
+// each thread needs its own Workspace.
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/math.h"
+#include "sdf/scene.h"
+
+namespace sdfkit::eval {
+
+struct Counter;
+class Program;
+Program compile(const sdf::Node& root);
+
+enum class Op : uint8_t {
+  // primitives: value[dst] = f(point[a])
+  Sphere, Box, RoundBox, Torus, Capsule, Cylinder, Plane,
+  // point ops: point[dst] = g(point[a])
+  Affine,  ///< p' = M p + t  (params: 9 row-major + 3)
+  Mirror,  ///< p'.axis = |p.axis| for the axes in the mask (param: mask)
+  // value ops
+  Scale,  ///< value[dst] *= s
+  Min, Max, Subtract, SmoothMin, SmoothMax, SmoothSubtract,  ///< value[dst] = op(value[a], value[b])
+};
+
+struct Instr {
+  Op op;
+  uint16_t dst = 0;
+  uint16_t a = 0;
+  uint16_t b = 0;
+  uint32_t param = 0;    ///< offset into Program::params()
+  int32_t material = 0;  ///< primitives: the material index of their surface
+};
+
+/// Per-thread scratch memory for evaluation. Create with Program::workspace().
+class Workspace {
+ public:
+  struct Impl;
+  explicit Workspace(std::unique_ptr<Impl> impl);
+  ~Workspace();
+  Workspace(Workspace&&) noexcept;
+  Workspace& operator=(Workspace&&) noexcept;
+  Impl& impl() { return *impl_; }
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+class Program {
+ public:
+  /// Points per batch; eval() accepts any count and chunks internally.
+  static constexpr size_t kBatch = 256;
+
+  /// Distances at n points given as separate coordinate arrays (structure of arrays).
+  /// `material`, when non-null, receives the material index of the surface that
+  /// dominates at each point. Counts n evaluations in evaluationCount().
+  void eval(const float* x, const float* y, const float* z, size_t n, float* distance, Workspace& ws,
+            int32_t* material = nullptr) const;
+  void eval(const double* x, const double* y, const double* z, size_t n, double* distance, Workspace& ws,
+            int32_t* material = nullptr) const;
+
+  /// Convenience single-point evaluation in double precision (slow path: tests, tools).
+  double distance(const Vec3& pointWS) const;
+  int material(const Vec3& pointWS) const;
+  /// Gradient by central differences in double precision (step h, default 1e-6 relative).
+  Vec3 gradient(const Vec3& pointWS, double h = 0.0) const;
+  /// Gradients at n points (double precision central differences), ws reused.
+  void gradients(const Vec3* pointsWS, size_t n, Vec3* gradientOut, Workspace& ws) const;
+
+  Workspace workspace() const;
+
+  /// Conservative world-space box containing the surface and the interior (may be infinite).
+  const Aabb& bounds() const { return bounds_; }
+  /// Global Lipschitz bound L: |f(a) - f(b)| <= L |a - b|. L = 1 means f never overestimates
+  /// the distance to the surface when it is a distance bound.
+  double lipschitz() const { return lipschitz_; }
+  /// True when every node is an exact signed distance (no smooth blends, no subtracted
+  /// overlaps that break exactness are tracked: this is the conservative "bound" answer).
+  bool exact() const { return exact_; }
+  size_t nodeCount() const { return nodeCount_; }
+  const std::vector<Instr>& code() const { return code_; }
+  const std::vector<double>& params() const { return params_; }
+  int pointRegisters() const { return pointRegs_; }
+  int valueRegisters() const { return valueRegs_; }
+
+  /// Total number of point evaluations made through this program (all threads).
+  uint64_t evaluationCount() const;
+  void resetEvaluationCount() const;
+
+ private:
+  friend class Compiler;
+  friend Program compile(const sdf::Node& root);
+  std::vector<Instr> code_;
+  std::vector<double> params_;
+  int pointRegs_ = 1;
+  int valueRegs_ = 1;
+  Aabb bounds_;
+  double lipschitz_ = 1.0;
+  bool exact_ = true;
+  size_t nodeCount_ = 0;
+  std::shared_ptr<Counter> counter_;
+};
+
+/// Compiles a node tree. Material indices refer to the owning scene's materials; a
+/// primitive takes the material of its nearest ancestor-or-self that names one (0 if none).
+Program compile(const sdf::Node& root);
+inline Program compile(const sdf::Scene& scene) { return compile(scene.root); }
+
+}  // namespace sdfkit::eval

@@ -1,0 +1,85 @@
+#pragma once
+// Sampling an SDF program into a sparse narrow-band level set (an OpenVDB FloatGrid of
+// class GRID_LEVEL_SET, kept behind this interface), and .vdb files.
+//
+// Guarantees of sample():
+//  - every voxel whose centre is within half_width voxels of the surface (|d| < band,
+//    band = half_width * voxel_size) is active and holds the SDF value at its centre;
+//  - every other voxel is inactive and holds +background or -background with the sign
+//    of the SDF (inside regions are stored as negative tiles, not flood-filled guesses);
+//  - the field is clipped to the sampling bounds (max(d, box(bounds))), so the zero
+//    surface is always closed, even for scenes that reach beyond the bounds;
+//  - the result does not depend on the number of threads.
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "core/math.h"
+#include "eval/program.h"
+
+namespace sdfkit::grid {
+
+struct SampleOptions {
+  double voxelSize = 0.0;   ///< world units; > 0
+  double halfWidth = 3.0;   ///< narrow-band half width in voxels
+  Aabb boundsWS;            ///< sampling bounds, world space, finite
+  bool dense = false;       ///< baseline mode: evaluate every voxel of the bounds (benchmarks, tests)
+  std::string gridName = "sdf";
+};
+
+struct SampleStats {
+  uint64_t sdfEvaluations = 0;  ///< point evaluations made (block centres + voxels)
+  uint64_t leafNodes = 0;       ///< leaves kept in the grid
+  uint64_t leavesEvaluated = 0; ///< leaves whose 512 voxels were evaluated
+  uint64_t insideTiles = 0;     ///< interior tiles written (all levels)
+  uint64_t activeVoxels = 0;
+  uint64_t denseVoxels = 0;     ///< voxels of the index box (what a dense grid would evaluate)
+  double seconds = 0.0;
+};
+
+/// A sparse level set. Cheap to copy (shared, immutable after creation).
+class LevelSet {
+ public:
+  struct Impl;
+  LevelSet();
+  explicit LevelSet(std::shared_ptr<Impl> impl);
+
+  double voxelSize() const;
+  double background() const;
+  uint64_t activeVoxelCount() const;
+  uint64_t leafCount() const;
+  size_t memoryBytes() const;
+  /// World-space box of the active voxels' centres.
+  Aabb activeBoundsWS() const;
+  /// Trilinearly interpolated value at a world-space point (thread-safe, slow path).
+  double sampleWS(const Vec3& pointWS) const;
+  std::string name() const;
+
+  const std::shared_ptr<Impl>& impl() const { return impl_; }
+
+ private:
+  std::shared_ptr<Impl> impl_;
+};
+
+/// Sparse sampling (see guarantees above). Work follows the surface: OpenVDB's node
+/// hierarchy (4096^3 -> 128^3 -> 8^3 voxels) is descended from the bounds and a node is
+/// skipped when |d(centre)| / L exceeds its half-diagonal plus the band.
+LevelSet sample(const eval::Program& program, const SampleOptions& options, SampleStats* stats = nullptr);
+
+/// Voxel size from either a voxel size or a resolution (cells along the longest axis of
+/// `bounds`). Throws Error(InvalidInput) when neither or both are given or values are bad.
+double resolveVoxelSize(const Aabb& bounds, std::optional<double> voxelSize, std::optional<int> resolution);
+
+/// The world bounds to sample: the scene's bounds when given, else the program's node
+/// bounds grown by (half_width + 2) voxels. Throws when the result is not finite.
+Aabb samplingBounds(const eval::Program& program, const std::optional<Aabb>& sceneBounds,
+                    std::optional<double> voxelSize, std::optional<int> resolution, double halfWidth,
+                    double* voxelSizeOut);
+
+/// Writes the level set as a .vdb file (atomically). Calls openvdb::initialize().
+void writeVdb(const LevelSet& levelSet, const std::string& path);
+/// Reads the first FloatGrid level set of a .vdb file. Throws Error on failure.
+LevelSet readVdb(const std::string& path);
+
+}  // namespace sdfkit::grid

@@ -1,0 +1,219 @@
+// Sparse, surface-following sampling of an SDF program into an OpenVDB level set.
+#include <openvdb/openvdb.h>
+#include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+
+#include <array>
+#include <cmath>
+
+#include "core/error.h"
+#include "core/process.h"
+#include "grid/vdb_access.h"
+
+namespace sdfkit::grid {
+
+using openvdb::Coord;
+using LeafT = openvdb::FloatTree::LeafNodeType;
+
+double resolveVoxelSize(const Aabb& bounds, std::optional<double> voxelSize, std::optional<int> resolution) {
+  if (voxelSize && resolution)
+    throw Error(ErrorKind::InvalidInput, "--voxel-size and --resolution are exclusive: give one of them");
+  if (voxelSize) {
+    if (!(*voxelSize > 0.0) || !std::isfinite(*voxelSize))
+      throw Error(ErrorKind::InvalidInput, "--voxel-size: expected a positive number");
+    return *voxelSize;
+  }
+  int n = resolution ? *resolution : 256;
+  if (n < 2 || n > 16384) throw Error(ErrorKind::InvalidInput, "--resolution: expected an integer in [2, 16384]");
+  Vec3 size = bounds.size();
+  double longest = std::max({size.x, size.y, size.z});
+  return longest / n;
+}
+
+Aabb samplingBounds(const eval::Program& program, const std::optional<Aabb>& sceneBounds,
+                    std::optional<double> voxelSize, std::optional<int> resolution, double halfWidth,
+                    double* voxelSizeOut) {
+  if (sceneBounds) {
+    *voxelSizeOut = resolveVoxelSize(*sceneBounds, voxelSize, resolution);
+    return *sceneBounds;
+  }
+  const Aabb& nb = program.bounds();
+  if (nb.empty()) throw Error(ErrorKind::InvalidInput, "the scene is empty: its SDF has no interior anywhere");
+  if (!nb.finite())
+    throw Error(ErrorKind::InvalidInput,
+                "the scene is unbounded (it contains a plane or another infinite node): add \"bounds\": "
+                "{\"min\": [x,y,z], \"max\": [x,y,z]} to the scene file");
+  double h = resolveVoxelSize(nb, voxelSize, resolution);
+  *voxelSizeOut = h;
+  return nb.expanded((halfWidth + 2.0) * h);
+}
+
+namespace {
+
+constexpr int kLevels = 3;
+constexpr int kLog2[kLevels] = {12, 7, 3};  // FloatTree 5-4-3: 4096, 128, 8 voxels per side
+
+int floorDiv(int a, int b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
+int alignDown(int v, int size) { return floorDiv(v, size) * size; }
+
+/// Evaluates max(sdf, box(bounds)) at world points, in float.
+struct ClippedField {
+  const eval::Program& program;
+  Aabb bounds;
+  void eval(const float* x, const float* y, const float* z, size_t n, float* d, eval::Workspace& ws) const {
+    program.eval(x, y, z, n, d, ws);
+    const float cx = float(bounds.center().x), cy = float(bounds.center().y), cz = float(bounds.center().z);
+    const float hx = float(0.5 * bounds.size().x), hy = float(0.5 * bounds.size().y), hz = float(0.5 * bounds.size().z);
+    for (size_t i = 0; i < n; ++i) {
+      float qx = std::abs(x[i] - cx) - hx, qy = std::abs(y[i] - cy) - hy, qz = std::abs(z[i] - cz) - hz;
+      float mx = std::max(qx, 0.f), my = std::max(qy, 0.f), mz = std::max(qz, 0.f);
+      float box = std::sqrt(mx * mx + my * my + mz * mz) + std::min(std::max(qx, std::max(qy, qz)), 0.f);
+      d[i] = std::max(d[i], box);
+    }
+  }
+};
+
+enum class Cls : uint8_t { Outside, Inside, Near };
+
+}  // namespace
+
+LevelSet sample(const eval::Program& program, const SampleOptions& opt, SampleStats* statsOut) {
+  Stopwatch clock;
+  if (!(opt.voxelSize > 0.0)) throw Error(ErrorKind::InvalidInput, "voxel size must be positive");
+  if (!opt.boundsWS.finite() || opt.boundsWS.empty())
+    throw Error(ErrorKind::InvalidInput, "sampling bounds must be finite and non-empty");
+  if (!(opt.halfWidth >= 1.0)) throw Error(ErrorKind::InvalidInput, "--half-width: expected at least 1 voxel");
+  const double h = opt.voxelSize;
+  const Vec3 loW = opt.boundsWS.min / h, hiW = opt.boundsWS.max / h;
+  for (int a = 0; a < 3; ++a)
+    if (std::abs(loW[a]) > 1e9 || std::abs(hiW[a]) > 1e9)
+      throw Error(ErrorKind::InvalidInput, "voxel size too small for the bounds (index range overflows)");
+  const Coord lo(int(std::floor(loW.x)), int(std::floor(loW.y)), int(std::floor(loW.z)));
+  const Coord hi(int(std::ceil(hiW.x)), int(std::ceil(hiW.y)), int(std::ceil(hiW.z)));
+  const float bg = float(opt.halfWidth * h);
+  const double L = std::max(1.0, program.lipschitz());
+  ClippedField field{program, opt.boundsWS};
+  const uint64_t evalStart = program.evaluationCount();
+
+  SampleStats stats;
+  stats.denseVoxels = uint64_t(hi.x() - lo.x() + 1) * uint64_t(hi.y() - lo.y() + 1) * uint64_t(hi.z() - lo.z() + 1);
+
+  tbb::enumerable_thread_specific<eval::Workspace> workspaces([&] { return program.workspace(); });
+
+  auto grid = openvdb::FloatGrid::create(bg);
+  grid->setTransform(openvdb::math::Transform::createLinearTransform(h));
+  grid->setGridClass(openvdb::GRID_LEVEL_SET);
+  grid->setName(opt.gridName);
+  openvdb::FloatTree& tree = grid->tree();
+
+  // Candidates of the top level: 4096-blocks covering the index box.
+  std::vector<Coord> candidates;
+  {
+    const int s = 1 << kLog2[0];
+    for (int x = alignDown(lo.x(), s); x <= hi.x(); x += s)
+      for (int y = alignDown(lo.y(), s); y <= hi.y(); y += s)
+        for (int z = alignDown(lo.z(), s); z <= hi.z(); z += s) candidates.emplace_back(x, y, z);
+  }
+  std::vector<Coord> leafOrigins;
+  for (int level = 0; level < kLevels; ++level) {
+    const int s = 1 << kLog2[level];
+    std::vector<Cls> cls(candidates.size(), Cls::Near);
+    if (!opt.dense) {
+      const double halfDiag = std::sqrt(3.0) * 0.5 * (s - 1) * h;
+      const double limit = halfDiag + opt.halfWidth * h;
+      tbb::parallel_for(tbb::blocked_range<size_t>(0, candidates.size(), 256), [&](const tbb::blocked_range<size_t>& r) {
+        eval::Workspace& ws = workspaces.local();
+        std::array<float, 256> xs, ys, zs, ds;
+        size_t m = 0, base = r.begin();
+        for (size_t i = r.begin(); i < r.end(); ++i) {
+          const Coord& c = candidates[i];
+          xs[m] = float((c.x() + 0.5 * (s - 1)) * h);
+          ys[m] = float((c.y() + 0.5 * (s - 1)) * h);
+          zs[m] = float((c.z() + 0.5 * (s - 1)) * h);
+          if (++m == xs.size() || i + 1 == r.end()) {
+            field.eval(xs.data(), ys.data(), zs.data(), m, ds.data(), ws);
+            for (size_t j = 0; j < m; ++j) {
+              double d = ds[j];
+              cls[base + j] = std::abs(d) / L > limit ? (d < 0 ? Cls::Inside : Cls::Outside) : Cls::Near;
+            }
+            base += m;
+            m = 0;
+          }
+        }
+      });
+    }
+    std::vector<Coord> next;
+    const int cs = level + 1 < kLevels ? 1 << kLog2[level + 1] : 0;
+    for (size_t i = 0; i < candidates.size(); ++i) {
+      const Coord& o = candidates[i];
+      if (cls[i] == Cls::Inside) {
+        tree.addTile(openvdb::Index(kLevels - level), o, -bg, false);
+        ++stats.insideTiles;
+      } else if (cls[i] == Cls::Near) {
+        if (level + 1 == kLevels) {
+          leafOrigins.push_back(o);
+          continue;
+        }
+        const int x0 = std::max(o.x(), alignDown(lo.x(), cs)), x1 = std::min(o.x() + s - 1, hi.x());
+        const int y0 = std::max(o.y(), alignDown(lo.y(), cs)), y1 = std::min(o.y() + s - 1, hi.y());
+        const int z0 = std::max(o.z(), alignDown(lo.z(), cs)), z1 = std::min(o.z() + s - 1, hi.z());
+        for (int x = x0; x <= x1; x += cs)
+          for (int y = y0; y <= y1; y += cs)
+            for (int z = z0; z <= z1; z += cs) next.emplace_back(x, y, z);
+      }
+    }
+    if (level + 1 < kLevels) candidates.swap(next);
+  }
+
+  // Fill the leaves in parallel; each task owns its leaves until they are handed to the tree.
+  std::vector<LeafT*> leaves(leafOrigins.size(), nullptr);
+  std::vector<uint8_t> leafInside(leafOrigins.size(), 0);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, leafOrigins.size(), 8), [&](const tbb::blocked_range<size_t>& r) {
+    eval::Workspace& ws = workspaces.local();
+    std::array<float, 512> xs, ys, zs, ds;
+    for (size_t li = r.begin(); li < r.end(); ++li) {
+      const Coord o = leafOrigins[li];
+      for (int i = 0; i < 512; ++i) {  // LeafNode offset order: x major, z minor
+        xs[i] = float((o.x() + (i >> 6)) * h);
+        ys[i] = float((o.y() + ((i >> 3) & 7)) * h);
+        zs[i] = float((o.z() + (i & 7)) * h);
+      }
+      field.eval(xs.data(), ys.data(), zs.data(), 512, ds.data(), ws);
+      bool anyActive = false, allNegative = true, allPositive = true;
+      for (int i = 0; i < 512; ++i) {
+        anyActive = anyActive || std::abs(ds[i]) < bg;
+        allNegative = allNegative && ds[i] < 0;
+        allPositive = allPositive && ds[i] >= 0;
+      }
+      if (!anyActive && (allNegative || allPositive)) {
+        leafInside[li] = allNegative ? 1 : 0;  // uniform: an inside tile, or background
+        continue;
+      }
+      auto* leaf = new LeafT(o, bg, false);
+      for (int i = 0; i < 512; ++i) {
+        float d = ds[i];
+        if (std::abs(d) < bg) leaf->setValueOn(openvdb::Index(i), d);
+        else leaf->setValueOff(openvdb::Index(i), d < 0 ? -bg : bg);
+      }
+      leaves[li] = leaf;
+    }
+  });
+  for (size_t li = 0; li < leafOrigins.size(); ++li) {
+    if (leaves[li]) {
+      tree.addLeaf(leaves[li]);
+      ++stats.leafNodes;
+    } else if (leafInside[li]) {
+      tree.addTile(1, leafOrigins[li], -bg, false);
+      ++stats.insideTiles;
+    }
+  }
+  stats.leavesEvaluated = leafOrigins.size();
+  stats.activeVoxels = tree.activeVoxelCount();
+  stats.sdfEvaluations = program.evaluationCount() - evalStart;
+  stats.seconds = clock.seconds();
+  if (statsOut) *statsOut = stats;
+  return wrapVdbGrid(grid);
+}
+
+}  // namespace sdfkit::grid

@@ -1,0 +1,48 @@
+#include "io/mesh_file.h"
+
+#include <algorithm>
+#include <filesystem>
+
+#include "core/error.h"
+
+namespace sdfkit::io {
+
+MeshFormat meshFormatFromPath(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  if (ext == ".glb") return MeshFormat::Glb;
+  if (ext == ".gltf") return MeshFormat::Gltf;
+  if (ext == ".obj") return MeshFormat::Obj;
+  if (ext == ".ply") return MeshFormat::Ply;
+  if (ext == ".stl") return MeshFormat::Stl;
+  if (ext == ".off") return MeshFormat::Off;
+  throw Error(ErrorKind::InvalidInput, path + ": unknown mesh extension '" + ext +
+                                           "'; expected one of .glb, .gltf, .obj, .ply, .stl, .off");
+}
+
+const char* formatName(MeshFormat f) {
+  switch (f) {
+    case MeshFormat::Glb: return "glb";
+    case MeshFormat::Gltf: return "gltf";
+    case MeshFormat::Obj: return "obj";
+    case MeshFormat::Ply: return "ply";
+    case MeshFormat::Stl: return "stl";
+    case MeshFormat::Off: return "off";
+  }
+  return "?";
+}
+
+void writeMesh(const mesh::Mesh& mesh, const std::string& path, const WriteOptions& options) {
+  MeshFormat f = meshFormatFromPath(path);
+  if (f == MeshFormat::Glb || f == MeshFormat::Gltf) writeGltf(mesh, path, f == MeshFormat::Glb, options);
+  else writeOpenMesh(mesh, path, f, options);
+}
+
+mesh::Mesh readMesh(const std::string& path) {
+  MeshFormat f = meshFormatFromPath(path);
+  if (!std::filesystem::exists(path)) throw Error(ErrorKind::Io, path + ": no such file");
+  if (f == MeshFormat::Glb || f == MeshFormat::Gltf) return readGltf(path);
+  return readOpenMesh(path);
+}
+
+}  // namespace sdfkit::io

@@ -1,0 +1,38 @@
+#!/bin/sh
+# Installs the Debian 12 packages that sdfkit's build, tests, demo and benchmarks use.
+# Idempotent: only missing packages are installed. Uses sudo when not root.
+set -eu
+PKGS="build-essential cmake ninja-build ccache pkg-config
+libopenvdb-dev libopenvdb-tools libboost-iostreams-dev libopenmesh-dev libcgal-dev libcgal-demo
+libtinygltf-dev libglm-dev libtbb-dev libcli11-dev nlohmann-json3-dev libstb-dev libfmt-dev
+libgtest-dev libgmock-dev libbenchmark-dev libgmp-dev libmpfr-dev libeigen3-dev
+time"
+missing=""
+for p in $PKGS; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing="$missing $p"
+  fi
+done
+# Node.js runs the Khronos glTF-Validator; some machines carry their own node and npm,
+# whose packages conflict with Debian's npm, so Debian's are only installed when absent.
+if ! command -v node >/dev/null 2>&1; then missing="$missing nodejs"; fi
+if ! command -v npm >/dev/null 2>&1; then missing="$missing npm"; fi
+SUDO=""
+if [ "$(id -u)" != 0 ]; then SUDO=sudo; fi
+if [ -n "$missing" ]; then
+  echo "install-deps: installing:$missing"
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq || true
+  # shellcheck disable=SC2086
+  $SUDO apt-get install -y -qq --no-install-recommends $missing
+else
+  echo "install-deps: all Debian packages present"
+fi
+# Khronos glTF-Validator (npm), used by the tests to validate .glb output.
+ROOT="$(cd "$(dirname "$0")/.." && pwd)"
+if [ ! -f "$ROOT/.tools/node_modules/gltf-validator/package.json" ]; then
+  echo "install-deps: installing gltf-validator (npm) into .tools/"
+  mkdir -p "$ROOT/.tools"
+  (cd "$ROOT/.tools" && npm install --silent --no-audit --no-fund gltf-validator >/dev/null 2>&1) \
+    || echo "install-deps: warning: npm install gltf-validator failed; the validator test will fail"
+fi
