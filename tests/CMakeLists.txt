@@ -1,2 +1,30 @@
 find_package(GTest REQUIRED)
-add_subdirectory(bench)
+include(GoogleTest)
+
+# One test executable per module, mirroring lib/.
+function(sdfkit_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common)
+  target_compile_definitions(${name} PRIVATE
+    SDFKIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    SDFKIT_BINARY="$<TARGET_FILE:sdfkit>"
+    SDFKIT_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/tmp)
+
+sdfkit_test(test_core SOURCES core/core_test.cpp LIBS sdfkit_core)
+sdfkit_test(test_sdf SOURCES sdf/scene_test.cpp LIBS sdfkit_sdf)
+sdfkit_test(test_eval SOURCES eval/program_test.cpp LIBS sdfkit_eval)
+sdfkit_test(test_grid SOURCES grid/sample_test.cpp LIBS sdfkit_grid OpenVDB::openvdb TBB::tbb)
+sdfkit_test(test_mesh SOURCES mesh/mesher_test.cpp LIBS sdfkit_mesh TBB::tbb)
+sdfkit_test(test_io SOURCES io/io_test.cpp LIBS sdfkit_io TinyGLTF::TinyGLTF)
+sdfkit_test(test_cli SOURCES cli/cli_test.cpp LIBS sdfkit_io nlohmann_json::nlohmann_json)
+add_dependencies(test_cli sdfkit)
+
+if(SDFKIT_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

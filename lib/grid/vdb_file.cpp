@@ -3,7 +3,11 @@
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/Interpolation.h>
 
+#include <cctype>
+#include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <mutex>
 
 #include "core/atomic_file.h"
@@ -17,6 +21,36 @@ void initOpenVdb() {
   static std::once_flag once;
   std::call_once(once, [] { openvdb::initialize(); });
 }
+/// OpenVDB stamps each file with a random UUID (36 characters at byte 21 of the header:
+/// magic 8, file version 4, library version 4+4, grid-offsets flag 1). To make the same
+/// grid give the same bytes, replace it with a UUID-shaped FNV-1a hash of the rest.
+void makeUuidDeterministic(const std::string& tmp, const std::string& path) {
+  std::fstream f(tmp, std::ios::in | std::ios::out | std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  constexpr size_t kAt = 21, kLen = 36;
+  if (bytes.size() < kAt + kLen) throw Error(ErrorKind::Io, path + ": OpenVDB wrote a truncated file");
+  for (size_t i = 0; i < kLen; ++i) {
+    char c = bytes[kAt + i];
+    bool dash = i == 8 || i == 13 || i == 18 || i == 23;
+    if (dash ? c != '-' : !std::isxdigit(static_cast<unsigned char>(c))) return;  // unknown layout: leave as is
+  }
+  uint64_t h1 = 1469598103934665603ull, h2 = 1099511628211ull * 31;
+  for (size_t i = 0; i < bytes.size(); ++i) {
+    if (i >= kAt && i < kAt + kLen) continue;
+    h1 = (h1 ^ uint8_t(bytes[i])) * 1099511628211ull;
+    h2 = (h2 ^ uint8_t(bytes[i])) * 0x100000001b3ull + 7;
+  }
+  char hex[33];
+  std::snprintf(hex, sizeof hex, "%016llx%016llx", (unsigned long long)h1, (unsigned long long)h2);
+  std::string uuid = std::string(hex, 8) + "-" + std::string(hex + 8, 4) + "-" + std::string(hex + 12, 4) + "-" +
+                     std::string(hex + 16, 4) + "-" + std::string(hex + 20, 12);
+  f.clear();
+  f.seekp(std::streamoff(kAt));
+  f.write(uuid.data(), std::streamsize(kLen));
+  f.flush();
+  if (!f) throw Error(ErrorKind::Io, path + ": cannot finish writing the .vdb file");
+}
+
 }  // namespace
 
 LevelSet::LevelSet() : impl_(std::make_shared<Impl>()) {}
@@ -62,6 +96,7 @@ void writeVdb(const LevelSet& ls, const std::string& path) {
     } catch (const openvdb::Exception& e) {
       throw Error(ErrorKind::Io, path + ": cannot write .vdb: " + e.what());
     }
+    makeUuidDeterministic(tmp, path);
   });
 }
 

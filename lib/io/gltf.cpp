@@ -7,6 +7,7 @@
 #include <cstring>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/gtc/quaternion.hpp>
 #include <glm/gtc/type_ptr.hpp>
@@ -234,6 +235,9 @@ mesh::Mesh readGltf(const std::string& path) {
   }
   bool hasNormals = true;
   std::vector<Vec3f> normals;
+  // Primitives of one mesh instance often share POSITION/NORMAL accessors: load each
+  // (node, POSITION accessor) once and let the primitives index into it.
+  std::map<std::pair<int, int>, uint32_t> loadedBase;
   std::function<void(int, const glm::dmat4&, int)> visit = [&](int ni, const glm::dmat4& parent, int depth) {
     if (ni < 0 || size_t(ni) >= model.nodes.size() || depth > 64)
       throw Error(ErrorKind::InvalidInput, path + ": /nodes/" + std::to_string(ni) + ": invalid node reference");
@@ -252,24 +256,31 @@ mesh::Mesh readGltf(const std::string& path) {
         if (it == prim.attributes.end())
           throw Error(ErrorKind::InvalidInput, path + ": " + where + ": primitive has no POSITION attribute");
         const auto& pacc = model.accessors.at(size_t(it->second));
-        AccessorView pv(model, pacc, path, where + "/attributes/POSITION");
-        if (pv.components != 3) throw Error(ErrorKind::InvalidInput, path + ": " + where + ": POSITION must be VEC3");
-        const uint32_t base = uint32_t(out.positions.size());
-        for (size_t i = 0; i < pacc.count; ++i) {
-          glm::dvec4 p = world * glm::dvec4(pv.get(i, 0), pv.get(i, 1), pv.get(i, 2), 1.0);
-          out.positions.emplace_back(float(p.x), float(p.y), float(p.z));
-        }
-        auto nit = prim.attributes.find("NORMAL");
-        if (nit != prim.attributes.end()) {
-          const auto& nacc = model.accessors.at(size_t(nit->second));
-          AccessorView nv(model, nacc, path, where + "/attributes/NORMAL");
-          for (size_t i = 0; i < nacc.count && i < pacc.count; ++i) {
-            Vec3 n = normalMat * Vec3(nv.get(i, 0), nv.get(i, 1), nv.get(i, 2));
-            double l = glm::length(n);
-            normals.push_back(l > 0 ? Vec3f(n / l) : Vec3f(0, 1, 0));
+        auto key = std::make_pair(ni, it->second);
+        auto found = loadedBase.find(key);
+        const uint32_t base = found != loadedBase.end() ? found->second : uint32_t(out.positions.size());
+        if (found == loadedBase.end()) {
+          loadedBase.emplace(key, base);
+          AccessorView pv(model, pacc, path, where + "/attributes/POSITION");
+          if (pv.components != 3) throw Error(ErrorKind::InvalidInput, path + ": " + where + ": POSITION must be VEC3");
+          for (size_t i = 0; i < pacc.count; ++i) {
+            glm::dvec4 p = world * glm::dvec4(pv.get(i, 0), pv.get(i, 1), pv.get(i, 2), 1.0);
+            out.positions.emplace_back(float(p.x), float(p.y), float(p.z));
           }
-        } else {
-          hasNormals = false;
+          auto nit = prim.attributes.find("NORMAL");
+          if (nit != prim.attributes.end()) {
+            const auto& nacc = model.accessors.at(size_t(nit->second));
+            AccessorView nv(model, nacc, path, where + "/attributes/NORMAL");
+            if (nacc.count != pacc.count)
+              throw Error(ErrorKind::InvalidInput, path + ": " + where + ": NORMAL and POSITION counts differ");
+            for (size_t i = 0; i < nacc.count; ++i) {
+              Vec3 n = normalMat * Vec3(nv.get(i, 0), nv.get(i, 1), nv.get(i, 2));
+              double l = glm::length(n);
+              normals.push_back(l > 0 ? Vec3f(n / l) : Vec3f(0, 1, 0));
+            }
+          } else {
+            hasNormals = false;
+          }
         }
         bool flip = glm::determinant(glm::dmat3(world)) < 0;
         std::vector<uint32_t> idx;

@@ -1,0 +1,64 @@
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "test_util.h"
+
+using namespace sdfkit;
+namespace fs = std::filesystem;
+
+static size_t tempFilesIn(const std::string& dir) {
+  size_t n = 0;
+  for (auto& e : fs::directory_iterator(dir))
+    if (e.path().filename().string().find(".sdfkit-tmp-") != std::string::npos) ++n;
+  return n;
+}
+
+TEST(AtomicFile, WritesAndReplaces) {
+  std::string path = test::tmpPath("atomic_ok.txt");
+  writeBytesAtomically(path, "first");
+  EXPECT_EQ(test::readFile(path), "first");
+  writeBytesAtomically(path, "second");
+  EXPECT_EQ(test::readFile(path), "second");
+  EXPECT_EQ(tempFilesIn(SDFKIT_TEST_TMP), 0u);
+}
+
+TEST(AtomicFile, FailedWriteKeepsExistingFileAndLeavesNoTemp) {
+  std::string path = test::tmpPath("atomic_fail.txt");
+  writeBytesAtomically(path, "precious");
+  EXPECT_THROW(writeFileAtomically(path,
+                                   [](const std::string& tmp) {
+                                     test::writeFile(tmp, "partial");
+                                     throw Error(ErrorKind::Io, "disk full");
+                                   }),
+               Error);
+  EXPECT_EQ(test::readFile(path), "precious");
+  EXPECT_EQ(tempFilesIn(SDFKIT_TEST_TMP), 0u);
+}
+
+TEST(AtomicFile, FailedFirstWriteCreatesNothing) {
+  std::string path = test::tmpPath("atomic_never.txt");
+  fs::remove(path);
+  EXPECT_THROW(writeFileAtomically(path, [](const std::string&) { throw Error(ErrorKind::Io, "boom"); }), Error);
+  EXPECT_FALSE(fs::exists(path));
+}
+
+TEST(AtomicFile, MissingFolderIsAClearError) {
+  try {
+    writeBytesAtomically("/nonexistent-sdfkit-dir/out.glb", "x");
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "/nonexistent-sdfkit-dir/out.glb: cannot write: folder '/nonexistent-sdfkit-dir' does not exist");
+    EXPECT_EQ(exitCodeFor(e.kind()), 2);
+  }
+}
+
+TEST(NearestName, SuggestsCloseNamesOnly) {
+  const char* names[] = {"sphere", "box", "round_box", "smooth_union"};
+  EXPECT_EQ(nearestName("sphre", names, 4), "sphere");
+  EXPECT_EQ(nearestName("smoth_union", names, 4), "smooth_union");
+  EXPECT_EQ(nearestName("teapot", names, 4), "");
+}
