@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <functional>
@@ -21,14 +22,8 @@ namespace sdfkit::io {
 
 namespace {
 
-template <typename T>
-void appendBytes(std::vector<unsigned char>& buf, const T* data, size_t count) {
-  size_t at = buf.size();
-  buf.resize(at + count * sizeof(T));
-  if (count) std::memcpy(buf.data() + at, data, count * sizeof(T));
-}
-
-tinygltf::Model buildModel(const mesh::Mesh& mesh, const WriteOptions& options) {
+tinygltf::Model buildModel(const mesh::Mesh& mesh, const WriteOptions& options, size_t* byteLength) {
+  *byteLength = 0;
   tinygltf::Model model;
   model.asset.version = "2.0";
   model.asset.generator = options.generator;
@@ -39,15 +34,14 @@ tinygltf::Model buildModel(const mesh::Mesh& mesh, const WriteOptions& options) 
     model.defaultScene = 0;
     return model;
   }
+  // The buffer holds positions, normals, indices (in that order). Its bytes are streamed by
+  // writeBufferBytes(); here it only needs the right size for the layout.
   tinygltf::Buffer buffer;
-  auto& bytes = buffer.data;
   const size_t nv = mesh.positions.size();
-  appendBytes(bytes, &mesh.positions[0].x, nv * 3);
   const bool normals = options.writeNormals && mesh.normals.size() == nv;
-  size_t normalOffset = bytes.size();
-  if (normals) appendBytes(bytes, &mesh.normals[0].x, nv * 3);
-  size_t indexOffset = bytes.size();
-  appendBytes(bytes, mesh.indices.data(), mesh.indices.size());
+  const size_t normalOffset = nv * 12;
+  const size_t indexOffset = normalOffset + (normals ? nv * 12 : 0);
+  *byteLength = indexOffset + mesh.indices.size() * 4;
   model.buffers.push_back(buffer);
 
   tinygltf::BufferView posView;
@@ -134,31 +128,81 @@ tinygltf::Model buildModel(const mesh::Mesh& mesh, const WriteOptions& options) 
 
 }  // namespace
 
-void writeGltf(const mesh::Mesh& mesh, const std::string& path, bool binary, const WriteOptions& options) {
-  tinygltf::Model model = buildModel(mesh, options);
-  tinygltf::TinyGLTF gltf;
-  if (binary) {
-    std::ostringstream out;
-    if (!gltf.WriteGltfSceneToStream(&model, out, false, true))
-      throw Error(ErrorKind::Internal, path + ": tinygltf failed to serialise the model");
-    writeBytesAtomically(path, out.str());
-    return;
-  }
-  // .gltf + .bin: serialise the JSON without the buffer bytes, then point the buffer at
-  // "<stem>.bin" and write both files atomically (the .bin first).
-  std::vector<unsigned char> data;
-  if (!model.buffers.empty()) data.swap(model.buffers[0].data);
+namespace {
+
+/// Serialises the glTF document (everything but the buffer bytes) through tinygltf and
+/// returns it with buffers[0] patched to `byteLength` and, when given, `uri`.
+nlohmann::ordered_json documentWithoutBufferBytes(tinygltf::Model& model, size_t byteLength, const std::string& uri,
+                                                  const std::string& path) {
   std::ostringstream out;
-  if (!gltf.WriteGltfSceneToStream(&model, out, true, false))
+  tinygltf::TinyGLTF gltf;
+  if (!gltf.WriteGltfSceneToStream(&model, out, false, false))
     throw Error(ErrorKind::Internal, path + ": tinygltf failed to serialise the model");
   nlohmann::ordered_json doc = nlohmann::ordered_json::parse(out.str());
+  if (doc.contains("buffers")) {
+    doc["buffers"][0]["byteLength"] = byteLength;
+    if (uri.empty()) doc["buffers"][0].erase("uri");
+    else doc["buffers"][0]["uri"] = uri;
+  }
+  return doc;
+}
+
+/// The buffer bytes, in the order buildModel() laid them out, written without copies.
+void writeBufferBytes(std::FILE* f, const mesh::Mesh& mesh, bool normals) {
+  std::fwrite(mesh.positions.data(), sizeof(Vec3f), mesh.positions.size(), f);
+  if (normals) std::fwrite(mesh.normals.data(), sizeof(Vec3f), mesh.normals.size(), f);
+  std::fwrite(mesh.indices.data(), sizeof(uint32_t), mesh.indices.size(), f);
+}
+
+void writeWithStdio(const std::string& tmp, const std::string& path, const std::function<void(std::FILE*)>& body) {
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (!f) throw Error(ErrorKind::Io, path + ": cannot open for writing");
+  body(f);
+  bool bad = std::ferror(f) != 0;
+  if (std::fclose(f) != 0 || bad) throw Error(ErrorKind::Io, path + ": write failed (disk full?)");
+}
+
+}  // namespace
+
+void writeGltf(const mesh::Mesh& mesh, const std::string& path, bool binary, const WriteOptions& options) {
+  size_t byteLength = 0;
+  tinygltf::Model model = buildModel(mesh, options, &byteLength);
+  const bool normals = options.writeNormals && !mesh.positions.empty() && mesh.normals.size() == mesh.positions.size() &&
+                       mesh.triangleCount() > 0;
+  if (binary) {
+    // GLB container (glTF 2.0 spec, section 4.4): 12-byte header, JSON chunk padded with
+    // spaces, BIN chunk padded with zeros; the document itself comes from tinygltf.
+    std::string json = documentWithoutBufferBytes(model, byteLength, "", path).dump();
+    while (json.size() % 4) json.push_back(' ');
+    const size_t binPadded = (byteLength + 3) / 4 * 4;
+    const uint32_t total = uint32_t(12 + 8 + json.size() + (byteLength ? 8 + binPadded : 0));
+    writeFileAtomically(path, [&](const std::string& tmp) {
+      writeWithStdio(tmp, path, [&](std::FILE* f) {
+        const uint32_t header[3] = {0x46546C67u, 2u, total};
+        std::fwrite(header, 4, 3, f);
+        const uint32_t jsonChunk[2] = {uint32_t(json.size()), 0x4E4F534Au};
+        std::fwrite(jsonChunk, 4, 2, f);
+        std::fwrite(json.data(), 1, json.size(), f);
+        if (byteLength) {
+          const uint32_t binChunk[2] = {uint32_t(binPadded), 0x004E4942u};
+          std::fwrite(binChunk, 4, 2, f);
+          writeBufferBytes(f, mesh, normals);
+          const char zeros[4] = {0, 0, 0, 0};
+          std::fwrite(zeros, 1, binPadded - byteLength, f);
+        }
+      });
+    });
+    return;
+  }
+  // .gltf + .bin: the .bin first, then the document that points at it.
   std::filesystem::path p(path);
   std::string binName = p.stem().string() + ".bin";
-  if (!data.empty()) {
-    doc["buffers"][0]["byteLength"] = data.size();
-    doc["buffers"][0]["uri"] = binName;
+  nlohmann::ordered_json doc = documentWithoutBufferBytes(model, byteLength, binName, path);
+  if (byteLength) {
     std::string binPath = (p.has_parent_path() ? (p.parent_path() / binName) : std::filesystem::path(binName)).string();
-    writeBytesAtomically(binPath, std::string(reinterpret_cast<const char*>(data.data()), data.size()));
+    writeFileAtomically(binPath, [&](const std::string& tmp) {
+      writeWithStdio(tmp, binPath, [&](std::FILE* f) { writeBufferBytes(f, mesh, normals); });
+    });
   }
   writeBytesAtomically(path, doc.dump(2) + "\n");
 }
