@@ -110,8 +110,10 @@ int runMesh(const MeshArgs& a) {
     mesh::VdbMeshOptions mo;
     mo.adaptivity = a.adaptivity;
     mo.materials = scene.materials;
-    mesh = mesh::meshLevelSet(s.levelSet, &program, mo);
+    mesh::MeshStats ms;
+    mesh = mesh::meshLevelSet(s.levelSet, &program, mo, &ms);
     tMesh = clock.seconds();
+    report["mesh_detail"] = Json{{"extract", ms.extractSeconds}, {"attributes", ms.attributeSeconds}, {"sort", ms.sortSeconds}};
     evaluations = program.evaluationCount();
     report["bounds"] = boxJson(s.bounds);
   }
@@ -132,7 +134,8 @@ int runMesh(const MeshArgs& a) {
                 {"sdf_evaluations", evaluations},
                 {"voxel_size", voxelSize},
                 {"materials", mesh::materialRuns(mesh).size()},
-                {"bounds", report.contains("bounds") ? report["bounds"] : Json(nullptr)}};
+                {"bounds", report.contains("bounds") ? report["bounds"] : Json(nullptr)},
+                {"mesh_detail", report.contains("mesh_detail") ? report["mesh_detail"] : Json(nullptr)}};
   if (a.topology) {
     mesh::Topology t = mesh::analyzeTopology(mesh);
     report["topology"] = Json{{"closed", t.closed()},

@@ -12,15 +12,25 @@ void sortByMaterial(Mesh& mesh) {
     mesh.triangleMaterial.assign(nt, kDefaultMaterial);
     return;
   }
-  std::vector<uint32_t> order(nt);
-  std::iota(order.begin(), order.end(), 0u);
-  std::stable_sort(order.begin(), order.end(),
-                   [&](uint32_t a, uint32_t b) { return mesh.triangleMaterial[a] < mesh.triangleMaterial[b]; });
+  // Stable counting sort: O(n), keeps the mesher's triangle order within a material.
+  int32_t maxMat = 0;
+  bool sorted = true;
+  for (size_t t = 0; t < nt; ++t) {
+    maxMat = std::max(maxMat, mesh.triangleMaterial[t]);
+    if (t && mesh.triangleMaterial[t] < mesh.triangleMaterial[t - 1]) sorted = false;
+  }
+  if (sorted) return;
+  std::vector<size_t> start(size_t(maxMat) + 2, 0);
+  for (int32_t m : mesh.triangleMaterial) start[size_t(m) + 1]++;
+  for (size_t i = 1; i < start.size(); ++i) start[i] += start[i - 1];
   std::vector<uint32_t> idx(mesh.indices.size());
   std::vector<int32_t> mat(nt);
-  for (size_t i = 0; i < nt; ++i) {
-    for (int k = 0; k < 3; ++k) idx[i * 3 + k] = mesh.indices[order[i] * 3 + k];
-    mat[i] = mesh.triangleMaterial[order[i]];
+  for (size_t t = 0; t < nt; ++t) {
+    size_t at = start[size_t(mesh.triangleMaterial[t])]++;
+    idx[at * 3] = mesh.indices[t * 3];
+    idx[at * 3 + 1] = mesh.indices[t * 3 + 1];
+    idx[at * 3 + 2] = mesh.indices[t * 3 + 2];
+    mat[at] = mesh.triangleMaterial[t];
   }
   mesh.indices.swap(idx);
   mesh.triangleMaterial.swap(mat);

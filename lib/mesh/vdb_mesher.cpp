@@ -115,13 +115,18 @@ Mesh meshLevelSet(const grid::LevelSet& levelSet, const eval::Program* program, 
   mesh.positions.resize(next);
   for (uint32_t& i : mesh.indices) i = remap[i];
 
+  stats.extractSeconds = clock.seconds();
+  Stopwatch phase;
   if (program) {
     stats.sdfEvaluations = attachNormalsAndMaterials(mesh, *program);
   } else {
     computeFaceWeightedNormals(mesh);
     mesh.triangleMaterial.assign(mesh.triangleCount(), kDefaultMaterial);
   }
+  stats.attributeSeconds = phase.seconds();
+  phase.reset();
   sortByMaterial(mesh);
+  stats.sortSeconds = phase.seconds();
   stats.seconds = clock.seconds();
   if (statsOut) *statsOut = stats;
   return mesh;

@@ -25,6 +25,9 @@ struct MeshStats {
   double seconds = 0.0;
   uint64_t sdfEvaluations = 0;  ///< for normals and materials
   uint64_t quadsSplit = 0;
+  double extractSeconds = 0.0;     ///< volumeToMesh + quad splitting
+  double attributeSeconds = 0.0;   ///< normals and materials from the SDF
+  double sortSeconds = 0.0;        ///< grouping triangles by material
 };
 
 /// `program` may be null (a level set read from a .vdb): normals then come from the
