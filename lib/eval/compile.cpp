@@ -237,4 +237,11 @@ Program compile(const sdf::Node& root) {
   return prog;
 }
 
+Program compile(const sdf::Scene& scene) {
+  Program prog = compile(scene.root);
+  prog.materials_ = scene.materials;
+  if (prog.materials_.empty()) prog.materials_.push_back(Material{"default"});
+  return prog;
+}
+
 }  // namespace sdfkit::eval

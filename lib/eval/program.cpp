@@ -15,6 +15,7 @@ struct Workspace::Impl {
   std::vector<float> pointsF, valuesF;
   std::vector<double> pointsD, valuesD;
   std::vector<int32_t> materials;
+  std::vector<double> blend;  // 5 channels (r, g, b, metallic, roughness) per value register
   template <typename T> std::vector<T>& points();
   template <typename T> std::vector<T>& values();
 };
@@ -39,9 +40,10 @@ namespace {
 
 constexpr size_t B = Program::kBatch;
 
-template <typename T, bool WithMaterial>
+template <typename T, bool WithMaterial, bool WithBlend = false>
 void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n, T* out, Workspace::Impl& ws,
-         int32_t* matOut) {
+         int32_t* matOut, MaterialSample* blendOut = nullptr) {
+  static_assert(!WithBlend || WithMaterial, "blending needs material ids");
   const int np = prog.pointRegisters(), nv = prog.valueRegisters();
   auto& P = ws.points<T>();
   auto& V = ws.values<T>();
@@ -53,6 +55,9 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
   auto PZ = [&](int r) { return P.data() + size_t(r) * 3 * B + 2 * B; };
   auto VAL = [&](int r) { return V.data() + size_t(r) * B; };
   auto MAT = [&](int r) { return ws.materials.data() + size_t(r) * B; };
+  if (WithBlend && ws.blend.size() < size_t(nv) * B * 5) ws.blend.resize(size_t(nv) * B * 5);
+  auto BL = [&](int r, size_t i) { return ws.blend.data() + (size_t(r) * B + i) * 5; };
+  const std::vector<Material>& mats = prog.materials();
   const double* params = prog.params().data();
 
   std::memcpy(PX(0), xIn, n * sizeof(T));
@@ -175,6 +180,7 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
                        : in.op == Op::Max ? b[i] > a[i]
                                           : (-b[i] > a[i] && mb[i] != 0);
             ma[i] = takeB ? mb[i] : ma[i];
+            if (WithBlend && takeB) std::memcpy(BL(in.a, i), BL(in.b, i), 5 * sizeof(double));
           }
         }
         if (in.op == Op::Min) for (size_t i = 0; i < n; ++i) d[i] = std::min(a[i], b[i]);
@@ -200,8 +206,14 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
           T h = std::min(std::max(T(0.5) + T(0.5) * (bv - av) * invk, T(0)), T(1));
           T r = bv + (av - bv) * h - k * h * (T(1) - h);
           if (WithMaterial) {
-            bool takeB = h < T(0.5) && !(in.op == Op::SmoothSubtract && mb[i] == 0);
+            bool keepA = in.op == Op::SmoothSubtract && mb[i] == 0;
+            bool takeB = h < T(0.5) && !keepA;
             ma[i] = takeB ? mb[i] : ma[i];
+            if (WithBlend && !keepA) {  // mix(b, a, h), as for the distance
+              double* ba = BL(in.a, i);
+              const double* bb = BL(in.b, i);
+              for (int c = 0; c < 5; ++c) ba[c] = bb[c] + (ba[c] - bb[c]) * double(h);
+            }
           }
           d[i] = sg * r;
         }
@@ -211,10 +223,24 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
     if (WithMaterial && static_cast<int>(in.op) <= static_cast<int>(Op::Plane)) {
       int32_t* m = MAT(in.dst);
       for (size_t i = 0; i < n; ++i) m[i] = in.material;
+      if (WithBlend) {
+        const Material& mt = mats[size_t(in.material) < mats.size() ? size_t(in.material) : 0];
+        const double ch[5] = {mt.baseColor.x, mt.baseColor.y, mt.baseColor.z, mt.metallic, mt.roughness};
+        for (size_t i = 0; i < n; ++i) std::memcpy(BL(in.dst, i), ch, sizeof ch);
+      }
     }
   }
   std::memcpy(out, VAL(0), n * sizeof(T));
-  if (WithMaterial) std::memcpy(matOut, MAT(0), n * sizeof(int32_t));
+  if (WithMaterial && matOut) std::memcpy(matOut, MAT(0), n * sizeof(int32_t));
+  if (WithBlend) {
+    for (size_t i = 0; i < n; ++i) {
+      const double* b = BL(0, i);
+      blendOut[i].baseColor = Vec3(b[0], b[1], b[2]);
+      blendOut[i].metallic = b[3];
+      blendOut[i].roughness = b[4];
+      blendOut[i].dominant = MAT(0)[i];
+    }
+  }
 }
 
 template <typename T>
@@ -239,6 +265,23 @@ void Program::eval(const double* x, const double* y, const double* z, size_t n, 
                    int32_t* material) const {
   evalChunks(*this, x, y, z, n, d, ws, material);
   counter_->evaluations.fetch_add(n, std::memory_order_relaxed);
+}
+
+void Program::evalMaterials(const double* x, const double* y, const double* z, size_t n, double* d,
+                            MaterialSample* out, Workspace& ws) const {
+  for (size_t off = 0; off < n; off += B) {
+    size_t m = std::min(B, n - off);
+    run<double, true, true>(*this, x + off, y + off, z + off, m, d + off, ws.impl(), nullptr, out + off);
+  }
+  counter_->evaluations.fetch_add(n, std::memory_order_relaxed);
+}
+
+MaterialSample Program::materialSample(const Vec3& p) const {
+  Workspace ws = workspace();
+  double d = 0;
+  MaterialSample s;
+  evalMaterials(&p.x, &p.y, &p.z, 1, &d, &s, ws);
+  return s;
 }
 
 double Program::distance(const Vec3& p) const {

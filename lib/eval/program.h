@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "core/material.h"
 #include "core/math.h"
 #include "sdf/scene.h"
 
@@ -18,6 +19,7 @@ namespace sdfkit::eval {
 struct Counter;
 class Program;
 Program compile(const sdf::Node& root);
+Program compile(const sdf::Scene& scene);
 
 enum class Op : uint8_t {
   // primitives: value[dst] = f(point[a])
@@ -37,6 +39,15 @@ struct Instr {
   uint16_t b = 0;
   uint32_t param = 0;    ///< offset into Program::params()
   int32_t material = 0;  ///< primitives: the material index of their surface
+};
+
+/// Material parameters at a point: those of the dominant surface, blended across smooth
+/// unions with the same weight h as the distance (the notes' "materials travel with distance").
+struct MaterialSample {
+  Vec3 baseColor{0.8};
+  double metallic = 0.0;
+  double roughness = 0.5;
+  int32_t dominant = 0;  ///< index of the dominant material
 };
 
 /// Per-thread scratch memory for evaluation. Create with Program::workspace().
@@ -65,6 +76,13 @@ class Program {
             int32_t* material = nullptr) const;
   void eval(const double* x, const double* y, const double* z, size_t n, double* distance, Workspace& ws,
             int32_t* material = nullptr) const;
+
+  /// Distances plus blended material parameters at n points (double precision; shading).
+  void evalMaterials(const double* x, const double* y, const double* z, size_t n, double* distance,
+                     MaterialSample* out, Workspace& ws) const;
+  MaterialSample materialSample(const Vec3& pointWS) const;
+  /// The material table (index 0 = default) the program was compiled with.
+  const std::vector<Material>& materials() const { return materials_; }
 
   /// Convenience single-point evaluation in double precision (slow path: tests, tools).
   double distance(const Vec3& pointWS) const;
@@ -97,6 +115,7 @@ class Program {
  private:
   friend class Compiler;
   friend Program compile(const sdf::Node& root);
+  friend Program compile(const sdf::Scene& scene);
   std::vector<Instr> code_;
   std::vector<double> params_;
   int pointRegs_ = 1;
@@ -105,12 +124,14 @@ class Program {
   double lipschitz_ = 1.0;
   bool exact_ = true;
   size_t nodeCount_ = 0;
+  std::vector<Material> materials_{Material{"default"}};
   std::shared_ptr<Counter> counter_;
 };
 
 /// Compiles a node tree. Material indices refer to the owning scene's materials; a
 /// primitive takes the material of its nearest ancestor-or-self that names one (0 if none).
 Program compile(const sdf::Node& root);
-inline Program compile(const sdf::Scene& scene) { return compile(scene.root); }
+/// Compiles the scene's tree and keeps its material table for evalMaterials().
+Program compile(const sdf::Scene& scene);
 
 }  // namespace sdfkit::eval

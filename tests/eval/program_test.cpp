@@ -200,3 +200,22 @@ TEST(Counting, EvaluationsAreCounted) {
   p.eval(x.data(), x.data(), x.data(), x.size(), d.data(), ws);
   EXPECT_EQ(p.evaluationCount(), 1000u);
 }
+
+TEST(Materials, SmoothUnionBlendsParametersWithH) {
+  sdf::Scene scene = sdf::loadSceneFile(test::scenePath("materials.json"));
+  auto p = eval::compile(scene);
+  // Far from the blend: pure colours.
+  auto red = p.materialSample(Vec3(-1.6, 0, 0));
+  EXPECT_NEAR(red.baseColor.x, 0.9, 1e-12);
+  EXPECT_NEAR(red.baseColor.y, 0.15, 1e-12);
+  // In the blend region: h from the two sphere distances, colour = mix(green, red, h).
+  Vec3 q(-0.72, 0.3, 0.0);
+  double a = glm::length(q - Vec3(-1.1, 0, 0)) - 0.5, b = glm::length(q - Vec3(-0.4, 0, 0)) - 0.4;
+  double h = std::clamp(0.5 + 0.5 * (b - a) / 0.25, 0.0, 1.0);
+  ASSERT_GT(h, 0.05);
+  ASSERT_LT(h, 0.95);
+  auto m = p.materialSample(q);
+  EXPECT_NEAR(m.baseColor.x, 0.15 + (0.9 - 0.15) * h, 1e-9);
+  EXPECT_NEAR(m.baseColor.y, 0.8 + (0.15 - 0.8) * h, 1e-9);
+  EXPECT_EQ(m.dominant, h >= 0.5 ? 1 : 2);
+}
