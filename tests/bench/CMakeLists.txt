@@ -1,1 +1,5 @@
-
+find_package(benchmark REQUIRED)
+# Micro benchmarks (Google Benchmark). Run: build/tests/bench/sdfkit_bench
+add_executable(sdfkit_bench bench_main.cpp)
+target_link_libraries(sdfkit_bench PRIVATE sdfkit_io benchmark::benchmark TBB::tbb)
+target_compile_definitions(sdfkit_bench PRIVATE SDFKIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
