@@ -14,6 +14,7 @@
 #include "eval/program.h"
 #include "grid/level_set.h"
 #include "io/mesh_file.h"
+#include "mesh/contour.h"
 #include "mesh/vdb_mesher.h"
 #include "sdf/scene.h"
 
@@ -81,8 +82,36 @@ int runMesh(const MeshArgs& a) {
   io::MeshFormat format = io::meshFormatFromPath(a.output);  // fail before any work
   checkWritableTarget(a.output);
 
+  if (a.method != "vdb" && a.method != "mc" && a.method != "dc")
+    throw Error(ErrorKind::InvalidInput, "--method: expected vdb, mc or dc, got '" + a.method + "'");
   Json report;
   mesh::Mesh mesh;
+  // Runs the chosen mesher on a level set (program may be null for .vdb inputs).
+  auto runMesher = [&](const grid::LevelSet& ls, const eval::Program* program, const std::vector<Material>& materials) {
+    if (a.method == "vdb") {
+      mesh::VdbMeshOptions mo;
+      mo.adaptivity = a.adaptivity;
+      mo.materials = materials;
+      mesh::MeshStats ms;
+      mesh::Mesh m = mesh::meshLevelSet(ls, program, mo, &ms);
+      report["mesh_detail"] = Json{{"extract", ms.extractSeconds}, {"attributes", ms.attributeSeconds}, {"sort", ms.sortSeconds}};
+      return m;
+    }
+    mesh::ContourOptions co;
+    co.materials = materials;
+    mesh::ContourStats cs;
+    mesh::Mesh m = mesh::contourLevelSet(ls, program, a.method == "mc" ? mesh::ContourMethod::MarchingCubes
+                                                                       : mesh::ContourMethod::DualContouring, co, &cs);
+    report["mesh_detail"] = Json{{"cells", cs.cells}, {"crossings", cs.crossings}, {"loops", cs.loops},
+                                 {"ambiguous_faces", cs.ambiguousFaces}, {"split_loops", cs.splitLoops},
+                                 {"unresolved_edges", cs.unresolvedEdges}};
+    report["thin_features"] = Json{{"possible", cs.thinPossible}, {"detected", cs.thinDetected}};
+    if (cs.thinDetected > 0)
+      std::cerr << "sdfkit: warning: " << cs.thinDetected
+                << " cell edges have a sign change between their samples that the grid missed (features thinner "
+                   "than a voxel); try a finer --voxel-size (e.g. half the current one)\n";
+    return m;
+  };
   double tSample = 0, tMesh = 0, tWrite = 0;
   uint64_t evaluations = 0, activeVoxels = 0, leaves = 0;
   double voxelSize = 0;
@@ -94,9 +123,7 @@ int runMesh(const MeshArgs& a) {
     activeVoxels = ls.activeVoxelCount();
     leaves = ls.leafCount();
     clock.reset();
-    mesh::VdbMeshOptions mo;
-    mo.adaptivity = a.adaptivity;
-    mesh = mesh::meshLevelSet(ls, nullptr, mo);
+    mesh = runMesher(ls, nullptr, {});
     tMesh = clock.seconds();
   } else {
     sdf::Scene scene = sdf::loadSceneFile(a.input);
@@ -107,13 +134,8 @@ int runMesh(const MeshArgs& a) {
     activeVoxels = s.stats.activeVoxels;
     leaves = s.stats.leafNodes;
     clock.reset();
-    mesh::VdbMeshOptions mo;
-    mo.adaptivity = a.adaptivity;
-    mo.materials = scene.materials;
-    mesh::MeshStats ms;
-    mesh = mesh::meshLevelSet(s.levelSet, &program, mo, &ms);
+    mesh = runMesher(s.levelSet, &program, scene.materials);
     tMesh = clock.seconds();
-    report["mesh_detail"] = Json{{"extract", ms.extractSeconds}, {"attributes", ms.attributeSeconds}, {"sort", ms.sortSeconds}};
     evaluations = program.evaluationCount();
     report["bounds"] = boxJson(s.bounds);
   }
@@ -125,8 +147,10 @@ int runMesh(const MeshArgs& a) {
   io::writeMesh(mesh, a.output, wo);
   tWrite = clock.seconds();
 
+  Json thin = report.contains("thin_features") ? report["thin_features"] : Json(nullptr);
   report = Json{{"output", a.output},
                 {"format", io::formatName(format)},
+                {"method", a.method},
                 {"triangles", mesh.triangleCount()},
                 {"vertices", mesh.vertexCount()},
                 {"active_voxels", activeVoxels},
@@ -135,7 +159,8 @@ int runMesh(const MeshArgs& a) {
                 {"voxel_size", voxelSize},
                 {"materials", mesh::materialRuns(mesh).size()},
                 {"bounds", report.contains("bounds") ? report["bounds"] : Json(nullptr)},
-                {"mesh_detail", report.contains("mesh_detail") ? report["mesh_detail"] : Json(nullptr)}};
+                {"mesh_detail", report.contains("mesh_detail") ? report["mesh_detail"] : Json(nullptr)},
+                {"thin_features", thin}};
   if (a.topology) {
     mesh::Topology t = mesh::analyzeTopology(mesh);
     report["topology"] = Json{{"closed", t.closed()},

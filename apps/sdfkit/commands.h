@@ -15,6 +15,7 @@ struct MeshArgs {
   std::string input;   ///< scene (.json) or level set (.vdb)
   std::string output;  ///< .glb .gltf .obj .ply .stl .off
   ResolutionArgs res;
+  std::string method = "dc";  ///< vdb | mc | dc
   double adaptivity = 0.0;
   int threads = 0;
   bool json = false;

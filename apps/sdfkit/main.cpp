@@ -28,6 +28,9 @@ int main(int argc, char** argv) {
   mesh->add_option("input", meshArgs.input, "Scene file (.json) or level set (.vdb)")->required();
   mesh->add_option("-o,--output", meshArgs.output, "Output mesh: .glb .gltf .obj .ply .stl .off")->required();
   addResolution(mesh, meshArgs.res);
+  mesh->add_option("--method", meshArgs.method,
+                   "Mesher: dc (dual contouring, sharp features; default), mc (marching cubes), vdb (OpenVDB volumeToMesh)")
+      ->check(CLI::IsMember({"vdb", "mc", "dc"}));
   mesh->add_option("--adaptivity", meshArgs.adaptivity, "volumeToMesh adaptivity in [0, 1] (default 0)");
   mesh->add_option("--threads", meshArgs.threads, "Worker threads (default 0: all cores)");
   mesh->add_flag("--json", meshArgs.json, "Print one JSON report on stdout");

@@ -3,6 +3,7 @@
 // tree depth, not the node count. Nested transforms are folded into one affine map.
 #include <algorithm>
 #include <atomic>
+#include <glm/gtc/constants.hpp>
 #include <glm/gtc/quaternion.hpp>
 
 #include "core/error.h"
@@ -219,6 +220,17 @@ class Compiler {
             else box.min[axis] = c;
           }
         }
+        break;
+      }
+      case NodeType::Gyroid:
+      case NodeType::SchwarzP: {
+        // |grad g| <= sqrt(3) k for both surfaces (k = 2 pi / period), so |g| / (sqrt(3) k) - t
+        // is 1-Lipschitz: a distance bound, not exact.
+        in.op = n.type == NodeType::Gyroid ? Op::Gyroid : Op::SchwarzP;
+        double k = 2.0 * glm::pi<double>() / n.period;
+        in.param = pushParams({k, 1.0 / (std::sqrt(3.0) * k), n.thickness});
+        box = Aabb::infinite();
+        prog_.exact_ = false;
         break;
       }
       default: break;

@@ -132,6 +132,23 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
         for (size_t i = 0; i < n; ++i) d[i] = x[i] * nx + y[i] * ny + z[i] * nz + o;
         break;
       }
+      case Op::Gyroid:
+      case Op::SchwarzP: {
+        const T* __restrict x = PX(in.a); const T* __restrict y = PY(in.a); const T* __restrict z = PZ(in.a);
+        T* __restrict d = VAL(in.dst);
+        const T k = T(pr[0]), inv = T(pr[1]), th = T(pr[2]);
+        if (in.op == Op::Gyroid) {
+          for (size_t i = 0; i < n; ++i) {
+            T sx = std::sin(k * x[i]), cx = std::cos(k * x[i]), sy = std::sin(k * y[i]), cy = std::cos(k * y[i]);
+            T sz = std::sin(k * z[i]), cz = std::cos(k * z[i]);
+            d[i] = std::abs(sx * cy + sy * cz + sz * cx) * inv - th;
+          }
+        } else {
+          for (size_t i = 0; i < n; ++i)
+            d[i] = std::abs(std::cos(k * x[i]) + std::cos(k * y[i]) + std::cos(k * z[i])) * inv - th;
+        }
+        break;
+      }
       case Op::Affine: {
         const T* __restrict x = PX(in.a); const T* __restrict y = PY(in.a); const T* __restrict z = PZ(in.a);
         T* __restrict ox = PX(in.dst); T* __restrict oy = PY(in.dst); T* __restrict oz = PZ(in.dst);
@@ -220,7 +237,7 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
         break;
       }
     }
-    if (WithMaterial && static_cast<int>(in.op) <= static_cast<int>(Op::Plane)) {
+    if (WithMaterial && static_cast<int>(in.op) <= static_cast<int>(Op::SchwarzP)) {
       int32_t* m = MAT(in.dst);
       for (size_t i = 0; i < n; ++i) m[i] = in.material;
       if (WithBlend) {

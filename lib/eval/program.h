@@ -23,7 +23,7 @@ Program compile(const sdf::Scene& scene);
 
 enum class Op : uint8_t {
   // primitives: value[dst] = f(point[a])
-  Sphere, Box, RoundBox, Torus, Capsule, Cylinder, Plane,
+  Sphere, Box, RoundBox, Torus, Capsule, Cylinder, Plane, Gyroid, SchwarzP,
   // point ops: point[dst] = g(point[a])
   Affine,  ///< p' = M p + t  (params: 9 row-major + 3)
   Mirror,  ///< p'.axis = |p.axis| for the axes in the mask (param: mask)

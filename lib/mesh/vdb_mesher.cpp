@@ -54,23 +54,29 @@ uint64_t attachNormalsAndMaterials(Mesh& mesh, const eval::Program& program) {
     for (size_t i = 0; i < nv; ++i)
       if (mesh.normals[i] == Vec3f(0, 0, 0)) mesh.normals[i] = tmp.normals[i];
   }
+  attachMaterials(mesh, program);
+  return program.evaluationCount() - start;
+}
+
+uint64_t attachMaterials(Mesh& mesh, const eval::Program& program) {
+  const uint64_t start = program.evaluationCount();
   const size_t nt = mesh.triangleCount();
   mesh.triangleMaterial.assign(nt, kDefaultMaterial);
-  if (mesh.materials.size() > 1) {
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 1024), [&](const tbb::blocked_range<size_t>& r) {
-      eval::Workspace& ws = workspaces.local();
-      const size_t n = r.size();
-      std::vector<double> xs(n), ys(n), zs(n), ds(n);
-      for (size_t t = r.begin(); t < r.end(); ++t) {
-        const uint32_t* v = &mesh.indices[t * 3];
-        Vec3 c = (Vec3(mesh.positions[v[0]]) + Vec3(mesh.positions[v[1]]) + Vec3(mesh.positions[v[2]])) / 3.0;
-        xs[t - r.begin()] = c.x;
-        ys[t - r.begin()] = c.y;
-        zs[t - r.begin()] = c.z;
-      }
-      program.eval(xs.data(), ys.data(), zs.data(), n, ds.data(), ws, &mesh.triangleMaterial[r.begin()]);
-    });
-  }
+  if (mesh.materials.size() <= 1) return 0;
+  tbb::enumerable_thread_specific<eval::Workspace> workspaces([&] { return program.workspace(); });
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 1024), [&](const tbb::blocked_range<size_t>& r) {
+    eval::Workspace& ws = workspaces.local();
+    const size_t n = r.size();
+    std::vector<double> xs(n), ys(n), zs(n), ds(n);
+    for (size_t t = r.begin(); t < r.end(); ++t) {
+      const uint32_t* v = &mesh.indices[t * 3];
+      Vec3 c = (Vec3(mesh.positions[v[0]]) + Vec3(mesh.positions[v[1]]) + Vec3(mesh.positions[v[2]])) / 3.0;
+      xs[t - r.begin()] = c.x;
+      ys[t - r.begin()] = c.y;
+      zs[t - r.begin()] = c.z;
+    }
+    program.eval(xs.data(), ys.data(), zs.data(), n, ds.data(), ws, &mesh.triangleMaterial[r.begin()]);
+  });
   return program.evaluationCount() - start;
 }
 

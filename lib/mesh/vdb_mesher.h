@@ -39,6 +39,10 @@ Mesh meshLevelSet(const grid::LevelSet& levelSet, const eval::Program* program, 
 /// material at each centroid (parallel, deterministic). Returns SDF evaluations made.
 uint64_t attachNormalsAndMaterials(Mesh& mesh, const eval::Program& program);
 
+/// Fills mesh.triangleMaterial from the material dominating at each centroid (parallel,
+/// deterministic). Returns SDF evaluations made.
+uint64_t attachMaterials(Mesh& mesh, const eval::Program& program);
+
 /// Area-weighted vertex normals from the faces.
 void computeFaceWeightedNormals(Mesh& mesh);
 

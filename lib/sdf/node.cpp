@@ -3,7 +3,7 @@
 namespace sdfkit::sdf {
 
 static const char* const kTypeNames[] = {
-    "sphere", "box", "round_box", "torus", "capsule", "cylinder", "plane",
+    "sphere", "box", "round_box", "torus", "capsule", "cylinder", "plane", "gyroid", "schwarz_p",
     "union", "intersection", "difference", "smooth_union", "smooth_intersection", "smooth_difference",
     "translate", "rotate", "scale", "mirror"};
 
@@ -14,7 +14,7 @@ const char* const* allTypeNames(int* count) {
   return kTypeNames;
 }
 
-bool isPrimitive(NodeType t) { return static_cast<int>(t) <= static_cast<int>(NodeType::Plane); }
+bool isPrimitive(NodeType t) { return static_cast<int>(t) <= static_cast<int>(NodeType::SchwarzP); }
 bool isCombinator(NodeType t) {
   return static_cast<int>(t) >= static_cast<int>(NodeType::Union) &&
          static_cast<int>(t) <= static_cast<int>(NodeType::SmoothDifference);

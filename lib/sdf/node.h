@@ -20,6 +20,8 @@ enum class NodeType {
   Capsule,   ///< a, b, radius
   Cylinder,  ///< radius, half_height; capped, axis y
   Plane,     ///< normal (unit), offset: f = dot(p, n) + offset
+  Gyroid,    ///< period, thickness: thickened gyroid sheet (triply periodic, unbounded)
+  SchwarzP,  ///< period, thickness: thickened Schwarz P sheet (triply periodic, unbounded)
   // combinators (children)
   Union,
   Intersection,
@@ -56,6 +58,8 @@ struct Node {
   Vec3 b{0.0, 0.5, 0.0};      // capsule
   Vec3 normal{0.0, 1.0, 0.0};  // plane (normalised when parsed)
   double planeOffset = 0.0;    // plane
+  double period = 1.0;         // gyroid, schwarz_p: world size of one cell
+  double thickness = 0.05;     // gyroid, schwarz_p: half thickness of the sheet
   double k = 0.1;              // smooth_* blend radius
   Vec3 offset{0.0};            // translate
   glm::dquat rotation{1.0, 0.0, 0.0, 0.0};  // rotate (w, x, y, z), unit

@@ -235,6 +235,12 @@ class Parser {
         n.planeOffset = number(j, "offset", path, 0.0);
         break;
       }
+      case NodeType::Gyroid:
+      case NodeType::SchwarzP:
+        checkKeys(j, path, {"type", "material", "period", "thickness"});
+        n.period = positive(j, "period", path, 1.0);
+        n.thickness = positive(j, "thickness", path, 0.05);
+        break;
       case NodeType::Union:
       case NodeType::Intersection:
       case NodeType::Difference:

@@ -1,0 +1,59 @@
+#pragma once
+// Meshers 2 and 3: marching cubes (mc) and dual contouring (dc) over the sparse level set.
+//
+// Both share one topology engine. For every cell (eight voxel centres) with a sign change,
+// the surface's intersection with the cell's faces is decided face by face with Nielsen and
+// Hamann's asymptotic decider, computed from the face's four values only, so two cells
+// sharing a face always agree. The face segments chain into closed loops on the cell's
+// boundary; the loops of all cells form a closed 2-manifold polygon mesh whose vertices are
+// the edge crossings.
+//  - mc outputs that polygon mesh, triangulated (loops of 5 or more edges get a centre vertex
+//    projected onto the surface). Edge crossings are refined on the analytic SDF with
+//    Illinois regula falsi, not only interpolated between samples.
+//  - dc outputs its dual: one vertex per loop, placed by a QEF over the loop's Hermite data
+//    (exact crossings and gradient normals; SVD-style pseudo-inverse with truncation, biased to
+//    the mass point, clamped to the cell), one quad per crossing. The dual of a closed
+//    2-manifold is a closed 2-manifold; the one case where it would not be — two loops of
+//    neighbouring cells joined across an ambiguous face twice — is detected and repaired by
+//    splitting the lower cell's loop with a chord (as in manifold dual contouring), which
+//    keeps the result closed and 2-manifold.
+// Guarantees: indexed, closed, 2-manifold, outward-oriented for a closed level set. Not
+// guaranteed: freedom from self-intersections (dc vertices are clamped to their cells, which
+// bounds but does not exclude them); features thinner than a voxel (counted in the stats).
+#include <cstdint>
+#include <vector>
+
+#include "core/material.h"
+#include "eval/program.h"
+#include "grid/level_set.h"
+#include "mesh/mesh.h"
+
+namespace sdfkit::mesh {
+
+enum class ContourMethod { MarchingCubes, DualContouring };
+
+struct ContourOptions {
+  int refineIterations = 6;        ///< regula falsi steps per edge crossing on the analytic SDF
+  double qefTruncation = 0.1;      ///< singular values below this fraction of the largest are dropped
+  std::vector<Material> materials; ///< copied into the mesh
+};
+
+struct ContourStats {
+  uint64_t cells = 0;             ///< cells with a sign change
+  uint64_t crossings = 0;         ///< edge crossings (mc vertices)
+  uint64_t loops = 0;             ///< surface loops (dc vertices before splits)
+  uint64_t ambiguousFaces = 0;    ///< faces decided by the asymptotic decider (4 crossings)
+  uint64_t splitLoops = 0;        ///< dc loops split to keep the mesh manifold
+  uint64_t unresolvedEdges = 0;   ///< crossings whose four cells were not all found (should be 0)
+  uint64_t thinPossible = 0;      ///< same-sign edges whose end distances do not cover the edge
+  uint64_t thinDetected = 0;      ///< of those, edges whose midpoint has the other sign (missed features)
+  uint64_t sdfEvaluations = 0;
+  double seconds = 0.0;
+};
+
+/// `program` may be null (a .vdb input): crossings are then interpolated linearly and normals
+/// come from the grid.
+Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* program, ContourMethod method,
+                     const ContourOptions& options, ContourStats* stats = nullptr);
+
+}  // namespace sdfkit::mesh

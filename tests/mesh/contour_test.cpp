@@ -1,0 +1,224 @@
+#include <gtest/gtest.h>
+#include <openvdb/openvdb.h>
+#include <tbb/global_control.h>
+
+#include <glm/gtc/constants.hpp>
+#include <random>
+
+#include "eval/program.h"
+#include "grid/level_set.h"
+#include "grid/vdb_access.h"
+#include "mesh/contour.h"
+#include "mesh/vdb_mesher.h"
+#include "sdf/scene.h"
+#include "test_util.h"
+
+using namespace sdfkit;
+using mesh::ContourMethod;
+
+namespace {
+
+struct Meshed {
+  mesh::Mesh mesh;
+  mesh::ContourStats stats;
+  double h = 0;
+};
+
+Meshed contourScene(const sdf::Scene& scene, int resolution, ContourMethod method) {
+  auto p = eval::compile(scene);
+  grid::SampleOptions opt;
+  Meshed out;
+  opt.boundsWS = grid::samplingBounds(p, scene.bounds, std::nullopt, resolution, opt.halfWidth, &out.h);
+  opt.voxelSize = out.h;
+  grid::LevelSet ls = grid::sample(p, opt);
+  mesh::ContourOptions co;
+  co.materials = scene.materials;
+  out.mesh = mesh::contourLevelSet(ls, &p, method, co, &out.stats);
+  return out;
+}
+
+void expectClosedManifoldOutward(const mesh::Mesh& m, const std::string& what) {
+  mesh::Topology t = mesh::analyzeTopology(m);
+  EXPECT_GT(m.triangleCount(), 0u) << what;
+  EXPECT_EQ(t.boundaryEdges, 0u) << what;
+  EXPECT_EQ(t.nonManifoldEdges, 0u) << what;
+  EXPECT_EQ(t.nonManifoldVertices, 0u) << what;
+  EXPECT_EQ(t.misorientedEdges, 0u) << what;
+  EXPECT_GT(t.signedVolume, 0.0) << what;
+}
+
+const char* methodName(ContourMethod m) { return m == ContourMethod::MarchingCubes ? "mc" : "dc"; }
+
+}  // namespace
+
+TEST(Contour, EveryExampleSceneIsClosedManifoldOutward) {
+  for (ContourMethod method : {ContourMethod::MarchingCubes, ContourMethod::DualContouring})
+    for (const char* name : {"showcase.json", "csg.json", "blob.json", "materials.json", "gyroid.json"}) {
+      Meshed r = contourScene(sdf::loadSceneFile(test::scenePath(name)), 96, method);
+      expectClosedManifoldOutward(r.mesh, std::string(methodName(method)) + " " + name);
+      EXPECT_EQ(r.stats.unresolvedEdges, 0u) << name;
+    }
+}
+
+TEST(Contour, SphereVolumeAndGenus) {
+  sdf::Scene scene = sdf::parseScene(R"({"type": "sphere", "radius": 1})", "sphere");
+  const double v = 4.0 / 3.0 * glm::pi<double>();
+  for (ContourMethod method : {ContourMethod::MarchingCubes, ContourMethod::DualContouring}) {
+    Meshed r = contourScene(scene, 128, method);
+    mesh::Topology t = mesh::analyzeTopology(r.mesh);
+    EXPECT_NEAR(t.signedVolume, v, 0.002 * v) << methodName(method);
+    EXPECT_EQ(t.euler, 2);
+    EXPECT_EQ(t.components, 1u);
+  }
+  Meshed csg = contourScene(sdf::loadSceneFile(test::scenePath("csg.json")), 128, ContourMethod::DualContouring);
+  EXPECT_EQ(mesh::analyzeTopology(csg.mesh).euler, -8);
+}
+
+// Random fields are saddle-heavy: many ambiguous faces, and the configurations where the dual
+// would join two loops twice. Both meshers must stay closed and 2-manifold on every one.
+TEST(Contour, RandomFieldsAlwaysGiveClosedManifolds) {
+  openvdb::initialize();
+  uint64_t ambiguous = 0, splits = 0;
+  for (unsigned seed = 1; seed <= 300; ++seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+    const float h = 0.1f, bg = 3 * h;
+    auto g = openvdb::FloatGrid::create(bg);
+    g->setTransform(openvdb::math::Transform::createLinearTransform(h));
+    g->setGridClass(openvdb::GRID_LEVEL_SET);
+    auto acc = g->getAccessor();
+    const int n = 6;
+    for (int x = -1; x <= n; ++x)
+      for (int y = -1; y <= n; ++y)
+        for (int z = -1; z <= n; ++z) {
+          bool border = x < 0 || y < 0 || z < 0 || x >= n || y >= n || z >= n;
+          acc.setValue(openvdb::Coord(x, y, z), border ? h : u(rng) * h);
+        }
+    grid::LevelSet ls = grid::wrapVdbGrid(g);
+    for (ContourMethod method : {ContourMethod::MarchingCubes, ContourMethod::DualContouring}) {
+      mesh::ContourStats st;
+      mesh::Mesh m = mesh::contourLevelSet(ls, nullptr, method, {}, &st);
+      mesh::Topology t = mesh::analyzeTopology(m);
+      ASSERT_EQ(t.boundaryEdges, 0u) << "seed " << seed << " " << methodName(method);
+      ASSERT_EQ(t.nonManifoldEdges, 0u) << "seed " << seed << " " << methodName(method);
+      ASSERT_EQ(t.nonManifoldVertices, 0u) << "seed " << seed << " " << methodName(method);
+      ASSERT_EQ(t.misorientedEdges, 0u) << "seed " << seed << " " << methodName(method);
+      ASSERT_EQ(st.unresolvedEdges, 0u);
+      if (method == ContourMethod::DualContouring) {
+        ambiguous += st.ambiguousFaces;
+        splits += st.splitLoops;
+      }
+    }
+  }
+  EXPECT_GT(ambiguous, 1000u);
+  EXPECT_GT(splits, 0u);  // the repair path is exercised
+}
+
+namespace {
+struct Sharpness {
+  double worstCornerVoxels = 0;  // max over true corners of the distance to the nearest vertex, in voxels
+  double meanNormalErrorDeg = 0; // area-weighted mean angle between triangle and true face normals
+};
+
+Sharpness boxSharpness(const std::string& json, const std::vector<Vec3>& corners, int resolution, ContourMethod* method) {
+  sdf::Scene scene = sdf::parseScene(json, "box");
+  auto p = eval::compile(scene);
+  grid::SampleOptions opt;
+  double h = 0;
+  opt.boundsWS = grid::samplingBounds(p, scene.bounds, std::nullopt, resolution, opt.halfWidth, &h);
+  opt.voxelSize = h;
+  grid::LevelSet ls = grid::sample(p, opt);
+  mesh::Mesh m = method ? mesh::contourLevelSet(ls, &p, *method, {}) : mesh::meshLevelSet(ls, &p, {});
+  Sharpness s;
+  for (const Vec3& c : corners) {
+    double best = 1e9;
+    for (const Vec3f& v : m.positions) best = std::min(best, glm::length(Vec3(v) - c));
+    s.worstCornerVoxels = std::max(s.worstCornerVoxels, best / h);
+  }
+  double wsum = 0, asum = 0;
+  for (size_t t = 0; t < m.triangleCount(); ++t) {
+    Vec3 a(m.positions[m.indices[t * 3]]), b(m.positions[m.indices[t * 3 + 1]]), c(m.positions[m.indices[t * 3 + 2]]);
+    Vec3 n = glm::cross(b - a, c - a);
+    double area = glm::length(n);
+    if (area <= 0) continue;
+    Vec3 g = glm::normalize(p.gradient((a + b + c) / 3.0));
+    double ang = std::acos(std::clamp(glm::dot(n / area, g), -1.0, 1.0)) * 180.0 / glm::pi<double>();
+    wsum += area * ang;
+    asum += area;
+  }
+  s.meanNormalErrorDeg = wsum / asum;
+  return s;
+}
+}  // namespace
+
+TEST(Contour, DualContouringKeepsBoxCornersAndFacesSharp) {
+  // Off-grid axis-aligned box, and the same box rotated about a skew axis.
+  Vec3 he(0.53, 0.41, 0.29), off(0.013, -0.021, 0.007);
+  std::vector<Vec3> corners;
+  for (int c = 0; c < 8; ++c) corners.push_back(off + Vec3(c & 1 ? he.x : -he.x, c & 2 ? he.y : -he.y, c & 4 ? he.z : -he.z));
+  std::string axisBox = R"({"type": "translate", "offset": [0.013, -0.021, 0.007], "child": {"type": "box", "half_extents": [0.53, 0.41, 0.29]}})";
+  ContourMethod dc = ContourMethod::DualContouring;
+  Sharpness a = boxSharpness(axisBox, corners, 64, &dc);
+  EXPECT_LT(a.worstCornerVoxels, 0.05);
+  EXPECT_LT(a.meanNormalErrorDeg, 1.0);
+
+  glm::dquat q = glm::angleAxis(glm::radians(30.0), glm::normalize(Vec3(1, 2, 3)));
+  std::vector<Vec3> rc;
+  for (const Vec3& c : corners) rc.push_back(q * (c - off) + off);
+  std::string rotBox = R"({"type": "translate", "offset": [0.013, -0.021, 0.007], "child": {"type": "rotate", "axis": [1, 2, 3], "degrees": 30, "child": {"type": "box", "half_extents": [0.53, 0.41, 0.29]}}})";
+  Sharpness r = boxSharpness(rotBox, rc, 64, &dc);
+  EXPECT_LT(r.worstCornerVoxels, 0.05);
+  EXPECT_LT(r.meanNormalErrorDeg, 1.0);
+  std::cout << "[figures] dc axis box: corner " << a.worstCornerVoxels << " vox, normal " << a.meanNormalErrorDeg
+            << " deg; rotated: corner " << r.worstCornerVoxels << " vox, normal " << r.meanNormalErrorDeg << " deg\n";
+}
+
+TEST(Contour, VerticesLieOnSmoothSurfaces) {
+  for (const char* name : {"blob.json"}) {
+    sdf::Scene scene = sdf::loadSceneFile(test::scenePath(name));
+    auto p = eval::compile(scene);
+    for (ContourMethod method : {ContourMethod::MarchingCubes, ContourMethod::DualContouring}) {
+      Meshed r = contourScene(scene, 128, method);
+      double worst = 0;
+      for (const Vec3f& v : r.mesh.positions) worst = std::max(worst, std::abs(p.distance(Vec3(v))));
+      EXPECT_LT(worst / r.h, 0.05) << methodName(method) << " " << name;
+      std::cout << "[figures] " << methodName(method) << " " << name << " max |sdf| at vertices: " << worst / r.h << " voxel\n";
+    }
+  }
+  sdf::Scene sphere = sdf::parseScene(R"({"type": "sphere", "radius": 1})", "sphere");
+  auto sp = eval::compile(sphere);
+  for (ContourMethod method : {ContourMethod::MarchingCubes, ContourMethod::DualContouring}) {
+    Meshed r = contourScene(sphere, 128, method);
+    double worst = 0;
+    for (const Vec3f& v : r.mesh.positions) worst = std::max(worst, std::abs(sp.distance(Vec3(v))));
+    EXPECT_LT(worst / r.h, 0.05) << methodName(method);
+  }
+}
+
+TEST(Contour, OutputDoesNotDependOnThreadCount) {
+  sdf::Scene scene = sdf::loadSceneFile(test::scenePath("gyroid.json"));
+  for (ContourMethod method : {ContourMethod::MarchingCubes, ContourMethod::DualContouring}) {
+    Meshed a, b;
+    {
+      tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
+      a = contourScene(scene, 80, method);
+    }
+    {
+      tbb::global_control c(tbb::global_control::max_allowed_parallelism, 2);
+      b = contourScene(scene, 80, method);
+    }
+    EXPECT_TRUE(a.mesh.positions == b.mesh.positions);
+    EXPECT_TRUE(a.mesh.indices == b.mesh.indices);
+    EXPECT_TRUE(a.mesh.triangleMaterial == b.mesh.triangleMaterial);
+  }
+}
+
+TEST(Contour, ThinFeaturesAreCounted) {
+  // A sheet 0.2 voxels thick between voxel planes: the grid sees no sign change.
+  std::string json = R"({"bounds": {"min": [-1, -1, -1], "max": [1, 1, 1]},
+    "sdf": {"type": "translate", "offset": [0, 0.0156, 0], "child": {"type": "box", "half_extents": [0.7, 0.003, 0.7]}}})";
+  Meshed r = contourScene(sdf::parseScene(json, "sheet"), 64, ContourMethod::MarchingCubes);  // h = 2/64 = 0.03125
+  EXPECT_GT(r.stats.thinDetected, 100u);
+  Meshed fat = contourScene(sdf::parseScene(R"({"type": "sphere", "radius": 0.7})", "s"), 64, ContourMethod::MarchingCubes);
+  EXPECT_EQ(fat.stats.thinDetected, 0u);
+}
