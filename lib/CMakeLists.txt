@@ -16,8 +16,8 @@ target_link_libraries(sdfkit_eval PUBLIC sdfkit_sdf)
 add_library(sdfkit_grid STATIC grid/sample.cpp grid/vdb_file.cpp)
 target_link_libraries(sdfkit_grid PUBLIC sdfkit_eval PRIVATE OpenVDB::openvdb TBB::tbb)
 
-add_library(sdfkit_mesh STATIC mesh/mesh.cpp mesh/vdb_mesher.cpp mesh/contour.cpp)
-target_link_libraries(sdfkit_mesh PUBLIC sdfkit_grid PRIVATE OpenVDB::openvdb TBB::tbb)
+add_library(sdfkit_mesh STATIC mesh/mesh.cpp mesh/vdb_mesher.cpp mesh/contour.cpp mesh/postprocess.cpp)
+target_link_libraries(sdfkit_mesh PUBLIC sdfkit_grid PRIVATE OpenVDB::openvdb TBB::tbb OpenMeshCore OpenMeshTools)
 
 add_library(sdfkit_io STATIC io/mesh_file.cpp io/gltf.cpp io/openmesh_io.cpp)
 target_link_libraries(sdfkit_io PUBLIC sdfkit_mesh

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <nlohmann/json.hpp>
 
 #include "core/atomic_file.h"
@@ -15,6 +16,7 @@
 #include "grid/level_set.h"
 #include "io/mesh_file.h"
 #include "mesh/contour.h"
+#include "mesh/postprocess.h"
 #include "mesh/vdb_mesher.h"
 #include "sdf/scene.h"
 
@@ -76,6 +78,25 @@ Sampled sampleScene(const sdf::Scene& scene, const eval::Program& program, const
 
 }  // namespace
 
+double parseLength(const std::string& text, double voxelSize, const std::string& option) {
+  std::string num = text;
+  double scale = 1.0;
+  if (num.size() > 3 && num.compare(num.size() - 3, 3, "vox") == 0) {
+    num = num.substr(0, num.size() - 3);
+    scale = voxelSize;
+  }
+  size_t used = 0;
+  double v = 0;
+  try {
+    v = std::stod(num, &used);
+  } catch (...) {
+    used = 0;
+  }
+  if (used != num.size() || num.empty() || !(v >= 0.0) || !std::isfinite(v))
+    throw Error(ErrorKind::InvalidInput, option + ": expected a length such as 0.01 (world units) or 0.5vox (voxels), got '" + text + "'");
+  return v * scale;
+}
+
 int runMesh(const MeshArgs& a) {
   Stopwatch total;
   auto threads = limitThreads(a.threads);
@@ -86,6 +107,7 @@ int runMesh(const MeshArgs& a) {
     throw Error(ErrorKind::InvalidInput, "--method: expected vdb, mc or dc, got '" + a.method + "'");
   Json report;
   mesh::Mesh mesh;
+  std::optional<eval::Program> program;  // absent for .vdb inputs
   // Runs the chosen mesher on a level set (program may be null for .vdb inputs).
   auto runMesher = [&](const grid::LevelSet& ls, const eval::Program* program, const std::vector<Material>& materials) {
     if (a.method == "vdb") {
@@ -127,20 +149,41 @@ int runMesh(const MeshArgs& a) {
     tMesh = clock.seconds();
   } else {
     sdf::Scene scene = sdf::loadSceneFile(a.input);
-    eval::Program program = eval::compile(scene);
-    Sampled s = sampleScene(scene, program, a.res, false);
+    program.emplace(eval::compile(scene));
+    Sampled s = sampleScene(scene, *program, a.res, false);
     tSample = clock.seconds();
     voxelSize = s.voxelSize;
     activeVoxels = s.stats.activeVoxels;
     leaves = s.stats.leafNodes;
     clock.reset();
-    mesh = runMesher(s.levelSet, &program, scene.materials);
+    mesh = runMesher(s.levelSet, &*program, scene.materials);
     tMesh = clock.seconds();
-    evaluations = program.evaluationCount();
     report["bounds"] = boxJson(s.bounds);
   }
+  // Post-processing: clean, then decimate.
+  clock.reset();
+  Json post = Json::object();
+  if (a.clean) {
+    mesh::PostStats ps;
+    mesh::weldAndClean(mesh, a.weld, &ps);
+    post["welded_vertices"] = ps.weldedVertices;
+    post["degenerate_removed"] = ps.degenerateRemoved;
+  }
+  if (!a.decimate.empty() || a.maxTriangles > 0) {
+    mesh::DecimateOptions d;
+    d.maxError = a.decimate.empty() ? 0.0 : parseLength(a.decimate, voxelSize, "--decimate");
+    d.maxTriangles = a.maxTriangles;
+    mesh::PostStats ps;
+    mesh::decimate(mesh, d, program ? &*program : nullptr, &ps);
+    post["decimated_from"] = ps.trianglesBefore;
+    post["decimate_seconds"] = ps.seconds;
+    post["max_error"] = d.maxError;
+  }
+  tMesh += clock.seconds();
   if (mesh.triangleCount() == 0)
     std::cerr << "sdfkit: warning: the surface is empty inside the bounds; writing an empty mesh\n";
+  report["post"] = post;
+  if (program) evaluations = program->evaluationCount();
   clock.reset();
   io::WriteOptions wo;
   wo.binary = !a.asciiOutput;
@@ -160,7 +203,8 @@ int runMesh(const MeshArgs& a) {
                 {"materials", mesh::materialRuns(mesh).size()},
                 {"bounds", report.contains("bounds") ? report["bounds"] : Json(nullptr)},
                 {"mesh_detail", report.contains("mesh_detail") ? report["mesh_detail"] : Json(nullptr)},
-                {"thin_features", thin}};
+                {"thin_features", thin},
+                {"post", report["post"]}};
   if (a.topology) {
     mesh::Topology t = mesh::analyzeTopology(mesh);
     report["topology"] = Json{{"closed", t.closed()},

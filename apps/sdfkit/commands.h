@@ -21,7 +21,15 @@ struct MeshArgs {
   bool json = false;
   bool topology = false;  ///< add a topology report (closed, manifold, volume, area)
   bool asciiOutput = false;
+  std::string decimate;      ///< max error: world units, or voxels as "0.5vox"; empty = off
+  size_t maxTriangles = 0;   ///< 0 = no limit
+  bool clean = true;         ///< remove zero-area triangles (edge collapses)
+  bool weld = false;         ///< merge vertices with identical positions first
 };
+
+/// Parses a length given in world units ("0.01") or voxels ("0.5vox"). Throws Error naming
+/// the option.
+double parseLength(const std::string& text, double voxelSize, const std::string& option);
 
 struct SampleArgs {
   std::string input;

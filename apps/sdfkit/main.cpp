@@ -36,6 +36,12 @@ int main(int argc, char** argv) {
   mesh->add_flag("--json", meshArgs.json, "Print one JSON report on stdout");
   mesh->add_flag("--topology", meshArgs.topology, "Report closedness, manifoldness, volume and area");
   mesh->add_flag("--ascii", meshArgs.asciiOutput, "Write .ply and .stl as text");
+  mesh->add_option("--decimate", meshArgs.decimate,
+                   "Decimate with OpenMesh (quadric + Hausdorff + normal-flip guard) so that no removed vertex "
+                   "lies farther than ERR from the result: world units, or voxels as 0.5vox");
+  mesh->add_option("--max-triangles", meshArgs.maxTriangles, "Decimate down to at most N triangles");
+  mesh->add_flag("!--no-clean", meshArgs.clean, "Keep zero-area triangles (by default they are collapsed away)");
+  mesh->add_flag("--weld", meshArgs.weld, "Merge vertices with identical positions before cleaning");
 
   sdfkit::app::SampleArgs sampleArgs;
   auto* sample = app.add_subcommand("sample", "Sample a scene into a sparse OpenVDB level set (.vdb)");

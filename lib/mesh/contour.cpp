@@ -465,6 +465,9 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
         double tt = den != 0.0 ? ta[i] - fa[i] * (tb[i] - ta[i]) / den : 0.5 * (ta[i] + tb[i]);
         return std::clamp(tt, ta[i], tb[i]);
       };
+      // Crossings are kept strictly inside their edge, so that two crossings never share a
+      // position (a value of exactly 0 at a voxel would otherwise put several there).
+      auto tFinal = [&](size_t i) { return std::clamp(tOf(i), 1e-3, 1.0 - 1e-3); };
       for (int it = 0; it < iters; ++it) {
         for (size_t i = 0; i < n; ++i) {
           Vec3 q = p0[i] + dir[i] * tOf(i);
@@ -485,7 +488,7 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
         }
       }
       pts.resize(n);
-      for (size_t i = 0; i < n; ++i) pts[i] = p0[i] + dir[i] * tOf(i);
+      for (size_t i = 0; i < n; ++i) pts[i] = p0[i] + dir[i] * tFinal(i);
       grads.resize(n);
       if (program) {
         program->gradients(pts.data(), n, grads.data(), *t.ws);
