@@ -409,9 +409,17 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
   stats.crossings = numCrossings;
 
   auto crossingId = [&](const Coord& v, int axis) -> uint32_t {
-    auto it = leafIndex.find(leafKey(v));
-    if (it == leafIndex.end()) return kNone;
-    const LeafData& L = leaves[it->second];
+    // One-entry cache per thread: consecutive lookups mostly hit the same leaf.
+    thread_local const void* cacheOwner = nullptr;
+    thread_local uint64_t cacheKey = ~0ull;
+    thread_local uint32_t cacheLeaf = 0;
+    const uint64_t key = leafKey(v);
+    if (cacheOwner != &leaves || cacheKey != key) {
+      auto it = leafIndex.find(key);
+      if (it == leafIndex.end()) return kNone;
+      cacheOwner = &leaves, cacheKey = key, cacheLeaf = it->second;
+    }
+    const LeafData& L = leaves[cacheLeaf];
     int off = int(LeafT::coordToOffset(v));
     uint8_t m = L.mask[size_t(off)];
     if (!(m & (1u << axis))) return kNone;
@@ -474,6 +482,8 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
           px[i] = q.x, py[i] = q.y, pz[i] = q.z;
         }
         program->eval(px.data(), py.data(), pz.data(), n, fx.data(), *t.ws);
+        double worst = 0;
+        for (size_t i = 0; i < n; ++i) worst = std::max(worst, std::abs(fx[i]));
         for (size_t i = 0; i < n; ++i) {
           double tt = tOf(i);
           if ((fx[i] < 0.0) == (fa[i] < 0.0)) {
@@ -485,6 +495,10 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
             if (side[i] == 1) fa[i] *= 0.5;
             side[i] = 1;
           }
+        }
+        if (worst < 1e-7 * h) {  // converged: the last evaluated points are the crossings
+          for (size_t i = 0; i < n; ++i) ta[i] = tb[i] = (std::abs(fa[i]) <= std::abs(fb[i]) ? ta[i] : tb[i]);
+          break;
         }
       }
       pts.resize(n);
@@ -815,14 +829,15 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
         const size_t n = r.size();
         std::vector<Vec3> p(n), g(n);
         std::vector<double> x(n), y(n), z(n), d(n);
-        for (size_t i = 0; i < n; ++i) p[i] = Vec3(mesh.positions[smooth[r.begin() + i].first]);
+        for (size_t i = 0; i < n; ++i) {
+          p[i] = Vec3(mesh.positions[smooth[r.begin() + i].first]);
+          g[i] = Vec3(mesh.normals[smooth[r.begin() + i].first]);  // unit average Hermite normal
+        }
         for (int it = 0; it < 2; ++it) {
           for (size_t i = 0; i < n; ++i) x[i] = p[i].x, y[i] = p[i].y, z[i] = p[i].z;
           program->eval(x.data(), y.data(), z.data(), n, d.data(), *t.ws);
-          program->gradients(p.data(), n, g.data(), *t.ws);
           for (size_t i = 0; i < n; ++i) {
-            double g2 = glm::dot(g[i], g[i]);
-            if (g2 > 1e-12) p[i] -= d[i] * g[i] / g2;
+            p[i] -= d[i] * g[i];
             const Coord& o = smooth[r.begin() + i].second;
             p[i] = glm::clamp(p[i], Vec3(o.x(), o.y(), o.z()) * h, Vec3(o.x() + 1, o.y() + 1, o.z() + 1) * h);
           }

@@ -3,3 +3,8 @@ find_package(benchmark REQUIRED)
 add_executable(sdfkit_bench bench_main.cpp)
 target_link_libraries(sdfkit_bench PRIVATE sdfkit_io benchmark::benchmark TBB::tbb)
 target_compile_definitions(sdfkit_bench PRIVATE SDFKIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Meshing quality figures for docs/meshing.md.
+add_executable(sdfkit_mesh_quality mesh_quality.cpp)
+target_link_libraries(sdfkit_mesh_quality PRIVATE sdfkit_mesh)
+target_compile_definitions(sdfkit_mesh_quality PRIVATE SDFKIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

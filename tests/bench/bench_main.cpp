@@ -7,6 +7,7 @@
 
 #include "eval/program.h"
 #include "grid/level_set.h"
+#include "mesh/contour.h"
 #include "mesh/vdb_mesher.h"
 #include "sdf/scene.h"
 
@@ -72,5 +73,25 @@ static void BM_MeshVdb(benchmark::State& state) {
   state.counters["triangles_per_s"] = benchmark::Counter(double(tris) * double(state.iterations()), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_MeshVdb)->Arg(256)->Arg(512)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Our meshers on csg.json; arg0 = resolution, arg1 = 0 for mc, 1 for dc.
+static void BM_Contour(benchmark::State& state) {
+  sdf::Scene sc = sdf::loadSceneFile(scene("csg.json"));
+  eval::Program p = eval::compile(sc);
+  grid::SampleOptions opt;
+  double h = 0;
+  opt.boundsWS = grid::samplingBounds(p, sc.bounds, std::nullopt, int(state.range(0)), opt.halfWidth, &h);
+  opt.voxelSize = h;
+  grid::LevelSet ls = grid::sample(p, opt);
+  mesh::ContourOptions co;
+  co.materials = sc.materials;
+  auto method = state.range(1) ? mesh::ContourMethod::DualContouring : mesh::ContourMethod::MarchingCubes;
+  size_t tris = 0;
+  for (auto _ : state) tris = mesh::contourLevelSet(ls, &p, method, co).triangleCount();
+  state.SetLabel(state.range(1) ? "dc" : "mc");
+  state.counters["triangles"] = double(tris);
+  state.counters["triangles_per_s"] = benchmark::Counter(double(tris) * double(state.iterations()), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_Contour)->Args({256, 0})->Args({256, 1})->Args({512, 0})->Args({512, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 BENCHMARK_MAIN();

@@ -1,0 +1,79 @@
+// Prints the meshing quality figures of docs/meshing.md: sharpness on an axis-aligned and a
+// rotated box (distance from each true corner to the nearest vertex, area-weighted mean angle
+// between triangle normals and the true face normals) and accuracy on smooth scenes (largest
+// |SDF| at mesh vertices), for every mesher. Run: build/tests/bench/sdfkit_mesh_quality
+#include <glm/gtc/constants.hpp>
+#include <glm/gtc/quaternion.hpp>
+
+#include <cstdio>
+
+#include "eval/program.h"
+#include "grid/level_set.h"
+#include "mesh/contour.h"
+#include "mesh/vdb_mesher.h"
+#include "sdf/scene.h"
+
+using namespace sdfkit;
+
+static mesh::Mesh run(const char* method, const sdf::Scene& scene, const eval::Program& p, int res, double* h) {
+  grid::SampleOptions opt;
+  opt.boundsWS = grid::samplingBounds(p, scene.bounds, std::nullopt, res, opt.halfWidth, h);
+  opt.voxelSize = *h;
+  grid::LevelSet ls = grid::sample(p, opt);
+  std::string m = method;
+  if (m == "vdb") return mesh::meshLevelSet(ls, &p, {});
+  return mesh::contourLevelSet(ls, &p, m == "mc" ? mesh::ContourMethod::MarchingCubes : mesh::ContourMethod::DualContouring, {});
+}
+
+int main() {
+  const Vec3 he(0.53, 0.41, 0.29), off(0.013, -0.021, 0.007);
+  const glm::dquat q = glm::angleAxis(glm::radians(30.0), glm::normalize(Vec3(1, 2, 3)));
+  const char* boxes[2] = {
+      R"({"type": "translate", "offset": [0.013, -0.021, 0.007], "child": {"type": "box", "half_extents": [0.53, 0.41, 0.29]}})",
+      R"({"type": "translate", "offset": [0.013, -0.021, 0.007], "child": {"type": "rotate", "axis": [1, 2, 3], "degrees": 30, "child": {"type": "box", "half_extents": [0.53, 0.41, 0.29]}}})"};
+  std::printf("| mesher | box | worst corner distance (voxels) | mean normal error (degrees) | triangles |\n|---|---|---|---|---|\n");
+  for (const char* method : {"dc", "mc", "vdb"})
+    for (int b = 0; b < 2; ++b) {
+      sdf::Scene scene = sdf::parseScene(boxes[b], "box");
+      auto p = eval::compile(scene);
+      double h = 0;
+      mesh::Mesh m = run(method, scene, p, 64, &h);
+      double worst = 0;
+      for (int c = 0; c < 8; ++c) {
+        Vec3 local(c & 1 ? he.x : -he.x, c & 2 ? he.y : -he.y, c & 4 ? he.z : -he.z);
+        Vec3 corner = (b ? q * local : local) + off;
+        double best = 1e9;
+        for (const Vec3f& v : m.positions) best = std::min(best, glm::length(Vec3(v) - corner));
+        worst = std::max(worst, best / h);
+      }
+      double wsum = 0, asum = 0;
+      for (size_t t = 0; t < m.triangleCount(); ++t) {
+        Vec3 a(m.positions[m.indices[t * 3]]), bb(m.positions[m.indices[t * 3 + 1]]), c(m.positions[m.indices[t * 3 + 2]]);
+        Vec3 n = glm::cross(bb - a, c - a);
+        double area = glm::length(n);
+        if (area <= 0) continue;
+        Vec3 g = glm::normalize(p.gradient((a + bb + c) / 3.0));
+        wsum += area * std::acos(std::clamp(glm::dot(n / area, g), -1.0, 1.0)) * 180.0 / glm::pi<double>();
+        asum += area;
+      }
+      std::printf("| %s | %s | %.4f | %.3f | %zu |\n", method, b ? "rotated" : "axis-aligned", worst, wsum / asum, m.triangleCount());
+    }
+  std::printf("\n| mesher | scene | resolution | max abs SDF at vertices (voxels) | mean (voxels) |\n|---|---|---|---|---|\n");
+  for (const char* method : {"dc", "mc", "vdb"})
+    for (const char* name : {"sphere", "blob.json", "showcase.json"}) {
+      sdf::Scene scene = std::string(name) == "sphere"
+                             ? sdf::parseScene(R"({"type": "sphere", "radius": 1})", "sphere")
+                             : sdf::loadSceneFile(std::string(SDFKIT_SOURCE_DIR) + "/data/scenes/" + name);
+      auto p = eval::compile(scene);
+      double h = 0;
+      mesh::Mesh m = run(method, scene, p, 128, &h);
+      double worst = 0, sum = 0;
+      for (const Vec3f& v : m.positions) {
+        double d = std::abs(p.distance(Vec3(v)));
+        worst = std::max(worst, d);
+        sum += d;
+      }
+      std::printf("| %s | %s | 128 | %.4f | %.5f |\n", method, name, worst / h, sum / double(m.positions.size()) / h);
+    }
+  return 0;
+}
