@@ -117,7 +117,9 @@ TEST(Cli, SameInputSameBytesWhateverTheThreadCount) {
 }
 
 TEST(Cli, KilledRunLeavesNoPartialFile) {
-  std::string out = test::tmpPath("killed.glb");
+  std::string dir = test::tmpPath("killed");
+  fs::create_directories(dir);
+  std::string out = dir + "/killed.glb";
   test::writeFile(out, "old contents");
   pid_t pid = fork();
   if (pid == 0) {
@@ -130,7 +132,7 @@ TEST(Cli, KilledRunLeavesNoPartialFile) {
   int status = 0;
   waitpid(pid, &status, 0);
   EXPECT_EQ(test::readFile(out), "old contents");
-  for (auto& e : fs::directory_iterator(SDFKIT_TEST_TMP))
+  for (auto& e : fs::directory_iterator(dir))
     EXPECT_EQ(e.path().filename().string().find(".sdfkit-tmp-"), std::string::npos) << e.path();
 }
 

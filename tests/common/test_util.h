@@ -1,6 +1,8 @@
 #pragma once
 // Shared fixtures for the test suites: paths and small helpers.
+#include <algorithm>
 #include <filesystem>
+#include <vector>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -24,6 +26,13 @@ inline void writeFile(const std::string& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   out << text;
 }
-inline const char* kExampleScenes[] = {"showcase.json", "csg.json", "blob.json", "materials.json"};
+/// Every scene shipped in data/scenes (file names, sorted), so new examples are tested too.
+inline std::vector<std::string> exampleScenes() {
+  std::vector<std::string> names;
+  for (auto& e : std::filesystem::directory_iterator(sourcePath("data/scenes")))
+    if (e.path().extension() == ".json") names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
 
 }  // namespace sdfkit::test

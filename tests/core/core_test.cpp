@@ -9,6 +9,13 @@
 using namespace sdfkit;
 namespace fs = std::filesystem;
 
+// Each test works in its own folder: ctest runs other suites in parallel in the shared tmp.
+static std::string ownDir(const std::string& name) {
+  std::string d = test::tmpPath("core_" + name);
+  fs::create_directories(d);
+  return d;
+}
+
 static size_t tempFilesIn(const std::string& dir) {
   size_t n = 0;
   for (auto& e : fs::directory_iterator(dir))
@@ -17,16 +24,18 @@ static size_t tempFilesIn(const std::string& dir) {
 }
 
 TEST(AtomicFile, WritesAndReplaces) {
-  std::string path = test::tmpPath("atomic_ok.txt");
+  std::string dir = ownDir("ok");
+  std::string path = dir + "/atomic_ok.txt";
   writeBytesAtomically(path, "first");
   EXPECT_EQ(test::readFile(path), "first");
   writeBytesAtomically(path, "second");
   EXPECT_EQ(test::readFile(path), "second");
-  EXPECT_EQ(tempFilesIn(SDFKIT_TEST_TMP), 0u);
+  EXPECT_EQ(tempFilesIn(dir), 0u);
 }
 
 TEST(AtomicFile, FailedWriteKeepsExistingFileAndLeavesNoTemp) {
-  std::string path = test::tmpPath("atomic_fail.txt");
+  std::string dir = ownDir("fail");
+  std::string path = dir + "/atomic_fail.txt";
   writeBytesAtomically(path, "precious");
   EXPECT_THROW(writeFileAtomically(path,
                                    [](const std::string& tmp) {
@@ -35,7 +44,7 @@ TEST(AtomicFile, FailedWriteKeepsExistingFileAndLeavesNoTemp) {
                                    }),
                Error);
   EXPECT_EQ(test::readFile(path), "precious");
-  EXPECT_EQ(tempFilesIn(SDFKIT_TEST_TMP), 0u);
+  EXPECT_EQ(tempFilesIn(dir), 0u);
 }
 
 TEST(AtomicFile, FailedFirstWriteCreatesNothing) {

@@ -53,7 +53,7 @@ const char* methodName(ContourMethod m) { return m == ContourMethod::MarchingCub
 
 TEST(Contour, EveryExampleSceneIsClosedManifoldOutward) {
   for (ContourMethod method : {ContourMethod::MarchingCubes, ContourMethod::DualContouring})
-    for (const char* name : {"showcase.json", "csg.json", "blob.json", "materials.json", "gyroid.json"}) {
+    for (const std::string& name : test::exampleScenes()) {
       Meshed r = contourScene(sdf::loadSceneFile(test::scenePath(name)), 96, method);
       expectClosedManifoldOutward(r.mesh, std::string(methodName(method)) + " " + name);
       EXPECT_EQ(r.stats.unresolvedEdges, 0u) << name;

@@ -45,7 +45,7 @@ TEST(VdbMesher, SphereVolumeAreaClosedOutward) {
 }
 
 TEST(VdbMesher, EveryExampleSceneIsClosedManifoldOutward) {
-  for (const char* name : test::kExampleScenes) {
+  for (const std::string& name : test::exampleScenes()) {
     sdf::Scene scene = sdf::loadSceneFile(test::scenePath(name));
     mesh::Mesh m = meshScene(scene, 96);
     mesh::Topology t = mesh::analyzeTopology(m);

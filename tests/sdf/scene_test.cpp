@@ -96,7 +96,7 @@ TEST(SceneErrors, WrongShapes) {
 }
 
 TEST(SceneFiles, ExamplesParse) {
-  for (const char* name : test::kExampleScenes) {
+  for (const std::string& name : test::exampleScenes()) {
     Scene s = loadSceneFile(test::scenePath(name));
     EXPECT_GT(countNodes(s.root), 1u) << name;
   }
