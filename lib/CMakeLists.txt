@@ -1,5 +1,6 @@
 # One target per concern; dependencies run one way:
 #   core <- sdf <- eval <- grid <- mesh <- io
+#                          grid <- render
 # OpenVDB types appear only in grid/ and mesh/vdb_*.cpp; tinygltf and OpenMesh only in io/.
 
 add_library(sdfkit_core STATIC
@@ -10,7 +11,7 @@ target_link_libraries(sdfkit_core PUBLIC glm::glm)
 add_library(sdfkit_sdf STATIC sdf/node.cpp sdf/scene_json.cpp)
 target_link_libraries(sdfkit_sdf PUBLIC sdfkit_core PRIVATE nlohmann_json::nlohmann_json)
 
-add_library(sdfkit_eval STATIC eval/compile.cpp eval/program.cpp)
+add_library(sdfkit_eval STATIC eval/compile.cpp eval/program.cpp eval/interval.cpp)
 target_link_libraries(sdfkit_eval PUBLIC sdfkit_sdf)
 
 add_library(sdfkit_grid STATIC grid/sample.cpp grid/vdb_file.cpp)
@@ -22,3 +23,12 @@ target_link_libraries(sdfkit_mesh PUBLIC sdfkit_grid PRIVATE OpenVDB::openvdb TB
 add_library(sdfkit_io STATIC io/mesh_file.cpp io/gltf.cpp io/openmesh_io.cpp)
 target_link_libraries(sdfkit_io PUBLIC sdfkit_mesh
   PRIVATE TinyGLTF::TinyGLTF OpenMeshCore OpenMeshTools nlohmann_json::nlohmann_json)
+
+# Ray marching and level-set ray tracing; OpenVDB only in render/vdb_tracer.cpp.
+# stb (Debian's libstb-dev) provides stb_image_write and stb_easy_font.
+find_path(STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb REQUIRED)
+find_library(STB_LIBRARY stb REQUIRED)
+add_library(sdfkit_render STATIC
+  render/camera.cpp render/image.cpp render/sdf_tracer.cpp render/shade.cpp render/vdb_tracer.cpp)
+target_include_directories(sdfkit_render PRIVATE ${STB_INCLUDE_DIR})
+target_link_libraries(sdfkit_render PUBLIC sdfkit_grid PRIVATE OpenVDB::openvdb TBB::tbb ${STB_LIBRARY})

@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "commands.h"
+#include "render_command.h"
 #include "core/error.h"
 
 namespace {
@@ -48,6 +49,30 @@ int main(int argc, char** argv) {
   info->add_option("input", infoArgs.input, "Scene file (.json)")->required();
   info->add_flag("--json", infoArgs.json, "Print one JSON object on stdout");
 
+
+  sdfkit::app::RenderArgs renderArgs;
+  auto* render = app.add_subcommand("render", "Ray-march a scene (or ray-trace a .vdb level set) into a PNG image");
+  render->add_option("input", renderArgs.input, "Scene file (.json) or level set (.vdb)")->required();
+  render->add_option("-o,--output", renderArgs.output, "Output image (.png)")->required();
+  render->add_option("--width", renderArgs.width, "Image width in pixels (default 640)");
+  render->add_option("--height", renderArgs.height, "Image height in pixels (default 360)");
+  render->add_option("--camera", renderArgs.camera,
+                     "eye=x,y,z:target=x,y,z:up=x,y,z:fov=deg (any subset; default: the scene's camera, else framed)");
+  render->add_option("--tracer", renderArgs.tracer, "sphere | enhanced | segment | vdb (default sphere; vdb for .vdb)");
+  render->add_option("--max-steps", renderArgs.maxSteps, "Marching steps before a ray counts as a miss (default 256)");
+  render->add_option("--epsilon", renderArgs.epsilon, "Hit threshold in pixel footprints (default 0.5)");
+  render->add_option("--omega", renderArgs.omega, "Over-relaxation of the enhanced tracer, in [1, 2) (default 1.6)");
+  render->add_option("--samples", renderArgs.samples, "Supersampling: N x N rays per pixel (default 1)");
+  render->add_flag("--shadows", renderArgs.shadows, "Soft shadows from the key light");
+  render->add_flag("--ao", renderArgs.ao, "Ambient occlusion");
+  render->add_flag("--transparent", renderArgs.transparent, "RGBA output, alpha 0 where the ray missed (no floor)");
+  render->add_flag("--no-floor", renderArgs.noFloor, "Do not draw the shadow-catching floor under the model");
+  render->add_option("--heatmap", renderArgs.heatmap, "Also write the per-pixel step count as a colour-mapped PNG");
+  render->add_option("--heatmap-max", renderArgs.heatmapMax, "Top of the heatmap scale in steps (default: the maximum)");
+  addResolution(render, renderArgs.res);
+  render->add_option("--threads", renderArgs.threads, "Worker threads (default 0: all cores)");
+  render->add_flag("--json", renderArgs.json, "Print one JSON report on stdout");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -65,6 +90,7 @@ int main(int argc, char** argv) {
     if (*mesh) return sdfkit::app::runMesh(meshArgs);
     if (*sample) return sdfkit::app::runSample(sampleArgs);
     if (*info) return sdfkit::app::runInfo(infoArgs);
+    if (*render) return sdfkit::app::runRender(renderArgs);
   } catch (const sdfkit::Error& e) {
     std::cerr << "sdfkit: error: " << e.what() << "\n";
     return sdfkit::exitCodeFor(e.kind());

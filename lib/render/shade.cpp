@@ -1,0 +1,361 @@
+// The tile driver and the shading model: Lambert + normalised Blinn-Phong with material
+// colours, a sky reflection for metals, Quilez soft shadows, five-tap ambient occlusion, a
+// sky gradient and an optional shadow-catching floor. Lighting is computed in linear RGB,
+// tone-mapped (Narkowicz's ACES fit) and encoded as sRGB.
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/partitioner.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/error.h"
+#include "core/process.h"
+#include "render/detail.h"
+
+namespace sdfkit::render {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+const Vec3 kZenith(0.23, 0.42, 0.78);
+const Vec3 kHorizon(0.66, 0.74, 0.85);
+const Vec3 kBelow(0.52, 0.55, 0.60);
+const Vec3 kSun(1.0, 0.95, 0.88);
+const double kSunIntensity = 1.5;
+const double kExposure = 0.62;  // before the ACES curve (its usual 0.6 pre-scale)
+const Vec3 kFloorAlbedo(0.50, 0.49, 0.47);
+
+Vec3 mix(const Vec3& a, const Vec3& b, double t) { return a + (b - a) * t; }
+
+Vec3 aces(const Vec3& x) {
+  Vec3 r;
+  for (int c = 0; c < 3; ++c) {
+    double v = std::max(0.0, x[c]) * kExposure;
+    r[c] = std::clamp((v * (2.51 * v + 0.03)) / (v * (2.43 * v + 0.59) + 0.14), 0.0, 1.0);
+  }
+  return r;
+}
+
+/// Hemispherical sky light reaching a surface of normal n (linear, before tone mapping).
+Vec3 skyAmbient(const Vec3& n) {
+  double up = 0.5 + 0.5 * n.y;
+  return mix(Vec3(0.30, 0.28, 0.26), Vec3(0.42, 0.52, 0.70), up);
+}
+}  // namespace
+
+Vec3 skyColor(const Vec3& dir) {
+  double y = std::clamp(dir.y, -1.0, 1.0);
+  if (y >= 0) return mix(kHorizon, kZenith, std::pow(y, 0.55));
+  return mix(kHorizon, kBelow, std::min(1.0, std::pow(-y, 0.5) * 1.3));
+}
+
+namespace detail {
+
+namespace {
+
+struct Lighting {
+  Vec3 toLight;  ///< unit, towards the sun
+};
+
+Vec3 shadeSurface(const Surface& s, const Vec3& n, const Vec3& toEye, const Lighting& li, double shadow, double ao) {
+  const Vec3 L = li.toLight, V = toEye;
+  const double rough = std::clamp(s.roughness, 0.04, 1.0);
+  const double metal = std::clamp(s.metallic, 0.0, 1.0);
+  const Vec3 base = glm::clamp(s.baseColor, Vec3(0.0), Vec3(1.0));
+  const double ndl = std::max(0.0, glm::dot(n, L));
+  const double ndv = std::max(0.0, glm::dot(n, V));
+  const Vec3 F0 = mix(Vec3(0.04), base, metal);
+  const Vec3 diffuseColor = base * (1.0 - metal);
+  Vec3 H = L + V;
+  double hl = glm::length(H);
+  H = hl > 0 ? H / hl : n;
+  const double ndh = std::max(0.0, glm::dot(n, H));
+  const double shin = std::clamp(2.0 / std::pow(rough, 4.0) - 2.0, 1.0, 4096.0);
+  const double norm = (shin + 8.0) / (8.0 * kPi);
+  const double vh = std::max(0.0, glm::dot(V, H));
+  const Vec3 fresnel = F0 + (Vec3(1.0) - F0) * std::pow(1.0 - vh, 5.0);
+  const Vec3 sun = kSun * (kSunIntensity * shadow);
+  Vec3 color = diffuseColor * (sun * ndl + skyAmbient(n) * (0.75 * ao));
+  color += fresnel * (norm * std::pow(ndh, shin) * ndl) * sun;
+  // environment: the sky seen in the mirror direction, blurred towards the ambient with roughness
+  Vec3 R = glm::reflect(-V, n);
+  Vec3 env = mix(skyColor(R) * 1.1, skyAmbient(n), rough);
+  Vec3 fenv = F0 + (Vec3(1.0) - F0) * std::pow(1.0 - ndv, 5.0) * (1.0 - rough);
+  color += env * fenv * ao;
+  return color;
+}
+
+/// Quilez soft shadows (improved penumbra estimate) for a batch of shadow rays.
+void softShadows(TileTracer& tr, const std::vector<Vec3>& origins, const std::vector<double>& tStart,
+                 const std::vector<double>& tEnd, const Vec3& dir, std::vector<double>& result, Counters& c) {
+  const size_t n = origins.size();
+  result.assign(n, 1.0);
+  std::vector<double> t(tStart), ph(n, 1e20);
+  std::vector<uint32_t> active;
+  for (size_t i = 0; i < n; ++i)
+    if (t[i] < tEnd[i]) active.push_back(uint32_t(i));
+  const double k = 10.0, invL = tr.invLipschitz(), far = tr.farValue();
+  std::vector<double> xs, ys, zs, ds;
+  for (int step = 0; step < 128 && !active.empty(); ++step) {
+    const size_t m = active.size();
+    xs.resize(m); ys.resize(m); zs.resize(m); ds.resize(m);
+    for (size_t j = 0; j < m; ++j) {
+      Vec3 p = origins[active[j]] + dir * t[active[j]];
+      xs[j] = p.x; ys[j] = p.y; zs[j] = p.z;
+    }
+    tr.field(xs.data(), ys.data(), zs.data(), m, ds.data());
+    c.shadingEvaluations += m;
+    size_t keep = 0;
+    for (size_t j = 0; j < m; ++j) {
+      const uint32_t i = active[j];
+      const double raw = ds[j];
+      const double h = raw * invL;
+      const double minStep = 0.5 * tStart[i];
+      if (h < 0.1 * tStart[i]) {
+        result[i] = 0.0;
+        continue;
+      }
+      if (raw < far) {
+        double y = h * h / (2.0 * ph[i]);
+        double d = std::sqrt(std::max(0.0, h * h - y * y));
+        result[i] = std::min(result[i], k * d / std::max(1e-12, t[i] - y));
+        ph[i] = h;
+      }
+      t[i] += std::max(h, minStep);
+      if (result[i] < 0.002) {
+        result[i] = 0.0;
+        continue;
+      }
+      if (t[i] < tEnd[i]) active[keep++] = i;
+    }
+    active.resize(keep);
+  }
+  for (double& r : result) {
+    r = std::clamp(r, 0.0, 1.0);
+    r = r * r * (3.0 - 2.0 * r);
+  }
+}
+
+/// Five-tap ambient occlusion along the normal (Quilez).
+void ambientOcclusion(TileTracer& tr, const std::vector<Vec3>& points, const std::vector<Vec3>& normals, double scale,
+                      std::vector<double>& result, Counters& c) {
+  const size_t n = points.size();
+  constexpr int kTaps = 5;
+  std::vector<double> xs(n * kTaps), ys(n * kTaps), zs(n * kTaps), ds(n * kTaps);
+  auto tapDistance = [&](int i) { return scale * (0.01 + 0.12 * double(i) / 4.0); };
+  for (size_t i = 0; i < n; ++i)
+    for (int k = 0; k < kTaps; ++k) {
+      Vec3 p = points[i] + normals[i] * tapDistance(k);
+      xs[i * kTaps + size_t(k)] = p.x; ys[i * kTaps + size_t(k)] = p.y; zs[i * kTaps + size_t(k)] = p.z;
+    }
+  if (n) tr.field(xs.data(), ys.data(), zs.data(), n * kTaps, ds.data());
+  c.shadingEvaluations += n * kTaps;
+  const double invL = tr.invLipschitz(), far = tr.farValue();
+  result.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    double occ = 0.0, sca = 1.0;
+    for (int k = 0; k < kTaps; ++k) {
+      double h = tapDistance(k), raw = ds[i * kTaps + size_t(k)];
+      double d = raw >= far ? h : raw * invL;  // beyond the narrow band outside: "at least h"
+      occ += std::max(0.0, h - d) * sca;
+      sca *= 0.95;
+    }
+    result[i] = std::clamp(1.0 - 3.0 * occ / scale, 0.0, 1.0);
+  }
+}
+
+Vec3 boxFaceNormal(const Aabb& box, const Vec3& p) {
+  int best = 0;
+  double bestD = std::numeric_limits<double>::infinity();
+  Vec3 n(0.0);
+  for (int a = 0; a < 3; ++a) {
+    double dmin = std::abs(p[a] - box.min[a]), dmax = std::abs(p[a] - box.max[a]);
+    if (dmin < bestD) { bestD = dmin; best = a * 2; }
+    if (dmax < bestD) { bestD = dmax; best = a * 2 + 1; }
+  }
+  n[best / 2] = (best & 1) ? 1.0 : -1.0;
+  return n;
+}
+
+}  // namespace
+
+RenderResult renderTiles(const RenderOptions& opt, const DriverSetup& setup,
+                         const std::function<std::unique_ptr<TileTracer>()>& makeTracer) {
+  if (opt.width < 1 || opt.height < 1 || opt.width > 16384 || opt.height > 16384)
+    throw Error(ErrorKind::InvalidInput, "--width/--height: expected integers in [1, 16384]");
+  if (opt.samples < 1 || opt.samples > 8) throw Error(ErrorKind::InvalidInput, "--samples: expected an integer in [1, 8]");
+  if (opt.tileSize < 1) throw Error(ErrorKind::InvalidInput, "tile size must be positive");
+  Stopwatch clock;
+  const int W = opt.width, H = opt.height, S = opt.samples, T = opt.tileSize;
+
+  // camera basis, computed once
+  const glm::dmat4 m = opt.camera.worldFromCamera();
+  const Vec3 right(m[0]), up(m[1]), back(m[2]), eye(m[3]);
+  const double th = std::tan(0.5 * opt.camera.fovDegrees * kPi / 180.0), aspect = double(W) / double(H);
+  const double footprint = opt.camera.footprint(H * S);
+
+  Lighting li;
+  li.toLight = glm::normalize(Vec3(0.0, 1.0, 0.0) * 1.15 - right * 0.55 + back * 0.5);
+  const Aabb& sb = setup.sceneBounds;
+  const double radius = std::max(1e-6, 0.5 * glm::length(sb.size()));
+  const double aoScale = 0.8 * radius;
+  const bool floorOn = opt.floor && !opt.transparent;
+  const double floorY = sb.min.y;
+  const Vec3 centre = sb.center();
+  const Aabb shadowBox = sb.expanded(0.05 * radius);
+
+  const int tilesX = (W + T - 1) / T, tilesY = (H + T - 1) / T, nTiles = tilesX * tilesY;
+  std::vector<Counters> counters(static_cast<size_t>(nTiles));
+  RenderResult res;
+  res.image = Image(W, H);
+  res.steps.assign(size_t(W) * size_t(H), 0.0f);
+
+  auto doTile = [&](int tile) {
+    Counters& c = counters[size_t(tile)];
+    std::unique_ptr<TileTracer> tr = makeTracer();
+    const int x0 = (tile % tilesX) * T, y0 = (tile / tilesX) * T;
+    const int x1 = std::min(W, x0 + T), y1 = std::min(H, y0 + T);
+    std::vector<Ray> rays;
+    rays.reserve(size_t((x1 - x0) * (y1 - y0) * S * S));
+    for (int py = y0; py < y1; ++py)
+      for (int px = x0; px < x1; ++px)
+        for (int sy = 0; sy < S; ++sy)
+          for (int sx = 0; sx < S; ++sx) {
+            double fx = px + (sx + 0.5) / S, fy = py + (sy + 0.5) / S;
+            double cx = (2.0 * fx / W - 1.0) * aspect * th, cy = (1.0 - 2.0 * fy / H) * th;
+            Ray r;
+            r.origin = eye;
+            r.direction = glm::normalize(right * cx + up * cy - back);
+            r.tMin = 0.0;
+            r.tMax = setup.maxDistance;
+            r.footprint = footprint;
+            if (setup.clipRays && !clipRay(r, setup.clipBounds)) {
+              r.tMin = 1.0;
+              r.tMax = 0.0;
+            }
+            rays.push_back(r);
+          }
+    std::vector<Primary> prim;
+    tr->trace(rays, prim, c);
+
+    const size_t n = rays.size();
+    std::vector<uint32_t> hitIdx, floorIdx;
+    std::vector<Vec3> hp, hd;
+    std::vector<Primary> hprim;
+    for (size_t i = 0; i < n; ++i) {
+      c.steps += uint64_t(prim[i].steps);
+      c.maxSteps = std::max<uint64_t>(c.maxSteps, uint64_t(prim[i].steps));
+      if (prim[i].hit) {
+        hitIdx.push_back(uint32_t(i));
+        hp.push_back(rays[i].origin + rays[i].direction * prim[i].t);
+        hd.push_back(rays[i].direction);
+        hprim.push_back(prim[i]);
+      } else if (floorOn && rays[i].direction.y < -1e-9) {
+        double tf = (floorY - rays[i].origin.y) / rays[i].direction.y;
+        if (tf > 0) floorIdx.push_back(uint32_t(i));
+      }
+    }
+    c.hits += hitIdx.size();
+    std::vector<Surface> surf;
+    tr->surface(hp, hd, hprim, surf, c);
+    for (size_t j = 0; j < hitIdx.size(); ++j) {
+      if (hprim[j].atEntry) surf[j].normal = boxFaceNormal(setup.clipBounds, hp[j]);
+      if (glm::dot(surf[j].normal, hd[j]) > 0 && hprim[j].atEntry) surf[j].normal = -surf[j].normal;
+    }
+    // shading points: model hits, then floor hits
+    std::vector<Vec3> sp, sn;
+    std::vector<double> thr;
+    for (size_t j = 0; j < hitIdx.size(); ++j) {
+      sp.push_back(hp[j]);
+      sn.push_back(surf[j].normal);
+      thr.push_back(std::max(opt.march.epsilon * footprint * hprim[j].t, 1e-5 * radius));
+    }
+    std::vector<double> floorT;
+    for (uint32_t i : floorIdx) {
+      double tf = (floorY - rays[i].origin.y) / rays[i].direction.y;
+      floorT.push_back(tf);
+      sp.push_back(rays[i].origin + rays[i].direction * tf);
+      sn.push_back(Vec3(0.0, 1.0, 0.0));
+      thr.push_back(std::max(opt.march.epsilon * footprint * tf, 1e-5 * radius));
+    }
+    const size_t ns = sp.size();
+    std::vector<double> shadow(ns, 1.0), ao(ns, 1.0);
+    if (opt.shadows && ns) {
+      std::vector<Vec3> origins(ns);
+      std::vector<double> t0(ns), t1(ns);
+      for (size_t i = 0; i < ns; ++i) {
+        double off = 2.0 * thr[i];
+        origins[i] = sp[i] + sn[i] * off;
+        t0[i] = off;
+        Ray r{origins[i], li.toLight, 0.0, 1e30, 0.0};
+        t1[i] = (glm::dot(sn[i], li.toLight) <= 0.0) ? 0.0 : (clipRay(r, shadowBox) ? r.tMax : 0.0);
+      }
+      softShadows(*tr, origins, t0, t1, li.toLight, shadow, c);
+      for (size_t i = 0; i < ns; ++i)
+        if (glm::dot(sn[i], li.toLight) <= 0.0) shadow[i] = 0.0;
+    }
+    if (opt.ao && ns) ambientOcclusion(*tr, sp, sn, aoScale, ao, c);
+
+    // composite
+    std::vector<Vec3> color(n);
+    std::vector<double> alpha(n, opt.transparent ? 0.0 : 1.0);
+    for (size_t i = 0; i < n; ++i) color[i] = skyColor(rays[i].direction);
+    for (size_t j = 0; j < hitIdx.size(); ++j) {
+      uint32_t i = hitIdx[j];
+      color[i] = aces(shadeSurface(surf[j], surf[j].normal, -hd[j], li, shadow[j], ao[j]));
+      alpha[i] = 1.0;
+    }
+    for (size_t k = 0; k < floorIdx.size(); ++k) {
+      uint32_t i = floorIdx[k];
+      size_t s = hitIdx.size() + k;
+      Vec3 p = sp[s];
+      double ndl = std::max(0.0, li.toLight.y);
+      Vec3 lit = kFloorAlbedo * (kSun * (kSunIntensity * ndl * shadow[s]) + skyAmbient(Vec3(0, 1, 0)) * (0.75 * ao[s]));
+      double r = glm::length(Vec3(p.x - centre.x, 0.0, p.z - centre.z)) / (3.5 * radius);
+      double fade = std::exp(-r * r);
+      color[i] = mix(color[i], aces(lit), fade);
+    }
+    // pixels: average the samples (premultiplied), then encode
+    const int SS = S * S;
+    size_t ri = 0;
+    for (int py = y0; py < y1; ++py)
+      for (int px = x0; px < x1; ++px) {
+        Vec3 acc(0.0);
+        double a = 0.0, steps = 0.0;
+        for (int k = 0; k < SS; ++k, ++ri) {
+          acc += color[ri] * alpha[ri];
+          a += alpha[ri];
+          steps += prim[ri].steps;
+        }
+        Vec3 col = a > 0 ? acc / a : Vec3(0.0);
+        uint8_t* d = res.image.at(px, py);
+        d[0] = linearToSrgb8(col.x);
+        d[1] = linearToSrgb8(col.y);
+        d[2] = linearToSrgb8(col.z);
+        d[3] = uint8_t(std::lround(255.0 * a / SS));
+        res.steps[size_t(py) * size_t(W) + size_t(px)] = float(steps / SS);
+      }
+  };
+
+  tbb::parallel_for(tbb::blocked_range<int>(0, nTiles, 1),
+                    [&](const tbb::blocked_range<int>& r) {
+                      for (int tile = r.begin(); tile != r.end(); ++tile) doTile(tile);
+                    },
+                    tbb::simple_partitioner());
+
+  TraceStats& st = res.stats;
+  st.rays = uint64_t(W) * uint64_t(H) * uint64_t(S * S);
+  for (const Counters& c : counters) {
+    st.hits += c.hits;
+    st.steps += c.steps;
+    st.maxSteps = std::max(st.maxSteps, c.maxSteps);
+    st.traceEvaluations += c.traceEvaluations;
+    st.shadingEvaluations += c.shadingEvaluations;
+    st.lipschitzQueries += c.lipschitzQueries;
+  }
+  st.seconds = clock.seconds();
+  return res;
+}
+
+}  // namespace detail
+}  // namespace sdfkit::render
