@@ -15,7 +15,7 @@ struct RenderArgs {
   std::optional<std::string> camera;  ///< "eye=x,y,z:target=x,y,z:up=x,y,z:fov=deg"
   std::optional<std::string> tracer;  ///< sphere | enhanced | segment | vdb (default: sphere, vdb for .vdb)
   int maxSteps = 256;
-  double epsilon = 0.5;
+  double epsilon = 0.25;
   double omega = 1.6;
   int samples = 1;
   bool shadows = false;

@@ -38,7 +38,7 @@ TracerKind parseTracer(const std::string& name);
 /// Ray-marching parameters shared by the SDF tracers.
 struct MarchOptions {
   int maxSteps = 256;       ///< a ray that has not hit after this many steps is a miss
-  double epsilon = 0.5;     ///< hit threshold in pixel footprints: f / L < epsilon * footprint * t
+  double epsilon = 0.25;    ///< hit threshold in pixel widths: f / L < epsilon * footprint * t
   double minEpsilon = 1e-7; ///< absolute floor of the hit threshold (world units)
   double omega = 1.6;       ///< enhanced: over-relaxation factor in [1, 2)
   double kappa = 2.0;       ///< segment: growth of the candidate segment after each step

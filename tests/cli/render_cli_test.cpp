@@ -1,0 +1,108 @@
+// `sdfkit render` end to end: outputs, --json report, bad input exits 2 and writes nothing.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "test_util.h"
+
+using namespace sdfkit;
+namespace fs = std::filesystem;
+
+namespace {
+struct Result {
+  int code = -1;
+  std::string out, err;
+};
+
+Result run(const std::string& args) {
+  std::string errPath = test::tmpPath("render_stderr.txt");
+  std::string cmd = std::string(SDFKIT_BINARY) + " " + args + " 2>" + errPath;
+  Result r;
+  FILE* pipe = popen(cmd.c_str(), "r");
+  std::array<char, 4096> buf{};
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) r.out.append(buf.data(), n);
+  int status = pclose(pipe);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.err = test::readFile(errPath);
+  return r;
+}
+
+bool isPng(const std::string& path) { return fs::exists(path) && test::readFile(path).substr(1, 3) == "PNG"; }
+}  // namespace
+
+TEST(RenderCli, WritesImageHeatmapAndJson) {
+  std::string out = test::tmpPath("cli_blob.png"), heat = test::tmpPath("cli_blob_steps.png");
+  fs::remove(out);
+  fs::remove(heat);
+  Result r = run("render " + test::scenePath("blob.json") + " -o " + out + " --width 96 --height 64 --tracer enhanced" +
+                 " --shadows --ao --heatmap " + heat + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  for (const char* key : {"width", "height", "rays", "hits", "mean_steps", "max_steps", "sdf_evaluations", "seconds",
+                          "mrays_per_s"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_EQ(j["width"], 96);
+  EXPECT_EQ(j["rays"], 96 * 64);
+  EXPECT_GT(j["hits"].get<int>(), 0);
+  EXPECT_LE(j["hits"].get<int>(), 96 * 64);
+  EXPECT_GT(j["sdf_evaluations"].get<long long>(), j["rays"].get<long long>());
+  EXPECT_EQ(j["tracer"], "enhanced");
+  EXPECT_TRUE(isPng(out));
+  EXPECT_TRUE(isPng(heat));
+}
+
+TEST(RenderCli, RendersLevelSetsAndScenesSampledFirst) {
+  std::string vdb = test::tmpPath("cli_csg.vdb"), a = test::tmpPath("cli_csg_vdb.png"), b = test::tmpPath("cli_csg_scene_vdb.png");
+  ASSERT_EQ(run("sample " + test::scenePath("csg.json") + " -o " + vdb + " --resolution 96").code, 0);
+  Result r = run("render " + vdb + " -o " + a + " --width 64 --height 48 --transparent --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["tracer"], "vdb");
+  EXPECT_TRUE(isPng(a));
+  r = run("render " + test::scenePath("csg.json") + " -o " + b + " --width 64 --height 48 --tracer vdb --resolution 96 --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_GT(nlohmann::json::parse(r.out)["hits"].get<int>(), 0);
+}
+
+TEST(RenderCli, BadInputExitsTwoAndWritesNothing) {
+  std::string out = test::tmpPath("cli_bad.png");
+  const std::string scene = test::scenePath("blob.json");
+  struct Case {
+    std::string args, message;
+  } cases[] = {
+      {"--camera eye=1,2", "--camera: eye: expected three numbers x,y,z, got '1,2'"},
+      {"--camera pos=1,2,3", "--camera: unknown key 'pos'"},
+      {"--camera eye=0,1,0:target=0,0,0", "--camera: up is parallel to the view direction"},
+      {"--tracer spheer", "--tracer: unknown tracer 'spheer'; expected one of sphere, enhanced, segment, vdb (did you mean 'sphere'?)"},
+      {"--omega 2.5", "--omega: expected a number in [1, 2)"},
+      {"--width 0", "--width: expected an integer in [1, 16384]"},
+      {"--epsilon -1", "--epsilon: expected a positive number"},
+      {"--heatmap " + test::tmpPath("x.jpg"), "expected a heatmap path ending in .png"},
+  };
+  for (const Case& c : cases) {
+    fs::remove(out);
+    Result r = run("render " + scene + " -o " + out + " " + c.args);
+    EXPECT_EQ(r.code, 2) << c.args;
+    EXPECT_EQ(r.err.rfind("sdfkit: error: ", 0), 0u) << r.err;
+    EXPECT_NE(r.err.find(c.message), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(out)) << c.args;
+  }
+  Result r = run("render " + scene + " -o " + test::tmpPath("x.jpg"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("expected an output path ending in .png"), std::string::npos) << r.err;
+  test::writeFile(out, "keep me");
+  EXPECT_EQ(run("render " + test::tmpPath("missing.json") + " -o " + out).code, 2);
+  EXPECT_EQ(test::readFile(out), "keep me");
+}
+
+TEST(RenderCli, SameBytesWithOneOrTwoThreads) {
+  std::string a = test::tmpPath("cli_t1.png"), b = test::tmpPath("cli_t2.png");
+  std::string common = " --width 80 --height 60 --tracer segment --shadows --ao --samples 2";
+  ASSERT_EQ(run("render " + test::scenePath("materials.json") + " -o " + a + common + " --threads 1").code, 0);
+  ASSERT_EQ(run("render " + test::scenePath("materials.json") + " -o " + b + common + " --threads 2").code, 0);
+  EXPECT_EQ(test::readFile(a), test::readFile(b));
+}

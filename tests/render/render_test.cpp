@@ -1,0 +1,346 @@
+// Ray marching and level-set ray tracing: closed-form hits and normals, sky on a miss,
+// scene vs sampled level set, tracer comparisons, determinism, camera parsing, PNGs.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <tbb/task_arena.h>
+
+#include "core/error.h"
+#include "eval/interval.h"
+#include "eval/program.h"
+#include "grid/level_set.h"
+#include "render/camera.h"
+#include "render/image.h"
+#include "render/tracer.h"
+#include "sdf/scene.h"
+#include "test_util.h"
+
+using namespace sdfkit;
+using render::TracerKind;
+
+namespace {
+
+eval::Program prog(const std::string& json) { return eval::compile(sdf::parseScene(json, "t.json")); }
+
+/// Closed-form first hit of a ray with the sphere |p| = r, or -1.
+double sphereHit(const Vec3& o, const Vec3& d, double r) {
+  double b = glm::dot(o, d), c = glm::dot(o, o) - r * r, disc = b * b - c;
+  if (disc < 0) return -1;
+  return -b - std::sqrt(disc);
+}
+
+render::RayHit traceWith(TracerKind k, const eval::Program& p, const render::Ray& ray, const render::MarchOptions& mo) {
+  auto ws = p.workspace();
+  eval::LocalBounds lb(p);
+  switch (k) {
+    case TracerKind::Enhanced: return render::traceEnhanced(p, ray, mo, ws);
+    case TracerKind::Segment: return render::traceSegment(p, ray, mo, ws, lb);
+    default: return render::traceSphere(p, ray, mo, ws);
+  }
+}
+
+grid::LevelSet sampleScene(const sdf::Scene& scene, const eval::Program& p, int resolution) {
+  grid::SampleOptions so;
+  so.boundsWS = grid::samplingBounds(p, scene.bounds, std::nullopt, resolution, so.halfWidth, &so.voxelSize);
+  return grid::sample(p, so);
+}
+
+double maskIoU(const render::Image& a, const render::Image& b) {
+  size_t inter = 0, uni = 0;
+  for (size_t i = 3; i < a.rgba.size(); i += 4) {
+    bool x = a.rgba[i] >= 128, y = b.rgba[i] >= 128;
+    inter += x && y;
+    uni += x || y;
+  }
+  return uni ? double(inter) / double(uni) : 1.0;
+}
+
+render::RenderOptions maskOptions(const sdf::Scene& scene, TracerKind tracer, int size = 256) {
+  render::RenderOptions o;
+  o.width = o.height = size;
+  o.camera = render::Camera::fromScene(*scene.camera);
+  o.tracer = tracer;
+  o.transparent = true;
+  return o;
+}
+
+render::SceneFrame frameOf(const sdf::Scene& scene, const eval::Program& p) {
+  render::SceneFrame f;
+  f.bounds = scene.bounds ? *scene.bounds : p.bounds();
+  return f;
+}
+
+}  // namespace
+
+TEST(Tracers, SphereHitDistanceMatchesTheClosedForm) {
+  const double r = 0.7;
+  auto p = prog(R"({"type": "sphere", "radius": 0.7})");
+  render::MarchOptions mo;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-0.5 * r, 0.5 * r);
+  for (TracerKind k : {TracerKind::Sphere, TracerKind::Enhanced, TracerKind::Segment}) {
+    for (int i = 0; i < 200; ++i) {
+      Vec3 o(u(rng), u(rng), 3.0);
+      render::Ray ray{o, Vec3(0, 0, -1), 0.0, 10.0, 1e-3};
+      ASSERT_TRUE(render::clipRay(ray, p.bounds()));
+      render::RayHit h = traceWith(k, p, ray, mo);
+      double tStar = sphereHit(o, ray.direction, r);
+      ASSERT_TRUE(h.hit) << render::tracerName(k);
+      // stop when f < eps * footprint * t; |df/dt| >= cos(incidence) >= sqrt(1 - 2 * 0.5^2)
+      double tol = mo.epsilon * ray.footprint * tStar / std::sqrt(0.5) + 1e-12;
+      EXPECT_NEAR(h.t, tStar, tol) << render::tracerName(k);
+      EXPECT_GE(h.steps, 1);
+    }
+  }
+}
+
+TEST(Tracers, LevelSetHitDistanceMatchesTheClosedForm) {
+  sdf::Scene scene = sdf::parseScene(R"({"type": "sphere", "radius": 0.7})", "t.json");
+  auto p = eval::compile(scene);
+  grid::SampleOptions so;
+  so.voxelSize = 0.01;
+  so.boundsWS = p.bounds().expanded(0.1);
+  grid::LevelSet ls = grid::sample(p, so);
+  for (double x : {0.0, 0.1, -0.2, 0.3}) {
+    Vec3 o(x, 0.05, 3.0);
+    render::Ray ray{o, Vec3(0, 0, -1), 0.0, 10.0, 1e-3};
+    render::RayHit h = render::traceLevelSet(ls, ray);
+    ASSERT_TRUE(h.hit);
+    EXPECT_NEAR(h.t, sphereHit(o, ray.direction, 0.7), 0.5 * so.voxelSize);
+    EXPECT_GT(h.steps, 0);
+  }
+  render::Ray miss{Vec3(2, 2, 3), Vec3(0, 0, -1), 0.0, 10.0, 1e-3};
+  EXPECT_FALSE(render::traceLevelSet(ls, miss).hit);
+}
+
+TEST(Tracers, NormalsMatchTheAnalyticNormal) {
+  auto sphere = prog(R"({"type": "translate", "offset": [0.2, -0.1, 0.3], "child": {"type": "sphere", "radius": 0.7}})");
+  auto ws = sphere.workspace();
+  std::mt19937 rng(5);
+  std::normal_distribution<double> g;
+  for (int i = 0; i < 100; ++i) {
+    Vec3 n = glm::normalize(Vec3(g(rng), g(rng), g(rng)));
+    Vec3 p = Vec3(0.2, -0.1, 0.3) + 0.7 * n;
+    EXPECT_GT(glm::dot(render::programNormal(sphere, p, 1e-4, ws), n), 1.0 - 1e-12);
+  }
+  // Smooth blends, boxes, tori, capsules, mirrors and scales: the forward-mode normal agrees
+  // with central differences of the evaluator wherever the field is smooth.
+  sdf::Scene scene = sdf::loadSceneFile(test::scenePath("showcase.json"));
+  auto show = eval::compile(scene);
+  auto ws2 = show.workspace();
+  render::Camera cam = render::Camera::fromScene(*scene.camera);
+  int checked = 0;
+  for (int y = 8; y < 64; y += 3)
+    for (int x = 8; x < 64; x += 3) {
+      render::Ray r = cam.ray(x + 0.5, y + 0.5, 72, 72);
+      if (!render::clipRay(r, show.bounds())) continue;
+      render::RayHit h = render::traceSphere(show, r, render::MarchOptions{}, ws2);
+      if (!h.hit) continue;
+      Vec3 p = r.origin + h.t * r.direction;
+      Vec3 fd = show.gradient(p, 1e-5);
+      if (std::abs(glm::length(fd) - 1.0) > 0.05) continue;  // near a crease: no unique normal
+      EXPECT_GT(glm::dot(render::programNormal(show, p, 1e-4, ws2), glm::normalize(fd)), 0.999) << x << "," << y;
+      ++checked;
+    }
+  EXPECT_GT(checked, 50);
+}
+
+TEST(Render, AMissingRayReturnsSky) {
+  auto p = prog(R"({"type": "sphere", "radius": 0.5})");
+  render::RenderOptions o;
+  o.width = 16;
+  o.height = 12;
+  o.camera.eye = Vec3(0, 0, 3);
+  o.camera.target = Vec3(0, 4, 8);  // looking away from the sphere, above the horizon
+  o.shadows = o.ao = true;
+  render::SceneFrame f;
+  f.bounds = p.bounds();
+  render::RenderResult r = render::renderProgram(p, f, o);
+  EXPECT_EQ(r.stats.hits, 0u);
+  for (int y = 0; y < o.height; ++y)
+    for (int x = 0; x < o.width; ++x) {
+      Vec3 sky = render::skyColor(o.camera.ray(x + 0.5, y + 0.5, o.width, o.height).direction);
+      const uint8_t* px = r.image.at(x, y);
+      for (int c = 0; c < 3; ++c) EXPECT_NEAR(px[c], render::linearToSrgb8(sky[c]), 1) << x << "," << y;
+      EXPECT_EQ(px[3], 255);
+    }
+  o.transparent = true;
+  render::RenderResult t = render::renderProgram(p, f, o);
+  for (size_t i = 3; i < t.image.rgba.size(); i += 4) EXPECT_EQ(t.image.rgba[i], 0);
+}
+
+TEST(Render, SceneAndItsSampledLevelSetAgree) {
+  for (const char* name : {"csg.json", "blob.json", "showcase.json", "materials.json"}) {
+    sdf::Scene scene = sdf::loadSceneFile(test::scenePath(name));
+    auto p = eval::compile(scene);
+    grid::LevelSet ls = sampleScene(scene, p, 256);
+    render::RenderResult a = render::renderProgram(p, frameOf(scene, p), maskOptions(scene, TracerKind::Sphere));
+    render::RenderResult b = render::renderLevelSet(ls, frameOf(scene, p), maskOptions(scene, TracerKind::Vdb), &p);
+    double iou = maskIoU(a.image, b.image);
+    std::printf("[ IoU      ] %s sphere vs vdb (resolution 256): %.4f\n", name, iou);
+    EXPECT_GE(iou, 0.98) << name;
+    EXPECT_GT(a.stats.hits, 1000u);
+  }
+}
+
+TEST(Render, EnhancedTakesFewerStepsForTheSameImage) {
+  // Smooth scenes (smooth unions: the field is a distance bound, rays graze blended
+  // surfaces). Measured reductions are in docs/rendering.md.
+  for (const char* name : {"blob.json", "materials.json"}) {
+    sdf::Scene scene = sdf::loadSceneFile(test::scenePath(name));
+    auto p = eval::compile(scene);
+    render::RenderResult s = render::renderProgram(p, frameOf(scene, p), maskOptions(scene, TracerKind::Sphere));
+    render::RenderResult e = render::renderProgram(p, frameOf(scene, p), maskOptions(scene, TracerKind::Enhanced));
+    double iou = maskIoU(s.image, e.image);
+    double gain = 1.0 - e.stats.meanSteps() / s.stats.meanSteps();
+    std::printf("[ enhanced ] %s: mean steps %.3f -> %.3f (%.1f%% fewer), IoU %.4f\n", name, s.stats.meanSteps(),
+                e.stats.meanSteps(), 100 * gain, iou);
+    EXPECT_GE(iou, 0.99) << name;
+    EXPECT_GE(gain, 0.15) << name;
+    EXPECT_LE(e.stats.maxSteps, s.stats.maxSteps) << name;
+  }
+}
+
+TEST(Render, SegmentNeedsFewerEvaluationsOnTheBlob) {
+  sdf::Scene scene = sdf::loadSceneFile(test::scenePath("blob.json"));
+  auto p = eval::compile(scene);
+  render::RenderResult s = render::renderProgram(p, frameOf(scene, p), maskOptions(scene, TracerKind::Sphere));
+  render::RenderResult g = render::renderProgram(p, frameOf(scene, p), maskOptions(scene, TracerKind::Segment));
+  std::printf("[ segment  ] blob: trace evaluations %llu -> %llu, IoU %.4f\n",
+              (unsigned long long)s.stats.traceEvaluations, (unsigned long long)g.stats.traceEvaluations,
+              maskIoU(s.image, g.image));
+  EXPECT_LT(g.stats.traceEvaluations, s.stats.traceEvaluations);
+  EXPECT_EQ(g.stats.traceEvaluations, g.stats.steps);  // one evaluation per step
+  EXPECT_EQ(g.stats.lipschitzQueries + g.stats.hits, g.stats.steps);  // a query per step that did not hit
+  EXPECT_GE(maskIoU(s.image, g.image), 0.99);
+}
+
+TEST(LocalBounds, BoundValuesAndSlopesOnSegments) {
+  for (const char* name : test::kExampleScenes) {
+    sdf::Scene scene = sdf::loadSceneFile(test::scenePath(name));
+    auto p = eval::compile(scene);
+    eval::LocalBounds lb(p);
+    EXPECT_TRUE(lb.complete());
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<double> u(-1.5, 1.5), len(0.0, 0.6);
+    std::normal_distribution<double> g;
+    for (int i = 0; i < 300; ++i) {
+      Vec3 a(u(rng), u(rng), u(rng));
+      Vec3 d = glm::normalize(Vec3(g(rng), g(rng), g(rng)));
+      double L = len(rng);
+      eval::LocalBound b = lb.segment(a, a + L * d);
+      ASSERT_LE(b.lipschitz, p.lipschitz() + 1e-12);
+      double prev = p.distance(a);
+      const int n = 64;
+      for (int k = 0; k <= n; ++k) {
+        double t = L * k / n;
+        double f = p.distance(a + t * d);
+        EXPECT_GE(f, b.lo - 1e-9) << name;
+        EXPECT_LE(f, b.hi + 1e-9) << name;
+        if (k > 0) {
+          EXPECT_LE(std::abs(f - prev), b.lipschitz * L / n + 1e-9) << name << " segment " << i;
+        }
+        prev = f;
+      }
+    }
+    // boxes
+    for (int i = 0; i < 100; ++i) {
+      Vec3 c(u(rng), u(rng), u(rng));
+      double h = len(rng) * 0.5;
+      eval::LocalBound b = lb.box(Aabb{c - Vec3(h), c + Vec3(h)});
+      for (int k = 0; k < 20; ++k) {
+        Vec3 q = c + h * Vec3(u(rng), u(rng), u(rng)) / 1.5;
+        double f = p.distance(q);
+        EXPECT_GE(f, b.lo - 1e-9);
+        EXPECT_LE(f, b.hi + 1e-9);
+      }
+    }
+  }
+}
+
+TEST(LocalBounds, GrazingRaysGetSmallBounds) {
+  auto p = prog(R"({"type": "sphere", "radius": 1})");
+  eval::LocalBounds lb(p);
+  // a segment tangent to the sphere, centred on the contact point: |df/dt| <= s / sqrt(s^2 + 1)
+  eval::LocalBound b = lb.segment(Vec3(-0.1, 1.0, 0.0), Vec3(0.1, 1.0, 0.0));
+  EXPECT_NEAR(b.lipschitz, 0.1 / std::sqrt(0.01 + 1.0), 1e-9);
+  EXPECT_NEAR(b.lo, 0.0, 1e-9);
+  // head-on: the bound is 1
+  EXPECT_NEAR(lb.segment(Vec3(0, 0, 3), Vec3(0, 0, 2)).lipschitz, 1.0, 1e-12);
+}
+
+TEST(Render, SameBytesWhateverTheThreadCount) {
+  sdf::Scene scene = sdf::loadSceneFile(test::scenePath("showcase.json"));
+  auto p = eval::compile(scene);
+  render::RenderOptions o = maskOptions(scene, TracerKind::Segment, 96);
+  o.transparent = false;
+  o.shadows = o.ao = true;
+  o.samples = 2;
+  o.tileSize = 8;
+  std::string first;
+  render::TraceStats st0;
+  for (int threads : {1, 2, 4}) {
+    tbb::task_arena arena(threads);
+    render::RenderResult r;
+    arena.execute([&] { r = render::renderProgram(p, frameOf(scene, p), o); });
+    std::string png = render::encodePng(r.image, false);
+    if (first.empty()) {
+      first = png;
+      st0 = r.stats;
+    }
+    EXPECT_EQ(png, first) << threads << " threads";
+    EXPECT_EQ(r.stats.steps, st0.steps);
+    EXPECT_EQ(r.stats.sdfEvaluations(), st0.sdfEvaluations());
+  }
+}
+
+TEST(Camera, ParsesSpecsAndNamesWhatWasExpected) {
+  render::Camera base;
+  render::Camera c = render::parseCamera("eye=1,2,3:target=0,0.5,0:fov=30", base);
+  EXPECT_EQ(c.eye, Vec3(1, 2, 3));
+  EXPECT_EQ(c.target, Vec3(0, 0.5, 0));
+  EXPECT_EQ(c.up, base.up);
+  EXPECT_EQ(c.fovDegrees, 30.0);
+  for (const char* bad : {"eye=1,2", "eye=1,2,x", "fov=200", "pos=1,2,3", "eye", "eye=0,0,0:target=0,0,0",
+                          "up=0,1,0:eye=0,5,0:target=0,0,0", ""}) {
+    try {
+      render::parseCamera(bad, base);
+      ADD_FAILURE() << bad;
+    } catch (const Error& e) {
+      EXPECT_EQ(e.kind(), ErrorKind::InvalidInput);
+      EXPECT_EQ(std::string(e.what()).rfind("--camera: ", 0), 0u) << e.what();
+    }
+  }
+  // worldFromCamera maps camera -z to the view direction, +y towards up
+  glm::dmat4 m = c.worldFromCamera();
+  Vec3 fwd = -Vec3(m[2]);
+  EXPECT_NEAR(glm::dot(fwd, glm::normalize(c.target - c.eye)), 1.0, 1e-12);
+  EXPECT_GT(Vec3(m[1]).y, 0.0);
+  // framing: the box's bounding sphere is inside the view
+  Aabb box{Vec3(-1, 0, -2), Vec3(3, 1, 0)};
+  render::Camera f = render::frameBounds(box, 16.0 / 9.0, 40);
+  double dist = glm::length(f.eye - box.center());
+  EXPECT_GE(std::asin(0.5 * glm::length(box.size()) / dist), 0.0);
+  EXPECT_LE(std::asin(0.5 * glm::length(box.size()) / dist), 20.0 * 3.14159265358979 / 180.0);
+}
+
+TEST(Image, PngRoundTripsAndHeatmapHasALegend) {
+  render::Image img(5, 3);
+  for (size_t i = 0; i < img.rgba.size(); ++i) img.rgba[i] = uint8_t(i * 7);
+  std::string png = render::encodePng(img, true);
+  EXPECT_EQ(png.substr(1, 3), "PNG");
+  std::vector<float> v(64 * 32);
+  for (size_t i = 0; i < v.size(); ++i) v[i] = float(i % 64);
+  render::Image h = render::heatmapImage(v, 64, 32, 63, "steps");
+  EXPECT_EQ(h.width, 64);
+  EXPECT_GT(h.height, 32);
+  uint8_t lo[3], hi[3];
+  render::viridis(0.0, lo);
+  render::viridis(1.0, hi);
+  EXPECT_EQ(h.at(0, 0)[0], lo[0]);
+  EXPECT_EQ(h.at(63, 0)[1], hi[1]);
+  EXPECT_EQ(render::linearToSrgb8(0.0), 0);
+  EXPECT_EQ(render::linearToSrgb8(1.0), 255);
+  EXPECT_EQ(render::linearToSrgb8(0.2158), 128);  // sRGB 128 is linear 0.2158
+}
