@@ -43,6 +43,9 @@ class TileTracer {
   /// reaches farValue() only say "at least this far" (narrow-band background).
   virtual void field(const double* x, const double* y, const double* z, size_t n, double* d) = 0;
   virtual double farValue() const { return std::numeric_limits<double>::infinity(); }
+  /// Smallest offset of shadow-ray origins from the surface (a voxel for level sets,
+  /// whose trilinear field is only accurate to about that).
+  virtual double surfaceOffset() const { return 0.0; }
   /// 1 / Lipschitz bound of the field.
   virtual double invLipschitz() const { return 1.0; }
 };

@@ -284,7 +284,7 @@ RenderResult renderTiles(const RenderOptions& opt, const DriverSetup& setup,
       std::vector<Vec3> origins(ns);
       std::vector<double> t0(ns), t1(ns);
       for (size_t i = 0; i < ns; ++i) {
-        double off = 2.0 * thr[i];
+        double off = std::max(2.0 * thr[i], tr->surfaceOffset());
         origins[i] = sp[i] + sn[i] * off;
         t0[i] = off;
         Ray r{origins[i], li.toLight, 0.0, 1e30, 0.0};

@@ -194,6 +194,7 @@ class VdbTileTracer : public detail::TileTracer {
     for (size_t i = 0; i < n; ++i) d[i] = double(sampler_.wsSample(openvdb::Vec3d(x[i], y[i], z[i])));
   }
   double farValue() const override { return far_; }
+  double surfaceOffset() const override { return grid_->voxelSize()[0]; }
 
  private:
   openvdb::FloatGrid::ConstPtr grid_;
