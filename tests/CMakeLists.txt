@@ -24,6 +24,9 @@ sdfkit_test(test_mesh SOURCES mesh/mesher_test.cpp mesh/contour_test.cpp mesh/po
 sdfkit_test(test_io SOURCES io/io_test.cpp LIBS sdfkit_io TinyGLTF::TinyGLTF)
 sdfkit_test(test_cli SOURCES cli/cli_test.cpp LIBS sdfkit_io nlohmann_json::nlohmann_json)
 add_dependencies(test_cli sdfkit)
+sdfkit_test(test_render SOURCES render/render_test.cpp LIBS sdfkit_render TBB::tbb)
+sdfkit_test(test_render_cli SOURCES cli/render_cli_test.cpp LIBS sdfkit_core nlohmann_json::nlohmann_json)
+add_dependencies(test_render_cli sdfkit)
 
 if(SDFKIT_BUILD_BENCH)
   add_subdirectory(bench)
