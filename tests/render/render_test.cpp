@@ -217,11 +217,14 @@ TEST(Render, SegmentNeedsFewerEvaluationsOnTheBlob) {
 }
 
 TEST(LocalBounds, BoundValuesAndSlopesOnSegments) {
-  for (const char* name : test::kExampleScenes) {
+  for (const std::string& name : test::exampleScenes()) {
     sdf::Scene scene = sdf::loadSceneFile(test::scenePath(name));
     auto p = eval::compile(scene);
     eval::LocalBounds lb(p);
-    EXPECT_TRUE(lb.complete());
+    // Scenes made only of the ops LocalBounds knows get local bounds; others (e.g. gyroid.json)
+    // fall back to the global Lipschitz bound, which the checks below must also accept.
+    if (name == "showcase.json" || name == "csg.json" || name == "blob.json" || name == "materials.json")
+      EXPECT_TRUE(lb.complete()) << name;
     std::mt19937 rng(11);
     std::uniform_real_distribution<double> u(-1.5, 1.5), len(0.0, 0.6);
     std::normal_distribution<double> g;
