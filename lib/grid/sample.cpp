@@ -169,22 +169,80 @@ LevelSet sample(const eval::Program& program, const SampleOptions& opt, SampleSt
   // Fill the leaves in parallel; each task owns its leaves until they are handed to the tree.
   std::vector<LeafT*> leaves(leafOrigins.size(), nullptr);
   std::vector<uint8_t> leafInside(leafOrigins.size(), 0);
+  // Inside a leaf the same test runs on 4^3 and 2^3 blocks before voxels are evaluated, so
+  // the work per leaf follows the band, not the leaf (voxels of skipped blocks get +-background
+  // with the block's sign, exactly as a dense evaluation would after clamping).
+  const double limit4 = (std::sqrt(3.0) * 1.5 * h + opt.halfWidth * h), limit2 = (std::sqrt(3.0) * 0.5 * h + opt.halfWidth * h);
   tbb::parallel_for(tbb::blocked_range<size_t>(0, leafOrigins.size(), 8), [&](const tbb::blocked_range<size_t>& r) {
     eval::Workspace& ws = workspaces.local();
-    std::array<float, 512> xs, ys, zs, ds;
+    std::array<float, 512> xs, ys, zs, ds, vals;
+    std::array<int, 512> idx;
     for (size_t li = r.begin(); li < r.end(); ++li) {
       const Coord o = leafOrigins[li];
-      for (int i = 0; i < 512; ++i) {  // LeafNode offset order: x major, z minor
-        xs[i] = float((o.x() + (i >> 6)) * h);
-        ys[i] = float((o.y() + ((i >> 3) & 7)) * h);
-        zs[i] = float((o.z() + (i & 7)) * h);
+      auto offsetOf = [](int x, int y, int z) { return (x << 6) | (y << 3) | z; };
+      if (opt.dense) {
+        for (int i = 0; i < 512; ++i) {  // LeafNode offset order: x major, z minor
+          xs[size_t(i)] = float((o.x() + (i >> 6)) * h);
+          ys[size_t(i)] = float((o.y() + ((i >> 3) & 7)) * h);
+          zs[size_t(i)] = float((o.z() + (i & 7)) * h);
+        }
+        field.eval(xs.data(), ys.data(), zs.data(), 512, vals.data(), ws);
+      } else {
+        // 4^3 blocks
+        float c4[8];
+        for (int b = 0; b < 8; ++b) {
+          xs[size_t(b)] = float((o.x() + (b & 1) * 4 + 1.5) * h);
+          ys[size_t(b)] = float((o.y() + ((b >> 1) & 1) * 4 + 1.5) * h);
+          zs[size_t(b)] = float((o.z() + ((b >> 2) & 1) * 4 + 1.5) * h);
+        }
+        field.eval(xs.data(), ys.data(), zs.data(), 8, c4, ws);
+        // 2^3 blocks of the near 4^3 blocks
+        int n2 = 0;
+        int b2of[64];
+        for (int b = 0; b < 8; ++b) {
+          const int bx = (b & 1) * 4, by = ((b >> 1) & 1) * 4, bz = ((b >> 2) & 1) * 4;
+          if (std::abs(double(c4[b])) / L > limit4) {
+            const float v = c4[b] < 0 ? -bg : bg;
+            for (int x = 0; x < 4; ++x)
+              for (int y = 0; y < 4; ++y)
+                for (int z = 0; z < 4; ++z) vals[size_t(offsetOf(bx + x, by + y, bz + z))] = v;
+            continue;
+          }
+          for (int s = 0; s < 8; ++s) {
+            const int sx = bx + (s & 1) * 2, sy = by + ((s >> 1) & 1) * 2, sz = bz + ((s >> 2) & 1) * 2;
+            xs[size_t(n2)] = float((o.x() + sx + 0.5) * h);
+            ys[size_t(n2)] = float((o.y() + sy + 0.5) * h);
+            zs[size_t(n2)] = float((o.z() + sz + 0.5) * h);
+            b2of[n2++] = offsetOf(sx, sy, sz);
+          }
+        }
+        float c2[64];
+        if (n2) field.eval(xs.data(), ys.data(), zs.data(), size_t(n2), c2, ws);
+        int nv = 0;
+        for (int j = 0; j < n2; ++j) {
+          const int base = b2of[j];
+          const int sx = base >> 6, sy = (base >> 3) & 7, sz = base & 7;
+          if (std::abs(double(c2[j])) / L > limit2) {
+            const float v = c2[j] < 0 ? -bg : bg;
+            for (int c = 0; c < 8; ++c) vals[size_t(offsetOf(sx + (c & 1), sy + ((c >> 1) & 1), sz + ((c >> 2) & 1)))] = v;
+            continue;
+          }
+          for (int c = 0; c < 8; ++c) {
+            const int x = sx + (c & 1), y = sy + ((c >> 1) & 1), z = sz + ((c >> 2) & 1);
+            xs[size_t(nv)] = float((o.x() + x) * h);
+            ys[size_t(nv)] = float((o.y() + y) * h);
+            zs[size_t(nv)] = float((o.z() + z) * h);
+            idx[size_t(nv++)] = offsetOf(x, y, z);
+          }
+        }
+        if (nv) field.eval(xs.data(), ys.data(), zs.data(), size_t(nv), ds.data(), ws);
+        for (int j = 0; j < nv; ++j) vals[size_t(idx[size_t(j)])] = ds[size_t(j)];
       }
-      field.eval(xs.data(), ys.data(), zs.data(), 512, ds.data(), ws);
       bool anyActive = false, allNegative = true, allPositive = true;
       for (int i = 0; i < 512; ++i) {
-        anyActive = anyActive || std::abs(ds[i]) < bg;
-        allNegative = allNegative && ds[i] < 0;
-        allPositive = allPositive && ds[i] >= 0;
+        anyActive = anyActive || std::abs(vals[size_t(i)]) < bg;
+        allNegative = allNegative && vals[size_t(i)] < 0;
+        allPositive = allPositive && vals[size_t(i)] >= 0;
       }
       if (!anyActive && (allNegative || allPositive)) {
         leafInside[li] = allNegative ? 1 : 0;  // uniform: an inside tile, or background
@@ -192,7 +250,7 @@ LevelSet sample(const eval::Program& program, const SampleOptions& opt, SampleSt
       }
       auto* leaf = new LeafT(o, bg, false);
       for (int i = 0; i < 512; ++i) {
-        float d = ds[i];
+        float d = vals[size_t(i)];
         if (std::abs(d) < bg) leaf->setValueOn(openvdb::Index(i), d);
         else leaf->setValueOff(openvdb::Index(i), d < 0 ? -bg : bg);
       }
