@@ -358,14 +358,19 @@ struct LocalBounds::Impl {
     P[in.dst] = s;
   }
 
-  LocalBound run() {
+  LocalBound run(std::vector<LocalBounds::OperandIntervals>* trace = nullptr) {
     const double L = prog.lipschitz();
     if (!complete) return LocalBound{-kInf, kInf, L};
     const double* params = prog.params().data();
     const auto& code = prog.code();
+    if (trace) trace->assign(code.size(), LocalBounds::OperandIntervals{});
     for (size_t i = 0; i < code.size(); ++i) {
       const Instr& in = code[i];
       const double* pr = params + in.param;
+      if (trace && static_cast<int>(in.op) >= static_cast<int>(Op::Min)) {
+        auto& t = (*trace)[i];
+        t.aLo = V[in.a].lo, t.aHi = V[in.a].hi, t.bLo = V[in.b].lo, t.bHi = V[in.b].hi;
+      }
       switch (in.op) {
         case Op::Sphere: case Op::Box: case Op::RoundBox: case Op::Torus: case Op::Capsule:
         case Op::Cylinder: case Op::Plane:
@@ -405,6 +410,19 @@ LocalBound LocalBounds::segment(const Vec3& a, const Vec3& b) {
   p.speed = len > 0 ? 1.0 : 0.0;
   p.boxFromSegment();
   return impl_->run();
+}
+
+std::vector<LocalBounds::OperandIntervals> LocalBounds::boxOperands(const Aabb& boxWS) {
+  ++queries_;
+  PointState& p = impl_->P[0];
+  p.isSegment = false;
+  p.bmin = boxWS.min;
+  p.bmax = boxWS.max;
+  p.speed = 1.0;
+  p.len = 0.0;
+  std::vector<OperandIntervals> trace;
+  impl_->run(&trace);
+  return trace;
 }
 
 LocalBound LocalBounds::box(const Aabb& boxWS) {

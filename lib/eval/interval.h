@@ -20,6 +20,7 @@
 //
 // Not thread-safe: one LocalBounds per thread (it holds scratch registers).
 #include <memory>
+#include <vector>
 
 #include "core/math.h"
 #include "eval/program.h"
@@ -43,6 +44,13 @@ class LocalBounds {
   LocalBound segment(const Vec3& a, const Vec3& b);
   /// Bounds over a finite world-space box.
   LocalBound box(const Aabb& boxWS);
+
+  /// Intervals of the two operands of every instruction over a box (NaN-free; infinite when
+  /// unknown), as seen just before the instruction runs. Used to prune programs per region.
+  struct OperandIntervals {
+    double aLo = -1e300, aHi = 1e300, bLo = -1e300, bHi = 1e300;
+  };
+  std::vector<OperandIntervals> boxOperands(const Aabb& boxWS);
 
   /// False when the program holds an op the walker does not know (every answer is then
   /// the global Lipschitz bound with an infinite interval).

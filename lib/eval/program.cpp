@@ -196,8 +196,10 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
             bool takeB = in.op == Op::Min ? b[i] < a[i]
                        : in.op == Op::Max ? b[i] > a[i]
                                           : (-b[i] > a[i] && mb[i] != 0);
-            ma[i] = takeB ? mb[i] : ma[i];
-            if (WithBlend && takeB) std::memcpy(BL(in.a, i), BL(in.b, i), 5 * sizeof(double));
+            // Written to dst: pruned programs use Min(dst, b, b) to forward b into dst.
+            MAT(in.dst)[i] = takeB ? mb[i] : ma[i];
+            if (WithBlend && takeB) std::memcpy(BL(in.dst, i), BL(in.b, i), 5 * sizeof(double));
+            else if (WithBlend && in.dst != in.a) std::memcpy(BL(in.dst, i), BL(in.a, i), 5 * sizeof(double));
           }
         }
         if (in.op == Op::Min) for (size_t i = 0; i < n; ++i) d[i] = std::min(a[i], b[i]);

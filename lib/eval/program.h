@@ -108,6 +108,14 @@ class Program {
   int pointRegisters() const { return pointRegs_; }
   int valueRegisters() const { return valueRegs_; }
 
+  /// A copy of this program running `code` instead (same parameters, registers, materials
+  /// and evaluation counter). For region-pruned programs (eval/prune.h).
+  Program withCode(std::vector<Instr> code) const {
+    Program p = *this;
+    p.code_ = std::move(code);
+    return p;
+  }
+
   /// Total number of point evaluations made through this program (all threads).
   uint64_t evaluationCount() const;
   void resetEvaluationCount() const;

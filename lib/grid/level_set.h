@@ -25,6 +25,7 @@ struct SampleOptions {
   double halfWidth = 3.0;   ///< narrow-band half width in voxels
   Aabb boundsWS;            ///< sampling bounds, world space, finite
   bool dense = false;       ///< baseline mode: evaluate every voxel of the bounds (benchmarks, tests)
+  bool prune = true;        ///< specialise large programs per 128^3 block and per leaf (eval/prune.h)
   std::string gridName = "sdf";
 };
 
@@ -35,6 +36,7 @@ struct SampleStats {
   uint64_t insideTiles = 0;     ///< interior tiles written (all levels)
   uint64_t activeVoxels = 0;
   uint64_t denseVoxels = 0;     ///< voxels of the index box (what a dense grid would evaluate)
+  double meanInstructionsPerLeaf = 0.0;  ///< after pruning (0 when pruning was not used)
   double seconds = 0.0;
 };
 

@@ -5,10 +5,13 @@
 #include <tbb/parallel_for.h>
 
 #include <array>
+#include <atomic>
+#include <optional>
 #include <cmath>
 
 #include "core/error.h"
 #include "core/process.h"
+#include "eval/prune.h"
 #include "grid/vdb_access.h"
 
 namespace sdfkit::grid {
@@ -173,12 +176,48 @@ LevelSet sample(const eval::Program& program, const SampleOptions& opt, SampleSt
   // the work per leaf follows the band, not the leaf (voxels of skipped blocks get +-background
   // with the block's sign, exactly as a dense evaluation would after clamping).
   const double limit4 = (std::sqrt(3.0) * 1.5 * h + opt.halfWidth * h), limit2 = (std::sqrt(3.0) * 0.5 * h + opt.halfWidth * h);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, leafOrigins.size(), 8), [&](const tbb::blocked_range<size_t>& r) {
+  // Large trees are pruned per 128^3 block (union children provably farther than others,
+  // smooth unions whose operands differ by more than k, dead code), then per leaf.
+  struct Block {
+    Coord origin;
+    size_t first, last;
+  };
+  std::vector<Block> blocks;
+  for (size_t li = 0; li < leafOrigins.size(); ++li) {
+    Coord b(leafOrigins[li].x() & ~127, leafOrigins[li].y() & ~127, leafOrigins[li].z() & ~127);
+    if (blocks.empty() || blocks.back().origin != b) blocks.push_back({b, li, li});
+    blocks.back().last = li;
+  }
+  const bool prune = opt.prune && program.code().size() > 24;
+  std::atomic<uint64_t> instrFull{0}, instrPruned{0};
+  auto boxOf = [&](const Coord& o, int size) {
+    return Aabb{Vec3(o.x(), o.y(), o.z()) * h, Vec3(o.x() + size - 1, o.y() + size - 1, o.z() + size - 1) * h};
+  };
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, blocks.size(), 1), [&](const tbb::blocked_range<size_t>& br) {
+   for (size_t bi = br.begin(); bi < br.end(); ++bi) {
+    const Block& blk = blocks[bi];
+    std::optional<eval::Program> blockProgram;
+    if (prune) {
+      eval::LocalBounds lb(program);
+      blockProgram.emplace(eval::pruneForBox(program, lb, boxOf(blk.origin, 128)));
+    }
+    const eval::Program& bp = blockProgram ? *blockProgram : program;
+   tbb::parallel_for(tbb::blocked_range<size_t>(blk.first, blk.last + 1, 8), [&](const tbb::blocked_range<size_t>& r) {
     eval::Workspace& ws = workspaces.local();
     std::array<float, 512> xs, ys, zs, ds, vals;
     std::array<int, 512> idx;
+    std::optional<eval::LocalBounds> blb;
+    if (prune && bp.code().size() > 24) blb.emplace(bp);
     for (size_t li = r.begin(); li < r.end(); ++li) {
       const Coord o = leafOrigins[li];
+      std::optional<eval::Program> leafProgram;
+      if (blb) leafProgram.emplace(eval::pruneForBox(bp, *blb, boxOf(o, 8)));
+      const eval::Program& lp = leafProgram ? *leafProgram : bp;
+      if (prune) {
+        instrFull += program.code().size();
+        instrPruned += lp.code().size();
+      }
+      ClippedField field{lp, opt.boundsWS};
       auto offsetOf = [](int x, int y, int z) { return (x << 6) | (y << 3) | z; };
       if (opt.dense) {
         for (int i = 0; i < 512; ++i) {  // LeafNode offset order: x major, z minor
@@ -256,7 +295,10 @@ LevelSet sample(const eval::Program& program, const SampleOptions& opt, SampleSt
       }
       leaves[li] = leaf;
     }
+   });
+   }
   });
+  if (prune && leafOrigins.size()) stats.meanInstructionsPerLeaf = double(instrPruned) / double(leafOrigins.size());
   for (size_t li = 0; li < leafOrigins.size(); ++li) {
     if (leaves[li]) {
       tree.addLeaf(leaves[li]);

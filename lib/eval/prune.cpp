@@ -1,0 +1,81 @@
+#include "eval/prune.h"
+
+#include <vector>
+
+namespace sdfkit::eval {
+
+Program pruneForBox(const Program& program, LocalBounds& bounds, const Aabb& boxWS, PruneStats* stats) {
+  const auto& code = program.code();
+  if (stats) stats->instructionsBefore = stats->instructionsAfter = code.size();
+  if (!bounds.complete() || code.empty()) return program;
+  const std::vector<LocalBounds::OperandIntervals> iv = bounds.boxOperands(boxWS);
+  const double* params = program.params().data();
+  std::vector<uint8_t> needV(size_t(program.valueRegisters()), 0), needP(size_t(program.pointRegisters()), 0);
+  std::vector<Instr> out;
+  out.reserve(code.size());
+  needV[0] = 1;
+  // Backward liveness over the register stack; combinators are in place (dst == a).
+  for (size_t k = code.size(); k-- > 0;) {
+    Instr in = code[k];
+    switch (in.op) {
+      case Op::Affine:
+      case Op::Mirror:
+        if (!needP[in.dst]) continue;
+        needP[in.dst] = 0;
+        needP[in.a] = 1;
+        out.push_back(in);
+        break;
+      case Op::Scale:
+        if (!needV[in.dst]) continue;
+        out.push_back(in);  // reads and writes dst: dst stays needed
+        break;
+      case Op::Min: case Op::Max: case Op::Subtract:
+      case Op::SmoothMin: case Op::SmoothMax: case Op::SmoothSubtract: {
+        if (!needV[in.dst]) continue;
+        const auto& t = iv[k];
+        const double kk = (in.op == Op::SmoothMin || in.op == Op::SmoothMax || in.op == Op::SmoothSubtract) ? params[in.param] : 0.0;
+        int winner = 0;  // 0 both, 1 a, 2 b
+        // A small slack keeps float evaluation of the original and the pruned program equal
+        // even where the two operands tie to within rounding.
+        const double e = 1e-6;
+        switch (in.op) {
+          case Op::Min: winner = t.aHi + e <= t.bLo ? 1 : (t.bHi + e < t.aLo ? 2 : 0); break;
+          case Op::Max: winner = t.aLo >= t.bHi + e ? 1 : (t.bLo > t.aHi + e ? 2 : 0); break;
+          case Op::Subtract: winner = t.aLo >= -t.bLo + e ? 1 : 0; break;
+          case Op::SmoothMin: winner = t.bLo - t.aHi >= kk + e ? 1 : (t.aLo - t.bHi >= kk + e ? 2 : 0); break;
+          case Op::SmoothMax: winner = t.aLo - t.bHi >= kk + e ? 1 : (t.bLo - t.aHi >= kk + e ? 2 : 0); break;
+          case Op::SmoothSubtract: winner = t.aLo + t.bLo >= kk + e ? 1 : 0; break;
+          default: break;
+        }
+        if (in.dst != in.a) winner = 0;  // only in-place combinators are rewritten
+        if (winner == 1) break;          // dst already holds a: drop the instruction and b
+        if (winner == 2) {
+          // dst = b: forward it with min(b, b), which also forwards b's material.
+          Instr fwd = in;
+          fwd.op = Op::Min;
+          fwd.a = in.b;
+          fwd.param = 0;
+          needV[in.dst] = 0;
+          needV[in.b] = 1;
+          out.push_back(fwd);
+          break;
+        }
+        needV[in.a] = 1;
+        needV[in.b] = 1;
+        out.push_back(in);
+        break;
+      }
+      default:  // primitives: value[dst] = f(point[a])
+        if (!needV[in.dst]) continue;
+        needV[in.dst] = 0;
+        needP[in.a] = 1;
+        out.push_back(in);
+        break;
+    }
+  }
+  std::vector<Instr> forward(out.rbegin(), out.rend());
+  if (stats) stats->instructionsAfter = forward.size();
+  return program.withCode(std::move(forward));
+}
+
+}  // namespace sdfkit::eval
