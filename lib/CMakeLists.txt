@@ -1,6 +1,7 @@
 # One target per concern; dependencies run one way:
-#   core <- sdf <- eval <- grid <- mesh <- io
-# OpenVDB types appear only in grid/ and mesh/vdb_*.cpp; tinygltf and OpenMesh only in io/.
+#   core <- sdf <- eval <- grid <- mesh <- io <- validate
+# OpenVDB types appear only in grid/ and mesh/vdb_*.cpp; tinygltf and OpenMesh only in io/;
+# CGAL only in validate/*.cpp.
 
 add_library(sdfkit_core STATIC
   core/atomic_file.cpp core/error.cpp core/process.cpp)
@@ -22,3 +23,7 @@ target_link_libraries(sdfkit_mesh PUBLIC sdfkit_grid PRIVATE OpenVDB::openvdb TB
 add_library(sdfkit_io STATIC io/mesh_file.cpp io/gltf.cpp io/openmesh_io.cpp)
 target_link_libraries(sdfkit_io PUBLIC sdfkit_mesh
   PRIVATE TinyGLTF::TinyGLTF OpenMeshCore OpenMeshTools nlohmann_json::nlohmann_json)
+
+# validate <- io. CGAL stays private: only validate/*.cpp see its headers (two of them).
+add_library(sdfkit_validate STATIC validate/validate.cpp validate/mesh_distance.cpp validate/topology.cpp)
+target_link_libraries(sdfkit_validate PUBLIC sdfkit_io PRIVATE CGAL::CGAL TBB::tbb)

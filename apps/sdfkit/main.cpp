@@ -3,6 +3,7 @@
 
 #include <iostream>
 
+#include "check_command.h"
 #include "commands.h"
 #include "core/error.h"
 
@@ -48,6 +49,21 @@ int main(int argc, char** argv) {
   info->add_option("input", infoArgs.input, "Scene file (.json)")->required();
   info->add_flag("--json", infoArgs.json, "Print one JSON object on stdout");
 
+  sdfkit::app::CheckArgs checkArgs;
+  auto* check = app.add_subcommand("check", "Measure scenes, level sets and meshes against each other (Hausdorff, topology)");
+  check->add_option("a", checkArgs.a, "Scene (.json), level set (.vdb) or mesh (.glb .gltf .obj .ply .stl .off)")->required();
+  check->add_option("b", checkArgs.b, "Second input of the same kinds (omit for the topology of mesh A only)");
+  check->add_option("--samples", checkArgs.samples, "Points per measured direction and in the band (default 100000)");
+  check->add_option("--seed", checkArgs.seed, "Seed of the sampling (default 1)");
+  check->add_option("--band", checkArgs.band, "Half width of the signed-comparison band: world units or e.g. 3vox (default 3vox)");
+  check->add_option("--max-error", checkArgs.maxError, "Exit 1 when the Hausdorff estimate exceeds this: world units or e.g. 0.5vox");
+  auto* cvs = check->add_option("--voxel-size", checkArgs.voxelSize, "Voxel size for figures in voxels");
+  auto* cres = check->add_option("--resolution", checkArgs.resolution, "Voxel size as `mesh --resolution N` derives it from the scene");
+  cvs->excludes(cres);
+  check->add_flag("!--no-self-intersections", checkArgs.selfIntersections, "Skip the self-intersection test");
+  check->add_option("--threads", checkArgs.threads, "Worker threads (default 0: all cores)");
+  check->add_flag("--json", checkArgs.json, "Print one JSON report on stdout (schema: docs/validation.md)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -65,6 +81,7 @@ int main(int argc, char** argv) {
     if (*mesh) return sdfkit::app::runMesh(meshArgs);
     if (*sample) return sdfkit::app::runSample(sampleArgs);
     if (*info) return sdfkit::app::runInfo(infoArgs);
+    if (*check) return sdfkit::app::runCheck(checkArgs);
   } catch (const sdfkit::Error& e) {
     std::cerr << "sdfkit: error: " << e.what() << "\n";
     return sdfkit::exitCodeFor(e.kind());

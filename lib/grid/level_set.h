@@ -54,6 +54,9 @@ class LevelSet {
   Aabb activeBoundsWS() const;
   /// Trilinearly interpolated value at a world-space point (thread-safe, slow path).
   double sampleWS(const Vec3& pointWS) const;
+  /// Trilinearly interpolated values at n world-space points (one cached accessor per
+  /// call: much faster than n sampleWS() calls). Thread-safe; out[i] depends only on p[i].
+  void sampleWS(const Vec3* pointsWS, size_t n, double* out) const;
   std::string name() const;
 
   const std::shared_ptr<Impl>& impl() const { return impl_; }

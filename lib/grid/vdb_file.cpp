@@ -84,6 +84,13 @@ double LevelSet::sampleWS(const Vec3& p) const {
   return sampler.wsSample(openvdb::Vec3d(p.x, p.y, p.z));
 }
 
+void LevelSet::sampleWS(const Vec3* p, size_t n, double* out) const {
+  openvdb::FloatGrid::ConstAccessor acc = impl_->grid->getConstAccessor();
+  openvdb::tools::GridSampler<openvdb::FloatGrid::ConstAccessor, openvdb::tools::BoxSampler> sampler(
+      acc, impl_->grid->transform());
+  for (size_t i = 0; i < n; ++i) out[i] = sampler.wsSample(openvdb::Vec3d(p[i].x, p[i].y, p[i].z));
+}
+
 void writeVdb(const LevelSet& ls, const std::string& path) {
   initOpenVdb();
   if (!ls.impl()->grid) throw Error(ErrorKind::Internal, "writeVdb: empty level set");
