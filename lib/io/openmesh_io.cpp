@@ -2,6 +2,14 @@
 #include <OpenMesh/Core/IO/MeshIO.hh>
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <mutex>
+#include <optional>
+#include <sstream>
+#include <unordered_map>
+
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "io/mesh_file.h"
@@ -13,6 +21,130 @@ struct Traits : public OpenMesh::DefaultTraits {
   VertexAttributes(OpenMesh::Attributes::Normal);
 };
 using TriMesh = OpenMesh::TriMesh_ArrayKernelT<Traits>;
+}  // namespace
+
+namespace {
+
+/// Element counts that a file's header declares (OFF: "V F E"; PLY: "element vertex V",
+/// "element face F"; binary STL: the triangle count, checked against the file size).
+struct Declared {
+  std::optional<size_t> vertices, faces;
+};
+
+std::string readHead(const std::string& path, size_t bytes, size_t* fileSize) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(ErrorKind::Io, path + ": cannot open for reading");
+  in.seekg(0, std::ios::end);
+  *fileSize = size_t(in.tellg());
+  in.seekg(0);
+  std::string head(std::min(bytes, *fileSize), '\0');
+  in.read(head.data(), std::streamsize(head.size()));
+  return head;
+}
+
+Declared declaredCounts(const std::string& path, MeshFormat format) {
+  Declared d;
+  size_t size = 0;
+  std::string head = readHead(path, 4096, &size);
+  if (size == 0) throw Error(ErrorKind::InvalidInput, path + ": the file is empty");
+  if (format == MeshFormat::Off) {
+    std::istringstream ss(head);
+    std::string line, magic;
+    // Skip comments; the magic may carry the counts on the same line ("OFF 8 12 0").
+    std::vector<long long> numbers;
+    bool sawMagic = false;
+    while (numbers.size() < 2 && std::getline(ss, line)) {
+      auto hash = line.find('#');
+      if (hash != std::string::npos) line.resize(hash);
+      std::istringstream ls(line);
+      std::string tok;
+      while (ls >> tok) {
+        if (!sawMagic && tok.find("OFF") != std::string::npos) {
+          sawMagic = true;
+          if (tok.find("BINARY") != std::string::npos || line.find("BINARY") != std::string::npos) return d;
+          continue;
+        }
+        char* end = nullptr;
+        long long v = std::strtoll(tok.c_str(), &end, 10);
+        if (end && *end == 0) numbers.push_back(v);
+        else if (sawMagic) return d;
+      }
+    }
+    if (!sawMagic) throw Error(ErrorKind::InvalidInput, path + ": expected an OFF header (the file does not start with OFF)");
+    if (numbers.size() >= 2 && numbers[0] >= 0 && numbers[1] >= 0) {
+      d.vertices = size_t(numbers[0]);
+      d.faces = size_t(numbers[1]);
+    }
+  } else if (format == MeshFormat::Ply) {
+    if (head.rfind("ply", 0) != 0) throw Error(ErrorKind::InvalidInput, path + ": expected a PLY header (the file does not start with ply)");
+    std::istringstream ss(head);
+    std::string line;
+    while (std::getline(ss, line)) {
+      std::istringstream ls(line);
+      std::string kw, what;
+      long long n = -1;
+      ls >> kw;
+      if (kw == "end_header") break;
+      if (kw == "element" && (ls >> what >> n) && n >= 0) {
+        if (what == "vertex") d.vertices = size_t(n);
+        if (what == "face") d.faces = size_t(n);
+      }
+    }
+  } else if (format == MeshFormat::Stl) {
+    bool ascii = head.rfind("solid", 0) == 0 && head.find("facet") != std::string::npos;
+    if (!ascii) {
+      if (size < 84) throw Error(ErrorKind::InvalidInput, path + ": truncated binary STL (shorter than its 84-byte header)");
+      uint32_t n = 0;
+      std::memcpy(&n, head.data() + 80, 4);
+      if (84 + 50 * uint64_t(n) != size)
+        throw Error(ErrorKind::InvalidInput, path + ": broken binary STL: the header declares " + std::to_string(n) +
+                                                 " triangles (" + std::to_string(84 + 50 * uint64_t(n)) +
+                                                 " bytes) but the file has " + std::to_string(size) + " bytes");
+      d.faces = n;
+    }
+  }
+  return d;
+}
+
+/// Routes OpenMesh's omerr/omlog chatter into a string for the duration of a read, so that
+/// its complaints become part of our error messages instead of stray lines on stderr.
+class CaptureOpenMeshLog {
+ public:
+  CaptureOpenMeshLog() : lock_(mutex()) {
+    omerr().disconnect(std::cerr);
+    omlog().disconnect(std::cerr);
+    omerr().connect(text_);
+    omlog().connect(text_);
+  }
+  ~CaptureOpenMeshLog() {
+    omerr().flush();
+    omlog().flush();
+    omerr().disconnect(text_);
+    omlog().disconnect(text_);
+    omerr().connect(std::cerr);
+    omlog().connect(std::cerr);
+  }
+  std::string text() {
+    omerr().flush();
+    omlog().flush();
+    return text_.str();
+  }
+
+ private:
+  static std::mutex& mutex() {
+    static std::mutex m;
+    return m;
+  }
+  std::lock_guard<std::mutex> lock_;
+  std::ostringstream text_;
+};
+
+size_t countOccurrences(const std::string& text, const std::string& what) {
+  size_t n = 0;
+  for (size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+  return n;
+}
+
 }  // namespace
 
 void writeOpenMesh(const mesh::Mesh& mesh, const std::string& path, MeshFormat format, const WriteOptions& options) {
@@ -37,27 +169,85 @@ void writeOpenMesh(const mesh::Mesh& mesh, const std::string& path, MeshFormat f
   if (normals) opt += OpenMesh::IO::Options::VertexNormal;
   if (options.binary && (format == MeshFormat::Ply || format == MeshFormat::Stl)) opt += OpenMesh::IO::Options::Binary;
   writeFileAtomically(path, [&](const std::string& tmp) {
-    if (!OpenMesh::IO::write_mesh(om, tmp, opt, 9))
-      throw Error(ErrorKind::Io, path + ": OpenMesh could not write the " + std::string(formatName(format)) + " file");
+    bool ok = false;
+    std::string log;
+    {
+      CaptureOpenMeshLog capture;  // OpenMesh's writers chat on omlog ("[STLWriter] : write binary file")
+      ok = OpenMesh::IO::write_mesh(om, tmp, opt, 9);
+      log = capture.text();
+    }
+    if (!ok)
+      throw Error(ErrorKind::Io, path + ": OpenMesh could not write the " + std::string(formatName(format)) + " file" +
+                                     (log.empty() ? std::string() : " (" + log.substr(0, log.find('\n')) + ")"));
   });
 }
 
 mesh::Mesh readOpenMesh(const std::string& path) {
+  const MeshFormat format = meshFormatFromPath(path);
+  const Declared declared = declaredCounts(path, format);
   TriMesh om;
+  om.request_vertex_status();  // OpenMesh marks the vertices it duplicates for non-manifold faces
   OpenMesh::IO::Options opt;
-  if (!OpenMesh::IO::read_mesh(om, path, opt))
-    throw Error(ErrorKind::InvalidInput, path + ": OpenMesh could not read this file as " +
-                                             std::string(formatName(meshFormatFromPath(path))));
+  std::string log;
+  bool ok = false;
+  {
+    CaptureOpenMeshLog capture;
+    ok = OpenMesh::IO::read_mesh(om, path, opt);
+    log = capture.text();
+  }
+  auto firstLine = [&] { return log.substr(0, log.find('\n')); };
+  if (!ok)
+    throw Error(ErrorKind::InvalidInput, path + ": OpenMesh could not read this file as " + std::string(formatName(format)) +
+                                             (log.empty() ? std::string() : " (" + firstLine() + ")"));
+  const size_t badIndex = countOccurrences(log, "invalid vertex index");
+  if (badIndex) {
+    std::string hint;
+    if (declared.vertices && declared.faces)
+      hint = " (is it truncated? its header declares " + std::to_string(*declared.vertices) + " vertices and " +
+             std::to_string(*declared.faces) + " faces)";
+    throw Error(ErrorKind::InvalidInput, path + ": " + std::to_string(badIndex) +
+                                             " face(s) refer to vertices that the file does not define" + hint);
+  }
+  const size_t repeated = countOccurrences(log, "equal vertices");  // degenerate faces OpenMesh skips
+
+  // Undo OpenMesh's splitting of non-manifold faces: a duplicated vertex maps back to the
+  // first original vertex at the same position, so that topology is measured as in the file.
+  std::vector<uint32_t> remap(om.n_vertices());
+  std::unordered_map<std::string, uint32_t> originalAt;
+  std::vector<Vec3f> positions;
+  size_t originals = 0;
+  auto key = [](const TriMesh::Point& p) { return std::string(reinterpret_cast<const char*>(p.data()), sizeof(float) * 3); };
+  for (auto v : om.vertices()) {
+    if (om.status(v).fixed_nonmanifold()) continue;
+    auto p = om.point(v);
+    remap[size_t(v.idx())] = uint32_t(positions.size());
+    positions.emplace_back(p[0], p[1], p[2]);
+    originalAt.emplace(key(p), uint32_t(positions.size() - 1));
+    ++originals;
+  }
+  for (auto v : om.vertices()) {
+    if (!om.status(v).fixed_nonmanifold()) continue;
+    auto it = originalAt.find(key(om.point(v)));
+    if (it != originalAt.end()) {
+      remap[size_t(v.idx())] = it->second;
+    } else {
+      auto p = om.point(v);
+      remap[size_t(v.idx())] = uint32_t(positions.size());
+      positions.emplace_back(p[0], p[1], p[2]);
+    }
+  }
+  if (declared.vertices && originals < *declared.vertices)
+    throw Error(ErrorKind::InvalidInput, path + ": truncated: the header declares " + std::to_string(*declared.vertices) +
+                                             " vertices, the file holds " + std::to_string(originals));
+  if (declared.faces && om.n_faces() + repeated < *declared.faces)
+    throw Error(ErrorKind::InvalidInput, path + ": truncated: the header declares " + std::to_string(*declared.faces) +
+                                             " faces, the file holds " + std::to_string(om.n_faces() + repeated));
   mesh::Mesh out;
   out.materials.push_back(Material{"default"});
-  out.positions.reserve(om.n_vertices());
-  for (auto v : om.vertices()) {
-    auto p = om.point(v);
-    out.positions.emplace_back(p[0], p[1], p[2]);
-  }
+  out.positions = std::move(positions);
   for (auto f : om.faces()) {
     std::vector<uint32_t> poly;
-    for (auto v : om.fv_range(f)) poly.push_back(uint32_t(v.idx()));
+    for (auto v : om.fv_range(f)) poly.push_back(remap[size_t(v.idx())]);
     for (size_t k = 1; k + 1 < poly.size(); ++k) out.indices.insert(out.indices.end(), {poly[0], poly[k], poly[k + 1]});
   }
   out.triangleMaterial.assign(out.triangleCount(), kDefaultMaterial);

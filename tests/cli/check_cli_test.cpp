@@ -1,0 +1,212 @@
+// End-to-end tests of `sdfkit check`: exit codes, messages, the --json schema.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <nlohmann/json.hpp>
+
+#include "io/mesh_file.h"
+#include "mesh/mesh.h"
+#include "test_util.h"
+
+using namespace sdfkit;
+namespace fs = std::filesystem;
+using Json = nlohmann::json;
+
+namespace {
+struct Result {
+  int code = -1;
+  std::string out, err;
+};
+
+Result run(const std::string& args) {
+  std::string errPath = test::tmpPath("check_stderr_" + std::to_string(::getpid()) + ".txt");
+  std::string cmd = std::string(SDFKIT_BINARY) + " " + args + " 2>" + errPath;
+  Result r;
+  FILE* pipe = popen(cmd.c_str(), "r");
+  std::array<char, 4096> buf{};
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) r.out.append(buf.data(), n);
+  int status = pclose(pipe);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.err = test::readFile(errPath);
+  return r;
+}
+
+std::string unitSphere() {
+  std::string path = test::tmpPath("cli_unit_sphere.json");
+  test::writeFile(path, R"({"sdf": {"type": "sphere", "radius": 1.0}})");
+  return path;
+}
+
+/// An icosphere of radius r (level-4 subdivision of an icosahedron), written to `path`.
+std::string writeIcosphere(double r, const std::string& path) {
+  const double t = (1.0 + std::sqrt(5.0)) / 2.0;
+  std::vector<Vec3> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
+                         {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
+  std::vector<uint32_t> f = {0, 11, 5, 0, 5, 1, 0, 1, 7, 0, 7, 10, 0, 10, 11, 1, 5, 9, 5, 11, 4, 11, 10, 2, 10, 7, 6, 7, 1, 8,
+                             3, 9, 4, 3, 4, 2, 3, 2, 6, 3, 6, 8, 3, 8, 9, 4, 9, 5, 2, 4, 11, 6, 2, 10, 8, 6, 7, 9, 8, 1};
+  for (Vec3& p : v) p = glm::normalize(p);
+  for (int l = 0; l < 4; ++l) {
+    std::map<std::pair<uint32_t, uint32_t>, uint32_t> mid;
+    auto midpoint = [&](uint32_t a, uint32_t b) {
+      auto key = std::make_pair(std::min(a, b), std::max(a, b));
+      auto it = mid.find(key);
+      if (it != mid.end()) return it->second;
+      v.push_back(glm::normalize(v[a] + v[b]));
+      return mid[key] = uint32_t(v.size() - 1);
+    };
+    std::vector<uint32_t> g;
+    for (size_t i = 0; i < f.size(); i += 3) {
+      uint32_t a = f[i], b = f[i + 1], c = f[i + 2], ab = midpoint(a, b), bc = midpoint(b, c), ca = midpoint(c, a);
+      g.insert(g.end(), {a, ab, ca, b, bc, ab, c, ca, bc, ab, bc, ca});
+    }
+    f.swap(g);
+  }
+  mesh::Mesh m;
+  m.materials.push_back(Material{"default"});
+  for (const Vec3& p : v) m.positions.push_back(Vec3f(r * p));
+  m.indices = f;
+  m.triangleMaterial.assign(m.triangleCount(), 0);
+  io::writeMesh(m, path);
+  return path;
+}
+}  // namespace
+
+TEST(CheckCli, SphereMeshedAt128PassesAQuarterVoxelGate) {
+  std::string scene = unitSphere(), glb = test::tmpPath("cli_sphere128.glb");
+  ASSERT_EQ(run("mesh " + scene + " -o " + glb + " --resolution 128").code, 0);
+  Result r = run("check " + scene + " " + glb + " --resolution 128 --samples 20000 --json --max-error 0.25vox");
+  ASSERT_EQ(r.code, 0) << r.err;
+  Json j = Json::parse(r.out);
+  EXPECT_DOUBLE_EQ(j["voxel_size"].get<double>(), 2.0 / 128);
+  EXPECT_EQ(j["voxel_size_source"], "resolution");
+  EXPECT_LT(j["hausdorff_voxels"].get<double>(), 0.25);
+  EXPECT_DOUBLE_EQ(j["hausdorff"].get<double>(),
+                   std::max(j["mesh_to_surface"]["max"].get<double>(), j["surface_to_mesh"]["max"].get<double>()));
+  EXPECT_TRUE(j["passed"].get<bool>());
+  EXPECT_DOUBLE_EQ(j["max_error"]["limit"].get<double>(), 0.25 * 2.0 / 128);
+  // The scene is A and the mesh B: mesh_to_surface is B -> A.
+  EXPECT_EQ(j["mesh_to_surface"], j["b_to_a"]);
+  EXPECT_EQ(j["surface_to_mesh"], j["a_to_b"]);
+}
+
+TEST(CheckCli, IcosphereOfRadius1_1FailsA0_05Gate) {
+  std::string scene = unitSphere(), ico = writeIcosphere(1.1, test::tmpPath("cli_ico11.off"));
+  Result r = run("check " + scene + " " + ico + " --samples 20000 --json --max-error 0.05");
+  EXPECT_EQ(r.code, 1) << r.err;
+  Json j = Json::parse(r.out);
+  EXPECT_NEAR(j["hausdorff"].get<double>(), 0.1, 0.002);
+  EXPECT_FALSE(j["passed"].get<bool>());
+  EXPECT_FALSE(j["max_error"]["passed"].get<bool>());
+  EXPECT_NE(r.err.find("exceeds --max-error 0.05"), std::string::npos) << r.err;
+  // A looser gate passes; without a gate the exit code is 0.
+  EXPECT_EQ(run("check " + scene + " " + ico + " --samples 2000 --max-error 0.11").code, 0);
+  Result plain = run("check " + scene + " " + ico + " --samples 2000");
+  EXPECT_EQ(plain.code, 0);
+  EXPECT_NE(plain.out.find("Hausdorff distance"), std::string::npos);
+  EXPECT_NE(plain.out.find("topology B"), std::string::npos);
+}
+
+TEST(CheckCli, JsonHasTheDocumentedSchema) {
+  std::string scene = unitSphere(), ico = writeIcosphere(1.0, test::tmpPath("cli_ico10.glb"));
+  Result r = run("check " + scene + " " + ico + " --samples 3000 --voxel-size 0.02 --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  Json j = Json::parse(r.out);
+  for (const char* k : {"a", "b", "comparison", "samples", "seed", "voxel_size", "voxel_size_source", "hausdorff",
+                        "hausdorff_voxels", "hausdorff_method", "hausdorff_error_bound", "a_to_b", "b_to_a",
+                        "mesh_to_surface", "surface_to_mesh", "signed", "signed_unavailable", "topology", "max_error",
+                        "passed", "seconds", "peak_rss_mb"})
+    EXPECT_TRUE(j.contains(k)) << k;
+  EXPECT_EQ(j["comparison"], "scene_vs_mesh");
+  EXPECT_EQ(j["a"]["kind"], "scene");
+  EXPECT_EQ(j["b"]["kind"], "mesh");
+  for (const char* d : {"mesh_to_surface", "surface_to_mesh"}) {
+    for (const char* k : {"samples", "max", "mean", "rms", "p50", "p95", "p99", "max_at", "saturated", "voxels"})
+      EXPECT_TRUE(j[d].contains(k)) << d << "." << k;
+    EXPECT_EQ(j[d]["samples"].get<int>(), 3000);
+    EXPECT_NEAR(j[d]["voxels"]["max"].get<double>(), j[d]["max"].get<double>() / 0.02, 1e-12);
+  }
+  for (const char* k : {"band", "band_voxels", "abs_difference", "mean_difference", "sign_mismatches",
+                        "sign_mismatch_fraction", "sign_mismatches_far", "far_threshold"})
+    EXPECT_TRUE(j["signed"].contains(k)) << k;
+  EXPECT_NEAR(j["signed"]["band_voxels"].get<double>(), 3.0, 1e-12);  // default band: 3 voxels
+  EXPECT_TRUE(j["topology"]["a"].is_null());
+  for (const char* k : {"closed", "manifold", "oriented", "outward_oriented", "components", "boundary_edges",
+                        "boundary_loops", "euler", "genus", "self_intersections", "volume", "area"})
+    EXPECT_TRUE(j["topology"]["b"].contains(k)) << k;
+  EXPECT_EQ(j["topology"]["b"]["euler"].get<int>(), 2);
+  EXPECT_TRUE(j["max_error"].is_null());
+  // Same seed, same numbers, whatever the thread count.
+  Result one = run("check " + scene + " " + ico + " --samples 3000 --voxel-size 0.02 --json --threads 1 --seed 5");
+  Result two = run("check " + scene + " " + ico + " --samples 3000 --voxel-size 0.02 --json --threads 2 --seed 5");
+  Json j1 = Json::parse(one.out), j2 = Json::parse(two.out);
+  EXPECT_EQ(j1["hausdorff"], j2["hausdorff"]);
+  EXPECT_EQ(j1["a_to_b"], j2["a_to_b"]);
+  EXPECT_EQ(j1["b_to_a"], j2["b_to_a"]);
+  EXPECT_EQ(j1["signed"], j2["signed"]);
+}
+
+TEST(CheckCli, SingleMeshTopologyAndMeshAgainstItself) {
+  std::string ico = writeIcosphere(1.0, test::tmpPath("cli_ico_self.ply"));
+  Result t = run("check " + ico + " --json");
+  ASSERT_EQ(t.code, 0) << t.err;
+  Json j = Json::parse(t.out);
+  EXPECT_TRUE(j["hausdorff"].is_null());
+  EXPECT_TRUE(j["topology"]["a"]["closed"].get<bool>());
+  EXPECT_EQ(j["topology"]["a"]["genus"].get<int>(), 0);
+  Result s = run("check " + ico + " " + ico + " --json --max-error 0");
+  ASSERT_EQ(s.code, 0) << s.err;
+  EXPECT_EQ(Json::parse(s.out)["hausdorff"].get<double>(), 0.0);
+  EXPECT_EQ(Json::parse(s.out)["hausdorff_method"], "cgal_bounded_error");
+}
+
+TEST(CheckCli, GridAgainstMeshReportsVoxelsFromTheGrid) {
+  std::string scene = unitSphere(), vdb = test::tmpPath("cli_sphere64.vdb"), glb = test::tmpPath("cli_sphere64.glb");
+  ASSERT_EQ(run("sample " + scene + " -o " + vdb + " --resolution 64").code, 0);
+  ASSERT_EQ(run("mesh " + vdb + " -o " + glb).code, 0);
+  Result r = run("check " + vdb + " " + glb + " --samples 5000 --json --max-error 0.25vox");
+  ASSERT_EQ(r.code, 0) << r.err;
+  Json j = Json::parse(r.out);
+  EXPECT_EQ(j["voxel_size_source"], "level_set");
+  EXPECT_DOUBLE_EQ(j["voxel_size"].get<double>(), 2.0 / 64);
+  EXPECT_EQ(j["comparison"], "level_set_vs_mesh");
+  Result g = run("check " + scene + " " + vdb + " --samples 5000 --json");
+  ASSERT_EQ(g.code, 0) << g.err;
+  EXPECT_EQ(Json::parse(g.out)["comparison"], "scene_vs_level_set");
+  EXPECT_TRUE(Json::parse(g.out)["mesh_to_surface"].is_null());
+}
+
+TEST(CheckCli, BadInputExitsTwoWithAMessageNamingTheFile) {
+  std::string scene = unitSphere();
+  Result r = run("check " + scene + " " + test::tmpPath("nothing.xyz"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "sdfkit: error: " + test::tmpPath("nothing.xyz") +
+                       ": unknown input extension '.xyz'; expected a scene (.json), a level set (.vdb) or a mesh "
+                       "(.glb, .gltf, .obj, .ply, .stl, .off)\n");
+  r = run("check " + scene + " " + test::tmpPath("missing.obj"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "sdfkit: error: " + test::tmpPath("missing.obj") + ": no such file\n");
+  std::string broken = test::tmpPath("cli_broken.off");
+  test::writeFile(broken, "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 5\n");
+  r = run("check " + scene + " " + broken);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "sdfkit: error: " + broken + ": 1 face(s) refer to vertices that the file does not define\n");
+  std::string ico = writeIcosphere(1.0, test::tmpPath("cli_ico_bad.obj"));
+  r = run("check " + scene + " " + ico + " --max-error 0.5vox");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--max-error 0.5vox: a length in voxels needs a voxel size"), std::string::npos) << r.err;
+  r = run("check " + scene + " " + ico + " --max-error abc");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--max-error abc: expected a length"), std::string::npos) << r.err;
+  r = run("check " + scene);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("a single input must be a mesh"), std::string::npos) << r.err;
+  r = run("check " + ico + " " + ico + " --resolution 64");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--resolution needs a scene"), std::string::npos) << r.err;
+}
