@@ -111,26 +111,34 @@ Declared declaredCounts(const std::string& path, MeshFormat format) {
 class CaptureOpenMeshLog {
  public:
   CaptureOpenMeshLog() : lock_(mutex()) {
+    // OpenMesh connects omerr to std::cerr, omlog to std::clog and omout to std::cout.
     omerr().disconnect(std::cerr);
-    omlog().disconnect(std::cerr);
+    omlog().disconnect(std::clog);
+    omout().disconnect(std::cout);
     omerr().connect(text_);
     omlog().connect(text_);
+    omout().connect(text_);
   }
   ~CaptureOpenMeshLog() {
-    omerr().flush();
-    omlog().flush();
+    flush();
     omerr().disconnect(text_);
     omlog().disconnect(text_);
+    omout().disconnect(text_);
     omerr().connect(std::cerr);
-    omlog().connect(std::cerr);
+    omlog().connect(std::clog);
+    omout().connect(std::cout);
   }
   std::string text() {
-    omerr().flush();
-    omlog().flush();
+    flush();
     return text_.str();
   }
 
  private:
+  static void flush() {
+    omerr().flush();
+    omlog().flush();
+    omout().flush();
+  }
   static std::mutex& mutex() {
     static std::mutex m;
     return m;
@@ -138,6 +146,19 @@ class CaptureOpenMeshLog {
   std::lock_guard<std::mutex> lock_;
   std::ostringstream text_;
 };
+
+/// Lines holding something other than a comment (OFF), for the truncation hint.
+size_t countLines(const std::string& path) {
+  std::ifstream in(path);
+  std::string line;
+  size_t n = 0;
+  while (std::getline(in, line)) {
+    auto hash = line.find('#');
+    if (hash != std::string::npos) line.resize(hash);
+    if (line.find_first_not_of(" \t\r") != std::string::npos) ++n;
+  }
+  return n;
+}
 
 size_t countOccurrences(const std::string& text, const std::string& what) {
   size_t n = 0;
@@ -202,7 +223,7 @@ mesh::Mesh readOpenMesh(const std::string& path) {
   const size_t badIndex = countOccurrences(log, "invalid vertex index");
   if (badIndex) {
     std::string hint;
-    if (declared.vertices && declared.faces)
+    if (declared.vertices && declared.faces && countLines(path) < 1 + *declared.vertices + *declared.faces)
       hint = " (is it truncated? its header declares " + std::to_string(*declared.vertices) + " vertices and " +
              std::to_string(*declared.faces) + " faces)";
     throw Error(ErrorKind::InvalidInput, path + ": " + std::to_string(badIndex) +
