@@ -319,6 +319,7 @@ int runCheck(const CheckArgs& args) {
     }
     report["surface_candidates"] = cmp->surfaceCandidates;
     report["not_converged"] = cmp->notConverged;
+    report["no_sign_change"] = cmp->noSignChange;
   } else {
     for (const char* k : {"hausdorff", "hausdorff_voxels", "hausdorff_method", "hausdorff_error_bound", "a_to_b", "b_to_a",
                           "mesh_to_surface", "surface_to_mesh", "signed", "signed_unavailable"})

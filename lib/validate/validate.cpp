@@ -268,8 +268,28 @@ ImplicitSamples sampleImplicit(const Field& field, const ImplicitSampleOptions& 
       }
     }
   });
+  // Keep only points where f changes sign across the surface: {f = 0} also holds sheets
+  // that bound nothing, e.g. where two solids of a union touch face to face (f <= 0 on
+  // both sides). Probe at +-eps along the gradient, eps well above the tolerance.
+  const double eps = 100.0 * tol;
+  parallelBlocks(n, 256, [&](size_t b, size_t e) {
+    const size_t m = e - b;
+    std::vector<Vec3> g(m), probe(2 * m);
+    std::vector<double> f(2 * m);
+    gradients(field, proj.data() + b, m, g.data());
+    for (size_t i = 0; i < m; ++i) {
+      double len = glm::length(g[i]);
+      Vec3 dir = len > 0 ? g[i] / len : Vec3(0.0);
+      probe[2 * i] = proj[b + i] + eps * dir;
+      probe[2 * i + 1] = proj[b + i] - eps * dir;
+    }
+    field.values(probe.data(), probe.size(), f.data());
+    for (size_t i = 0; i < m; ++i)
+      if (ok[b + i] && !(f[2 * i] > 0.0 && f[2 * i + 1] < 0.0)) ok[b + i] = 2;
+  });
   for (size_t i = 0; i < n; ++i) {
-    if (ok[i]) out.surfacePointsWS.push_back(proj[i]);
+    if (ok[i] == 1) out.surfacePointsWS.push_back(proj[i]);
+    else if (ok[i] == 2) out.noSignChange++;
     else out.notConverged++;
   }
   return out;
@@ -362,6 +382,7 @@ Comparison compare(const Field& a, const mesh::Mesh& b, const CompareOptions& o)
   ImplicitSamples is = sampleImplicit(a, so);
   c.surfaceCandidates = is.candidates;
   c.notConverged = is.notConverged;
+  c.noSignChange = is.noSignChange;
 
   std::vector<double> d(is.surfacePointsWS.size());
   md.distances(is.surfacePointsWS.data(), d.size(), d.data());
@@ -449,6 +470,7 @@ Comparison compare(const Field& a, const Field& b, const CompareOptions& o) {
   ImplicitSamples sb = sampleImplicit(b, so);
   c.surfaceCandidates = sa.candidates + sb.candidates;
   c.notConverged = sa.notConverged + sb.notConverged;
+  c.noSignChange = sa.noSignChange + sb.noSignChange;
 
   size_t sat = 0;
   c.aToB = summarize(absFieldValues(b, sa.surfacePointsWS, &sat), &sa.surfacePointsWS);

@@ -126,13 +126,17 @@ struct ImplicitSampleOptions {
 /// Points sampled uniformly in the band {|f| < band} (by rejection from uniform points in
 /// the box), and the same points projected onto {f = 0} by Newton steps along the
 /// gradient (p -= f grad / |grad|^2). Projected points that do not reach |f| < tolerance
-/// are dropped. Projections of a thin uniform band are close to uniform by area.
+/// are dropped, and so are points where f does not change sign across the surface (probed
+/// at +-100 tolerances along the gradient): {f = 0} also contains sheets that bound nothing,
+/// such as the contact face of two touching solids in a union. Projections of a thin
+/// uniform band are close to uniform by area.
 struct ImplicitSamples {
   std::vector<Vec3> bandPointsWS;
   std::vector<double> bandValues;       ///< f at bandPointsWS
   std::vector<Vec3> surfacePointsWS;    ///< converged projections (<= bandPointsWS.size())
   size_t candidates = 0;                ///< uniform box points drawn
-  size_t notConverged = 0;              ///< projections dropped
+  size_t notConverged = 0;              ///< projections dropped: |f| stayed above the tolerance
+  size_t noSignChange = 0;              ///< projections dropped: f has the same sign on both sides
 };
 ImplicitSamples sampleImplicit(const Field& field, const ImplicitSampleOptions& options);
 
@@ -238,7 +242,8 @@ struct Comparison {
   std::string bandUnavailable;             ///< why band is absent ("" when present)
   std::optional<double> voxelSize;
   size_t surfaceCandidates = 0;            ///< box points drawn to sample the implicit surface(s)
-  size_t notConverged = 0;                 ///< projections onto an implicit surface dropped
+  size_t notConverged = 0;                 ///< projections onto an implicit surface that did not converge
+  size_t noSignChange = 0;                 ///< projections dropped: no sign change across {f = 0}
   double seconds = 0.0;
 };
 

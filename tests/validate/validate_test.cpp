@@ -178,7 +178,7 @@ TEST(Sampling, ImplicitSamplesLieOnTheSurfaceAndInTheBand) {
   o.boxWS = Aabb{Vec3(-1.1), Vec3(1.1)};
   validate::ImplicitSamples s = validate::sampleImplicit(field, o);
   ASSERT_EQ(s.bandPointsWS.size(), 5000u);
-  EXPECT_EQ(s.surfacePointsWS.size() + s.notConverged, 5000u);
+  EXPECT_EQ(s.surfacePointsWS.size() + s.notConverged + s.noSignChange, 5000u);
   EXPECT_GT(s.surfacePointsWS.size(), 4990u);
   for (size_t i = 0; i < s.bandPointsWS.size(); ++i) EXPECT_LT(std::abs(glm::length(s.bandPointsWS[i]) - 1.0), 0.05);
   // Uniform by area on a sphere: each octant holds about an eighth of the points.
