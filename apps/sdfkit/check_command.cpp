@@ -186,7 +186,7 @@ void printTopology(const char* label, const Input& in, const validate::TopologyR
               t.oriented ? "consistently oriented" : "inconsistently oriented");
   if (t.outwardOriented) std::printf(" (%s)", *t.outwardOriented ? "outward" : "inward");
   std::printf("\n  components %zu, boundary edges %zu", t.components, t.boundaryEdges);
-  if (t.polygonMesh) std::printf(" in %zu loops", t.boundaryLoops);
+  if (t.polygonMesh && t.boundaryEdges) std::printf(" in %zu loops", t.boundaryLoops);
   std::printf(", Euler characteristic %lld", t.euler);
   if (t.genus) std::printf(", genus %lld", *t.genus);
   if (t.nonManifoldEdges || t.nonManifoldVertices)

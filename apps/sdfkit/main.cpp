@@ -55,7 +55,7 @@ int main(int argc, char** argv) {
   check->add_option("b", checkArgs.b, "Second input of the same kinds (omit for the topology of mesh A only)");
   check->add_option("--samples", checkArgs.samples, "Points per measured direction and in the band (default 100000)");
   check->add_option("--seed", checkArgs.seed, "Seed of the sampling (default 1)");
-  check->add_option("--band", checkArgs.band, "Half width of the signed-comparison band: world units or e.g. 3vox (default 3vox)");
+  check->add_option("--band", checkArgs.band, "Half width of the signed-comparison band: world units or e.g. 3vox (default 3 voxels, or 1% of the bounding diagonal without a voxel size)");
   check->add_option("--max-error", checkArgs.maxError, "Exit 1 when the Hausdorff estimate exceeds this: world units or e.g. 0.5vox");
   auto* cvs = check->add_option("--voxel-size", checkArgs.voxelSize, "Voxel size for figures in voxels");
   auto* cres = check->add_option("--resolution", checkArgs.resolution, "Voxel size as `mesh --resolution N` derives it from the scene");

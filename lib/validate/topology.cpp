@@ -6,6 +6,7 @@
 #include <CGAL/Polygon_mesh_processing/orientation.h>
 #include <CGAL/Polygon_mesh_processing/polygon_soup_to_polygon_mesh.h>
 #include <CGAL/Polygon_mesh_processing/self_intersections.h>
+#include <CGAL/Polygon_mesh_processing/shape_predicates.h>
 #include <CGAL/boost/graph/helpers.h>
 
 #include <array>
@@ -143,7 +144,13 @@ TopologyReport analyzeTopology(const mesh::Mesh& m, const TopologyOptions& optio
       if (twice >= 0 && twice % 2 == 0) r.genus = twice / 2;
     }
   }
+  // Degenerate faces: exactly collinear corners (CGAL's exact predicate).
+  size_t degenerate = 0;
+  for (auto f : sm.faces()) degenerate += PMP::is_degenerate_triangle_face(f, sm) ? 1 : 0;
+  r.degenerateTriangles = built.droppedTriangles + degenerate;
   if (options.selfIntersections && sm.number_of_faces() > 0) {
+    // CGAL's definition, over every face: what PMP::does_self_intersect() tells downstream
+    // CGAL users. Faces next to a degenerate face touch along a segment and count.
     size_t count = 0;
     const size_t cap = std::max<size_t>(1, std::min<size_t>(options.maxSelfIntersections,
                                                              std::numeric_limits<unsigned int>::max()));

@@ -178,7 +178,7 @@ class MeshDistance {
 struct TopologyReport {
   size_t vertices = 0;               ///< vertices referenced by a triangle
   size_t triangles = 0;
-  size_t degenerateTriangles = 0;    ///< repeated vertex index or zero area
+  size_t degenerateTriangles = 0;    ///< repeated vertex index or exactly collinear corners
   bool closed = false;               ///< no boundary edge and no non-manifold edge
   bool manifold = false;             ///< every edge has <= 2 triangles, every vertex one fan
   bool oriented = false;             ///< neighbours traverse shared edges in opposite directions
@@ -192,6 +192,8 @@ struct TopologyReport {
   std::optional<long long> genus;
   /// Pairs of triangles that intersect other than through their shared vertices or edge
   /// (CGAL PMP::self_intersections); `selfIntersectionsCapped` when counting stopped early.
+  /// A degenerate triangle (collinear corners) makes its neighbours touch along a segment:
+  /// such pairs count, as they do for PMP::does_self_intersect().
   size_t selfIntersections = 0;
   bool selfIntersectionsCapped = false;
   /// CGAL PMP::is_outward_oriented (closed meshes only).

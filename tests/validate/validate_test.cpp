@@ -190,6 +190,29 @@ TEST(Sampling, ImplicitSamplesLieOnTheSurfaceAndInTheBand) {
   EXPECT_NEAR(double(positiveOctant) / double(s.surfacePointsWS.size()), 0.125, 0.015);
 }
 
+TEST(Sampling, TouchingSolidsContributeNoContactSheet) {
+  // Two unit cubes of a union touching face to face at x = 0: the union is the box
+  // [-1,1] x [-0.5,0.5]^2, and its SDF is also 0 on the shared face, which bounds nothing.
+  std::string path = test::tmpPath("touching_boxes.json");
+  test::writeFile(path, R"({"sdf": {"type": "union", "children": [
+    {"type": "translate", "offset": [-0.5, 0, 0], "child": {"type": "box", "half_extents": [0.5, 0.5, 0.5]}},
+    {"type": "translate", "offset": [0.5, 0, 0], "child": {"type": "box", "half_extents": [0.5, 0.5, 0.5]}}]}})");
+  sdf::Scene scene = sdf::loadSceneFile(path);
+  eval::Program program = eval::compile(scene);
+  validate::ImplicitSampleOptions o;
+  o.samples = 20000;
+  o.bandWS = 0.05;
+  o.boxWS = Aabb{Vec3(-1.1, -0.6, -0.6), Vec3(1.1, 0.6, 0.6)};
+  validate::ImplicitSamples s = validate::sampleImplicit(validate::Field::fromProgram(program), o);
+  EXPECT_GT(s.noSignChange, 0u);  // points of the band near the contact face projected onto it
+  EXPECT_GT(s.surfacePointsWS.size(), 15000u);
+  for (const Vec3& p : s.surfacePointsWS) {
+    Vec3 q = glm::abs(p) - Vec3(1.0, 0.5, 0.5);
+    double outer = std::max(q.x, std::max(q.y, q.z));  // 0 on the boundary of the union box
+    ASSERT_NEAR(outer, 0.0, 1e-6) << p.x << " " << p.y << " " << p.z;
+  }
+}
+
 // ---------------------------------------------------------------------------------------
 // Scene and grid against meshes
 
