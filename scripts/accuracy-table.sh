@@ -12,7 +12,8 @@
 #   SAMPLES      points per measured direction (default 100000)
 #   SEED         sampling seed (default 1)
 # A cell reads "fail" when meshing or checking failed (stderr is kept in the log folder
-# printed at the end).
+# printed at the end), and "n/a" for a method other than vdb when `sdfkit mesh` has no
+# --method option.
 set -eu
 cd "$(dirname "$0")/.."
 SDFKIT=${1:-build/apps/sdfkit}
@@ -53,6 +54,13 @@ for scene in data/scenes/*.json; do
       if [ "$HAS_METHOD" = yes ]; then flag="--method $m"; fi
       cell=fail
       tm=""; tc=""; tri=""
+      if [ "$HAS_METHOD" = no ] && [ "$m" != vdb ]; then
+        # This sdfkit has only the OpenVDB mesher: never label its output with another name.
+        row="$row n/a |"
+        trow="$trow | | |"
+        echo "  $name at $res with $m: n/a (sdfkit mesh has no --method)" >&2
+        continue
+      fi
       # shellcheck disable=SC2086
       if "$SDFKIT" mesh "$scene" -o "$out" --resolution "$res" $flag --json >"$WORK/$name-$res-$m.mesh.json" 2>"$WORK/$name-$res-$m.mesh.err"; then
         tm=$(sed -n 's/^    "total": \([-0-9.eE+]*\),*$/\1/p' "$WORK/$name-$res-$m.mesh.json" | head -n 1)
