@@ -267,10 +267,15 @@ int runCheck(const CheckArgs& args) {
     co.voxelSize = voxel;
     if (band) co.bandWS = toWorld(*band, voxel, "--band", args.band);
     const bool meshA = a->kind == Input::Kind::Mesh, meshB = b->kind == Input::Kind::Mesh;
-    if (meshA && meshB) cmp = validate::compare(a->mesh, b->mesh, co);
-    else if (meshA) cmp = validate::compare(a->mesh, *b->field, co);
-    else if (meshB) cmp = validate::compare(*a->field, b->mesh, co);
-    else cmp = validate::compare(*a->field, *b->field, co);
+    try {
+      if (meshA && meshB) cmp = validate::compare(a->mesh, b->mesh, co);
+      else if (meshA) cmp = validate::compare(a->mesh, *b->field, co);
+      else if (meshB) cmp = validate::compare(*a->field, b->mesh, co);
+      else cmp = validate::compare(*a->field, *b->field, co);
+    } catch (const Error& e) {
+      if (e.kind() == ErrorKind::Internal) throw;
+      throw Error(e.kind(), args.a + " vs " + args.b + ": " + e.what());
+    }
     if (!voxel) voxel = cmp->voxelSize;
   }
   const double tDistances = clock.seconds();

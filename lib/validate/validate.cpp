@@ -360,6 +360,18 @@ void requireTriangles(const mesh::Mesh& m) {
   if (m.triangleCount() == 0) throw Error(ErrorKind::InvalidInput, "the mesh has no triangles to measure");
 }
 
+/// A comparison without samples on one side would report 0 and pass any gate: refuse it.
+void requireSurfaceSamples(const ImplicitSamples& s) {
+  if (s.surfacePointsWS.empty())
+    throw Error(ErrorKind::InvalidInput,
+                "found no point of the implicit surface (" + std::to_string(s.candidates) +
+                    " candidates drawn, " + std::to_string(s.bandPointsWS.size()) +
+                    " in the band): the surface is empty inside its bounds, or the band is too thin");
+}
+void requireMeshSamples(const std::vector<Vec3>& p) {
+  if (p.empty()) throw Error(ErrorKind::InvalidInput, "the mesh has zero area: no point to sample on it");
+}
+
 }  // namespace
 
 Comparison compare(const Field& a, const mesh::Mesh& b, const CompareOptions& o) {
@@ -370,7 +382,11 @@ Comparison compare(const Field& a, const mesh::Mesh& b, const CompareOptions& o)
   c.voxelSize = o.voxelSize ? o.voxelSize : a.voxelSize();
   const Aabb meshBox = mesh::boundsOf(b);
   const Aabb fallback = meshBox.expanded(0.05 * diagonal(meshBox));
-  double band = o.bandWS ? *o.bandWS : defaultBand(c.voxelSize, a.surfaceBoundsWS().finite() ? a.surfaceBoundsWS() : fallback);
+  Aabb surfaceBox = a.surfaceBoundsWS();
+  if (surfaceBox.empty())
+    throw Error(ErrorKind::InvalidInput, "the implicit surface is empty inside its bounds: nothing to measure");
+  if (!surfaceBox.finite()) surfaceBox = fallback;
+  double band = o.bandWS ? *o.bandWS : defaultBand(c.voxelSize, surfaceBox);
   band = clampBand(a, band);
 
   MeshDistance md(b);
@@ -380,6 +396,7 @@ Comparison compare(const Field& a, const mesh::Mesh& b, const CompareOptions& o)
   so.bandWS = band;
   so.boxWS = bandBox(a, fallback, band);
   ImplicitSamples is = sampleImplicit(a, so);
+  requireSurfaceSamples(is);
   c.surfaceCandidates = is.candidates;
   c.notConverged = is.notConverged;
   c.noSignChange = is.noSignChange;
@@ -389,6 +406,7 @@ Comparison compare(const Field& a, const mesh::Mesh& b, const CompareOptions& o)
   c.aToB = summarize(std::move(d), &is.surfacePointsWS);
 
   std::vector<Vec3> onMesh = sampleMeshSurface(b, o.samples, o.seed);
+  requireMeshSamples(onMesh);
   size_t saturated = 0;
   std::vector<double> f = absFieldValues(a, onMesh, &saturated);
   c.bToA = summarize(std::move(f), &onMesh);
@@ -424,6 +442,7 @@ Comparison compare(const mesh::Mesh& a, const mesh::Mesh& b, const CompareOption
   {
     MeshDistance mb(b);
     std::vector<Vec3> pa = sampleMeshSurface(a, o.samples, o.seed);
+    requireMeshSamples(pa);
     std::vector<double> d(pa.size());
     mb.distances(pa.data(), d.size(), d.data());
     c.aToB = summarize(std::move(d), &pa);
@@ -431,6 +450,7 @@ Comparison compare(const mesh::Mesh& a, const mesh::Mesh& b, const CompareOption
   {
     MeshDistance ma(a);
     std::vector<Vec3> pb = sampleMeshSurface(b, o.samples, streamSeed(o.seed, 7));
+    requireMeshSamples(pb);
     std::vector<double> d(pb.size());
     ma.distances(pb.data(), d.size(), d.data());
     c.bToA = summarize(std::move(d), &pb);
@@ -452,9 +472,12 @@ Comparison compare(const Field& a, const Field& b, const CompareOptions& o) {
   c.kind = Comparison::Kind::FieldVsField;
   c.voxelSize = o.voxelSize ? o.voxelSize : (a.voxelSize() ? a.voxelSize() : b.voxelSize());
   Aabb ba = a.surfaceBoundsWS(), bb = b.surfaceBoundsWS();
+  if (ba.empty() || bb.empty())
+    throw Error(ErrorKind::InvalidInput, std::string("the implicit surface of ") + (ba.empty() ? "A" : "B") +
+                                             " is empty inside its bounds: nothing to measure");
   if (!ba.finite() && bb.finite()) ba = bb;
   if (!bb.finite() && ba.finite()) bb = ba;
-  if (!ba.finite() || ba.empty())
+  if (!ba.finite())
     throw Error(ErrorKind::InvalidInput, "both surfaces are unbounded: add \"bounds\" to a scene");
   double band = o.bandWS ? *o.bandWS : defaultBand(c.voxelSize, ba);
   band = clampBand(b, clampBand(a, band));
@@ -468,6 +491,8 @@ Comparison compare(const Field& a, const Field& b, const CompareOptions& o) {
   so.boxWS = bb.expanded(band);
   so.seed = streamSeed(o.seed, 7);
   ImplicitSamples sb = sampleImplicit(b, so);
+  requireSurfaceSamples(sa);
+  requireSurfaceSamples(sb);
   c.surfaceCandidates = sa.candidates + sb.candidates;
   c.notConverged = sa.notConverged + sb.notConverged;
   c.noSignChange = sa.noSignChange + sb.noSignChange;

@@ -206,6 +206,12 @@ TEST(CheckCli, BadInputExitsTwoWithAMessageNamingTheFile) {
   r = run("check " + scene);
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("a single input must be a mesh"), std::string::npos) << r.err;
+  // A scene whose surface lies outside its bounds has nothing to measure: an error, not a 0.
+  std::string empty = test::tmpPath("cli_empty_in_bounds.json");
+  test::writeFile(empty, R"({"bounds": {"min": [5, 5, 5], "max": [6, 6, 6]}, "sdf": {"type": "sphere", "radius": 1}})");
+  r = run("check " + empty + " " + ico + " --samples 100 --max-error 1");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("the implicit surface is empty inside its bounds"), std::string::npos) << r.err;
   r = run("check " + ico + " " + ico + " --resolution 64");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("--resolution needs a scene"), std::string::npos) << r.err;

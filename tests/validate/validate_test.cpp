@@ -268,6 +268,25 @@ TEST(Compare, IcosphereOfRadius1_1IsAbout0_1FromTheUnitSphere) {
   EXPECT_EQ(r.bToA.max, c.aToB.max);
 }
 
+TEST(Compare, NothingToMeasureIsAnErrorNotAZero) {
+  sdf::Scene scene = sdf::loadSceneFile(sphereScene());
+  eval::Program program = eval::compile(scene);
+  mesh::Mesh ico = icosphere(1.0, 2);
+  validate::CompareOptions o;
+  o.samples = 10;
+  o.bandWS = 1e-15;  // no uniform point lands this close to the surface
+  EXPECT_THROW(validate::compare(validate::Field::fromProgram(program), ico, o), Error);
+  // Bounds that miss the surface: the clipped field has no zero set.
+  validate::Field outside = validate::Field::fromProgram(program, Aabb{Vec3(5.0), Vec3(6.0)});
+  o.bandWS.reset();
+  EXPECT_THROW(validate::compare(outside, ico, o), Error);
+  // A mesh of zero area.
+  mesh::Mesh flat;
+  flat.positions = {{0, 0, 0}, {1, 0, 0}, {2, 0, 0}};
+  flat.indices = {0, 1, 2};
+  EXPECT_THROW(validate::compare(validate::Field::fromProgram(program), flat, o), Error);
+}
+
 TEST(Compare, GridValuesBeyondTheBandAreCountedAsSaturated) {
   Sampled s = sampleAt(sphereScene(), 64);  // band: 3 voxels = 0.09375
   mesh::Mesh ico = icosphere(1.3, 4);        // 0.3 from the surface: beyond the band by far
