@@ -1,7 +1,8 @@
 # One target per concern; dependencies run one way:
-#   core <- sdf <- eval <- grid <- mesh <- io
+#   core <- sdf <- eval <- grid <- mesh <- io <- validate
 #                          grid <- render
-# OpenVDB types appear only in grid/ and mesh/vdb_*.cpp; tinygltf and OpenMesh only in io/.
+# OpenVDB types appear only in grid/, mesh/ and render/vdb_tracer.cpp; tinygltf only in io/;
+# OpenMesh in io/ and mesh/postprocess.cpp; CGAL only in validate/*.cpp.
 
 add_library(sdfkit_core STATIC
   core/atomic_file.cpp core/error.cpp core/process.cpp)
@@ -32,3 +33,6 @@ add_library(sdfkit_render STATIC
   render/camera.cpp render/image.cpp render/sdf_tracer.cpp render/shade.cpp render/vdb_tracer.cpp)
 target_include_directories(sdfkit_render PRIVATE ${STB_INCLUDE_DIR})
 target_link_libraries(sdfkit_render PUBLIC sdfkit_grid PRIVATE OpenVDB::openvdb TBB::tbb ${STB_LIBRARY})
+# validate <- io. CGAL stays private: only validate/*.cpp see its headers (two of them).
+add_library(sdfkit_validate STATIC validate/validate.cpp validate/mesh_distance.cpp validate/topology.cpp)
+target_link_libraries(sdfkit_validate PUBLIC sdfkit_io PRIVATE CGAL::CGAL TBB::tbb)
