@@ -13,7 +13,7 @@ add_library(sdfkit_sdf STATIC sdf/node.cpp sdf/scene_json.cpp)
 target_link_libraries(sdfkit_sdf PUBLIC sdfkit_core PRIVATE nlohmann_json::nlohmann_json)
 
 add_library(sdfkit_eval STATIC eval/compile.cpp eval/program.cpp eval/prune.cpp eval/interval.cpp)
-target_link_libraries(sdfkit_eval PUBLIC sdfkit_sdf)
+target_link_libraries(sdfkit_eval PUBLIC sdfkit_sdf PRIVATE TBB::tbb)
 
 add_library(sdfkit_grid STATIC grid/sample.cpp grid/vdb_file.cpp)
 target_link_libraries(sdfkit_grid PUBLIC sdfkit_eval PRIVATE OpenVDB::openvdb TBB::tbb)

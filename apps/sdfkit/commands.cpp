@@ -257,6 +257,8 @@ int runSample(const SampleArgs& a) {
               {"inside_tiles", s.stats.insideTiles},
               {"sdf_evaluations", s.stats.sdfEvaluations},
               {"dense_voxels", s.stats.denseVoxels},
+              {"mean_instructions_per_leaf", s.stats.meanInstructionsPerLeaf},
+              {"instructions", program.code().size()},
               {"voxel_size", s.voxelSize},
               {"background", s.levelSet.background()},
               {"bounds", boxJson(s.bounds)},

@@ -166,8 +166,8 @@ class Compiler {
   double lipschitzOfSubtree_ = 1.0;  // every node of the foundation set is 1-Lipschitz
 
   uint32_t pushParams(std::initializer_list<double> values) {
-    uint32_t at = static_cast<uint32_t>(prog_.params_.size());
-    prog_.params_.insert(prog_.params_.end(), values.begin(), values.end());
+    uint32_t at = static_cast<uint32_t>(prog_.params_->size());
+    prog_.params_->insert(prog_.params_->end(), values.begin(), values.end());
     return at;
   }
 

@@ -157,6 +157,13 @@ double boxBoxDistance(const Vec3& amin, const Vec3& amax, const Vec3& bmin, cons
 double spectralNorm(const double* m) {
   Mat3 M(m[0], m[3], m[6], m[1], m[4], m[7], m[2], m[5], m[8]);  // column-major from row-major
   Mat3 A = glm::transpose(M) * M;
+  // Fast path: a scaled rotation (every translate/rotate/scale chain), M^T M = c I.
+  {
+    double c = A[0][0], off = 0.0;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) off = std::max(off, std::abs(A[i][j] - (i == j ? c : 0.0)));
+    if (off <= 1e-12 * std::max(1.0, c)) return std::sqrt(c) * (1.0 + 1e-9);
+  }
   Vec3 x(1.0, 0.7, 0.3);
   double lam = 0.0;
   for (int i = 0; i < 60; ++i) {

@@ -104,15 +104,24 @@ class Program {
   bool exact() const { return exact_; }
   size_t nodeCount() const { return nodeCount_; }
   const std::vector<Instr>& code() const { return code_; }
-  const std::vector<double>& params() const { return params_; }
+  const std::vector<double>& params() const { return *params_; }
   int pointRegisters() const { return pointRegs_; }
   int valueRegisters() const { return valueRegs_; }
 
   /// A copy of this program running `code` instead (same parameters, registers, materials
   /// and evaluation counter). For region-pruned programs (eval/prune.h).
   Program withCode(std::vector<Instr> code) const {
-    Program p = *this;
+    Program p;
     p.code_ = std::move(code);
+    p.params_ = params_;
+    p.pointRegs_ = pointRegs_;
+    p.valueRegs_ = valueRegs_;
+    p.bounds_ = bounds_;
+    p.lipschitz_ = lipschitz_;
+    p.exact_ = exact_;
+    p.nodeCount_ = nodeCount_;
+    p.materials_ = materials_;
+    p.counter_ = counter_;
     return p;
   }
 
@@ -125,7 +134,7 @@ class Program {
   friend Program compile(const sdf::Node& root);
   friend Program compile(const sdf::Scene& scene);
   std::vector<Instr> code_;
-  std::vector<double> params_;
+  std::shared_ptr<std::vector<double>> params_ = std::make_shared<std::vector<double>>();  // shared by pruned copies
   int pointRegs_ = 1;
   int valueRegs_ = 1;
   Aabb bounds_;

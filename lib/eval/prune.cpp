@@ -79,3 +79,55 @@ Program pruneForBox(const Program& program, LocalBounds& bounds, const Aabb& box
 }
 
 }  // namespace sdfkit::eval
+
+#include <tbb/parallel_for.h>
+
+#include <map>
+
+namespace sdfkit::eval {
+
+LeafPrograms::LeafPrograms(const Program& program, const std::vector<std::array<int, 3>>& origins, double h, int margin)
+    : program_(program), pruned_(origins.size()) {
+  if (program.code().size() <= 24 || origins.empty()) {
+    meanInstructions_ = double(program.code().size());
+    return;
+  }
+  auto boxOf = [&](const std::array<int, 3>& o, int size) {
+    return Aabb{Vec3(o[0] - margin, o[1] - margin, o[2] - margin) * h,
+                Vec3(o[0] + size - 1 + margin, o[1] + size - 1 + margin, o[2] + size - 1 + margin) * h};
+  };
+  auto key = [](const std::array<int, 3>& o, int mask) { return std::array<int, 3>{o[0] & mask, o[1] & mask, o[2] & mask}; };
+  // Level 1: 128^3 blocks; level 2: 32^3 blocks; level 3: leaves.
+  std::map<std::array<int, 3>, size_t> blockIndex, subIndex;
+  std::vector<std::array<int, 3>> blocks, subs;
+  std::vector<size_t> subBlock, leafSub(origins.size());
+  for (size_t i = 0; i < origins.size(); ++i) {
+    auto b = key(origins[i], ~127);
+    auto s = key(origins[i], ~31);
+    if (!blockIndex.count(b)) blockIndex[b] = blocks.size(), blocks.push_back(b);
+    if (!subIndex.count(s)) subIndex[s] = subs.size(), subs.push_back(s), subBlock.push_back(blockIndex[b]);
+    leafSub[i] = subIndex[s];
+  }
+  std::vector<std::unique_ptr<Program>> bp(blocks.size()), sp(subs.size());
+  tbb::parallel_for(size_t(0), blocks.size(), [&](size_t i) {
+    LocalBounds lb(program);
+    bp[i] = std::make_unique<Program>(pruneForBox(program, lb, boxOf(blocks[i], 128)));
+  });
+  tbb::parallel_for(size_t(0), subs.size(), [&](size_t i) {
+    const Program& parent = *bp[subBlock[i]];
+    LocalBounds lb(parent);
+    sp[i] = std::make_unique<Program>(pruneForBox(parent, lb, boxOf(subs[i], 32)));
+  });
+  std::vector<size_t> sizes(origins.size());
+  tbb::parallel_for(size_t(0), origins.size(), [&](size_t i) {
+    const Program& parent = *sp[leafSub[i]];
+    LocalBounds lb(parent);
+    pruned_[i] = std::make_unique<Program>(pruneForBox(parent, lb, boxOf(origins[i], 8)));
+    sizes[i] = pruned_[i]->code().size();
+  });
+  double sum = 0;
+  for (size_t s : sizes) sum += double(s);
+  meanInstructions_ = sum / double(origins.size());
+}
+
+}  // namespace sdfkit::eval

@@ -202,17 +202,35 @@ LevelSet sample(const eval::Program& program, const SampleOptions& opt, SampleSt
       blockProgram.emplace(eval::pruneForBox(program, lb, boxOf(blk.origin, 128)));
     }
     const eval::Program& bp = blockProgram ? *blockProgram : program;
+    // A middle level: 32^3 sub-blocks (4 x 4 x 4 leaves), so that each leaf prunes a short program.
+    std::array<std::optional<eval::Program>, 64> subPrograms;
+    if (prune && bp.code().size() > 24) {
+      std::array<uint8_t, 64> used{};
+      for (size_t li = blk.first; li <= blk.last; ++li) {
+        const Coord& o = leafOrigins[li];
+        used[size_t(((o.x() >> 5) & 3) * 16 + ((o.y() >> 5) & 3) * 4 + ((o.z() >> 5) & 3))] = 1;
+      }
+      tbb::parallel_for(0, 64, [&](int si) {
+        if (!used[size_t(si)]) return;
+        Coord so = blk.origin.offsetBy((si >> 4) * 32, ((si >> 2) & 3) * 32, (si & 3) * 32);
+        eval::LocalBounds lb(bp);
+        subPrograms[size_t(si)].emplace(eval::pruneForBox(bp, lb, boxOf(so, 32)));
+      });
+    }
    tbb::parallel_for(tbb::blocked_range<size_t>(blk.first, blk.last + 1, 8), [&](const tbb::blocked_range<size_t>& r) {
     eval::Workspace& ws = workspaces.local();
     std::array<float, 512> xs, ys, zs, ds, vals;
     std::array<int, 512> idx;
-    std::optional<eval::LocalBounds> blb;
-    if (prune && bp.code().size() > 24) blb.emplace(bp);
     for (size_t li = r.begin(); li < r.end(); ++li) {
       const Coord o = leafOrigins[li];
+      const auto& sub = subPrograms[size_t(((o.x() >> 5) & 3) * 16 + ((o.y() >> 5) & 3) * 4 + ((o.z() >> 5) & 3))];
+      const eval::Program& sp = sub ? *sub : bp;
       std::optional<eval::Program> leafProgram;
-      if (blb) leafProgram.emplace(eval::pruneForBox(bp, *blb, boxOf(o, 8)));
-      const eval::Program& lp = leafProgram ? *leafProgram : bp;
+      if (prune && sp.code().size() > 24) {
+        eval::LocalBounds llb(sp);
+        leafProgram.emplace(eval::pruneForBox(sp, llb, boxOf(o, 8)));
+      }
+      const eval::Program& lp = leafProgram ? *leafProgram : sp;
       if (prune) {
         instrFull += program.code().size();
         instrPruned += lp.code().size();
