@@ -3,11 +3,14 @@
 // tree depth, not the node count. Nested transforms are folded into one affine map.
 #include <algorithm>
 #include <atomic>
+#include <limits>
+#include <string>
 #include <glm/gtc/constants.hpp>
 #include <glm/gtc/quaternion.hpp>
 
 #include "core/error.h"
 #include "eval/counter.h"
+#include "eval/noise.h"
 #include "eval/program.h"
 
 namespace sdfkit::eval {
@@ -58,34 +61,54 @@ class Compiler {
     if (sdf::isPrimitive(n.type)) return emitPrimitive(n, preg, vreg, material);
 
     if (sdf::isCombinator(n.type)) {
-      Aabb box = emit(n.children[0], preg, vreg, material);
       Op op = Op::Min;
+      bool expo = n.blend == sdf::BlendKind::Exponential;
       switch (n.type) {
         case NodeType::Union: op = Op::Min; break;
         case NodeType::Intersection: op = Op::Max; break;
         case NodeType::Difference: op = Op::Subtract; break;
-        case NodeType::SmoothUnion: op = Op::SmoothMin; break;
-        case NodeType::SmoothIntersection: op = Op::SmoothMax; break;
-        case NodeType::SmoothDifference: op = Op::SmoothSubtract; break;
+        case NodeType::Xor: op = Op::Xor; break;
+        case NodeType::SmoothUnion: op = expo ? Op::ExpMin : Op::SmoothMin; break;
+        case NodeType::SmoothIntersection: op = expo ? Op::ExpMax : Op::SmoothMax; break;
+        case NodeType::SmoothDifference: op = expo ? Op::ExpSubtract : Op::SmoothSubtract; break;
+        case NodeType::ChamferUnion: op = Op::ChamferMin; break;
+        case NodeType::ChamferIntersection: op = Op::ChamferMax; break;
+        case NodeType::ChamferDifference: op = Op::ChamferSubtract; break;
         default: break;
       }
-      bool smooth = op == Op::SmoothMin || op == Op::SmoothMax || op == Op::SmoothSubtract;
-      // min/max of exact SDFs is exact on one side of the surface only, and smooth blends
-      // are bounds: any combination of two or more children is reported as a bound.
-      if (n.children.size() > 1) prog_.exact_ = false;
+      bool hasK = op != Op::Min && op != Op::Max && op != Op::Subtract && op != Op::Xor;
+      // Unions that lower the field (smooth, chamfer) grow the interior by at most `grow` where the
+      // children are at least their box distance: children that are only bounds are floored by it.
+      double grow = op == Op::SmoothMin ? 0.25 * n.k : op == Op::ExpMin ? n.k : op == Op::ChamferMin ? n.k : 0.0;
+      Aabb box = emit(n.children[0], preg, vreg, material);
+      if (grow > 0) floorToBox(box, preg, vreg);
+      double L = L_;
+      bool exact = E_ && n.children.size() == 1;
       for (size_t i = 1; i < n.children.size(); ++i) {
         Aabb cb = emit(n.children[i], preg, vreg + 1, material);
+        if (grow > 0) floorToBox(cb, preg, vreg + 1);
+        L = std::max(L, L_);
         Instr in{op, static_cast<uint16_t>(vreg), static_cast<uint16_t>(vreg), static_cast<uint16_t>(vreg + 1)};
-        if (smooth) in.param = pushParams({n.k});
+        if (hasK) in.param = pushParams({n.k});
         prog_.code_.push_back(in);
         switch (op) {
-          case Op::Min: box = Aabb::unite(box, cb); break;
-          case Op::SmoothMin: box = Aabb::unite(box, cb).expanded(0.25 * n.k * lipschitzOfSubtree_); break;
+          case Op::Min:
+          case Op::Xor: box = Aabb::unite(box, cb); break;
+          case Op::SmoothMin:
+          case Op::ExpMin:
+          case Op::ChamferMin: box = Aabb::unite(box, cb).expanded(grow); break;
           case Op::Max:
-          case Op::SmoothMax: box = Aabb::intersect(box, cb); break;
+          case Op::SmoothMax:
+          case Op::ExpMax:
+          case Op::ChamferMax: box = Aabb::intersect(box, cb); break;
           default: break;  // difference: subset of the first child
         }
       }
+      // min, max, smooth and exponential blends take convex combinations of the operands'
+      // gradients: L = max. The chamfer term (a + b -/+ r) / sqrt(2) has slope sqrt(2) max(La, Lb).
+      bool chamfer = op == Op::ChamferMin || op == Op::ChamferMax || op == Op::ChamferSubtract;
+      L_ = chamfer && n.children.size() > 1 ? std::sqrt(2.0) * L : L;
+      E_ = exact;
       return box;
     }
 
@@ -96,7 +119,9 @@ class Compiler {
       in.param = pushParams({static_cast<double>(n.mirrorAxes)});
       prog_.code_.push_back(in);
       Aabb cb = emit(n.children[0], dst, vreg, material);
-      if (cb.empty() || !cb.finite()) return cb;
+      for (int axis = 0; axis < 3; ++axis)
+        if ((n.mirrorAxes & (1u << axis)) && !(cb.min[axis] >= 0.0)) E_ = false;
+      if (cb.empty()) return cb;
       Aabb out = cb;
       for (int axis = 0; axis < 3; ++axis) {
         if (!(n.mirrorAxes & (1u << axis))) continue;
@@ -107,11 +132,15 @@ class Compiler {
       return out;
     }
 
+    if (n.type != NodeType::Translate && n.type != NodeType::Rotate && n.type != NodeType::Scale)
+      return emitModifier(n, preg, vreg, material);
+
     // Rigid and uniform-scale transforms: fold a chain of them into one affine map.
     Affine local;  // childFromParent
     Mat3 parentFromChild(1.0);
     Vec3 parentOffset(0.0);  // parent = parentFromChild * child + parentOffset
     const Node* cur = &n;
+    bool nonUniform = false;
     while (cur->type == NodeType::Translate || cur->type == NodeType::Rotate || cur->type == NodeType::Scale) {
       if (cur != &n) prog_.nodeCount_++;
       if (cur->material >= 0) material = cur->material;
@@ -129,11 +158,19 @@ class Compiler {
           fwd = r;
           break;
         }
-        case NodeType::Scale:
-          step.m = Mat3(1.0 / cur->factor);
-          step.s = cur->factor;
-          fwd = Mat3(cur->factor);
+        case NodeType::Scale: {
+          // non-uniform: f(p / s) min(s) (the notes' correction keeps it a bound, L unchanged)
+          const Vec3& s3 = cur->scale3;
+          step.m = Mat3(1.0);
+          fwd = Mat3(1.0);
+          for (int c = 0; c < 3; ++c) {
+            step.m[c][c] = 1.0 / s3[c];
+            fwd[c][c] = s3[c];
+          }
+          step.s = std::min({s3.x, s3.y, s3.z});
+          if (!(s3.x == s3.y && s3.y == s3.z)) nonUniform = true;
           break;
+        }
         default: break;
       }
       // compose: child = step.m * (local.m * parent + local.t) + step.t
@@ -153,6 +190,7 @@ class Compiler {
     prog_.code_.push_back(in);
     // `cur` is emitted as a fresh node (it is not a foldable transform).
     Aabb cb = emit(*cur, dst, vreg, material);
+    if (nonUniform) E_ = false;
     if (local.s != 1.0) {
       Instr sc{Op::Scale, static_cast<uint16_t>(vreg), static_cast<uint16_t>(vreg), 0};
       sc.param = pushParams({local.s});
@@ -163,7 +201,61 @@ class Compiler {
 
  private:
   Program& prog_;
-  double lipschitzOfSubtree_ = 1.0;  // every node of the foundation set is 1-Lipschitz
+
+ public:
+  double L_ = 1.0;   ///< Lipschitz constant of the node emitted last (in its parent's frame)
+  bool E_ = true;    ///< whether the node emitted last is an exact signed distance
+
+ private:
+  uint16_t u16(int r) const { return static_cast<uint16_t>(r); }
+
+  int pointReg(int r) {
+    prog_.pointRegs_ = std::max(prog_.pointRegs_, r + 1);
+    if (prog_.pointRegs_ > 65000) throw Error(ErrorKind::InvalidInput, "the SDF tree is too deep");
+    return r;
+  }
+
+  void pushValueOp(Op op, int vreg, int preg, std::initializer_list<double> params) {
+    Instr in{op, u16(vreg), u16(preg), 0};
+    in.param = pushParams(params);
+    prog_.code_.push_back(in);
+  }
+
+  /// value = max(value, distance to `box`) when the last node is only a bound: afterwards the value
+  /// is at least the distance to the box, so interiors grown by blends stay inside grown boxes.
+  void floorToBox(const Aabb& box, int preg, int vreg) {
+    if (E_ || box.empty() || !box.finite()) return;
+    Vec3 c = box.center(), h = 0.5 * box.size();
+    pushValueOp(Op::BoxFloor, vreg, preg, {c.x, c.y, c.z, h.x, h.y, h.z});
+    L_ = std::max(L_, 1.0);
+  }
+
+  [[noreturn]] void fail(const Node& n, const std::string& what) const {
+    throw Error(ErrorKind::InvalidInput, (n.jsonPath.empty() ? std::string("/") : n.jsonPath) + ": " + what);
+  }
+
+  static double radiusAround(const Aabb& b, int u, int v) {
+    double r = 0;
+    for (int c = 0; c < 4; ++c) {
+      double x = (c & 1) ? b.max[u] : b.min[u], y = (c & 2) ? b.max[v] : b.min[v];
+      r = std::max(r, std::sqrt(x * x + y * y));
+    }
+    return r;
+  }
+
+  Aabb emitModifier(const Node& n, int preg, int vreg, int material);
+
+  void pushPointOp(Op op, int dst, int src, std::initializer_list<double> params) {
+    Instr in{op, u16(dst), u16(src), 0};
+    in.param = pushParams(params);
+    prog_.code_.push_back(in);
+  }
+
+  Aabb childBounds(const Node& child, int material) {
+    Program scratch;
+    Compiler c(scratch);
+    return c.emit(child, 0, 0, material);
+  }
 
   uint32_t pushParams(std::initializer_list<double> values) {
     uint32_t at = static_cast<uint32_t>(prog_.params_.size());
@@ -172,6 +264,8 @@ class Compiler {
   }
 
   Aabb emitPrimitive(const Node& n, int preg, int vreg, int material) {
+    L_ = 1.0;
+    E_ = true;
     Instr in{Op::Sphere, static_cast<uint16_t>(vreg), static_cast<uint16_t>(preg), 0};
     in.material = material;
     Aabb box;
@@ -230,7 +324,137 @@ class Compiler {
         double k = 2.0 * glm::pi<double>() / n.period;
         in.param = pushParams({k, 1.0 / (std::sqrt(3.0) * k), n.thickness});
         box = Aabb::infinite();
-        prog_.exact_ = false;
+        E_ = false;
+        break;
+      }
+      case NodeType::BoxFrame:
+        in.op = Op::BoxFrame;
+        in.param = pushParams({n.halfExtents.x, n.halfExtents.y, n.halfExtents.z, n.thickness});
+        box = {-n.halfExtents, n.halfExtents};
+        break;
+      case NodeType::CappedTorus: {
+        in.op = Op::CappedTorus;
+        double th = glm::radians(n.angleDegrees);
+        in.param = pushParams({std::sin(th), std::cos(th), n.majorRadius, n.minorRadius});
+        double xr = n.majorRadius * std::sin(std::min(th, 0.5 * glm::pi<double>())) + n.minorRadius;
+        box = {Vec3(-xr, n.majorRadius * std::cos(th) - n.minorRadius, -n.minorRadius),
+               Vec3(xr, n.majorRadius + n.minorRadius, n.minorRadius)};
+        break;
+      }
+      case NodeType::Link: {
+        in.op = Op::Link;
+        in.param = pushParams({n.halfHeight, n.majorRadius, n.minorRadius});
+        double r = n.majorRadius + n.minorRadius;
+        box = {Vec3(-r, -n.halfHeight - r, -n.minorRadius), Vec3(r, n.halfHeight + r, n.minorRadius)};
+        break;
+      }
+      case NodeType::InfiniteCylinder: {
+        in.op = Op::InfiniteCylinder;
+        in.param = pushParams({n.radius});
+        const double inf = std::numeric_limits<double>::infinity();
+        box = {Vec3(-n.radius, -inf, -n.radius), Vec3(n.radius, inf, n.radius)};
+        break;
+      }
+      case NodeType::RoundedCylinder:
+        in.op = Op::RoundedCylinder;
+        in.param = pushParams({n.radius, n.rounding, n.halfHeight});
+        box = {Vec3(-n.radius, -n.halfHeight, -n.radius), Vec3(n.radius, n.halfHeight, n.radius)};
+        break;
+      case NodeType::Cone: {
+        in.op = Op::Cone;
+        in.param = pushParams({n.halfHeight, n.radius, n.radius2});
+        double r = std::max(n.radius, n.radius2);
+        box = {Vec3(-r, -n.halfHeight, -r), Vec3(r, n.halfHeight, r)};
+        break;
+      }
+      case NodeType::RoundCone: {
+        in.op = Op::RoundCone;
+        double bb = (n.radius - n.radius2) / n.halfHeight, aa = std::sqrt(1.0 - bb * bb);
+        in.param = pushParams({n.radius, n.radius2, n.halfHeight, bb, aa});
+        double r = std::max(n.radius, n.radius2);
+        box = {Vec3(-r, -n.radius, -r), Vec3(r, n.halfHeight + n.radius2, r)};
+        break;
+      }
+      case NodeType::HexPrism: {
+        in.op = Op::HexPrism;
+        in.param = pushParams({n.radius, n.halfHeight});
+        double xr = n.radius * 2.0 / std::sqrt(3.0);
+        box = {Vec3(-xr, -n.radius, -n.halfHeight), Vec3(xr, n.radius, n.halfHeight)};
+        break;
+      }
+      case NodeType::TriPrism: {
+        in.op = Op::TriPrism;
+        in.param = pushParams({n.radius, n.halfHeight});
+        double xr = n.radius * std::sqrt(3.0) / 2.0;
+        box = {Vec3(-xr, -0.5 * n.radius, -n.halfHeight), Vec3(xr, n.radius, n.halfHeight)};
+        E_ = false;
+        break;
+      }
+      case NodeType::Pyramid:
+        in.op = Op::Pyramid;
+        in.param = pushParams({n.halfHeight});
+        box = {Vec3(-0.5, 0.0, -0.5), Vec3(0.5, n.halfHeight, 0.5)};
+        break;
+      case NodeType::Octahedron:
+        in.op = Op::Octahedron;
+        in.param = pushParams({n.radius});
+        box = {Vec3(-n.radius), Vec3(n.radius)};
+        break;
+      case NodeType::Rhombus: {
+        in.op = Op::Rhombus;
+        in.param = pushParams({n.halfExtents.x, n.halfExtents.y, n.halfHeight, n.rounding});
+        box = {Vec3(-n.halfExtents.x - n.rounding, -n.halfHeight, -n.halfExtents.y - n.rounding),
+               Vec3(n.halfExtents.x + n.rounding, n.halfHeight, n.halfExtents.y + n.rounding)};
+        break;
+      }
+      case NodeType::Ellipsoid:
+        in.op = Op::Ellipsoid;
+        in.param = pushParams({n.halfExtents.x, n.halfExtents.y, n.halfExtents.z,
+                               std::min({n.halfExtents.x, n.halfExtents.y, n.halfExtents.z})});
+        box = {-n.halfExtents, n.halfExtents};
+        E_ = false;
+        break;
+      case NodeType::Mandelbulb:
+        // Orbits starting outside |p| = 2 grow monotonically, so the interior lies in that ball.
+        in.op = Op::Mandelbulb;
+        in.param = pushParams({n.power, double(n.iterations), n.bailout});
+        box = {Vec3(-2.0), Vec3(2.0)};
+        E_ = false;
+        break;
+      case NodeType::Menger:
+        in.op = Op::Menger;
+        in.param = pushParams({double(n.iterations), n.radius});
+        box = {Vec3(-n.radius), Vec3(n.radius)};
+        E_ = n.iterations == 0;
+        break;
+      case NodeType::Circle:
+      case NodeType::Rect:
+      case NodeType::Polygon: {
+        const double inf = std::numeric_limits<double>::infinity();
+        Vec3 lo(0.0, 0.0, -inf), hi(0.0, 0.0, inf);
+        if (n.type == NodeType::Circle) {
+          in.op = Op::Circle;
+          in.param = pushParams({n.radius});
+          lo.x = lo.y = -n.radius;
+          hi.x = hi.y = n.radius;
+        } else if (n.type == NodeType::Rect) {
+          in.op = Op::Rect;
+          in.param = pushParams({n.halfExtents.x, n.halfExtents.y});
+          lo.x = -n.halfExtents.x; lo.y = -n.halfExtents.y;
+          hi.x = n.halfExtents.x; hi.y = n.halfExtents.y;
+        } else {
+          in.op = Op::Polygon;
+          in.param = pushParams({double(n.vertices.size())});
+          lo.x = lo.y = inf;
+          hi.x = hi.y = -inf;
+          for (const auto& v : n.vertices) {
+            prog_.params_.push_back(v.x);
+            prog_.params_.push_back(v.y);
+            lo.x = std::min(lo.x, v.x); lo.y = std::min(lo.y, v.y);
+            hi.x = std::max(hi.x, v.x); hi.y = std::max(hi.y, v.y);
+          }
+        }
+        box = {lo, hi};
         break;
       }
       default: break;
@@ -240,12 +464,200 @@ class Compiler {
   }
 };
 
+Aabb Compiler::emitModifier(const Node& n, int preg, int vreg, int material) {
+  const Node& child = n.children[0];
+  const double inf = std::numeric_limits<double>::infinity();
+  switch (n.type) {
+    case NodeType::Repeat: {
+      int dst = pointReg(preg + 1);
+      Vec3 lim = n.limit;
+      unsigned active = 0;
+      for (int a = 0; a < 3; ++a)
+        if (lim[a] != 0.0) active |= 1u << a;
+      double clampAt = inf;
+      for (int a = 0; a < 3; ++a)
+        if (active & (1u << a)) clampAt = std::min(clampAt, 0.5 * n.spacing[a]);
+      Aabb cb;
+      double Lc = 1.0;
+      bool Ec = true;
+      if (n.mirrored) {
+        Instr in{Op::RepeatCell, u16(dst), u16(preg), 0};
+        in.param = pushParams({n.spacing.x, n.spacing.y, n.spacing.z, lim.x, lim.y, lim.z, 0.0, 1.0});
+        prog_.code_.push_back(in);
+        cb = emit(child, dst, vreg, material);
+        Lc = L_;
+        Ec = E_;
+        // mirrored cells fold space by reflections: always continuous, L unchanged; exact when the child
+        // lies inside its cell (the nearest copy is then the one of the point's own cell)
+        bool fits = !cb.empty() && cb.finite();
+        for (int a = 0; a < 3 && fits; ++a)
+          if ((active & (1u << a)) && (cb.min[a] < -0.5 * n.spacing[a] || cb.max[a] > 0.5 * n.spacing[a])) fits = false;
+        E_ = Ec && fits;
+        L_ = Lc;
+        if (cb.empty()) return cb;
+        Aabb out = cb;
+        for (int a = 0; a < 3; ++a) {
+          if (!(active & (1u << a))) continue;
+          if (lim[a] < 0) { out.min[a] = -inf; out.max[a] = inf; continue; }
+          double e = std::max(std::abs(cb.min[a]), std::abs(cb.max[a]));
+          if (lim[a] >= 1) { out.min[a] = -e - lim[a] * n.spacing[a]; out.max[a] = e + lim[a] * n.spacing[a]; }
+        }
+        return out;
+      }
+      // Plain repetition: the child of the point's cell and of the nearer neighbour on every
+      // repeated axis (2^k copies), each floored by the distance to its box, then clamped at half
+      // the smallest spacing (a lower bound of the distance to every other copy). The floor makes
+      // the field continuous where the neighbour switches sides, so L = max(L_child, 1).
+      unsigned nbits = 0;
+      for (unsigned bits = 0; bits < 8; ++bits) {
+        if (bits & ~active) continue;
+        int v = nbits == 0 ? vreg : vreg + 1;
+        prog_.valueRegs_ = std::max(prog_.valueRegs_, v + 1);
+        Instr in{Op::RepeatCell, u16(dst), u16(preg), 0};
+        in.param = pushParams({n.spacing.x, n.spacing.y, n.spacing.z, lim.x, lim.y, lim.z, double(bits), 0.0});
+        prog_.code_.push_back(in);
+        size_t countBefore = prog_.nodeCount_;
+        cb = emit(child, dst, v, material);
+        if (nbits > 0) prog_.nodeCount_ = countBefore;  // the copies are one node
+        Lc = L_;
+        Ec = E_;
+        if (cb.empty() || !cb.finite()) fail(n, "repeat needs a bounded child (its bounds must fit in one cell)");
+        for (int a = 0; a < 3; ++a)
+          if ((active & (1u << a)) && (cb.min[a] < -0.5 * n.spacing[a] - 1e-9 || cb.max[a] > 0.5 * n.spacing[a] + 1e-9))
+            fail(n, std::string("the child's bounds [") + std::to_string(cb.min[a]) + ", " + std::to_string(cb.max[a]) +
+                        "] exceed the repetition cell [-spacing/2, spacing/2] on axis " + "xyz"[a] +
+                        "; increase \"spacing\" (or use \"mirrored\": true)");
+        Vec3 c = cb.center(), h = 0.5 * cb.size();
+        pushValueOp(Op::BoxFloor, v, dst, {c.x, c.y, c.z, h.x, h.y, h.z});
+        if (nbits > 0) {
+          Instr mn{Op::Min, u16(vreg), u16(vreg), u16(vreg + 1)};
+          prog_.code_.push_back(mn);
+        }
+        ++nbits;
+      }
+      (void)Ec;
+      if (std::isfinite(clampAt)) pushValueOp(Op::ClampAbove, vreg, preg, {clampAt});
+      L_ = std::max(Lc, 1.0);
+      E_ = false;
+      Aabb out = cb;
+      for (int a = 0; a < 3; ++a) {
+        if (!(active & (1u << a))) continue;
+        if (lim[a] < 0) { out.min[a] = -inf; out.max[a] = inf; }
+        else { out.min[a] -= lim[a] * n.spacing[a]; out.max[a] += lim[a] * n.spacing[a]; }
+      }
+      return out;
+    }
+    case NodeType::PolarRepeat: {
+      int dst = pointReg(preg + 1);
+      pushPointOp(Op::PolarFold, dst, preg, {2.0 * glm::pi<double>() / n.count});
+      Aabb cb = emit(child, dst, vreg, material);
+      E_ = false;  // exact only when the child lies in the wedge; reported as a bound
+      if (cb.empty() || !cb.finite()) return cb.empty() ? cb : Aabb::infinite();
+      double R = radiusAround(cb, 0, 2);
+      return {Vec3(-R, cb.min.y, -R), Vec3(R, cb.max.y, R)};
+    }
+    case NodeType::Elongate: {
+      int dst = pointReg(preg + 1);
+      const Vec3& h = n.elongation;
+      pushPointOp(Op::Elongate, dst, preg, {h.x, h.y, h.z});
+      Aabb cb = emit(child, dst, vreg, material);
+      E_ = false;  // exact outside for an exact child; inside the stretched core it is a bound
+      if (cb.empty()) return cb;
+      return {cb.min - h, cb.max + h};
+    }
+    case NodeType::Twist:
+    case NodeType::Bend: {
+      bool twist = n.type == NodeType::Twist;
+      // The child's bounds are needed first (for the clamp radius): compile it into a scratch
+      // program to learn them, then emit for real.
+      Aabb cb = childBounds(child, material);
+      if (cb.empty()) { emit(child, preg, vreg, material); return cb; }
+      if (!cb.finite()) fail(n, std::string(twist ? "twist" : "bend") + " needs a bounded child");
+      double R = twist ? radiusAround(cb, 0, 2) : radiusAround(cb, 0, 1);
+      double kr = std::abs(n.k) * R;
+      // Largest singular value of the map's Jacobian within radius R (docs/scene-format.md).
+      double sigma = twist ? 0.5 * kr + std::sqrt(1.0 + 0.25 * kr * kr) : std::sqrt(2.0 + 2.0 * kr + kr * kr);
+      if (n.k == 0.0) sigma = 1.0;
+      int dst = pointReg(preg + 1);
+      pushPointOp(twist ? Op::Twist : Op::Bend, dst, preg, {n.k, R});
+      emit(child, dst, vreg, material);
+      double Lc = L_;
+      pushValueOp(Op::ClampCylinder, vreg, preg, {R, twist ? 1.0 : 0.0});
+      L_ = std::max(sigma * Lc, 1.0);
+      E_ = false;
+      if (twist) return {Vec3(-R, cb.min.y, -R), Vec3(R, cb.max.y, R)};
+      return {Vec3(-R, -R, cb.min.z), Vec3(R, R, cb.max.z)};
+    }
+    case NodeType::Round:
+    case NodeType::Onion: {
+      Aabb cb = emit(child, preg, vreg, material);
+      floorToBox(cb, preg, vreg);
+      bool round = n.type == NodeType::Round;
+      double r = round ? n.radius : n.thickness;
+      pushValueOp(round ? Op::Offset : Op::Onion, vreg, preg, {r});
+      E_ = false;
+      return cb.empty() ? cb : cb.expanded(r);
+    }
+    case NodeType::Extrude: {
+      Aabb cb = emit(child, preg, vreg, material);
+      pushValueOp(Op::Extrude, vreg, preg, {n.halfHeight});
+      L_ = std::max(L_, 1.0);
+      if (cb.empty()) return cb;
+      return {Vec3(cb.min.x, cb.min.y, -n.halfHeight), Vec3(cb.max.x, cb.max.y, n.halfHeight)};
+    }
+    case NodeType::Revolve: {
+      int dst = pointReg(preg + 1);
+      pushPointOp(Op::Revolve, dst, preg, {n.radius});
+      Aabb cb = emit(child, dst, vreg, material);
+      if (!(cb.min.x >= -n.radius)) E_ = false;  // the shape crosses the axis: a bound
+      if (cb.empty()) return cb;
+      if (!std::isfinite(cb.max.x) || !std::isfinite(cb.min.y) || !std::isfinite(cb.max.y)) return Aabb::infinite();
+      double R = std::max(0.0, n.radius + cb.max.x);
+      return {Vec3(-R, cb.min.y, -R), Vec3(R, cb.max.y, R)};
+    }
+    case NodeType::Displace: {
+      Aabb cb = emit(child, preg, vreg, material);
+      floorToBox(cb, preg, vreg);
+      double grow, slope;
+      if (n.displacement == sdf::Displacement::Sine) {
+        // |grad sin(wx) sin(wy) sin(wz)| <= w
+        pushValueOp(Op::DisplaceSine, vreg, preg, {n.amplitude, n.frequency});
+        grow = n.amplitude;
+        slope = n.amplitude * n.frequency;
+      } else {
+        pushValueOp(Op::DisplaceNoise, vreg, preg,
+                    {n.amplitude, n.frequency, double(n.octaves), n.lacunarity, n.gain, double(n.seed)});
+        grow = n.amplitude * noise::kNoiseMax * noise::fbmAmplitude(n.octaves, n.gain);
+        slope = n.amplitude * n.frequency * noise::kNoiseLipschitz * noise::fbmSlope(n.octaves, n.lacunarity, n.gain);
+      }
+      L_ += slope;
+      E_ = false;
+      return cb.empty() ? cb : cb.expanded(grow);
+    }
+    case NodeType::Warp: {
+      int dst = pointReg(preg + 1);
+      pushPointOp(Op::Warp, dst, preg, {n.amplitude, n.frequency, double(n.octaves), n.lacunarity, n.gain, double(n.seed)});
+      Aabb cb = emit(child, dst, vreg, material);
+      // |J| <= 1 + A w sqrt(3) L_fbm (three components, each with gradient <= w L_fbm)
+      double mapL = 1.0 + n.amplitude * n.frequency * std::sqrt(3.0) * noise::kNoiseLipschitz *
+                              noise::fbmSlope(n.octaves, n.lacunarity, n.gain);
+      L_ *= mapL;
+      E_ = false;
+      double grow = n.amplitude * noise::kNoiseMax * noise::fbmAmplitude(n.octaves, n.gain);
+      return cb.empty() ? cb : cb.expanded(grow);
+    }
+    default: break;
+  }
+  fail(n, "internal error: unhandled node type");
+}
+
 Program compile(const sdf::Node& root) {
   Program prog;
   prog.counter_ = std::make_shared<Counter>();
   Compiler c(prog);
   prog.bounds_ = c.emit(root, 0, 0, 0);
-  prog.lipschitz_ = 1.0;
+  prog.lipschitz_ = c.L_;
+  prog.exact_ = c.E_;
   return prog;
 }
 

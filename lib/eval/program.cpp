@@ -7,6 +7,8 @@
 #include <cstring>
 
 #include "eval/counter.h"
+#include "eval/dual.h"
+#include "eval/noise.h"
 #include "eval/program.h"
 
 namespace sdfkit::eval {
@@ -14,6 +16,7 @@ namespace sdfkit::eval {
 struct Workspace::Impl {
   std::vector<float> pointsF, valuesF;
   std::vector<double> pointsD, valuesD;
+  std::vector<Dual> pointsG, valuesG;
   std::vector<int32_t> materials;
   std::vector<double> blend;  // 5 channels (r, g, b, metallic, roughness) per value register
   template <typename T> std::vector<T>& points();
@@ -23,6 +26,8 @@ template <> std::vector<float>& Workspace::Impl::points<float>() { return points
 template <> std::vector<double>& Workspace::Impl::points<double>() { return pointsD; }
 template <> std::vector<float>& Workspace::Impl::values<float>() { return valuesF; }
 template <> std::vector<double>& Workspace::Impl::values<double>() { return valuesD; }
+template <> std::vector<Dual>& Workspace::Impl::points<Dual>() { return pointsG; }
+template <> std::vector<Dual>& Workspace::Impl::values<Dual>() { return valuesG; }
 
 Workspace::Workspace(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Workspace::~Workspace() = default;
@@ -39,6 +44,22 @@ void Program::resetEvaluationCount() const {
 namespace {
 
 constexpr size_t B = Program::kBatch;
+using std::abs;
+using std::acos;
+using std::atan2;
+using std::cos;
+using std::exp2;
+using std::floor;
+using std::log;
+using std::log2;
+using std::pow;
+using std::round;
+using std::sin;
+using std::sqrt;
+
+#define PT_IN \
+  const T* __restrict x = PX(in.a); const T* __restrict y = PY(in.a); const T* __restrict z = PZ(in.a)
+#define PT_OUT T* __restrict ox = PX(in.dst); T* __restrict oy = PY(in.dst); T* __restrict oz = PZ(in.dst)
 
 template <typename T, bool WithMaterial, bool WithBlend = false>
 void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n, T* out, Workspace::Impl& ws,
@@ -71,7 +92,7 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
         const T* __restrict x = PX(in.a); const T* __restrict y = PY(in.a); const T* __restrict z = PZ(in.a);
         T* __restrict d = VAL(in.dst);
         const T r = T(pr[0]);
-        for (size_t i = 0; i < n; ++i) d[i] = std::sqrt(x[i] * x[i] + y[i] * y[i] + z[i] * z[i]) - r;
+        for (size_t i = 0; i < n; ++i) d[i] = sqrt(x[i] * x[i] + y[i] * y[i] + z[i] * z[i]) - r;
         break;
       }
       case Op::Box:
@@ -81,9 +102,9 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
         const T rr = in.op == Op::RoundBox ? T(pr[3]) : T(0);
         const T bx = T(pr[0]) - rr, by = T(pr[1]) - rr, bz = T(pr[2]) - rr;
         for (size_t i = 0; i < n; ++i) {
-          T qx = std::abs(x[i]) - bx, qy = std::abs(y[i]) - by, qz = std::abs(z[i]) - bz;
+          T qx = abs(x[i]) - bx, qy = abs(y[i]) - by, qz = abs(z[i]) - bz;
           T mx = std::max(qx, T(0)), my = std::max(qy, T(0)), mz = std::max(qz, T(0));
-          d[i] = std::sqrt(mx * mx + my * my + mz * mz) + std::min(std::max(qx, std::max(qy, qz)), T(0)) - rr;
+          d[i] = sqrt(mx * mx + my * my + mz * mz) + std::min(std::max(qx, std::max(qy, qz)), T(0)) - rr;
         }
         break;
       }
@@ -92,8 +113,8 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
         T* __restrict d = VAL(in.dst);
         const T R = T(pr[0]), r = T(pr[1]);
         for (size_t i = 0; i < n; ++i) {
-          T qx = std::sqrt(x[i] * x[i] + z[i] * z[i]) - R;
-          d[i] = std::sqrt(qx * qx + y[i] * y[i]) - r;
+          T qx = sqrt(x[i] * x[i] + z[i] * z[i]) - R;
+          d[i] = sqrt(qx * qx + y[i] * y[i]) - r;
         }
         break;
       }
@@ -110,7 +131,7 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
           T pax = x[i] - ax, pay = y[i] - ay, paz = z[i] - az;
           T h = std::min(std::max((pax * bax + pay * bay + paz * baz) * inv, T(0)), T(1));
           T ex = pax - bax * h, ey = pay - bay * h, ez = paz - baz * h;
-          d[i] = std::sqrt(ex * ex + ey * ey + ez * ez) - r;
+          d[i] = sqrt(ex * ex + ey * ey + ez * ez) - r;
         }
         break;
       }
@@ -119,9 +140,9 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
         T* __restrict d = VAL(in.dst);
         const T r = T(pr[0]), h = T(pr[1]);
         for (size_t i = 0; i < n; ++i) {
-          T dx = std::sqrt(x[i] * x[i] + z[i] * z[i]) - r, dy = std::abs(y[i]) - h;
+          T dx = sqrt(x[i] * x[i] + z[i] * z[i]) - r, dy = abs(y[i]) - h;
           T mx = std::max(dx, T(0)), my = std::max(dy, T(0));
-          d[i] = std::min(std::max(dx, dy), T(0)) + std::sqrt(mx * mx + my * my);
+          d[i] = std::min(std::max(dx, dy), T(0)) + sqrt(mx * mx + my * my);
         }
         break;
       }
@@ -139,13 +160,269 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
         const T k = T(pr[0]), inv = T(pr[1]), th = T(pr[2]);
         if (in.op == Op::Gyroid) {
           for (size_t i = 0; i < n; ++i) {
-            T sx = std::sin(k * x[i]), cx = std::cos(k * x[i]), sy = std::sin(k * y[i]), cy = std::cos(k * y[i]);
-            T sz = std::sin(k * z[i]), cz = std::cos(k * z[i]);
-            d[i] = std::abs(sx * cy + sy * cz + sz * cx) * inv - th;
+            T sx = sin(k * x[i]), cx = cos(k * x[i]), sy = sin(k * y[i]), cy = cos(k * y[i]);
+            T sz = sin(k * z[i]), cz = cos(k * z[i]);
+            d[i] = abs(sx * cy + sy * cz + sz * cx) * inv - th;
           }
         } else {
           for (size_t i = 0; i < n; ++i)
-            d[i] = std::abs(std::cos(k * x[i]) + std::cos(k * y[i]) + std::cos(k * z[i])) * inv - th;
+            d[i] = abs(cos(k * x[i]) + cos(k * y[i]) + cos(k * z[i])) * inv - th;
+        }
+        break;
+      }
+      case Op::BoxFrame: {
+        PT_IN; T* __restrict d = VAL(in.dst);
+        const T bx = T(pr[0]), by = T(pr[1]), bz = T(pr[2]), e = T(pr[3]), zero(0);
+        auto part = [&](T a, T b2, T c) {
+          T ma = std::max(a, zero), mb = std::max(b2, zero), mc = std::max(c, zero);
+          return sqrt(ma * ma + mb * mb + mc * mc) + std::min(std::max(a, std::max(b2, c)), zero);
+        };
+        for (size_t i = 0; i < n; ++i) {
+          T px = abs(x[i]) - bx, py = abs(y[i]) - by, pz = abs(z[i]) - bz;
+          T qx = abs(px + e) - e, qy = abs(py + e) - e, qz = abs(pz + e) - e;
+          d[i] = std::min(std::min(part(px, qy, qz), part(qx, py, qz)), part(qx, qy, pz));
+        }
+        break;
+      }
+      case Op::CappedTorus: {
+        PT_IN; T* __restrict d = VAL(in.dst);
+        const T scx = T(pr[0]), scy = T(pr[1]), ra = T(pr[2]), rb = T(pr[3]);
+        for (size_t i = 0; i < n; ++i) {
+          T px = abs(x[i]), py = y[i], pz = z[i];
+          T k = (scy * px > scx * py) ? px * scx + py * scy : sqrt(px * px + py * py);
+          T q = px * px + py * py + pz * pz + ra * ra - T(2) * ra * k;
+          d[i] = sqrt(std::max(q, T(0))) - rb;
+        }
+        break;
+      }
+      case Op::Link: {
+        PT_IN; T* __restrict d = VAL(in.dst);
+        const T le = T(pr[0]), r1 = T(pr[1]), r2 = T(pr[2]);
+        for (size_t i = 0; i < n; ++i) {
+          T qy = std::max(abs(y[i]) - le, T(0));
+          T a = sqrt(x[i] * x[i] + qy * qy) - r1;
+          d[i] = sqrt(a * a + z[i] * z[i]) - r2;
+        }
+        break;
+      }
+      case Op::InfiniteCylinder: {
+        PT_IN; T* __restrict d = VAL(in.dst);
+        const T r = T(pr[0]);
+        for (size_t i = 0; i < n; ++i) d[i] = sqrt(x[i] * x[i] + z[i] * z[i]) - r;
+        break;
+      }
+      case Op::RoundedCylinder: {
+        PT_IN; T* __restrict d = VAL(in.dst);
+        const T r = T(pr[0]), rb = T(pr[1]), h = T(pr[2]);
+        for (size_t i = 0; i < n; ++i) {
+          T dx = sqrt(x[i] * x[i] + z[i] * z[i]) - r + rb, dy = abs(y[i]) - h + rb;
+          T mx = std::max(dx, T(0)), my = std::max(dy, T(0));
+          d[i] = std::min(std::max(dx, dy), T(0)) + sqrt(mx * mx + my * my) - rb;
+        }
+        break;
+      }
+      case Op::Cone: {
+        PT_IN; T* __restrict d = VAL(in.dst);
+        const T h = T(pr[0]), r1 = T(pr[1]), r2 = T(pr[2]);
+        const T k2x = r2 - r1, k2y = T(2) * h, invk2 = T(1.0 / ((pr[2] - pr[1]) * (pr[2] - pr[1]) + 4 * pr[0] * pr[0]));
+        for (size_t i = 0; i < n; ++i) {
+          T qx = sqrt(x[i] * x[i] + z[i] * z[i]), qy = y[i];
+          T cax = qx - std::min(qx, qy < T(0) ? r1 : r2), cay = abs(qy) - h;
+          T t = std::min(std::max(((r2 - qx) * k2x + (h - qy) * k2y) * invk2, T(0)), T(1));
+          T cbx = qx - r2 + k2x * t, cby = qy - h + k2y * t;
+          T s = (cbx < T(0) && cay < T(0)) ? T(-1) : T(1);
+          d[i] = s * sqrt(std::min(cax * cax + cay * cay, cbx * cbx + cby * cby));
+        }
+        break;
+      }
+      case Op::RoundCone: {
+        PT_IN; T* __restrict d = VAL(in.dst);
+        const T r1 = T(pr[0]), r2 = T(pr[1]), h = T(pr[2]), bb = T(pr[3]), aa = T(pr[4]);
+        for (size_t i = 0; i < n; ++i) {
+          T qx = sqrt(x[i] * x[i] + z[i] * z[i]), qy = y[i];
+          T k = -qx * bb + qy * aa;
+          if (k < T(0)) d[i] = sqrt(qx * qx + qy * qy) - r1;
+          else if (k > aa * h) d[i] = sqrt(qx * qx + (qy - h) * (qy - h)) - r2;
+          else d[i] = qx * aa + qy * bb - r1;
+        }
+        break;
+      }
+      case Op::HexPrism: {
+        PT_IN; T* __restrict d = VAL(in.dst);
+        const T kx = T(-0.8660254037844386), ky = T(0.5), kz = T(0.5773502691896258), hx = T(pr[0]), hy = T(pr[1]);
+        for (size_t i = 0; i < n; ++i) {
+          T px = abs(x[i]), py = abs(y[i]), pz = abs(z[i]);
+          T m = T(2) * std::min(kx * px + ky * py, T(0));
+          px = px - m * kx;
+          py = py - m * ky;
+          T cx = std::min(std::max(px, -kz * hx), kz * hx);
+          T ex = px - cx, ey = py - hx;
+          T sg = ey > T(0) ? T(1) : ey < T(0) ? T(-1) : T(0);
+          T dx = sqrt(ex * ex + ey * ey) * sg, dy = pz - hy;
+          T mx = std::max(dx, T(0)), my = std::max(dy, T(0));
+          d[i] = std::min(std::max(dx, dy), T(0)) + sqrt(mx * mx + my * my);
+        }
+        break;
+      }
+      case Op::TriPrism: {
+        PT_IN; T* __restrict d = VAL(in.dst);
+        const T hx = T(pr[0]), hy = T(pr[1]);
+        for (size_t i = 0; i < n; ++i)
+          d[i] = std::max(abs(z[i]) - hy, std::max(abs(x[i]) * T(0.8660254037844386) + y[i] * T(0.5), -y[i]) - hx * T(0.5));
+        break;
+      }
+      case Op::Pyramid: {
+        PT_IN; T* __restrict d = VAL(in.dst);
+        const T h = T(pr[0]), m2 = T(pr[0] * pr[0] + 0.25);
+        for (size_t i = 0; i < n; ++i) {
+          T px = abs(x[i]), pz = abs(z[i]), py = y[i];
+          if (pz > px) std::swap(px, pz);
+          px = px - T(0.5);
+          pz = pz - T(0.5);
+          T qx = pz, qy = h * py - T(0.5) * px, qz = h * px + T(0.5) * py;
+          T s = std::max(-qx, T(0));
+          T t = std::min(std::max((qy - T(0.5) * pz) / (m2 + T(0.25)), T(0)), T(1));
+          T a = m2 * (qx + s) * (qx + s) + qy * qy;
+          T b2 = m2 * (qx + T(0.5) * t) * (qx + T(0.5) * t) + (qy - m2 * t) * (qy - m2 * t);
+          T d2 = std::min(qy, -qx * m2 - qy * T(0.5)) > T(0) ? T(0) : std::min(a, b2);
+          T mz = std::max(qz, -py);
+          T sg = mz > T(0) ? T(1) : mz < T(0) ? T(-1) : T(0);
+          d[i] = sqrt((d2 + qz * qz) / m2) * sg;
+        }
+        break;
+      }
+      case Op::Octahedron: {
+        PT_IN; T* __restrict d = VAL(in.dst);
+        const T s = T(pr[0]);
+        for (size_t i = 0; i < n; ++i) {
+          T px = abs(x[i]), py = abs(y[i]), pz = abs(z[i]);
+          T m = px + py + pz - s;
+          T qx, qy, qz;
+          if (T(3) * px < m) { qx = px; qy = py; qz = pz; }
+          else if (T(3) * py < m) { qx = py; qy = pz; qz = px; }
+          else if (T(3) * pz < m) { qx = pz; qy = px; qz = py; }
+          else { d[i] = m * T(0.5773502691896258); continue; }
+          T k = std::min(std::max(T(0.5) * (qz - qy + s), T(0)), s);
+          T ey = qy - s + k, ez = qz - k;
+          d[i] = sqrt(qx * qx + ey * ey + ez * ez);
+        }
+        break;
+      }
+      case Op::Rhombus: {
+        PT_IN; T* __restrict d = VAL(in.dst);
+        const T la = T(pr[0]), lb = T(pr[1]), h = T(pr[2]), ra = T(pr[3]), inv = T(1.0 / (pr[0] * pr[0] + pr[1] * pr[1]));
+        for (size_t i = 0; i < n; ++i) {
+          T px = abs(x[i]), py = abs(y[i]), pz = abs(z[i]);
+          T f = std::min(std::max((la * (la - T(2) * px) - lb * (lb - T(2) * pz)) * inv, T(-1)), T(1));
+          T ex = px - T(0.5) * la * (T(1) - f), ez = pz - T(0.5) * lb * (T(1) + f);
+          T sv = px * lb + pz * la - la * lb;
+          T sg = sv > T(0) ? T(1) : sv < T(0) ? T(-1) : T(0);
+          T qx = sqrt(ex * ex + ez * ez) * sg - ra, qy = py - h;
+          T mx = std::max(qx, T(0)), my = std::max(qy, T(0));
+          d[i] = std::min(std::max(qx, qy), T(0)) + sqrt(mx * mx + my * my);
+        }
+        break;
+      }
+      case Op::Ellipsoid: {
+        PT_IN; T* __restrict d = VAL(in.dst);
+        const T ix = T(1 / pr[0]), iy = T(1 / pr[1]), iz = T(1 / pr[2]), rmin = T(pr[3]);
+        for (size_t i = 0; i < n; ++i) {
+          T ax = x[i] * ix, ay = y[i] * iy, az = z[i] * iz;
+          T bx = ax * ix, by = ay * iy, bz = az * iz;
+          T k0 = sqrt(ax * ax + ay * ay + az * az), k1 = sqrt(bx * bx + by * by + bz * bz);
+          d[i] = k1 > T(1e-20) ? k0 * (k0 - T(1)) / k1 : -rmin;
+        }
+        break;
+      }
+      case Op::Mandelbulb: {
+        PT_IN; T* __restrict d = VAL(in.dst);
+        const double power = pr[0];
+        const int iters = int(pr[1]);
+        const T bail = T(pr[2]), tiny = T(1e-20);
+        for (size_t i = 0; i < n; ++i) {
+          T wx = x[i], wy = y[i], wz = z[i];
+          T dr(1), r = sqrt(wx * wx + wy * wy + wz * wz);
+          for (int it = 0; it < iters && r <= bail; ++it) {
+            T rs = std::max(r, tiny);
+            T th = acos(std::min(std::max(wz / rs, T(-1)), T(1))) * T(power);
+            T ph = atan2(wy, wx) * T(power);
+            dr = pow(rs, power - 1.0) * T(power) * dr + T(1);
+            T zr = pow(rs, power);
+            wx = zr * sin(th) * cos(ph) + x[i];
+            wy = zr * sin(th) * sin(ph) + y[i];
+            wz = zr * cos(th) + z[i];
+            r = sqrt(wx * wx + wy * wy + wz * wz);
+          }
+          T rs = std::max(r, tiny);
+          d[i] = T(0.5) * log(rs) * rs / dr;
+        }
+        break;
+      }
+      case Op::Menger: {
+        PT_IN; T* __restrict d = VAL(in.dst);
+        const int iters = int(pr[0]);
+        const T hs = T(pr[1]), inv = T(1.0 / pr[1]);
+        for (size_t i = 0; i < n; ++i) {
+          T p[3] = {x[i] * inv, y[i] * inv, z[i] * inv};
+          T qx = abs(p[0]) - T(1), qy = abs(p[1]) - T(1), qz = abs(p[2]) - T(1);
+          T mx = std::max(qx, T(0)), my = std::max(qy, T(0)), mz = std::max(qz, T(0));
+          T dist = sqrt(mx * mx + my * my + mz * mz) + std::min(std::max(qx, std::max(qy, qz)), T(0));
+          double s = 1.0;
+          for (int m = 0; m < iters; ++m) {
+            T r[3];
+            for (int c = 0; c < 3; ++c) {
+              T ps = p[c] * T(s);
+              T a = ps - T(2) * floor(ps * T(0.5)) - T(1);
+              r[c] = abs(T(1) - T(3) * abs(a));
+            }
+            s *= 3.0;
+            T da = std::max(r[0], r[1]), db = std::max(r[1], r[2]), dc = std::max(r[2], r[0]);
+            T c = (std::min(da, std::min(db, dc)) - T(1)) * T(1.0 / s);
+            dist = std::max(dist, c);
+          }
+          d[i] = dist * hs;
+        }
+        break;
+      }
+      case Op::Circle: {
+        PT_IN; T* __restrict d = VAL(in.dst);
+        (void)z;
+        const T r = T(pr[0]);
+        for (size_t i = 0; i < n; ++i) d[i] = sqrt(x[i] * x[i] + y[i] * y[i]) - r;
+        break;
+      }
+      case Op::Rect: {
+        PT_IN; T* __restrict d = VAL(in.dst);
+        (void)z;
+        const T bx = T(pr[0]), by = T(pr[1]);
+        for (size_t i = 0; i < n; ++i) {
+          T qx = abs(x[i]) - bx, qy = abs(y[i]) - by;
+          T mx = std::max(qx, T(0)), my = std::max(qy, T(0));
+          d[i] = sqrt(mx * mx + my * my) + std::min(std::max(qx, qy), T(0));
+        }
+        break;
+      }
+      case Op::Polygon: {
+        PT_IN; T* __restrict d = VAL(in.dst);
+        (void)z;
+        const int nv = int(pr[0]);
+        const double* v = pr + 1;
+        for (size_t i = 0; i < n; ++i) {
+          T px = x[i], py = y[i];
+          T w0x = px - T(v[0]), w0y = py - T(v[1]);
+          T dd = w0x * w0x + w0y * w0y;
+          bool inside = false;
+          for (int a = 0, b2 = nv - 1; a < nv; b2 = a, ++a) {
+            T ex = T(v[2 * b2] - v[2 * a]), ey = T(v[2 * b2 + 1] - v[2 * a + 1]);
+            T wx = px - T(v[2 * a]), wy = py - T(v[2 * a + 1]);
+            T ee = ex * ex + ey * ey;
+            T t = std::min(std::max((wx * ex + wy * ey) / ee, T(0)), T(1));
+            T bx = wx - ex * t, by = wy - ey * t;
+            dd = std::min(dd, bx * bx + by * by);
+            bool c1 = py >= T(v[2 * a + 1]), c2 = py < T(v[2 * b2 + 1]), c3 = ex * wy > ey * wx;
+            if ((c1 && c2 && c3) || (!c1 && !c2 && !c3)) inside = !inside;
+          }
+          d[i] = inside ? -sqrt(dd) : sqrt(dd);
         }
         break;
       }
@@ -170,10 +447,105 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
           const T* __restrict s = src[axis];
           T* __restrict o = dst[axis];
           if (mask & (1u << axis)) {
-            for (size_t i = 0; i < n; ++i) o[i] = std::abs(s[i]);
+            for (size_t i = 0; i < n; ++i) o[i] = abs(s[i]);
           } else {
             std::memcpy(o, s, n * sizeof(T));
           }
+        }
+        break;
+      }
+      case Op::RepeatCell: {
+        // params: spacing (3), limit (3, < 0 = none), neighbour bits, mirrored
+        PT_IN; PT_OUT;
+        const T* src[3] = {x, y, z};
+        T* dst[3] = {ox, oy, oz};
+        const unsigned nb = unsigned(pr[6]);
+        const bool mirrored = pr[7] != 0;
+        for (int axis = 0; axis < 3; ++axis) {
+          const double sp = pr[axis], lim = pr[3 + axis];
+          const T* __restrict s = src[axis];
+          T* __restrict o = dst[axis];
+          const T tsp = T(sp), isp = T(1.0 / sp);
+          const bool shift = (nb >> axis) & 1u;
+          for (size_t i = 0; i < n; ++i) {
+            double u = val(s[i]) / sp;
+            double c = std::round(u);
+            if (shift) c += (u - c >= 0) ? 1.0 : -1.0;
+            if (lim >= 0) c = std::min(std::max(c, -lim), lim);
+            T q = s[i] - tsp * T(c);
+            if (mirrored && std::fmod(std::abs(c), 2.0) == 1.0) q = -q;
+            o[i] = q;
+          }
+          (void)isp;
+        }
+        break;
+      }
+      case Op::PolarFold: {
+        PT_IN; PT_OUT;
+        const double sector = pr[0];
+        for (size_t i = 0; i < n; ++i) {
+          T r = sqrt(x[i] * x[i] + z[i] * z[i]);
+          T a = atan2(z[i], x[i]);
+          a = abs(a - T(sector * std::round(val(a) / sector)));
+          ox[i] = r * cos(a);
+          oy[i] = y[i];
+          oz[i] = r * sin(a);
+        }
+        break;
+      }
+      case Op::Elongate: {
+        PT_IN; PT_OUT;
+        const T hx = T(pr[0]), hy = T(pr[1]), hz = T(pr[2]);
+        for (size_t i = 0; i < n; ++i) {
+          ox[i] = x[i] - std::min(std::max(x[i], -hx), hx);
+          oy[i] = y[i] - std::min(std::max(y[i], -hy), hy);
+          oz[i] = z[i] - std::min(std::max(z[i], -hz), hz);
+        }
+        break;
+      }
+      case Op::Twist:
+      case Op::Bend: {
+        // Twist: rotate (x, z) by -k y; bend: rotate (x, y) by -k x (IQ opTwist, opCheapBend). The
+        // point is first clamped radially to the cylinder of radius R holding the child, which bounds
+        // the map's Jacobian (ClampCylinder restores the outside).
+        PT_IN; PT_OUT;
+        const T k = T(pr[0]), R = T(pr[1]);
+        const bool twist = in.op == Op::Twist;
+        for (size_t i = 0; i < n; ++i) {
+          T u = x[i], v = twist ? z[i] : y[i], w = twist ? y[i] : z[i];
+          T r = sqrt(u * u + v * v);
+          if (r > R) {
+            T f = R / r;
+            u = u * f;
+            v = v * f;
+          }
+          T ang = k * (twist ? w : u);
+          T c = cos(ang), sn = sin(ang);
+          T ru = c * u + sn * v, rv = -sn * u + c * v;
+          if (twist) { ox[i] = ru; oy[i] = w; oz[i] = rv; }
+          else { ox[i] = ru; oy[i] = rv; oz[i] = w; }
+        }
+        break;
+      }
+      case Op::Revolve: {
+        PT_IN; PT_OUT;
+        const T o = T(pr[0]);
+        for (size_t i = 0; i < n; ++i) {
+          ox[i] = sqrt(x[i] * x[i] + z[i] * z[i]) - o;
+          oy[i] = y[i];
+          oz[i] = T(0);
+        }
+        break;
+      }
+      case Op::Warp: {
+        PT_IN; PT_OUT;
+        const T A = T(pr[0]), w = T(pr[1]);
+        const int oct = int(pr[2]), seed = int(pr[5]);
+        for (size_t i = 0; i < n; ++i) {
+          T sx = x[i] * w, sy = y[i] * w, sz = z[i] * w;
+          ox[i] = x[i] + A * noise::fbm(sx, sy, sz, oct, pr[3], pr[4], seed);
+          oy[i] = y[i] + A * noise::fbm(sx, sy, sz, oct, pr[3], pr[4], seed + 101);
+          oz[i] = z[i] + A * noise::fbm(sx, sy, sz, oct, pr[3], pr[4], seed + 202);
         }
         break;
       }
@@ -183,9 +555,77 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
         for (size_t i = 0; i < n; ++i) d[i] *= s;
         break;
       }
+      case Op::Offset: {
+        T* __restrict d = VAL(in.dst);
+        const T r = T(pr[0]);
+        for (size_t i = 0; i < n; ++i) d[i] -= r;
+        break;
+      }
+      case Op::Onion: {
+        T* __restrict d = VAL(in.dst);
+        const T t = T(pr[0]);
+        for (size_t i = 0; i < n; ++i) d[i] = abs(d[i]) - t;
+        break;
+      }
+      case Op::Extrude: {
+        const T* __restrict z = PZ(in.a);
+        T* __restrict d = VAL(in.dst);
+        const T h = T(pr[0]);
+        for (size_t i = 0; i < n; ++i) {
+          T wx = d[i], wy = abs(z[i]) - h;
+          T mx = std::max(wx, T(0)), my = std::max(wy, T(0));
+          d[i] = std::min(std::max(wx, wy), T(0)) + sqrt(mx * mx + my * my);
+        }
+        break;
+      }
+      case Op::DisplaceSine: {
+        PT_IN;
+        T* __restrict d = VAL(in.dst);
+        const T A = T(pr[0]), w = T(pr[1]);
+        for (size_t i = 0; i < n; ++i) d[i] += A * sin(w * x[i]) * sin(w * y[i]) * sin(w * z[i]);
+        break;
+      }
+      case Op::DisplaceNoise: {
+        PT_IN;
+        T* __restrict d = VAL(in.dst);
+        const T A = T(pr[0]), w = T(pr[1]);
+        const int oct = int(pr[2]), seed = int(pr[5]);
+        for (size_t i = 0; i < n; ++i) d[i] += A * noise::fbm(x[i] * w, y[i] * w, z[i] * w, oct, pr[3], pr[4], seed);
+        break;
+      }
+      case Op::ClampCylinder: {
+        PT_IN;
+        T* __restrict d = VAL(in.dst);
+        const T R = T(pr[0]);
+        const bool aroundY = pr[1] == 1.0;  // else around z
+        for (size_t i = 0; i < n; ++i) {
+          T v = aroundY ? z[i] : y[i];
+          d[i] = std::max(d[i], sqrt(x[i] * x[i] + v * v) - R);
+        }
+        break;
+      }
+      case Op::BoxFloor: {
+        PT_IN;
+        T* __restrict d = VAL(in.dst);
+        const T cx = T(pr[0]), cy = T(pr[1]), cz = T(pr[2]), bx = T(pr[3]), by = T(pr[4]), bz = T(pr[5]);
+        for (size_t i = 0; i < n; ++i) {
+          T qx = abs(x[i] - cx) - bx, qy = abs(y[i] - cy) - by, qz = abs(z[i] - cz) - bz;
+          T mx = std::max(qx, T(0)), my = std::max(qy, T(0)), mz = std::max(qz, T(0));
+          T bd = sqrt(mx * mx + my * my + mz * mz) + std::min(std::max(qx, std::max(qy, qz)), T(0));
+          d[i] = std::max(d[i], bd);
+        }
+        break;
+      }
+      case Op::ClampAbove: {
+        T* __restrict d = VAL(in.dst);
+        const T c = T(pr[0]);
+        for (size_t i = 0; i < n; ++i) d[i] = std::min(d[i], c);
+        break;
+      }
       case Op::Min:
       case Op::Max:
-      case Op::Subtract: {
+      case Op::Subtract:
+      case Op::Xor: {
         T* __restrict a = VAL(in.a);
         const T* __restrict b = VAL(in.b);
         T* __restrict d = VAL(in.dst);
@@ -195,6 +635,7 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
           for (size_t i = 0; i < n; ++i) {
             bool takeB = in.op == Op::Min ? b[i] < a[i]
                        : in.op == Op::Max ? b[i] > a[i]
+                       : in.op == Op::Xor ? abs(b[i]) < abs(a[i])
                                           : (-b[i] > a[i] && mb[i] != 0);
             ma[i] = takeB ? mb[i] : ma[i];
             if (WithBlend && takeB) std::memcpy(BL(in.a, i), BL(in.b, i), 5 * sizeof(double));
@@ -202,34 +643,73 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
         }
         if (in.op == Op::Min) for (size_t i = 0; i < n; ++i) d[i] = std::min(a[i], b[i]);
         else if (in.op == Op::Max) for (size_t i = 0; i < n; ++i) d[i] = std::max(a[i], b[i]);
+        else if (in.op == Op::Xor) for (size_t i = 0; i < n; ++i) d[i] = std::max(std::min(a[i], b[i]), -std::max(a[i], b[i]));
         else for (size_t i = 0; i < n; ++i) d[i] = std::max(a[i], -b[i]);
         break;
       }
-      case Op::SmoothMin:
-      case Op::SmoothMax:
-      case Op::SmoothSubtract: {
-        // smin(a, b) = mix(b, a, h) - k h (1 - h), h = clamp(0.5 + 0.5 (b - a) / k, 0, 1);
-        // smax(a, b) = -smin(-a, -b); smooth difference = smax(a, -b).
+      case Op::ChamferMin:
+      case Op::ChamferMax:
+      case Op::ChamferSubtract: {
+        // hg_sdf fOpUnionChamfer: min(min(a, b), (a + b - r) sqrt(1/2)); intersection = -union(-a, -b);
+        // difference = intersection(a, -b). Materials as min / max / difference.
         T* __restrict a = VAL(in.a);
         const T* __restrict b = VAL(in.b);
         T* __restrict d = VAL(in.dst);
-        const T k = T(pr[0]), invk = T(1.0 / pr[0]);
-        const T sg = in.op == Op::SmoothMin ? T(1) : T(-1);        // sign applied to both operands
-        const T sb = in.op == Op::SmoothSubtract ? T(-1) : T(1);   // extra sign of b
+        const T r = T(pr[0]), h = T(std::sqrt(0.5));
+        const T sg = in.op == Op::ChamferMin ? T(1) : T(-1);
+        const T sb = in.op == Op::ChamferSubtract ? T(-1) : T(1);
         int32_t* ma = WithMaterial ? MAT(in.a) : nullptr;
         const int32_t* mb = WithMaterial ? MAT(in.b) : nullptr;
         for (size_t i = 0; i < n; ++i) {
           T av = sg * a[i], bv = sg * sb * b[i];
-          T h = std::min(std::max(T(0.5) + T(0.5) * (bv - av) * invk, T(0)), T(1));
-          T r = bv + (av - bv) * h - k * h * (T(1) - h);
           if (WithMaterial) {
-            bool keepA = in.op == Op::SmoothSubtract && mb[i] == 0;
+            bool takeB = bv < av && !(in.op == Op::ChamferSubtract && mb[i] == 0);
+            ma[i] = takeB ? mb[i] : ma[i];
+            if (WithBlend && takeB) std::memcpy(BL(in.a, i), BL(in.b, i), 5 * sizeof(double));
+          }
+          d[i] = sg * std::min(std::min(av, bv), (av + bv - r) * h);
+        }
+        break;
+      }
+      case Op::SmoothMin:
+      case Op::SmoothMax:
+      case Op::SmoothSubtract:
+      case Op::ExpMin:
+      case Op::ExpMax:
+      case Op::ExpSubtract: {
+        // polynomial: smin(a, b) = mix(b, a, h) - k h (1 - h), h = clamp(0.5 + 0.5 (b - a) / k, 0, 1);
+        // exponential: smin(a, b) = -k log2(2^(-a/k) + 2^(-b/k)), h = 2^(-a/k) / (2^(-a/k) + 2^(-b/k)).
+        // smax(a, b) = -smin(-a, -b); smooth difference = smax(a, -b).
+        T* __restrict a = VAL(in.a);
+        const T* __restrict b = VAL(in.b);
+        T* __restrict d = VAL(in.dst);
+        const bool expo = in.op == Op::ExpMin || in.op == Op::ExpMax || in.op == Op::ExpSubtract;
+        const T k = T(pr[0]), invk = T(1.0 / pr[0]);
+        const T sg = (in.op == Op::SmoothMin || in.op == Op::ExpMin) ? T(1) : T(-1);  // sign applied to both operands
+        const T sb = (in.op == Op::SmoothSubtract || in.op == Op::ExpSubtract) ? T(-1) : T(1);  // extra sign of b
+        const bool subtract = sb < T(0);
+        int32_t* ma = WithMaterial ? MAT(in.a) : nullptr;
+        const int32_t* mb = WithMaterial ? MAT(in.b) : nullptr;
+        for (size_t i = 0; i < n; ++i) {
+          T av = sg * a[i], bv = sg * sb * b[i];
+          T h, r;
+          if (expo) {
+            T m = std::min(av, bv);
+            T ea = exp2(-(av - m) * invk), eb = exp2(-(bv - m) * invk);
+            h = ea / (ea + eb);
+            r = m - k * log2(ea + eb);
+          } else {
+            h = std::min(std::max(T(0.5) + T(0.5) * (bv - av) * invk, T(0)), T(1));
+            r = bv + (av - bv) * h - k * h * (T(1) - h);
+          }
+          if (WithMaterial) {
+            bool keepA = subtract && mb[i] == 0;
             bool takeB = h < T(0.5) && !keepA;
             ma[i] = takeB ? mb[i] : ma[i];
             if (WithBlend && !keepA) {  // mix(b, a, h), as for the distance
               double* ba = BL(in.a, i);
               const double* bb = BL(in.b, i);
-              for (int c = 0; c < 5; ++c) ba[c] = bb[c] + (ba[c] - bb[c]) * double(h);
+              for (int c = 0; c < 5; ++c) ba[c] = bb[c] + (ba[c] - bb[c]) * val(h);
             }
           }
           d[i] = sg * r;
@@ -237,7 +717,7 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
         break;
       }
     }
-    if (WithMaterial && static_cast<int>(in.op) <= static_cast<int>(Op::SchwarzP)) {
+    if (WithMaterial && isPrimitiveOp(in.op)) {
       int32_t* m = MAT(in.dst);
       for (size_t i = 0; i < n; ++i) m[i] = in.material;
       if (WithBlend) {
@@ -358,6 +838,32 @@ void Program::gradients(const Vec3* pts, size_t n, Vec3* out, Workspace& ws) con
       out[off + i] = Vec3(d[0] - d[1], d[2] - d[3], d[4] - d[5]) / (2 * h);
     }
   }
+}
+
+void Program::analyticGradients(const Vec3* pts, size_t n, double* dist, Vec3* out, Workspace& ws) const {
+  Dual xs[B], ys[B], zs[B], ds[B];
+  for (size_t off = 0; off < n; off += B) {
+    size_t m = std::min(B, n - off);
+    for (size_t i = 0; i < m; ++i) {
+      const Vec3& p = pts[off + i];
+      xs[i] = Dual(p.x, 1, 0, 0);
+      ys[i] = Dual(p.y, 0, 1, 0);
+      zs[i] = Dual(p.z, 0, 0, 1);
+    }
+    run<Dual, false>(*this, xs, ys, zs, m, ds, ws.impl(), nullptr);
+    for (size_t i = 0; i < m; ++i) {
+      if (dist) dist[off + i] = ds[i].v;
+      out[off + i] = Vec3(ds[i].gx, ds[i].gy, ds[i].gz);
+    }
+  }
+  counter_->evaluations.fetch_add(n, std::memory_order_relaxed);
+}
+
+Vec3 Program::analyticGradient(const Vec3& p) const {
+  Workspace ws = workspace();
+  Vec3 g;
+  analyticGradients(&p, 1, nullptr, &g, ws);
+  return g;
 }
 
 }  // namespace sdfkit::eval

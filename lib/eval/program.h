@@ -22,15 +22,36 @@ Program compile(const sdf::Node& root);
 Program compile(const sdf::Scene& scene);
 
 enum class Op : uint8_t {
-  // primitives: value[dst] = f(point[a])
+  // primitives: value[dst] = f(point[a]); they set the material of value[dst]
   Sphere, Box, RoundBox, Torus, Capsule, Cylinder, Plane, Gyroid, SchwarzP,
+  BoxFrame, CappedTorus, Link, InfiniteCylinder, RoundedCylinder, Cone, RoundCone, HexPrism, TriPrism,
+  Pyramid, Octahedron, Rhombus, Ellipsoid, Mandelbulb, Menger,
+  Circle, Rect, Polygon,  ///< 2D: read point[a].x, .y only
   // point ops: point[dst] = g(point[a])
-  Affine,  ///< p' = M p + t  (params: 9 row-major + 3)
-  Mirror,  ///< p'.axis = |p.axis| for the axes in the mask (param: mask)
-  // value ops
-  Scale,  ///< value[dst] *= s
-  Min, Max, Subtract, SmoothMin, SmoothMax, SmoothSubtract,  ///< value[dst] = op(value[a], value[b])
+  Affine,      ///< p' = M p + t  (params: 9 row-major + 3)
+  Mirror,      ///< p'.axis = |p.axis| for the axes in the mask (param: mask)
+  RepeatCell,  ///< p' = p - s c(p): cell (or neighbour cell) of a lattice, optionally limited / mirrored
+  PolarFold,   ///< dihedral fold around y: p' in the wedge 0 <= angle <= pi / n
+  Elongate,    ///< p' = p - clamp(p, -h, h)
+  Twist,       ///< radial clamp to R, then rotate xz by k y
+  Bend,        ///< radial clamp to R (in xy), then rotate xy by k x
+  Revolve,     ///< p' = (|p.xz| - o, p.y, 0)
+  Warp,        ///< p' = p + A fbm3(w p)
+  // value ops: value[dst] = g(value[dst], point[a])
+  Scale,          ///< value[dst] *= s
+  Offset,         ///< value[dst] -= r (round)
+  Onion,          ///< value[dst] = |value[dst]| - t
+  Extrude,        ///< value[dst] = extrusion of the 2D value along point[a].z by h
+  DisplaceSine,   ///< value[dst] += A sin(w x) sin(w y) sin(w z)
+  DisplaceNoise,  ///< value[dst] += A fbm(w p)
+  ClampCylinder,  ///< value[dst] = max(value[dst], |p.(two axes)| - R)
+  BoxFloor,       ///< value[dst] = max(value[dst], box(point[a]))
+  ClampAbove,     ///< value[dst] = min(value[dst], c)
+  // binary: value[dst] = op(value[a], value[b])
+  Min, Max, Subtract, Xor, SmoothMin, SmoothMax, SmoothSubtract, ExpMin, ExpMax, ExpSubtract,
+  ChamferMin, ChamferMax, ChamferSubtract,
 };
+constexpr bool isPrimitiveOp(Op op) { return static_cast<int>(op) <= static_cast<int>(Op::Polygon); }
 
 struct Instr {
   Op op;
@@ -91,6 +112,11 @@ class Program {
   Vec3 gradient(const Vec3& pointWS, double h = 0.0) const;
   /// Gradients at n points (double precision central differences), ws reused.
   void gradients(const Vec3* pointsWS, size_t n, Vec3* gradientOut, Workspace& ws) const;
+  /// Analytic gradients (forward-mode differentiation through every instruction: value
+  /// registers carry d and its gradient, point registers their Jacobian), with the distances.
+  /// At kinks (min/max switches, abs at 0) the gradient of the branch taken is returned.
+  void analyticGradients(const Vec3* pointsWS, size_t n, double* distanceOut, Vec3* gradientOut, Workspace& ws) const;
+  Vec3 analyticGradient(const Vec3& pointWS) const;
 
   Workspace workspace() const;
 

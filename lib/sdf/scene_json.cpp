@@ -105,6 +105,50 @@ class Parser {
     return vec3Value(obj.at(key), path + "/" + key);
   }
 
+  int integer(const Json& obj, const char* key, const std::string& path, int def, int lo, int hi) const {
+    if (!obj.contains(key)) return def;
+    const Json& v = obj.at(key);
+    if (!v.is_number_integer() || v.get<long long>() < lo || v.get<long long>() > hi)
+      fail(path + "/" + key, "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + describe(v));
+    return v.get<int>();
+  }
+
+  bool boolean(const Json& obj, const char* key, const std::string& path, bool def) const {
+    if (!obj.contains(key)) return def;
+    const Json& v = obj.at(key);
+    if (!v.is_boolean()) fail(path + "/" + key, "expected true or false, got " + describe(v));
+    return v.get<bool>();
+  }
+
+  double range(const Json& obj, const char* key, const std::string& path, double def, double lo, double hi) const {
+    double x = number(obj, key, path, def);
+    if (!(x >= lo && x <= hi))
+      fail(path + "/" + key, "expected a number in [" + describe(Json(lo)) + ", " + describe(Json(hi)) + "], got " + describe(obj.at(key)));
+    return x;
+  }
+
+  Vec3 vec2As3(const Json& obj, const char* key, const std::string& path, Vec3 def) const {
+    if (!obj.contains(key)) return def;
+    const Json& v = obj.at(key);
+    if (!v.is_array() || v.size() != 2) fail(path + "/" + key, "expected an array of 2 positive numbers [x, y], got " + describe(v));
+    Vec3 r = def;
+    for (int i = 0; i < 2; ++i) {
+      if (!v[i].is_number() || !(v[i].get<double>() > 0.0) || !std::isfinite(v[i].get<double>()))
+        fail(path + "/" + key + "/" + std::to_string(i), "expected a positive number, got " + describe(v[i]));
+      r[i] = v[i].get<double>();
+    }
+    return r;
+  }
+
+  void parseFbm(const Json& j, const std::string& path, Node& n) const {
+    n.amplitude = nonNegative(j, "amplitude", path, n.amplitude);
+    n.frequency = positive(j, "frequency", path, n.frequency);
+    n.octaves = integer(j, "octaves", path, n.octaves, 1, 12);
+    n.lacunarity = range(j, "lacunarity", path, n.lacunarity, 1.0, 4.0);
+    n.gain = range(j, "gain", path, n.gain, 0.0, 1.0);
+    n.seed = integer(j, "seed", path, 0, 0, 1000000);
+  }
+
   Vec3 positiveVec3(const Json& obj, const char* key, const std::string& path, Vec3 def) const {
     Vec3 v = vec3(obj, key, path, def);
     for (int i = 0; i < 3; ++i)
@@ -241,17 +285,138 @@ class Parser {
         n.period = positive(j, "period", path, 1.0);
         n.thickness = positive(j, "thickness", path, 0.05);
         break;
+      case NodeType::BoxFrame:
+        checkKeys(j, path, {"type", "material", "half_extents", "thickness"});
+        n.halfExtents = positiveVec3(j, "half_extents", path, Vec3(0.5));
+        n.thickness = positive(j, "thickness", path, 0.05);
+        if (n.thickness > std::min({n.halfExtents.x, n.halfExtents.y, n.halfExtents.z}))
+          fail(path + "/thickness", "expected a thickness no larger than the smallest half extent");
+        break;
+      case NodeType::CappedTorus:
+        checkKeys(j, path, {"type", "material", "major_radius", "minor_radius", "angle"});
+        n.majorRadius = positive(j, "major_radius", path, 1.0);
+        n.minorRadius = positive(j, "minor_radius", path, 0.25);
+        n.angleDegrees = range(j, "angle", path, 90.0, 0.0, 180.0);
+        break;
+      case NodeType::Link:
+        checkKeys(j, path, {"type", "material", "half_length", "major_radius", "minor_radius"});
+        n.halfHeight = nonNegative(j, "half_length", path, 0.3);
+        n.majorRadius = positive(j, "major_radius", path, 0.4);
+        n.minorRadius = positive(j, "minor_radius", path, 0.1);
+        break;
+      case NodeType::InfiniteCylinder:
+        checkKeys(j, path, {"type", "material", "radius"});
+        n.radius = positive(j, "radius", path, 0.5);
+        break;
+      case NodeType::RoundedCylinder:
+        checkKeys(j, path, {"type", "material", "radius", "rounding", "half_height"});
+        n.radius = positive(j, "radius", path, 0.5);
+        n.halfHeight = positive(j, "half_height", path, 0.5);
+        n.rounding = nonNegative(j, "rounding", path, 0.1);
+        if (n.rounding > std::min(n.radius, n.halfHeight))
+          fail(path + "/rounding", "expected a rounding no larger than the radius and the half height");
+        break;
+      case NodeType::Cone:
+        checkKeys(j, path, {"type", "material", "half_height", "radius1", "radius2"});
+        n.halfHeight = positive(j, "half_height", path, 0.5);
+        n.radius = nonNegative(j, "radius1", path, 0.5);
+        n.radius2 = nonNegative(j, "radius2", path, 0.0);
+        if (!(std::max(n.radius, n.radius2) > 0.0)) fail(path + "/radius1", "expected radius1 or radius2 to be positive");
+        break;
+      case NodeType::RoundCone:
+        checkKeys(j, path, {"type", "material", "radius1", "radius2", "height"});
+        n.radius = positive(j, "radius1", path, 0.5);
+        n.radius2 = positive(j, "radius2", path, 0.2);
+        n.halfHeight = positive(j, "height", path, 1.0);
+        if (!(std::abs(n.radius - n.radius2) < n.halfHeight))
+          fail(path + "/height", "expected a height larger than |radius1 - radius2|");
+        break;
+      case NodeType::HexPrism:
+      case NodeType::TriPrism:
+        checkKeys(j, path, {"type", "material", "radius", "half_height"});
+        n.radius = positive(j, "radius", path, 0.5);
+        n.halfHeight = positive(j, "half_height", path, 0.5);
+        break;
+      case NodeType::Pyramid:
+        checkKeys(j, path, {"type", "material", "height"});
+        n.halfHeight = positive(j, "height", path, 1.0);
+        break;
+      case NodeType::Octahedron:
+        checkKeys(j, path, {"type", "material", "radius"});
+        n.radius = positive(j, "radius", path, 1.0);
+        break;
+      case NodeType::Rhombus:
+        checkKeys(j, path, {"type", "material", "la", "lb", "half_height", "rounding"});
+        n.halfExtents.x = positive(j, "la", path, 0.6);
+        n.halfExtents.y = positive(j, "lb", path, 0.3);
+        n.halfHeight = positive(j, "half_height", path, 0.1);
+        n.rounding = nonNegative(j, "rounding", path, 0.05);
+        break;
+      case NodeType::Ellipsoid:
+        checkKeys(j, path, {"type", "material", "radii"});
+        n.halfExtents = positiveVec3(j, "radii", path, Vec3(1.0, 0.6, 0.4));
+        break;
+      case NodeType::Mandelbulb:
+        checkKeys(j, path, {"type", "material", "power", "iterations", "bailout"});
+        n.power = range(j, "power", path, 8.0, 2.0, 16.0);
+        n.iterations = integer(j, "iterations", path, 8, 1, 64);
+        n.bailout = range(j, "bailout", path, 2.0, 1.5, 1e6);
+        break;
+      case NodeType::Menger:
+        checkKeys(j, path, {"type", "material", "iterations", "half_size"});
+        n.iterations = integer(j, "iterations", path, 3, 0, 8);
+        n.radius = positive(j, "half_size", path, 1.0);
+        break;
+      case NodeType::Circle:
+        checkKeys(j, path, {"type", "material", "radius"});
+        n.radius = positive(j, "radius", path, 0.5);
+        break;
+      case NodeType::Rect:
+        checkKeys(j, path, {"type", "material", "half_extents"});
+        n.halfExtents = vec2As3(j, "half_extents", path, Vec3(0.5, 0.5, 0.0));
+        break;
+      case NodeType::Polygon: {
+        checkKeys(j, path, {"type", "material", "vertices"});
+        if (!j.contains("vertices")) fail(path, "missing member \"vertices\" (an array of [x, y] points)");
+        const Json& v = j.at("vertices");
+        if (!v.is_array() || v.size() < 3 || v.size() > 256)
+          fail(path + "/vertices", "expected an array of 3 to 256 [x, y] points, got " + describe(v));
+        for (size_t i = 0; i < v.size(); ++i) {
+          std::string vp = path + "/vertices/" + std::to_string(i);
+          if (!v[i].is_array() || v[i].size() != 2 || !v[i][0].is_number() || !v[i][1].is_number() ||
+              !std::isfinite(v[i][0].get<double>()) || !std::isfinite(v[i][1].get<double>()))
+            fail(vp, "expected a point [x, y] of finite numbers, got " + describe(v[i]));
+          n.vertices.emplace_back(v[i][0].get<double>(), v[i][1].get<double>());
+          if (i > 0 && n.vertices[i] == n.vertices[i - 1]) fail(vp, "expected a point different from the previous one");
+        }
+        break;
+      }
       case NodeType::Union:
       case NodeType::Intersection:
       case NodeType::Difference:
+      case NodeType::Xor:
+      case NodeType::ChamferUnion:
+      case NodeType::ChamferIntersection:
+      case NodeType::ChamferDifference:
       case NodeType::SmoothUnion:
       case NodeType::SmoothIntersection:
       case NodeType::SmoothDifference: {
         bool smooth = n.type == NodeType::SmoothUnion || n.type == NodeType::SmoothIntersection ||
                       n.type == NodeType::SmoothDifference;
+        bool chamfer = n.type == NodeType::ChamferUnion || n.type == NodeType::ChamferIntersection ||
+                       n.type == NodeType::ChamferDifference;
         if (smooth) {
-          checkKeys(j, path, {"type", "material", "children", "k"});
+          checkKeys(j, path, {"type", "material", "children", "k", "blend"});
           n.k = positive(j, "k", path, 0.1);
+          if (j.contains("blend")) {
+            const Json& b = j.at("blend");
+            if (b == "polynomial") n.blend = BlendKind::Polynomial;
+            else if (b == "exponential") n.blend = BlendKind::Exponential;
+            else fail(path + "/blend", "expected \"polynomial\" or \"exponential\", got " + describe(b));
+          }
+        } else if (chamfer) {
+          checkKeys(j, path, {"type", "material", "children", "radius"});
+          n.k = positive(j, "radius", path, 0.1);
         } else {
           checkKeys(j, path, {"type", "material", "children"});
         }
@@ -268,8 +433,14 @@ class Parser {
         n.offset = vec3(j, "offset", path, Vec3(0.0));
         break;
       case NodeType::Rotate: {
-        checkKeys(j, path, {"type", "material", "child", "axis", "degrees", "quaternion"});
-        if (j.contains("quaternion")) {
+        checkKeys(j, path, {"type", "material", "child", "axis", "degrees", "quaternion", "euler"});
+        if (j.contains("euler")) {
+          if (j.contains("axis") || j.contains("degrees") || j.contains("quaternion"))
+            fail(path + "/euler", "expected one of \"euler\", \"quaternion\" or \"axis\" and \"degrees\"");
+          Vec3 e = glm::radians(vec3(j, "euler", path, Vec3(0.0)));
+          // intrinsic x, then y, then z: R = Rz Ry Rx
+          n.rotation = glm::angleAxis(e.z, Vec3(0, 0, 1)) * glm::angleAxis(e.y, Vec3(0, 1, 0)) * glm::angleAxis(e.x, Vec3(1, 0, 0));
+        } else if (j.contains("quaternion")) {
           if (j.contains("axis") || j.contains("degrees"))
             fail(path + "/quaternion", "expected either \"quaternion\" or \"axis\" and \"degrees\", not both");
           const Json& q = j.at("quaternion");
@@ -295,7 +466,78 @@ class Parser {
       }
       case NodeType::Scale:
         checkKeys(j, path, {"type", "material", "child", "factor"});
-        n.factor = positive(j, "factor", path, 1.0);
+        if (j.contains("factor") && j.at("factor").is_array()) {
+          n.scale3 = positiveVec3(j, "factor", path, Vec3(1.0));
+          n.factor = std::min({n.scale3.x, n.scale3.y, n.scale3.z});
+        } else {
+          n.factor = positive(j, "factor", path, 1.0);
+          n.scale3 = Vec3(n.factor);
+        }
+        break;
+      case NodeType::Repeat: {
+        checkKeys(j, path, {"type", "material", "child", "spacing", "limit", "mirrored"});
+        n.spacing = positiveVec3(j, "spacing", path, Vec3(1.0));
+        if (j.contains("limit")) {
+          const Json& l = j.at("limit");
+          if (!l.is_array() || l.size() != 3) fail(path + "/limit", "expected an array of 3 integers >= 0 (cells each side), got " + describe(l));
+          for (int i = 0; i < 3; ++i) {
+            if (!l[i].is_number_integer() || l[i].get<long long>() < 0 || l[i].get<long long>() > 100000)
+              fail(path + "/limit/" + std::to_string(i), "expected an integer >= 0, got " + describe(l[i]));
+            n.limit[i] = double(l[i].get<long long>());
+          }
+        }
+        n.mirrored = boolean(j, "mirrored", path, false);
+        break;
+      }
+      case NodeType::PolarRepeat:
+        checkKeys(j, path, {"type", "material", "child", "count"});
+        n.count = integer(j, "count", path, 6, 1, 1024);
+        break;
+      case NodeType::Elongate:
+        checkKeys(j, path, {"type", "material", "child", "elongation"});
+        n.elongation = vec3(j, "elongation", path, Vec3(0.0));
+        for (int i = 0; i < 3; ++i)
+          if (n.elongation[i] < 0) fail(path + "/elongation/" + std::to_string(i), "expected a number >= 0");
+        break;
+      case NodeType::Twist:
+      case NodeType::Bend:
+        checkKeys(j, path, {"type", "material", "child", "k"});
+        n.k = number(j, "k", path, 1.0);
+        break;
+      case NodeType::Round:
+        checkKeys(j, path, {"type", "material", "child", "radius"});
+        n.radius = nonNegative(j, "radius", path, 0.1);
+        break;
+      case NodeType::Onion:
+        checkKeys(j, path, {"type", "material", "child", "thickness"});
+        n.thickness = positive(j, "thickness", path, 0.05);
+        break;
+      case NodeType::Extrude:
+        checkKeys(j, path, {"type", "material", "child", "half_height"});
+        n.halfHeight = positive(j, "half_height", path, 0.5);
+        break;
+      case NodeType::Revolve:
+        checkKeys(j, path, {"type", "material", "child", "offset"});
+        n.radius = nonNegative(j, "offset", path, 0.0);
+        break;
+      case NodeType::Displace: {
+        checkKeys(j, path, {"type", "material", "child", "kind", "amplitude", "frequency", "octaves", "lacunarity", "gain", "seed"});
+        if (j.contains("kind")) {
+          const Json& b = j.at("kind");
+          if (b == "sine") n.displacement = Displacement::Sine;
+          else if (b == "noise") n.displacement = Displacement::Noise;
+          else fail(path + "/kind", "expected \"sine\" or \"noise\", got " + describe(b));
+        }
+        parseFbm(j, path, n);
+        if (n.displacement == Displacement::Sine && (j.contains("octaves") || j.contains("lacunarity") || j.contains("gain") || j.contains("seed")))
+          fail(path + "/kind", "octaves, lacunarity, gain and seed need \"kind\": \"noise\"");
+        break;
+      }
+      case NodeType::Warp:
+        checkKeys(j, path, {"type", "material", "child", "amplitude", "frequency", "octaves", "lacunarity", "gain", "seed"});
+        n.amplitude = 0.1;
+        n.frequency = 2.0;
+        parseFbm(j, path, n);
         break;
       case NodeType::Mirror: {
         checkKeys(j, path, {"type", "material", "child", "axes"});
