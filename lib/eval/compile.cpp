@@ -87,7 +87,10 @@ class Compiler {
       for (size_t i = 1; i < n.children.size(); ++i) {
         Aabb cb = emit(n.children[i], preg, vreg + 1, material);
         if (grow > 0) floorToBox(cb, preg, vreg + 1);
-        L = std::max(L, L_);
+        // min, max, smooth and exponential blends take convex combinations of the operands'
+        // gradients: L = max. The chamfer term (a + b -/+ r) / sqrt(2) has slope (La + Lb) / sqrt(2).
+        bool chamfer = op == Op::ChamferMin || op == Op::ChamferMax || op == Op::ChamferSubtract;
+        L = chamfer ? std::max({L, L_, (L + L_) / std::sqrt(2.0)}) : std::max(L, L_);
         Instr in{op, static_cast<uint16_t>(vreg), static_cast<uint16_t>(vreg), static_cast<uint16_t>(vreg + 1)};
         if (hasK) in.param = pushParams({n.k});
         prog_.code_.push_back(in);
@@ -104,10 +107,7 @@ class Compiler {
           default: break;  // difference: subset of the first child
         }
       }
-      // min, max, smooth and exponential blends take convex combinations of the operands'
-      // gradients: L = max. The chamfer term (a + b -/+ r) / sqrt(2) has slope sqrt(2) max(La, Lb).
-      bool chamfer = op == Op::ChamferMin || op == Op::ChamferMax || op == Op::ChamferSubtract;
-      L_ = chamfer && n.children.size() > 1 ? std::sqrt(2.0) * L : L;
+      L_ = L;
       E_ = exact;
       return box;
     }

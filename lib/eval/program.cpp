@@ -287,7 +287,9 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
           T d2 = std::min(qy, -qx * m2 - qy * T(0.5)) > T(0) ? T(0) : std::min(a, b2);
           T mz = std::max(qz, -py);
           T sg = mz > T(0) ? T(1) : mz < T(0) ? T(-1) : T(0);
-          d[i] = sqrt((d2 + qz * qz) / m2) * sg;
+          T f = sqrt((d2 + qz * qz) / m2) * sg;
+          // IQ's interior value measures the slanted faces only: the base (y = 0) bounds it too
+          d[i] = f > T(0) ? f : std::max(f, -py);
         }
         break;
       }
@@ -327,10 +329,10 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
         PT_IN; T* __restrict d = VAL(in.dst);
         const T ix = T(1 / pr[0]), iy = T(1 / pr[1]), iz = T(1 / pr[2]), rmin = T(pr[3]);
         for (size_t i = 0; i < n; ++i) {
+          // (|p / r| - 1) min(r): the notes' non-uniform scale correction applied to the unit sphere.
+          // IQ's k0 (k0 - 1) / k1 is closer to the distance but overshoots (slope 1.7 measured).
           T ax = x[i] * ix, ay = y[i] * iy, az = z[i] * iz;
-          T bx = ax * ix, by = ay * iy, bz = az * iz;
-          T k0 = sqrt(ax * ax + ay * ay + az * az), k1 = sqrt(bx * bx + by * by + bz * bz);
-          d[i] = k1 > T(1e-20) ? k0 * (k0 - T(1)) / k1 : -rmin;
+          d[i] = (sqrt(ax * ax + ay * ay + az * az) - T(1)) * rmin;
         }
         break;
       }
@@ -354,7 +356,10 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
             r = sqrt(wx * wx + wy * wy + wz * wz);
           }
           T rs = std::max(r, tiny);
-          d[i] = T(0.5) * log(rs) * rs / dr;
+          // 0.5 log(r) r / dr, halved again: the estimator is not Lipschitz-1 (slope 1.7 measured
+          // across the escape-count seams); the factor is checked by tests/eval/catalogue_test.cpp
+          // The estimator measures the exterior only: interior values are clamped to -1e-4 (sign only).
+          d[i] = std::max(T(0.25) * log(rs) * rs / dr, T(-1e-4));
         }
         break;
       }

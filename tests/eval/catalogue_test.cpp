@@ -1,0 +1,322 @@
+// The SDF catalogue, table-driven: every node of docs/scene-format.md gets every check.
+//
+// For each entry (a node JSON snippet, whether it is exact, its Lipschitz constant computed
+// here independently of the compiler, points known inside / outside):
+//  - exact() and lipschitz() report the declared class and constant;
+//  - Lipschitz: |f(a) - f(b)| <= L |a - b| on random near and far pairs;
+//  - never overshoots: the open ball of radius |f(p)| / L around p holds no point of the other
+//    sign (dense random samples in the ball, plus samples along the gradient);
+//  - exact nodes: eikonal |grad f| = 1 almost everywhere, and the projection p - f(p) grad f(p)
+//    lands on the surface (f = 0 within 1e-4 relative). With the empty ball of radius |f(p)|
+//    this pins the true distance to |f(p)|: an independent check that needs no second formula;
+//  - analytic (forward-mode) gradients match central differences away from kinks;
+//  - sign at the listed interior and exterior points; no NaN anywhere (origin, axes, random);
+//  - float and double paths agree; the material path tags the node's material.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "core/error.h"
+#include "eval/dual.h"
+#include "eval/noise.h"
+#include "eval/program.h"
+#include "sdf/scene.h"
+
+using namespace sdfkit;
+
+namespace {
+
+struct Entry {
+  const char* name;
+  std::string json;
+  bool exact;
+  double L;
+  std::vector<Vec3> inside, outside;
+  double extent = 2.0;
+  double gradTol = 1e-4;    // analytic vs central differences (relative)
+  double minCompared = 0.8;  // fraction of points away from kinks
+  bool exteriorOnly = false;  // a distance estimator for the exterior (the interior carries the sign only)
+};
+
+const char* kSphereBox = R"([{"type": "sphere", "radius": 0.7}, {"type": "translate", "offset": [0.6, 0.2, 0], "child": {"type": "box", "half_extents": [0.5, 0.4, 0.6]}}, {"type": "translate", "offset": [0.2, 0.5, 0.1], "child": {"type": "sphere", "radius": 0.35}}])";
+
+std::string comb(const std::string& type, const std::string& extra = "") {
+  return R"({"type": ")" + type + "\", " + extra + R"("children": )" + kSphereBox + "}";
+}
+std::string wrap(const std::string& type, const std::string& params, const std::string& child) {
+  return R"({"type": ")" + type + "\", " + params + (params.empty() ? "" : ", ") + R"("child": )" + child + "}";
+}
+
+const Vec3 O(0.0);
+const std::string kBox = R"({"type": "box", "half_extents": [0.3, 0.8, 0.3]})";
+const std::string kSmallSphere = R"({"type": "sphere", "radius": 0.3})";
+
+double twistL(double k, double R) { double kr = k * R; return 0.5 * kr + std::sqrt(1 + 0.25 * kr * kr); }
+double bendL(double k, double R) { double kr = k * R; return std::sqrt(2 + 2 * kr + kr * kr); }
+double fbmSum(int oct, double g) { double s = 0, a = 1; for (int i = 0; i < oct; ++i, a *= g) s += a; return s; }
+
+std::vector<Entry> catalogue() {
+  // chamfer fold over 3 children: L2 = sqrt(2), L3 = (L2 + 1) / sqrt(2)
+  const double c3 = (std::sqrt(2.0) + 1) / std::sqrt(2.0);
+  return {
+      {"sphere", R"({"type": "sphere", "radius": 0.8})", true, 1, {O}, {Vec3(0.9, 0, 0)}},
+      {"box", R"({"type": "box", "half_extents": [0.8, 0.5, 0.3]})", true, 1, {O}, {Vec3(0, 0.6, 0)}},
+      {"round_box", R"({"type": "round_box", "half_extents": [0.8, 0.5, 0.3], "radius": 0.1})", true, 1, {O}, {Vec3(0.79, 0.49, 0.29)}},
+      {"box_frame", R"({"type": "box_frame", "half_extents": [0.8, 0.6, 0.5], "thickness": 0.1})", true, 1, {Vec3(0.75, 0.55, 0)}, {O}},
+      {"torus", R"({"type": "torus", "major_radius": 0.8, "minor_radius": 0.2})", true, 1, {Vec3(0.8, 0, 0)}, {O}},
+      {"capped_torus", R"({"type": "capped_torus", "major_radius": 0.8, "minor_radius": 0.2, "angle": 120})", true, 1, {Vec3(0, 0.8, 0), Vec3(0.7, 0.4, 0)}, {O, Vec3(0, -0.8, 0)}},
+      {"link", R"({"type": "link", "half_length": 0.3, "major_radius": 0.5, "minor_radius": 0.12})", true, 1, {Vec3(0.5, 0, 0), Vec3(0, 0.8, 0)}, {O}},
+      {"capsule", R"({"type": "capsule", "a": [-0.5, 0, 0], "b": [0.6, 0.3, 0.1], "radius": 0.3})", true, 1, {O}, {Vec3(0, 1, 0)}},
+      {"cylinder", R"({"type": "cylinder", "radius": 0.6, "half_height": 0.8})", true, 1, {O}, {Vec3(0, 0.9, 0)}},
+      {"infinite_cylinder", R"({"type": "infinite_cylinder", "radius": 0.6})", true, 1, {O, Vec3(0, 5, 0)}, {Vec3(0.7, 0, 0)}},
+      {"rounded_cylinder", R"({"type": "rounded_cylinder", "radius": 0.6, "rounding": 0.15, "half_height": 0.8})", true, 1, {O}, {Vec3(0.59, 0.79, 0)}},
+      {"cone", R"({"type": "cone", "half_height": 0.6, "radius1": 0.7, "radius2": 0.2})", true, 1, {O, Vec3(0.6, -0.55, 0)}, {Vec3(0.6, 0.55, 0)}},
+      {"cone_pointed", R"({"type": "cone", "half_height": 0.8, "radius1": 0.6, "radius2": 0})", true, 1, {O}, {Vec3(0, 0.85, 0)}},
+      {"round_cone", R"({"type": "round_cone", "radius1": 0.5, "radius2": 0.2, "height": 1.0})", true, 1, {O, Vec3(0, 1.1, 0)}, {Vec3(0.45, 0.9, 0)}},
+      {"hex_prism", R"({"type": "hex_prism", "radius": 0.5, "half_height": 0.7})", true, 1, {O, Vec3(0.55, 0, 0)}, {Vec3(0, 0.55, 0)}},
+      {"tri_prism", R"({"type": "tri_prism", "radius": 0.8, "half_height": 0.5})", false, 1, {O}, {Vec3(0, -0.5, 0)}},
+      {"pyramid", R"({"type": "pyramid", "height": 1.2})", true, 1, {Vec3(0, 0.3, 0)}, {Vec3(0, -0.1, 0), Vec3(0, 1.3, 0)}},
+      {"octahedron", R"({"type": "octahedron", "radius": 0.9})", true, 1, {O, Vec3(0.8, 0, 0)}, {Vec3(0.4, 0.4, 0.4)}},
+      {"rhombus", R"({"type": "rhombus", "la": 0.8, "lb": 0.4, "half_height": 0.1, "rounding": 0.05})", true, 1, {O}, {Vec3(0, 0.2, 0)}},
+      {"ellipsoid", R"({"type": "ellipsoid", "radii": [1.0, 0.6, 0.4]})", false, 1, {O}, {Vec3(0, 0.65, 0)}},
+      {"plane", R"({"type": "plane", "normal": [1, 2, 0.5], "offset": 0.3})", true, 1, {Vec3(-1, -1, 0)}, {Vec3(1, 1, 0)}},
+      {"gyroid", R"({"type": "gyroid", "period": 1.0, "thickness": 0.08})", false, 1, {O}, {Vec3(0.125, 0.125, 0.125)}},
+      {"schwarz_p", R"({"type": "schwarz_p", "period": 1.0, "thickness": 0.08})", false, 1, {Vec3(0.25, 0.25, 0.25)}, {O}},
+      {"mandelbulb", R"({"type": "mandelbulb", "power": 8, "iterations": 8, "bailout": 2})", false, 1, {O, Vec3(0.3, 0, 0)}, {Vec3(1.5, 0, 0)}, 1.5, 1e-3, 0.6, true},
+      {"menger", R"({"type": "menger", "iterations": 3, "half_size": 1.0})", false, 1, {Vec3(0.95, 0.95, 0.95)}, {O, Vec3(1.1, 0, 0)}},
+      {"circle_prism", R"({"type": "circle", "radius": 0.5})", true, 1, {O, Vec3(0, 0, 3)}, {Vec3(0.6, 0, 0)}},
+      {"extrude_rect", wrap("extrude", R"("half_height": 0.4)", R"({"type": "rect", "half_extents": [0.6, 0.3]})"), true, 1, {O}, {Vec3(0, 0, 0.5)}},
+      {"extrude_polygon", wrap("extrude", R"("half_height": 0.3)", R"({"type": "polygon", "vertices": [[-0.8, -0.5], [0.7, -0.6], [0.2, 0.1], [0.6, 0.7], [-0.5, 0.5]]})"), true, 1, {Vec3(-0.3, 0, 0)}, {Vec3(0.6, 0.1, 0)}},
+      {"revolve_circle", wrap("revolve", R"("offset": 0.8)", R"({"type": "circle", "radius": 0.25})"), true, 1, {Vec3(0.8, 0, 0), Vec3(0, 0, -0.8)}, {O}},
+      {"revolve_rect", wrap("revolve", R"("offset": 0.5)", R"({"type": "rect", "half_extents": [0.2, 0.4]})"), true, 1, {Vec3(0.5, 0.3, 0)}, {O}},
+      {"union", comb("union"), false, 1, {O, Vec3(1.0, 0.2, 0)}, {Vec3(0, -0.9, 0)}},
+      {"intersection", comb("intersection"), false, 1, {Vec3(0.25, 0.4, 0.05)}, {O}},
+      {"difference", comb("difference"), false, 1, {Vec3(-0.4, -0.3, 0)}, {Vec3(0.3, 0, 0)}},
+      {"xor", comb("xor"), false, 1, {Vec3(-0.4, -0.3, 0), Vec3(1.0, 0, 0)}, {Vec3(0.3, 0, 0)}},
+      {"smooth_union", comb("smooth_union", R"("k": 0.3, )"), false, 1, {O, Vec3(1.0, 0.2, 0)}, {Vec3(0, -0.9, 0)}},
+      {"smooth_union_exp", comb("smooth_union", R"("k": 0.1, "blend": "exponential", )"), false, 1, {O, Vec3(1.0, 0.2, 0)}, {Vec3(0, -0.9, 0)}},
+      {"smooth_intersection", comb("smooth_intersection", R"("k": 0.2, )"), false, 1, {Vec3(0.25, 0.4, 0.05)}, {O}},
+      {"smooth_intersection_exp", comb("smooth_intersection", R"("k": 0.05, "blend": "exponential", )"), false, 1, {Vec3(0.25, 0.4, 0.05)}, {O}},
+      {"smooth_difference", comb("smooth_difference", R"("k": 0.2, )"), false, 1, {Vec3(-0.4, -0.3, 0)}, {Vec3(0.3, 0, 0)}},
+      {"smooth_difference_exp", comb("smooth_difference", R"("k": 0.05, "blend": "exponential", )"), false, 1, {Vec3(-0.4, -0.3, 0)}, {Vec3(0.3, 0, 0)}},
+      {"chamfer_union", comb("chamfer_union", R"("radius": 0.2, )"), false, c3, {O, Vec3(1.0, 0.2, 0)}, {Vec3(0, -0.9, 0)}},
+      {"chamfer_intersection", comb("chamfer_intersection", R"("radius": 0.1, )"), false, c3, {Vec3(0.25, 0.4, 0.05)}, {O}},
+      {"chamfer_difference", comb("chamfer_difference", R"("radius": 0.1, )"), false, c3, {Vec3(-0.4, -0.3, 0)}, {Vec3(0.3, 0, 0)}},
+      {"translate", wrap("translate", R"("offset": [0.3, -0.2, 0.1])", kBox), true, 1, {Vec3(0.3, -0.2, 0.1)}, {O + Vec3(0, 0.7, 0)}},
+      {"rotate_axis", wrap("rotate", R"("axis": [1, 1, 0], "degrees": 40)", kBox), true, 1, {O}, {Vec3(0.6, 0, 0)}},
+      {"rotate_euler", wrap("rotate", R"("euler": [30, 45, 60])", kBox), true, 1, {O}, {Vec3(0, 0, 0.9)}},
+      {"rotate_quaternion", wrap("rotate", R"("quaternion": [0.2, 0.4, 0.1, 0.9])", kBox), true, 1, {O}, {Vec3(0, 0, 0.9)}},
+      {"scale_uniform", wrap("scale", R"("factor": 1.7)", kBox), true, 1, {Vec3(0, 1.2, 0)}, {Vec3(0.6, 0, 0)}},
+      {"scale_nonuniform", wrap("scale", R"("factor": [2, 0.5, 1])", R"({"type": "sphere", "radius": 0.8})"), false, 1, {Vec3(1.5, 0, 0)}, {Vec3(0, 0.45, 0)}},
+      {"mirror", wrap("mirror", R"("axes": "xz")", wrap("translate", R"("offset": [0.5, 0, 0.4])", kSmallSphere)), true, 1, {Vec3(-0.5, 0, -0.4)}, {O}},
+      {"repeat", wrap("repeat", R"("spacing": [1, 1, 1])", kSmallSphere), false, 1, {O, Vec3(1, -2, 1)}, {Vec3(0.5, 0.5, 0.5)}},
+      {"repeat_limited", wrap("repeat", R"("spacing": [0.8, 1, 0.8], "limit": [1, 0, 2])", kSmallSphere), false, 1, {Vec3(0.8, 0, 1.6)}, {Vec3(1.6, 0, 0), Vec3(0, 0, 2.4)}},
+      {"repeat_mirrored", wrap("repeat", R"("spacing": [1, 1, 1], "mirrored": true)", wrap("translate", R"("offset": [0.2, 0.1, 0])", R"({"type": "box", "half_extents": [0.2, 0.3, 0.25]})")), true, 1, {Vec3(0.2, 0.1, 0), Vec3(0.8, 1.1, 0)}, {Vec3(0.5, 0.5, 0.5)}},
+      {"polar_repeat", wrap("polar_repeat", R"("count": 5)", wrap("translate", R"("offset": [0.8, 0, 0])", R"({"type": "sphere", "radius": 0.25})")), false, 1, {Vec3(0.8 * std::cos(2 * M_PI / 5), 0, 0.8 * std::sin(2 * M_PI / 5))}, {O}},
+      {"elongate", wrap("elongate", R"("elongation": [0.4, 0, 0.2])", R"({"type": "torus", "major_radius": 0.5, "minor_radius": 0.15})"), false, 1, {Vec3(0.9, 0, 0.2)}, {O}},
+      {"twist", wrap("twist", R"("k": 2.0)", kBox), false, twistL(2.0, std::sqrt(0.18)), {O}, {Vec3(0.4, 0, 0.4)}},
+      {"bend", wrap("bend", R"("k": 0.8)", R"({"type": "box", "half_extents": [0.9, 0.15, 0.3]})"), false, bendL(0.8, std::sqrt(0.81 + 0.0225)), {O}, {Vec3(0, 0.5, 0)}},
+      {"round", wrap("round", R"("radius": 0.1)", kBox), false, 1, {Vec3(0.35, 0, 0)}, {Vec3(0.45, 0, 0)}},
+      {"onion", wrap("onion", R"("thickness": 0.05)", R"({"type": "sphere", "radius": 0.8})"), false, 1, {Vec3(0.8, 0, 0)}, {O}},
+      {"displace_sine", wrap("displace", R"("amplitude": 0.05, "frequency": 6)", R"({"type": "sphere", "radius": 0.8})"), false, 1 + 0.05 * 6, {O}, {Vec3(1.0, 0, 0)}},
+      {"displace_noise", wrap("displace", R"("kind": "noise", "amplitude": 0.05, "frequency": 3, "octaves": 3)", R"({"type": "sphere", "radius": 0.8})"), false,
+       1 + 0.05 * 3 * eval::noise::kNoiseLipschitz * fbmSum(3, 1.0), {O}, {Vec3(1.0, 0, 0)}},
+      {"warp", wrap("warp", R"("amplitude": 0.1, "frequency": 1.5, "octaves": 2)", kBox), false,
+       1 + 0.1 * 1.5 * std::sqrt(3.0) * eval::noise::kNoiseLipschitz * fbmSum(2, 1.0), {O}, {Vec3(0, 1.2, 0)}},
+  };
+}
+
+std::vector<Vec3> randomPoints(size_t n, double extent, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-extent, extent);
+  std::vector<Vec3> pts(n);
+  for (auto& p : pts) p = Vec3(u(rng), u(rng), u(rng));
+  return pts;
+}
+
+class Catalogue : public ::testing::TestWithParam<Entry> {};
+
+TEST_P(Catalogue, DeclaredClassAndConstant) {
+  const Entry& e = GetParam();
+  auto p = eval::compile(sdf::parseScene(e.json, e.name));
+  EXPECT_EQ(p.exact(), e.exact);
+  EXPECT_NEAR(p.lipschitz(), e.L, 1e-9 * e.L);
+}
+
+TEST_P(Catalogue, LipschitzOnRandomPairs) {
+  const Entry& e = GetParam();
+  auto p = eval::compile(sdf::parseScene(e.json, e.name));
+  auto a = randomPoints(6000, e.extent, 21), b = randomPoints(6000, e.extent, 22);
+  std::mt19937 rng(23);
+  std::normal_distribution<double> g(0.0, 0.03);
+  double worst = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    Vec3 q = i % 2 ? b[i] : a[i] + Vec3(g(rng), g(rng), g(rng));
+    double dist = glm::length(a[i] - q);
+    if (dist == 0) continue;
+    worst = std::max(worst, std::abs(p.distance(a[i]) - p.distance(q)) / dist);
+  }
+  EXPECT_LE(worst, p.lipschitz() * (1 + 1e-9)) << "measured slope " << worst;
+}
+
+TEST_P(Catalogue, NeverOvershoots) {
+  const Entry& e = GetParam();
+  auto p = eval::compile(sdf::parseScene(e.json, e.name));
+  const double L = p.lipschitz();
+  std::mt19937 rng(31);
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int bad = 0;
+  for (const Vec3& c : randomPoints(300, e.extent, 32)) {
+    double f = p.distance(c);
+    double r = std::abs(f) / L * (1 - 1e-6);
+    if (r < 1e-6 || (e.exteriorOnly && f < 0)) continue;
+    Vec3 grad = p.analyticGradient(c);
+    for (int s = 0; s < 96; ++s) {
+      Vec3 dir;
+      if (s < 8 && glm::length(grad) > 0) dir = -std::copysign(1.0, f) * glm::normalize(grad);
+      else dir = glm::normalize(Vec3(g(rng), g(rng), g(rng)));
+      double t = s < 8 ? r * (0.9 + 0.0125 * s) : r * std::cbrt(u(rng));
+      double fq = p.distance(c + t * dir);
+      if ((f > 0 && fq <= 0) || (f < 0 && fq >= 0)) {
+        if (++bad < 4) ADD_FAILURE() << e.name << ": f(" << c.x << "," << c.y << "," << c.z << ") = " << f
+                                     << " but f = " << fq << " at distance " << t;
+      }
+    }
+  }
+  EXPECT_EQ(bad, 0);
+}
+
+TEST_P(Catalogue, ExactNodesAreTheDistance) {
+  const Entry& e = GetParam();
+  if (!e.exact) GTEST_SKIP() << "bound";
+  auto p = eval::compile(sdf::parseScene(e.json, e.name));
+  int eikonal = 0, projected = 0, total = 0;
+  for (const Vec3& c : randomPoints(2000, e.extent, 41)) {
+    double f = p.distance(c);
+    Vec3 g = p.analyticGradient(c);
+    ++total;
+    if (std::abs(glm::length(g) - 1.0) > 1e-6) continue;
+    ++eikonal;
+    Vec3 q = c - f * g;
+    if (std::abs(p.distance(q)) <= 1e-4 * std::max(1.0, std::abs(f))) ++projected;
+  }
+  EXPECT_GE(eikonal, 0.95 * total) << "|grad f| = 1 almost everywhere";
+  EXPECT_GE(projected, 0.97 * eikonal) << "p - f grad f lands on the surface";
+}
+
+TEST_P(Catalogue, AnalyticGradientMatchesCentralDifferences) {
+  const Entry& e = GetParam();
+  auto p = eval::compile(sdf::parseScene(e.json, e.name));
+  int compared = 0, total = 0;
+  for (const Vec3& c : randomPoints(1000, e.extent, 51)) {
+    ++total;
+    Vec3 ga = p.analyticGradient(c);
+    ASSERT_TRUE(std::isfinite(ga.x) && std::isfinite(ga.y) && std::isfinite(ga.z)) << e.name;
+    Vec3 g1 = p.gradient(c, 1e-6), g2 = p.gradient(c, 2e-6);
+    double scale = std::max(1.0, glm::length(g1));
+    if (glm::length(g1 - g2) > 1e-5 * scale) continue;  // a kink within the stencil
+    ++compared;
+    EXPECT_LE(glm::length(ga - g1), e.gradTol * scale) << e.name << " at " << c.x << "," << c.y << "," << c.z;
+  }
+  EXPECT_GE(compared, e.minCompared * total);
+}
+
+TEST_P(Catalogue, SignAndNoNaN) {
+  const Entry& e = GetParam();
+  auto p = eval::compile(sdf::parseScene(e.json, e.name));
+  for (const Vec3& q : e.inside) EXPECT_LT(p.distance(q), 0.0) << e.name << " inside " << q.x << "," << q.y << "," << q.z;
+  for (const Vec3& q : e.outside) EXPECT_GT(p.distance(q), 0.0) << e.name << " outside " << q.x << "," << q.y << "," << q.z;
+  std::vector<Vec3> special{O, Vec3(1e-30, 0, 0), Vec3(0, 1, 0), Vec3(0, -1, 0), Vec3(1, 0, 0), Vec3(0, 0, 1), Vec3(1e6, -1e6, 3e5)};
+  for (const Vec3& q : special) {
+    EXPECT_FALSE(std::isnan(p.distance(q))) << e.name;
+    Vec3 g = p.analyticGradient(q);
+    EXPECT_FALSE(std::isnan(g.x) || std::isnan(g.y) || std::isnan(g.z)) << e.name;
+  }
+  // interior points are inside the node bounds
+  for (const Vec3& q : e.inside)
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_GE(q[k], p.bounds().min[k]);
+      EXPECT_LE(q[k], p.bounds().max[k]);
+    }
+}
+
+TEST_P(Catalogue, FloatDoubleAndMaterialPathsAgree) {
+  const Entry& e = GetParam();
+  sdf::Scene scene = sdf::parseScene(R"({"materials": {"m": {"base_color": [0.2, 0.4, 0.6]}}, "sdf": )" +
+                                         e.json.substr(0, e.json.size() - 1) + R"(, "material": "m"}})",
+                                     e.name);
+  auto p = eval::compile(scene);
+  auto pts = randomPoints(700, e.extent, 61);
+  std::vector<float> xf, yf, zf, df(pts.size());
+  std::vector<double> xd, yd, zd, dd(pts.size()), dm(pts.size());
+  std::vector<int32_t> mat(pts.size());
+  std::vector<eval::MaterialSample> ms(pts.size());
+  for (auto& q : pts) {
+    xf.push_back(float(q.x)); yf.push_back(float(q.y)); zf.push_back(float(q.z));
+    xd.push_back(q.x); yd.push_back(q.y); zd.push_back(q.z);
+  }
+  auto ws = p.workspace();
+  p.eval(xf.data(), yf.data(), zf.data(), pts.size(), df.data(), ws);
+  p.eval(xd.data(), yd.data(), zd.data(), pts.size(), dd.data(), ws, mat.data());
+  p.evalMaterials(xd.data(), yd.data(), zd.data(), pts.size(), dm.data(), ms.data(), ws);
+  int far = 0;
+  for (size_t i = 0; i < pts.size(); ++i) {
+    EXPECT_DOUBLE_EQ(dd[i], p.distance(pts[i]));
+    EXPECT_DOUBLE_EQ(dm[i], dd[i]);
+    // float inputs are rounded: allow that rounding times L, and a little for fractals
+    if (std::abs(df[i] - dd[i]) > 1e-4 * (1 + std::abs(dd[i])) * p.lipschitz()) ++far;
+    EXPECT_EQ(mat[i], 1);
+    EXPECT_NEAR(ms[i].baseColor.y, 0.4, 1e-12);
+  }
+  EXPECT_LE(far, int(pts.size() / 100)) << "float and double paths disagree";
+}
+
+INSTANTIATE_TEST_SUITE_P(Nodes, Catalogue, ::testing::ValuesIn(catalogue()),
+                         [](const ::testing::TestParamInfo<Entry>& i) { return std::string(i.param.name); });
+
+TEST(Noise, BoundsUsedByTheCompilerHold) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-40, 40);
+  double maxV = 0, maxG = 0;
+  for (int i = 0; i < 200000; ++i) {
+    eval::Dual x(u(rng), 1, 0, 0), y(u(rng), 0, 1, 0), z(u(rng), 0, 0, 1);
+    eval::Dual n = eval::noise::gradientNoise(x, y, z, i % 3);
+    maxV = std::max(maxV, std::abs(n.v));
+    maxG = std::max(maxG, std::sqrt(n.gx * n.gx + n.gy * n.gy + n.gz * n.gz));
+  }
+  EXPECT_LE(maxV, eval::noise::kNoiseMax);
+  EXPECT_LE(maxG, eval::noise::kNoiseLipschitz);
+  EXPECT_GT(maxG, 1.0);  // the noise is not trivially flat
+}
+
+TEST(Catalogue, RepeatRejectsChildrenLargerThanTheCell) {
+  try {
+    eval::compile(sdf::parseScene(R"({"type": "repeat", "spacing": [0.5, 1, 1], "child": {"type": "sphere", "radius": 0.3}})", "r.json"));
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("exceed the repetition cell"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Catalogue, ClosedFormSpotChecks) {
+  auto prog = [](const std::string& j) { return eval::compile(sdf::parseScene(j, "t")); };
+  // octahedron: the face distance is |x+y+z - s| / sqrt(3) near the face centre
+  EXPECT_NEAR(prog(R"({"type": "octahedron", "radius": 1})").distance(Vec3(1, 1, 1)), 2 / std::sqrt(3.0), 1e-12);
+  // xor of two overlapping spheres is hollow where they overlap
+  auto x = prog(R"({"type": "xor", "children": [{"type": "sphere", "radius": 1}, {"type": "translate", "offset": [1, 0, 0], "child": {"type": "sphere", "radius": 1}}]})");
+  EXPECT_GT(x.distance(Vec3(0.5, 0, 0)), 0.0);
+  EXPECT_LT(x.distance(Vec3(-0.5, 0, 0)), 0.0);
+  // exponential smin of equal operands lowers the field by exactly k
+  auto e = prog(R"({"type": "smooth_union", "k": 0.2, "blend": "exponential", "children": [{"type": "sphere"}, {"type": "sphere"}]})");
+  EXPECT_NEAR(e.distance(Vec3(2, 0, 0)), 1.0 - 0.2, 1e-12);
+  // chamfer union of two planes at right angles cuts the corner at 45 degrees
+  auto c = prog(R"({"type": "chamfer_union", "radius": 0.2, "children": [{"type": "plane", "normal": [1, 0, 0]}, {"type": "plane", "normal": [0, 1, 0]}]})");
+  EXPECT_NEAR(c.distance(Vec3(0.3, 0.3, 0)), (0.6 - 0.2) * std::sqrt(0.5), 1e-12);
+  // a revolved circle is a torus
+  auto r = prog(R"({"type": "revolve", "offset": 1, "child": {"type": "circle", "radius": 0.25}})");
+  EXPECT_NEAR(r.distance(Vec3(0, 0.3, 1.2)), std::sqrt(0.04 + 0.09) - 0.25, 1e-12);
+}
+
+}  // namespace
