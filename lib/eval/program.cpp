@@ -340,9 +340,20 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
         PT_IN; T* __restrict d = VAL(in.dst);
         const double power = pr[0];
         const int iters = int(pr[1]);
-        const T bail = T(pr[2]), tiny = T(1e-20);
+        // bailout nudged up so that points projected onto the |p| = 2 sphere (below) iterate
+        // consistently instead of sitting on the escape test's razor edge
+        const T bail = T(pr[2] * (1 + 1e-9)), tiny = T(1e-20);
         for (size_t i = 0; i < n; ++i) {
-          T wx = x[i], wy = y[i], wz = z[i];
+          // The set lies in the ball |p| <= 2. Beyond it, estimate at the projection p' onto the
+          // ball (non-expansive, so DE(p') <= dist(p', set) <= dist(p, set)) and take the max with
+          // |p| - 2: the bare estimator grows like r log r far away and would overshoot.
+          T r0 = sqrt(x[i] * x[i] + y[i] * y[i] + z[i] * z[i]);
+          T cx = x[i], cy = y[i], cz = z[i];
+          if (r0 > T(2)) {
+            T f = T(2) / r0;
+            cx = cx * f; cy = cy * f; cz = cz * f;
+          }
+          T wx = cx, wy = cy, wz = cz;
           T dr(1), r = sqrt(wx * wx + wy * wy + wz * wz);
           for (int it = 0; it < iters && r <= bail; ++it) {
             T rs = std::max(r, tiny);
@@ -350,16 +361,16 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
             T ph = atan2(wy, wx) * T(power);
             dr = pow(rs, power - 1.0) * T(power) * dr + T(1);
             T zr = pow(rs, power);
-            wx = zr * sin(th) * cos(ph) + x[i];
-            wy = zr * sin(th) * sin(ph) + y[i];
-            wz = zr * cos(th) + z[i];
+            wx = zr * sin(th) * cos(ph) + cx;
+            wy = zr * sin(th) * sin(ph) + cy;
+            wz = zr * cos(th) + cz;
             r = sqrt(wx * wx + wy * wy + wz * wz);
           }
           T rs = std::max(r, tiny);
           // 0.5 log(r) r / dr, halved again: the estimator is not Lipschitz-1 (slope 1.7 measured
           // across the escape-count seams); the factor is checked by tests/eval/catalogue_test.cpp
           // The estimator measures the exterior only: interior values are clamped to -1e-4 (sign only).
-          d[i] = std::max(T(0.25) * log(rs) * rs / dr, T(-1e-4));
+          d[i] = std::max(std::max(T(0.25) * log(rs) * rs / dr, T(-1e-4)), r0 - T(2));
         }
         break;
       }

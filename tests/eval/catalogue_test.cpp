@@ -148,6 +148,7 @@ TEST_P(Catalogue, LipschitzOnRandomPairs) {
   const Entry& e = GetParam();
   auto p = eval::compile(sdf::parseScene(e.json, e.name));
   auto a = randomPoints(6000, e.extent, 21), b = randomPoints(6000, e.extent, 22);
+  for (size_t i = 0; i < 600; ++i) a[i] *= 30.0;  // far from the surface too
   std::mt19937 rng(23);
   std::normal_distribution<double> g(0.0, 0.03);
   double worst = 0;
@@ -168,7 +169,9 @@ TEST_P(Catalogue, NeverOvershoots) {
   std::normal_distribution<double> g(0.0, 1.0);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   int bad = 0;
-  for (const Vec3& c : randomPoints(300, e.extent, 32)) {
+  auto centres = randomPoints(300, e.extent, 32), far = randomPoints(60, 40 * e.extent, 33);
+  centres.insert(centres.end(), far.begin(), far.end());
+  for (const Vec3& c : centres) {
     double f = p.distance(c);
     double r = std::abs(f) / L * (1 - 1e-6);
     if (r < 1e-6 || (e.exteriorOnly && f < 0)) continue;
