@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "commands.h"
+#include "eval_command.h"
 #include "core/error.h"
 
 namespace {
@@ -57,6 +58,18 @@ int main(int argc, char** argv) {
   info->add_option("input", infoArgs.input, "Scene file (.json)")->required();
   info->add_flag("--json", infoArgs.json, "Print one JSON object on stdout");
 
+  sdfkit::app::EvalArgs evalArgs;
+  auto* evalCmd = app.add_subcommand("eval", "Print the distance (and gradient, material) at points, one line per point");
+  evalCmd->add_option("input", evalArgs.input, "Scene file (.json)")->required();
+  auto* evPts = evalCmd->add_option("--points", evalArgs.points, "File of \"x y z\" or \"x,y,z\" lines, - for stdin");
+  auto* evRnd = evalCmd->add_option("--random", evalArgs.random, "N random points in the scene's bounds");
+  evPts->excludes(evRnd);
+  evalCmd->add_option("--seed", evalArgs.seed, "Seed of --random (default 1)");
+  evalCmd->add_flag("--gradient", evalArgs.gradient, "Add the analytic gradient gx, gy, gz");
+  evalCmd->add_flag("--material", evalArgs.material, "Add the dominant material's name");
+  evalCmd->add_option("--format", evalArgs.format, "csv (default) or json (one object per line)")
+      ->check(CLI::IsMember({"csv", "json"}));
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -74,6 +87,7 @@ int main(int argc, char** argv) {
     if (*mesh) return sdfkit::app::runMesh(meshArgs);
     if (*sample) return sdfkit::app::runSample(sampleArgs);
     if (*info) return sdfkit::app::runInfo(infoArgs);
+    if (*evalCmd) return sdfkit::app::runEval(evalArgs, std::cin, std::cout);
   } catch (const sdfkit::Error& e) {
     std::cerr << "sdfkit: error: " << e.what() << "\n";
     return sdfkit::exitCodeFor(e.kind());

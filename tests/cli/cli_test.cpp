@@ -4,7 +4,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
+#include <sstream>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -155,4 +157,51 @@ TEST(Cli, CsgAt256PassesTheKhronosValidator) {
   EXPECT_EQ(WEXITSTATUS(status), 0) << report;
   auto v = nlohmann::json::parse(report);
   EXPECT_EQ(v["errors"].get<int>(), 0);
+}
+
+TEST(Cli, EvalPrintsDistancesGradientsAndMaterials) {
+  std::string pts = test::tmpPath("eval_points.txt");
+  test::writeFile(pts, "# comment\n0 0 0\n1.5,0,0\n\n  0.0 , 2 , 0 \n");
+  Result r = run("eval " + test::scenePath("materials.json") + " --points " + pts + " --gradient --material");
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::istringstream lines(r.out);
+  std::string header, line;
+  std::getline(lines, header);
+  EXPECT_EQ(header, "x,y,z,distance,gx,gy,gz,material");
+  int n = 0;
+  while (std::getline(lines, line)) ++n;
+  EXPECT_EQ(n, 3);
+  // deterministic, and json has one object per line with the same numbers
+  Result again = run("eval " + test::scenePath("materials.json") + " --points " + pts + " --gradient --material");
+  EXPECT_EQ(again.out, r.out);
+  Result j = run("eval " + test::scenePath("materials.json") + " --points " + pts + " --gradient --format json");
+  ASSERT_EQ(j.code, 0) << j.err;
+  std::istringstream jl(j.out);
+  std::getline(jl, line);
+  auto o = nlohmann::json::parse(line);
+  EXPECT_EQ(o["point"].size(), 3u);
+  EXPECT_EQ(o["gradient"].size(), 3u);
+  EXPECT_TRUE(o["distance"].is_number());
+}
+
+TEST(Cli, EvalRandomIsSeededAndBadLinesAreNamed) {
+  Result a = run("eval " + test::scenePath("csg.json") + " --random 50 --seed 3");
+  Result b = run("eval " + test::scenePath("csg.json") + " --random 50 --seed 3");
+  Result c = run("eval " + test::scenePath("csg.json") + " --random 50 --seed 4");
+  ASSERT_EQ(a.code, 0) << a.err;
+  EXPECT_EQ(a.out, b.out);
+  EXPECT_NE(a.out, c.out);
+  EXPECT_EQ(std::count(a.out.begin(), a.out.end(), '\n'), 51);
+  std::string pts = test::tmpPath("eval_bad.txt");
+  test::writeFile(pts, "0 0 0\n1 2\n");
+  Result bad = run("eval " + test::scenePath("csg.json") + " --points " + pts);
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("line 2"), std::string::npos) << bad.err;
+  test::writeFile(pts, "0 0 x\n");
+  bad = run("eval " + test::scenePath("csg.json") + " --points " + pts);
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("line 1: expected a finite number, got \"x\""), std::string::npos) << bad.err;
+  Result stdinRun = run("eval " + test::scenePath("csg.json") + " --points - < " + pts);
+  EXPECT_EQ(stdinRun.code, 2);
+  EXPECT_NE(stdinRun.err.find("<stdin>: line 1"), std::string::npos) << stdinRun.err;
 }

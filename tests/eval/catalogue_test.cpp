@@ -39,6 +39,8 @@ struct Entry {
   bool exteriorOnly = false;  // a distance estimator for the exterior (the interior carries the sign only)
 };
 
+void PrintTo(const Entry& e, std::ostream* os) { *os << e.name; }
+
 const char* kSphereBox = R"([{"type": "sphere", "radius": 0.7}, {"type": "translate", "offset": [0.6, 0.2, 0], "child": {"type": "box", "half_extents": [0.5, 0.4, 0.6]}}, {"type": "translate", "offset": [0.2, 0.5, 0.1], "child": {"type": "sphere", "radius": 0.35}}])";
 
 std::string comb(const std::string& type, const std::string& extra = "") {
