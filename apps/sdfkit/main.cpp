@@ -6,6 +6,7 @@
 #include "check_command.h"
 #include "commands.h"
 #include "render_command.h"
+#include "eval_command.h"
 #include "core/error.h"
 
 namespace {
@@ -98,6 +99,18 @@ int main(int argc, char** argv) {
   check->add_option("--threads", checkArgs.threads, "Worker threads (default 0: all cores)");
   check->add_flag("--json", checkArgs.json, "Print one JSON report on stdout (schema: docs/validation.md)");
 
+  sdfkit::app::EvalArgs evalArgs;
+  auto* evalCmd = app.add_subcommand("eval", "Print the distance (and gradient, material) at points, one line per point");
+  evalCmd->add_option("input", evalArgs.input, "Scene file (.json)")->required();
+  auto* evPts = evalCmd->add_option("--points", evalArgs.points, "File of \"x y z\" or \"x,y,z\" lines, - for stdin");
+  auto* evRnd = evalCmd->add_option("--random", evalArgs.random, "N random points in the scene's bounds");
+  evPts->excludes(evRnd);
+  evalCmd->add_option("--seed", evalArgs.seed, "Seed of --random (default 1)");
+  evalCmd->add_flag("--gradient", evalArgs.gradient, "Add the analytic gradient gx, gy, gz");
+  evalCmd->add_flag("--material", evalArgs.material, "Add the dominant material's name");
+  evalCmd->add_option("--format", evalArgs.format, "csv (default) or json (one object per line)")
+      ->check(CLI::IsMember({"csv", "json"}));
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -117,6 +130,7 @@ int main(int argc, char** argv) {
     if (*info) return sdfkit::app::runInfo(infoArgs);
     if (*render) return sdfkit::app::runRender(renderArgs);
     if (*check) return sdfkit::app::runCheck(checkArgs);
+    if (*evalCmd) return sdfkit::app::runEval(evalArgs, std::cin, std::cout);
   } catch (const sdfkit::Error& e) {
     std::cerr << "sdfkit: error: " << e.what() << "\n";
     return sdfkit::exitCodeFor(e.kind());

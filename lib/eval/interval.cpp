@@ -35,6 +35,7 @@ bool knownOp(Op op) {
     case Op::Sphere: case Op::Box: case Op::RoundBox: case Op::Torus: case Op::Capsule: case Op::Cylinder:
     case Op::Plane: case Op::Affine: case Op::Mirror: case Op::Scale: case Op::Min: case Op::Max:
     case Op::Subtract: case Op::SmoothMin: case Op::SmoothMax: case Op::SmoothSubtract:
+    case Op::BoxFloor: case Op::ClampAbove:
       return true;
     default:
       return false;
@@ -142,7 +143,8 @@ double segmentBoxDistance(const Vec3& a, const Vec3& v, double len, const Vec3& 
       num -= (a[i] - bound) * v[i];
       den += v[i] * v[i];
     }
-    double t = den > 0 ? std::clamp(num / den, t0, t1) : t0;
+    if (den == 0.0) return 0.0;  // the whole piece lies inside the box (its ends may round outward)
+    double t = std::clamp(num / den, t0, t1);
     best = std::min({best, dist2(t), dist2(t1)});
   }
   return std::sqrt(best);
@@ -271,6 +273,27 @@ struct LocalBounds::Impl {
     }
   }
 
+  /// value = max(value, box(p - c)) (params: c, half extents), as compiled after blends.
+  void boxFloor(const Instr& in, const double* pr) {
+    const PointState saved = P[in.a];
+    PointState shifted = saved;
+    const Vec3 c(pr[0], pr[1], pr[2]);
+    shifted.a -= c;
+    shifted.bmin -= c;
+    shifted.bmax -= c;
+    P[in.a] = shifted;
+    const ValueState before = V[in.dst];
+    Instr fake = in;
+    fake.op = Op::Box;
+    primitive(fake, pr + 3);
+    const ValueState box = V[in.dst];
+    P[in.a] = saved;
+    ValueState& out = V[in.dst];
+    out.lo = std::max(before.lo, box.lo);
+    out.hi = std::max(before.hi, box.hi);
+    out.lam = before.lo > box.hi ? before.lam : (box.lo > before.hi ? box.lam : std::max(before.lam, box.lam));
+  }
+
   void combine(const Instr& in, const double* pr) {
     ValueState a = V[in.a], b = V[in.b];
     ValueState& out = V[in.dst];
@@ -385,6 +408,13 @@ struct LocalBounds::Impl {
           break;
         case Op::Affine: affine(i, in, pr); break;
         case Op::Mirror: mirror(in, static_cast<unsigned>(pr[0])); break;
+        case Op::BoxFloor: boxFloor(in, pr); break;
+        case Op::ClampAbove: {
+          ValueState& v = V[in.dst];
+          const double c = pr[0];
+          v = {std::min(v.lo, c), std::min(v.hi, c), v.lo > c ? 0.0 : v.lam};
+          break;
+        }
         case Op::Scale: {
           ValueState& v = V[in.dst];
           double s = pr[0];

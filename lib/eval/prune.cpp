@@ -26,8 +26,14 @@ Program pruneForBox(const Program& program, LocalBounds& bounds, const Aabb& box
         out.push_back(in);
         break;
       case Op::Scale:
+      case Op::ClampAbove:
         if (!needV[in.dst]) continue;
         out.push_back(in);  // reads and writes dst: dst stays needed
+        break;
+      case Op::BoxFloor:
+        if (!needV[in.dst]) continue;
+        needP[in.a] = 1;  // also reads the point register
+        out.push_back(in);
         break;
       case Op::Min: case Op::Max: case Op::Subtract:
       case Op::SmoothMin: case Op::SmoothMax: case Op::SmoothSubtract: {

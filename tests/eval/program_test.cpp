@@ -156,7 +156,11 @@ TEST(Properties, NodeBoundsContainTheInterior) {
     auto p = eval::compile(sdf::loadSceneFile(test::scenePath(name)));
     ASSERT_TRUE(p.bounds().finite()) << name;
     int inside = 0;
-    for (const Vec3& q : randomPoints(20000, 3.0, 13)) {
+    // Points in the bounds grown by half their size on every side (and in [-3, 3]^3).
+    const Aabb b = p.bounds();
+    std::vector<Vec3> pts = randomPoints(10000, 3.0, 13);
+    for (const Vec3& u : randomPoints(10000, 1.0, 14)) pts.push_back(b.center() + u * b.size());
+    for (const Vec3& q : pts) {
       if (p.distance(q) <= 0) {
         ++inside;
         for (int k = 0; k < 3; ++k) {
