@@ -15,6 +15,7 @@
 
 #include "core/error.h"
 #include "core/process.h"
+#include "eval/prune.h"
 #include "grid/vdb_access.h"
 #include "mesh/vdb_mesher.h"
 
@@ -337,6 +338,26 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
     d.origin = d.leaf->origin();
     leaves.push_back(d);
   }
+  // Large trees are pruned per leaf (through 128^3 and 32^3 blocks): every SDF query of the
+  // mesher lies within two voxels of the leaf it is made for.
+  std::unique_ptr<eval::LeafPrograms> leafPrograms;
+  if (program && program->code().size() > 24) {
+    std::vector<std::array<int, 3>> origins(leaves.size());
+    for (size_t i = 0; i < leaves.size(); ++i) origins[i] = {leaves[i].origin.x(), leaves[i].origin.y(), leaves[i].origin.z()};
+    leafPrograms = std::make_unique<eval::LeafPrograms>(*program, origins, h, 2);
+  }
+  auto progFor = [&](size_t li) -> const eval::Program& { return leafPrograms ? leafPrograms->forLeaf(li) : *program; };
+  // Evaluates runs of points that share a leaf with that leaf's program.
+  auto evalByLeaf = [&](const uint32_t* leafOf, const double* x, const double* y, const double* z, size_t n, double* d,
+                        eval::Workspace& ws) {
+    size_t s0 = 0;
+    while (s0 < n) {
+      size_t e = s0 + 1;
+      while (e < n && leafOf[e] == leafOf[s0]) ++e;
+      progFor(leafOf[s0]).eval(x + s0, y + s0, z + s0, e - s0, d + s0, ws);
+      s0 = e;
+    }
+  };
   std::unordered_map<uint64_t, uint32_t> leafIndex;
   leafIndex.reserve(leaves.size() * 2);
   for (size_t i = 0; i < leaves.size(); ++i) leafIndex.emplace(leafKey(leaves[i].origin), uint32_t(i));
@@ -392,7 +413,7 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
       L.crossingCount = count;
       if (program && !mx.empty()) {
         std::vector<double> d(mx.size());
-        program->eval(mx.data(), my.data(), mz.data(), mx.size(), d.data(), *t.ws);
+        progFor(li).eval(mx.data(), my.data(), mz.data(), mx.size(), d.data(), *t.ws);
         for (size_t i = 0; i < d.size(); ++i)
           if ((d[i] < 0.0) != (md[i] < 0.0) && std::abs(d[i]) > 1e-3 * h) L.thinDetected++;
       }
@@ -481,7 +502,7 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
           Vec3 q = p0[i] + dir[i] * tOf(i);
           px[i] = q.x, py[i] = q.y, pz[i] = q.z;
         }
-        program->eval(px.data(), py.data(), pz.data(), n, fx.data(), *t.ws);
+        progFor(li).eval(px.data(), py.data(), pz.data(), n, fx.data(), *t.ws);
         double worst = 0;
         for (size_t i = 0; i < n; ++i) worst = std::max(worst, std::abs(fx[i]));
         for (size_t i = 0; i < n; ++i) {
@@ -505,7 +526,8 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
       for (size_t i = 0; i < n; ++i) pts[i] = p0[i] + dir[i] * tFinal(i);
       grads.resize(n);
       if (program) {
-        program->gradients(pts.data(), n, grads.data(), *t.ws);
+        std::vector<double> dd(n);
+        progFor(li).analyticGradients(pts.data(), n, dd.data(), grads.data(), *t.ws);
       } else {
         for (size_t i = 0; i < n; ++i) {
           Vec3 ip = pts[i] / h;
@@ -659,7 +681,7 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
             Vec3 m = 0.5 * (Vec3(xPos[quads[q][size_t(d)]]) + Vec3(xPos[quads[q][size_t(d + 2)]]));
             qx[2 * q + size_t(d)] = m.x, qy[2 * q + size_t(d)] = m.y, qz[2 * q + size_t(d)] = m.z;
           }
-        if (program && nq) program->eval(qx.data(), qy.data(), qz.data(), 2 * nq, qd.data(), *t.ws);
+        if (program && nq) progFor(li).eval(qx.data(), qy.data(), qz.data(), 2 * nq, qd.data(), *t.ws);
         for (size_t q = 0; q < nq; ++q) {
           const auto& Q = quads[q];
           bool useFirst;
@@ -677,10 +699,14 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
         std::vector<Vec3> p(r.size()), g(r.size());
         std::vector<double> x(r.size()), y(r.size()), z(r.size()), d(r.size());
         for (size_t i = r.begin(); i < r.end(); ++i) p[i - r.begin()] = Vec3(mesh.positions[numCrossings + i]);
+        std::vector<uint32_t> leafOf(r.size());
+        for (size_t i = r.begin(); i < r.end(); ++i)
+          leafOf[i - r.begin()] = uint32_t(std::upper_bound(leaves.begin(), leaves.end(), uint32_t(i),
+                                                            [](uint32_t v, const LeafData& L) { return v < L.extraBase; }) - leaves.begin() - 1);
         if (program) {
           for (int it = 0; it < 2; ++it) {
             for (size_t i = 0; i < p.size(); ++i) x[i] = p[i].x, y[i] = p[i].y, z[i] = p[i].z;
-            program->eval(x.data(), y.data(), z.data(), p.size(), d.data(), *t.ws);
+            evalByLeaf(leafOf.data(), x.data(), y.data(), z.data(), p.size(), d.data(), *t.ws);
             program->gradients(p.data(), p.size(), g.data(), *t.ws);
             for (size_t i = 0; i < p.size(); ++i) {
               double g2 = glm::dot(g[i], g[i]);
@@ -833,9 +859,13 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
           p[i] = Vec3(mesh.positions[smooth[r.begin() + i].first]);
           g[i] = Vec3(mesh.normals[smooth[r.begin() + i].first]);  // unit average Hermite normal
         }
+        std::vector<uint32_t> leafOf(n);
+        for (size_t i = 0; i < n; ++i)
+          leafOf[i] = uint32_t(std::upper_bound(leaves.begin(), leaves.end(), smooth[r.begin() + i].first,
+                                                [](uint32_t v, const LeafData& L) { return v < L.loopBase; }) - leaves.begin() - 1);
         for (int it = 0; it < 2; ++it) {
           for (size_t i = 0; i < n; ++i) x[i] = p[i].x, y[i] = p[i].y, z[i] = p[i].z;
-          program->eval(x.data(), y.data(), z.data(), n, d.data(), *t.ws);
+          evalByLeaf(leafOf.data(), x.data(), y.data(), z.data(), n, d.data(), *t.ws);
           for (size_t i = 0; i < n; ++i) {
             p[i] -= d[i] * g[i];
             const Coord& o = smooth[r.begin() + i].second;
@@ -858,9 +888,11 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
     tbb::parallel_for(tbb::blocked_range<size_t>(0, nBlocks, 1), [&](const tbb::blocked_range<size_t>& r) {
       Tls& t = local();
       std::vector<std::array<uint32_t, 4>> quads;
+      std::vector<uint32_t> quadCrossing, quadLeaf;
       std::vector<double> qx, qy, qz, qd;
       for (size_t bi = r.begin(); bi < r.end(); ++bi) {
         quads.clear();
+        quadCrossing.clear();
         const uint32_t g0 = uint32_t(bi * block), g1 = uint32_t(std::min<size_t>(numCrossings, (bi + 1) * block));
         for (uint32_t g = g0; g < g1; ++g) {
           const uint32_t* s = &slots[size_t(g) * 4];
@@ -877,6 +909,7 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
           if (!anySplit) {
             if (ccw) quads.push_back({s[0], s[1], s[2], s[3]});
             else quads.push_back({s[3], s[2], s[1], s[0]});
+            quadCrossing.push_back(g);
             continue;
           }
           std::vector<uint32_t> ring;
@@ -899,7 +932,14 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
             Vec3 m = 0.5 * (Vec3(mesh.positions[quads[q][size_t(d)]]) + Vec3(mesh.positions[quads[q][size_t(d + 2)]]));
             qx[2 * q + size_t(d)] = m.x, qy[2 * q + size_t(d)] = m.y, qz[2 * q + size_t(d)] = m.z;
           }
-        if (program && nq) program->eval(qx.data(), qy.data(), qz.data(), 2 * nq, qd.data(), *t.ws);
+        if (program && nq) {
+          quadLeaf.resize(2 * nq);
+          for (size_t q = 0; q < nq; ++q)
+            quadLeaf[2 * q] = quadLeaf[2 * q + 1] =
+                uint32_t(std::upper_bound(leaves.begin(), leaves.end(), quadCrossing[q],
+                                          [](uint32_t v, const LeafData& L) { return v < L.crossingBase; }) - leaves.begin() - 1);
+          evalByLeaf(quadLeaf.data(), qx.data(), qy.data(), qz.data(), 2 * nq, qd.data(), *t.ws);
+        }
         auto& out = tris[bi];
         for (size_t q = 0; q < nq; ++q) {
           const auto& Q = quads[q];
