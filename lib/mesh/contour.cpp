@@ -817,7 +817,10 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
               if (nrank > rank && acceptable(npos, nrank)) pos = npos, rank = nrank, ok = true;
             }
             if (!ok) pos = glm::clamp(pos, lo, hi);
-            if (rank == 1) t.smooth.push_back({vid, o});
+            // Every vertex is pulled onto the surface along its average normal (a no-op for QEF
+            // points already on a crease or corner; it fixes smooth but strongly curved cells
+            // whose tangent planes look like a feature).
+            t.smooth.push_back({vid, o});
             mesh.positions[vid] = Vec3f(pos);
             double l = glm::length(navg);
             mesh.normals[vid] = l > 1e-12 ? Vec3f(navg / l) : Vec3f(0, 1, 0);
@@ -859,6 +862,7 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
           p[i] = Vec3(mesh.positions[smooth[r.begin() + i].first]);
           g[i] = Vec3(mesh.normals[smooth[r.begin() + i].first]);  // unit average Hermite normal
         }
+        const std::vector<Vec3> p0 = p;
         std::vector<uint32_t> leafOf(n);
         for (size_t i = 0; i < n; ++i)
           leafOf[i] = uint32_t(std::upper_bound(leaves.begin(), leaves.end(), smooth[r.begin() + i].first,
@@ -867,9 +871,12 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
           for (size_t i = 0; i < n; ++i) x[i] = p[i].x, y[i] = p[i].y, z[i] = p[i].z;
           evalByLeaf(leafOf.data(), x.data(), y.data(), z.data(), n, d.data(), *t.ws);
           for (size_t i = 0; i < n; ++i) {
-            p[i] -= d[i] * g[i];
+            // Stay in the cell, or in the box spanned by the cell and the QEF point for the
+            // corners that were allowed to poke into an empty neighbour cell.
             const Coord& o = smooth[r.begin() + i].second;
-            p[i] = glm::clamp(p[i], Vec3(o.x(), o.y(), o.z()) * h, Vec3(o.x() + 1, o.y() + 1, o.z() + 1) * h);
+            const Vec3 lo = glm::min(Vec3(o.x(), o.y(), o.z()) * h, p0[i]);
+            const Vec3 hi = glm::max(Vec3(o.x() + 1, o.y() + 1, o.z() + 1) * h, p0[i]);
+            p[i] = glm::clamp(p[i] - d[i] * g[i], lo, hi);
           }
         }
         for (size_t i = 0; i < n; ++i) mesh.positions[smooth[r.begin() + i].first] = Vec3f(p[i]);
