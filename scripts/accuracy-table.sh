@@ -11,6 +11,7 @@
 #   RESOLUTIONS  default "64 128 256"
 #   SAMPLES      points per measured direction (default 100000)
 #   SEED         sampling seed (default 1)
+#   SCENES       scene files (default data/scenes/*.json)
 # A cell reads "fail" when meshing or checking failed (stderr is kept in the log folder
 # printed at the end), and "n/a" for a method other than vdb when `sdfkit mesh` has no
 # --method option.
@@ -43,7 +44,7 @@ for m in $METHODS; do TIMES="$TIMES $m mesh s | $m check s | $m triangles |"; tr
 TIMES="$TIMES
 $trule"
 
-for scene in data/scenes/*.json; do
+for scene in ${SCENES:-data/scenes/*.json}; do
   name=$(basename "$scene" .json)
   for res in $RESOLUTIONS; do
     row="| $name | $res |"

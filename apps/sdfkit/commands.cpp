@@ -220,6 +220,7 @@ int runMesh(const MeshArgs& a) {
   }
   double seconds = total.seconds();
   report["seconds"] = Json{{"sample", tSample}, {"mesh", tMesh}, {"write", tWrite}, {"total", seconds}};
+  report["triangles_per_s"] = tMesh > 0 ? double(mesh.triangleCount()) / tMesh : 0.0;  // of the mesh stage
   report["peak_rss_mb"] = peakRssMb();
   if (a.json) {
     std::cout << report.dump(2) << "\n";
