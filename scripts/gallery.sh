@@ -6,7 +6,8 @@
 set -eu
 SDFKIT=${1:-build/apps/sdfkit}
 OUT=docs/gallery
-SCENES="showcase csg blob materials"
+# Every example scene but the 10,000-primitive city (a meshing benchmark).
+SCENES=${SCENES:-$(for f in data/scenes/*.json; do b=$(basename "$f" .json); [ "$b" = city ] || printf "%s " "$b"; done)}
 TRACERS="sphere enhanced segment vdb"
 TMP=$(mktemp -d)
 trap 'rm -rf "$TMP"' EXIT INT TERM

@@ -96,8 +96,8 @@ struct Marcher {
   Vec3 point() const { return o + t * d; }
   /// Over-relaxation factor for a distance falling with slope c (0 = grazing, 1 = head-on):
   /// the largest step that keeps consecutive spheres overlapping in front of a plane is
-  /// 2 r / (1 + c); take 95% of it, capped by omega.
-  double relaxation(double c) const { return std::clamp(0.95 * 2.0 / (1.0 + c), 1.0, omega); }
+  /// 2 r / (1 + c); take 98% of it, capped by omega.
+  double relaxation(double c) const { return std::clamp(0.98 * 2.0 / (1.0 + c), 1.0, omega); }
   double threshold() const { return std::max(mo->epsilon * footprint * t, mo->minEpsilon); }
 
   void advance(double f, eval::LocalBounds* bounds) {

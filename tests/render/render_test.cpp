@@ -197,7 +197,7 @@ TEST(Render, EnhancedTakesFewerStepsForTheSameImage) {
     std::printf("[ enhanced ] %s: mean steps %.3f -> %.3f (%.1f%% fewer), IoU %.4f\n", name, s.stats.meanSteps(),
                 e.stats.meanSteps(), 100 * gain, iou);
     EXPECT_GE(iou, 0.99) << name;
-    EXPECT_GE(gain, 0.15) << name;
+    EXPECT_GE(gain, 0.20) << name;  // the issue: at least 20% fewer mean steps
     EXPECT_LE(e.stats.maxSteps, s.stats.maxSteps) << name;
   }
 }
