@@ -58,20 +58,10 @@ struct Sampled {
 
 Sampled sampleScene(const sdf::Scene& scene, const eval::Program& program, const ResolutionArgs& res, bool dense) {
   Sampled s;
-  grid::SampleOptions opt;
-  opt.halfWidth = res.halfWidth;
-  if (!(res.halfWidth >= 1.0) || !(res.halfWidth <= 64.0))
-    throw Error(ErrorKind::InvalidInput, "--half-width: expected a number of voxels in [1, 64]");
-  s.bounds = grid::samplingBounds(program, scene.bounds, res.voxelSize, res.resolution, res.halfWidth, &s.voxelSize);
-  opt.voxelSize = s.voxelSize;
-  opt.boundsWS = s.bounds;
+  grid::SampleOptions opt = grid::sampleOptionsFor(program, scene.bounds, res.voxelSize, res.resolution, res.halfWidth);
   opt.dense = dense;
-  Vec3 cells = s.bounds.size() / s.voxelSize;
-  double total = cells.x * cells.y * cells.z;
-  if (total > 1e13)
-    throw Error(ErrorKind::InvalidInput, "the voxel size is too small for the bounds (" +
-                                             std::to_string(uint64_t(cells.x)) + " x " + std::to_string(uint64_t(cells.y)) +
-                                             " x " + std::to_string(uint64_t(cells.z)) + " cells)");
+  s.voxelSize = opt.voxelSize;
+  s.bounds = opt.boundsWS;
   s.levelSet = grid::sample(program, opt, &s.stats);
   return s;
 }
@@ -105,7 +95,7 @@ int runMesh(const MeshArgs& a) {
 
   if (a.method != "vdb" && a.method != "mc" && a.method != "dc")
     throw Error(ErrorKind::InvalidInput, "--method: expected vdb, mc or dc, got '" + a.method + "'");
-  Json report;
+  Json bounds = nullptr, meshDetail = nullptr, thin = nullptr, post = Json::object();
   mesh::Mesh mesh;
   std::optional<eval::Program> program;  // absent for .vdb inputs
   // Runs the chosen mesher on a level set (program may be null for .vdb inputs).
@@ -116,7 +106,7 @@ int runMesh(const MeshArgs& a) {
       mo.materials = materials;
       mesh::MeshStats ms;
       mesh::Mesh m = mesh::meshLevelSet(ls, program, mo, &ms);
-      report["mesh_detail"] = Json{{"extract", ms.extractSeconds}, {"attributes", ms.attributeSeconds}, {"sort", ms.sortSeconds}};
+      meshDetail = Json{{"extract", ms.extractSeconds}, {"attributes", ms.attributeSeconds}, {"sort", ms.sortSeconds}};
       return m;
     }
     mesh::ContourOptions co;
@@ -124,10 +114,10 @@ int runMesh(const MeshArgs& a) {
     mesh::ContourStats cs;
     mesh::Mesh m = mesh::contourLevelSet(ls, program, a.method == "mc" ? mesh::ContourMethod::MarchingCubes
                                                                        : mesh::ContourMethod::DualContouring, co, &cs);
-    report["mesh_detail"] = Json{{"cells", cs.cells}, {"crossings", cs.crossings}, {"loops", cs.loops},
+    meshDetail = Json{{"cells", cs.cells}, {"crossings", cs.crossings}, {"loops", cs.loops},
                                  {"ambiguous_faces", cs.ambiguousFaces}, {"split_loops", cs.splitLoops},
                                  {"unresolved_edges", cs.unresolvedEdges}};
-    report["thin_features"] = Json{{"possible", cs.thinPossible}, {"detected", cs.thinDetected}};
+    thin = Json{{"possible", cs.thinPossible}, {"detected", cs.thinDetected}};
     if (cs.thinDetected > 0)
       std::cerr << "sdfkit: warning: " << cs.thinDetected
                 << " cell edges have a sign change between their samples that the grid missed (features thinner "
@@ -158,11 +148,10 @@ int runMesh(const MeshArgs& a) {
     clock.reset();
     mesh = runMesher(s.levelSet, &*program, scene.materials);
     tMesh = clock.seconds();
-    report["bounds"] = boxJson(s.bounds);
+    bounds = boxJson(s.bounds);
   }
   // Post-processing: clean, then decimate.
   clock.reset();
-  Json post = Json::object();
   if (a.clean) {
     mesh::PostStats ps;
     mesh::weldAndClean(mesh, a.weld, &ps);
@@ -182,7 +171,6 @@ int runMesh(const MeshArgs& a) {
   tMesh += clock.seconds();
   if (mesh.triangleCount() == 0)
     std::cerr << "sdfkit: warning: the surface is empty inside the bounds; writing an empty mesh\n";
-  report["post"] = post;
   if (program) evaluations = program->evaluationCount();
   clock.reset();
   io::WriteOptions wo;
@@ -190,21 +178,20 @@ int runMesh(const MeshArgs& a) {
   io::writeMesh(mesh, a.output, wo);
   tWrite = clock.seconds();
 
-  Json thin = report.contains("thin_features") ? report["thin_features"] : Json(nullptr);
-  report = Json{{"output", a.output},
-                {"format", io::formatName(format)},
-                {"method", a.method},
-                {"triangles", mesh.triangleCount()},
-                {"vertices", mesh.vertexCount()},
-                {"active_voxels", activeVoxels},
-                {"leaf_nodes", leaves},
-                {"sdf_evaluations", evaluations},
-                {"voxel_size", voxelSize},
-                {"materials", mesh::materialRuns(mesh).size()},
-                {"bounds", report.contains("bounds") ? report["bounds"] : Json(nullptr)},
-                {"mesh_detail", report.contains("mesh_detail") ? report["mesh_detail"] : Json(nullptr)},
-                {"thin_features", thin},
-                {"post", report["post"]}};
+  Json report{{"output", a.output},
+              {"format", io::formatName(format)},
+              {"method", a.method},
+              {"triangles", mesh.triangleCount()},
+              {"vertices", mesh.vertexCount()},
+              {"active_voxels", activeVoxels},
+              {"leaf_nodes", leaves},
+              {"sdf_evaluations", evaluations},
+              {"voxel_size", voxelSize},
+              {"materials", mesh::materialRuns(mesh).size()},
+              {"bounds", bounds},
+              {"mesh_detail", meshDetail},
+              {"thin_features", thin},
+                {"post", post}};
   if (a.topology) {
     mesh::Topology t = mesh::analyzeTopology(mesh);
     report["topology"] = Json{{"closed", t.closed()},

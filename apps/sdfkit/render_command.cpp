@@ -97,12 +97,7 @@ int runRender(const RenderArgs& a) {
     opt.camera.validate();
     if (opt.tracer == render::TracerKind::Vdb) {
       Stopwatch clock;
-      grid::SampleOptions so;
-      so.halfWidth = a.res.halfWidth;
-      so.boundsWS = grid::samplingBounds(program, scene.bounds, a.res.voxelSize, a.res.resolution, a.res.halfWidth, &so.voxelSize);
-      Vec3 cells = so.boundsWS.size() / so.voxelSize;
-      if (cells.x * cells.y * cells.z > 1e13)
-        throw Error(ErrorKind::InvalidInput, "the voxel size is too small for the bounds");
+      grid::SampleOptions so = grid::sampleOptionsFor(program, scene.bounds, a.res.voxelSize, a.res.resolution, a.res.halfWidth);
       grid::LevelSet ls = grid::sample(program, so);
       sampleSeconds = clock.seconds();
       voxelSize = so.voxelSize;

@@ -397,7 +397,7 @@ struct LocalBounds::Impl {
     for (size_t i = 0; i < code.size(); ++i) {
       const Instr& in = code[i];
       const double* pr = params + in.param;
-      if (trace && static_cast<int>(in.op) >= static_cast<int>(Op::Min)) {
+      if (trace && isBinaryOp(in.op)) {
         auto& t = (*trace)[i];
         t.aLo = V[in.a].lo, t.aHi = V[in.a].hi, t.bLo = V[in.b].lo, t.bHi = V[in.b].hi;
       }

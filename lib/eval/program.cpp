@@ -817,43 +817,30 @@ int Program::material(const Vec3& p) const {
 Vec3 Program::gradient(const Vec3& p, double h) const {
   Workspace ws = workspace();
   Vec3 g;
-  gradients(&p, 1, &g, ws);
-  if (h > 0) {  // explicit step requested: recompute with that step
-    double xs[6], ys[6], zs[6], ds[6];
-    for (int a = 0; a < 3; ++a)
-      for (int s = 0; s < 2; ++s) {
-        Vec3 q = p;
-        q[a] += s ? -h : h;
-        xs[a * 2 + s] = q.x; ys[a * 2 + s] = q.y; zs[a * 2 + s] = q.z;
-      }
-    eval(xs, ys, zs, 6, ds, ws);
-    g = Vec3(ds[0] - ds[1], ds[2] - ds[3], ds[4] - ds[5]) / (2 * h);
-  }
+  gradients(&p, 1, &g, ws, h);
   return g;
 }
 
-void Program::gradients(const Vec3* pts, size_t n, Vec3* out, Workspace& ws) const {
+void Program::gradients(const Vec3* pts, size_t n, Vec3* out, Workspace& ws, double step) const {
   constexpr size_t kPts = B / 6;
-  double xs[B], ys[B], zs[B], ds[B];
+  double xs[B], ys[B], zs[B], ds[B], hs[kPts];
   for (size_t off = 0; off < n; off += kPts) {
     size_t m = std::min(kPts, n - off);
     for (size_t i = 0; i < m; ++i) {
       const Vec3& p = pts[off + i];
-      double h = 1e-6 * std::max(1.0, std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z)}));
+      hs[i] = step > 0 ? step : 1e-6 * std::max(1.0, std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z)}));
       for (int a = 0; a < 3; ++a)
         for (int s = 0; s < 2; ++s) {
           Vec3 q = p;
-          q[a] += s ? -h : h;
+          q[a] += s ? -hs[i] : hs[i];
           size_t j = i * 6 + size_t(a) * 2 + size_t(s);
           xs[j] = q.x; ys[j] = q.y; zs[j] = q.z;
         }
     }
     eval(xs, ys, zs, m * 6, ds, ws);
     for (size_t i = 0; i < m; ++i) {
-      const Vec3& p = pts[off + i];
-      double h = 1e-6 * std::max(1.0, std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z)}));
       const double* d = ds + i * 6;
-      out[off + i] = Vec3(d[0] - d[1], d[2] - d[3], d[4] - d[5]) / (2 * h);
+      out[off + i] = Vec3(d[0] - d[1], d[2] - d[3], d[4] - d[5]) / (2 * hs[i]);
     }
   }
 }

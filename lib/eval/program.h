@@ -52,6 +52,8 @@ enum class Op : uint8_t {
   ChamferMin, ChamferMax, ChamferSubtract,
 };
 constexpr bool isPrimitiveOp(Op op) { return static_cast<int>(op) <= static_cast<int>(Op::Polygon); }
+/// Binary ops (value[dst] = op(value[a], value[b])) close the enum.
+constexpr bool isBinaryOp(Op op) { return static_cast<int>(op) >= static_cast<int>(Op::Min); }
 
 struct Instr {
   Op op;
@@ -110,8 +112,8 @@ class Program {
   int material(const Vec3& pointWS) const;
   /// Gradient by central differences in double precision (step h, default 1e-6 relative).
   Vec3 gradient(const Vec3& pointWS, double h = 0.0) const;
-  /// Gradients at n points (double precision central differences), ws reused.
-  void gradients(const Vec3* pointsWS, size_t n, Vec3* gradientOut, Workspace& ws) const;
+  /// Gradients at n points (double precision central differences; step as for gradient()), ws reused.
+  void gradients(const Vec3* pointsWS, size_t n, Vec3* gradientOut, Workspace& ws, double step = 0.0) const;
   /// Analytic gradients (forward-mode differentiation through every instruction: value
   /// registers carry d and its gradient, point registers their Jacobian), with the distances.
   /// At kinks (min/max switches, abs at 0) the gradient of the branch taken is returned.

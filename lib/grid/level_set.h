@@ -82,6 +82,12 @@ Aabb samplingBounds(const eval::Program& program, const std::optional<Aabb>& sce
                     std::optional<double> voxelSize, std::optional<int> resolution, double halfWidth,
                     double* voxelSizeOut);
 
+/// Options for sampling `program` at a voxel size (or resolution) over samplingBounds(), with
+/// the checks every caller needs: half width in [1, 64] voxels and a grid of at most 1e13 cells.
+/// Throws Error(InvalidInput) naming the option.
+SampleOptions sampleOptionsFor(const eval::Program& program, const std::optional<Aabb>& sceneBounds,
+                               std::optional<double> voxelSize, std::optional<int> resolution, double halfWidth = 3.0);
+
 /// Writes the level set as a .vdb file (atomically). Calls openvdb::initialize().
 void writeVdb(const LevelSet& levelSet, const std::string& path);
 /// Reads the first FloatGrid level set of a .vdb file. Throws Error on failure.

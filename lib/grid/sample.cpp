@@ -5,7 +5,6 @@
 #include <tbb/parallel_for.h>
 
 #include <array>
-#include <atomic>
 #include <optional>
 #include <cmath>
 
@@ -50,6 +49,21 @@ Aabb samplingBounds(const eval::Program& program, const std::optional<Aabb>& sce
   double h = resolveVoxelSize(nb, voxelSize, resolution);
   *voxelSizeOut = h;
   return nb.expanded((halfWidth + 2.0) * h);
+}
+
+SampleOptions sampleOptionsFor(const eval::Program& program, const std::optional<Aabb>& sceneBounds,
+                               std::optional<double> voxelSize, std::optional<int> resolution, double halfWidth) {
+  if (!(halfWidth >= 1.0) || !(halfWidth <= 64.0))
+    throw Error(ErrorKind::InvalidInput, "--half-width: expected a number of voxels in [1, 64]");
+  SampleOptions opt;
+  opt.halfWidth = halfWidth;
+  opt.boundsWS = samplingBounds(program, sceneBounds, voxelSize, resolution, halfWidth, &opt.voxelSize);
+  const Vec3 cells = opt.boundsWS.size() / opt.voxelSize;
+  if (cells.x * cells.y * cells.z > 1e13)
+    throw Error(ErrorKind::InvalidInput, "the voxel size is too small for the bounds (" + std::to_string(uint64_t(cells.x)) +
+                                             " x " + std::to_string(uint64_t(cells.y)) + " x " +
+                                             std::to_string(uint64_t(cells.z)) + " cells)");
+  return opt;
 }
 
 namespace {
@@ -176,65 +190,23 @@ LevelSet sample(const eval::Program& program, const SampleOptions& opt, SampleSt
   // the work per leaf follows the band, not the leaf (voxels of skipped blocks get +-background
   // with the block's sign, exactly as a dense evaluation would after clamping).
   const double limit4 = (std::sqrt(3.0) * 1.5 * h + opt.halfWidth * h), limit2 = (std::sqrt(3.0) * 0.5 * h + opt.halfWidth * h);
-  // Large trees are pruned per 128^3 block (union children provably farther than others,
-  // smooth unions whose operands differ by more than k, dead code), then per leaf.
-  struct Block {
-    Coord origin;
-    size_t first, last;
-  };
-  std::vector<Block> blocks;
-  for (size_t li = 0; li < leafOrigins.size(); ++li) {
-    Coord b(leafOrigins[li].x() & ~127, leafOrigins[li].y() & ~127, leafOrigins[li].z() & ~127);
-    if (blocks.empty() || blocks.back().origin != b) blocks.push_back({b, li, li});
-    blocks.back().last = li;
+  // Large trees are pruned per leaf (through 128^3 and 32^3 blocks, eval/prune.h): union
+  // children provably farther than others, smooth unions whose operands differ by more than k,
+  // and dead code are dropped, exactly over the leaf's voxels.
+  std::unique_ptr<eval::LeafPrograms> leafPrograms;
+  if (opt.prune && program.code().size() > 24) {
+    std::vector<std::array<int, 3>> origins(leafOrigins.size());
+    for (size_t i = 0; i < leafOrigins.size(); ++i) origins[i] = {leafOrigins[i].x(), leafOrigins[i].y(), leafOrigins[i].z()};
+    leafPrograms = std::make_unique<eval::LeafPrograms>(program, origins, h, 0);
+    stats.meanInstructionsPerLeaf = leafPrograms->meanInstructions();
   }
-  const bool prune = opt.prune && program.code().size() > 24;
-  std::atomic<uint64_t> instrFull{0}, instrPruned{0};
-  auto boxOf = [&](const Coord& o, int size) {
-    return Aabb{Vec3(o.x(), o.y(), o.z()) * h, Vec3(o.x() + size - 1, o.y() + size - 1, o.z() + size - 1) * h};
-  };
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, blocks.size(), 1), [&](const tbb::blocked_range<size_t>& br) {
-   for (size_t bi = br.begin(); bi < br.end(); ++bi) {
-    const Block& blk = blocks[bi];
-    std::optional<eval::Program> blockProgram;
-    if (prune) {
-      eval::LocalBounds lb(program);
-      blockProgram.emplace(eval::pruneForBox(program, lb, boxOf(blk.origin, 128)));
-    }
-    const eval::Program& bp = blockProgram ? *blockProgram : program;
-    // A middle level: 32^3 sub-blocks (4 x 4 x 4 leaves), so that each leaf prunes a short program.
-    std::array<std::optional<eval::Program>, 64> subPrograms;
-    if (prune && bp.code().size() > 24) {
-      std::array<uint8_t, 64> used{};
-      for (size_t li = blk.first; li <= blk.last; ++li) {
-        const Coord& o = leafOrigins[li];
-        used[size_t(((o.x() >> 5) & 3) * 16 + ((o.y() >> 5) & 3) * 4 + ((o.z() >> 5) & 3))] = 1;
-      }
-      tbb::parallel_for(0, 64, [&](int si) {
-        if (!used[size_t(si)]) return;
-        Coord so = blk.origin.offsetBy((si >> 4) * 32, ((si >> 2) & 3) * 32, (si & 3) * 32);
-        eval::LocalBounds lb(bp);
-        subPrograms[size_t(si)].emplace(eval::pruneForBox(bp, lb, boxOf(so, 32)));
-      });
-    }
-   tbb::parallel_for(tbb::blocked_range<size_t>(blk.first, blk.last + 1, 8), [&](const tbb::blocked_range<size_t>& r) {
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, leafOrigins.size(), 8), [&](const tbb::blocked_range<size_t>& r) {
     eval::Workspace& ws = workspaces.local();
     std::array<float, 512> xs, ys, zs, ds, vals;
     std::array<int, 512> idx;
     for (size_t li = r.begin(); li < r.end(); ++li) {
       const Coord o = leafOrigins[li];
-      const auto& sub = subPrograms[size_t(((o.x() >> 5) & 3) * 16 + ((o.y() >> 5) & 3) * 4 + ((o.z() >> 5) & 3))];
-      const eval::Program& sp = sub ? *sub : bp;
-      std::optional<eval::Program> leafProgram;
-      if (prune && sp.code().size() > 24) {
-        eval::LocalBounds llb(sp);
-        leafProgram.emplace(eval::pruneForBox(sp, llb, boxOf(o, 8)));
-      }
-      const eval::Program& lp = leafProgram ? *leafProgram : sp;
-      if (prune) {
-        instrFull += program.code().size();
-        instrPruned += lp.code().size();
-      }
+      const eval::Program& lp = leafPrograms ? leafPrograms->forLeaf(li) : program;
       ClippedField field{lp, opt.boundsWS};
       auto offsetOf = [](int x, int y, int z) { return (x << 6) | (y << 3) | z; };
       if (opt.dense) {
@@ -313,10 +285,7 @@ LevelSet sample(const eval::Program& program, const SampleOptions& opt, SampleSt
       }
       leaves[li] = leaf;
     }
-   });
-   }
   });
-  if (prune && leafOrigins.size()) stats.meanInstructionsPerLeaf = double(instrPruned) / double(leafOrigins.size());
   for (size_t li = 0; li < leafOrigins.size(); ++li) {
     if (leaves[li]) {
       tree.addLeaf(leaves[li]);

@@ -10,6 +10,7 @@
 #include <array>
 #include <atomic>
 #include <bitset>
+#include <functional>
 #include <optional>
 #include <unordered_map>
 
@@ -113,7 +114,7 @@ void computeLoops(const float v[8], CellLoops& out) {
       fv[k] = v[T.faceCorner[f][k]];
       in[k] = fv[k] < 0.0f;
     }
-    int xs[4], es[4], nx = 0, ne = 0, order[4], types[4], n = 0;  // types: 1 = enter (- to +), 0 = exit
+    int order[4], types[4], n = 0;  // types: 1 = enter (- to +), 0 = exit
     for (int k = 0; k < 4; ++k) {
       if (in[k] == in[(k + 1) % 4]) continue;
       order[n] = T.faceEdge[f][k];
@@ -129,7 +130,6 @@ void computeLoops(const float v[8], CellLoops& out) {
       ++out.ambiguous;
       int s = types[0] == 1 ? 0 : 1;  // index of the first enter
       int e1 = order[s], x1 = order[(s + 1) % 4], e2 = order[(s + 2) % 4], x2 = order[(s + 3) % 4];
-      (void)xs; (void)es; (void)nx; (void)ne;
       if (positiveJoined(fv)) {
         out.next[x1] = int8_t(e2), out.next[x2] = int8_t(e1);
       } else {
@@ -316,6 +316,30 @@ bool insideBox(const Vec3& p, const Vec3& lo, const Vec3& hi) {
   return p.x >= lo.x && p.y >= lo.y && p.z >= lo.z && p.x <= hi.x && p.y <= hi.y && p.z <= hi.z;
 }
 
+/// Splits quads (corners counter-clockwise, indices into `pos`) into two triangles each, along
+/// the diagonal whose midpoint lies closer to the surface; without `evalMidpoints` (no SDF),
+/// along the shorter diagonal. evalMidpoints(x, y, z, n, d) evaluates the SDF at n points.
+using MidpointEval = std::function<void(const double*, const double*, const double*, size_t, double*)>;
+void splitQuads(const std::vector<std::array<uint32_t, 4>>& quads, const std::vector<Vec3f>& pos,
+                const MidpointEval& evalMidpoints, std::vector<uint32_t>& out) {
+  const size_t nq = quads.size();
+  std::vector<double> qx(2 * nq), qy(2 * nq), qz(2 * nq), qd(2 * nq);
+  for (size_t q = 0; q < nq; ++q)
+    for (size_t d = 0; d < 2; ++d) {
+      Vec3 m = 0.5 * (Vec3(pos[quads[q][d]]) + Vec3(pos[quads[q][d + 2]]));
+      qx[2 * q + d] = m.x, qy[2 * q + d] = m.y, qz[2 * q + d] = m.z;
+    }
+  if (evalMidpoints && nq) evalMidpoints(qx.data(), qy.data(), qz.data(), 2 * nq, qd.data());
+  for (size_t q = 0; q < nq; ++q) {
+    const auto& Q = quads[q];
+    const bool useFirst = evalMidpoints ? std::abs(qd[2 * q]) <= std::abs(qd[2 * q + 1])
+                                        : glm::length(Vec3(pos[Q[0]]) - Vec3(pos[Q[2]])) <=
+                                              glm::length(Vec3(pos[Q[1]]) - Vec3(pos[Q[3]]));
+    if (useFirst) out.insert(out.end(), {Q[0], Q[1], Q[2], Q[0], Q[2], Q[3]});
+    else out.insert(out.end(), {Q[0], Q[1], Q[3], Q[1], Q[2], Q[3]});
+  }
+}
+
 }  // namespace
 
 Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* program, ContourMethod method,
@@ -357,6 +381,11 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
       progFor(leafOf[s0]).eval(x + s0, y + s0, z + s0, e - s0, d + s0, ws);
       s0 = e;
     }
+  };
+  // The leaf whose range [base, next leaf's base) of per-leaf numbered items holds `item`.
+  auto leafContaining = [&](uint32_t item, uint32_t LeafData::*base) {
+    auto it = std::upper_bound(leaves.begin(), leaves.end(), item, [&](uint32_t v, const LeafData& L) { return v < L.*base; });
+    return uint32_t(it - leaves.begin() - 1);
   };
   std::unordered_map<uint64_t, uint32_t> leafIndex;
   leafIndex.reserve(leaves.size() * 2);
@@ -636,7 +665,6 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
     tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
       Tls& t = local();
       std::vector<std::array<uint32_t, 4>> quads;
-      std::vector<double> qx, qy, qz, qd;
       for (size_t li = r.begin(); li < r.end(); ++li) {
         const LeafData& L = leaves[li];
         auto& out = tris[li];
@@ -674,22 +702,12 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
           }
         }
         // Quads: the diagonal whose midpoint lies closer to the surface (shorter without an SDF).
-        const size_t nq = quads.size();
-        qx.resize(2 * nq), qy.resize(2 * nq), qz.resize(2 * nq), qd.resize(2 * nq);
-        for (size_t q = 0; q < nq; ++q)
-          for (int d = 0; d < 2; ++d) {
-            Vec3 m = 0.5 * (Vec3(xPos[quads[q][size_t(d)]]) + Vec3(xPos[quads[q][size_t(d + 2)]]));
-            qx[2 * q + size_t(d)] = m.x, qy[2 * q + size_t(d)] = m.y, qz[2 * q + size_t(d)] = m.z;
-          }
-        if (program && nq) progFor(li).eval(qx.data(), qy.data(), qz.data(), 2 * nq, qd.data(), *t.ws);
-        for (size_t q = 0; q < nq; ++q) {
-          const auto& Q = quads[q];
-          bool useFirst;
-          if (program) useFirst = std::abs(qd[2 * q]) <= std::abs(qd[2 * q + 1]);
-          else useFirst = glm::length(Vec3(xPos[Q[0]]) - Vec3(xPos[Q[2]])) <= glm::length(Vec3(xPos[Q[1]]) - Vec3(xPos[Q[3]]));
-          if (useFirst) out.insert(out.end(), {Q[0], Q[1], Q[2], Q[0], Q[2], Q[3]});
-          else out.insert(out.end(), {Q[0], Q[1], Q[3], Q[1], Q[2], Q[3]});
-        }
+        MidpointEval midpoints;
+        if (program)
+          midpoints = [&](const double* x, const double* y, const double* z, size_t n, double* d) {
+            progFor(li).eval(x, y, z, n, d, *t.ws);
+          };
+        splitQuads(quads, xPos, midpoints, out);
       }
     });
     // Centre vertices of long loops: Newton steps onto the surface, kept inside their cell.
@@ -701,8 +719,7 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
         for (size_t i = r.begin(); i < r.end(); ++i) p[i - r.begin()] = Vec3(mesh.positions[numCrossings + i]);
         std::vector<uint32_t> leafOf(r.size());
         for (size_t i = r.begin(); i < r.end(); ++i)
-          leafOf[i - r.begin()] = uint32_t(std::upper_bound(leaves.begin(), leaves.end(), uint32_t(i),
-                                                            [](uint32_t v, const LeafData& L) { return v < L.extraBase; }) - leaves.begin() - 1);
+          leafOf[i - r.begin()] = leafContaining(uint32_t(i), &LeafData::extraBase);
         if (program) {
           for (int it = 0; it < 2; ++it) {
             for (size_t i = 0; i < p.size(); ++i) x[i] = p[i].x, y[i] = p[i].y, z[i] = p[i].z;
@@ -865,8 +882,7 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
         const std::vector<Vec3> p0 = p;
         std::vector<uint32_t> leafOf(n);
         for (size_t i = 0; i < n; ++i)
-          leafOf[i] = uint32_t(std::upper_bound(leaves.begin(), leaves.end(), smooth[r.begin() + i].first,
-                                                [](uint32_t v, const LeafData& L) { return v < L.loopBase; }) - leaves.begin() - 1);
+          leafOf[i] = leafContaining(smooth[r.begin() + i].first, &LeafData::loopBase);
         for (int it = 0; it < 2; ++it) {
           for (size_t i = 0; i < n; ++i) x[i] = p[i].x, y[i] = p[i].y, z[i] = p[i].z;
           evalByLeaf(leafOf.data(), x.data(), y.data(), z.data(), n, d.data(), *t.ws);
@@ -896,7 +912,6 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
       Tls& t = local();
       std::vector<std::array<uint32_t, 4>> quads;
       std::vector<uint32_t> quadCrossing, quadLeaf;
-      std::vector<double> qx, qy, qz, qd;
       for (size_t bi = r.begin(); bi < r.end(); ++bi) {
         quads.clear();
         quadCrossing.clear();
@@ -932,31 +947,14 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
           if (!ccw) std::reverse(ring.begin(), ring.end());
           polys[bi].emplace_back(g, std::move(ring));
         }
-        const size_t nq = quads.size();
-        qx.resize(2 * nq), qy.resize(2 * nq), qz.resize(2 * nq), qd.resize(2 * nq);
-        for (size_t q = 0; q < nq; ++q)
-          for (int d = 0; d < 2; ++d) {
-            Vec3 m = 0.5 * (Vec3(mesh.positions[quads[q][size_t(d)]]) + Vec3(mesh.positions[quads[q][size_t(d + 2)]]));
-            qx[2 * q + size_t(d)] = m.x, qy[2 * q + size_t(d)] = m.y, qz[2 * q + size_t(d)] = m.z;
-          }
-        if (program && nq) {
-          quadLeaf.resize(2 * nq);
-          for (size_t q = 0; q < nq; ++q)
-            quadLeaf[2 * q] = quadLeaf[2 * q + 1] =
-                uint32_t(std::upper_bound(leaves.begin(), leaves.end(), quadCrossing[q],
-                                          [](uint32_t v, const LeafData& L) { return v < L.crossingBase; }) - leaves.begin() - 1);
-          evalByLeaf(quadLeaf.data(), qx.data(), qy.data(), qz.data(), 2 * nq, qd.data(), *t.ws);
-        }
-        auto& out = tris[bi];
-        for (size_t q = 0; q < nq; ++q) {
-          const auto& Q = quads[q];
-          bool useFirst;
-          if (program) useFirst = std::abs(qd[2 * q]) <= std::abs(qd[2 * q + 1]);
-          else useFirst = glm::length(Vec3(mesh.positions[Q[0]]) - Vec3(mesh.positions[Q[2]])) <=
-                          glm::length(Vec3(mesh.positions[Q[1]]) - Vec3(mesh.positions[Q[3]]));
-          if (useFirst) out.insert(out.end(), {Q[0], Q[1], Q[2], Q[0], Q[2], Q[3]});
-          else out.insert(out.end(), {Q[0], Q[1], Q[3], Q[1], Q[2], Q[3]});
-        }
+        MidpointEval midpoints;
+        if (program)
+          midpoints = [&](const double* x, const double* y, const double* z, size_t n, double* d) {
+            quadLeaf.resize(n);
+            for (size_t q = 0; q < n / 2; ++q) quadLeaf[2 * q] = quadLeaf[2 * q + 1] = leafContaining(quadCrossing[q], &LeafData::crossingBase);
+            evalByLeaf(quadLeaf.data(), x, y, z, n, d, *t.ws);
+          };
+        splitQuads(quads, mesh.positions, midpoints, tris[bi]);
       }
     });
     size_t total = 0;

@@ -192,9 +192,7 @@ void decimate(Mesh& mesh, const DecimateOptions& opt, const eval::Program* progr
   else dec.decimate();
   fromOpenMesh(c, mesh);
   if (program) {
-    Mesh tmp = mesh;
-    attachNormalsAndMaterials(tmp, *program);
-    mesh.normals = tmp.normals;
+    attachNormals(mesh, *program);
   } else {
     computeFaceWeightedNormals(mesh);
   }

@@ -12,7 +12,7 @@
 
 namespace sdfkit::mesh {
 
-void computeFaceWeightedNormals(Mesh& mesh) {
+std::vector<Vec3f> faceWeightedNormals(const Mesh& mesh) {
   std::vector<Vec3> acc(mesh.positions.size(), Vec3(0.0));
   for (size_t t = 0; t < mesh.triangleCount(); ++t) {
     const uint32_t* v = &mesh.indices[t * 3];
@@ -20,14 +20,17 @@ void computeFaceWeightedNormals(Mesh& mesh) {
     Vec3 n = glm::cross(p1 - p0, p2 - p0);
     for (int k = 0; k < 3; ++k) acc[v[k]] += n;
   }
-  mesh.normals.resize(mesh.positions.size());
+  std::vector<Vec3f> normals(acc.size());
   for (size_t i = 0; i < acc.size(); ++i) {
     double l = glm::length(acc[i]);
-    mesh.normals[i] = l > 0 ? Vec3f(acc[i] / l) : Vec3f(0, 1, 0);
+    normals[i] = l > 0 ? Vec3f(acc[i] / l) : Vec3f(0, 1, 0);
   }
+  return normals;
 }
 
-uint64_t attachNormalsAndMaterials(Mesh& mesh, const eval::Program& program) {
+void computeFaceWeightedNormals(Mesh& mesh) { mesh.normals = faceWeightedNormals(mesh); }
+
+uint64_t attachNormals(Mesh& mesh, const eval::Program& program) {
   const uint64_t start = program.evaluationCount();
   tbb::enumerable_thread_specific<eval::Workspace> workspaces([&] { return program.workspace(); });
   const size_t nv = mesh.positions.size();
@@ -47,15 +50,15 @@ uint64_t attachNormalsAndMaterials(Mesh& mesh, const eval::Program& program) {
   bool anyZero = false;
   for (const Vec3f& n : mesh.normals) anyZero = anyZero || (n.x == 0 && n.y == 0 && n.z == 0);
   if (anyZero) {
-    Mesh tmp;
-    tmp.positions = mesh.positions;
-    tmp.indices = mesh.indices;
-    computeFaceWeightedNormals(tmp);
+    const std::vector<Vec3f> faces = faceWeightedNormals(mesh);
     for (size_t i = 0; i < nv; ++i)
-      if (mesh.normals[i] == Vec3f(0, 0, 0)) mesh.normals[i] = tmp.normals[i];
+      if (mesh.normals[i] == Vec3f(0, 0, 0)) mesh.normals[i] = faces[i];
   }
-  attachMaterials(mesh, program);
   return program.evaluationCount() - start;
+}
+
+uint64_t attachNormalsAndMaterials(Mesh& mesh, const eval::Program& program) {
+  return attachNormals(mesh, program) + attachMaterials(mesh, program);
 }
 
 uint64_t attachMaterials(Mesh& mesh, const eval::Program& program) {

@@ -39,11 +39,16 @@ Mesh meshLevelSet(const grid::LevelSet& levelSet, const eval::Program* program, 
 /// material at each centroid (parallel, deterministic). Returns SDF evaluations made.
 uint64_t attachNormalsAndMaterials(Mesh& mesh, const eval::Program& program);
 
+/// Fills mesh.normals from the program's gradient (face normals where it vanishes). Returns SDF
+/// evaluations made.
+uint64_t attachNormals(Mesh& mesh, const eval::Program& program);
+
 /// Fills mesh.triangleMaterial from the material dominating at each centroid (parallel,
 /// deterministic). Returns SDF evaluations made.
 uint64_t attachMaterials(Mesh& mesh, const eval::Program& program);
 
-/// Area-weighted vertex normals from the faces.
+/// Area-weighted vertex normals from the faces (computeFaceWeightedNormals stores them).
+std::vector<Vec3f> faceWeightedNormals(const Mesh& mesh);
 void computeFaceWeightedNormals(Mesh& mesh);
 
 }  // namespace sdfkit::mesh

@@ -39,10 +39,7 @@ static void BM_Sample(benchmark::State& state) {
   sdf::Scene sc = sdf::loadSceneFile(scene("csg.json"));
   eval::Program p = eval::compile(sc);
   tbb::global_control threads(tbb::global_control::max_allowed_parallelism, size_t(state.range(1)));
-  grid::SampleOptions opt;
-  double h = 0;
-  opt.boundsWS = grid::samplingBounds(p, sc.bounds, std::nullopt, int(state.range(0)), opt.halfWidth, &h);
-  opt.voxelSize = h;
+  grid::SampleOptions opt = grid::sampleOptionsFor(p, sc.bounds, std::nullopt, int(state.range(0)));
   grid::SampleStats stats;
   for (auto _ : state) {
     grid::LevelSet ls = grid::sample(p, opt, &stats);
@@ -57,10 +54,7 @@ BENCHMARK(BM_Sample)->Args({256, 1})->Args({256, 2})->Args({512, 1})->Args({512,
 static void BM_MeshVdb(benchmark::State& state) {
   sdf::Scene sc = sdf::loadSceneFile(scene("csg.json"));
   eval::Program p = eval::compile(sc);
-  grid::SampleOptions opt;
-  double h = 0;
-  opt.boundsWS = grid::samplingBounds(p, sc.bounds, std::nullopt, int(state.range(0)), opt.halfWidth, &h);
-  opt.voxelSize = h;
+  grid::SampleOptions opt = grid::sampleOptionsFor(p, sc.bounds, std::nullopt, int(state.range(0)));
   grid::LevelSet ls = grid::sample(p, opt);
   mesh::VdbMeshOptions mo;
   mo.materials = sc.materials;
@@ -78,10 +72,7 @@ BENCHMARK(BM_MeshVdb)->Arg(256)->Arg(512)->Unit(benchmark::kMillisecond)->UseRea
 static void BM_Contour(benchmark::State& state) {
   sdf::Scene sc = sdf::loadSceneFile(scene("csg.json"));
   eval::Program p = eval::compile(sc);
-  grid::SampleOptions opt;
-  double h = 0;
-  opt.boundsWS = grid::samplingBounds(p, sc.bounds, std::nullopt, int(state.range(0)), opt.halfWidth, &h);
-  opt.voxelSize = h;
+  grid::SampleOptions opt = grid::sampleOptionsFor(p, sc.bounds, std::nullopt, int(state.range(0)));
   grid::LevelSet ls = grid::sample(p, opt);
   mesh::ContourOptions co;
   co.materials = sc.materials;

@@ -16,9 +16,8 @@
 using namespace sdfkit;
 
 static mesh::Mesh run(const char* method, const sdf::Scene& scene, const eval::Program& p, int res, double* h) {
-  grid::SampleOptions opt;
-  opt.boundsWS = grid::samplingBounds(p, scene.bounds, std::nullopt, res, opt.halfWidth, h);
-  opt.voxelSize = *h;
+  grid::SampleOptions opt = grid::sampleOptionsFor(p, scene.bounds, std::nullopt, res);
+  *h = opt.voxelSize;
   grid::LevelSet ls = grid::sample(p, opt);
   std::string m = method;
   if (m == "vdb") return mesh::meshLevelSet(ls, &p, {});

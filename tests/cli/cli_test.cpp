@@ -21,24 +21,8 @@ using namespace sdfkit;
 namespace fs = std::filesystem;
 
 namespace {
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
-
-Result run(const std::string& args) {
-  std::string errPath = test::tmpPath("stderr.txt");
-  std::string cmd = std::string(SDFKIT_BINARY) + " " + args + " 2>" + errPath;
-  Result r;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  std::array<char, 4096> buf{};
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) r.out.append(buf.data(), n);
-  int status = pclose(pipe);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.err = test::readFile(errPath);
-  return r;
-}
+using Result = test::CommandResult;
+Result run(const std::string& args) { return test::runSdfkit(args); }
 }  // namespace
 
 TEST(Cli, VersionAndHelp) {
@@ -146,16 +130,9 @@ TEST(Cli, CsgAt256PassesTheKhronosValidator) {
   EXPECT_TRUE(j["topology"]["closed"].get<bool>());
   EXPECT_TRUE(j["topology"]["manifold"].get<bool>());
   EXPECT_GT(j["topology"]["volume"].get<double>(), 0.0);
-  std::string cmd = "node " + test::sourcePath("scripts/validate-gltf.js") + " " + out;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  std::string report;
-  std::array<char, 4096> buf{};
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) report.append(buf.data(), n);
-  int status = pclose(pipe);
-  ASSERT_TRUE(WIFEXITED(status));
-  EXPECT_EQ(WEXITSTATUS(status), 0) << report;
-  auto v = nlohmann::json::parse(report);
+  test::CommandResult v8 = test::runCommand("node " + test::sourcePath("scripts/validate-gltf.js") + " " + out);
+  ASSERT_EQ(v8.code, 0) << v8.out << v8.err;
+  auto v = nlohmann::json::parse(v8.out);
   EXPECT_EQ(v["errors"].get<int>(), 0);
 }
 

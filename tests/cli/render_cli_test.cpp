@@ -13,24 +13,8 @@ using namespace sdfkit;
 namespace fs = std::filesystem;
 
 namespace {
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
-
-Result run(const std::string& args) {
-  std::string errPath = test::tmpPath("render_stderr.txt");
-  std::string cmd = std::string(SDFKIT_BINARY) + " " + args + " 2>" + errPath;
-  Result r;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  std::array<char, 4096> buf{};
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) r.out.append(buf.data(), n);
-  int status = pclose(pipe);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.err = test::readFile(errPath);
-  return r;
-}
+using Result = test::CommandResult;
+Result run(const std::string& args) { return test::runSdfkit(args); }
 
 bool isPng(const std::string& path) { return fs::exists(path) && test::readFile(path).substr(1, 3) == "PNG"; }
 }  // namespace

@@ -1,6 +1,11 @@
 #pragma once
 // Shared fixtures for the test suites: paths and small helpers.
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <array>
+#include <cstdio>
 #include <filesystem>
 #include <vector>
 #include <fstream>
@@ -26,6 +31,30 @@ inline void writeFile(const std::string& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   out << text;
 }
+/// What a command printed and its exit code (-1 when it did not exit normally).
+struct CommandResult {
+  int code = -1;
+  std::string out, err;
+};
+
+/// Runs a shell command; stderr goes to a per-process file so parallel suites do not mix.
+inline CommandResult runCommand(const std::string& command) {
+  const std::string errPath = tmpPath("stderr_" + std::to_string(::getpid()) + ".txt");
+  const std::string cmd = command + " 2>" + errPath;
+  CommandResult r;
+  FILE* pipe = popen(cmd.c_str(), "r");
+  std::array<char, 4096> buf{};
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) r.out.append(buf.data(), n);
+  const int status = pclose(pipe);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.err = readFile(errPath);
+  return r;
+}
+
+/// Runs the sdfkit executable with the given arguments.
+inline CommandResult runSdfkit(const std::string& args) { return runCommand(std::string(SDFKIT_BINARY) + " " + args); }
+
 /// Every scene shipped in data/scenes (file names, sorted), so new examples are tested too.
 inline std::vector<std::string> exampleScenes() {
   std::vector<std::string> names;

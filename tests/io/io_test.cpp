@@ -22,10 +22,7 @@ mesh::Mesh materialsMesh() {
   if (cached.positions.empty()) {
     sdf::Scene scene = sdf::loadSceneFile(test::scenePath("materials.json"));
     auto p = eval::compile(scene);
-    grid::SampleOptions opt;
-    double h = 0;
-    opt.boundsWS = grid::samplingBounds(p, scene.bounds, std::nullopt, 64, 3.0, &h);
-    opt.voxelSize = h;
+    grid::SampleOptions opt = grid::sampleOptionsFor(p, scene.bounds, std::nullopt, 64);
     mesh::VdbMeshOptions mo;
     mo.materials = scene.materials;
     cached = mesh::meshLevelSet(grid::sample(p, opt), &p, mo);

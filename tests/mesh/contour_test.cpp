@@ -26,10 +26,9 @@ struct Meshed {
 
 Meshed contourScene(const sdf::Scene& scene, int resolution, ContourMethod method) {
   auto p = eval::compile(scene);
-  grid::SampleOptions opt;
   Meshed out;
-  opt.boundsWS = grid::samplingBounds(p, scene.bounds, std::nullopt, resolution, opt.halfWidth, &out.h);
-  opt.voxelSize = out.h;
+  grid::SampleOptions opt = grid::sampleOptionsFor(p, scene.bounds, std::nullopt, resolution);
+  out.h = opt.voxelSize;
   grid::LevelSet ls = grid::sample(p, opt);
   mesh::ContourOptions co;
   co.materials = scene.materials;
@@ -123,10 +122,8 @@ struct Sharpness {
 Sharpness boxSharpness(const std::string& json, const std::vector<Vec3>& corners, int resolution, ContourMethod* method) {
   sdf::Scene scene = sdf::parseScene(json, "box");
   auto p = eval::compile(scene);
-  grid::SampleOptions opt;
-  double h = 0;
-  opt.boundsWS = grid::samplingBounds(p, scene.bounds, std::nullopt, resolution, opt.halfWidth, &h);
-  opt.voxelSize = h;
+  grid::SampleOptions opt = grid::sampleOptionsFor(p, scene.bounds, std::nullopt, resolution);
+  const double h = opt.voxelSize;
   grid::LevelSet ls = grid::sample(p, opt);
   mesh::Mesh m = method ? mesh::contourLevelSet(ls, &p, *method, {}) : mesh::meshLevelSet(ls, &p, {});
   Sharpness s;

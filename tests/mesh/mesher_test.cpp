@@ -14,11 +14,8 @@ using namespace sdfkit;
 namespace {
 mesh::Mesh meshScene(const sdf::Scene& scene, int resolution, double* voxel = nullptr) {
   auto p = eval::compile(scene);
-  grid::SampleOptions opt;
-  double h = 0;
-  opt.boundsWS = grid::samplingBounds(p, scene.bounds, std::nullopt, resolution, opt.halfWidth, &h);
-  opt.voxelSize = h;
-  if (voxel) *voxel = h;
+  grid::SampleOptions opt = grid::sampleOptionsFor(p, scene.bounds, std::nullopt, resolution);
+  if (voxel) *voxel = opt.voxelSize;
   grid::LevelSet ls = grid::sample(p, opt);
   mesh::VdbMeshOptions mo;
   mo.materials = scene.materials;

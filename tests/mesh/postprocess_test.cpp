@@ -12,9 +12,8 @@ using namespace sdfkit;
 
 namespace {
 mesh::Mesh meshOf(const sdf::Scene& scene, const eval::Program& p, int resolution, double* h) {
-  grid::SampleOptions opt;
-  opt.boundsWS = grid::samplingBounds(p, scene.bounds, std::nullopt, resolution, opt.halfWidth, h);
-  opt.voxelSize = *h;
+  grid::SampleOptions opt = grid::sampleOptionsFor(p, scene.bounds, std::nullopt, resolution);
+  *h = opt.voxelSize;
   mesh::ContourOptions co;
   co.materials = scene.materials;
   return mesh::contourLevelSet(grid::sample(p, opt), &p, mesh::ContourMethod::DualContouring, co);

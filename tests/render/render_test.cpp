@@ -41,9 +41,7 @@ render::RayHit traceWith(TracerKind k, const eval::Program& p, const render::Ray
 }
 
 grid::LevelSet sampleScene(const sdf::Scene& scene, const eval::Program& p, int resolution) {
-  grid::SampleOptions so;
-  so.boundsWS = grid::samplingBounds(p, scene.bounds, std::nullopt, resolution, so.halfWidth, &so.voxelSize);
-  return grid::sample(p, so);
+  return grid::sample(p, grid::sampleOptionsFor(p, scene.bounds, std::nullopt, resolution));
 }
 
 double maskIoU(const render::Image& a, const render::Image& b) {

@@ -92,9 +92,8 @@ Sampled sampleAt(const std::string& scenePath, int resolution) {
   Sampled s;
   s.scene = sdf::loadSceneFile(scenePath);
   s.program = std::make_unique<eval::Program>(eval::compile(s.scene));
-  grid::SampleOptions opt;
-  opt.boundsWS = grid::samplingBounds(*s.program, s.scene.bounds, std::nullopt, resolution, 3.0, &s.voxelSize);
-  opt.voxelSize = s.voxelSize;
+  grid::SampleOptions opt = grid::sampleOptionsFor(*s.program, s.scene.bounds, std::nullopt, resolution);
+  s.voxelSize = opt.voxelSize;
   s.levelSet = grid::sample(*s.program, opt);
   return s;
 }
