@@ -56,9 +56,11 @@ struct Sampled {
   Aabb bounds;
 };
 
-Sampled sampleScene(const sdf::Scene& scene, const eval::Program& program, const ResolutionArgs& res, bool dense) {
+Sampled sampleScene(const sdf::Scene& scene, const eval::Program& program, const ResolutionArgs& res, bool dense,
+                    double defaultHalfWidth = 3.0) {
   Sampled s;
-  grid::SampleOptions opt = grid::sampleOptionsFor(program, scene.bounds, res.voxelSize, res.resolution, res.halfWidth);
+  grid::SampleOptions opt = grid::sampleOptionsFor(program, scene.bounds, res.voxelSize, res.resolution,
+                                                   res.halfWidthOr(defaultHalfWidth));
   opt.dense = dense;
   s.voxelSize = opt.voxelSize;
   s.bounds = opt.boundsWS;
@@ -117,6 +119,9 @@ int runMesh(const MeshArgs& a) {
     meshDetail = Json{{"cells", cs.cells}, {"crossings", cs.crossings}, {"loops", cs.loops},
                                  {"ambiguous_faces", cs.ambiguousFaces}, {"split_loops", cs.splitLoops},
                                  {"unresolved_edges", cs.unresolvedEdges}};
+    Json phases = Json::object();
+    for (const auto& [name, sec] : cs.phaseSeconds) phases[name] = sec;
+    meshDetail["seconds"] = phases;
     thin = Json{{"possible", cs.thinPossible}, {"detected", cs.thinDetected}};
     if (cs.thinDetected > 0)
       std::cerr << "sdfkit: warning: " << cs.thinDetected
@@ -140,7 +145,9 @@ int runMesh(const MeshArgs& a) {
   } else {
     sdf::Scene scene = sdf::loadSceneFile(a.input);
     program.emplace(eval::compile(scene));
-    Sampled s = sampleScene(scene, *program, a.res, false);
+    // dc and mc read the signs of all voxels but the values only at the ends of sign-changing
+    // edges (|d| <= L h there), so a band of one voxel is all they need; vdb keeps OpenVDB's 3.
+    Sampled s = sampleScene(scene, *program, a.res, false, a.method == "vdb" ? 3.0 : 1.0);
     tSample = clock.seconds();
     voxelSize = s.voxelSize;
     activeVoxels = s.stats.activeVoxels;

@@ -8,7 +8,8 @@ namespace sdfkit::app {
 struct ResolutionArgs {
   std::optional<double> voxelSize;
   std::optional<int> resolution;
-  double halfWidth = 3.0;
+  std::optional<double> halfWidth;  ///< narrow-band half width in voxels; unset: the command's default
+  double halfWidthOr(double fallback) const { return halfWidth.value_or(fallback); }
 };
 
 struct MeshArgs {

@@ -8,6 +8,7 @@
 #include "render_command.h"
 #include "eval_command.h"
 #include "core/error.h"
+#include "core/process.h"
 
 namespace {
 
@@ -16,12 +17,13 @@ void addResolution(CLI::App* cmd, sdfkit::app::ResolutionArgs& r) {
   auto* rs = cmd->add_option("--resolution", r.resolution,
                              "Voxels along the longest axis of the bounds (default 256)");
   vs->excludes(rs);
-  cmd->add_option("--half-width", r.halfWidth, "Narrow-band half width in voxels (default 3)");
+  cmd->add_option("--half-width", r.halfWidth, "Narrow-band half width in voxels (default 3; mesh --method dc/mc: 1, all the meshers read)");
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
+  sdfkit::reexecWithHugePages(argv);
   CLI::App app{"sdfkit: signed distance functions to sparse level sets, meshes and images"};
   app.set_version_flag("--version", std::string("sdfkit ") + SDFKIT_VERSION);
   app.require_subcommand(1);

@@ -43,7 +43,7 @@ void checkArgs(const RenderArgs& a) {
   if (!(a.omega >= 1.0 && a.omega < 2.0)) bad("--omega: expected a number in [1, 2)");
   if (a.samples < 1 || a.samples > 8) bad("--samples: expected an integer in [1, 8]");
   if (!(a.heatmapMax >= 0) || !std::isfinite(a.heatmapMax)) bad("--heatmap-max: expected a number >= 0");
-  if (!(a.res.halfWidth >= 1.0) || !(a.res.halfWidth <= 64.0)) bad("--half-width: expected a number of voxels in [1, 64]");
+  if (!(a.res.halfWidthOr(3.0) >= 1.0) || !(a.res.halfWidthOr(3.0) <= 64.0)) bad("--half-width: expected a number of voxels in [1, 64]");
 }
 
 }  // namespace
@@ -97,7 +97,7 @@ int runRender(const RenderArgs& a) {
     opt.camera.validate();
     if (opt.tracer == render::TracerKind::Vdb) {
       Stopwatch clock;
-      grid::SampleOptions so = grid::sampleOptionsFor(program, scene.bounds, a.res.voxelSize, a.res.resolution, a.res.halfWidth);
+      grid::SampleOptions so = grid::sampleOptionsFor(program, scene.bounds, a.res.voxelSize, a.res.resolution, a.res.halfWidthOr(3.0));
       grid::LevelSet ls = grid::sample(program, so);
       sampleSeconds = clock.seconds();
       voxelSize = so.voxelSize;

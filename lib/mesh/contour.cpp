@@ -9,7 +9,7 @@
 
 #include <array>
 #include <atomic>
-#include <bitset>
+#include <cstring>
 #include <functional>
 #include <optional>
 #include <unordered_map>
@@ -171,25 +171,124 @@ bool faceDoubled(const CellLoops& L, int f, int* loopOut) {
   return la == lb && la >= 0;
 }
 
+/// Per-leaf crossing and cell data. Crossings are numbered leaf by leaf, and inside a leaf in
+/// voxel order (x, y, z) then axis; rowBits[x * 8 + y] holds bit 3 z + a for the voxel (x, y, z)
+/// whose edge to its +a neighbour changes sign, rowPrefix the crossings before that row.
 struct LeafData {
   Coord origin;
   const LeafT* leaf = nullptr;
-  std::array<uint8_t, 512> mask{};
-  std::array<uint16_t, 512> prefix{};
+  const float* values = nullptr;  // the leaf's 512 values (LeafNode offset order)
+  uint32_t rowBits[64] = {};
+  uint16_t rowPrefix[64] = {};
+  // Edges into the leaf from a lower block without a leaf (possible with a narrow band):
+  // lowBits[a] bit p 8 + q for the edge from local -1 along a (p, q: the other two local
+  // coordinates in x, y, z order), numbered after the leaf's own crossings.
+  uint64_t lowBits[3] = {};
+  uint16_t lowPrefix[3] = {};
+  uint16_t ownCount = 0;
+  std::vector<uint16_t> cells;  // the cells with a sign change this leaf owns (packCell)
   uint32_t crossingCount = 0;
   uint32_t crossingBase = 0;
-  uint32_t loopCount = 0, loopBase = 0;    // dc vertices (after splits) / mc centre vertices
-  uint32_t extraCount = 0, extraBase = 0;
-  uint32_t cellCount = 0;
+  uint32_t loopCount = 0, loopBase = 0;    // dc vertices (after splits)
+  uint32_t extraCount = 0, extraBase = 0;  // mc centre vertices
   uint64_t thinPossible = 0, thinDetected = 0, ambiguous = 0, splits = 0;
 };
+
+/// The 27 leaf-sized blocks around a leaf (offsets (dx, dy, dz) in {-1, 0, 1}^3, index
+/// (dx+1) 9 + (dy+1) 3 + (dz+1); 13 is the leaf itself): a leaf index, or -1 and the block's
+/// uniform value (a block without a leaf is one tile or background value).
+struct Neighbourhood {
+  int32_t leaf[27];
+  float value[27];
+};
+constexpr int kSelf = 13;
+inline int blockOf(int x, int y, int z) { return ((x >> 3) + 1) * 9 + ((y >> 3) + 1) * 3 + ((z >> 3) + 1); }
+inline int localOffset(int x, int y, int z) { return ((x & 7) << 6) | ((y & 7) << 3) | (z & 7); }
+
+/// Value at leaf-local coordinates x, y, z in [-8, 16).
+inline float valueAt(const std::vector<LeafData>& leaves, const Neighbourhood& N, int x, int y, int z) {
+  const int b = blockOf(x, y, z);
+  const int32_t l = N.leaf[b];
+  return l < 0 ? N.value[b] : leaves[size_t(l)].values[localOffset(x, y, z)];
+}
+
+inline int lowIndex(int axis, int x, int y, int z) {
+  const int c[3] = {x & 7, y & 7, z & 7};
+  return c[axis == 0 ? 1 : 0] * 8 + c[axis == 2 ? 1 : 2];
+}
+
+/// Global id of the crossing on the edge from local voxel (x, y, z) (in [-8, 16)) along +axis.
+inline uint32_t crossingAt(const std::vector<LeafData>& leaves, const Neighbourhood& N, int x, int y, int z, int axis) {
+  const int32_t l = N.leaf[blockOf(x, y, z)];
+  if (l < 0) {
+    const int u[3] = {x, y, z};
+    if ((u[axis] & 7) != 7) return kNone;
+    const int32_t l2 = N.leaf[blockOf(x + (axis == 0), y + (axis == 1), z + (axis == 2))];
+    if (l2 < 0) return kNone;
+    const LeafData& L = leaves[size_t(l2)];
+    const int bit = lowIndex(axis, x, y, z);
+    const uint64_t bits = L.lowBits[axis];
+    if (!((bits >> bit) & 1u)) return kNone;
+    return L.crossingBase + L.ownCount + L.lowPrefix[axis] + uint32_t(__builtin_popcountll(bits & ((uint64_t(1) << bit) - 1u)));
+  }
+  const LeafData& L = leaves[size_t(l)];
+  const int row = ((x & 7) << 3) | (y & 7), bit = 3 * (z & 7) + axis;
+  const uint32_t bits = L.rowBits[row];
+  if (!((bits >> bit) & 1u)) return kNone;
+  return L.crossingBase + L.rowPrefix[row] + uint32_t(__builtin_popcount(bits & ((1u << bit) - 1u)));
+}
+
+/// The values at local coordinates [-1, 10)^3 of a leaf (the leaf, the last layer of its -x,
+/// -y, -z neighbours and the first two of its +x, +y, +z neighbours): everything its cells
+/// and their upper neighbour cells read.
+constexpr int kB = 11;
+void fillBlock(const std::vector<LeafData>& leaves, const Neighbourhood& N, float* B) {
+  auto at = [&](int b, int off) {
+    const int32_t l = N.leaf[b];
+    return l >= 0 ? leaves[size_t(l)].values[off] : N.value[b];
+  };
+  for (int x = -1; x < kB - 1; ++x)
+    for (int y = -1; y < kB - 1; ++y) {
+      float* row = B + ((x + 1) * kB + (y + 1)) * kB;
+      const int b0 = blockOf(x, y, 0);
+      const int off = localOffset(x, y, 0);
+      const int32_t l0 = N.leaf[b0];
+      row[0] = at(b0 - 1, off + 7);
+      if (l0 >= 0) std::memcpy(row + 1, leaves[size_t(l0)].values + off, 8 * sizeof(float));
+      else std::fill(row + 1, row + 9, N.value[b0]);
+      row[9] = at(b0 + 1, off);
+      row[10] = at(b0 + 1, off + 1);
+    }
+}
+inline float blockValue(const float* B, int x, int y, int z) { return B[((x + 1) * kB + (y + 1)) * kB + (z + 1)]; }
+void cellCorners(const float* B, int x, int y, int z, float v[8]) {
+  for (int c = 0; c < 8; ++c) v[c] = blockValue(B, x + (c & 1), y + ((c >> 1) & 1), z + ((c >> 2) & 1));
+}
+bool mixedCell(const float v[8]) {
+  bool in0 = v[0] < 0.0f;
+  for (int c = 1; c < 8; ++c)
+    if ((v[c] < 0.0f) != in0) return true;
+  return false;
+}
+/// Cells are numbered by their min corner at local coordinates in [-1, 8)^3: a leaf owns its
+/// own 512 cells, and also the cells that reach into it from a lower block without a leaf
+/// when it holds the first of their corners (in corner order) that lies in a leaf. With a
+/// narrow band a sign-changing cell's min corner can be outside every leaf.
+inline uint16_t packCell(int x, int y, int z) { return uint16_t(((x + 1) << 8) | ((y + 1) << 4) | (z + 1)); }
+inline void unpackCell(uint16_t c, int& x, int& y, int& z) { x = (c >> 8) - 1, y = ((c >> 4) & 15) - 1, z = (c & 15) - 1; }
+bool ownsCell(const Neighbourhood& N, int x, int y, int z) {
+  if (x >= 0 && y >= 0 && z >= 0) return true;
+  for (int c = 0; c < 8; ++c) {
+    const int b = blockOf(x + (c & 1), y + ((c >> 1) & 1), z + ((c >> 2) & 1));
+    if (N.leaf[b] >= 0) return b == kSelf;
+  }
+  return false;
+}
 
 uint64_t leafKey(const Coord& c) {
   return (uint64_t(uint32_t(c.x() >> 3) & 0x1fffffu) << 42) | (uint64_t(uint32_t(c.y() >> 3) & 0x1fffffu) << 21) |
          uint64_t(uint32_t(c.z() >> 3) & 0x1fffffu);
 }
-
-int popcount8(unsigned v) { return int(std::bitset<8>(v).count()); }
 
 /// A sub-loop of a cell: a cycle of local edges; `chord[k]` marks the step k -> k+1 as a chord.
 struct SubLoop {
@@ -297,6 +396,27 @@ Vec3 solveQefUnclamped(const Vec3* p, const Vec3* nrm, int k, double truncation,
       rhs[r] += n[r] * d;
     }
   }
+  // Smooth patches (nearly parallel normals) are rank 1 for sure when the energy off the mean
+  // normal u is below the truncation: lambda2 <= trace - u'Au and lambda1 >= u'Au. Their
+  // eigenvector is found by two power steps from u instead of a Jacobi sweep.
+  Vec3 u(0.0);
+  for (int i = 0; i < k; ++i) u += nrm[i];
+  const double ul = glm::length(u);
+  if (ul > 0.0) {
+    u /= ul;
+    const double trace = A[0][0] + A[1][1] + A[2][2];
+    auto mul = [&](const Vec3& v) {
+      return Vec3(A[0][0] * v.x + A[0][1] * v.y + A[0][2] * v.z, A[1][0] * v.x + A[1][1] * v.y + A[1][2] * v.z,
+                  A[2][0] * v.x + A[2][1] * v.y + A[2][2] * v.z);
+    };
+    const double uAu = glm::dot(u, mul(u));
+    if (uAu > 0.0 && trace - uAu < truncation * uAu) {
+      for (int it = 0; it < 2; ++it) u = glm::normalize(mul(u));
+      const double lambda = glm::dot(u, mul(u));
+      if (rankOut) *rankOut = 1;
+      return mass + u * (glm::dot(u, rhs) / lambda);
+    }
+  }
   double w[3], V[3][3];
   jacobiEigen(A, w, V);
   double wmax = std::max({std::abs(w[0]), std::abs(w[1]), std::abs(w[2])});
@@ -344,8 +464,12 @@ void splitQuads(const std::vector<std::array<uint32_t, 4>>& quads, const std::ve
 
 Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* program, ContourMethod method,
                      const ContourOptions& opt, ContourStats* statsOut) {
-  Stopwatch clock;
+  Stopwatch clock, phase;
   ContourStats stats;
+  auto endPhase = [&](const char* name) {
+    stats.phaseSeconds.emplace_back(name, phase.seconds());
+    phase.reset();
+  };
   auto gridPtr = grid::vdbGrid(levelSet);
   if (!gridPtr) throw Error(ErrorKind::Internal, "contourLevelSet: empty level set");
   const GridT& grid = *gridPtr;
@@ -354,14 +478,20 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
   const uint64_t evalStart = program ? program->evaluationCount() : 0;
   const CubeTables& T = cube();
 
-  // Leaves in the tree's (deterministic) order, and a map from leaf origin to index.
+  // Leaves in the tree's (deterministic) order, their values, and their neighbourhoods.
   std::vector<LeafData> leaves;
+  leaves.reserve(grid.tree().leafCount());
   for (auto it = grid.tree().cbeginLeaf(); it; ++it) {
     LeafData d;
     d.leaf = it.getLeaf();
     d.origin = d.leaf->origin();
-    leaves.push_back(d);
+    d.values = d.leaf->buffer().data();  // loads delayed (out-of-core) leaves, here on one thread
+    leaves.push_back(std::move(d));
   }
+  std::unordered_map<uint64_t, uint32_t> leafIndex;
+  leafIndex.reserve(leaves.size() * 2);
+  for (size_t i = 0; i < leaves.size(); ++i) leafIndex.emplace(leafKey(leaves[i].origin), uint32_t(i));
+
   // Large trees are pruned per leaf (through 128^3 and 32^3 blocks): every SDF query of the
   // mesher lies within two voxels of the leaf it is made for.
   std::unique_ptr<eval::LeafPrograms> leafPrograms;
@@ -371,25 +501,6 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
     leafPrograms = std::make_unique<eval::LeafPrograms>(*program, origins, h, 2);
   }
   auto progFor = [&](size_t li) -> const eval::Program& { return leafPrograms ? leafPrograms->forLeaf(li) : *program; };
-  // Evaluates runs of points that share a leaf with that leaf's program.
-  auto evalByLeaf = [&](const uint32_t* leafOf, const double* x, const double* y, const double* z, size_t n, double* d,
-                        eval::Workspace& ws) {
-    size_t s0 = 0;
-    while (s0 < n) {
-      size_t e = s0 + 1;
-      while (e < n && leafOf[e] == leafOf[s0]) ++e;
-      progFor(leafOf[s0]).eval(x + s0, y + s0, z + s0, e - s0, d + s0, ws);
-      s0 = e;
-    }
-  };
-  // The leaf whose range [base, next leaf's base) of per-leaf numbered items holds `item`.
-  auto leafContaining = [&](uint32_t item, uint32_t LeafData::*base) {
-    auto it = std::upper_bound(leaves.begin(), leaves.end(), item, [&](uint32_t v, const LeafData& L) { return v < L.*base; });
-    return uint32_t(it - leaves.begin() - 1);
-  };
-  std::unordered_map<uint64_t, uint32_t> leafIndex;
-  leafIndex.reserve(leaves.size() * 2);
-  for (size_t i = 0; i < leaves.size(); ++i) leafIndex.emplace(leafKey(leaves[i].origin), uint32_t(i));
 
   struct Tls {
     explicit Tls(const GridT& g, const eval::Program* p) : acc(g.getConstAccessor()) {
@@ -398,46 +509,99 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
     GridT::ConstAccessor acc;
     std::optional<eval::Workspace> ws;
     std::vector<Vec3> nbrP, nbrN;
-    std::vector<std::pair<uint32_t, Coord>> smooth;  // dc vertices on smooth surface patches
+    std::vector<double> x, y, z, d;
+    std::vector<uint32_t> active;
   };
   tbb::enumerable_thread_specific<std::unique_ptr<Tls>> tls([&] { return std::make_unique<Tls>(grid, program); });
   auto local = [&]() -> Tls& { return *tls.local(); };
+  // Evaluates the points t.x/y/z[active[j]] of leaf li (distances into t.d[j]).
+  auto evalActive = [&](size_t li, Tls& t, const std::vector<Vec3>& p) {
+    const size_t m = t.active.size();
+    t.x.resize(m), t.y.resize(m), t.z.resize(m), t.d.resize(m);
+    for (size_t j = 0; j < m; ++j) {
+      const Vec3& q = p[t.active[j]];
+      t.x[j] = q.x, t.y[j] = q.y, t.z[j] = q.z;
+    }
+    progFor(li).eval(t.x.data(), t.y.data(), t.z.data(), m, t.d.data(), *t.ws);
+  };
 
-  // ---- 1. Edge crossings: one per sign-changing edge from a leaf voxel to its +x/+y/+z neighbour.
+  std::vector<Neighbourhood> nbrs(leaves.size());
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size(), 64), [&](const tbb::blocked_range<size_t>& r) {
+    Tls& t = local();
+    for (size_t li = r.begin(); li < r.end(); ++li)
+      for (int b = 0; b < 27; ++b) {
+        const Coord o = leaves[li].origin.offsetBy(8 * (b / 9 - 1), 8 * ((b / 3) % 3 - 1), 8 * (b % 3 - 1));
+        auto it = leafIndex.find(leafKey(o));
+        nbrs[li].leaf[b] = it == leafIndex.end() ? -1 : int32_t(it->second);
+        nbrs[li].value[b] = it == leafIndex.end() ? t.acc.getValue(o) : 0.0f;
+      }
+  });
+
+  endPhase("setup");
+  // dc: which + faces of the cell at local (x, y, z) need a split (this cell and its upper
+  // neighbour both join the face's two segments into one loop).
+  auto splitFaces = [&](const CellLoops& L, const float* B, int x, int y, int z, bool split[3]) {
+    for (int a = 0; a < 3; ++a) {
+      split[a] = false;
+      if (!dc || !faceDoubled(L, 2 * a + 1, nullptr)) continue;
+      float nv[8];
+      cellCorners(B, x + (a == 0), y + (a == 1), z + (a == 2), nv);
+      CellLoops NL;
+      computeLoops(nv, NL);
+      split[a] = faceDoubled(NL, 2 * a, nullptr);
+    }
+  };
+
+  // ---- 1. Per leaf: edge crossings (one per sign-changing edge from a leaf voxel to its +x/+y/+z
+  // neighbour), the cells with a sign change, and their loop counts (for global numbering).
   tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
     Tls& t = local();
+    float B[kB * kB * kB];
     std::vector<double> mx, my, mz, md;
     for (size_t li = r.begin(); li < r.end(); ++li) {
       LeafData& L = leaves[li];
-      const LeafT& leaf = *L.leaf;
+      fillBlock(leaves, nbrs[li], B);
       uint32_t count = 0;
-      mx.clear(), my.clear(), mz.clear();
-      for (int off = 0; off < 512; ++off) {
-        Coord lc = LeafT::offsetToLocalCoord(openvdb::Index(off));
-        float v0 = leaf.getValue(openvdb::Index(off));
-        uint8_t m = 0;
-        for (int a = 0; a < 3; ++a) {
-          float v1;
-          if (lc[a] < 7) v1 = leaf.getValue(openvdb::Index(off + kStride[a]));
-          else {
-            Coord n = L.origin + lc;
-            n[a] += 1;
-            v1 = t.acc.getValue(n);
+      mx.clear(), my.clear(), mz.clear(), md.clear();
+      for (int x = 0; x < 8; ++x)
+        for (int y = 0; y < 8; ++y) {
+          const int row = x * 8 + y;
+          uint32_t bits = 0;
+          L.rowPrefix[row] = uint16_t(count);
+          for (int z = 0; z < 8; ++z) {
+            const float v0 = blockValue(B, x, y, z);
+            const float nv[3] = {blockValue(B, x + 1, y, z), blockValue(B, x, y + 1, z), blockValue(B, x, y, z + 1)};
+            for (int a = 0; a < 3; ++a) {
+              const float v1 = nv[a];
+              if ((v0 < 0.0f) != (v1 < 0.0f)) {
+                bits |= 1u << (3 * z + a);
+              } else if (std::abs(double(v0)) + std::abs(double(v1)) < h) {
+                L.thinPossible++;
+                const Coord c = L.origin.offsetBy(x, y, z);
+                mx.push_back((c.x() + (a == 0 ? 0.5 : 0.0)) * h);
+                my.push_back((c.y() + (a == 1 ? 0.5 : 0.0)) * h);
+                mz.push_back((c.z() + (a == 2 ? 0.5 : 0.0)) * h);
+                md.push_back(v0 < 0.0f ? -1.0 : 1.0);
+              }
+            }
           }
-          if ((v0 < 0.0f) != (v1 < 0.0f)) {
-            m |= uint8_t(1u << a);
-          } else if (std::abs(double(v0)) + std::abs(double(v1)) < h) {
-            L.thinPossible++;
-            Coord c = L.origin + lc;
-            mx.push_back((c.x() + (a == 0 ? 0.5 : 0.0)) * h);
-            my.push_back((c.y() + (a == 1 ? 0.5 : 0.0)) * h);
-            mz.push_back((c.z() + (a == 2 ? 0.5 : 0.0)) * h);
-            md.push_back(v0 < 0.0f ? -1.0 : 1.0);
-          }
+          L.rowBits[row] = bits;
+          count += uint32_t(__builtin_popcount(bits));
         }
-        L.mask[size_t(off)] = m;
-        L.prefix[size_t(off)] = uint16_t(count);
-        count += uint32_t(popcount8(m));
+      L.ownCount = uint16_t(count);
+      const Neighbourhood& N = nbrs[li];
+      for (int a = 0; a < 3; ++a) {
+        L.lowPrefix[a] = uint16_t(count - L.ownCount);
+        if (N.leaf[kSelf - (a == 0 ? 9 : a == 1 ? 3 : 1)] >= 0) continue;  // that leaf owns these edges
+        for (int p = 0; p < 8; ++p)
+          for (int q = 0; q < 8; ++q) {
+            int u[3];
+            u[a] = -1, u[a == 0 ? 1 : 0] = p, u[a == 2 ? 1 : 2] = q;
+            const float v0 = blockValue(B, u[0], u[1], u[2]);
+            const float v1 = blockValue(B, u[0] + (a == 0), u[1] + (a == 1), u[2] + (a == 2));
+            if ((v0 < 0.0f) != (v1 < 0.0f)) L.lowBits[a] |= uint64_t(1) << (p * 8 + q);
+          }
+        count += uint32_t(__builtin_popcountll(L.lowBits[a]));
       }
       L.crossingCount = count;
       if (program && !mx.empty()) {
@@ -446,116 +610,146 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
         for (size_t i = 0; i < d.size(); ++i)
           if ((d[i] < 0.0) != (md[i] < 0.0) && std::abs(d[i]) > 1e-3 * h) L.thinDetected++;
       }
-      md.clear();
+      float v[8];
+      CellLoops cl;
+      SubLoop subs[12];
+      const bool lowerGaps = N.leaf[kSelf - 9] < 0 || N.leaf[kSelf - 3] < 0 || N.leaf[kSelf - 1] < 0 || N.leaf[kSelf - 12] < 0 ||
+                             N.leaf[kSelf - 10] < 0 || N.leaf[kSelf - 4] < 0 || N.leaf[0] < 0;
+      const int first = lowerGaps ? -1 : 0;
+      for (int x = first; x < 8; ++x)
+        for (int y = first; y < 8; ++y)
+          for (int z = first; z < 8; ++z) {
+        if ((x < 0 || y < 0 || z < 0) && !ownsCell(N, x, y, z)) continue;
+        cellCorners(B, x, y, z, v);
+        if (!mixedCell(v)) continue;
+        L.cells.push_back(packCell(x, y, z));
+        computeLoops(v, cl);
+        L.ambiguous += uint64_t(cl.ambiguous);
+        if (dc) {
+          bool split[3];
+          splitFaces(cl, B, x, y, z, split);
+          int ns = buildSubLoops(cl, split, subs);
+          L.splits += uint64_t(ns - cl.count);
+          L.loopCount += uint32_t(ns);
+        } else {
+          for (int i = 0; i < cl.count; ++i) L.extraCount += cl.len(i) >= 5 ? 1u : 0u;
+        }
+          }
     }
   });
-  uint32_t numCrossings = 0;
+  uint32_t numCrossings = 0, numLoops = 0, numExtra = 0;
   for (LeafData& L : leaves) {
     L.crossingBase = numCrossings;
     numCrossings += L.crossingCount;
+    L.loopBase = numLoops;
+    numLoops += L.loopCount;
+    L.extraBase = numExtra;
+    numExtra += L.extraCount;
     stats.thinPossible += L.thinPossible;
     stats.thinDetected += L.thinDetected;
+    stats.cells += L.cells.size();
+    stats.ambiguousFaces += L.ambiguous;
+    stats.splitLoops += L.splits;
   }
   stats.crossings = numCrossings;
-
-  auto crossingId = [&](const Coord& v, int axis) -> uint32_t {
-    // One-entry cache per thread: consecutive lookups mostly hit the same leaf.
-    thread_local const void* cacheOwner = nullptr;
-    thread_local uint64_t cacheKey = ~0ull;
-    thread_local uint32_t cacheLeaf = 0;
-    const uint64_t key = leafKey(v);
-    if (cacheOwner != &leaves || cacheKey != key) {
-      auto it = leafIndex.find(key);
-      if (it == leafIndex.end()) return kNone;
-      cacheOwner = &leaves, cacheKey = key, cacheLeaf = it->second;
-    }
-    const LeafData& L = leaves[cacheLeaf];
-    int off = int(LeafT::coordToOffset(v));
-    uint8_t m = L.mask[size_t(off)];
-    if (!(m & (1u << axis))) return kNone;
-    return L.crossingBase + L.prefix[size_t(off)] + uint32_t(popcount8(m & ((1u << axis) - 1u)));
-  };
+  stats.loops = numLoops - stats.splitLoops;
+  endPhase("cells");
 
   // ---- 2. Crossing positions (refined on the analytic SDF) and normals.
   std::vector<Vec3f> xPos(numCrossings), xNrm(numCrossings);
   std::vector<uint8_t> xAxis(numCrossings), xMinInside(numCrossings);
-  std::vector<Coord> xVoxel(numCrossings);
   tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
     Tls& t = local();
-    std::vector<double> ta, fa, tb, fb, px, py, pz, fx;
-    std::vector<Vec3> pts, grads;
-    std::vector<int> side;
+    std::vector<double> ta, fa, tb, fb, dd;
+    std::vector<int8_t> side;
+    std::vector<Vec3> p0, pts, grads;
+    std::vector<uint8_t> axisOf;
     for (size_t li = r.begin(); li < r.end(); ++li) {
       const LeafData& L = leaves[li];
       if (!L.crossingCount) continue;
-      const LeafT& leaf = *L.leaf;
+      const Neighbourhood& N = nbrs[li];
       const size_t n = L.crossingCount;
       ta.assign(n, 0.0), tb.assign(n, 1.0), fa.resize(n), fb.resize(n), side.assign(n, 0);
-      px.resize(n), py.resize(n), pz.resize(n), fx.resize(n);
-      std::vector<Vec3> p0(n), dir(n);
+      p0.resize(n), axisOf.resize(n);
       uint32_t k = 0;
-      for (int off = 0; off < 512; ++off) {
-        uint8_t m = L.mask[size_t(off)];
-        if (!m) continue;
-        Coord c = L.origin + LeafT::offsetToLocalCoord(openvdb::Index(off));
-        float v0 = leaf.getValue(openvdb::Index(off));
-        for (int a = 0; a < 3; ++a) {
-          if (!(m & (1u << a))) continue;
-          Coord c1 = c;
-          c1[a] += 1;
-          float v1 = (c1[a] - L.origin[a]) < 8 ? leaf.getValue(openvdb::Index(off + kStride[a])) : t.acc.getValue(c1);
-          uint32_t g = L.crossingBase + k;
+      for (int row = 0; row < 64; ++row) {
+        for (uint32_t bits = L.rowBits[row]; bits; bits &= bits - 1) {
+          const int bit = __builtin_ctz(bits), x = row >> 3, y = row & 7, z = bit / 3, a = bit % 3;
+          const int off = localOffset(x, y, z);
+          const float v0 = L.values[off];
+          const int n1[3] = {x + (a == 0), y + (a == 1), z + (a == 2)};
+          const float v1 = n1[a] < 8 ? L.values[off + kStride[a]] : valueAt(leaves, N, n1[0], n1[1], n1[2]);
+          const uint32_t g = L.crossingBase + k;
           xAxis[g] = uint8_t(a);
           xMinInside[g] = v0 < 0.0f ? 1 : 0;
-          xVoxel[g] = c;
+          const Coord c = L.origin.offsetBy(x, y, z);
           p0[k] = Vec3(c.x(), c.y(), c.z()) * h;
-          dir[k] = Vec3(0.0);
-          dir[k][a] = h;
+          axisOf[k] = uint8_t(a);
           fa[k] = v0;
           fb[k] = v1;
           ++k;
         }
       }
-      // Illinois regula falsi on the analytic SDF, bracketed by the voxel values.
-      const int iters = program ? opt.refineIterations : 0;
+      for (int a = 0; a < 3; ++a)
+        for (uint64_t bits = L.lowBits[a]; bits; bits &= bits - 1) {
+          const int bit = __builtin_ctzll(bits);
+          int u[3];
+          u[a] = -1, u[a == 0 ? 1 : 0] = bit >> 3, u[a == 2 ? 1 : 2] = bit & 7;
+          const float v0 = valueAt(leaves, N, u[0], u[1], u[2]);
+          const float v1 = L.values[localOffset(u[0] + (a == 0), u[1] + (a == 1), u[2] + (a == 2))];
+          const uint32_t g = L.crossingBase + k;
+          xAxis[g] = uint8_t(a);
+          xMinInside[g] = v0 < 0.0f ? 1 : 0;
+          const Coord c = L.origin.offsetBy(u[0], u[1], u[2]);
+          p0[k] = Vec3(c.x(), c.y(), c.z()) * h;
+          axisOf[k] = uint8_t(a);
+          fa[k] = v0;
+          fb[k] = v1;
+          ++k;
+        }
       auto tOf = [&](size_t i) {
         double den = fb[i] - fa[i];
         double tt = den != 0.0 ? ta[i] - fa[i] * (tb[i] - ta[i]) / den : 0.5 * (ta[i] + tb[i]);
         return std::clamp(tt, ta[i], tb[i]);
       };
-      // Crossings are kept strictly inside their edge, so that two crossings never share a
-      // position (a value of exactly 0 at a voxel would otherwise put several there).
-      auto tFinal = [&](size_t i) { return std::clamp(tOf(i), 1e-3, 1.0 - 1e-3); };
-      for (int it = 0; it < iters; ++it) {
-        for (size_t i = 0; i < n; ++i) {
-          Vec3 q = p0[i] + dir[i] * tOf(i);
-          px[i] = q.x, py[i] = q.y, pz[i] = q.z;
-        }
-        progFor(li).eval(px.data(), py.data(), pz.data(), n, fx.data(), *t.ws);
-        double worst = 0;
-        for (size_t i = 0; i < n; ++i) worst = std::max(worst, std::abs(fx[i]));
-        for (size_t i = 0; i < n; ++i) {
-          double tt = tOf(i);
-          if ((fx[i] < 0.0) == (fa[i] < 0.0)) {
-            ta[i] = tt, fa[i] = fx[i];
+      auto along = [&](size_t i, double tt) {
+        Vec3 q = p0[i];
+        q[axisOf[i]] += h * tt;
+        return q;
+      };
+      // Illinois regula falsi on the analytic SDF, bracketed by the voxel values; a crossing
+      // leaves the batch once |f| < 1e-7 h.
+      const int iters = program ? opt.refineIterations : 0;
+      pts.resize(n);
+      t.active.resize(n);
+      for (size_t i = 0; i < n; ++i) t.active[i] = uint32_t(i);
+      for (int it = 0; it < iters && !t.active.empty(); ++it) {
+        for (uint32_t i : t.active) pts[i] = along(i, tOf(i));
+        evalActive(li, t, pts);
+        size_t keep = 0;
+        for (size_t j = 0; j < t.active.size(); ++j) {
+          const uint32_t i = t.active[j];
+          const double fx = t.d[j], tt = tOf(i);
+          if ((fx < 0.0) == (fa[i] < 0.0)) {
+            ta[i] = tt, fa[i] = fx;
             if (side[i] == -1) fb[i] *= 0.5;
             side[i] = -1;
           } else {
-            tb[i] = tt, fb[i] = fx[i];
+            tb[i] = tt, fb[i] = fx;
             if (side[i] == 1) fa[i] *= 0.5;
             side[i] = 1;
           }
+          if (std::abs(fx) < 1e-7 * h) ta[i] = tb[i] = tt;  // converged: the evaluated point is the crossing
+          else t.active[keep++] = i;
         }
-        if (worst < 1e-7 * h) {  // converged: the last evaluated points are the crossings
-          for (size_t i = 0; i < n; ++i) ta[i] = tb[i] = (std::abs(fa[i]) <= std::abs(fb[i]) ? ta[i] : tb[i]);
-          break;
-        }
+        t.active.resize(keep);
       }
-      pts.resize(n);
-      for (size_t i = 0; i < n; ++i) pts[i] = p0[i] + dir[i] * tFinal(i);
+      // Crossings are kept strictly inside their edge, so that two crossings never share a
+      // position (a value of exactly 0 at a voxel would otherwise put several there).
+      for (size_t i = 0; i < n; ++i) pts[i] = along(i, std::clamp(tOf(i), 1e-3, 1.0 - 1e-3));
       grads.resize(n);
       if (program) {
-        std::vector<double> dd(n);
+        dd.resize(n);
         progFor(li).analyticGradients(pts.data(), n, dd.data(), grads.data(), *t.ws);
       } else {
         for (size_t i = 0; i < n; ++i) {
@@ -580,79 +774,15 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
     }
   });
 
-  // ---- 3. Cells: loops per cell. Two passes: count (for global numbering), then emit.
-  auto cellValues = [&](const LeafData& L, int off, Tls& t, float v[8]) {
-    Coord lc = LeafT::offsetToLocalCoord(openvdb::Index(off));
-    if (lc.x() < 7 && lc.y() < 7 && lc.z() < 7) {
-      for (int c = 0; c < 8; ++c)
-        v[c] = L.leaf->getValue(openvdb::Index(off + (c & 1) * 64 + ((c >> 1) & 1) * 8 + ((c >> 2) & 1)));
-    } else {
-      Coord o = L.origin + lc;
-      for (int c = 0; c < 8; ++c) v[c] = t.acc.getValue(o.offsetBy(c & 1, (c >> 1) & 1, (c >> 2) & 1));
-    }
-  };
-  auto mixed = [](const float v[8]) {
-    bool in0 = v[0] < 0.0f;
-    for (int c = 1; c < 8; ++c)
-      if ((v[c] < 0.0f) != in0) return true;
-    return false;
-  };
-  // dc: which + faces of the cell need a split (this cell and its upper neighbour both join
-  // the face's two segments into one loop).
-  auto splitFaces = [&](const CellLoops& L, const Coord& o, Tls& t, bool split[3]) {
-    for (int a = 0; a < 3; ++a) {
-      split[a] = false;
-      if (!dc || !faceDoubled(L, 2 * a + 1, nullptr)) continue;
-      float nv[8];
-      Coord no = o;
-      no[a] += 1;
-      for (int c = 0; c < 8; ++c) nv[c] = t.acc.getValue(no.offsetBy(c & 1, (c >> 1) & 1, (c >> 2) & 1));
-      CellLoops NL;
-      computeLoops(nv, NL);
-      split[a] = faceDoubled(NL, 2 * a, nullptr);
-    }
-  };
-
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
-    Tls& t = local();
-    for (size_t li = r.begin(); li < r.end(); ++li) {
-      LeafData& L = leaves[li];
-      float v[8];
-      CellLoops cl;
-      SubLoop subs[12];
-      for (int off = 0; off < 512; ++off) {
-        cellValues(L, off, t, v);
-        if (!mixed(v)) continue;
-        computeLoops(v, cl);
-        L.cellCount++;
-        L.ambiguous += uint64_t(cl.ambiguous);
-        if (dc) {
-          bool split[3];
-          splitFaces(cl, L.origin + LeafT::offsetToLocalCoord(openvdb::Index(off)), t, split);
-          int ns = buildSubLoops(cl, split, subs);
-          L.splits += uint64_t(ns - cl.count);
-          L.loopCount += uint32_t(ns);
-        } else {
-          L.loopCount += uint32_t(cl.count);
-          for (int i = 0; i < cl.count; ++i) L.extraCount += cl.len(i) >= 5 ? 1u : 0u;
-        }
-      }
-    }
-  });
-  uint32_t numLoops = 0, numExtra = 0;
-  for (LeafData& L : leaves) {
-    L.loopBase = numLoops;
-    numLoops += L.loopCount;
-    L.extraBase = numExtra;
-    numExtra += L.extraCount;
-    stats.cells += L.cellCount;
-    stats.ambiguousFaces += L.ambiguous;
-    stats.splitLoops += L.splits;
-  }
-  stats.loops = numLoops - stats.splitLoops;
-
+  endPhase("crossings");
   Mesh mesh;
   mesh.materials = opt.materials.empty() ? std::vector<Material>{Material{"default"}} : opt.materials;
+  // Ids of the crossings on a cell's 12 edges (kNone where an edge has none).
+  auto cellCrossings = [&](const Neighbourhood& N, const CellLoops& cl, int x, int y, int z, uint32_t ids[12]) {
+    for (int e = 0; e < 12; ++e)
+      ids[e] = cl.next[e] >= 0 ? crossingAt(leaves, N, x + T.edgeOffset[e][0], y + T.edgeOffset[e][1], z + T.edgeOffset[e][2], T.edgeAxis[e])
+                               : kNone;
+  };
 
   if (!dc) {
     // ---- Marching cubes: the loops themselves, triangulated.
@@ -661,29 +791,34 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
     mesh.positions.resize(numCrossings + numExtra);
     mesh.normals.resize(numCrossings + numExtra);
     std::vector<std::vector<uint32_t>> tris(leaves.size());
-    std::vector<Coord> extraCell(numExtra);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
       Tls& t = local();
+      float B[kB * kB * kB];
       std::vector<std::array<uint32_t, 4>> quads;
+      std::vector<Vec3> cp, cg;
+      std::vector<Coord> cCell;
       for (size_t li = r.begin(); li < r.end(); ++li) {
         const LeafData& L = leaves[li];
+        if (L.cells.empty()) continue;
+        const Neighbourhood& N = nbrs[li];
+        fillBlock(leaves, N, B);
         auto& out = tris[li];
-        quads.clear();
-        uint32_t extra = 0;
+        quads.clear(), cp.clear(), cCell.clear();
         float v[8];
         CellLoops cl;
-        for (int off = 0; off < 512; ++off) {
-          cellValues(L, off, t, v);
-          if (!mixed(v)) continue;
+        for (uint16_t cell : L.cells) {
+          int x, y, z;
+          unpackCell(cell, x, y, z);
+          cellCorners(B, x, y, z, v);
           computeLoops(v, cl);
-          Coord o = L.origin + LeafT::offsetToLocalCoord(openvdb::Index(off));
+          uint32_t cid[12];
+          cellCrossings(N, cl, x, y, z, cid);
           for (int i = 0; i < cl.count; ++i) {
             uint32_t ids[12];
             int n = cl.len(i);
             bool ok = true;
             for (int k = 0; k < n; ++k) {
-              int e = cl.edges[cl.start[i] + k];
-              ids[k] = crossingId(o.offsetBy(T.edgeOffset[e][0], T.edgeOffset[e][1], T.edgeOffset[e][2]), T.edgeAxis[e]);
+              ids[k] = cid[cl.edges[cl.start[i] + k]];
               ok = ok && ids[k] != kNone;
             }
             if (!ok) continue;
@@ -692,14 +827,38 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
             } else if (n == 4) {
               quads.push_back({ids[0], ids[1], ids[2], ids[3]});
             } else {
-              uint32_t c = numCrossings + L.extraBase + extra++;
+              uint32_t c = numCrossings + L.extraBase + uint32_t(cp.size());
               Vec3 centre(0.0);
               for (int k = 0; k < n; ++k) centre += Vec3(xPos[ids[k]]);
-              mesh.positions[c] = Vec3f(centre / double(n));
-              extraCell[c - numCrossings] = o;
+              cp.push_back(centre / double(n));
+              cCell.push_back(L.origin.offsetBy(x, y, z));
               for (int k = 0; k < n; ++k) out.insert(out.end(), {c, ids[k], ids[(k + 1) % n]});
             }
           }
+        }
+        // Centre vertices of long loops: Newton steps onto the surface, kept inside their cell.
+        cg.assign(cp.size(), Vec3(0.0));
+        if (program && !cp.empty()) {
+          const eval::Program& P = progFor(li);
+          for (int it = 0; it < 2; ++it) {
+            t.active.resize(cp.size());
+            for (size_t i = 0; i < cp.size(); ++i) t.active[i] = uint32_t(i);
+            evalActive(li, t, cp);
+            P.gradients(cp.data(), cp.size(), cg.data(), *t.ws);
+            for (size_t i = 0; i < cp.size(); ++i) {
+              double g2 = glm::dot(cg[i], cg[i]);
+              if (g2 > 1e-12) cp[i] -= t.d[i] * cg[i] / g2;
+              const Coord& o = cCell[i];
+              cp[i] = glm::clamp(cp[i], Vec3(o.x(), o.y(), o.z()) * h, Vec3(o.x() + 1, o.y() + 1, o.z() + 1) * h);
+            }
+          }
+          P.gradients(cp.data(), cp.size(), cg.data(), *t.ws);
+        }
+        for (size_t i = 0; i < cp.size(); ++i) {
+          const size_t c = numCrossings + L.extraBase + i;
+          mesh.positions[c] = Vec3f(cp[i]);
+          double l = glm::length(cg[i]);
+          mesh.normals[c] = l > 1e-12 ? Vec3f(cg[i] / l) : Vec3f(0, 1, 0);
         }
         // Quads: the diagonal whose midpoint lies closer to the surface (shorter without an SDF).
         MidpointEval midpoints;
@@ -710,37 +869,6 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
         splitQuads(quads, xPos, midpoints, out);
       }
     });
-    // Centre vertices of long loops: Newton steps onto the surface, kept inside their cell.
-    if (numExtra) {
-      tbb::parallel_for(tbb::blocked_range<size_t>(0, numExtra, 256), [&](const tbb::blocked_range<size_t>& r) {
-        Tls& t = local();
-        std::vector<Vec3> p(r.size()), g(r.size());
-        std::vector<double> x(r.size()), y(r.size()), z(r.size()), d(r.size());
-        for (size_t i = r.begin(); i < r.end(); ++i) p[i - r.begin()] = Vec3(mesh.positions[numCrossings + i]);
-        std::vector<uint32_t> leafOf(r.size());
-        for (size_t i = r.begin(); i < r.end(); ++i)
-          leafOf[i - r.begin()] = leafContaining(uint32_t(i), &LeafData::extraBase);
-        if (program) {
-          for (int it = 0; it < 2; ++it) {
-            for (size_t i = 0; i < p.size(); ++i) x[i] = p[i].x, y[i] = p[i].y, z[i] = p[i].z;
-            evalByLeaf(leafOf.data(), x.data(), y.data(), z.data(), p.size(), d.data(), *t.ws);
-            program->gradients(p.data(), p.size(), g.data(), *t.ws);
-            for (size_t i = 0; i < p.size(); ++i) {
-              double g2 = glm::dot(g[i], g[i]);
-              if (g2 > 1e-12) p[i] -= d[i] * g[i] / g2;
-              Coord o = extraCell[r.begin() + i];
-              p[i] = glm::clamp(p[i], Vec3(o.x(), o.y(), o.z()) * h, Vec3(o.x() + 1, o.y() + 1, o.z() + 1) * h);
-            }
-          }
-          program->gradients(p.data(), p.size(), g.data(), *t.ws);
-        }
-        for (size_t i = 0; i < p.size(); ++i) {
-          mesh.positions[numCrossings + r.begin() + i] = Vec3f(p[i]);
-          double l = program ? glm::length(g[i]) : 0.0;
-          mesh.normals[numCrossings + r.begin() + i] = l > 1e-12 ? Vec3f(g[i] / l) : Vec3f(0, 1, 0);
-        }
-      });
-    }
     size_t total = 0;
     for (auto& t : tris) total += t.size();
     mesh.indices.reserve(total);
@@ -758,40 +886,45 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
     std::vector<std::vector<SplitEntry>> splitEntries(leaves.size());
     tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
       Tls& t = local();
+      float B[kB * kB * kB];
+      std::vector<Vec3> vp, vn, vlo, vhi;  // the leaf's vertices: QEF point, normal, projection box
       for (size_t li = r.begin(); li < r.end(); ++li) {
         const LeafData& L = leaves[li];
-        uint32_t next = L.loopBase;
+        if (L.cells.empty()) continue;
+        const Neighbourhood& N = nbrs[li];
+        fillBlock(leaves, N, B);
+        vp.clear(), vn.clear(), vlo.clear(), vhi.clear();
         float v[8];
         CellLoops cl;
         SubLoop subs[12];
-        for (int off = 0; off < 512; ++off) {
-          cellValues(L, off, t, v);
-          if (!mixed(v)) continue;
+        for (uint16_t cell : L.cells) {
+          int x, y, z;
+          unpackCell(cell, x, y, z);
+          cellCorners(B, x, y, z, v);
           computeLoops(v, cl);
-          Coord o = L.origin + LeafT::offsetToLocalCoord(openvdb::Index(off));
+          const Coord o = L.origin.offsetBy(x, y, z);
           bool split[3];
-          splitFaces(cl, o, t, split);
+          splitFaces(cl, B, x, y, z, split);
           int ns = buildSubLoops(cl, split, subs);
           uint32_t ids[12];
-          for (int e = 0; e < 12; ++e)
-            ids[e] = cl.next[e] >= 0 ? crossingId(o.offsetBy(T.edgeOffset[e][0], T.edgeOffset[e][1], T.edgeOffset[e][2]), T.edgeAxis[e]) : kNone;
+          cellCrossings(N, cl, x, y, z, ids);
           // loopOnFace[e][f]: the sub-loop holding the segment at crossing e on face f.
           int32_t loopOnFace[12][6];
           for (auto& row : loopOnFace)
-            for (int32_t& x : row) x = -1;
+            for (int32_t& q : row) q = -1;
           const Vec3 lo = Vec3(o.x(), o.y(), o.z()) * h, hi = lo + Vec3(h);
+          const uint32_t firstId = L.loopBase + uint32_t(vp.size());
           for (int s = 0; s < ns; ++s) {
             const SubLoop& S = subs[s];
-            uint32_t vid = next++;
-            Vec3 P[12], N[12];  // loop Hermite data
+            Vec3 P[12], Nm[12];  // loop Hermite data
             Vec3 navg(0.0);
             int k = 0;
             for (int i = 0; i < S.n; ++i) {
               int e = S.edges[i];
               if (ids[e] != kNone) {
                 P[k] = Vec3(xPos[ids[e]]);
-                N[k] = Vec3(xNrm[ids[e]]);
-                navg += N[k];
+                Nm[k] = Vec3(xNrm[ids[e]]);
+                navg += Nm[k];
                 ++k;
               }
               if (!S.chordAfter[i]) {  // real segment e -> next[e] on face segFace[e]
@@ -801,16 +934,17 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
               }
             }
             int rank = 0;
-            Vec3 pos = k ? solveQefUnclamped(P, N, k, opt.qefTruncation, &rank) : 0.5 * (lo + hi);
+            Vec3 pos = k ? solveQefUnclamped(P, Nm, k, opt.qefTruncation, &rank) : 0.5 * (lo + hi);
             // A corner (rank 3) may poke up to half a voxel into a neighbouring cell that has
             // no surface of its own (the tip misses every edge of that cell): follow it there.
-            auto acceptable = [&](const Vec3& q, int r) {
+            auto acceptable = [&](const Vec3& q, int rk) {
               if (insideBox(q, lo, hi)) return true;
-              if (r < 3 || !insideBox(q, lo - Vec3(0.5 * h), hi + Vec3(0.5 * h))) return false;
-              Coord lc(int(std::floor(q.x / h)), int(std::floor(q.y / h)), int(std::floor(q.z / h)));
+              if (rk < 3 || !insideBox(q, lo - Vec3(0.5 * h), hi + Vec3(0.5 * h))) return false;
+              const int cx = int(std::floor(q.x / h)) - L.origin.x(), cy = int(std::floor(q.y / h)) - L.origin.y(),
+                        cz = int(std::floor(q.z / h)) - L.origin.z();
               float nv[8];
-              for (int cc = 0; cc < 8; ++cc) nv[cc] = t.acc.getValue(lc.offsetBy(cc & 1, (cc >> 1) & 1, (cc >> 2) & 1));
-              return !mixed(nv);
+              for (int cc = 0; cc < 8; ++cc) nv[cc] = valueAt(leaves, N, cx + (cc & 1), cy + ((cc >> 1) & 1), cz + ((cc >> 2) & 1));
+              return !mixedCell(nv);
             };
             bool ok = acceptable(pos, rank);
             if (rank >= 2 || !ok) {
@@ -824,7 +958,7 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
                 for (int dy = -1; dy <= 2; ++dy)
                   for (int dz = -1; dz <= 2; ++dz)
                     for (int ax = 0; ax < 3; ++ax) {
-                      uint32_t id = crossingId(o.offsetBy(dx, dy, dz), ax);
+                      uint32_t id = crossingAt(leaves, N, x + dx, y + dy, z + dz, ax);
                       if (id == kNone) continue;
                       NP.push_back(Vec3(xPos[id]));
                       NN.push_back(Vec3(xNrm[id]));
@@ -834,15 +968,14 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
               if (nrank > rank && acceptable(npos, nrank)) pos = npos, rank = nrank, ok = true;
             }
             if (!ok) pos = glm::clamp(pos, lo, hi);
-            // Every vertex is pulled onto the surface along its average normal (a no-op for QEF
-            // points already on a crease or corner; it fixes smooth but strongly curved cells
-            // whose tangent planes look like a feature).
-            t.smooth.push_back({vid, o});
-            mesh.positions[vid] = Vec3f(pos);
             double l = glm::length(navg);
-            mesh.normals[vid] = l > 1e-12 ? Vec3f(navg / l) : Vec3f(0, 1, 0);
+            vp.push_back(pos);
+            vn.push_back(l > 1e-12 ? navg / l : Vec3(0, 1, 0));
+            // The projection below stays in the cell, or in the box spanned by the cell and the
+            // QEF point for the corners that were allowed to poke into an empty neighbour cell.
+            vlo.push_back(glm::min(lo, pos));
+            vhi.push_back(glm::max(hi, pos));
           }
-          const uint32_t firstId = next - uint32_t(ns);
           for (int e = 0; e < 12; ++e) {
             if (ids[e] == kNone) continue;
             int a = T.edgeAxis[e], b = (a + 1) % 3, c = (a + 2) % 3;
@@ -859,64 +992,47 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
             }
           }
         }
-      }
-    });
-    // Vertices of smooth patches (QEF rank 1) are pulled onto the surface by Newton steps
-    // along the gradient, staying in their cell; feature vertices keep their QEF position.
-    if (program) {
-      std::vector<std::pair<uint32_t, Coord>> smooth;
-      for (auto& t : tls) {
-        smooth.insert(smooth.end(), t->smooth.begin(), t->smooth.end());
-        t->smooth.clear();
-      }
-      std::sort(smooth.begin(), smooth.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-      tbb::parallel_for(tbb::blocked_range<size_t>(0, smooth.size(), 512), [&](const tbb::blocked_range<size_t>& r) {
-        Tls& t = local();
-        const size_t n = r.size();
-        std::vector<Vec3> p(n), g(n);
-        std::vector<double> x(n), y(n), z(n), d(n);
-        for (size_t i = 0; i < n; ++i) {
-          p[i] = Vec3(mesh.positions[smooth[r.begin() + i].first]);
-          g[i] = Vec3(mesh.normals[smooth[r.begin() + i].first]);  // unit average Hermite normal
-        }
-        const std::vector<Vec3> p0 = p;
-        std::vector<uint32_t> leafOf(n);
-        for (size_t i = 0; i < n; ++i)
-          leafOf[i] = leafContaining(smooth[r.begin() + i].first, &LeafData::loopBase);
-        for (int it = 0; it < 2; ++it) {
-          for (size_t i = 0; i < n; ++i) x[i] = p[i].x, y[i] = p[i].y, z[i] = p[i].z;
-          evalByLeaf(leafOf.data(), x.data(), y.data(), z.data(), n, d.data(), *t.ws);
-          for (size_t i = 0; i < n; ++i) {
-            // Stay in the cell, or in the box spanned by the cell and the QEF point for the
-            // corners that were allowed to poke into an empty neighbour cell.
-            const Coord& o = smooth[r.begin() + i].second;
-            const Vec3 lo = glm::min(Vec3(o.x(), o.y(), o.z()) * h, p0[i]);
-            const Vec3 hi = glm::max(Vec3(o.x() + 1, o.y() + 1, o.z() + 1) * h, p0[i]);
-            p[i] = glm::clamp(p[i] - d[i] * g[i], lo, hi);
+        // Every vertex is pulled onto the surface along its average Hermite normal by two
+        // Newton steps (a no-op for QEF points already on a crease or corner; it fixes smooth
+        // but strongly curved cells whose tangent planes look like a feature).
+        if (program) {
+          t.active.resize(vp.size());
+          for (size_t i = 0; i < vp.size(); ++i) t.active[i] = uint32_t(i);
+          for (int it = 0; it < 2 && !t.active.empty(); ++it) {
+            evalActive(li, t, vp);
+            size_t keep = 0;
+            for (size_t j = 0; j < t.active.size(); ++j) {
+              const uint32_t i = t.active[j];
+              if (std::abs(t.d[j]) < 1e-7 * h) continue;  // on the surface already
+              vp[i] = glm::clamp(vp[i] - t.d[j] * vn[i], vlo[i], vhi[i]);
+              t.active[keep++] = i;
+            }
+            t.active.resize(keep);
           }
         }
-        for (size_t i = 0; i < n; ++i) mesh.positions[smooth[r.begin() + i].first] = Vec3f(p[i]);
-      });
-    }
+        for (size_t i = 0; i < vp.size(); ++i) {
+          mesh.positions[L.loopBase + i] = Vec3f(vp[i]);
+          mesh.normals[L.loopBase + i] = Vec3f(vn[i]);
+        }
+      }
+    });
+    endPhase("vertices");
     std::unordered_map<uint64_t, std::pair<uint32_t, uint32_t>> splitMap;  // (crossing, pos) -> (idB, idC)
     for (auto& v : splitEntries)
       for (const SplitEntry& s : v) splitMap[uint64_t(s.crossing) * 4 + s.pos] = {s.idB, s.idC};
 
-    // Polygons around each crossing; quads split along the better diagonal.
-    const size_t block = 4096;
-    const size_t nBlocks = (size_t(numCrossings) + block - 1) / block;
-    std::vector<std::vector<uint32_t>> tris(nBlocks);
-    std::vector<std::vector<std::pair<uint32_t, std::vector<uint32_t>>>> polys(nBlocks);  // k > 4, fanned later
-    std::vector<uint64_t> unresolved(nBlocks, 0);
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, nBlocks, 1), [&](const tbb::blocked_range<size_t>& r) {
+    // Polygons around each crossing, leaf by leaf; quads split along the better diagonal.
+    std::vector<std::vector<uint32_t>> tris(leaves.size());
+    std::vector<std::vector<std::pair<uint32_t, std::vector<uint32_t>>>> polys(leaves.size());  // k > 4, fanned later
+    std::vector<uint64_t> unresolved(leaves.size(), 0);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
       Tls& t = local();
       std::vector<std::array<uint32_t, 4>> quads;
-      std::vector<uint32_t> quadCrossing, quadLeaf;
-      for (size_t bi = r.begin(); bi < r.end(); ++bi) {
+      for (size_t li = r.begin(); li < r.end(); ++li) {
+        const LeafData& L = leaves[li];
+        if (!L.crossingCount) continue;
         quads.clear();
-        quadCrossing.clear();
-        const uint32_t g0 = uint32_t(bi * block), g1 = uint32_t(std::min<size_t>(numCrossings, (bi + 1) * block));
-        for (uint32_t g = g0; g < g1; ++g) {
+        for (uint32_t g = L.crossingBase; g < L.crossingBase + L.crossingCount; ++g) {
           const uint32_t* s = &slots[size_t(g) * 4];
           bool missing = false, anySplit = false;
           for (int k = 0; k < 4; ++k) {
@@ -924,14 +1040,13 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
             anySplit = anySplit || s[k] == kSplit;
           }
           if (missing) {
-            unresolved[bi]++;
+            unresolved[li]++;
             continue;
           }
           const bool ccw = xMinInside[g] != 0;  // surface normal along +axis
           if (!anySplit) {
             if (ccw) quads.push_back({s[0], s[1], s[2], s[3]});
             else quads.push_back({s[3], s[2], s[1], s[0]});
-            quadCrossing.push_back(g);
             continue;
           }
           std::vector<uint32_t> ring;
@@ -945,26 +1060,25 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
             else ring.insert(ring.end(), {idB, idC});
           }
           if (!ccw) std::reverse(ring.begin(), ring.end());
-          polys[bi].emplace_back(g, std::move(ring));
+          polys[li].emplace_back(g, std::move(ring));
         }
         MidpointEval midpoints;
         if (program)
           midpoints = [&](const double* x, const double* y, const double* z, size_t n, double* d) {
-            quadLeaf.resize(n);
-            for (size_t q = 0; q < n / 2; ++q) quadLeaf[2 * q] = quadLeaf[2 * q + 1] = leafContaining(quadCrossing[q], &LeafData::crossingBase);
-            evalByLeaf(quadLeaf.data(), x, y, z, n, d, *t.ws);
+            progFor(li).eval(x, y, z, n, d, *t.ws);
           };
-        splitQuads(quads, mesh.positions, midpoints, tris[bi]);
+        splitQuads(quads, mesh.positions, midpoints, tris[li]);
       }
     });
     size_t total = 0;
     for (auto& t : tris) total += t.size();
     mesh.indices.reserve(total);
-    for (size_t bi = 0; bi < nBlocks; ++bi) {
-      mesh.indices.insert(mesh.indices.end(), tris[bi].begin(), tris[bi].end());
-      stats.unresolvedEdges += unresolved[bi];
+    for (size_t li = 0; li < leaves.size(); ++li) {
+      mesh.indices.insert(mesh.indices.end(), tris[li].begin(), tris[li].end());
+      std::vector<uint32_t>().swap(tris[li]);
+      stats.unresolvedEdges += unresolved[li];
       // Polygons with more than four corners (next to split loops): fan around the crossing.
-      for (auto& [g, ring] : polys[bi]) {
+      for (auto& [g, ring] : polys[li]) {
         uint32_t c = uint32_t(mesh.positions.size());
         mesh.positions.push_back(xPos[g]);
         mesh.normals.push_back(xNrm[g]);
@@ -973,13 +1087,16 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
     }
   }
 
+  endPhase("polygons");
   if (program) {
     attachMaterials(mesh, *program);
     stats.sdfEvaluations = program->evaluationCount() - evalStart;
   } else {
     mesh.triangleMaterial.assign(mesh.triangleCount(), kDefaultMaterial);
   }
+  endPhase("materials");
   sortByMaterial(mesh);
+  endPhase("sort");
   stats.seconds = clock.seconds();
   if (statsOut) *statsOut = stats;
   return mesh;

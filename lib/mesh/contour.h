@@ -21,6 +21,8 @@
 // guaranteed: freedom from self-intersections (dc vertices are clamped to their cells, which
 // bounds but does not exclude them); features thinner than a voxel (counted in the stats).
 #include <cstdint>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "core/material.h"
@@ -49,6 +51,7 @@ struct ContourStats {
   uint64_t thinDetected = 0;      ///< of those, edges whose midpoint has the other sign (missed features)
   uint64_t sdfEvaluations = 0;
   double seconds = 0.0;
+  std::vector<std::pair<std::string, double>> phaseSeconds;  ///< wall time per phase, in order
 };
 
 /// `program` may be null (a .vdb input): crossings are then interpolated linearly and normals
