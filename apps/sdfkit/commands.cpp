@@ -101,7 +101,7 @@ int runMesh(const MeshArgs& a) {
   mesh::Mesh mesh;
   std::optional<eval::Program> program;  // absent for .vdb inputs
   // Runs the chosen mesher on a level set (program may be null for .vdb inputs).
-  auto runMesher = [&](const grid::LevelSet& ls, const eval::Program* program, const std::vector<Material>& materials) {
+  auto runMesher = [&](grid::LevelSet ls, const eval::Program* program, const std::vector<Material>& materials) {
     if (a.method == "vdb") {
       mesh::VdbMeshOptions mo;
       mo.adaptivity = a.adaptivity;
@@ -114,7 +114,7 @@ int runMesh(const MeshArgs& a) {
     mesh::ContourOptions co;
     co.materials = materials;
     mesh::ContourStats cs;
-    mesh::Mesh m = mesh::contourLevelSet(ls, program, a.method == "mc" ? mesh::ContourMethod::MarchingCubes
+    mesh::Mesh m = mesh::contourLevelSet(std::move(ls), program, a.method == "mc" ? mesh::ContourMethod::MarchingCubes
                                                                        : mesh::ContourMethod::DualContouring, co, &cs);
     meshDetail = Json{{"cells", cs.cells}, {"crossings", cs.crossings}, {"loops", cs.loops},
                                  {"ambiguous_faces", cs.ambiguousFaces}, {"split_loops", cs.splitLoops},
@@ -140,7 +140,7 @@ int runMesh(const MeshArgs& a) {
     activeVoxels = ls.activeVoxelCount();
     leaves = ls.leafCount();
     clock.reset();
-    mesh = runMesher(ls, nullptr, {});
+    mesh = runMesher(std::move(ls), nullptr, {});
     tMesh = clock.seconds();
   } else {
     sdf::Scene scene = sdf::loadSceneFile(a.input);
@@ -153,7 +153,7 @@ int runMesh(const MeshArgs& a) {
     activeVoxels = s.stats.activeVoxels;
     leaves = s.stats.leafNodes;
     clock.reset();
-    mesh = runMesher(s.levelSet, &*program, scene.materials);
+    mesh = runMesher(std::move(s.levelSet), &*program, scene.materials);
     tMesh = clock.seconds();
     bounds = boxJson(s.bounds);
   }

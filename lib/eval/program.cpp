@@ -845,7 +845,8 @@ void Program::gradients(const Vec3* pts, size_t n, Vec3* out, Workspace& ws, dou
   }
 }
 
-void Program::analyticGradients(const Vec3* pts, size_t n, double* dist, Vec3* out, Workspace& ws) const {
+void Program::analyticGradients(const Vec3* pts, size_t n, double* dist, Vec3* out, Workspace& ws,
+                                int32_t* material) const {
   Dual xs[B], ys[B], zs[B], ds[B];
   for (size_t off = 0; off < n; off += B) {
     size_t m = std::min(B, n - off);
@@ -855,7 +856,8 @@ void Program::analyticGradients(const Vec3* pts, size_t n, double* dist, Vec3* o
       ys[i] = Dual(p.y, 0, 1, 0);
       zs[i] = Dual(p.z, 0, 0, 1);
     }
-    run<Dual, false>(*this, xs, ys, zs, m, ds, ws.impl(), nullptr);
+    if (material) run<Dual, true>(*this, xs, ys, zs, m, ds, ws.impl(), material + off);
+    else run<Dual, false>(*this, xs, ys, zs, m, ds, ws.impl(), nullptr);
     for (size_t i = 0; i < m; ++i) {
       if (dist) dist[off + i] = ds[i].v;
       out[off + i] = Vec3(ds[i].gx, ds[i].gy, ds[i].gz);

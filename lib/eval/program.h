@@ -117,7 +117,9 @@ class Program {
   /// Analytic gradients (forward-mode differentiation through every instruction: value
   /// registers carry d and its gradient, point registers their Jacobian), with the distances.
   /// At kinks (min/max switches, abs at 0) the gradient of the branch taken is returned.
-  void analyticGradients(const Vec3* pointsWS, size_t n, double* distanceOut, Vec3* gradientOut, Workspace& ws) const;
+  /// With `material`, also the material index at each point (as eval() gives it).
+  void analyticGradients(const Vec3* pointsWS, size_t n, double* distanceOut, Vec3* gradientOut, Workspace& ws,
+                         int32_t* material = nullptr) const;
   Vec3 analyticGradient(const Vec3& pointWS) const;
 
   Workspace workspace() const;

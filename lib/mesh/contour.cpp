@@ -11,6 +11,7 @@
 #include <atomic>
 #include <cstring>
 #include <functional>
+#include <map>
 #include <optional>
 #include <unordered_map>
 
@@ -462,7 +463,7 @@ void splitQuads(const std::vector<std::array<uint32_t, 4>>& quads, const std::ve
 
 }  // namespace
 
-Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* program, ContourMethod method,
+Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, ContourMethod method,
                      const ContourOptions& opt, ContourStats* statsOut) {
   Stopwatch clock, phase;
   ContourStats stats;
@@ -658,6 +659,9 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
   // ---- 2. Crossing positions (refined on the analytic SDF) and normals.
   std::vector<Vec3f> xPos(numCrossings), xNrm(numCrossings);
   std::vector<uint8_t> xAxis(numCrossings), xMinInside(numCrossings);
+  // dc takes each quad's material from its crossing (found by the same evaluation as the normal).
+  const bool crossingMaterials = dc && program && opt.materials.size() > 1;
+  std::vector<int32_t> xMat(crossingMaterials ? numCrossings : 0);
   tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
     Tls& t = local();
     std::vector<double> ta, fa, tb, fb, dd;
@@ -750,7 +754,8 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
       grads.resize(n);
       if (program) {
         dd.resize(n);
-        progFor(li).analyticGradients(pts.data(), n, dd.data(), grads.data(), *t.ws);
+        progFor(li).analyticGradients(pts.data(), n, dd.data(), grads.data(), *t.ws,
+                                      crossingMaterials ? &xMat[L.crossingBase] : nullptr);
       } else {
         for (size_t i = 0; i < n; ++i) {
           Vec3 ip = pts[i] / h;
@@ -1016,6 +1021,10 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
         }
       }
     });
+    // The grid is not read again: free it if the caller gave it away.
+    tls.clear();
+    gridPtr.reset();
+    levelSet = grid::LevelSet();
     endPhase("vertices");
     std::unordered_map<uint64_t, std::pair<uint32_t, uint32_t>> splitMap;  // (crossing, pos) -> (idB, idC)
     for (auto& v : splitEntries)
@@ -1023,15 +1032,19 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
 
     // Polygons around each crossing, leaf by leaf; quads split along the better diagonal.
     std::vector<std::vector<uint32_t>> tris(leaves.size());
+    std::vector<std::vector<int32_t>> mats(leaves.size());  // per triangle
     std::vector<std::vector<std::pair<uint32_t, std::vector<uint32_t>>>> polys(leaves.size());  // k > 4, fanned later
     std::vector<uint64_t> unresolved(leaves.size(), 0);
+    tbb::enumerable_thread_specific<std::optional<eval::Workspace>> polyWs;
     tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
-      Tls& t = local();
+      std::optional<eval::Workspace>& ws = polyWs.local();
+      if (program && !ws) ws.emplace(program->workspace());
       std::vector<std::array<uint32_t, 4>> quads;
       for (size_t li = r.begin(); li < r.end(); ++li) {
         const LeafData& L = leaves[li];
         if (!L.crossingCount) continue;
         quads.clear();
+        std::vector<int32_t>& mat = mats[li];
         for (uint32_t g = L.crossingBase; g < L.crossingBase + L.crossingCount; ++g) {
           const uint32_t* s = &slots[size_t(g) * 4];
           bool missing = false, anySplit = false;
@@ -1047,6 +1060,8 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
           if (!anySplit) {
             if (ccw) quads.push_back({s[0], s[1], s[2], s[3]});
             else quads.push_back({s[3], s[2], s[1], s[0]});
+            const int32_t m = crossingMaterials ? xMat[g] : kDefaultMaterial;
+            mat.insert(mat.end(), {m, m});
             continue;
           }
           std::vector<uint32_t> ring;
@@ -1065,31 +1080,91 @@ Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* progra
         MidpointEval midpoints;
         if (program)
           midpoints = [&](const double* x, const double* y, const double* z, size_t n, double* d) {
-            progFor(li).eval(x, y, z, n, d, *t.ws);
+            progFor(li).eval(x, y, z, n, d, *ws);
           };
         splitQuads(quads, mesh.positions, midpoints, tris[li]);
       }
     });
-    size_t total = 0;
-    for (auto& t : tris) total += t.size();
-    mesh.indices.reserve(total);
+    // Polygons with more than four corners (next to split loops; rare): fan around the crossing.
     for (size_t li = 0; li < leaves.size(); ++li) {
-      mesh.indices.insert(mesh.indices.end(), tris[li].begin(), tris[li].end());
-      std::vector<uint32_t>().swap(tris[li]);
       stats.unresolvedEdges += unresolved[li];
-      // Polygons with more than four corners (next to split loops): fan around the crossing.
       for (auto& [g, ring] : polys[li]) {
         uint32_t c = uint32_t(mesh.positions.size());
         mesh.positions.push_back(xPos[g]);
         mesh.normals.push_back(xNrm[g]);
-        for (size_t k = 0; k < ring.size(); ++k) mesh.indices.insert(mesh.indices.end(), {c, ring[k], ring[(k + 1) % ring.size()]});
+        for (size_t k = 0; k < ring.size(); ++k) {
+          tris[li].insert(tris[li].end(), {c, ring[k], ring[(k + 1) % ring.size()]});
+          mats[li].push_back(crossingMaterials ? xMat[g] : kDefaultMaterial);
+        }
       }
     }
+    // What only the passes above needed goes before the triangles are copied (peak memory).
+    auto release = [](auto& v) { std::decay_t<decltype(v)>().swap(v); };
+    release(slots), release(xAxis), release(xMinInside), release(xMat), release(xPos), release(xNrm), release(nbrs);
+    release(splitEntries), release(polys);
+    for (LeafData& L : leaves) release(L.cells);
+    // Concatenate the leaves' triangles grouped by material (stable: leaf order, then the
+    // mesher's order), in parallel; sortByMaterial() then has nothing to do.
+    struct Run {
+      int32_t material;
+      uint32_t count;
+      size_t at;  // first triangle in the mesh
+    };
+    std::vector<std::vector<Run>> runs(leaves.size());
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size(), 16), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t li = r.begin(); li < r.end(); ++li) {
+        std::vector<int32_t>& mat = mats[li];
+        if (mat.empty()) continue;
+        if (!std::is_sorted(mat.begin(), mat.end())) {
+          std::vector<size_t> order(mat.size());
+          for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+          std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return mat[a] < mat[b]; });
+          std::vector<uint32_t> t2(tris[li].size());
+          std::vector<int32_t> m2(mat.size());
+          for (size_t i = 0; i < order.size(); ++i) {
+            for (int k = 0; k < 3; ++k) t2[3 * i + size_t(k)] = tris[li][3 * order[i] + size_t(k)];
+            m2[i] = mat[order[i]];
+          }
+          tris[li].swap(t2);
+          mat.swap(m2);
+        }
+        for (size_t i = 0; i < mat.size(); ++i)
+          if (runs[li].empty() || runs[li].back().material != mat[i]) runs[li].push_back({mat[i], 1, 0});
+          else runs[li].back().count++;
+      }
+    });
+    std::map<int32_t, size_t> cursor;  // material -> next triangle
+    for (const auto& rl : runs)
+      for (const Run& run : rl) cursor[run.material] += run.count;
+    size_t total = 0;
+    for (auto& [m, c] : cursor) {
+      const size_t n = c;
+      c = total;
+      total += n;
+    }
+    for (auto& rl : runs)
+      for (Run& run : rl) {
+        run.at = cursor[run.material];
+        cursor[run.material] += run.count;
+      }
+    mesh.indices.resize(3 * total);
+    mesh.triangleMaterial.resize(total);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size(), 16), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t li = r.begin(); li < r.end(); ++li) {
+        size_t from = 0;
+        for (const Run& run : runs[li]) {
+          std::copy_n(tris[li].begin() + std::ptrdiff_t(3 * from), 3 * size_t(run.count), mesh.indices.begin() + std::ptrdiff_t(3 * run.at));
+          std::fill_n(mesh.triangleMaterial.begin() + std::ptrdiff_t(run.at), run.count, run.material);
+          from += run.count;
+        }
+        std::vector<uint32_t>().swap(tris[li]);
+      }
+    });
   }
 
   endPhase("polygons");
   if (program) {
-    attachMaterials(mesh, *program);
+    if (!dc) attachMaterials(mesh, *program);
     stats.sdfEvaluations = program->evaluationCount() - evalStart;
   } else {
     mesh.triangleMaterial.assign(mesh.triangleCount(), kDefaultMaterial);

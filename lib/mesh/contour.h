@@ -55,8 +55,9 @@ struct ContourStats {
 };
 
 /// `program` may be null (a .vdb input): crossings are then interpolated linearly and normals
-/// come from the grid.
-Mesh contourLevelSet(const grid::LevelSet& levelSet, const eval::Program* program, ContourMethod method,
+/// come from the grid. The level set is shared, not copied; pass it as an rvalue (std::move)
+/// to let the mesher free the grid as soon as it has read it (lower peak memory).
+Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, ContourMethod method,
                      const ContourOptions& options, ContourStats* stats = nullptr);
 
 }  // namespace sdfkit::mesh

@@ -3,6 +3,7 @@
 #include <tbb/global_control.h>
 
 #include <glm/gtc/constants.hpp>
+#include <optional>
 #include <random>
 
 #include "eval/program.h"
@@ -24,10 +25,11 @@ struct Meshed {
   double h = 0;
 };
 
-Meshed contourScene(const sdf::Scene& scene, int resolution, ContourMethod method) {
+Meshed contourScene(const sdf::Scene& scene, std::optional<int> resolution, ContourMethod method, double halfWidth = 3.0,
+                    std::optional<double> voxelSize = std::nullopt) {
   auto p = eval::compile(scene);
   Meshed out;
-  grid::SampleOptions opt = grid::sampleOptionsFor(p, scene.bounds, std::nullopt, resolution);
+  grid::SampleOptions opt = grid::sampleOptionsFor(p, scene.bounds, voxelSize, resolution, halfWidth);
   out.h = opt.voxelSize;
   grid::LevelSet ls = grid::sample(p, opt);
   mesh::ContourOptions co;
@@ -55,6 +57,27 @@ TEST(Contour, EveryExampleSceneIsClosedManifoldOutward) {
     for (const std::string& name : test::exampleScenes()) {
       Meshed r = contourScene(sdf::loadSceneFile(test::scenePath(name)), 96, method);
       expectClosedManifoldOutward(r.mesh, std::string(methodName(method)) + " " + name);
+      EXPECT_EQ(r.stats.unresolvedEdges, 0u) << name;
+    }
+}
+
+// With a one-voxel band, a sign-changing cell's min corner, or an edge's lower end, can lie in
+// a block that has no leaf: such cells and edges are owned by the leaf above them. The mesh
+// must be the same as with a wide band (where every such corner is in a leaf). csg.json at 512
+// has box faces exactly on voxel centres (|d| = h, inactive, next to d = 0), the worst case.
+TEST(Contour, OneVoxelBandGivesTheSameClosedMesh) {
+  const sdf::Scene csg = sdf::loadSceneFile(test::scenePath("csg.json"));
+  Meshed wide = contourScene(csg, std::nullopt, ContourMethod::DualContouring, 3.0, 0.003125);
+  Meshed thin = contourScene(csg, std::nullopt, ContourMethod::DualContouring, 1.0, 0.003125);
+  EXPECT_EQ(thin.stats.crossings, wide.stats.crossings);
+  EXPECT_EQ(thin.stats.cells, wide.stats.cells);
+  EXPECT_EQ(thin.mesh.triangleCount(), wide.mesh.triangleCount());
+  EXPECT_EQ(thin.stats.unresolvedEdges, 0u);
+  expectClosedManifoldOutward(thin.mesh, "csg 512, 1-voxel band");
+  for (ContourMethod method : {ContourMethod::MarchingCubes, ContourMethod::DualContouring})
+    for (const std::string& name : test::exampleScenes()) {
+      Meshed r = contourScene(sdf::loadSceneFile(test::scenePath(name)), 64, method, 1.0);
+      expectClosedManifoldOutward(r.mesh, std::string(methodName(method)) + ", 1-voxel band, " + name);
       EXPECT_EQ(r.stats.unresolvedEdges, 0u) << name;
     }
 }
