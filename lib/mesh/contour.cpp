@@ -440,15 +440,15 @@ bool insideBox(const Vec3& p, const Vec3& lo, const Vec3& hi) {
 /// Splits quads (corners counter-clockwise, indices into `pos`) into two triangles each, along
 /// the diagonal whose midpoint lies closer to the surface; without `evalMidpoints` (no SDF),
 /// along the shorter diagonal. evalMidpoints(x, y, z, n, d) evaluates the SDF at n points.
-using MidpointEval = std::function<void(const double*, const double*, const double*, size_t, double*)>;
+using MidpointEval = std::function<void(const float*, const float*, const float*, size_t, float*)>;
 void splitQuads(const std::vector<std::array<uint32_t, 4>>& quads, const std::vector<Vec3f>& pos,
                 const MidpointEval& evalMidpoints, std::vector<uint32_t>& out) {
   const size_t nq = quads.size();
-  std::vector<double> qx(2 * nq), qy(2 * nq), qz(2 * nq), qd(2 * nq);
+  std::vector<float> qx(2 * nq), qy(2 * nq), qz(2 * nq), qd(2 * nq);
   for (size_t q = 0; q < nq; ++q)
     for (size_t d = 0; d < 2; ++d) {
       Vec3 m = 0.5 * (Vec3(pos[quads[q][d]]) + Vec3(pos[quads[q][d + 2]]));
-      qx[2 * q + d] = m.x, qy[2 * q + d] = m.y, qz[2 * q + d] = m.z;
+      qx[2 * q + d] = float(m.x), qy[2 * q + d] = float(m.y), qz[2 * q + d] = float(m.z);
     }
   if (evalMidpoints && nq) evalMidpoints(qx.data(), qy.data(), qz.data(), 2 * nq, qd.data());
   for (size_t q = 0; q < nq; ++q) {
@@ -510,18 +510,22 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
     GridT::ConstAccessor acc;
     std::optional<eval::Workspace> ws;
     std::vector<Vec3> nbrP, nbrN;
-    std::vector<double> x, y, z, d;
+    std::vector<float> x, y, z, d;
     std::vector<uint32_t> active;
   };
   tbb::enumerable_thread_specific<std::unique_ptr<Tls>> tls([&] { return std::make_unique<Tls>(grid, program); });
   auto local = [&]() -> Tls& { return *tls.local(); };
-  // Evaluates the points t.x/y/z[active[j]] of leaf li (distances into t.d[j]).
+  // Refinement, projection and diagonal tests evaluate in single precision (the mesh is stored
+  // in single precision too); a point counts as on the surface when |f| < tolerance, well above
+  // the float rounding of a distance (about 1e-7 of the coordinates' magnitude).
+  const double tolerance = 1e-4 * h;
+  // Evaluates the points p[active[j]] of leaf li (distances into t.d[j]).
   auto evalActive = [&](size_t li, Tls& t, const std::vector<Vec3>& p) {
     const size_t m = t.active.size();
     t.x.resize(m), t.y.resize(m), t.z.resize(m), t.d.resize(m);
     for (size_t j = 0; j < m; ++j) {
       const Vec3& q = p[t.active[j]];
-      t.x[j] = q.x, t.y[j] = q.y, t.z[j] = q.z;
+      t.x[j] = float(q.x), t.y[j] = float(q.y), t.z[j] = float(q.z);
     }
     progFor(li).eval(t.x.data(), t.y.data(), t.z.data(), m, t.d.data(), *t.ws);
   };
@@ -722,7 +726,7 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
         return q;
       };
       // Illinois regula falsi on the analytic SDF, bracketed by the voxel values; a crossing
-      // leaves the batch once |f| < 1e-7 h.
+      // leaves the batch once |f| < tolerance.
       const int iters = program ? opt.refineIterations : 0;
       pts.resize(n);
       t.active.resize(n);
@@ -743,7 +747,7 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
             if (side[i] == 1) fa[i] *= 0.5;
             side[i] = 1;
           }
-          if (std::abs(fx) < 1e-7 * h) ta[i] = tb[i] = tt;  // converged: the evaluated point is the crossing
+          if (std::abs(fx) < tolerance) ta[i] = tb[i] = tt;  // converged: the evaluated point is the crossing
           else t.active[keep++] = i;
         }
         t.active.resize(keep);
@@ -852,7 +856,7 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
             P.gradients(cp.data(), cp.size(), cg.data(), *t.ws);
             for (size_t i = 0; i < cp.size(); ++i) {
               double g2 = glm::dot(cg[i], cg[i]);
-              if (g2 > 1e-12) cp[i] -= t.d[i] * cg[i] / g2;
+              if (g2 > 1e-12) cp[i] -= double(t.d[i]) * cg[i] / g2;
               const Coord& o = cCell[i];
               cp[i] = glm::clamp(cp[i], Vec3(o.x(), o.y(), o.z()) * h, Vec3(o.x() + 1, o.y() + 1, o.z() + 1) * h);
             }
@@ -868,7 +872,7 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
         // Quads: the diagonal whose midpoint lies closer to the surface (shorter without an SDF).
         MidpointEval midpoints;
         if (program)
-          midpoints = [&](const double* x, const double* y, const double* z, size_t n, double* d) {
+          midpoints = [&](const float* x, const float* y, const float* z, size_t n, float* d) {
             progFor(li).eval(x, y, z, n, d, *t.ws);
           };
         splitQuads(quads, xPos, midpoints, out);
@@ -1008,8 +1012,8 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
             size_t keep = 0;
             for (size_t j = 0; j < t.active.size(); ++j) {
               const uint32_t i = t.active[j];
-              if (std::abs(t.d[j]) < 1e-7 * h) continue;  // on the surface already
-              vp[i] = glm::clamp(vp[i] - t.d[j] * vn[i], vlo[i], vhi[i]);
+              if (std::abs(t.d[j]) < tolerance) continue;  // on the surface already
+              vp[i] = glm::clamp(vp[i] - double(t.d[j]) * vn[i], vlo[i], vhi[i]);
               t.active[keep++] = i;
             }
             t.active.resize(keep);
@@ -1079,7 +1083,7 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
         }
         MidpointEval midpoints;
         if (program)
-          midpoints = [&](const double* x, const double* y, const double* z, size_t n, double* d) {
+          midpoints = [&](const float* x, const float* y, const float* z, size_t n, float* d) {
             progFor(li).eval(x, y, z, n, d, *ws);
           };
         splitQuads(quads, mesh.positions, midpoints, tris[li]);
