@@ -14,6 +14,10 @@ target_link_libraries(sdfkit_sdf PUBLIC sdfkit_core PRIVATE nlohmann_json::nlohm
 
 add_library(sdfkit_eval STATIC eval/compile.cpp eval/program.cpp eval/prune.cpp eval/interval.cpp)
 target_link_libraries(sdfkit_eval PUBLIC sdfkit_sdf PRIVATE TBB::tbb)
+# The batch kernels: sqrt must not set errno (else every sqrt loop keeps a scalar call path and
+# does not vectorise; IEEE sqrt is correctly rounded either way, so results are unchanged), and
+# no floating-point contraction, so that every clone of the kernels (see program.cpp) rounds the same.
+set_source_files_properties(eval/program.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math;-ffp-contract=off")
 
 add_library(sdfkit_grid STATIC grid/sample.cpp grid/vdb_file.cpp)
 target_link_libraries(sdfkit_grid PUBLIC sdfkit_eval PRIVATE OpenVDB::openvdb TBB::tbb)
