@@ -58,11 +58,13 @@ using std::sin;
 using std::sqrt;
 
 #define PT_IN \
-  const T* __restrict x = PX(in.a); const T* __restrict y = PY(in.a); const T* __restrict z = PZ(in.a)
+  const T* __restrict x = PIX(in.a); const T* __restrict y = PIY(in.a); const T* __restrict z = PIZ(in.a)
 #define PT_OUT T* __restrict ox = PX(in.dst); T* __restrict oy = PY(in.dst); T* __restrict oz = PZ(in.dst)
 
+// Always inlined into its callers, so that each instruction-set variant below (runGeneric,
+// runAvx2) holds its own copy of every kernel, compiled for that instruction set.
 template <typename T, bool WithMaterial, bool WithBlend = false>
-void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n, T* out, Workspace::Impl& ws,
+[[gnu::always_inline]] inline void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n, T* out, Workspace::Impl& ws,
          int32_t* matOut, MaterialSample* blendOut = nullptr) {
   static_assert(!WithBlend || WithMaterial, "blending needs material ids");
   const int np = prog.pointRegisters(), nv = prog.valueRegisters();
@@ -71,9 +73,14 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
   if (P.size() < size_t(np) * 3 * B) P.resize(size_t(np) * 3 * B);
   if (V.size() < size_t(nv) * B) V.resize(size_t(nv) * B);
   if (WithMaterial && ws.materials.size() < size_t(nv) * B) ws.materials.resize(size_t(nv) * B);
+  // Point registers written by point ops (always >= 1: a point op writes preg + 1)...
   auto PX = [&](int r) { return P.data() + size_t(r) * 3 * B; };
   auto PY = [&](int r) { return P.data() + size_t(r) * 3 * B + B; };
   auto PZ = [&](int r) { return P.data() + size_t(r) * 3 * B + 2 * B; };
+  // ... and read: register 0 is the caller's input arrays themselves (no copy into the workspace).
+  auto PIX = [&](int r) -> const T* { return r == 0 ? xIn : PX(r); };
+  auto PIY = [&](int r) -> const T* { return r == 0 ? yIn : PY(r); };
+  auto PIZ = [&](int r) -> const T* { return r == 0 ? zIn : PZ(r); };
   auto VAL = [&](int r) { return V.data() + size_t(r) * B; };
   auto MAT = [&](int r) { return ws.materials.data() + size_t(r) * B; };
   if (WithBlend && ws.blend.size() < size_t(nv) * B * 5) ws.blend.resize(size_t(nv) * B * 5);
@@ -81,15 +88,11 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
   const std::vector<Material>& mats = prog.materials();
   const double* params = prog.params().data();
 
-  std::memcpy(PX(0), xIn, n * sizeof(T));
-  std::memcpy(PY(0), yIn, n * sizeof(T));
-  std::memcpy(PZ(0), zIn, n * sizeof(T));
-
   for (const Instr& in : prog.code()) {
     const double* pr = params + in.param;
     switch (in.op) {
       case Op::Sphere: {
-        const T* __restrict x = PX(in.a); const T* __restrict y = PY(in.a); const T* __restrict z = PZ(in.a);
+        const T* __restrict x = PIX(in.a); const T* __restrict y = PIY(in.a); const T* __restrict z = PIZ(in.a);
         T* __restrict d = VAL(in.dst);
         const T r = T(pr[0]);
         for (size_t i = 0; i < n; ++i) d[i] = sqrt(x[i] * x[i] + y[i] * y[i] + z[i] * z[i]) - r;
@@ -97,7 +100,7 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
       }
       case Op::Box:
       case Op::RoundBox: {
-        const T* __restrict x = PX(in.a); const T* __restrict y = PY(in.a); const T* __restrict z = PZ(in.a);
+        const T* __restrict x = PIX(in.a); const T* __restrict y = PIY(in.a); const T* __restrict z = PIZ(in.a);
         T* __restrict d = VAL(in.dst);
         const T rr = in.op == Op::RoundBox ? T(pr[3]) : T(0);
         const T bx = T(pr[0]) - rr, by = T(pr[1]) - rr, bz = T(pr[2]) - rr;
@@ -109,7 +112,7 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
         break;
       }
       case Op::Torus: {
-        const T* __restrict x = PX(in.a); const T* __restrict y = PY(in.a); const T* __restrict z = PZ(in.a);
+        const T* __restrict x = PIX(in.a); const T* __restrict y = PIY(in.a); const T* __restrict z = PIZ(in.a);
         T* __restrict d = VAL(in.dst);
         const T R = T(pr[0]), r = T(pr[1]);
         for (size_t i = 0; i < n; ++i) {
@@ -119,7 +122,7 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
         break;
       }
       case Op::Capsule: {
-        const T* __restrict x = PX(in.a); const T* __restrict y = PY(in.a); const T* __restrict z = PZ(in.a);
+        const T* __restrict x = PIX(in.a); const T* __restrict y = PIY(in.a); const T* __restrict z = PIZ(in.a);
         T* __restrict d = VAL(in.dst);
         const T ax = T(pr[0]), ay = T(pr[1]), az = T(pr[2]);
         const T bax = T(pr[3] - pr[0]), bay = T(pr[4] - pr[1]), baz = T(pr[5] - pr[2]);
@@ -136,7 +139,7 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
         break;
       }
       case Op::Cylinder: {
-        const T* __restrict x = PX(in.a); const T* __restrict y = PY(in.a); const T* __restrict z = PZ(in.a);
+        const T* __restrict x = PIX(in.a); const T* __restrict y = PIY(in.a); const T* __restrict z = PIZ(in.a);
         T* __restrict d = VAL(in.dst);
         const T r = T(pr[0]), h = T(pr[1]);
         for (size_t i = 0; i < n; ++i) {
@@ -147,7 +150,7 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
         break;
       }
       case Op::Plane: {
-        const T* __restrict x = PX(in.a); const T* __restrict y = PY(in.a); const T* __restrict z = PZ(in.a);
+        const T* __restrict x = PIX(in.a); const T* __restrict y = PIY(in.a); const T* __restrict z = PIZ(in.a);
         T* __restrict d = VAL(in.dst);
         const T nx = T(pr[0]), ny = T(pr[1]), nz = T(pr[2]), o = T(pr[3]);
         for (size_t i = 0; i < n; ++i) d[i] = x[i] * nx + y[i] * ny + z[i] * nz + o;
@@ -155,7 +158,7 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
       }
       case Op::Gyroid:
       case Op::SchwarzP: {
-        const T* __restrict x = PX(in.a); const T* __restrict y = PY(in.a); const T* __restrict z = PZ(in.a);
+        const T* __restrict x = PIX(in.a); const T* __restrict y = PIY(in.a); const T* __restrict z = PIZ(in.a);
         T* __restrict d = VAL(in.dst);
         const T k = T(pr[0]), inv = T(pr[1]), th = T(pr[2]);
         if (in.op == Op::Gyroid) {
@@ -443,7 +446,7 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
         break;
       }
       case Op::Affine: {
-        const T* __restrict x = PX(in.a); const T* __restrict y = PY(in.a); const T* __restrict z = PZ(in.a);
+        const T* __restrict x = PIX(in.a); const T* __restrict y = PIY(in.a); const T* __restrict z = PIZ(in.a);
         T* __restrict ox = PX(in.dst); T* __restrict oy = PY(in.dst); T* __restrict oz = PZ(in.dst);
         const T m00 = T(pr[0]), m01 = T(pr[1]), m02 = T(pr[2]), m10 = T(pr[3]), m11 = T(pr[4]), m12 = T(pr[5]),
                 m20 = T(pr[6]), m21 = T(pr[7]), m22 = T(pr[8]), tx = T(pr[9]), ty = T(pr[10]), tz = T(pr[11]);
@@ -457,7 +460,7 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
       }
       case Op::Mirror: {
         const unsigned mask = static_cast<unsigned>(pr[0]);
-        const T* src[3] = {PX(in.a), PY(in.a), PZ(in.a)};
+        const T* src[3] = {PIX(in.a), PIY(in.a), PIZ(in.a)};
         T* dst[3] = {PX(in.dst), PY(in.dst), PZ(in.dst)};
         for (int axis = 0; axis < 3; ++axis) {
           const T* __restrict s = src[axis];
@@ -584,7 +587,7 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
         break;
       }
       case Op::Extrude: {
-        const T* __restrict z = PZ(in.a);
+        const T* __restrict z = PIZ(in.a);
         T* __restrict d = VAL(in.dst);
         const T h = T(pr[0]);
         for (size_t i = 0; i < n; ++i) {
@@ -638,13 +641,16 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
         for (size_t i = 0; i < n; ++i) d[i] = std::min(d[i], c);
         break;
       }
+      // Binary ops: dst is a (in place) as compiled, so a and d are not __restrict (they would
+      // promise distinct arrays); GCC's runtime overlap check accepts d == a and takes the vector
+      // loop. b never overlaps d (pruned programs forward b with Min(dst, b, b), dst != b).
       case Op::Min:
       case Op::Max:
       case Op::Subtract:
       case Op::Xor: {
-        T* __restrict a = VAL(in.a);
+        T* a = VAL(in.a);
         const T* __restrict b = VAL(in.b);
-        T* __restrict d = VAL(in.dst);
+        T* d = VAL(in.dst);
         if (WithMaterial) {
           int32_t* ma = MAT(in.a);
           const int32_t* mb = MAT(in.b);
@@ -670,9 +676,9 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
       case Op::ChamferSubtract: {
         // hg_sdf fOpUnionChamfer: min(min(a, b), (a + b - r) sqrt(1/2)); intersection = -union(-a, -b);
         // difference = intersection(a, -b). Materials as min / max / difference.
-        T* __restrict a = VAL(in.a);
+        T* a = VAL(in.a);
         const T* __restrict b = VAL(in.b);
-        T* __restrict d = VAL(in.dst);
+        T* d = VAL(in.dst);
         const T r = T(pr[0]), h = T(std::sqrt(0.5));
         const T sg = in.op == Op::ChamferMin ? T(1) : T(-1);
         const T sb = in.op == Op::ChamferSubtract ? T(-1) : T(1);
@@ -698,9 +704,9 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
         // polynomial: smin(a, b) = mix(b, a, h) - k h (1 - h), h = clamp(0.5 + 0.5 (b - a) / k, 0, 1);
         // exponential: smin(a, b) = -k log2(2^(-a/k) + 2^(-b/k)), h = 2^(-a/k) / (2^(-a/k) + 2^(-b/k)).
         // smax(a, b) = -smin(-a, -b); smooth difference = smax(a, -b).
-        T* __restrict a = VAL(in.a);
+        T* a = VAL(in.a);
         const T* __restrict b = VAL(in.b);
-        T* __restrict d = VAL(in.dst);
+        T* d = VAL(in.dst);
         const bool expo = in.op == Op::ExpMin || in.op == Op::ExpMax || in.op == Op::ExpSubtract;
         const T k = T(pr[0]), invk = T(1.0 / pr[0]);
         const T sg = (in.op == Op::SmoothMin || in.op == Op::ExpMin) ? T(1) : T(-1);  // sign applied to both operands
@@ -758,17 +764,67 @@ void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n
   }
 }
 
+// Instruction-set variants of the float and double kernels. The AVX2 one runs 8 floats (4
+// doubles) per vector instead of 4 (2) and must compute bitwise what the generic one computes
+// (the project's determinism rule: same input, same output bytes on every machine):
+//  - target("avx2") does not enable FMA, and program.cpp is compiled with -ffp-contract=off, so
+//    no multiply-add is ever fused, in either variant;
+//  - only IEEE operations that round exactly (add, mul, div, sqrt, min/max, compare, convert,
+//    floor/round) are vectorised; no -ffast-math, so no reassociation, no rcp/rsqrt estimates;
+//    libm calls (sin, cos, exp2, ...) are the same functions in both variants.
+// tests/eval/determinism_test.cpp and the catalogue test compare the variants bitwise.
+template <typename T, bool WithMaterial>
+void runGeneric(const Program& prog, const T* x, const T* y, const T* z, size_t n, T* out, Workspace::Impl& ws,
+                int32_t* matOut) {
+  run<T, WithMaterial>(prog, x, y, z, n, out, ws, matOut);
+}
+
+template <typename T, bool WithMaterial>
+__attribute__((target("avx2"))) void runAvx2(const Program& prog, const T* x, const T* y, const T* z, size_t n,
+                                             T* out, Workspace::Impl& ws, int32_t* matOut) {
+  run<T, WithMaterial>(prog, x, y, z, n, out, ws, matOut);
+}
+
+bool cpuHasAvx2() {
+  static const bool has = [] {
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx2") != 0;
+  }();
+  return has;
+}
+
+std::atomic<KernelIsa> gRequestedIsa{KernelIsa::Auto};
+
+bool useAvx2() {
+  KernelIsa isa = gRequestedIsa.load(std::memory_order_relaxed);
+  return isa == KernelIsa::Avx2 || (isa == KernelIsa::Auto && cpuHasAvx2());
+}
+
 template <typename T>
 void evalChunks(const Program& prog, const T* x, const T* y, const T* z, size_t n, T* d, Workspace& ws,
                 int32_t* material) {
+  const bool avx2 = useAvx2();
   for (size_t off = 0; off < n; off += B) {
     size_t m = std::min(B, n - off);
-    if (material) run<T, true>(prog, x + off, y + off, z + off, m, d + off, ws.impl(), material + off);
-    else run<T, false>(prog, x + off, y + off, z + off, m, d + off, ws.impl(), nullptr);
+    if (material) {
+      if (avx2) runAvx2<T, true>(prog, x + off, y + off, z + off, m, d + off, ws.impl(), material + off);
+      else runGeneric<T, true>(prog, x + off, y + off, z + off, m, d + off, ws.impl(), material + off);
+    } else {
+      if (avx2) runAvx2<T, false>(prog, x + off, y + off, z + off, m, d + off, ws.impl(), nullptr);
+      else runGeneric<T, false>(prog, x + off, y + off, z + off, m, d + off, ws.impl(), nullptr);
+    }
   }
 }
 
 }  // namespace
+
+bool setKernelIsa(KernelIsa isa) {
+  if (isa == KernelIsa::Avx2 && !cpuHasAvx2()) return false;
+  gRequestedIsa.store(isa, std::memory_order_relaxed);
+  return true;
+}
+
+KernelIsa kernelIsa() { return useAvx2() ? KernelIsa::Avx2 : KernelIsa::Generic; }
 
 void Program::eval(const float* x, const float* y, const float* z, size_t n, float* d, Workspace& ws,
                    int32_t* material) const {

@@ -173,6 +173,17 @@ class Program {
   std::shared_ptr<Counter> counter_;
 };
 
+/// Instruction-set variants of the float and double batch kernels behind Program::eval. They
+/// compute bitwise the same results (no FMA or contraction, no approximate reciprocals, no
+/// reassociation), so the choice only changes speed. Auto (the default) takes AVX2 when the CPU
+/// has it. The analytic-gradient and material-blend paths have one (generic) variant.
+enum class KernelIsa : uint8_t { Auto, Generic, Avx2 };
+/// Process-wide kernel choice, for tests and benchmarks. Returns false (and changes nothing)
+/// when the requested variant cannot run on this CPU.
+bool setKernelIsa(KernelIsa isa);
+/// The variant Program::eval runs now: Generic or Avx2.
+KernelIsa kernelIsa();
+
 /// Compiles a node tree. Material indices refer to the owning scene's materials; a
 /// primitive takes the material of its nearest ancestor-or-self that names one (0 if none).
 Program compile(const sdf::Node& root);

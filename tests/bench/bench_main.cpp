@@ -29,10 +29,21 @@ static void BM_EvalPoints(benchmark::State& state, const char* name) {
     benchmark::DoNotOptimize(d.data());
   }
   state.SetItemsProcessed(int64_t(state.iterations()) * int64_t(n));
+  state.SetLabel(eval::kernelIsa() == eval::KernelIsa::Avx2 ? "avx2" : "generic");
 }
 BENCHMARK_CAPTURE(BM_EvalPoints, csg, "csg.json");
 BENCHMARK_CAPTURE(BM_EvalPoints, showcase, "showcase.json");
 BENCHMARK_CAPTURE(BM_EvalPoints, blob, "blob.json");
+
+// The same with the generic (SSE2) kernels forced, next to the AVX2 ones eval() picks where it can.
+static void BM_EvalPointsGeneric(benchmark::State& state, const char* name) {
+  eval::setKernelIsa(eval::KernelIsa::Generic);
+  BM_EvalPoints(state, name);
+  eval::setKernelIsa(eval::KernelIsa::Auto);
+}
+BENCHMARK_CAPTURE(BM_EvalPointsGeneric, csg, "csg.json");
+BENCHMARK_CAPTURE(BM_EvalPointsGeneric, showcase, "showcase.json");
+BENCHMARK_CAPTURE(BM_EvalPointsGeneric, blob, "blob.json");
 
 // Sparse sampling of csg.json; arg0 = resolution, arg1 = threads.
 static void BM_Sample(benchmark::State& state) {

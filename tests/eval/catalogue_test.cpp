@@ -11,10 +11,12 @@
 //    this pins the true distance to |f(p)|: an independent check that needs no second formula;
 //  - analytic (forward-mode) gradients match central differences away from kinks;
 //  - sign at the listed interior and exterior points; no NaN anywhere (origin, axes, random);
-//  - float and double paths agree; the material path tags the node's material.
+//  - float and double paths agree; the material path tags the node's material;
+//  - the AVX2 and generic batch kernels give bitwise the same float and double values.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <random>
 
 #include "core/error.h"
@@ -325,3 +327,36 @@ TEST(Catalogue, ClosedFormSpotChecks) {
 }
 
 }  // namespace
+
+TEST_P(Catalogue, Avx2AndGenericKernelsAreBitwiseIdentical) {
+  const Entry& e = GetParam();
+  auto p = eval::compile(sdf::parseScene(e.json, e.name));
+  if (!eval::setKernelIsa(eval::KernelIsa::Avx2)) GTEST_SKIP() << "no AVX2 on this CPU";
+  std::mt19937 rng(31);
+  std::uniform_real_distribution<double> u(-e.extent, e.extent);
+  const size_t n = 2000;
+  std::vector<float> xf(n), yf(n), zf(n), f[2];
+  std::vector<double> xd(n), yd(n), zd(n), d[2];
+  for (size_t i = 0; i < n; ++i) {
+    xd[i] = u(rng); yd[i] = u(rng); zd[i] = u(rng);
+    if (i % 16 == 0) xd[i] = yd[i] = zd[i] = 0.0;  // the origin and the axes: ties and zeros
+    if (i % 16 == 1) yd[i] = zd[i] = 0.0;
+    xf[i] = float(xd[i]); yf[i] = float(yd[i]); zf[i] = float(zd[i]);
+  }
+  auto ws = p.workspace();
+  const eval::KernelIsa isas[2] = {eval::KernelIsa::Generic, eval::KernelIsa::Avx2};
+  for (int v = 0; v < 2; ++v) {
+    ASSERT_TRUE(eval::setKernelIsa(isas[v]));
+    f[v].resize(n); d[v].resize(n);
+    p.eval(xf.data(), yf.data(), zf.data(), n, f[v].data(), ws);
+    p.eval(xd.data(), yd.data(), zd.data(), n, d[v].data(), ws);
+  }
+  eval::setKernelIsa(eval::KernelIsa::Auto);
+  int badF = 0, badD = 0;
+  for (size_t i = 0; i < n; ++i) {
+    badF += std::memcmp(&f[0][i], &f[1][i], sizeof(float)) != 0;
+    badD += std::memcmp(&d[0][i], &d[1][i], sizeof(double)) != 0;
+  }
+  EXPECT_EQ(badF, 0) << "float values differ between the AVX2 and generic kernels";
+  EXPECT_EQ(badD, 0) << "double values differ between the AVX2 and generic kernels";
+}

@@ -42,6 +42,11 @@ Points scenePoints(const eval::Program& prog, const sdf::Scene& sc, size_t n, un
   return pts;
 }
 
+/// Restores the automatic kernel choice when a test leaves.
+struct KernelIsaGuard {
+  ~KernelIsaGuard() { eval::setKernelIsa(eval::KernelIsa::Auto); }
+};
+
 template <typename T>
 size_t countBitwiseDifferences(const std::vector<T>& a, const std::vector<T>& b) {
   size_t bad = 0;
@@ -53,8 +58,13 @@ size_t countBitwiseDifferences(const std::vector<T>& a, const std::vector<T>& b)
 
 // Batched (vector loops) against one point per call (scalar loops), float and double, distances
 // and material ids, on every example scene. Batches of 1000 points also start at an odd offset,
-// so that the vector loops see misaligned arrays and different remainders.
+// so that the vector loops see misaligned arrays and different remainders. Run for each kernel
+// variant this CPU can execute.
 TEST(Determinism, BatchedEvaluationIsBitwiseThePointwiseOne) {
+  KernelIsaGuard guard;
+  for (eval::KernelIsa isa : {eval::KernelIsa::Generic, eval::KernelIsa::Avx2}) {
+  if (!eval::setKernelIsa(isa)) continue;
+  SCOPED_TRACE(isa == eval::KernelIsa::Avx2 ? "AVX2 kernels" : "generic kernels");
   for (const std::string& name : test::exampleScenes()) {
     sdf::Scene sc = sdf::loadSceneFile(test::scenePath(name));
     eval::Program prog = eval::compile(sc);
@@ -82,5 +92,44 @@ TEST(Determinism, BatchedEvaluationIsBitwiseThePointwiseOne) {
     std::vector<float> dfNoMat(n);
     prog.eval(pts.xf.data(), pts.yf.data(), pts.zf.data(), n, dfNoMat.data(), ws);
     EXPECT_EQ(countBitwiseDifferences(dfNoMat, df1), 0u) << name << ": float without materials";
+  }
+  }
+}
+
+// The AVX2 kernels against the generic (SSE2) ones, bitwise: float and double, with and without
+// material ids, 4000 points per example scene (whole batches, so mostly the 8- and 4-wide loop
+// bodies). Fails if the variants round differently anywhere (an FMA in one of them, a different
+// sqrt or division, a vectorised libm call).
+TEST(Determinism, Avx2KernelsAreBitwiseTheGenericOnes) {
+  KernelIsaGuard guard;
+  if (!eval::setKernelIsa(eval::KernelIsa::Avx2)) GTEST_SKIP() << "no AVX2 on this CPU";
+  for (const std::string& name : test::exampleScenes()) {
+    sdf::Scene sc = sdf::loadSceneFile(test::scenePath(name));
+    eval::Program prog = eval::compile(sc);
+    const size_t n = 4000;
+    Points pts = scenePoints(prog, sc, n, 23);
+    auto ws = prog.workspace();
+    struct Out {
+      std::vector<float> f, fm;
+      std::vector<double> d, dm;
+      std::vector<int32_t> mf, md;
+    } out[2];
+    const eval::KernelIsa isas[2] = {eval::KernelIsa::Generic, eval::KernelIsa::Avx2};
+    for (int v = 0; v < 2; ++v) {
+      ASSERT_TRUE(eval::setKernelIsa(isas[v]));
+      ASSERT_EQ(eval::kernelIsa(), isas[v]);
+      Out& o = out[v];
+      o.f.resize(n); o.fm.resize(n); o.d.resize(n); o.dm.resize(n); o.mf.resize(n); o.md.resize(n);
+      prog.eval(pts.xf.data(), pts.yf.data(), pts.zf.data(), n, o.f.data(), ws);
+      prog.eval(pts.xf.data(), pts.yf.data(), pts.zf.data(), n, o.fm.data(), ws, o.mf.data());
+      prog.eval(pts.xd.data(), pts.yd.data(), pts.zd.data(), n, o.d.data(), ws);
+      prog.eval(pts.xd.data(), pts.yd.data(), pts.zd.data(), n, o.dm.data(), ws, o.md.data());
+    }
+    EXPECT_EQ(countBitwiseDifferences(out[0].f, out[1].f), 0u) << name << ": float distances";
+    EXPECT_EQ(countBitwiseDifferences(out[0].fm, out[1].fm), 0u) << name << ": float distances (material path)";
+    EXPECT_EQ(countBitwiseDifferences(out[0].d, out[1].d), 0u) << name << ": double distances";
+    EXPECT_EQ(countBitwiseDifferences(out[0].dm, out[1].dm), 0u) << name << ": double distances (material path)";
+    EXPECT_EQ(countBitwiseDifferences(out[0].mf, out[1].mf), 0u) << name << ": float material ids";
+    EXPECT_EQ(countBitwiseDifferences(out[0].md, out[1].md), 0u) << name << ": double material ids";
   }
 }
