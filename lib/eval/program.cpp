@@ -5,6 +5,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstring>
+#include <type_traits>
 
 #include "eval/counter.h"
 #include "eval/dual.h"
@@ -714,30 +715,37 @@ template <typename T, bool WithMaterial, bool WithBlend = false>
         const bool subtract = sb < T(0);
         int32_t* ma = WithMaterial ? MAT(in.a) : nullptr;
         const int32_t* mb = WithMaterial ? MAT(in.b) : nullptr;
-        for (size_t i = 0; i < n; ++i) {
-          T av = sg * a[i], bv = sg * sb * b[i];
-          T h, r;
-          if (expo) {
-            T m = std::min(av, bv);
-            T ea = exp2(-(av - m) * invk), eb = exp2(-(bv - m) * invk);
-            h = ea / (ea + eb);
-            r = m - k * log2(ea + eb);
-          } else {
-            h = std::min(std::max(T(0.5) + T(0.5) * (bv - av) * invk, T(0)), T(1));
-            r = bv + (av - bv) * h - k * h * (T(1) - h);
-          }
-          if (WithMaterial) {
-            bool keepA = subtract && mb[i] == 0;
-            bool takeB = h < T(0.5) && !keepA;
-            ma[i] = takeB ? mb[i] : ma[i];
-            if (WithBlend && !keepA) {  // mix(b, a, h), as for the distance
-              double* ba = BL(in.a, i);
-              const double* bb = BL(in.b, i);
-              for (int c = 0; c < 5; ++c) ba[c] = bb[c] + (ba[c] - bb[c]) * val(h);
+        // One loop per blend kind (GCC does not unswitch the expo test out of the loop, and the
+        // exp2/log2 calls of the exponential blend keep it scalar): the polynomial one vectorises.
+        auto blend = [&](auto expoKind) __attribute__((always_inline)) {
+          constexpr bool kExpo = decltype(expoKind)::value;
+          for (size_t i = 0; i < n; ++i) {
+            T av = sg * a[i], bv = sg * sb * b[i];
+            T h, r;
+            if constexpr (kExpo) {
+              T m = std::min(av, bv);
+              T ea = exp2(-(av - m) * invk), eb = exp2(-(bv - m) * invk);
+              h = ea / (ea + eb);
+              r = m - k * log2(ea + eb);
+            } else {
+              h = std::min(std::max(T(0.5) + T(0.5) * (bv - av) * invk, T(0)), T(1));
+              r = bv + (av - bv) * h - k * h * (T(1) - h);
             }
+            if (WithMaterial) {
+              bool keepA = subtract && mb[i] == 0;
+              bool takeB = h < T(0.5) && !keepA;
+              ma[i] = takeB ? mb[i] : ma[i];
+              if (WithBlend && !keepA) {  // mix(b, a, h), as for the distance
+                double* ba = BL(in.a, i);
+                const double* bb = BL(in.b, i);
+                for (int c = 0; c < 5; ++c) ba[c] = bb[c] + (ba[c] - bb[c]) * val(h);
+              }
+            }
+            d[i] = sg * r;
           }
-          d[i] = sg * r;
-        }
+        };
+        if (expo) blend(std::true_type{});
+        else blend(std::false_type{});
         break;
       }
     }
