@@ -156,6 +156,35 @@ void computeLoops(const float v[8], CellLoops& out) {
   out.start[out.count] = at;
 }
 
+/// Loops of the 256 sign configurations without an ambiguous face (those depend on the signs
+/// alone); cells with an ambiguous face are computed from their values.
+struct LoopTable {
+  CellLoops loops[256];
+  bool ambiguous[256];
+  LoopTable() {
+    const CubeTables& T = cube();
+    for (int cfg = 0; cfg < 256; ++cfg) {
+      float v[8];
+      for (int c = 0; c < 8; ++c) v[c] = (cfg >> c) & 1 ? -1.0f : 1.0f;
+      ambiguous[cfg] = false;
+      for (int f = 0; f < 6; ++f) {
+        bool alternating = true;
+        for (int k = 0; k < 4; ++k) alternating = alternating && ((v[T.faceCorner[f][k]] < 0) != (v[T.faceCorner[f][(k + 1) % 4]] < 0));
+        ambiguous[cfg] = ambiguous[cfg] || alternating;
+      }
+      computeLoops(v, loops[cfg]);
+    }
+  }
+};
+const CellLoops& cellLoops(const float v[8], CellLoops& scratch) {
+  static const LoopTable table;
+  int cfg = 0;
+  for (int c = 0; c < 8; ++c) cfg |= int(v[c] < 0.0f) << c;
+  if (!table.ambiguous[cfg]) return table.loops[cfg];
+  computeLoops(v, scratch);
+  return scratch;
+}
+
 /// Whether one loop of the cell contains both segments of face f (which has four crossings).
 bool faceDoubled(const CellLoops& L, int f, int* loopOut) {
   int starts[2], n = 0;
@@ -173,7 +202,7 @@ bool faceDoubled(const CellLoops& L, int f, int* loopOut) {
 }
 
 /// Per-leaf crossing and cell data. Crossings are numbered leaf by leaf, and inside a leaf in
-/// voxel order (x, y, z) then axis; rowBits[x * 8 + y] holds bit 3 z + a for the voxel (x, y, z)
+/// row order (x, y), then axis, then z; rowBits[x * 8 + y] holds bit 8 a + z for the voxel (x, y, z)
 /// whose edge to its +a neighbour changes sign, rowPrefix the crossings before that row.
 struct LeafData {
   Coord origin;
@@ -233,7 +262,7 @@ inline uint32_t crossingAt(const std::vector<LeafData>& leaves, const Neighbourh
     return L.crossingBase + L.ownCount + L.lowPrefix[axis] + uint32_t(__builtin_popcountll(bits & ((uint64_t(1) << bit) - 1u)));
   }
   const LeafData& L = leaves[size_t(l)];
-  const int row = ((x & 7) << 3) | (y & 7), bit = 3 * (z & 7) + axis;
+  const int row = ((x & 7) << 3) | (y & 7), bit = 8 * axis + (z & 7);
   const uint32_t bits = L.rowBits[row];
   if (!((bits >> bit) & 1u)) return kNone;
   return L.crossingBase + L.rowPrefix[row] + uint32_t(__builtin_popcount(bits & ((1u << bit) - 1u)));
@@ -566,46 +595,62 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
     for (size_t li = r.begin(); li < r.end(); ++li) {
       LeafData& L = leaves[li];
       fillBlock(leaves, nbrs[li], B);
+      // Sign and near-surface bit rows over z for every (x, y) of the block: bit z + 1 of
+      // neg[x + 1][y + 1] is set when the value at local (x, y, z) is negative.
+      uint16_t neg[kB][kB], near[kB][kB];
+      for (int x = 0; x < kB; ++x)
+        for (int y = 0; y < kB; ++y) {
+          const float* row = B + (x * kB + y) * kB;
+          uint16_t n = 0, c = 0;
+          for (int z = 0; z < kB; ++z) {
+            n |= uint16_t((row[z] < 0.0f) << z);
+            c |= uint16_t((double(std::abs(row[z])) < h) << z);
+          }
+          neg[x][y] = n, near[x][y] = c;
+        }
+      auto N0 = [&](int x, int y) { return uint32_t(neg[x + 1][y + 1]); };
+      auto C0 = [&](int x, int y) { return uint32_t(near[x + 1][y + 1]); };
       uint32_t count = 0;
       mx.clear(), my.clear(), mz.clear(), md.clear();
       for (int x = 0; x < 8; ++x)
         for (int y = 0; y < 8; ++y) {
           const int row = x * 8 + y;
-          uint32_t bits = 0;
+          const uint32_t n0 = N0(x, y);
+          const uint32_t e[3] = {((n0 ^ N0(x + 1, y)) >> 1) & 0xffu, ((n0 ^ N0(x, y + 1)) >> 1) & 0xffu, ((n0 ^ (n0 >> 1)) >> 1) & 0xffu};
           L.rowPrefix[row] = uint16_t(count);
-          for (int z = 0; z < 8; ++z) {
-            const float v0 = blockValue(B, x, y, z);
-            const float nv[3] = {blockValue(B, x + 1, y, z), blockValue(B, x, y + 1, z), blockValue(B, x, y, z + 1)};
-            for (int a = 0; a < 3; ++a) {
-              const float v1 = nv[a];
-              if ((v0 < 0.0f) != (v1 < 0.0f)) {
-                bits |= 1u << (3 * z + a);
-              } else if (std::abs(double(v0)) + std::abs(double(v1)) < h) {
-                L.thinPossible++;
-                const Coord c = L.origin.offsetBy(x, y, z);
-                mx.push_back((c.x() + (a == 0 ? 0.5 : 0.0)) * h);
-                my.push_back((c.y() + (a == 1 ? 0.5 : 0.0)) * h);
-                mz.push_back((c.z() + (a == 2 ? 0.5 : 0.0)) * h);
-                md.push_back(v0 < 0.0f ? -1.0 : 1.0);
-              }
+          L.rowBits[row] = e[0] | (e[1] << 8) | (e[2] << 16);
+          count += uint32_t(__builtin_popcount(L.rowBits[row]));
+          // Same-sign edges whose ends are both within a voxel of the surface: possibly a
+          // feature thinner than a voxel between them (checked at the midpoint below).
+          const uint32_t c0 = C0(x, y);
+          const uint32_t both[3] = {((c0 & C0(x + 1, y)) >> 1) & 0xffu & ~e[0], ((c0 & C0(x, y + 1)) >> 1) & 0xffu & ~e[1],
+                                    ((c0 & (c0 >> 1)) >> 1) & 0xffu & ~e[2]};
+          for (int a = 0; a < 3; ++a)
+            for (uint32_t bits = both[a]; bits; bits &= bits - 1) {
+              const int z = __builtin_ctz(bits);
+              const float v0 = blockValue(B, x, y, z);
+              const float v1 = blockValue(B, x + (a == 0), y + (a == 1), z + (a == 2));
+              if (!(std::abs(double(v0)) + std::abs(double(v1)) < h)) continue;
+              L.thinPossible++;
+              const Coord c = L.origin.offsetBy(x, y, z);
+              mx.push_back((c.x() + (a == 0 ? 0.5 : 0.0)) * h);
+              my.push_back((c.y() + (a == 1 ? 0.5 : 0.0)) * h);
+              mz.push_back((c.z() + (a == 2 ? 0.5 : 0.0)) * h);
+              md.push_back(v0 < 0.0f ? -1.0 : 1.0);
             }
-          }
-          L.rowBits[row] = bits;
-          count += uint32_t(__builtin_popcount(bits));
         }
       L.ownCount = uint16_t(count);
       const Neighbourhood& N = nbrs[li];
       for (int a = 0; a < 3; ++a) {
         L.lowPrefix[a] = uint16_t(count - L.ownCount);
         if (N.leaf[kSelf - (a == 0 ? 9 : a == 1 ? 3 : 1)] >= 0) continue;  // that leaf owns these edges
-        for (int p = 0; p < 8; ++p)
-          for (int q = 0; q < 8; ++q) {
-            int u[3];
-            u[a] = -1, u[a == 0 ? 1 : 0] = p, u[a == 2 ? 1 : 2] = q;
-            const float v0 = blockValue(B, u[0], u[1], u[2]);
-            const float v1 = blockValue(B, u[0] + (a == 0), u[1] + (a == 1), u[2] + (a == 2));
-            if ((v0 < 0.0f) != (v1 < 0.0f)) L.lowBits[a] |= uint64_t(1) << (p * 8 + q);
-          }
+        for (int p = 0; p < 8; ++p) {
+          uint64_t m = 0;
+          if (a == 0) m = ((N0(-1, p) ^ N0(0, p)) >> 1) & 0xffu;                     // bits q = z
+          else if (a == 1) m = ((N0(p, -1) ^ N0(p, 0)) >> 1) & 0xffu;                // bits q = z
+          else for (int q = 0; q < 8; ++q) m |= uint64_t(((N0(p, q) ^ (N0(p, q) >> 1)) & 1u)) << q;  // z = -1 to 0
+          L.lowBits[a] |= m << (p * 8);
+        }
         count += uint32_t(__builtin_popcountll(L.lowBits[a]));
       }
       L.crossingCount = count;
@@ -616,30 +661,39 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
           if ((d[i] < 0.0) != (md[i] < 0.0) && std::abs(d[i]) > 1e-3 * h) L.thinDetected++;
       }
       float v[8];
-      CellLoops cl;
+      CellLoops scratch;
       SubLoop subs[12];
       const bool lowerGaps = N.leaf[kSelf - 9] < 0 || N.leaf[kSelf - 3] < 0 || N.leaf[kSelf - 1] < 0 || N.leaf[kSelf - 12] < 0 ||
                              N.leaf[kSelf - 10] < 0 || N.leaf[kSelf - 4] < 0 || N.leaf[0] < 0;
       const int first = lowerGaps ? -1 : 0;
       for (int x = first; x < 8; ++x)
-        for (int y = first; y < 8; ++y)
-          for (int z = first; z < 8; ++z) {
-        if ((x < 0 || y < 0 || z < 0) && !ownsCell(N, x, y, z)) continue;
-        cellCorners(B, x, y, z, v);
-        if (!mixedCell(v)) continue;
-        L.cells.push_back(packCell(x, y, z));
-        computeLoops(v, cl);
-        L.ambiguous += uint64_t(cl.ambiguous);
-        if (dc) {
-          bool split[3];
-          splitFaces(cl, B, x, y, z, split);
-          int ns = buildSubLoops(cl, split, subs);
-          L.splits += uint64_t(ns - cl.count);
-          L.loopCount += uint32_t(ns);
-        } else {
-          for (int i = 0; i < cl.count; ++i) L.extraCount += cl.len(i) >= 5 ? 1u : 0u;
-        }
+        for (int y = first; y < 8; ++y) {
+          // Cells (x, y, z) whose eight corners are not all of one sign, for all z at once.
+          const uint32_t r[4] = {N0(x, y), N0(x + 1, y), N0(x, y + 1), N0(x + 1, y + 1)};
+          const uint32_t all = r[0] & r[1] & r[2] & r[3], any = r[0] | r[1] | r[2] | r[3];
+          uint32_t mixed = ((any | (any >> 1)) & ~(all & (all >> 1))) >> (first + 1);
+          mixed &= (1u << (8 - first)) - 1u;
+          for (; mixed; mixed &= mixed - 1) {
+            const int z = __builtin_ctz(mixed) + first;
+            if ((x < 0 || y < 0 || z < 0) && !ownsCell(N, x, y, z)) continue;
+            cellCorners(B, x, y, z, v);
+            L.cells.push_back(packCell(x, y, z));
+            const CellLoops& cl = cellLoops(v, scratch);
+            L.ambiguous += uint64_t(cl.ambiguous);
+            if (dc) {
+              int ns = cl.count;
+              if (cl.ambiguous) {
+                bool split[3];
+                splitFaces(cl, B, x, y, z, split);
+                ns = buildSubLoops(cl, split, subs);
+              }
+              L.splits += uint64_t(ns - cl.count);
+              L.loopCount += uint32_t(ns);
+            } else {
+              for (int i = 0; i < cl.count; ++i) L.extraCount += cl.len(i) >= 5 ? 1u : 0u;
+            }
           }
+        }
     }
   });
   uint32_t numCrossings = 0, numLoops = 0, numExtra = 0;
@@ -682,7 +736,7 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
       uint32_t k = 0;
       for (int row = 0; row < 64; ++row) {
         for (uint32_t bits = L.rowBits[row]; bits; bits &= bits - 1) {
-          const int bit = __builtin_ctz(bits), x = row >> 3, y = row & 7, z = bit / 3, a = bit % 3;
+          const int bit = __builtin_ctz(bits), x = row >> 3, y = row & 7, z = bit & 7, a = bit >> 3;
           const int off = localOffset(x, y, z);
           const float v0 = L.values[off];
           const int n1[3] = {x + (a == 0), y + (a == 1), z + (a == 2)};
@@ -814,12 +868,12 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
         auto& out = tris[li];
         quads.clear(), cp.clear(), cCell.clear();
         float v[8];
-        CellLoops cl;
+        CellLoops scratch;
         for (uint16_t cell : L.cells) {
           int x, y, z;
           unpackCell(cell, x, y, z);
           cellCorners(B, x, y, z, v);
-          computeLoops(v, cl);
+          const CellLoops& cl = cellLoops(v, scratch);
           uint32_t cid[12];
           cellCrossings(N, cl, x, y, z, cid);
           for (int i = 0; i < cl.count; ++i) {
@@ -904,16 +958,16 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
         fillBlock(leaves, N, B);
         vp.clear(), vn.clear(), vlo.clear(), vhi.clear();
         float v[8];
-        CellLoops cl;
+        CellLoops scratch;
         SubLoop subs[12];
         for (uint16_t cell : L.cells) {
           int x, y, z;
           unpackCell(cell, x, y, z);
           cellCorners(B, x, y, z, v);
-          computeLoops(v, cl);
+          const CellLoops& cl = cellLoops(v, scratch);
           const Coord o = L.origin.offsetBy(x, y, z);
-          bool split[3];
-          splitFaces(cl, B, x, y, z, split);
+          bool split[3] = {false, false, false};
+          if (cl.ambiguous) splitFaces(cl, B, x, y, z, split);  // only ambiguous faces can be doubled
           int ns = buildSubLoops(cl, split, subs);
           uint32_t ids[12];
           cellCrossings(N, cl, x, y, z, ids);
