@@ -183,8 +183,8 @@ class Compiler {
     }
     int dst = preg + 1;
     prog_.pointRegs_ = std::max(prog_.pointRegs_, dst + 1);
-    Instr in{Op::Affine, static_cast<uint16_t>(dst), static_cast<uint16_t>(preg), 0};
     const Mat3& m = local.m;  // glm is column-major: m[col][row]
+    Instr in{m == Mat3(1.0) ? Op::Translate : Op::Affine, static_cast<uint16_t>(dst), static_cast<uint16_t>(preg), 0};
     in.param = pushParams({m[0][0], m[1][0], m[2][0], m[0][1], m[1][1], m[2][1], m[0][2], m[1][2], m[2][2],
                            local.t.x, local.t.y, local.t.z});
     prog_.code_.push_back(in);

@@ -33,7 +33,7 @@ struct ValueState {
 bool knownOp(Op op) {
   switch (op) {
     case Op::Sphere: case Op::Box: case Op::RoundBox: case Op::Torus: case Op::Capsule: case Op::Cylinder:
-    case Op::Plane: case Op::Affine: case Op::Mirror: case Op::Scale: case Op::Min: case Op::Max:
+    case Op::Plane: case Op::Affine: case Op::Translate: case Op::Mirror: case Op::Scale: case Op::Min: case Op::Max:
     case Op::Subtract: case Op::SmoothMin: case Op::SmoothMax: case Op::SmoothSubtract:
     case Op::BoxFloor: case Op::ClampAbove:
       return true;
@@ -212,6 +212,7 @@ struct LocalBounds::Impl {
       const Instr& in = p.code()[i];
       if (!knownOp(in.op)) complete = false;
       if (in.op == Op::Affine) affineNorm[i] = spectralNorm(p.params().data() + in.param);
+      if (in.op == Op::Translate) affineNorm[i] = 1.0;
     }
   }
 
@@ -406,7 +407,7 @@ struct LocalBounds::Impl {
         case Op::Cylinder: case Op::Plane:
           primitive(in, pr);
           break;
-        case Op::Affine: affine(i, in, pr); break;
+        case Op::Affine: case Op::Translate: affine(i, in, pr); break;
         case Op::Mirror: mirror(in, static_cast<unsigned>(pr[0])); break;
         case Op::BoxFloor: boxFloor(in, pr); break;
         case Op::ClampAbove: {

@@ -446,6 +446,17 @@ template <typename T, bool WithMaterial, bool WithBlend = false>
         }
         break;
       }
+      case Op::Translate: {
+        const T* __restrict x = PIX(in.a); const T* __restrict y = PIY(in.a); const T* __restrict z = PIZ(in.a);
+        T* __restrict ox = PX(in.dst); T* __restrict oy = PY(in.dst); T* __restrict oz = PZ(in.dst);
+        const T tx = T(pr[9]), ty = T(pr[10]), tz = T(pr[11]);
+        for (size_t i = 0; i < n; ++i) {
+          ox[i] = x[i] + tx;
+          oy[i] = y[i] + ty;
+          oz[i] = z[i] + tz;
+        }
+        break;
+      }
       case Op::Affine: {
         const T* __restrict x = PIX(in.a); const T* __restrict y = PIY(in.a); const T* __restrict z = PIZ(in.a);
         T* __restrict ox = PX(in.dst); T* __restrict oy = PY(in.dst); T* __restrict oz = PZ(in.dst);
@@ -920,8 +931,14 @@ void Program::analyticGradients(const Vec3* pts, size_t n, double* dist, Vec3* o
       ys[i] = Dual(p.y, 0, 1, 0);
       zs[i] = Dual(p.z, 0, 0, 1);
     }
-    if (material) run<Dual, true>(*this, xs, ys, zs, m, ds, ws.impl(), material + off);
-    else run<Dual, false>(*this, xs, ys, zs, m, ds, ws.impl(), nullptr);
+    const bool avx2 = useAvx2();
+    if (material) {
+      if (avx2) runAvx2<Dual, true>(*this, xs, ys, zs, m, ds, ws.impl(), material + off);
+      else runGeneric<Dual, true>(*this, xs, ys, zs, m, ds, ws.impl(), material + off);
+    } else {
+      if (avx2) runAvx2<Dual, false>(*this, xs, ys, zs, m, ds, ws.impl(), nullptr);
+      else runGeneric<Dual, false>(*this, xs, ys, zs, m, ds, ws.impl(), nullptr);
+    }
     for (size_t i = 0; i < m; ++i) {
       if (dist) dist[off + i] = ds[i].v;
       out[off + i] = Vec3(ds[i].gx, ds[i].gy, ds[i].gz);

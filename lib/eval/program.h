@@ -29,6 +29,7 @@ enum class Op : uint8_t {
   Circle, Rect, Polygon,  ///< 2D: read point[a].x, .y only
   // point ops: point[dst] = g(point[a])
   Affine,      ///< p' = M p + t  (params: 9 row-major + 3)
+  Translate,   ///< p' = p + t  (params as Affine, with M = identity: 3 adds instead of 9 mul + 9 add)
   Mirror,      ///< p'.axis = |p.axis| for the axes in the mask (param: mask)
   RepeatCell,  ///< p' = p - s c(p): cell (or neighbour cell) of a lattice, optionally limited / mirrored
   PolarFold,   ///< dihedral fold around y: p' in the wedge 0 <= angle <= pi / n

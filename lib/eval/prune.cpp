@@ -19,6 +19,7 @@ Program pruneForBox(const Program& program, LocalBounds& bounds, const Aabb& box
     Instr in = code[k];
     switch (in.op) {
       case Op::Affine:
+      case Op::Translate:
       case Op::Mirror:
         if (!needP[in.dst]) continue;
         needP[in.dst] = 0;

@@ -31,6 +31,8 @@ using LeafT = GridT::TreeType::LeafNodeType;
 constexpr uint32_t kNone = 0xffffffffu;
 constexpr uint32_t kSplit = 0xfffffffeu;
 constexpr int kStride[3] = {64, 8, 1};  // LeafNode offset strides for x, y, z
+// Programs of at least this many instructions get finite-difference crossing normals (see pass 2).
+constexpr size_t kDifferenceNormalsFrom = 48;
 
 // ---------------------------------------------------------------------------------------
 // Cube tables. Corner c = x + 2y + 4z. Local edge e = 4a + (db + 2dc) with b = (a+1)%3,
@@ -810,7 +812,42 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
       // position (a value of exactly 0 at a voxel would otherwise put several there).
       for (size_t i = 0; i < n; ++i) pts[i] = along(i, std::clamp(tOf(i), 1e-3, 1.0 - 1e-3));
       grads.resize(n);
-      if (program) {
+      if (program && progFor(li).code().size() >= kDifferenceNormalsFrom) {
+        // Long programs: a forward-mode (Dual) evaluation costs about ten float ones, so the
+        // normal is a float central difference on a tetrahedral stencil (4 evaluations, step
+        // h/20) instead. It is kept only where it has unit length within 2e-3 (a distance field
+        // with no kink inside the stencil); elsewhere (creases, blends, bounds) the analytic
+        // gradient is used, so features still get the normal of the side they lie on.
+        const eval::Program& P = progFor(li);
+        static const int V[4][3] = {{1, 1, 1}, {1, -1, -1}, {-1, 1, -1}, {-1, -1, 1}};
+        const double st = 0.05 * h;
+        t.x.resize(4 * n), t.y.resize(4 * n), t.z.resize(4 * n), t.d.resize(4 * n);
+        for (size_t i = 0; i < n; ++i)
+          for (int k = 0; k < 4; ++k) {
+            t.x[4 * i + size_t(k)] = float(pts[i].x + st * V[k][0]);
+            t.y[4 * i + size_t(k)] = float(pts[i].y + st * V[k][1]);
+            t.z[4 * i + size_t(k)] = float(pts[i].z + st * V[k][2]);
+          }
+        P.eval(t.x.data(), t.y.data(), t.z.data(), 4 * n, t.d.data(), *t.ws);
+        t.active.clear();
+        for (size_t i = 0; i < n; ++i) {
+          Vec3 g(0.0);
+          for (int k = 0; k < 4; ++k) g += double(t.d[4 * i + size_t(k)]) * Vec3(V[k][0], V[k][1], V[k][2]);
+          g /= 4.0 * st;
+          grads[i] = g;
+          if (!(std::abs(glm::length(g) - 1.0) <= 2e-3)) t.active.push_back(uint32_t(i));
+        }
+        if (!t.active.empty()) {
+          std::vector<Vec3> fp(t.active.size()), fg(t.active.size());
+          for (size_t j = 0; j < fp.size(); ++j) fp[j] = pts[t.active[j]];
+          P.analyticGradients(fp.data(), fp.size(), nullptr, fg.data(), *t.ws);
+          for (size_t j = 0; j < fp.size(); ++j) grads[t.active[j]] = fg[j];
+        }
+        if (crossingMaterials) {
+          for (size_t i = 0; i < n; ++i) t.x[i] = float(pts[i].x), t.y[i] = float(pts[i].y), t.z[i] = float(pts[i].z);
+          P.eval(t.x.data(), t.y.data(), t.z.data(), n, t.d.data(), *t.ws, &xMat[L.crossingBase]);
+        }
+      } else if (program) {
         dd.resize(n);
         progFor(li).analyticGradients(pts.data(), n, dd.data(), grads.data(), *t.ws,
                                       crossingMaterials ? &xMat[L.crossingBase] : nullptr);

@@ -6,8 +6,10 @@
 #include <OpenMesh/Tools/Decimater/ModNormalFlippingT.hh>
 #include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
 
+#include <algorithm>
 #include <cstdlib>
 #include <cstring>
+#include <iterator>
 #include <unordered_map>
 
 #include "core/error.h"
@@ -68,6 +70,8 @@ void fromOpenMesh(Converted& c, Mesh& m) {
 
 }  // namespace
 
+constexpr uint32_t kNoVertex = 0xffffffffu;
+
 void weldAndClean(Mesh& mesh, bool weld, PostStats* statsOut) {
   Stopwatch clock;
   PostStats stats;
@@ -115,44 +119,134 @@ void weldAndClean(Mesh& mesh, bool weld, PostStats* statsOut) {
   mesh.indices.swap(idx);
   mesh.triangleMaterial.swap(mat);
   }
-  // Zero-area triangles with distinct corners: collapse their shortest edge.
-  bool anyZero = false;
-  for (size_t t = 0; t < mesh.triangleCount() && !anyZero; ++t) {
-    Vec3 p0(mesh.positions[mesh.indices[t * 3]]), p1(mesh.positions[mesh.indices[t * 3 + 1]]),
-        p2(mesh.positions[mesh.indices[t * 3 + 2]]);
-    anyZero = glm::length(glm::cross(p1 - p0, p2 - p0)) == 0.0;
-  }
-  if (anyZero) {
-    Converted c;
-    toOpenMesh(mesh, c);
-    if (c.rejected == 0) {
-      for (int pass = 0; pass < 4; ++pass) {
-        size_t collapsed = 0;
-        for (auto f : c.om.faces()) {
-          if (c.om.status(f).deleted()) continue;
-          OMesh::HalfedgeHandle best;
-          double bestLen = 1e300, area2 = 0;
-          auto fh = c.om.halfedge_handle(f);
-          auto p0 = c.om.point(c.om.from_vertex_handle(fh));
-          auto p1 = c.om.point(c.om.to_vertex_handle(fh));
-          auto p2 = c.om.point(c.om.to_vertex_handle(c.om.next_halfedge_handle(fh)));
-          area2 = ((p1 - p0) % (p2 - p0)).norm();
-          if (area2 != 0.0) continue;
-          for (auto h : c.om.fh_range(f)) {
-            double len = c.om.calc_edge_length(h);
-            if (len < bestLen && c.om.is_collapse_ok(h)) bestLen = len, best = h;
-          }
-          if (best.is_valid()) {
-            c.om.collapse(best);
-            ++collapsed;
+  // Zero-area triangles with distinct corners: collapse their shortest edge that passes the
+  // link condition (the vertices adjacent to both ends are exactly the two opposite corners),
+  // which keeps a closed 2-manifold closed and 2-manifold. Done on the indexed mesh with
+  // vertex-to-triangle lists, so the cost follows the few degenerate triangles, not the mesh.
+  const size_t nt = mesh.triangleCount();
+  auto corner = [&](size_t t, int k) { return Vec3(mesh.positions[mesh.indices[t * 3 + size_t(k)]]); };
+  auto zeroArea = [&](size_t t) { return glm::length(glm::cross(corner(t, 1) - corner(t, 0), corner(t, 2) - corner(t, 0))) == 0.0; };
+  std::vector<uint32_t> zero;
+  for (size_t t = 0; t < nt; ++t)
+    if (zeroArea(t)) zero.push_back(uint32_t(t));
+  if (!zero.empty()) {
+    const size_t nv = mesh.positions.size();
+    std::vector<uint32_t> start(nv + 1, 0), list(3 * nt);
+    for (uint32_t v : mesh.indices) start[v + 1]++;
+    for (size_t v = 0; v < nv; ++v) start[v + 1] += start[v];
+    {
+      std::vector<uint32_t> fill(start.begin(), start.end() - 1);
+      for (size_t t = 0; t < nt; ++t)
+        for (int k = 0; k < 3; ++k) list[fill[mesh.indices[t * 3 + size_t(k)]]++] = uint32_t(t);
+    }
+    std::unordered_map<uint32_t, std::vector<uint32_t>> changed;  // lists of vertices touched by collapses
+    std::vector<uint8_t> dead(nt, 0);
+    auto trisOf = [&](uint32_t v) {
+      auto it = changed.find(v);
+      if (it != changed.end()) return it->second;
+      return std::vector<uint32_t>(list.begin() + start[v], list.begin() + start[v + 1]);
+    };
+    auto ring = [&](const std::vector<uint32_t>& tris, uint32_t self) {
+      std::vector<uint32_t> r;
+      for (uint32_t t : tris)
+        for (int k = 0; k < 3; ++k)
+          if (mesh.indices[t * 3 + size_t(k)] != self) r.push_back(mesh.indices[t * 3 + size_t(k)]);
+      std::sort(r.begin(), r.end());
+      r.erase(std::unique(r.begin(), r.end()), r.end());
+      return r;
+    };
+    // Collapses `from` into `to` when the link condition holds.
+    auto collapse = [&](uint32_t from, uint32_t to) {
+      std::vector<uint32_t> tf = trisOf(from), tt = trisOf(to), shared;
+      for (uint32_t t : tf)
+        if (std::find(tt.begin(), tt.end(), t) != tt.end()) shared.push_back(t);
+      if (shared.size() != 2) return false;
+      std::vector<uint32_t> opposite;
+      for (uint32_t t : shared)
+        for (int k = 0; k < 3; ++k) {
+          uint32_t v = mesh.indices[t * 3 + size_t(k)];
+          if (v != from && v != to) opposite.push_back(v);
+        }
+      std::sort(opposite.begin(), opposite.end());
+      if (opposite.size() != 2 || opposite[0] == opposite[1]) return false;
+      std::vector<uint32_t> rf = ring(tf, from), rt = ring(tt, to), common;
+      std::set_intersection(rf.begin(), rf.end(), rt.begin(), rt.end(), std::back_inserter(common));
+      if (common != opposite) return false;
+      for (uint32_t t : shared) dead[t] = 1;
+      std::vector<uint32_t> merged;
+      for (uint32_t t : tt)
+        if (!dead[t]) merged.push_back(t);
+      for (uint32_t t : tf) {
+        if (dead[t]) continue;
+        for (int k = 0; k < 3; ++k)
+          if (mesh.indices[t * 3 + size_t(k)] == from) mesh.indices[t * 3 + size_t(k)] = to;
+        merged.push_back(t);
+      }
+      for (uint32_t v : opposite) {
+        std::vector<uint32_t> l = trisOf(v);
+        l.erase(std::remove_if(l.begin(), l.end(), [&](uint32_t t) { return dead[t] != 0; }), l.end());
+        changed[v] = std::move(l);
+      }
+      changed[to] = std::move(merged);
+      changed[from] = {};
+      return true;
+    };
+    for (int pass = 0; pass < 4 && !zero.empty(); ++pass) {
+      size_t collapsed = 0;
+      std::vector<uint32_t> again;
+      for (uint32_t t : zero) {
+        if (dead[t] || !zeroArea(t)) continue;
+        // Candidate edges k -> k+1 (collapsing corner k into k+1), shortest first.
+        int order[3] = {0, 1, 2};
+        double len[3];
+        for (int k = 0; k < 3; ++k) len[k] = glm::length(corner(t, (k + 1) % 3) - corner(t, k));
+        std::stable_sort(order, order + 3, [&](int a, int b) { return len[a] < len[b]; });
+        bool done = false;
+        for (int k : order) {
+          const uint32_t from = mesh.indices[t * 3 + size_t(k)], to = mesh.indices[t * 3 + size_t((k + 1) % 3)];
+          if (collapse(from, to)) {
+            done = true;
+            break;
           }
         }
-        stats.degenerateRemoved += collapsed;
-        if (!collapsed) break;
+        if (done) ++collapsed;
+        else again.push_back(t);
       }
-      fromOpenMesh(c, mesh);
-      if (normals) computeFaceWeightedNormals(mesh);
+      stats.degenerateRemoved += collapsed;
+      if (!collapsed) break;
+      zero.swap(again);
+      for (auto& [v, tris] : changed)  // collapses may have flattened other triangles
+        for (uint32_t t2 : tris)
+          if (!dead[t2] && zeroArea(t2)) zero.push_back(t2);
+      std::sort(zero.begin(), zero.end());
+      zero.erase(std::unique(zero.begin(), zero.end()), zero.end());
     }
+    // Drop the collapsed triangles (order kept) and the vertices nothing uses any more.
+    const bool mats = mesh.triangleMaterial.size() == nt;
+    std::vector<uint32_t> remap(nv, kNoVertex);
+    std::vector<uint32_t> idx;
+    std::vector<int32_t> mat;
+    idx.reserve(mesh.indices.size());
+    for (size_t t = 0; t < nt; ++t) {
+      if (dead[t]) continue;
+      for (int k = 0; k < 3; ++k) idx.push_back(mesh.indices[t * 3 + size_t(k)]);
+      if (mats) mat.push_back(mesh.triangleMaterial[t]);
+    }
+    uint32_t next = 0;
+    for (uint32_t v : idx)
+      if (remap[v] == kNoVertex) remap[v] = 0;
+    for (size_t v = 0; v < nv; ++v)
+      if (remap[v] != kNoVertex) {
+        remap[v] = next;
+        mesh.positions[next] = mesh.positions[v];
+        if (normals) mesh.normals[next] = mesh.normals[v];
+        ++next;
+      }
+    mesh.positions.resize(next);
+    if (normals) mesh.normals.resize(next);
+    for (uint32_t& v : idx) v = remap[v];
+    mesh.indices.swap(idx);
+    if (mats) mesh.triangleMaterial.swap(mat);
   }
   sortByMaterial(mesh);
   stats.trianglesAfter = mesh.triangleCount();

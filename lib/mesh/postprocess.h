@@ -23,8 +23,9 @@ struct PostStats {
   double seconds = 0.0;
 };
 
-/// Removes zero-area triangles by collapsing their shortest edge when OpenMesh allows it
-/// (is_collapse_ok), so a closed 2-manifold stays one. With `weld`, first merges vertices with
+/// Removes zero-area triangles by collapsing their shortest edge that passes the link condition
+/// (the test of OpenMesh's is_collapse_ok, done on the indexed mesh), so a closed 2-manifold
+/// stays one; normals of the remaining vertices are kept. With `weld`, first merges vertices with
 /// bit-identical positions (for soups such as STL imports; welding can join surfaces that only
 /// touch, which is why it is off for sdfkit's own meshers) and drops triangles that became
 /// degenerate. Triangle materials are kept.

@@ -210,7 +210,8 @@ class GradientWalker {
           G_[in.dst] = glm::transpose(J_[in.a]) * gl;  // chain rule: grad_world = J^T grad_local
           break;
         }
-        case Op::Affine: {
+        case Op::Affine:
+        case Op::Translate: {
           Mat3 M(pr[0], pr[3], pr[6], pr[1], pr[4], pr[7], pr[2], pr[5], pr[8]);  // from row-major
           P_[in.dst] = M * P_[in.a] + Vec3(pr[9], pr[10], pr[11]);
           J_[in.dst] = M * J_[in.a];

@@ -83,8 +83,17 @@ TEST(Transforms, NestedChainsFoldToOneAffine) {
   EXPECT_NEAR(p.distance(Vec3(2, 0, 0)), -0.5, 1e-12);
   EXPECT_NEAR(p.distance(Vec3(3, 0, 0)), 0.5, 1e-12);
   size_t affines = 0;
-  for (const auto& in : p.code()) affines += in.op == eval::Op::Affine;
+  for (const auto& in : p.code()) affines += in.op == eval::Op::Affine || in.op == eval::Op::Translate;
   EXPECT_EQ(affines, 1u);
+}
+
+TEST(Transforms, PureTranslationsCompileToTranslate) {
+  auto p = prog(R"({"type": "translate", "offset": [1, 2, 3], "child": {"type": "translate", "offset": [0, 0, -1], "child": {"type": "sphere", "radius": 1}}})");
+  ASSERT_GE(p.code().size(), 2u);
+  EXPECT_EQ(p.code()[0].op, eval::Op::Translate);
+  EXPECT_NEAR(p.distance(Vec3(1, 2, 2)), -1.0, 1e-12);
+  EXPECT_NEAR(p.distance(Vec3(1, 2, 4)), 1.0, 1e-12);
+  EXPECT_NEAR(p.analyticGradient(Vec3(1, 2, 4)).z, 1.0, 1e-12);
 }
 
 TEST(Transforms, MirrorReflectsThePositiveSide) {
