@@ -20,6 +20,8 @@ target_link_libraries(sdfkit_eval PUBLIC sdfkit_sdf PRIVATE TBB::tbb)
 set_source_files_properties(eval/program.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math;-ffp-contract=off")
 
 add_library(sdfkit_grid STATIC grid/sample.cpp grid/vdb_file.cpp)
+# The sampler's clip-to-bounds loop and the meshers' per-point loops: same reasoning.
+set_source_files_properties(grid/sample.cpp mesh/contour.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math;-ffp-contract=off")
 target_link_libraries(sdfkit_grid PUBLIC sdfkit_eval PRIVATE OpenVDB::openvdb TBB::tbb)
 
 add_library(sdfkit_mesh STATIC mesh/mesh.cpp mesh/vdb_mesher.cpp mesh/contour.cpp mesh/postprocess.cpp)

@@ -123,6 +123,7 @@ LevelSet sample(const eval::Program& program, const SampleOptions& opt, SampleSt
   grid->setGridClass(openvdb::GRID_LEVEL_SET);
   grid->setName(opt.gridName);
   openvdb::FloatTree& tree = grid->tree();
+  openvdb::tree::ValueAccessor<openvdb::FloatTree> treeAcc(tree);  // the serial insertions only
 
   // Candidates of the top level: 4096-blocks covering the index box.
   std::vector<Coord> candidates;
@@ -160,26 +161,40 @@ LevelSet sample(const eval::Program& program, const SampleOptions& opt, SampleSt
         }
       });
     }
-    std::vector<Coord> next;
+    // Children of the near nodes, generated in parallel in fixed chunks (concatenated in chunk
+    // order, so the result does not depend on the thread count); inside tiles are added serially
+    // through one accessor (consecutive tiles share their parent node).
     const int cs = level + 1 < kLevels ? 1 << kLog2[level + 1] : 0;
-    for (size_t i = 0; i < candidates.size(); ++i) {
-      const Coord& o = candidates[i];
-      if (cls[i] == Cls::Inside) {
-        tree.addTile(openvdb::Index(kLevels - level), o, -bg, false);
-        ++stats.insideTiles;
-      } else if (cls[i] == Cls::Near) {
-        if (level + 1 == kLevels) {
-          leafOrigins.push_back(o);
-          continue;
+    const size_t chunk = 256, nChunks = (candidates.size() + chunk - 1) / chunk;
+    std::vector<std::vector<Coord>> nextOf(nChunks);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, nChunks, 1), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t c = r.begin(); c < r.end(); ++c)
+        for (size_t i = c * chunk; i < std::min(candidates.size(), (c + 1) * chunk); ++i) {
+          if (cls[i] != Cls::Near) continue;
+          const Coord& o = candidates[i];
+          if (level + 1 == kLevels) {
+            nextOf[c].push_back(o);
+            continue;
+          }
+          const int x0 = std::max(o.x(), alignDown(lo.x(), cs)), x1 = std::min(o.x() + s - 1, hi.x());
+          const int y0 = std::max(o.y(), alignDown(lo.y(), cs)), y1 = std::min(o.y() + s - 1, hi.y());
+          const int z0 = std::max(o.z(), alignDown(lo.z(), cs)), z1 = std::min(o.z() + s - 1, hi.z());
+          for (int x = x0; x <= x1; x += cs)
+            for (int y = y0; y <= y1; y += cs)
+              for (int z = z0; z <= z1; z += cs) nextOf[c].emplace_back(x, y, z);
         }
-        const int x0 = std::max(o.x(), alignDown(lo.x(), cs)), x1 = std::min(o.x() + s - 1, hi.x());
-        const int y0 = std::max(o.y(), alignDown(lo.y(), cs)), y1 = std::min(o.y() + s - 1, hi.y());
-        const int z0 = std::max(o.z(), alignDown(lo.z(), cs)), z1 = std::min(o.z() + s - 1, hi.z());
-        for (int x = x0; x <= x1; x += cs)
-          for (int y = y0; y <= y1; y += cs)
-            for (int z = z0; z <= z1; z += cs) next.emplace_back(x, y, z);
+    });
+    for (size_t i = 0; i < candidates.size(); ++i)
+      if (cls[i] == Cls::Inside) {
+        treeAcc.addTile(openvdb::Index(kLevels - level), candidates[i], -bg, false);
+        ++stats.insideTiles;
       }
-    }
+    std::vector<Coord> next;
+    size_t total = 0;
+    for (const auto& v : nextOf) total += v.size();
+    next.reserve(total);
+    for (const auto& v : nextOf) next.insert(next.end(), v.begin(), v.end());
+    if (level + 1 == kLevels) leafOrigins.swap(next);
     if (level + 1 < kLevels) candidates.swap(next);
   }
 
@@ -277,21 +292,26 @@ LevelSet sample(const eval::Program& program, const SampleOptions& opt, SampleSt
         leafInside[li] = allNegative ? 1 : 0;  // uniform: an inside tile, or background
         continue;
       }
+      // Values and the active mask are written straight into the leaf's buffer.
       auto* leaf = new LeafT(o, bg, false);
+      float* buf = leaf->buffer().data();
+      typename LeafT::NodeMaskType mask;
       for (int i = 0; i < 512; ++i) {
-        float d = vals[size_t(i)];
-        if (std::abs(d) < bg) leaf->setValueOn(openvdb::Index(i), d);
-        else leaf->setValueOff(openvdb::Index(i), d < 0 ? -bg : bg);
+        const float d = vals[size_t(i)];
+        const bool on = std::abs(d) < bg;
+        buf[i] = on ? d : (d < 0 ? -bg : bg);
+        if (on) mask.setOn(openvdb::Index(i));
       }
+      leaf->setValueMask(mask);
       leaves[li] = leaf;
     }
   });
   for (size_t li = 0; li < leafOrigins.size(); ++li) {
     if (leaves[li]) {
-      tree.addLeaf(leaves[li]);
+      treeAcc.addLeaf(leaves[li]);
       ++stats.leafNodes;
     } else if (leafInside[li]) {
-      tree.addTile(1, leafOrigins[li], -bg, false);
+      treeAcc.addTile(1, leafOrigins[li], -bg, false);
       ++stats.insideTiles;
     }
   }

@@ -1047,7 +1047,7 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
               return !mixedCell(nv);
             };
             bool ok = acceptable(pos, rank);
-            if (rank >= 2 || !ok) {
+            if (rank == 2 || !ok) {  // (rank 3 cannot be improved on)
               // A feature may cross the cell while its own edges see only part of it: solve
               // again with the Hermite data of the surrounding edges and keep that solution
               // when it has a higher rank and an acceptable position.

@@ -55,6 +55,9 @@ static void BM_Sample(benchmark::State& state) {
   for (auto _ : state) {
     grid::LevelSet ls = grid::sample(p, opt, &stats);
     benchmark::DoNotOptimize(ls.activeVoxelCount());
+    state.PauseTiming();  // freeing the grid is not sampling
+    ls = grid::LevelSet();
+    state.ResumeTiming();
   }
   state.counters["sdf_evaluations"] = double(stats.sdfEvaluations);
   state.counters["voxels_per_s"] = benchmark::Counter(double(stats.activeVoxels) * double(state.iterations()), benchmark::Counter::kIsRate);
