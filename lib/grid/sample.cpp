@@ -3,6 +3,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
 
 #include <array>
 #include <optional>
@@ -133,7 +134,7 @@ LevelSet sample(const eval::Program& program, const SampleOptions& opt, SampleSt
       for (int y = alignDown(lo.y(), s); y <= hi.y(); y += s)
         for (int z = alignDown(lo.z(), s); z <= hi.z(); z += s) candidates.emplace_back(x, y, z);
   }
-  std::vector<Coord> leafOrigins;
+  std::vector<Coord> leafOrigins, leafLevelInside;
   for (int level = 0; level < kLevels; ++level) {
     const int s = 1 << kLog2[level];
     std::vector<Cls> cls(candidates.size(), Cls::Near);
@@ -186,7 +187,8 @@ LevelSet sample(const eval::Program& program, const SampleOptions& opt, SampleSt
     });
     for (size_t i = 0; i < candidates.size(); ++i)
       if (cls[i] == Cls::Inside) {
-        treeAcc.addTile(openvdb::Index(kLevels - level), candidates[i], -bg, false);
+        if (level + 1 == kLevels) leafLevelInside.push_back(candidates[i]);  // assembled below
+        else treeAcc.addTile(openvdb::Index(kLevels - level), candidates[i], -bg, false);
         ++stats.insideTiles;
       }
     std::vector<Coord> next;
@@ -306,15 +308,56 @@ LevelSet sample(const eval::Program& program, const SampleOptions& opt, SampleSt
       leaves[li] = leaf;
     }
   });
+  // Assembly: leaves and leaf-sized inside tiles go into their 128^3 parents in parallel (one
+  // task per parent, parents in coordinate order), then the parents into the tree serially.
+  using Int5 = openvdb::FloatTree::RootNodeType::ChildNodeType;
+  using Int4 = Int5::ChildNodeType;
+  struct Item {
+    Coord origin;
+    LeafT* leaf;  // nullptr: an inside tile
+  };
+  std::vector<Item> items;
+  items.reserve(leafOrigins.size() + leafLevelInside.size());
   for (size_t li = 0; li < leafOrigins.size(); ++li) {
     if (leaves[li]) {
-      treeAcc.addLeaf(leaves[li]);
+      items.push_back({leafOrigins[li], leaves[li]});
       ++stats.leafNodes;
     } else if (leafInside[li]) {
-      treeAcc.addTile(1, leafOrigins[li], -bg, false);
+      items.push_back({leafOrigins[li], nullptr});
       ++stats.insideTiles;
     }
   }
+  for (const Coord& o : leafLevelInside) items.push_back({o, nullptr});
+  auto parentOf = [](const Coord& c) { return Coord(c.x() & ~127, c.y() & ~127, c.z() & ~127); };
+  tbb::parallel_sort(items.begin(), items.end(), [&](const Item& a, const Item& b) {
+    const Coord pa = parentOf(a.origin), pb = parentOf(b.origin);
+    return pa != pb ? pa < pb : a.origin < b.origin;
+  });
+  std::vector<size_t> runStart;
+  for (size_t i = 0; i < items.size(); ++i)
+    if (i == 0 || parentOf(items[i].origin) != parentOf(items[i - 1].origin)) runStart.push_back(i);
+  runStart.push_back(items.size());
+  std::vector<Int4*> parents(runStart.size() - 1, nullptr);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, parents.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t k = r.begin(); k < r.end(); ++k) {
+      auto* node = new Int4(parentOf(items[runStart[k]].origin), bg, false);
+      for (size_t i = runStart[k]; i < runStart[k + 1]; ++i) {
+        if (items[i].leaf) node->addLeaf(items[i].leaf);
+        else node->addTile(1, items[i].origin, -bg, false);
+      }
+      parents[k] = node;
+    }
+  });
+  treeAcc.clear();
+  for (Int4* node : parents) {
+    Int5* top = tree.root().probeNode<Int5>(node->origin());
+    if (!top) {
+      top = new Int5(node->origin(), bg, false);
+      tree.root().addChild(top);
+    }
+    top->addChild(node);
+  }
+  tree.clearAllAccessors();
   stats.leavesEvaluated = leafOrigins.size();
   stats.activeVoxels = tree.activeVoxelCount();
   stats.sdfEvaluations = program.evaluationCount() - evalStart;
