@@ -37,9 +37,9 @@ Workspace& Workspace::operator=(Workspace&&) noexcept = default;
 
 Workspace Program::workspace() const { return Workspace(std::make_unique<Workspace::Impl>()); }
 
-uint64_t Program::evaluationCount() const { return counter_ ? counter_->evaluations.load() : 0; }
+uint64_t Program::evaluationCount() const { return counter_ ? counter_->total() : 0; }
 void Program::resetEvaluationCount() const {
-  if (counter_) counter_->evaluations = 0;
+  if (counter_) counter_->reset();
 }
 
 namespace {
@@ -848,13 +848,13 @@ KernelIsa kernelIsa() { return useAvx2() ? KernelIsa::Avx2 : KernelIsa::Generic;
 void Program::eval(const float* x, const float* y, const float* z, size_t n, float* d, Workspace& ws,
                    int32_t* material) const {
   evalChunks(*this, x, y, z, n, d, ws, material);
-  counter_->evaluations.fetch_add(n, std::memory_order_relaxed);
+  counter_->add(n);
 }
 
 void Program::eval(const double* x, const double* y, const double* z, size_t n, double* d, Workspace& ws,
                    int32_t* material) const {
   evalChunks(*this, x, y, z, n, d, ws, material);
-  counter_->evaluations.fetch_add(n, std::memory_order_relaxed);
+  counter_->add(n);
 }
 
 void Program::evalMaterials(const double* x, const double* y, const double* z, size_t n, double* d,
@@ -863,7 +863,7 @@ void Program::evalMaterials(const double* x, const double* y, const double* z, s
     size_t m = std::min(B, n - off);
     run<double, true, true>(*this, x + off, y + off, z + off, m, d + off, ws.impl(), nullptr, out + off);
   }
-  counter_->evaluations.fetch_add(n, std::memory_order_relaxed);
+  counter_->add(n);
 }
 
 MaterialSample Program::materialSample(const Vec3& p) const {
@@ -944,7 +944,7 @@ void Program::analyticGradients(const Vec3* pts, size_t n, double* dist, Vec3* o
       out[off + i] = Vec3(ds[i].gx, ds[i].gy, ds[i].gz);
     }
   }
-  counter_->evaluations.fetch_add(n, std::memory_order_relaxed);
+  counter_->add(n);
 }
 
 Vec3 Program::analyticGradient(const Vec3& p) const {
