@@ -1,2 +1,6 @@
-add_executable(sdfkit sdfkit/main.cpp sdfkit/commands.cpp sdfkit/render_command.cpp sdfkit/check_command.cpp sdfkit/eval_command.cpp)
-target_link_libraries(sdfkit PRIVATE sdfkit_io sdfkit_render sdfkit_validate CLI11::CLI11 nlohmann_json::nlohmann_json TBB::tbb)
+add_executable(sdfkit-core sdfkit/main.cpp sdfkit/commands.cpp sdfkit/render_command.cpp sdfkit/check_command.cpp sdfkit/eval_command.cpp)
+target_link_libraries(sdfkit-core PRIVATE sdfkit_io sdfkit_render sdfkit_validate CLI11::CLI11 nlohmann_json::nlohmann_json TBB::tbb)
+# `sdfkit` is a static launcher that sets malloc's huge-page tunables and execs sdfkit-core.
+add_executable(sdfkit sdfkit/launcher.cpp)
+target_link_options(sdfkit PRIVATE -static)
+add_dependencies(sdfkit sdfkit-core)

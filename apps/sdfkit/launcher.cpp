@@ -1,0 +1,39 @@
+// sdfkit: a tiny static launcher for sdfkit-core (next to it). It sets glibc's malloc tunables
+// for transparent huge pages before the core starts (see reexecWithHugePages in core/process.h)
+// and then becomes the core (exec: same process id, arguments, signals and exit code), so the
+// core's libraries are loaded and relocated once instead of twice.
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <climits>
+#include <cstdio>
+#include <cstdlib>
+#include <cerrno>
+#include <cstring>
+
+int main(int argc, char** argv) {
+  (void)argc;
+  char path[PATH_MAX];
+  ssize_t n = readlink("/proc/self/exe", path, sizeof(path) - 16);
+  if (n <= 0) {
+    std::perror("sdfkit: cannot locate itself (/proc/self/exe)");
+    return 2;
+  }
+  path[n] = '\0';
+  char* slash = std::strrchr(path, '/');
+  std::strcpy(slash ? slash + 1 : path, "sdfkit-core");
+  if (!std::getenv("GLIBC_TUNABLES") && !std::getenv("SDFKIT_NO_HUGEPAGES")) {
+    char mode[256] = {0};
+    int fd = open("/sys/kernel/mm/transparent_hugepage/enabled", O_RDONLY);
+    if (fd >= 0) {
+      ssize_t got = read(fd, mode, sizeof(mode) - 1);
+      close(fd);
+      if (got > 0 && std::strstr(mode, "[madvise]"))
+        setenv("GLIBC_TUNABLES",
+               "glibc.malloc.hugetlb=1:glibc.malloc.mmap_threshold=33554432:glibc.malloc.trim_threshold=4294967296", 0);
+    }
+  }
+  execv(path, argv);
+  std::fprintf(stderr, "sdfkit: cannot run %s: %s\n", path, std::strerror(errno));
+  return 2;
+}
