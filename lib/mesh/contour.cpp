@@ -473,7 +473,7 @@ bool insideBox(const Vec3& p, const Vec3& lo, const Vec3& hi) {
 /// along the shorter diagonal. evalMidpoints(x, y, z, n, d) evaluates the SDF at n points.
 using MidpointEval = std::function<void(const float*, const float*, const float*, size_t, float*)>;
 void splitQuads(const std::vector<std::array<uint32_t, 4>>& quads, const std::vector<Vec3f>& pos,
-                const MidpointEval& evalMidpoints, std::vector<uint32_t>& out) {
+                const MidpointEval& evalMidpoints, uint32_t* out) {
   const size_t nq = quads.size();
   std::vector<float> qx(2 * nq), qy(2 * nq), qz(2 * nq), qd(2 * nq);
   for (size_t q = 0; q < nq; ++q)
@@ -487,9 +487,15 @@ void splitQuads(const std::vector<std::array<uint32_t, 4>>& quads, const std::ve
     const bool useFirst = evalMidpoints ? std::abs(qd[2 * q]) <= std::abs(qd[2 * q + 1])
                                         : glm::length(Vec3(pos[Q[0]]) - Vec3(pos[Q[2]])) <=
                                               glm::length(Vec3(pos[Q[1]]) - Vec3(pos[Q[3]]));
-    if (useFirst) out.insert(out.end(), {Q[0], Q[1], Q[2], Q[0], Q[2], Q[3]});
-    else out.insert(out.end(), {Q[0], Q[1], Q[3], Q[1], Q[2], Q[3]});
+    const uint32_t t[6] = {Q[0], Q[1], useFirst ? Q[2] : Q[3], useFirst ? Q[0] : Q[1], Q[2], Q[3]};
+    std::copy(t, t + 6, out + 6 * q);
   }
+}
+void splitQuads(const std::vector<std::array<uint32_t, 4>>& quads, const std::vector<Vec3f>& pos,
+                const MidpointEval& evalMidpoints, std::vector<uint32_t>& out) {
+  const size_t at = out.size();
+  out.resize(at + 6 * quads.size());
+  splitQuads(quads, pos, evalMidpoints, out.data() + at);
 }
 
 }  // namespace
@@ -1125,109 +1131,73 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
     for (auto& v : splitEntries)
       for (const SplitEntry& s : v) splitMap[uint64_t(s.crossing) * 4 + s.pos] = {s.idB, s.idC};
 
-    // Polygons around each crossing, leaf by leaf; quads split along the better diagonal.
-    std::vector<std::vector<uint32_t>> tris(leaves.size());
-    std::vector<std::vector<int32_t>> mats(leaves.size());  // per triangle
-    std::vector<std::vector<std::pair<uint32_t, std::vector<uint32_t>>>> polys(leaves.size());  // k > 4, fanned later
+    // Polygons around each crossing, leaf by leaf, written straight into the mesh grouped by
+    // material (stable: leaf order, then crossing order), so sortByMaterial() has nothing to do.
+    // Pass 1 counts each leaf's triangles per material; pass 2 writes them at their offsets.
+    auto quadMaterial = [&](uint32_t g) { return crossingMaterials ? xMat[g] : kDefaultMaterial; };
+    auto slotState = [&](uint32_t g, bool& missing, bool& anySplit) {
+      const uint32_t* sl = &slots[size_t(g) * 4];
+      missing = anySplit = false;
+      for (int k = 0; k < 4; ++k) {
+        missing = missing || sl[k] == kNone;
+        anySplit = anySplit || sl[k] == kSplit;
+      }
+    };
+    struct Run {
+      int32_t material;
+      uint32_t count;  // triangles
+      size_t at;       // first triangle in the mesh
+    };
+    std::vector<std::vector<Run>> runs(leaves.size());
+    std::vector<std::vector<std::pair<uint32_t, std::vector<uint32_t>>>> polys(leaves.size());  // k > 4: fans
     std::vector<uint64_t> unresolved(leaves.size(), 0);
-    tbb::enumerable_thread_specific<std::optional<eval::Workspace>> polyWs;
     tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
-      std::optional<eval::Workspace>& ws = polyWs.local();
-      if (program && !ws) ws.emplace(program->workspace());
-      std::vector<std::array<uint32_t, 4>> quads;
       for (size_t li = r.begin(); li < r.end(); ++li) {
         const LeafData& L = leaves[li];
-        if (!L.crossingCount) continue;
-        quads.clear();
-        std::vector<int32_t>& mat = mats[li];
+        auto add = [&](int32_t m, uint32_t n) {
+          auto it = std::find_if(runs[li].begin(), runs[li].end(), [&](const Run& x) { return x.material == m; });
+          if (it == runs[li].end()) runs[li].push_back({m, n, 0});
+          else it->count += n;
+        };
         for (uint32_t g = L.crossingBase; g < L.crossingBase + L.crossingCount; ++g) {
-          const uint32_t* s = &slots[size_t(g) * 4];
-          bool missing = false, anySplit = false;
-          for (int k = 0; k < 4; ++k) {
-            missing = missing || s[k] == kNone;
-            anySplit = anySplit || s[k] == kSplit;
-          }
+          bool missing, anySplit;
+          slotState(g, missing, anySplit);
           if (missing) {
             unresolved[li]++;
             continue;
           }
-          const bool ccw = xMinInside[g] != 0;  // surface normal along +axis
           if (!anySplit) {
-            if (ccw) quads.push_back({s[0], s[1], s[2], s[3]});
-            else quads.push_back({s[3], s[2], s[1], s[0]});
-            const int32_t m = crossingMaterials ? xMat[g] : kDefaultMaterial;
-            mat.insert(mat.end(), {m, m});
+            add(quadMaterial(g), 2);
             continue;
           }
+          const uint32_t* sl = &slots[size_t(g) * 4];
           std::vector<uint32_t> ring;
           for (int k = 0; k < 4; ++k) {
-            if (s[k] != kSplit) {
-              ring.push_back(s[k]);
+            if (sl[k] != kSplit) {
+              ring.push_back(sl[k]);
               continue;
             }
             auto [idB, idC] = splitMap.at(uint64_t(g) * 4 + uint64_t(k));
             if (k % 2 == 0) ring.insert(ring.end(), {idC, idB});
             else ring.insert(ring.end(), {idB, idC});
           }
-          if (!ccw) std::reverse(ring.begin(), ring.end());
+          if (xMinInside[g] == 0) std::reverse(ring.begin(), ring.end());
+          add(quadMaterial(g), uint32_t(ring.size()));
           polys[li].emplace_back(g, std::move(ring));
         }
-        MidpointEval midpoints;
-        if (program)
-          midpoints = [&](const float* x, const float* y, const float* z, size_t n, float* d) {
-            progFor(li).eval(x, y, z, n, d, *ws);
-          };
-        splitQuads(quads, mesh.positions, midpoints, tris[li]);
+        std::sort(runs[li].begin(), runs[li].end(), [](const Run& a, const Run& b) { return a.material < b.material; });
       }
     });
-    // Polygons with more than four corners (next to split loops; rare): fan around the crossing.
+    // Fan centres (polygons next to split loops; rare) are new vertices at the crossing.
+    std::vector<uint32_t> fanBase(leaves.size(), 0);
     for (size_t li = 0; li < leaves.size(); ++li) {
       stats.unresolvedEdges += unresolved[li];
-      for (auto& [g, ring] : polys[li]) {
-        uint32_t c = uint32_t(mesh.positions.size());
-        mesh.positions.push_back(xPos[g]);
-        mesh.normals.push_back(xNrm[g]);
-        for (size_t k = 0; k < ring.size(); ++k) {
-          tris[li].insert(tris[li].end(), {c, ring[k], ring[(k + 1) % ring.size()]});
-          mats[li].push_back(crossingMaterials ? xMat[g] : kDefaultMaterial);
-        }
+      fanBase[li] = uint32_t(mesh.positions.size());
+      for (auto& pr : polys[li]) {
+        mesh.positions.push_back(xPos[pr.first]);
+        mesh.normals.push_back(xNrm[pr.first]);
       }
     }
-    // What only the passes above needed goes before the triangles are copied (peak memory).
-    auto release = [](auto& v) { std::decay_t<decltype(v)>().swap(v); };
-    release(slots), release(xAxis), release(xMinInside), release(xMat), release(xPos), release(xNrm), release(nbrs);
-    release(splitEntries), release(polys);
-    for (LeafData& L : leaves) release(L.cells);
-    // Concatenate the leaves' triangles grouped by material (stable: leaf order, then the
-    // mesher's order), in parallel; sortByMaterial() then has nothing to do.
-    struct Run {
-      int32_t material;
-      uint32_t count;
-      size_t at;  // first triangle in the mesh
-    };
-    std::vector<std::vector<Run>> runs(leaves.size());
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size(), 16), [&](const tbb::blocked_range<size_t>& r) {
-      for (size_t li = r.begin(); li < r.end(); ++li) {
-        std::vector<int32_t>& mat = mats[li];
-        if (mat.empty()) continue;
-        if (!std::is_sorted(mat.begin(), mat.end())) {
-          std::vector<size_t> order(mat.size());
-          for (size_t i = 0; i < order.size(); ++i) order[i] = i;
-          std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return mat[a] < mat[b]; });
-          std::vector<uint32_t> t2(tris[li].size());
-          std::vector<int32_t> m2(mat.size());
-          for (size_t i = 0; i < order.size(); ++i) {
-            for (int k = 0; k < 3; ++k) t2[3 * i + size_t(k)] = tris[li][3 * order[i] + size_t(k)];
-            m2[i] = mat[order[i]];
-          }
-          tris[li].swap(t2);
-          mat.swap(m2);
-        }
-        for (size_t i = 0; i < mat.size(); ++i)
-          if (runs[li].empty() || runs[li].back().material != mat[i]) runs[li].push_back({mat[i], 1, 0});
-          else runs[li].back().count++;
-      }
-    });
     std::map<int32_t, size_t> cursor;  // material -> next triangle
     for (const auto& rl : runs)
       for (const Run& run : rl) cursor[run.material] += run.count;
@@ -1244,15 +1214,62 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
       }
     mesh.indices.resize(3 * total);
     mesh.triangleMaterial.resize(total);
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size(), 16), [&](const tbb::blocked_range<size_t>& r) {
+    tbb::enumerable_thread_specific<std::optional<eval::Workspace>> polyWs;
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
+      std::optional<eval::Workspace>& ws = polyWs.local();
+      if (program && !ws) ws.emplace(program->workspace());
+      std::vector<std::array<uint32_t, 4>> quads;
+      std::vector<int32_t> quadMat;
+      std::vector<uint32_t> tri;
       for (size_t li = r.begin(); li < r.end(); ++li) {
-        size_t from = 0;
-        for (const Run& run : runs[li]) {
-          std::copy_n(tris[li].begin() + std::ptrdiff_t(3 * from), 3 * size_t(run.count), mesh.indices.begin() + std::ptrdiff_t(3 * run.at));
-          std::fill_n(mesh.triangleMaterial.begin() + std::ptrdiff_t(run.at), run.count, run.material);
-          from += run.count;
+        const LeafData& L = leaves[li];
+        if (runs[li].empty()) continue;
+        quads.clear(), quadMat.clear();
+        for (uint32_t g = L.crossingBase; g < L.crossingBase + L.crossingCount; ++g) {
+          bool missing, anySplit;
+          slotState(g, missing, anySplit);
+          if (missing || anySplit) continue;
+          const uint32_t* sl = &slots[size_t(g) * 4];
+          if (xMinInside[g] != 0) quads.push_back({sl[0], sl[1], sl[2], sl[3]});  // normal along +axis
+          else quads.push_back({sl[3], sl[2], sl[1], sl[0]});
+          quadMat.push_back(quadMaterial(g));
         }
-        std::vector<uint32_t>().swap(tris[li]);
+        MidpointEval midpoints;
+        if (program)
+          midpoints = [&](const float* x, const float* y, const float* z, size_t n, float* d) {
+            progFor(li).eval(x, y, z, n, d, *ws);
+          };
+        tri.resize(6 * quads.size());
+        splitQuads(quads, mesh.positions, midpoints, tri.data());
+        std::vector<size_t> at;  // per run: next triangle
+        for (const Run& run : runs[li]) at.push_back(run.at);
+        auto emit = [&](int32_t m, const uint32_t* t3) {
+          size_t k = 0;
+          while (runs[li][k].material != m) ++k;
+          std::copy(t3, t3 + 3, mesh.indices.begin() + std::ptrdiff_t(3 * at[k]));
+          mesh.triangleMaterial[at[k]] = m;
+          ++at[k];
+        };
+        // Quads and fans interleave in crossing order within a material, as the mesher met them.
+        size_t qi = 0, pi = 0;
+        for (uint32_t g = L.crossingBase; g < L.crossingBase + L.crossingCount; ++g) {
+          if (pi < polys[li].size() && polys[li][pi].first == g) {
+            const auto& ring = polys[li][pi].second;
+            const uint32_t c = fanBase[li] + uint32_t(pi);
+            for (size_t k = 0; k < ring.size(); ++k) {
+              const uint32_t t3[3] = {c, ring[k], ring[(k + 1) % ring.size()]};
+              emit(quadMaterial(g), t3);
+            }
+            ++pi;
+            continue;
+          }
+          bool missing, anySplit;
+          slotState(g, missing, anySplit);
+          if (missing || anySplit) continue;
+          emit(quadMat[qi], &tri[6 * qi]);
+          emit(quadMat[qi], &tri[6 * qi + 3]);
+          ++qi;
+        }
       }
     });
   }
