@@ -1,6 +1,8 @@
 // sdfkit: the command line. CLI parsing only; the work is in commands.cpp over lib/.
 #include <CLI/CLI.hpp>
 
+#include <cstdio>
+#include <cstdlib>
 #include <iostream>
 
 #include "check_command.h"
@@ -126,12 +128,22 @@ int main(int argc, char** argv) {
     return 2;
   }
 
+  // Every output is complete (written atomically and closed) when a command returns, so the
+  // process ends right away: no static destructors or thread-pool teardown (tens of ms after a
+  // large mesh), streams flushed first.
+  auto finish = [](int rc) {
+    std::cout.flush();
+    std::cerr.flush();
+    std::fflush(nullptr);
+    std::_Exit(rc);
+    return rc;
+  };
   try {
-    if (*mesh) return sdfkit::app::runMesh(meshArgs);
-    if (*sample) return sdfkit::app::runSample(sampleArgs);
+    if (*mesh) return finish(sdfkit::app::runMesh(meshArgs));
+    if (*sample) return finish(sdfkit::app::runSample(sampleArgs));
     if (*info) return sdfkit::app::runInfo(infoArgs);
-    if (*render) return sdfkit::app::runRender(renderArgs);
-    if (*check) return sdfkit::app::runCheck(checkArgs);
+    if (*render) return finish(sdfkit::app::runRender(renderArgs));
+    if (*check) return finish(sdfkit::app::runCheck(checkArgs));
     if (*evalCmd) return sdfkit::app::runEval(evalArgs, std::cin, std::cout);
   } catch (const sdfkit::Error& e) {
     std::cerr << "sdfkit: error: " << e.what() << "\n";
