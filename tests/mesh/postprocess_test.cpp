@@ -105,3 +105,37 @@ TEST(Clean, WeldMergesSoupVertices) {
   EXPECT_EQ(st.weldedVertices, 8u);
   EXPECT_TRUE(mesh::analyzeTopology(soup).closed());
 }
+
+// Many zero-area triangles spread over a real mesh (each made by moving a vertex onto a
+// neighbour): the indexed collapse must remove them all and keep the mesh closed, 2-manifold,
+// oriented, with the same Euler characteristic, and drop only the vertices it collapsed.
+TEST(Clean, CollapsesScatteredDegeneraciesOnARealMesh) {
+  sdf::Scene scene = sdf::loadSceneFile(test::scenePath("csg.json"));
+  eval::Program p = eval::compile(scene);
+  double h = 0;
+  mesh::Mesh m = meshOf(scene, p, 64, &h);
+  const mesh::Topology before = mesh::analyzeTopology(m);
+  ASSERT_TRUE(before.closed() && before.manifold());
+  std::vector<uint8_t> touched(m.positions.size(), 0);
+  size_t moved = 0;
+  for (size_t t = 0; t < m.triangleCount() && moved < 40; t += m.triangleCount() / 53) {
+    const uint32_t a = m.indices[3 * t], b = m.indices[3 * t + 1];
+    if (touched[a] || touched[b]) continue;
+    touched[a] = touched[b] = 1;
+    m.positions[b] = m.positions[a];
+    ++moved;
+  }
+  ASSERT_GE(moved, 30u);
+  EXPECT_GT(mesh::analyzeTopology(m).degenerateTriangles, 0u);
+  const size_t verticesBefore = m.positions.size();
+  mesh::PostStats st;
+  mesh::weldAndClean(m, false, &st);
+  const mesh::Topology after = mesh::analyzeTopology(m);
+  EXPECT_EQ(after.degenerateTriangles, 0u);
+  EXPECT_TRUE(after.closed());
+  EXPECT_TRUE(after.manifold());
+  EXPECT_EQ(after.misorientedEdges, 0u);
+  EXPECT_EQ(after.euler, before.euler);
+  EXPECT_EQ(m.positions.size() + st.degenerateRemoved, verticesBefore);  // one vertex per collapse
+  EXPECT_EQ(m.triangleMaterial.size(), m.triangleCount());
+}
