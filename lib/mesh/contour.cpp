@@ -599,7 +599,7 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
   tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
     Tls& t = local();
     float B[kB * kB * kB];
-    std::vector<double> mx, my, mz, md;
+    std::vector<float> mx, my, mz, md;  // thin-feature checks: midpoints, single precision
     for (size_t li = r.begin(); li < r.end(); ++li) {
       LeafData& L = leaves[li];
       fillBlock(leaves, nbrs[li], B);
@@ -641,10 +641,10 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
               if (!(std::abs(double(v0)) + std::abs(double(v1)) < h)) continue;
               L.thinPossible++;
               const Coord c = L.origin.offsetBy(x, y, z);
-              mx.push_back((c.x() + (a == 0 ? 0.5 : 0.0)) * h);
-              my.push_back((c.y() + (a == 1 ? 0.5 : 0.0)) * h);
-              mz.push_back((c.z() + (a == 2 ? 0.5 : 0.0)) * h);
-              md.push_back(v0 < 0.0f ? -1.0 : 1.0);
+              mx.push_back(float((c.x() + (a == 0 ? 0.5 : 0.0)) * h));
+              my.push_back(float((c.y() + (a == 1 ? 0.5 : 0.0)) * h));
+              mz.push_back(float((c.z() + (a == 2 ? 0.5 : 0.0)) * h));
+              md.push_back(v0 < 0.0f ? -1.0f : 1.0f);
             }
         }
       L.ownCount = uint16_t(count);
@@ -663,10 +663,10 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
       }
       L.crossingCount = count;
       if (program && !mx.empty()) {
-        std::vector<double> d(mx.size());
-        progFor(li).eval(mx.data(), my.data(), mz.data(), mx.size(), d.data(), *t.ws);
-        for (size_t i = 0; i < d.size(); ++i)
-          if ((d[i] < 0.0) != (md[i] < 0.0) && std::abs(d[i]) > 1e-3 * h) L.thinDetected++;
+        t.d.resize(mx.size());
+        progFor(li).eval(mx.data(), my.data(), mz.data(), mx.size(), t.d.data(), *t.ws);
+        for (size_t i = 0; i < mx.size(); ++i)
+          if ((t.d[i] < 0.0f) != (md[i] < 0.0f) && std::abs(double(t.d[i])) > 1e-3 * h) L.thinDetected++;
       }
       float v[8];
       CellLoops scratch;
