@@ -82,6 +82,7 @@ int main(int argc, char** argv) {
   render->add_flag("--ao", renderArgs.ao, "Ambient occlusion");
   render->add_flag("--transparent", renderArgs.transparent, "RGBA output, alpha 0 where the ray missed (no floor)");
   render->add_flag("--no-floor", renderArgs.noFloor, "Do not draw the shadow-catching floor under the model");
+  render->add_flag("--no-prune", renderArgs.noPrune, "Evaluate the whole program everywhere (baseline for region pruning)");
   render->add_option("--heatmap", renderArgs.heatmap, "Also write the per-pixel step count as a colour-mapped PNG");
   render->add_option("--heatmap-max", renderArgs.heatmapMax, "Top of the heatmap scale in steps (default: the maximum)");
   addResolution(render, renderArgs.res);

@@ -65,6 +65,7 @@ int runRender(const RenderArgs& a) {
   opt.march.omega = a.omega;
   opt.samples = a.samples;
   opt.shadows = a.shadows;
+  opt.pruneRegions = !a.noPrune;
   opt.ao = a.ao;
   opt.transparent = a.transparent;
   opt.floor = !a.noFloor;

@@ -22,6 +22,7 @@ struct RenderArgs {
   bool ao = false;
   bool transparent = false;
   bool noFloor = false;
+  bool noPrune = false;  ///< evaluate the whole program everywhere (baseline for region pruning)
   std::string heatmap;       ///< optional per-pixel step count image (.png)
   double heatmapMax = 0.0;   ///< top of the heatmap's colour scale (0: the image's maximum)
   ResolutionArgs res;        ///< --tracer vdb on a scene: how to sample it

@@ -3,8 +3,11 @@
 // rays of a tile together and evaluates the points of the live rays in one batch.
 #include <algorithm>
 #include <cmath>
+#include <memory>
+#include <unordered_map>
 
 #include "core/error.h"
+#include "eval/prune.h"
 #include "render/detail.h"
 #include "render/tracer.h"
 
@@ -366,10 +369,49 @@ Vec3 normalAt(GradientWalker& walker, const eval::Program& program, const Vec3& 
   return tetrahedralNormal(program, p, h, ws);
 }
 
+/// Region pruning for rendering: the scene bounds are cut into up to 16^3 cells and the program
+/// is pruned to each cell (eval::LeafPrograms: hierarchically, exact within the cell grown by an
+/// eighth of a cell), so every evaluation runs only what can matter where its point is. Points
+/// outside the cells use the whole program. Results are identical to the whole program's.
+class RegionPrograms {
+ public:
+  static constexpr int kCells = 16;
+  RegionPrograms(const eval::Program& program, const Aabb& bounds) : full_(program) {
+    const Vec3 size = bounds.size();
+    cell_ = std::max({size.x, size.y, size.z}) / kCells;
+    for (int a = 0; a < 3; ++a) {
+      o_[a] = int(std::floor(bounds.min[a] / cell_));
+      n_[a] = std::max(1, int(std::ceil(bounds.max[a] / cell_)) - o_[a]);
+    }
+    std::vector<std::array<int, 3>> origins;
+    for (int i = 0; i < n_[0]; ++i)
+      for (int j = 0; j < n_[1]; ++j)
+        for (int k = 0; k < n_[2]; ++k) origins.push_back({(o_[0] + i) * 8, (o_[1] + j) * 8, (o_[2] + k) * 8});
+    programs_ = std::make_unique<eval::LeafPrograms>(program, origins, cell_ / 8.0, 1);
+  }
+  int cellOf(double x, double y, double z) const {
+    const double q[3] = {x, y, z};
+    int c[3];
+    for (int a = 0; a < 3; ++a) {
+      c[a] = int(std::floor(q[a] / cell_)) - o_[a];
+      if (!(c[a] >= 0 && c[a] < n_[a])) return -1;
+    }
+    return (c[0] * n_[1] + c[1]) * n_[2] + c[2];
+  }
+  const eval::Program& forCell(int c) const { return c < 0 ? full_ : programs_->forLeaf(size_t(c)); }
+  double meanInstructions() const { return programs_->meanInstructions(); }
+
+ private:
+  const eval::Program& full_;
+  double cell_ = 1.0;
+  int o_[3] = {0, 0, 0}, n_[3] = {1, 1, 1};
+  std::unique_ptr<eval::LeafPrograms> programs_;
+};
+
 class SdfTileTracer : public detail::TileTracer {
  public:
-  SdfTileTracer(const eval::Program& program, const RenderOptions& options)
-      : prog_(program), opt_(options), ws_(program.workspace()), walker_(program) {
+  SdfTileTracer(const eval::Program& program, const RenderOptions& options, const RegionPrograms* regions = nullptr)
+      : prog_(program), opt_(options), ws_(program.workspace()), walker_(program), regions_(regions) {
     if (options.tracer == TracerKind::Segment) bounds_ = std::make_unique<eval::LocalBounds>(program);
   }
 
@@ -388,7 +430,7 @@ class SdfTileTracer : public detail::TileTracer {
         Vec3 p = marchers_[active_[j]].point();
         xs_[j] = p.x; ys_[j] = p.y; zs_[j] = p.z;
       }
-      prog_.eval(xs_.data(), ys_.data(), zs_.data(), m, ds_.data(), ws_);
+      evalField(xs_.data(), ys_.data(), zs_.data(), m, ds_.data());
       c.traceEvaluations += m;
       size_t keep = 0;
       for (size_t j = 0; j < m; ++j) {
@@ -415,12 +457,24 @@ class SdfTileTracer : public detail::TileTracer {
     for (size_t i = 0; i < n; ++i) {
       xs_[i] = points[i].x; ys_[i] = points[i].y; zs_[i] = points[i].z;
     }
-    prog_.evalMaterials(xs_.data(), ys_.data(), zs_.data(), n, ds_.data(), mats_.data(), ws_);
+    byRegion(xs_.data(), ys_.data(), zs_.data(), n, [&](const eval::Program& p, const double* x, const double* y,
+                                                        const double* z, size_t m, const uint32_t* idx) {
+      rd_.resize(m), rm_.resize(m);
+      p.evalMaterials(x, y, z, m, rd_.data(), rm_.data(), ws_);
+      for (size_t j = 0; j < m; ++j) ds_[idx[j]] = rd_[j], mats_[idx[j]] = rm_[j];
+    });
     c.shadingEvaluations += n;
     for (size_t i = 0; i < n; ++i) {
       double step = std::max(1e-6, 0.5 * hits[i].t * opt_.camera.footprint(opt_.height * opt_.samples));
       bool fd = false;
-      out[i].normal = normalAt(walker_, prog_, points[i], step, ws_, &fd);
+      const int cell = regions_ ? regions_->cellOf(points[i].x, points[i].y, points[i].z) : -1;
+      if (cell >= 0) {
+        auto& w = walkers_[cell];
+        if (!w) w = std::make_unique<GradientWalker>(regions_->forCell(cell));
+        out[i].normal = normalAt(*w, regions_->forCell(cell), points[i], step, ws_, &fd);
+      } else {
+        out[i].normal = normalAt(walker_, prog_, points[i], step, ws_, &fd);
+      }
       c.shadingEvaluations += fd ? 4 : 1;
       out[i].baseColor = mats_[i].baseColor;
       out[i].metallic = mats_[i].metallic;
@@ -428,16 +482,55 @@ class SdfTileTracer : public detail::TileTracer {
     }
   }
 
-  void field(const double* x, const double* y, const double* z, size_t n, double* d) override {
-    prog_.eval(x, y, z, n, d, ws_);
-  }
+  void field(const double* x, const double* y, const double* z, size_t n, double* d) override { evalField(x, y, z, n, d); }
   double invLipschitz() const override { return 1.0 / (prog_.lipschitz() > 0 ? prog_.lipschitz() : 1.0); }
 
  private:
+  // Calls f(program, x, y, z, m, idx) for the points of each region (idx: their positions in
+  // the input), or once for all points without regions.
+  template <typename F>
+  void byRegion(const double* x, const double* y, const double* z, size_t n, F&& f) {
+    if (!regions_) {
+      ridx_.resize(n);
+      for (size_t i = 0; i < n; ++i) ridx_[i] = uint32_t(i);
+      f(prog_, x, y, z, n, ridx_.data());
+      return;
+    }
+    rcell_.resize(n), ridx_.resize(n);
+    for (size_t i = 0; i < n; ++i) rcell_[i] = regions_->cellOf(x[i], y[i], z[i]), ridx_[i] = uint32_t(i);
+    std::stable_sort(ridx_.begin(), ridx_.end(), [&](uint32_t a, uint32_t b) { return rcell_[a] < rcell_[b]; });
+    rx_.resize(n), ry_.resize(n), rz_.resize(n);
+    for (size_t i = 0; i < n; ++i) rx_[i] = x[ridx_[i]], ry_[i] = y[ridx_[i]], rz_[i] = z[ridx_[i]];
+    for (size_t s = 0; s < n;) {
+      size_t e = s + 1;
+      while (e < n && rcell_[ridx_[e]] == rcell_[ridx_[s]]) ++e;
+      f(regions_->forCell(rcell_[ridx_[s]]), rx_.data() + s, ry_.data() + s, rz_.data() + s, e - s, ridx_.data() + s);
+      s = e;
+    }
+  }
+  void evalField(const double* x, const double* y, const double* z, size_t n, double* d) {
+    if (!regions_) {
+      prog_.eval(x, y, z, n, d, ws_);
+      return;
+    }
+    byRegion(x, y, z, n, [&](const eval::Program& p, const double* px, const double* py, const double* pz, size_t m,
+                             const uint32_t* idx) {
+      rd_.resize(m);
+      p.eval(px, py, pz, m, rd_.data(), ws_);
+      for (size_t j = 0; j < m; ++j) d[idx[j]] = rd_[j];
+    });
+  }
+
   const eval::Program& prog_;
   const RenderOptions& opt_;
   eval::Workspace ws_;
   GradientWalker walker_;
+  const RegionPrograms* regions_ = nullptr;
+  std::unordered_map<int, std::unique_ptr<GradientWalker>> walkers_;
+  std::vector<int> rcell_;
+  std::vector<uint32_t> ridx_;
+  std::vector<double> rx_, ry_, rz_, rd_;
+  std::vector<eval::MaterialSample> rm_;
   std::unique_ptr<eval::LocalBounds> bounds_;
   std::vector<Marcher> marchers_;
   std::vector<uint32_t> active_;
@@ -474,7 +567,13 @@ RenderResult renderProgram(const eval::Program& program, const SceneFrame& frame
   setup.sceneBounds = b;
   setup.maxDistance = frame.maxDistance;
   setup.clipRays = true;
-  return detail::renderTiles(options, setup, [&] { return std::make_unique<SdfTileTracer>(program, options); });
+  // Region pruning for long programs (not for the segment tracer, whose local bounds walk the
+  // whole program along each segment).
+  std::unique_ptr<RegionPrograms> regions;
+  if (options.pruneRegions && program.code().size() > 24 && options.tracer != TracerKind::Segment && b.finite())
+    regions = std::make_unique<RegionPrograms>(program, b);
+  const RegionPrograms* rp = regions.get();
+  return detail::renderTiles(options, setup, [&] { return std::make_unique<SdfTileTracer>(program, options, rp); });
 }
 
 }  // namespace sdfkit::render

@@ -76,6 +76,7 @@ struct RenderOptions {
   bool transparent = false;  ///< alpha 0 where the ray missed (and no floor)
   bool floor = true;         ///< a shadow-catching floor under the model (opaque images only)
   int tileSize = 16;         ///< tile edge in pixels (parallel work unit)
+  bool pruneRegions = true;  ///< evaluate long programs pruned per region of the bounds (same images)
 };
 
 struct TraceStats {

@@ -345,3 +345,27 @@ TEST(Image, PngRoundTripsAndHeatmapHasALegend) {
   EXPECT_EQ(render::linearToSrgb8(1.0), 255);
   EXPECT_EQ(render::linearToSrgb8(0.2158), 128);  // sRGB 128 is linear 0.2158
 }
+
+// Region pruning (long programs evaluated per 16^3 cell of the bounds, eval::LeafPrograms) must
+// change the cost only: the city (28,000 instructions) renders to the same bytes with and
+// without it, for the sphere and enhanced tracers, with shadows and AO.
+TEST(Render, RegionPruningGivesTheSameImage) {
+  sdf::Scene scene = sdf::loadSceneFile(test::scenePath("city.json"));
+  eval::Program p = eval::compile(scene);
+  ASSERT_GT(p.code().size(), 1000u);
+  for (TracerKind tracer : {TracerKind::Sphere, TracerKind::Enhanced}) {
+    render::RenderOptions o = maskOptions(scene, tracer, 72);
+    o.width = 96;
+    o.transparent = false;
+    o.shadows = o.ao = true;
+    o.pruneRegions = true;
+    render::RenderResult pruned = render::renderProgram(p, frameOf(scene, p), o);
+    o.pruneRegions = false;
+    render::RenderResult whole = render::renderProgram(p, frameOf(scene, p), o);
+    EXPECT_EQ(pruned.image.rgba, whole.image.rgba);
+    EXPECT_EQ(pruned.steps, whole.steps);
+    size_t lit = 0;
+    for (size_t i = 3; i < whole.image.rgba.size(); i += 4) lit += whole.image.rgba[i] == 255;
+    EXPECT_GT(lit, 0u);
+  }
+}
