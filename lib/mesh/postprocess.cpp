@@ -7,6 +7,9 @@
 #include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
 
 #include <algorithm>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 #include <cstdlib>
 #include <cstring>
 #include <iterator>
@@ -126,9 +129,16 @@ void weldAndClean(Mesh& mesh, bool weld, PostStats* statsOut) {
   const size_t nt = mesh.triangleCount();
   auto corner = [&](size_t t, int k) { return Vec3(mesh.positions[mesh.indices[t * 3 + size_t(k)]]); };
   auto zeroArea = [&](size_t t) { return glm::length(glm::cross(corner(t, 1) - corner(t, 0), corner(t, 2) - corner(t, 0))) == 0.0; };
+  // The scan is parallel in fixed chunks, concatenated in order.
+  const size_t chunk = 1 << 16, nChunks = (nt + chunk - 1) / chunk;
+  std::vector<std::vector<uint32_t>> zeroOf(nChunks);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nChunks, 1), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t c = r.begin(); c < r.end(); ++c)
+      for (size_t t = c * chunk; t < std::min(nt, (c + 1) * chunk); ++t)
+        if (zeroArea(t)) zeroOf[c].push_back(uint32_t(t));
+  });
   std::vector<uint32_t> zero;
-  for (size_t t = 0; t < nt; ++t)
-    if (zeroArea(t)) zero.push_back(uint32_t(t));
+  for (const auto& z : zeroOf) zero.insert(zero.end(), z.begin(), z.end());
   if (!zero.empty()) {
     const size_t nv = mesh.positions.size();
     std::vector<uint32_t> start(nv + 1, 0), list(3 * nt);
