@@ -86,7 +86,7 @@ if [ -x "$BENCH" ] && [ "${MICRO:-1}" = 1 ]; then
   echo
   echo "## Micro benchmarks (median of 5 repetitions)"
   echo
-  # The same malloc tunables the sdfkit launcher sets (huge pages, freed memory kept).
+  # The same malloc tunables the sdfkit launcher sets (apps/sdfkit/launcher.cpp: huge pages, freed memory kept).
   GLIBC_TUNABLES=glibc.malloc.hugetlb=1:glibc.malloc.mmap_threshold=33554432:glibc.malloc.trim_threshold=4294967296 \
     "$BENCH" --benchmark_min_time=0.5 --benchmark_min_warmup_time=0.3 --benchmark_repetitions=5 \
     --benchmark_report_aggregates_only=true 2>&1 | grep -E "median|^Run on|^CPU"

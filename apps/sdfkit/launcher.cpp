@@ -1,7 +1,10 @@
-// sdfkit: a tiny static launcher for sdfkit-core (next to it). It sets glibc's malloc tunables
-// for transparent huge pages before the core starts (see reexecWithHugePages in core/process.h)
-// and then becomes the core (exec: same process id, arguments, signals and exit code), so the
-// core's libraries are loaded and relocated once instead of twice.
+// sdfkit: a tiny static launcher for sdfkit-core (next to it). Large meshes and grids touch
+// hundreds of MB of fresh memory, and with transparent huge pages in "madvise" mode each 4 KiB
+// page costs a fault (14-17 % of a 512^3 mesh run). glibc's malloc asks for huge pages only when
+// GLIBC_TUNABLES says so at process start, so the launcher sets it (huge pages; blocks up to
+// 32 MiB from the heap and freed memory kept, so later phases reuse mapped pages) and then
+// becomes the core (exec: same process id, arguments, signals and exit code). Nothing is set
+// when GLIBC_TUNABLES or SDFKIT_NO_HUGEPAGES is already set, or THP is "always" or "never".
 #include <fcntl.h>
 #include <unistd.h>
 

@@ -10,7 +10,6 @@
 #include "render_command.h"
 #include "eval_command.h"
 #include "core/error.h"
-#include "core/process.h"
 
 namespace {
 
@@ -25,7 +24,6 @@ void addResolution(CLI::App* cmd, sdfkit::app::ResolutionArgs& r) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  sdfkit::reexecWithHugePages(argv);
   CLI::App app{"sdfkit: signed distance functions to sparse level sets, meshes and images"};
   app.set_version_flag("--version", std::string("sdfkit ") + SDFKIT_VERSION);
   app.require_subcommand(1);

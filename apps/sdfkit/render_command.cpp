@@ -136,6 +136,7 @@ int runRender(const RenderArgs& a) {
                 {"trace_evaluations", st.traceEvaluations},
                 {"shading_evaluations", st.shadingEvaluations},
                 {"lipschitz_queries", st.lipschitzQueries},
+                {"region_instructions", st.regionInstructions},
                 {"seconds", st.seconds},
                 {"mrays_per_s", st.mraysPerSecond()},
                 {"camera", Json{{"eye", {opt.camera.eye.x, opt.camera.eye.y, opt.camera.eye.z}},

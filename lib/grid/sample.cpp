@@ -348,7 +348,6 @@ LevelSet sample(const eval::Program& program, const SampleOptions& opt, SampleSt
       parents[k] = node;
     }
   });
-  treeAcc.clear();
   for (Int4* node : parents) {
     Int5* top = tree.root().probeNode<Int5>(node->origin());
     if (!top) {
@@ -357,7 +356,7 @@ LevelSet sample(const eval::Program& program, const SampleOptions& opt, SampleSt
     }
     top->addChild(node);
   }
-  tree.clearAllAccessors();
+  tree.clearAllAccessors();  // treeAcc's cached nodes predate the assembly
   stats.leavesEvaluated = leafOrigins.size();
   stats.activeVoxels = tree.activeVoxelCount();
   stats.sdfEvaluations = program.evaluationCount() - evalStart;

@@ -573,7 +573,9 @@ RenderResult renderProgram(const eval::Program& program, const SceneFrame& frame
   if (options.pruneRegions && program.code().size() > 24 && options.tracer != TracerKind::Segment && b.finite())
     regions = std::make_unique<RegionPrograms>(program, b);
   const RegionPrograms* rp = regions.get();
-  return detail::renderTiles(options, setup, [&] { return std::make_unique<SdfTileTracer>(program, options, rp); });
+  RenderResult result = detail::renderTiles(options, setup, [&] { return std::make_unique<SdfTileTracer>(program, options, rp); });
+  if (rp) result.stats.regionInstructions = rp->meanInstructions();
+  return result;
 }
 
 }  // namespace sdfkit::render

@@ -87,6 +87,7 @@ struct TraceStats {
   uint64_t traceEvaluations = 0;    ///< SDF evaluations of the primary tracer (vdb: trilinear samples)
   uint64_t shadingEvaluations = 0;  ///< normals, materials, shadows, AO (field evaluations)
   uint64_t lipschitzQueries = 0;    ///< segment tracer: local-bound queries
+  double regionInstructions = 0.0;  ///< region pruning: mean instructions of the regions' programs (0: off)
   double seconds = 0.0;
   double meanSteps() const { return rays ? double(steps) / double(rays) : 0.0; }
   uint64_t sdfEvaluations() const { return traceEvaluations + shadingEvaluations; }

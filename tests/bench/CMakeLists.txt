@@ -7,4 +7,5 @@ target_compile_definitions(sdfkit_bench PRIVATE SDFKIT_SOURCE_DIR="${PROJECT_SOU
 # Meshing quality figures for docs/meshing.md.
 add_executable(sdfkit_mesh_quality mesh_quality.cpp)
 target_link_libraries(sdfkit_mesh_quality PRIVATE sdfkit_mesh)
+target_include_directories(sdfkit_mesh_quality PRIVATE ${PROJECT_SOURCE_DIR}/tests/common)
 target_compile_definitions(sdfkit_mesh_quality PRIVATE SDFKIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -11,6 +11,7 @@
 #include "grid/level_set.h"
 #include "mesh/contour.h"
 #include "mesh/vdb_mesher.h"
+#include "mesh_fixtures.h"
 #include "sdf/scene.h"
 
 using namespace sdfkit;
@@ -37,25 +38,13 @@ int main() {
       auto p = eval::compile(scene);
       double h = 0;
       mesh::Mesh m = run(method, scene, p, 64, &h);
-      double worst = 0;
+      std::vector<Vec3> corners;
       for (int c = 0; c < 8; ++c) {
         Vec3 local(c & 1 ? he.x : -he.x, c & 2 ? he.y : -he.y, c & 4 ? he.z : -he.z);
-        Vec3 corner = (b ? q * local : local) + off;
-        double best = 1e9;
-        for (const Vec3f& v : m.positions) best = std::min(best, glm::length(Vec3(v) - corner));
-        worst = std::max(worst, best / h);
+        corners.push_back((b ? q * local : local) + off);
       }
-      double wsum = 0, asum = 0;
-      for (size_t t = 0; t < m.triangleCount(); ++t) {
-        Vec3 a(m.positions[m.indices[t * 3]]), bb(m.positions[m.indices[t * 3 + 1]]), c(m.positions[m.indices[t * 3 + 2]]);
-        Vec3 n = glm::cross(bb - a, c - a);
-        double area = glm::length(n);
-        if (area <= 0) continue;
-        Vec3 g = glm::normalize(p.gradient((a + bb + c) / 3.0));
-        wsum += area * std::acos(std::clamp(glm::dot(n / area, g), -1.0, 1.0)) * 180.0 / glm::pi<double>();
-        asum += area;
-      }
-      std::printf("| %s | %s | %.4f | %.3f | %zu |\n", method, b ? "rotated" : "axis-aligned", worst, wsum / asum, m.triangleCount());
+      const double worst = test::worstCornerVoxels(m, corners, h), meanAngle = test::meanNormalErrorDegrees(m, p);
+      std::printf("| %s | %s | %.4f | %.3f | %zu |\n", method, b ? "rotated" : "axis-aligned", worst, meanAngle, m.triangleCount());
     }
   std::printf("\n| mesher | scene | resolution | max abs SDF at vertices (voxels) | mean (voxels) |\n|---|---|---|---|---|\n");
   for (const char* method : {"dc", "mc", "vdb"})

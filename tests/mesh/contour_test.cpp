@@ -12,6 +12,8 @@
 #include "mesh/contour.h"
 #include "mesh/vdb_mesher.h"
 #include "sdf/scene.h"
+#include "mesh_expect.h"
+#include "mesh_fixtures.h"
 #include "test_util.h"
 
 using namespace sdfkit;
@@ -38,15 +40,6 @@ Meshed contourScene(const sdf::Scene& scene, std::optional<int> resolution, Cont
   return out;
 }
 
-void expectClosedManifoldOutward(const mesh::Mesh& m, const std::string& what) {
-  mesh::Topology t = mesh::analyzeTopology(m);
-  EXPECT_GT(m.triangleCount(), 0u) << what;
-  EXPECT_EQ(t.boundaryEdges, 0u) << what;
-  EXPECT_EQ(t.nonManifoldEdges, 0u) << what;
-  EXPECT_EQ(t.nonManifoldVertices, 0u) << what;
-  EXPECT_EQ(t.misorientedEdges, 0u) << what;
-  EXPECT_GT(t.signedVolume, 0.0) << what;
-}
 
 const char* methodName(ContourMethod m) { return m == ContourMethod::MarchingCubes ? "mc" : "dc"; }
 
@@ -56,7 +49,7 @@ TEST(Contour, EveryExampleSceneIsClosedManifoldOutward) {
   for (ContourMethod method : {ContourMethod::MarchingCubes, ContourMethod::DualContouring})
     for (const std::string& name : test::exampleScenes()) {
       Meshed r = contourScene(sdf::loadSceneFile(test::scenePath(name)), 96, method);
-      expectClosedManifoldOutward(r.mesh, std::string(methodName(method)) + " " + name);
+      test::expectClosedManifoldOutward(r.mesh, std::string(methodName(method)) + " " + name);
       EXPECT_EQ(r.stats.unresolvedEdges, 0u) << name;
     }
 }
@@ -73,11 +66,11 @@ TEST(Contour, OneVoxelBandGivesTheSameClosedMesh) {
   EXPECT_EQ(thin.stats.cells, wide.stats.cells);
   EXPECT_EQ(thin.mesh.triangleCount(), wide.mesh.triangleCount());
   EXPECT_EQ(thin.stats.unresolvedEdges, 0u);
-  expectClosedManifoldOutward(thin.mesh, "csg 512, 1-voxel band");
+  test::expectClosedManifoldOutward(thin.mesh, "csg 512, 1-voxel band");
   for (ContourMethod method : {ContourMethod::MarchingCubes, ContourMethod::DualContouring})
     for (const std::string& name : test::exampleScenes()) {
       Meshed r = contourScene(sdf::loadSceneFile(test::scenePath(name)), 64, method, 1.0);
-      expectClosedManifoldOutward(r.mesh, std::string(methodName(method)) + ", 1-voxel band, " + name);
+      test::expectClosedManifoldOutward(r.mesh, std::string(methodName(method)) + ", 1-voxel band, " + name);
       EXPECT_EQ(r.stats.unresolvedEdges, 0u) << name;
     }
 }
@@ -150,23 +143,8 @@ Sharpness boxSharpness(const std::string& json, const std::vector<Vec3>& corners
   grid::LevelSet ls = grid::sample(p, opt);
   mesh::Mesh m = method ? mesh::contourLevelSet(ls, &p, *method, {}) : mesh::meshLevelSet(ls, &p, {});
   Sharpness s;
-  for (const Vec3& c : corners) {
-    double best = 1e9;
-    for (const Vec3f& v : m.positions) best = std::min(best, glm::length(Vec3(v) - c));
-    s.worstCornerVoxels = std::max(s.worstCornerVoxels, best / h);
-  }
-  double wsum = 0, asum = 0;
-  for (size_t t = 0; t < m.triangleCount(); ++t) {
-    Vec3 a(m.positions[m.indices[t * 3]]), b(m.positions[m.indices[t * 3 + 1]]), c(m.positions[m.indices[t * 3 + 2]]);
-    Vec3 n = glm::cross(b - a, c - a);
-    double area = glm::length(n);
-    if (area <= 0) continue;
-    Vec3 g = glm::normalize(p.gradient((a + b + c) / 3.0));
-    double ang = std::acos(std::clamp(glm::dot(n / area, g), -1.0, 1.0)) * 180.0 / glm::pi<double>();
-    wsum += area * ang;
-    asum += area;
-  }
-  s.meanNormalErrorDeg = wsum / asum;
+  s.worstCornerVoxels = test::worstCornerVoxels(m, corners, h);
+  s.meanNormalErrorDeg = test::meanNormalErrorDegrees(m, p);
   return s;
 }
 }  // namespace

@@ -7,6 +7,7 @@
 #include "grid/level_set.h"
 #include "mesh/vdb_mesher.h"
 #include "sdf/scene.h"
+#include "mesh_expect.h"
 #include "test_util.h"
 
 using namespace sdfkit;
@@ -45,13 +46,8 @@ TEST(VdbMesher, EveryExampleSceneIsClosedManifoldOutward) {
   for (const std::string& name : test::exampleScenes()) {
     sdf::Scene scene = sdf::loadSceneFile(test::scenePath(name));
     mesh::Mesh m = meshScene(scene, 96);
-    mesh::Topology t = mesh::analyzeTopology(m);
     EXPECT_GT(m.triangleCount(), 1000u) << name;
-    EXPECT_EQ(t.boundaryEdges, 0u) << name;
-    EXPECT_EQ(t.nonManifoldEdges, 0u) << name;
-    EXPECT_EQ(t.nonManifoldVertices, 0u) << name;
-    EXPECT_EQ(t.misorientedEdges, 0u) << name;
-    EXPECT_GT(t.signedVolume, 0.0) << name;
+    test::expectClosedManifoldOutward(m, "vdb " + name);
   }
 }
 

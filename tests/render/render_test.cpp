@@ -364,8 +364,11 @@ TEST(Render, RegionPruningGivesTheSameImage) {
     render::RenderResult whole = render::renderProgram(p, frameOf(scene, p), o);
     EXPECT_EQ(pruned.image.rgba, whole.image.rgba);
     EXPECT_EQ(pruned.steps, whole.steps);
-    size_t lit = 0;
-    for (size_t i = 3; i < whole.image.rgba.size(); i += 4) lit += whole.image.rgba[i] == 255;
-    EXPECT_GT(lit, 0u);
+    EXPECT_GT(whole.stats.hits, whole.stats.rays / 4);  // the view is mostly city, not sky
+    EXPECT_EQ(pruned.stats.hits, whole.stats.hits);
+    // Pruning really ran: the regions' programs are a small part of the whole one.
+    EXPECT_GT(pruned.stats.regionInstructions, 0.0);
+    EXPECT_LT(pruned.stats.regionInstructions, 0.1 * double(p.code().size()));
+    EXPECT_EQ(whole.stats.regionInstructions, 0.0);
   }
 }

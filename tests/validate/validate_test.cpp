@@ -18,6 +18,7 @@
 #include "mesh/mesh.h"
 #include "mesh/vdb_mesher.h"
 #include "sdf/scene.h"
+#include "mesh_fixtures.h"
 #include "test_util.h"
 #include "validate/validate.h"
 
@@ -26,40 +27,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-/// Icosphere: an icosahedron subdivided `levels` times, vertices pushed to radius r.
-/// Closed, outward, genus 0: V - E + F = 2.
-mesh::Mesh icosphere(double r, int levels, Vec3 centre = Vec3(0.0)) {
-  const double t = (1.0 + std::sqrt(5.0)) / 2.0;
-  std::vector<Vec3> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
-                         {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
-  std::vector<uint32_t> f = {0, 11, 5, 0, 5, 1, 0, 1, 7, 0, 7, 10, 0, 10, 11, 1, 5, 9, 5, 11, 4, 11, 10, 2, 10, 7, 6, 7, 1, 8,
-                             3, 9, 4, 3, 4, 2, 3, 2, 6, 3, 6, 8, 3, 8, 9, 4, 9, 5, 2, 4, 11, 6, 2, 10, 8, 6, 7, 9, 8, 1};
-  for (Vec3& p : v) p = glm::normalize(p);
-  for (int l = 0; l < levels; ++l) {
-    std::map<std::pair<uint32_t, uint32_t>, uint32_t> mid;
-    auto midpoint = [&](uint32_t a, uint32_t b) {
-      auto key = std::make_pair(std::min(a, b), std::max(a, b));
-      auto it = mid.find(key);
-      if (it != mid.end()) return it->second;
-      v.push_back(glm::normalize(v[a] + v[b]));
-      mid.emplace(key, uint32_t(v.size() - 1));
-      return uint32_t(v.size() - 1);
-    };
-    std::vector<uint32_t> g;
-    for (size_t i = 0; i < f.size(); i += 3) {
-      uint32_t a = f[i], b = f[i + 1], c = f[i + 2];
-      uint32_t ab = midpoint(a, b), bc = midpoint(b, c), ca = midpoint(c, a);
-      g.insert(g.end(), {a, ab, ca, b, bc, ab, c, ca, bc, ab, bc, ca});
-    }
-    f.swap(g);
-  }
-  mesh::Mesh m;
-  m.materials.push_back(Material{"default"});
-  for (const Vec3& p : v) m.positions.push_back(Vec3f(centre + r * p));
-  m.indices = f;
-  m.triangleMaterial.assign(m.triangleCount(), 0);
-  return m;
-}
+using test::icosphere;
 
 mesh::Mesh concat(const mesh::Mesh& a, const mesh::Mesh& b) {
   mesh::Mesh m = a;
