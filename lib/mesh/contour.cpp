@@ -188,7 +188,7 @@ const CellLoops& cellLoops(const float v[8], CellLoops& scratch) {
 }
 
 /// Whether one loop of the cell contains both segments of face f (which has four crossings).
-bool faceDoubled(const CellLoops& L, int f, int* loopOut) {
+bool faceDoubled(const CellLoops& L, int f) {
   int starts[2], n = 0;
   for (int e = 0; e < 12 && n < 2; ++e)
     if (L.segFace[e] == f) starts[n++] = e;
@@ -199,7 +199,6 @@ bool faceDoubled(const CellLoops& L, int f, int* loopOut) {
       if (L.edges[k] == starts[0]) la = i;
       if (L.edges[k] == starts[1]) lb = i;
     }
-  if (loopOut) *loopOut = la;
   return la == lb && la >= 0;
 }
 
@@ -208,7 +207,6 @@ bool faceDoubled(const CellLoops& L, int f, int* loopOut) {
 /// whose edge to its +a neighbour changes sign, rowPrefix the crossings before that row.
 struct LeafData {
   Coord origin;
-  const LeafT* leaf = nullptr;
   const float* values = nullptr;  // the leaf's 512 values (LeafNode offset order)
   uint32_t rowBits[64] = {};
   uint16_t rowPrefix[64] = {};
@@ -521,9 +519,8 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
   leaves.reserve(grid.tree().leafCount());
   for (auto it = grid.tree().cbeginLeaf(); it; ++it) {
     LeafData d;
-    d.leaf = it.getLeaf();
-    d.origin = d.leaf->origin();
-    d.values = d.leaf->buffer().data();  // loads delayed (out-of-core) leaves, here on one thread
+    d.origin = it->origin();
+    d.values = it->buffer().data();  // loads delayed (out-of-core) leaves, here on one thread
     leaves.push_back(std::move(d));
   }
   std::unordered_map<uint64_t, uint32_t> leafIndex;
@@ -585,12 +582,12 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
   auto splitFaces = [&](const CellLoops& L, const float* B, int x, int y, int z, bool split[3]) {
     for (int a = 0; a < 3; ++a) {
       split[a] = false;
-      if (!dc || !faceDoubled(L, 2 * a + 1, nullptr)) continue;
+      if (!dc || !faceDoubled(L, 2 * a + 1)) continue;
       float nv[8];
       cellCorners(B, x + (a == 0), y + (a == 1), z + (a == 2), nv);
       CellLoops NL;
       computeLoops(nv, NL);
-      split[a] = faceDoubled(NL, 2 * a, nullptr);
+      split[a] = faceDoubled(NL, 2 * a);
     }
   };
 
