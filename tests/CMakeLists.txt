@@ -34,3 +34,7 @@ add_dependencies(test_check_cli sdfkit)
 if(SDFKIT_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+
+# Output bytes of example scenes against the hashes recorded before the library refactor.
+add_test(NAME scene_hashes COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/scene_hashes_test.sh $<TARGET_FILE:sdfkit> ${PROJECT_SOURCE_DIR})
+set_tests_properties(scene_hashes PROPERTIES TIMEOUT 600)
