@@ -1,5 +1,5 @@
 add_executable(sdfkit-core sdfkit/main.cpp sdfkit/commands.cpp sdfkit/render_command.cpp sdfkit/check_command.cpp sdfkit/eval_command.cpp)
-target_link_libraries(sdfkit-core PRIVATE sdfkit_io sdfkit_render sdfkit_validate CLI11::CLI11 nlohmann_json::nlohmann_json TBB::tbb)
+target_link_libraries(sdfkit-core PRIVATE sdfkit_pipeline CLI11::CLI11)
 # `sdfkit` is a static launcher that sets malloc's huge-page tunables and execs sdfkit-core.
 add_executable(sdfkit sdfkit/launcher.cpp)
 target_link_options(sdfkit PRIVATE -static)

@@ -42,3 +42,8 @@ target_link_libraries(sdfkit_render PUBLIC sdfkit_grid PRIVATE OpenVDB::openvdb 
 # validate <- io. CGAL stays private: only validate/*.cpp see its headers (two of them).
 add_library(sdfkit_validate STATIC validate/validate.cpp validate/mesh_distance.cpp validate/topology.cpp)
 target_link_libraries(sdfkit_validate PUBLIC sdfkit_io PRIVATE CGAL::CGAL TBB::tbb)
+
+# The pipeline as library calls (scene -> level set -> mesh -> file, render, check); the
+# command line is a thin layer over it.
+add_library(sdfkit_pipeline STATIC pipeline/pipeline.cpp pipeline/report_json.cpp pipeline/render_job.cpp pipeline/check_job.cpp)
+target_link_libraries(sdfkit_pipeline PUBLIC sdfkit_io sdfkit_render sdfkit_validate PRIVATE TBB::tbb nlohmann_json::nlohmann_json)

@@ -34,6 +34,8 @@ add_dependencies(test_check_cli sdfkit)
 if(SDFKIT_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+sdfkit_test(test_pipeline SOURCES pipeline/pipeline_test.cpp LIBS sdfkit_pipeline nlohmann_json::nlohmann_json)
+add_dependencies(test_pipeline sdfkit)
 
 # Output bytes of example scenes against the hashes recorded before the library refactor.
 add_test(NAME scene_hashes COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/scene_hashes_test.sh $<TARGET_FILE:sdfkit> ${PROJECT_SOURCE_DIR})

@@ -1,47 +1,18 @@
+// mesh, sample and info: flags -> library options -> library call -> printed report.
 #include "commands.h"
 
-#include <tbb/global_control.h>
-
+#include <cmath>
 #include <cstdio>
-#include <filesystem>
 #include <iostream>
-#include <memory>
-#include <optional>
-#include <nlohmann/json.hpp>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/process.h"
-#include "eval/program.h"
-#include "grid/level_set.h"
-#include "io/mesh_file.h"
-#include "mesh/contour.h"
-#include "mesh/postprocess.h"
-#include "mesh/vdb_mesher.h"
-#include "sdf/scene.h"
+#include "pipeline/pipeline.h"
 
 namespace sdfkit::app {
 
-using Json = nlohmann::ordered_json;
-
 namespace {
-
-std::unique_ptr<tbb::global_control> limitThreads(int threads) {
-  if (threads < 0) throw Error(ErrorKind::InvalidInput, "--threads: expected a number >= 0 (0 = all cores)");
-  if (threads == 0) return nullptr;
-  return std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(threads));
-}
-
-bool endsWith(const std::string& s, const std::string& suffix) {
-  if (s.size() < suffix.size()) return false;
-  std::string tail = s.substr(s.size() - suffix.size());
-  for (char& c : tail) c = char(std::tolower(static_cast<unsigned char>(c)));
-  return tail == suffix;
-}
-
-Json boxJson(const Aabb& b) {
-  return Json{{"min", {b.min.x, b.min.y, b.min.z}}, {"max", {b.max.x, b.max.y, b.max.z}}};
-}
 
 std::string withCommas(uint64_t v) {
   std::string s = std::to_string(v);
@@ -49,33 +20,63 @@ std::string withCommas(uint64_t v) {
   return s;
 }
 
-struct Sampled {
-  grid::LevelSet levelSet;
-  grid::SampleStats stats;
-  double voxelSize = 0;
-  Aabb bounds;
-};
-
-Sampled sampleScene(const sdf::Scene& scene, const eval::Program& program, const ResolutionArgs& res, bool dense,
-                    double defaultHalfWidth = 3.0) {
-  Sampled s;
-  grid::SampleOptions opt = grid::sampleOptionsFor(program, scene.bounds, res.voxelSize, res.resolution,
-                                                   res.halfWidthOr(defaultHalfWidth));
-  opt.dense = dense;
-  s.voxelSize = opt.voxelSize;
-  s.bounds = opt.boundsWS;
-  s.levelSet = grid::sample(program, opt, &s.stats);
-  return s;
+void printWarnings(const std::vector<std::string>& warnings) {
+  for (const std::string& w : warnings) std::cerr << "sdfkit: warning: " << cliText(w) << "\n";
 }
 
 }  // namespace
 
+std::string cliText(const std::string& text) {
+  // Library texts name options in snake_case ("voxel_size"); the command line spells them as
+  // flags ("--voxel-size"). Names with an underscore are replaced wherever they stand as a word.
+  static const char* const kOptions[] = {"voxel_size", "half_width", "max_triangles", "max_error",
+                                         "max_steps",  "heatmap_max", "tile_size"};
+  std::string out = text;
+  for (const char* name : kOptions) {
+    const std::string n = name;
+    for (size_t pos = out.find(n); pos != std::string::npos; pos = out.find(n, pos)) {
+      auto word = [&](size_t i) { return i < out.size() && (std::isalnum((unsigned char)out[i]) || out[i] == '_'); };
+      if ((pos > 0 && word(pos - 1)) || word(pos + n.size())) { pos += n.size(); continue; }
+      std::string flag = "--" + n;
+      for (char& c : flag) if (c == '_') c = '-';
+      out.replace(pos, n.size(), flag);
+      pos += flag.size();
+    }
+  }
+  return out;
+}
+
+std::string cliMessage(const Error& e) {
+  std::string msg = e.what();
+  const std::string& opt = e.option();
+  if (!opt.empty() && msg.compare(0, opt.size(), opt) == 0) {
+    // "width/height: ..." -> "--width/--height: ..."
+    std::string flags;
+    size_t start = 0;
+    while (start <= opt.size()) {
+      size_t slash = opt.find('/', start);
+      std::string part = opt.substr(start, slash == std::string::npos ? std::string::npos : slash - start);
+      for (char& c : part) if (c == '_') c = '-';
+      flags += (flags.empty() ? "--" : "/--") + part;
+      if (slash == std::string::npos) break;
+      start = slash + 1;
+    }
+    msg = flags + msg.substr(opt.size());
+  }
+  return cliText(msg);
+}
+
 double parseLength(const std::string& text, double voxelSize, const std::string& option) {
+  Length l = parseLengthText(text, option);
+  return l.toWorld(voxelSize);
+}
+
+Length parseLengthText(const std::string& text, const std::string& option) {
   std::string num = text;
-  double scale = 1.0;
+  bool voxels = false;
   if (num.size() > 3 && num.compare(num.size() - 3, 3, "vox") == 0) {
     num = num.substr(0, num.size() - 3);
-    scale = voxelSize;
+    voxels = true;
   }
   size_t used = 0;
   double v = 0;
@@ -86,225 +87,89 @@ double parseLength(const std::string& text, double voxelSize, const std::string&
   }
   if (used != num.size() || num.empty() || !(v >= 0.0) || !std::isfinite(v))
     throw Error(ErrorKind::InvalidInput, option + ": expected a length such as 0.01 (world units) or 0.5vox (voxels), got '" + text + "'");
-  return v * scale;
+  return Length{v, voxels};
 }
 
 int runMesh(const MeshArgs& a) {
-  Stopwatch total;
-  auto threads = limitThreads(a.threads);
-  io::MeshFormat format = io::meshFormatFromPath(a.output);  // fail before any work
-  checkWritableTarget(a.output);
-
-  if (a.method != "vdb" && a.method != "mc" && a.method != "dc")
-    throw Error(ErrorKind::InvalidInput, "--method: expected vdb, mc or dc, got '" + a.method + "'");
-  Json bounds = nullptr, meshDetail = nullptr, thin = nullptr, post = Json::object();
-  mesh::Mesh mesh;
-  std::optional<eval::Program> program;  // absent for .vdb inputs
-  // Runs the chosen mesher on a level set (program may be null for .vdb inputs).
-  auto runMesher = [&](grid::LevelSet ls, const eval::Program* program, const std::vector<Material>& materials) {
-    if (a.method == "vdb") {
-      mesh::VdbMeshOptions mo;
-      mo.adaptivity = a.adaptivity;
-      mo.materials = materials;
-      mesh::MeshStats ms;
-      mesh::Mesh m = mesh::meshLevelSet(ls, program, mo, &ms);
-      meshDetail = Json{{"extract", ms.extractSeconds}, {"attributes", ms.attributeSeconds}, {"sort", ms.sortSeconds}};
-      return m;
-    }
-    mesh::ContourOptions co;
-    co.materials = materials;
-    mesh::ContourStats cs;
-    mesh::Mesh m = mesh::contourLevelSet(std::move(ls), program, a.method == "mc" ? mesh::ContourMethod::MarchingCubes
-                                                                       : mesh::ContourMethod::DualContouring, co, &cs);
-    meshDetail = Json{{"cells", cs.cells}, {"crossings", cs.crossings}, {"loops", cs.loops},
-                                 {"ambiguous_faces", cs.ambiguousFaces}, {"split_loops", cs.splitLoops},
-                                 {"unresolved_edges", cs.unresolvedEdges}};
-    Json phases = Json::object();
-    for (const auto& [name, sec] : cs.phaseSeconds) phases[name] = sec;
-    meshDetail["seconds"] = phases;
-    thin = Json{{"possible", cs.thinPossible}, {"detected", cs.thinDetected}};
-    if (cs.thinDetected > 0)
-      std::cerr << "sdfkit: warning: " << cs.thinDetected
-                << " cell edges have a sign change between their samples that the grid missed (features thinner "
-                   "than a voxel); try a finer --voxel-size (e.g. half the current one)\n";
-    return m;
-  };
-  double tSample = 0, tMesh = 0, tWrite = 0;
-  uint64_t evaluations = 0, activeVoxels = 0, leaves = 0;
-  double voxelSize = 0;
-  Stopwatch clock;
-  if (endsWith(a.input, ".vdb")) {
-    grid::LevelSet ls = grid::readVdb(a.input);
-    tSample = clock.seconds();
-    voxelSize = ls.voxelSize();
-    activeVoxels = ls.activeVoxelCount();
-    leaves = ls.leafCount();
-    clock.reset();
-    mesh = runMesher(std::move(ls), nullptr, {});
-    tMesh = clock.seconds();
-  } else {
-    sdf::Scene scene = sdf::loadSceneFile(a.input);
-    program.emplace(eval::compile(scene));
-    // dc and mc read the signs of all voxels but the values only at the ends of sign-changing
-    // edges (|d| <= L h there), so a band of one voxel is all they need; vdb keeps OpenVDB's 3.
-    Sampled s = sampleScene(scene, *program, a.res, false, a.method == "vdb" ? 3.0 : 1.0);
-    tSample = clock.seconds();
-    voxelSize = s.voxelSize;
-    activeVoxels = s.stats.activeVoxels;
-    leaves = s.stats.leafNodes;
-    clock.reset();
-    mesh = runMesher(std::move(s.levelSet), &*program, scene.materials);
-    tMesh = clock.seconds();
-    bounds = boxJson(s.bounds);
-  }
-  // Post-processing: clean, then decimate.
-  clock.reset();
-  if (a.clean) {
-    mesh::PostStats ps;
-    mesh::weldAndClean(mesh, a.weld, &ps);
-    post["welded_vertices"] = ps.weldedVertices;
-    post["degenerate_removed"] = ps.degenerateRemoved;
-  }
-  if (!a.decimate.empty() || a.maxTriangles > 0) {
-    mesh::DecimateOptions d;
-    d.maxError = a.decimate.empty() ? 0.0 : parseLength(a.decimate, voxelSize, "--decimate");
-    d.maxTriangles = a.maxTriangles;
-    mesh::PostStats ps;
-    mesh::decimate(mesh, d, program ? &*program : nullptr, &ps);
-    post["decimated_from"] = ps.trianglesBefore;
-    post["decimate_seconds"] = ps.seconds;
-    post["max_error"] = d.maxError;
-  }
-  tMesh += clock.seconds();
-  if (mesh.triangleCount() == 0)
-    std::cerr << "sdfkit: warning: the surface is empty inside the bounds; writing an empty mesh\n";
-  if (program) evaluations = program->evaluationCount();
-  clock.reset();
-  io::WriteOptions wo;
-  wo.binary = !a.asciiOutput;
-  io::writeMesh(mesh, a.output, wo);
-  tWrite = clock.seconds();
-
-  Json report{{"output", a.output},
-              {"format", io::formatName(format)},
-              {"method", a.method},
-              {"triangles", mesh.triangleCount()},
-              {"vertices", mesh.vertexCount()},
-              {"active_voxels", activeVoxels},
-              {"leaf_nodes", leaves},
-              {"sdf_evaluations", evaluations},
-              {"voxel_size", voxelSize},
-              {"materials", mesh::materialRuns(mesh).size()},
-              {"bounds", bounds},
-              {"mesh_detail", meshDetail},
-              {"thin_features", thin},
-                {"post", post}};
-  if (a.topology) {
-    mesh::Topology t = mesh::analyzeTopology(mesh);
-    report["topology"] = Json{{"closed", t.closed()},
-                              {"manifold", t.manifold()},
-                              {"oriented", t.oriented()},
-                              {"boundary_edges", t.boundaryEdges},
-                              {"non_manifold_edges", t.nonManifoldEdges},
-                              {"non_manifold_vertices", t.nonManifoldVertices},
-                              {"components", t.components},
-                              {"euler", t.euler},
-                              {"volume", t.signedVolume},
-                              {"area", t.area}};
-  }
-  double seconds = total.seconds();
-  report["seconds"] = Json{{"sample", tSample}, {"mesh", tMesh}, {"write", tWrite}, {"total", seconds}};
-  report["triangles_per_s"] = tMesh > 0 ? double(mesh.triangleCount()) / tMesh : 0.0;  // of the mesh stage
-  report["peak_rss_mb"] = peakRssMb();
+  MeshOptions o;
+  o.method = parseMeshMethod(a.method);
+  o.voxelSize = a.res.voxelSize;
+  o.resolution = a.res.resolution;
+  o.halfWidth = a.res.halfWidth;
+  o.adaptivity = a.adaptivity;
+  o.clean = a.clean;
+  o.weld = a.weld;
+  if (!a.decimate.empty()) o.decimate = parseLengthText(a.decimate, "--decimate");
+  o.maxTriangles = a.maxTriangles;
+  o.topology = a.topology;
+  o.threads = a.threads;
+  SaveOptions save;
+  save.binary = !a.asciiOutput;
+  ConvertReport r = convert(a.input, a.output, o, save);
+  printWarnings(r.mesh.warnings);
   if (a.json) {
-    std::cout << report.dump(2) << "\n";
-  } else {
-    std::printf("wrote %s: %s triangles, %s vertices, %s active voxels (voxel %.6g), %.3f s (sample %.3f, mesh %.3f, write %.3f), peak %.0f MB\n",
-                a.output.c_str(), withCommas(mesh.triangleCount()).c_str(), withCommas(mesh.vertexCount()).c_str(),
-                withCommas(activeVoxels).c_str(), voxelSize, seconds, tSample, tMesh, tWrite, peakRssMb());
-    if (a.topology) {
-      const Json& t = report["topology"];
-      std::printf("topology: closed=%s manifold=%s oriented=%s components=%d euler=%lld volume=%.6g area=%.6g\n",
-                  t["closed"].get<bool>() ? "yes" : "no", t["manifold"].get<bool>() ? "yes" : "no",
-                  t["oriented"].get<bool>() ? "yes" : "no", t["components"].get<int>(), t["euler"].get<long long>(),
-                  t["volume"].get<double>(), t["area"].get<double>());
-    }
+    std::cout << toJson(r) << "\n";
+    return 0;
+  }
+  const MeshReport& m = r.mesh;
+  std::printf("wrote %s: %s triangles, %s vertices, %s active voxels (voxel %.6g), %.3f s (sample %.3f, mesh %.3f, write %.3f), peak %.0f MB\n",
+              a.output.c_str(), withCommas(m.triangles).c_str(), withCommas(m.vertices).c_str(),
+              withCommas(m.activeVoxels).c_str(), m.voxelSize, r.totalSeconds, m.sampleSeconds, m.meshSeconds,
+              r.writeSeconds, r.peakRssMb);
+  if (m.topology) {
+    const mesh::Topology& t = *m.topology;
+    std::printf("topology: closed=%s manifold=%s oriented=%s components=%d euler=%lld volume=%.6g area=%.6g\n",
+                t.closed() ? "yes" : "no", t.manifold() ? "yes" : "no", t.oriented() ? "yes" : "no", int(t.components),
+                t.euler, t.signedVolume, t.area);
   }
   return 0;
 }
 
 int runSample(const SampleArgs& a) {
   Stopwatch total;
-  auto threads = limitThreads(a.threads);
-  if (!endsWith(a.output, ".vdb"))
+  ThreadLimit limit(a.threads);
+  if (!isLevelSetPath(a.output))
     throw Error(ErrorKind::InvalidInput, a.output + ": expected an output path ending in .vdb");
   checkWritableTarget(a.output);
-  sdf::Scene scene = sdf::loadSceneFile(a.input);
-  eval::Program program = eval::compile(scene);
-  Sampled s = sampleScene(scene, program, a.res, a.dense);
+  SampleOptions o;
+  o.voxelSize = a.res.voxelSize;
+  o.resolution = a.res.resolution;
+  o.halfWidth = a.res.halfWidthOr(3.0);
+  o.dense = a.dense;
+  Sampled s = sample(loadScene(a.input), o);
   Stopwatch clock;
-  grid::writeVdb(s.levelSet, a.output);
-  double tWrite = clock.seconds();
-  Json report{{"output", a.output},
-              {"active_voxels", s.stats.activeVoxels},
-              {"leaf_nodes", s.stats.leafNodes},
-              {"leaves_evaluated", s.stats.leavesEvaluated},
-              {"inside_tiles", s.stats.insideTiles},
-              {"sdf_evaluations", s.stats.sdfEvaluations},
-              {"dense_voxels", s.stats.denseVoxels},
-              {"mean_instructions_per_leaf", s.stats.meanInstructionsPerLeaf},
-              {"instructions", program.code().size()},
-              {"voxel_size", s.voxelSize},
-              {"background", s.levelSet.background()},
-              {"bounds", boxJson(s.bounds)},
-              {"grid_memory_mb", double(s.levelSet.memoryBytes()) / (1024.0 * 1024.0)},
-              {"seconds", Json{{"sample", s.stats.seconds}, {"write", tWrite}, {"total", total.seconds()}}},
-              {"peak_rss_mb", peakRssMb()}};
-  if (a.json) std::cout << report.dump(2) << "\n";
-  else
-    std::printf("wrote %s: %s active voxels in %s leaves (voxel %.6g), %s SDF evaluations (%.2f%% of dense), %.3f s, peak %.0f MB\n",
-                a.output.c_str(), withCommas(s.stats.activeVoxels).c_str(), withCommas(s.stats.leafNodes).c_str(),
-                s.voxelSize, withCommas(s.stats.sdfEvaluations).c_str(),
-                100.0 * double(s.stats.sdfEvaluations) / double(std::max<uint64_t>(1, s.stats.denseVoxels)),
-                total.seconds(), peakRssMb());
+  saveLevelSet(s.levelSet, a.output);
+  const double tWrite = clock.seconds();
+  if (a.json) {
+    std::cout << toJson(s.report, s.levelSet, a.output, tWrite, total.seconds()) << "\n";
+    return 0;
+  }
+  const grid::SampleStats& st = s.report.stats;
+  std::printf("wrote %s: %s active voxels in %s leaves (voxel %.6g), %s SDF evaluations (%.2f%% of dense), %.3f s, peak %.0f MB\n",
+              a.output.c_str(), withCommas(st.activeVoxels).c_str(), withCommas(st.leafNodes).c_str(), s.report.voxelSize,
+              withCommas(st.sdfEvaluations).c_str(),
+              100.0 * double(st.sdfEvaluations) / double(std::max<uint64_t>(1, st.denseVoxels)), total.seconds(),
+              peakRssMb());
   return 0;
 }
 
 int runInfo(const InfoArgs& a) {
-  sdf::Scene scene = sdf::loadSceneFile(a.input);
-  eval::Program program = eval::compile(scene);
-  Json mats = Json::array();
-  for (const Material& m : scene.materials)
-    mats.push_back(Json{{"name", m.name},
-                        {"base_color", {m.baseColor.x, m.baseColor.y, m.baseColor.z}},
-                        {"metallic", m.metallic},
-                        {"roughness", m.roughness}});
-  const Aabb& nb = program.bounds();
-  auto boxOrNull = [](const Aabb& b) { return b.finite() && !b.empty() ? boxJson(b) : Json(nullptr); };
-  Json report{{"nodes", sdf::countNodes(scene.root)},
-              {"bounds", boxOrNull(scene.bounds ? *scene.bounds : nb)},
-              {"node_bounds", boxOrNull(nb)},
-              {"lipschitz", program.lipschitz()},
-              {"exact", program.exact()},
-              {"instructions", program.code().size()},
-              {"registers", Json{{"point", program.pointRegisters()}, {"value", program.valueRegisters()}}},
-              {"materials", mats}};
+  SceneInfo info = describe(loadScene(a.input));
   if (a.json) {
-    std::cout << report.dump(2) << "\n";
+    std::cout << toJson(info) << "\n";
     return 0;
   }
-  std::printf("%s: %zu nodes, %zu instructions, Lipschitz bound %g (%s)\n", a.input.c_str(), sdf::countNodes(scene.root),
-              program.code().size(), program.lipschitz(), program.exact() ? "exact distance" : "distance bound");
-  if (!report["bounds"].is_null()) {
-    const Json& b = report["bounds"];
-    std::printf("bounds: [%g, %g, %g] .. [%g, %g, %g]%s\n", b["min"][0].get<double>(), b["min"][1].get<double>(),
-                b["min"][2].get<double>(), b["max"][0].get<double>(), b["max"][1].get<double>(), b["max"][2].get<double>(),
-                scene.bounds ? " (from the scene file)" : " (from the nodes)");
+  std::printf("%s: %zu nodes, %zu instructions, Lipschitz bound %g (%s)\n", a.input.c_str(), info.nodes,
+              info.instructions, info.lipschitz, info.exact ? "exact distance" : "distance bound");
+  if (info.boundsWS) {
+    const Aabb& b = *info.boundsWS;
+    std::printf("bounds: [%g, %g, %g] .. [%g, %g, %g]%s\n", b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z,
+                info.boundsFromScene ? " (from the scene file)" : " (from the nodes)");
   } else {
     std::printf("bounds: unbounded (add \"bounds\" to the scene to mesh it)\n");
   }
   std::printf("materials:");
-  for (const Material& m : scene.materials) std::printf(" %s", m.name.c_str());
+  for (const Material& m : info.materials) std::printf(" %s", m.name.c_str());
   std::printf("\n");
   return 0;
 }

@@ -3,6 +3,9 @@
 #include <optional>
 #include <string>
 
+#include "core/error.h"
+#include "pipeline/pipeline.h"
+
 namespace sdfkit::app {
 
 struct ResolutionArgs {
@@ -31,6 +34,13 @@ struct MeshArgs {
 /// Parses a length given in world units ("0.01") or voxels ("0.5vox"). Throws Error naming
 /// the option.
 double parseLength(const std::string& text, double voxelSize, const std::string& option);
+Length parseLengthText(const std::string& text, const std::string& option);
+
+/// A library text with its option names ("voxel_size") spelled as this command's flags.
+std::string cliText(const std::string& text);
+/// The message of a library error as the command line prints it: the option it is about
+/// as a flag ("--voxel-size: expected a positive number").
+std::string cliMessage(const Error& e);
 
 struct SampleArgs {
   std::string input;

@@ -145,7 +145,7 @@ int main(int argc, char** argv) {
     if (*check) return finish(sdfkit::app::runCheck(checkArgs));
     if (*evalCmd) return sdfkit::app::runEval(evalArgs, std::cin, std::cout);
   } catch (const sdfkit::Error& e) {
-    std::cerr << "sdfkit: error: " << e.what() << "\n";
+    std::cerr << "sdfkit: error: " << sdfkit::app::cliMessage(e) << "\n";
     return sdfkit::exitCodeFor(e.kind());
   } catch (const std::exception& e) {
     std::cerr << "sdfkit: internal error: " << e.what() << "\n";

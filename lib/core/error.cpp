@@ -5,6 +5,10 @@
 
 namespace sdfkit {
 
+void throwOptionError(const std::string& option, const std::string& what) {
+  throw Error(ErrorKind::InvalidInput, option, what);
+}
+
 int exitCodeFor(ErrorKind kind) {
   switch (kind) {
     case ErrorKind::InvalidInput: return 2;

@@ -15,14 +15,26 @@ enum class ErrorKind {
 /// An error that names where it happened and what was expected.
 /// what() is the full message, e.g.
 ///   "scene.json: /sdf/children/2/radius: expected a positive number, got -1"
+/// An error about an option of the library (MeshOptions::voxelSize, RenderOptions::camera, ...)
+/// carries the option's name as written in scene files and the Python module ("voxel_size",
+/// "camera") in option(), and what() starts with "<option>: ". Library messages never quote
+/// command-line flags; the command line maps option names to its flags (see optionFlag()).
 class Error : public std::runtime_error {
  public:
   Error(ErrorKind kind, const std::string& message) : std::runtime_error(message), kind_(kind) {}
+  Error(ErrorKind kind, const std::string& option, const std::string& what)
+      : std::runtime_error(option + ": " + what), kind_(kind), option_(option) {}
   ErrorKind kind() const { return kind_; }
+  /// The option the error is about ("voxel_size"), or "" when it is about an input file.
+  const std::string& option() const { return option_; }
 
  private:
   ErrorKind kind_;
+  std::string option_;
 };
+
+/// An InvalidInput error about an option: "<option>: <what>".
+[[noreturn]] void throwOptionError(const std::string& option, const std::string& what);
 
 /// Process exit code for an error of this kind (2 for bad input).
 int exitCodeFor(ErrorKind kind);

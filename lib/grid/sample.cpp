@@ -21,14 +21,14 @@ using LeafT = openvdb::FloatTree::LeafNodeType;
 
 double resolveVoxelSize(const Aabb& bounds, std::optional<double> voxelSize, std::optional<int> resolution) {
   if (voxelSize && resolution)
-    throw Error(ErrorKind::InvalidInput, "--voxel-size and --resolution are exclusive: give one of them");
+    throwOptionError("voxel_size", "exclusive with resolution: give one of them");
   if (voxelSize) {
     if (!(*voxelSize > 0.0) || !std::isfinite(*voxelSize))
-      throw Error(ErrorKind::InvalidInput, "--voxel-size: expected a positive number");
+      throwOptionError("voxel_size", "expected a positive number");
     return *voxelSize;
   }
   int n = resolution ? *resolution : 256;
-  if (n < 2 || n > 16384) throw Error(ErrorKind::InvalidInput, "--resolution: expected an integer in [2, 16384]");
+  if (n < 2 || n > 16384) throwOptionError("resolution", "expected an integer in [2, 16384]");
   Vec3 size = bounds.size();
   double longest = std::max({size.x, size.y, size.z});
   return longest / n;
@@ -55,7 +55,7 @@ Aabb samplingBounds(const eval::Program& program, const std::optional<Aabb>& sce
 SampleOptions sampleOptionsFor(const eval::Program& program, const std::optional<Aabb>& sceneBounds,
                                std::optional<double> voxelSize, std::optional<int> resolution, double halfWidth) {
   if (!(halfWidth >= 1.0) || !(halfWidth <= 64.0))
-    throw Error(ErrorKind::InvalidInput, "--half-width: expected a number of voxels in [1, 64]");
+    throwOptionError("half_width", "expected a number of voxels in [1, 64]");
   SampleOptions opt;
   opt.halfWidth = halfWidth;
   opt.boundsWS = samplingBounds(program, sceneBounds, voxelSize, resolution, halfWidth, &opt.voxelSize);
@@ -101,7 +101,7 @@ LevelSet sample(const eval::Program& program, const SampleOptions& opt, SampleSt
   if (!(opt.voxelSize > 0.0)) throw Error(ErrorKind::InvalidInput, "voxel size must be positive");
   if (!opt.boundsWS.finite() || opt.boundsWS.empty())
     throw Error(ErrorKind::InvalidInput, "sampling bounds must be finite and non-empty");
-  if (!(opt.halfWidth >= 1.0)) throw Error(ErrorKind::InvalidInput, "--half-width: expected at least 1 voxel");
+  if (!(opt.halfWidth >= 1.0)) throwOptionError("half_width", "expected at least 1 voxel");
   const double h = opt.voxelSize;
   const Vec3 loW = opt.boundsWS.min / h, hiW = opt.boundsWS.max / h;
   for (int a = 0; a < 3; ++a)

@@ -267,7 +267,7 @@ void weldAndClean(Mesh& mesh, bool weld, PostStats* statsOut) {
 void decimate(Mesh& mesh, const DecimateOptions& opt, const eval::Program* program, PostStats* statsOut) {
   Stopwatch clock;
   if (!(opt.maxError > 0.0) && opt.maxTriangles == 0)
-    throw Error(ErrorKind::InvalidInput, "decimation needs --decimate ERR or --max-triangles N");
+    throwOptionError("decimate", "expected a maximum error or a maximum triangle count (max_triangles)");
   PostStats stats;
   stats.trianglesBefore = mesh.triangleCount();
   Converted c;

@@ -88,7 +88,7 @@ Mesh meshLevelSet(const grid::LevelSet& levelSet, const eval::Program* program, 
   Stopwatch clock;
   MeshStats stats;
   if (opt.adaptivity < 0.0 || opt.adaptivity > 1.0)
-    throw Error(ErrorKind::InvalidInput, "--adaptivity: expected a number in [0, 1]");
+    throwOptionError("adaptivity", "expected a number in [0, 1]");
   auto grid = grid::vdbGrid(levelSet);
   if (!grid) throw Error(ErrorKind::Internal, "meshLevelSet: empty level set");
   std::vector<openvdb::Vec3s> points;

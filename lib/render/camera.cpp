@@ -14,7 +14,7 @@ constexpr double kPi = 3.14159265358979323846;
 const char* kCameraSyntax = "expected eye=x,y,z:target=x,y,z:up=x,y,z:fov=degrees (any of the four keys, ':'-separated)";
 
 [[noreturn]] void fail(const std::string& what) {
-  throw Error(ErrorKind::InvalidInput, "--camera: " + what);
+  throwOptionError("camera", what);
 }
 
 bool parseNumber(const std::string& s, double* out) {

@@ -46,7 +46,7 @@ struct Camera {
 Camera frameBounds(const Aabb& box, double aspect, double fovDegrees = 40.0);
 
 /// Parses "eye=x,y,z:target=x,y,z:up=x,y,z:fov=deg" (any subset of the four keys, in any
-/// order) over `base`. Throws Error(InvalidInput) with "--camera: ..." naming what was
+/// order) over `base`. Throws Error(InvalidInput) about option "camera" ("camera: ...") naming what was
 /// expected.
 Camera parseCamera(const std::string& spec, const Camera& base);
 

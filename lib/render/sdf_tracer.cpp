@@ -30,10 +30,10 @@ TracerKind parseTracer(const std::string& name) {
   static const char* const names[] = {"sphere", "enhanced", "segment", "vdb"};
   for (int i = 0; i < 4; ++i)
     if (name == names[i]) return static_cast<TracerKind>(i);
-  std::string msg = "--tracer: unknown tracer '" + name + "'; expected one of sphere, enhanced, segment, vdb";
+  std::string msg = "unknown tracer '" + name + "'; expected one of sphere, enhanced, segment, vdb";
   std::string near = nearestName(name, names, 4);
   if (!near.empty()) msg += " (did you mean '" + near + "'?)";
-  throw Error(ErrorKind::InvalidInput, msg);
+  throwOptionError("tracer", msg);
 }
 
 bool clipRay(Ray& ray, const Aabb& box) {

@@ -182,9 +182,9 @@ Vec3 boxFaceNormal(const Aabb& box, const Vec3& p) {
 RenderResult renderTiles(const RenderOptions& opt, const DriverSetup& setup,
                          const std::function<std::unique_ptr<TileTracer>()>& makeTracer) {
   if (opt.width < 1 || opt.height < 1 || opt.width > 16384 || opt.height > 16384)
-    throw Error(ErrorKind::InvalidInput, "--width/--height: expected integers in [1, 16384]");
-  if (opt.samples < 1 || opt.samples > 8) throw Error(ErrorKind::InvalidInput, "--samples: expected an integer in [1, 8]");
-  if (opt.tileSize < 1) throw Error(ErrorKind::InvalidInput, "tile size must be positive");
+    throwOptionError("width/height", "expected integers in [1, 16384]");
+  if (opt.samples < 1 || opt.samples > 8) throwOptionError("samples", "expected an integer in [1, 8]");
+  if (opt.tileSize < 1) throwOptionError("tile_size", "expected a positive number of pixels");
   Stopwatch clock;
   const int W = opt.width, H = opt.height, S = opt.samples, T = opt.tileSize;
 

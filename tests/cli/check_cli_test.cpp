@@ -157,7 +157,7 @@ TEST(CheckCli, BadInputExitsTwoWithAMessageNamingTheFile) {
   std::string ico = writeIcosphere(1.0, test::tmpPath("cli_ico_bad.obj"));
   r = run("check " + scene + " " + ico + " --max-error 0.5vox");
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("--max-error 0.5vox: a length in voxels needs a voxel size"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--max-error: a length in voxels needs a voxel size: give a --voxel-size or a resolution"), std::string::npos) << r.err;
   r = run("check " + scene + " " + ico + " --max-error abc");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("--max-error abc: expected a length"), std::string::npos) << r.err;
@@ -172,5 +172,5 @@ TEST(CheckCli, BadInputExitsTwoWithAMessageNamingTheFile) {
   EXPECT_NE(r.err.find("the implicit surface is empty inside its bounds"), std::string::npos) << r.err;
   r = run("check " + ico + " " + ico + " --resolution 64");
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("--resolution needs a scene"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--resolution: needs a scene (.json) input"), std::string::npos) << r.err;
 }

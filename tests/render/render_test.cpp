@@ -310,7 +310,9 @@ TEST(Camera, ParsesSpecsAndNamesWhatWasExpected) {
       ADD_FAILURE() << bad;
     } catch (const Error& e) {
       EXPECT_EQ(e.kind(), ErrorKind::InvalidInput);
-      EXPECT_EQ(std::string(e.what()).rfind("--camera: ", 0), 0u) << e.what();
+      // library errors name the option, never a command-line flag
+      EXPECT_EQ(e.option(), "camera");
+      EXPECT_EQ(std::string(e.what()).rfind("camera: ", 0), 0u) << e.what();
     }
   }
   // worldFromCamera maps camera -z to the view direction, +y towards up

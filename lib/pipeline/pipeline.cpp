@@ -1,0 +1,257 @@
+// Scene -> level set -> mesh -> file, as library calls (pipeline.h).
+#include "pipeline/pipeline.h"
+
+#include <tbb/global_control.h>
+
+#include <algorithm>
+#include <cctype>
+#include <utility>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "core/process.h"
+
+namespace sdfkit {
+
+namespace {
+
+bool hasSuffix(const std::string& s, const std::string& suffix) {
+  if (s.size() < suffix.size()) return false;
+  std::string tail = s.substr(s.size() - suffix.size());
+  for (char& c : tail) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return tail == suffix;
+}
+
+}  // namespace
+
+struct ThreadLimit::Impl {
+  tbb::global_control control;
+  explicit Impl(size_t n) : control(tbb::global_control::max_allowed_parallelism, n) {}
+};
+
+ThreadLimit::ThreadLimit(int threads) {
+  if (threads < 0) throwOptionError("threads", "expected a number >= 0 (0 = all cores)");
+  if (threads > 0) impl_ = std::make_unique<Impl>(size_t(threads));
+}
+ThreadLimit::~ThreadLimit() = default;
+
+Scene loadScene(const std::string& path) { return sdf::loadSceneFile(path); }
+Scene parseScene(const std::string& jsonText, const std::string& sourceName) {
+  return sdf::parseScene(jsonText, sourceName);
+}
+
+bool isLevelSetPath(const std::string& path) { return hasSuffix(path, ".vdb"); }
+
+// ---------------------------------------------------------------------------------------------
+// Sampling
+
+Sampled sample(const Scene& scene, const eval::Program& program, const SampleOptions& options) {
+  ThreadLimit limit(options.threads);
+  Stopwatch clock;
+  Sampled s;
+  grid::SampleOptions opt = grid::sampleOptionsFor(program, scene.bounds, options.voxelSize, options.resolution,
+                                                   options.halfWidth);
+  opt.dense = options.dense;
+  s.report.voxelSize = opt.voxelSize;
+  s.report.boundsWS = opt.boundsWS;
+  s.levelSet = grid::sample(program, opt, &s.report.stats);
+  s.report.instructions = program.code().size();
+  s.report.seconds = clock.seconds();
+  return s;
+}
+
+Sampled sample(const Scene& scene, const SampleOptions& options) {
+  eval::Program program = eval::compile(scene);
+  return sample(scene, program, options);
+}
+
+void saveLevelSet(const grid::LevelSet& levelSet, const std::string& path) {
+  if (!hasSuffix(path, ".vdb")) throw Error(ErrorKind::InvalidInput, path + ": expected an output path ending in .vdb");
+  grid::writeVdb(levelSet, path);
+}
+
+grid::LevelSet loadLevelSet(const std::string& path) { return grid::readVdb(path); }
+
+// ---------------------------------------------------------------------------------------------
+// Meshing
+
+const char* methodName(MeshMethod method) {
+  switch (method) {
+    case MeshMethod::DualContouring: return "dc";
+    case MeshMethod::MarchingCubes: return "mc";
+    case MeshMethod::Vdb: return "vdb";
+  }
+  return "?";
+}
+
+MeshMethod parseMeshMethod(const std::string& name) {
+  if (name == "dc") return MeshMethod::DualContouring;
+  if (name == "mc") return MeshMethod::MarchingCubes;
+  if (name == "vdb") return MeshMethod::Vdb;
+  throwOptionError("method", "expected vdb, mc or dc, got '" + name + "'");
+}
+
+namespace {
+
+void checkMeshOptions(const MeshOptions& o) {
+  if (o.decimate && (!(o.decimate->value >= 0.0) || !std::isfinite(o.decimate->value)))
+    throwOptionError("decimate", "expected a non-negative finite length");
+}
+
+/// Runs the chosen mesher; fills the mesher's part of the report.
+mesh::Mesh runMesher(grid::LevelSet levelSet, const eval::Program* program, const std::vector<Material>& materials,
+                     const MeshOptions& o, MeshReport& r) {
+  if (o.method == MeshMethod::Vdb) {
+    mesh::VdbMeshOptions mo;
+    mo.adaptivity = o.adaptivity;
+    mo.materials = materials;
+    mesh::MeshStats ms;
+    mesh::Mesh m = mesh::meshLevelSet(levelSet, program, mo, &ms);
+    r.vdb = ms;
+    return m;
+  }
+  mesh::ContourOptions co;
+  co.materials = materials;
+  mesh::ContourStats cs;
+  mesh::Mesh m = mesh::contourLevelSet(std::move(levelSet), program,
+                                       o.method == MeshMethod::MarchingCubes ? mesh::ContourMethod::MarchingCubes
+                                                                             : mesh::ContourMethod::DualContouring,
+                                       co, &cs);
+  if (cs.thinDetected > 0)
+    r.warnings.push_back(std::to_string(cs.thinDetected) +
+                         " cell edges have a sign change between their samples that the grid missed (features thinner "
+                         "than a voxel); try a finer voxel size (e.g. half the current one)");
+  r.contour = std::move(cs);
+  return m;
+}
+
+/// Clean, decimate, topology: the steps after any mesher.
+void postProcess(mesh::Mesh& m, const eval::Program* program, const MeshOptions& o, MeshReport& r) {
+  Stopwatch clock;
+  if (o.clean) {
+    mesh::PostStats ps;
+    mesh::weldAndClean(m, o.weld, &ps);
+    r.clean = ps;
+  }
+  if (o.decimate || o.maxTriangles > 0) {
+    mesh::DecimateOptions d;
+    d.maxError = o.decimate ? o.decimate->toWorld(r.voxelSize) : 0.0;
+    d.maxTriangles = o.maxTriangles;
+    mesh::PostStats ps;
+    mesh::decimate(m, d, program, &ps);
+    r.decimation = ps;
+    r.decimateMaxError = d.maxError;
+  }
+  r.meshSeconds += clock.seconds();
+  if (m.triangleCount() == 0) r.warnings.push_back("the surface is empty inside the bounds; writing an empty mesh");
+  if (program) r.sdfEvaluations = program->evaluationCount();
+  r.triangles = m.triangleCount();
+  r.vertices = m.vertexCount();
+  r.materials = mesh::materialRuns(m).size();
+  if (o.topology) r.topology = mesh::analyzeTopology(m);
+}
+
+}  // namespace
+
+MeshResult meshScene(const Scene& scene, const eval::Program& program, const MeshOptions& o) {
+  checkMeshOptions(o);
+  ThreadLimit limit(o.threads);
+  MeshResult out;
+  MeshReport& r = out.report;
+  r.method = o.method;
+  SampleOptions so;
+  so.voxelSize = o.voxelSize;
+  so.resolution = o.resolution;
+  so.halfWidth = o.halfWidth.value_or(o.method == MeshMethod::Vdb ? 3.0 : 1.0);
+  Sampled s = sample(scene, program, so);
+  r.sampleSeconds = s.report.seconds;
+  r.voxelSize = s.report.voxelSize;
+  r.activeVoxels = s.report.stats.activeVoxels;
+  r.leafNodes = s.report.stats.leafNodes;
+  r.boundsWS = s.report.boundsWS;
+  Stopwatch clock;
+  out.mesh = runMesher(std::move(s.levelSet), &program, scene.materials, o, r);
+  r.meshSeconds = clock.seconds();
+  postProcess(out.mesh, &program, o, r);
+  return out;
+}
+
+MeshResult meshScene(const Scene& scene, const MeshOptions& o) {
+  checkMeshOptions(o);
+  eval::Program program = eval::compile(scene);
+  return meshScene(scene, program, o);
+}
+
+MeshResult meshLevelSet(grid::LevelSet levelSet, const MeshOptions& o) {
+  checkMeshOptions(o);
+  ThreadLimit limit(o.threads);
+  MeshResult out;
+  MeshReport& r = out.report;
+  r.method = o.method;
+  r.voxelSize = levelSet.voxelSize();
+  r.activeVoxels = levelSet.activeVoxelCount();
+  r.leafNodes = levelSet.leafCount();
+  Stopwatch clock;
+  out.mesh = runMesher(std::move(levelSet), nullptr, {}, o, r);
+  r.meshSeconds = clock.seconds();
+  postProcess(out.mesh, nullptr, o, r);
+  return out;
+}
+
+MeshResult meshFile(const std::string& inputPath, const MeshOptions& o) {
+  checkMeshOptions(o);
+  if (isLevelSetPath(inputPath)) {
+    Stopwatch clock;
+    grid::LevelSet ls = grid::readVdb(inputPath);
+    const double tRead = clock.seconds();
+    MeshResult m = meshLevelSet(std::move(ls), o);
+    m.report.sampleSeconds = tRead;
+    return m;
+  }
+  return meshScene(loadScene(inputPath), o);
+}
+
+void saveMesh(const mesh::Mesh& m, const std::string& path, const SaveOptions& options) {
+  io::WriteOptions wo;
+  wo.binary = options.binary;
+  io::writeMesh(m, path, wo);
+}
+
+ConvertReport convert(const std::string& inputPath, const std::string& outputPath, const MeshOptions& options,
+                      const SaveOptions& save) {
+  Stopwatch total;
+  ConvertReport r;
+  r.output = outputPath;
+  r.format = io::meshFormatFromPath(outputPath);  // fail before any work
+  checkWritableTarget(outputPath);
+  MeshResult m = meshFile(inputPath, options);
+  Stopwatch clock;
+  saveMesh(m.mesh, outputPath, save);
+  r.writeSeconds = clock.seconds();
+  r.mesh = std::move(m.report);
+  r.totalSeconds = total.seconds();
+  r.peakRssMb = peakRssMb();
+  return r;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+SceneInfo describe(const Scene& scene) {
+  eval::Program program = eval::compile(scene);
+  SceneInfo info;
+  info.nodes = sdf::countNodes(scene.root);
+  const Aabb& nb = program.bounds();
+  auto boxOrNull = [](const Aabb& b) { return b.finite() && !b.empty() ? std::optional<Aabb>(b) : std::nullopt; };
+  info.nodeBoundsWS = boxOrNull(nb);
+  info.boundsWS = boxOrNull(scene.bounds ? *scene.bounds : nb);
+  info.boundsFromScene = scene.bounds.has_value();
+  info.lipschitz = program.lipschitz();
+  info.exact = program.exact();
+  info.instructions = program.code().size();
+  info.pointRegisters = program.pointRegisters();
+  info.valueRegisters = program.valueRegisters();
+  info.materials = scene.materials;
+  return info;
+}
+
+}  // namespace sdfkit

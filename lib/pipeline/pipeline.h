@@ -1,0 +1,211 @@
+#pragma once
+// The pipeline as library calls: load a scene, sample it into a level set, mesh a scene or a
+// level set, write a mesh, render, describe. Each is one call with an options struct and
+// returns its result with a report; the `sdfkit` command is a thin layer over these.
+//
+// Errors: every call throws sdfkit::Error (core/error.h). Errors about an option carry the
+// option's name as written here in snake_case ("voxel_size", "half_width", "method") in
+// Error::option(); errors about inputs name the file and the JSON path or byte offset.
+// No call writes a partial file: outputs are written atomically (core/atomic_file.h).
+//
+// Thread safety: calls may run concurrently on different inputs; `threads` > 0 limits TBB's
+// parallelism process-wide for the duration of the call (tbb::global_control).
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/math.h"
+#include "eval/program.h"
+#include "grid/level_set.h"
+#include "io/mesh_file.h"
+#include "mesh/contour.h"
+#include "mesh/mesh.h"
+#include "mesh/postprocess.h"
+#include "mesh/vdb_mesher.h"
+#include "sdf/scene.h"
+
+namespace sdfkit {
+
+using sdf::Scene;
+
+/// Reads and parses a scene file (.json). Throws Error naming the file and the JSON path.
+Scene loadScene(const std::string& path);
+/// Parses a scene from JSON text; `sourceName` prefixes every error message.
+Scene parseScene(const std::string& jsonText, const std::string& sourceName = "scene");
+
+/// True when the path ends in .vdb (case-insensitive): a level set rather than a scene.
+bool isLevelSetPath(const std::string& path);
+
+/// A length in world units or in voxels of the grid it applies to.
+struct Length {
+  double value = 0.0;
+  bool voxels = false;  ///< value is in voxels (multiplied by the voxel size when used)
+  static Length world(double v) { return Length{v, false}; }
+  static Length inVoxels(double v) { return Length{v, true}; }
+  double toWorld(double voxelSize) const { return voxels ? value * voxelSize : value; }
+};
+
+/// Limits TBB's parallelism while alive (threads > 0), else does nothing.
+class ThreadLimit {
+ public:
+  /// Throws Error about option "threads" when threads < 0.
+  explicit ThreadLimit(int threads);
+  ~ThreadLimit();
+  ThreadLimit(const ThreadLimit&) = delete;
+  ThreadLimit& operator=(const ThreadLimit&) = delete;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Sampling
+
+/// How a scene is sampled: voxel size (world units) or resolution (voxels along the longest
+/// axis of the bounds, default 256), and the narrow band's half width in voxels.
+struct SampleOptions {
+  std::optional<double> voxelSize;   ///< "voxel_size"; exclusive with resolution
+  std::optional<int> resolution;     ///< "resolution", in [2, 16384]; default 256
+  double halfWidth = 3.0;            ///< "half_width", voxels in [1, 64]
+  bool dense = false;                ///< evaluate every voxel of the bounds (baseline)
+  int threads = 0;                   ///< "threads": 0 = all cores
+};
+
+struct SampleReport {
+  grid::SampleStats stats;
+  size_t instructions = 0;   ///< of the compiled program
+  double voxelSize = 0.0;
+  Aabb boundsWS;             ///< sampled world-space box
+  double seconds = 0.0;
+};
+
+struct Sampled {
+  grid::LevelSet levelSet;
+  SampleReport report;
+};
+
+/// Samples a compiled scene into a sparse narrow-band level set.
+Sampled sample(const Scene& scene, const eval::Program& program, const SampleOptions& options = {});
+/// Compiles and samples a scene.
+Sampled sample(const Scene& scene, const SampleOptions& options = {});
+/// Writes a level set as .vdb (atomically). Throws Error when the path does not end in .vdb.
+void saveLevelSet(const grid::LevelSet& levelSet, const std::string& path);
+/// Reads a .vdb level set.
+grid::LevelSet loadLevelSet(const std::string& path);
+
+// ---------------------------------------------------------------------------------------------
+// Meshing
+
+enum class MeshMethod {
+  DualContouring,  ///< "dc": sharp edges and corners, closed and 2-manifold (default)
+  MarchingCubes,   ///< "mc": crossings refined on the SDF, closed and 2-manifold
+  Vdb,             ///< "vdb": OpenVDB volumeToMesh (optionally adaptive)
+};
+/// "dc", "mc" or "vdb".
+const char* methodName(MeshMethod method);
+/// Parses "dc" | "mc" | "vdb"; throws Error about option "method" otherwise.
+MeshMethod parseMeshMethod(const std::string& name);
+
+struct MeshOptions {
+  MeshMethod method = MeshMethod::DualContouring;  ///< "method"
+  std::optional<double> voxelSize;   ///< "voxel_size"; exclusive with resolution
+  std::optional<int> resolution;     ///< "resolution"; default 256
+  /// "half_width" in voxels; default 1 for dc and mc (all they read: signs everywhere, values
+  /// only at the ends of sign-changing edges), 3 for vdb.
+  std::optional<double> halfWidth;
+  double adaptivity = 0.0;           ///< "adaptivity", vdb only, in [0, 1]
+  bool clean = true;                 ///< "clean": collapse zero-area triangles
+  bool weld = false;                 ///< "weld": merge bit-identical positions before cleaning
+  std::optional<Length> decimate;    ///< "decimate": maximum error of OpenMesh decimation
+  size_t maxTriangles = 0;           ///< "max_triangles": decimate down to at most N (0 = off)
+  bool topology = false;             ///< "topology": add the edge-topology report
+  int threads = 0;                   ///< "threads": 0 = all cores
+};
+
+/// One report for every mesher. Fields that a mesher does not produce stay unset.
+struct MeshReport {
+  MeshMethod method = MeshMethod::DualContouring;
+  size_t triangles = 0;
+  size_t vertices = 0;
+  uint64_t activeVoxels = 0;
+  uint64_t leafNodes = 0;
+  uint64_t sdfEvaluations = 0;
+  double voxelSize = 0.0;
+  size_t materials = 0;                      ///< material runs in the mesh
+  std::optional<Aabb> boundsWS;              ///< sampled bounds (scenes only)
+  std::optional<mesh::ContourStats> contour; ///< dc and mc
+  std::optional<mesh::MeshStats> vdb;        ///< vdb
+  std::optional<mesh::PostStats> clean;      ///< when cleaned
+  std::optional<mesh::PostStats> decimation; ///< when decimated
+  double decimateMaxError = 0.0;             ///< world units, when decimated
+  std::optional<mesh::Topology> topology;    ///< when MeshOptions::topology
+  /// What the user should know (thin features missed, empty surface); no option flags named.
+  std::vector<std::string> warnings;
+  double sampleSeconds = 0.0, meshSeconds = 0.0;
+};
+
+struct MeshResult {
+  mesh::Mesh mesh;
+  MeshReport report;
+};
+
+/// Samples and meshes a scene.
+MeshResult meshScene(const Scene& scene, const MeshOptions& options = {});
+/// Meshes a compiled scene (the program is used for crossings, normals and materials).
+MeshResult meshScene(const Scene& scene, const eval::Program& program, const MeshOptions& options = {});
+/// Meshes a level set (e.g. read from .vdb): crossings interpolated, normals from the grid,
+/// the default material; the resolution options are ignored (the grid has its own voxel).
+MeshResult meshLevelSet(grid::LevelSet levelSet, const MeshOptions& options = {});
+/// Meshes a scene (.json) or level set (.vdb) file.
+MeshResult meshFile(const std::string& inputPath, const MeshOptions& options = {});
+
+struct SaveOptions {
+  bool binary = true;  ///< .ply and .stl: binary or ASCII
+};
+/// Writes the mesh atomically; the format comes from the extension (.glb .gltf .obj .ply
+/// .stl .off). Throws Error naming the path when the extension is unknown.
+void saveMesh(const mesh::Mesh& mesh, const std::string& path, const SaveOptions& options = {});
+
+/// The report of a whole conversion, as `sdfkit mesh --json` prints it.
+struct ConvertReport {
+  std::string output;
+  io::MeshFormat format = io::MeshFormat::Glb;
+  MeshReport mesh;
+  double writeSeconds = 0.0, totalSeconds = 0.0;
+  double peakRssMb = 0.0;
+};
+/// The whole first job in one call: scene or level set file -> mesh file. Fails before any
+/// work when the output cannot be written; writes nothing on failure.
+ConvertReport convert(const std::string& inputPath, const std::string& outputPath, const MeshOptions& options = {},
+                      const SaveOptions& save = {});
+
+// ---------------------------------------------------------------------------------------------
+// Describing a scene
+
+struct SceneInfo {
+  size_t nodes = 0;
+  std::optional<Aabb> boundsWS;      ///< the scene's bounds, else the nodes' (null when unbounded)
+  bool boundsFromScene = false;
+  std::optional<Aabb> nodeBoundsWS;  ///< bounds derived from the nodes (null when unbounded)
+  double lipschitz = 1.0;
+  bool exact = true;
+  size_t instructions = 0;
+  int pointRegisters = 0, valueRegisters = 0;
+  std::vector<Material> materials;
+};
+SceneInfo describe(const Scene& scene);
+
+// ---------------------------------------------------------------------------------------------
+// Reports as JSON (the schema of the command line's --json; docs/pipeline.md)
+
+std::string toJson(const ConvertReport& report);
+/// `output` and `writeSeconds` as saveLevelSet() gave them; `totalSeconds` of the whole job.
+std::string toJson(const SampleReport& report, const grid::LevelSet& levelSet, const std::string& output,
+                   double writeSeconds, double totalSeconds);
+std::string toJson(const SceneInfo& info);
+
+}  // namespace sdfkit
