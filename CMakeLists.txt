@@ -11,6 +11,7 @@ endif()
 
 option(SDFKIT_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(SDFKIT_BUILD_BENCH "Build the Google Benchmark targets" ON)
+option(SDFKIT_WERROR "Treat compiler warnings as errors" OFF)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -31,11 +32,15 @@ find_package(TinyGLTF REQUIRED)
 find_package(CGAL REQUIRED)
 find_package(Threads REQUIRED)
 
-add_compile_options(-Wall -Wextra -Wno-unused-parameter)
-add_compile_definitions(SDFKIT_VERSION="${PROJECT_VERSION}")
+# Warnings live on an interface target that every sdfkit target links privately (never exported).
+add_library(sdfkit_warnings INTERFACE)
+target_compile_options(sdfkit_warnings INTERFACE -Wall -Wextra -Wno-unused-parameter -Wswitch -Werror=switch
+  $<$<BOOL:${SDFKIT_WERROR}>:-Werror>)
+link_libraries($<BUILD_INTERFACE:sdfkit_warnings>)
 
 add_subdirectory(lib)
 add_subdirectory(apps)
+include(cmake/package.cmake)
 if(SDFKIT_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

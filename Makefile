@@ -2,15 +2,24 @@
 BUILD ?= build
 JOBS ?= $(shell nproc)
 SDFKIT = $(BUILD)/apps/sdfkit
+PREFIX ?= /usr/local
+# Debian packages are installed once per build tree (and again when the list changes);
+# `make deps` always checks.
+DEPS_STAMP = $(BUILD)/.deps-installed
 
-.PHONY: all deps configure build test demo bench clean
+.PHONY: all deps configure build test demo bench install clean
 
 all: build
 
 deps:
 	./scripts/install-deps.sh
+	@mkdir -p $(BUILD) && touch $(DEPS_STAMP)
 
-configure: deps
+$(DEPS_STAMP): scripts/install-deps.sh
+	./scripts/install-deps.sh
+	@mkdir -p $(BUILD) && touch $(DEPS_STAMP)
+
+configure: $(DEPS_STAMP)
 	@if [ ! -f $(BUILD)/build.ninja ]; then cmake -S . -B $(BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release; fi
 
 build: configure
@@ -24,6 +33,9 @@ demo: build
 
 bench: build
 	./scripts/bench.sh $(SDFKIT)
+
+install: build
+	cmake --install $(BUILD) --prefix $(PREFIX)
 
 clean:
 	rm -rf $(BUILD) out

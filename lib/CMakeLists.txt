@@ -6,8 +6,10 @@
 
 add_library(sdfkit_core STATIC
   core/atomic_file.cpp core/error.cpp core/process.cpp)
-target_include_directories(sdfkit_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(sdfkit_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+  $<INSTALL_INTERFACE:include> $<INSTALL_INTERFACE:include/sdfkit>)
 target_link_libraries(sdfkit_core PUBLIC glm::glm)
+target_compile_definitions(sdfkit_core PUBLIC SDFKIT_VERSION="${PROJECT_VERSION}")
 
 add_library(sdfkit_sdf STATIC sdf/node.cpp sdf/scene_json.cpp)
 target_link_libraries(sdfkit_sdf PUBLIC sdfkit_core PRIVATE nlohmann_json::nlohmann_json)
@@ -47,3 +49,15 @@ target_link_libraries(sdfkit_validate PUBLIC sdfkit_io PRIVATE CGAL::CGAL TBB::t
 # command line is a thin layer over it.
 add_library(sdfkit_pipeline STATIC pipeline/pipeline.cpp pipeline/report_json.cpp pipeline/render_job.cpp pipeline/check_job.cpp)
 target_link_libraries(sdfkit_pipeline PUBLIC sdfkit_io sdfkit_render sdfkit_validate PRIVATE TBB::tbb nlohmann_json::nlohmann_json)
+
+# sdfkit::sdfkit: every module. Per-module aliases sdfkit::<module>, the names the installed
+# package exports (cmake/package.cmake).
+add_library(sdfkit_all INTERFACE)
+target_link_libraries(sdfkit_all INTERFACE sdfkit_pipeline)
+set_target_properties(sdfkit_all PROPERTIES EXPORT_NAME sdfkit)
+add_library(sdfkit::sdfkit ALIAS sdfkit_all)
+set(SDFKIT_MODULES core sdf eval grid mesh io render validate pipeline PARENT_SCOPE)
+foreach(m core sdf eval grid mesh io render validate pipeline)
+  add_library(sdfkit::${m} ALIAS sdfkit_${m})
+  set_target_properties(sdfkit_${m} PROPERTIES EXPORT_NAME ${m})
+endforeach()

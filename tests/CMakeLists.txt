@@ -40,3 +40,38 @@ add_dependencies(test_pipeline sdfkit)
 # Output bytes of example scenes against the hashes recorded before the library refactor.
 add_test(NAME scene_hashes COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/scene_hashes_test.sh $<TARGET_FILE:sdfkit> ${PROJECT_SOURCE_DIR})
 set_tests_properties(scene_hashes PROPERTIES TIMEOUT 600)
+
+# The installed package: find_package(sdfkit) from examples/consumer, mesh closed.
+add_test(NAME installed_package COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/package/package_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(installed_package PROPERTIES TIMEOUT 900)
+
+# Every ```cpp block of docs/api.md is a program: extracted at configure time, compiled against
+# the library and run (in its own directory, so the files it writes never collide).
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/docs/api.md)
+file(READ ${PROJECT_SOURCE_DIR}/docs/api.md _api_doc)
+# CMake lists split at ';' and group at '[...]': hide them while splitting into blocks.
+string(REPLACE ";" "<SEMI>" _api_doc "${_api_doc}")
+string(REPLACE "[" "<LB>" _api_doc "${_api_doc}")
+string(REPLACE "]" "<RB>" _api_doc "${_api_doc}")
+string(REGEX MATCHALL "```cpp\n[^`]*```" _api_blocks "${_api_doc}")
+list(LENGTH _api_blocks _api_count)
+if(_api_count LESS 3)
+  message(FATAL_ERROR "docs/api.md: expected at least 3 cpp examples, found ${_api_count}")
+endif()
+set(_api_i 0)
+foreach(_block IN LISTS _api_blocks)
+  math(EXPR _api_i "${_api_i} + 1")
+  string(REGEX REPLACE "^```cpp\n" "" _code "${_block}")
+  string(REGEX REPLACE "```$" "" _code "${_code}")
+  string(REPLACE "<SEMI>" ";" _code "${_code}")
+  string(REPLACE "<LB>" "[" _code "${_code}")
+  string(REPLACE "<RB>" "]" _code "${_code}")
+  set(_src ${CMAKE_CURRENT_BINARY_DIR}/api_examples/api_example_${_api_i}.cpp)
+  file(WRITE ${_src}.new "// Extracted from docs/api.md (example ${_api_i}); do not edit.\n${_code}")
+  file(COPY_FILE ${_src}.new ${_src} ONLY_IF_DIFFERENT)
+  add_executable(api_example_${_api_i} ${_src})
+  target_link_libraries(api_example_${_api_i} PRIVATE sdfkit::sdfkit)
+  file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/api_examples/run_${_api_i})
+  add_test(NAME api_example_${_api_i} COMMAND api_example_${_api_i}
+           WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/api_examples/run_${_api_i})
+endforeach()

@@ -1,0 +1,30 @@
+# `cmake --install build --prefix DIR` installs the static libraries, the public headers under
+# include/sdfkit/, the sdfkit command and lib/cmake/sdfkit/sdfkitConfig.cmake (+ version file)
+# exporting sdfkit::sdfkit and one target per module (sdfkit::core ... sdfkit::pipeline).
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+set(SDFKIT_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/sdfkit)
+set(_sdfkit_targets sdfkit_all)
+foreach(m ${SDFKIT_MODULES})
+  list(APPEND _sdfkit_targets sdfkit_${m})
+endforeach()
+install(TARGETS ${_sdfkit_targets} EXPORT sdfkitTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} ${CMAKE_INSTALL_INCLUDEDIR}/sdfkit)
+install(TARGETS sdfkit sdfkit-core RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# Public headers. The two that include OpenVDB's and CGAL's headers are internal to their TUs.
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/lib/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/sdfkit
+  FILES_MATCHING PATTERN "*.h"
+  PATTERN "vdb_access.h" EXCLUDE PATTERN "cgal_mesh.h" EXCLUDE)
+install(EXPORT sdfkitTargets NAMESPACE sdfkit:: DESTINATION ${SDFKIT_CMAKE_DIR})
+
+# Where this build found OpenVDB's find module (Debian ships only FindOpenVDB.cmake).
+get_filename_component(SDFKIT_OPENVDB_MODULE_DIR /usr/lib/x86_64-linux-gnu/cmake/OpenVDB ABSOLUTE)
+configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/sdfkitConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/sdfkitConfig.cmake INSTALL_DESTINATION ${SDFKIT_CMAKE_DIR})
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/sdfkitConfigVersion.cmake
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/sdfkitConfig.cmake ${PROJECT_BINARY_DIR}/sdfkitConfigVersion.cmake
+  DESTINATION ${SDFKIT_CMAKE_DIR})

@@ -1,0 +1,8 @@
+#pragma once
+// sdfkit: signed distance functions to sparse level sets, meshes and images.
+// The umbrella header of the installed package: #include <sdfkit/sdfkit.h>, link sdfkit::sdfkit.
+// docs/api.md shows the library calls.
+#include "core/error.h"
+#include "pipeline/check_job.h"
+#include "pipeline/pipeline.h"
+#include "pipeline/render_job.h"
