@@ -21,14 +21,7 @@ void addResolution(CLI::App* cmd, sdfkit::app::ResolutionArgs& r) {
   cmd->add_option("--half-width", r.halfWidth, "Narrow-band half width in voxels (default 3; mesh --method dc/mc: 1, all the meshers read)");
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  CLI::App app{"sdfkit: signed distance functions to sparse level sets, meshes and images"};
-  app.set_version_flag("--version", std::string("sdfkit ") + SDFKIT_VERSION);
-  app.require_subcommand(1);
-
-  sdfkit::app::MeshArgs meshArgs;
+CLI::App* addMeshCommand(CLI::App& app, sdfkit::app::MeshArgs& meshArgs) {
   auto* mesh = app.add_subcommand("mesh", "Sample a scene (or read a .vdb level set) and write a mesh");
   mesh->add_option("input", meshArgs.input, "Scene file (.json) or level set (.vdb)")->required();
   mesh->add_option("-o,--output", meshArgs.output, "Output mesh: .glb .gltf .obj .ply .stl .off")->required();
@@ -47,8 +40,10 @@ int main(int argc, char** argv) {
   mesh->add_option("--max-triangles", meshArgs.maxTriangles, "Decimate down to at most N triangles");
   mesh->add_flag("!--no-clean", meshArgs.clean, "Keep zero-area triangles (by default they are collapsed away)");
   mesh->add_flag("--weld", meshArgs.weld, "Merge vertices with identical positions before cleaning");
+  return mesh;
+}
 
-  sdfkit::app::SampleArgs sampleArgs;
+CLI::App* addSampleCommand(CLI::App& app, sdfkit::app::SampleArgs& sampleArgs) {
   auto* sample = app.add_subcommand("sample", "Sample a scene into a sparse OpenVDB level set (.vdb)");
   sample->add_option("input", sampleArgs.input, "Scene file (.json)")->required();
   sample->add_option("-o,--output", sampleArgs.output, "Output level set (.vdb)")->required();
@@ -56,14 +51,17 @@ int main(int argc, char** argv) {
   sample->add_option("--threads", sampleArgs.threads, "Worker threads (default 0: all cores)");
   sample->add_flag("--json", sampleArgs.json, "Print one JSON report on stdout");
   sample->add_flag("--dense", sampleArgs.dense, "Evaluate every voxel of the bounds (baseline for comparisons)");
+  return sample;
+}
 
-  sdfkit::app::InfoArgs infoArgs;
+CLI::App* addInfoCommand(CLI::App& app, sdfkit::app::InfoArgs& infoArgs) {
   auto* info = app.add_subcommand("info", "Describe a scene: nodes, bounds, Lipschitz bound, materials");
   info->add_option("input", infoArgs.input, "Scene file (.json)")->required();
   info->add_flag("--json", infoArgs.json, "Print one JSON object on stdout");
+  return info;
+}
 
-
-  sdfkit::app::RenderArgs renderArgs;
+CLI::App* addRenderCommand(CLI::App& app, sdfkit::app::RenderArgs& renderArgs) {
   auto* render = app.add_subcommand("render", "Ray-march a scene (or ray-trace a .vdb level set) into a PNG image");
   render->add_option("input", renderArgs.input, "Scene file (.json) or level set (.vdb)")->required();
   render->add_option("-o,--output", renderArgs.output, "Output image (.png)")->required();
@@ -86,8 +84,10 @@ int main(int argc, char** argv) {
   addResolution(render, renderArgs.res);
   render->add_option("--threads", renderArgs.threads, "Worker threads (default 0: all cores)");
   render->add_flag("--json", renderArgs.json, "Print one JSON report on stdout");
+  return render;
+}
 
-  sdfkit::app::CheckArgs checkArgs;
+CLI::App* addCheckCommand(CLI::App& app, sdfkit::app::CheckArgs& checkArgs) {
   auto* check = app.add_subcommand("check", "Measure scenes, level sets and meshes against each other (Hausdorff, topology)");
   check->add_option("a", checkArgs.a, "Scene (.json), level set (.vdb) or mesh (.glb .gltf .obj .ply .stl .off)")->required();
   check->add_option("b", checkArgs.b, "Second input of the same kinds (omit for the topology of mesh A only)");
@@ -101,8 +101,10 @@ int main(int argc, char** argv) {
   check->add_flag("!--no-self-intersections", checkArgs.selfIntersections, "Skip the self-intersection test");
   check->add_option("--threads", checkArgs.threads, "Worker threads (default 0: all cores)");
   check->add_flag("--json", checkArgs.json, "Print one JSON report on stdout (schema: docs/validation.md)");
+  return check;
+}
 
-  sdfkit::app::EvalArgs evalArgs;
+CLI::App* addEvalCommand(CLI::App& app, sdfkit::app::EvalArgs& evalArgs) {
   auto* evalCmd = app.add_subcommand("eval", "Print the distance (and gradient, material) at points, one line per point");
   evalCmd->add_option("input", evalArgs.input, "Scene file (.json)")->required();
   auto* evPts = evalCmd->add_option("--points", evalArgs.points, "File of \"x y z\" or \"x,y,z\" lines, - for stdin");
@@ -113,6 +115,28 @@ int main(int argc, char** argv) {
   evalCmd->add_flag("--material", evalArgs.material, "Add the dominant material's name");
   evalCmd->add_option("--format", evalArgs.format, "csv (default) or json (one object per line)")
       ->check(CLI::IsMember({"csv", "json"}));
+  return evalCmd;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"sdfkit: signed distance functions to sparse level sets, meshes and images"};
+  app.set_version_flag("--version", std::string("sdfkit ") + SDFKIT_VERSION);
+  app.require_subcommand(1);
+
+  sdfkit::app::MeshArgs meshArgs;
+  sdfkit::app::SampleArgs sampleArgs;
+  sdfkit::app::InfoArgs infoArgs;
+  sdfkit::app::RenderArgs renderArgs;
+  sdfkit::app::CheckArgs checkArgs;
+  sdfkit::app::EvalArgs evalArgs;
+  CLI::App* mesh = addMeshCommand(app, meshArgs);
+  CLI::App* sample = addSampleCommand(app, sampleArgs);
+  CLI::App* info = addInfoCommand(app, infoArgs);
+  CLI::App* render = addRenderCommand(app, renderArgs);
+  CLI::App* check = addCheckCommand(app, checkArgs);
+  CLI::App* evalCmd = addEvalCommand(app, evalArgs);
 
   try {
     app.parse(argc, argv);
