@@ -57,12 +57,29 @@ template <typename T> inline T rectOffsets(T dx, T dy) {
 }
 template <typename T> inline T signOf(T v) { return v > T(0) ? T(1) : v < T(0) ? T(-1) : T(0); }
 
+/// A primitive's core set, for the local bounds of eval/interval.h: outside the set S the value
+/// is f = dist(p, S) - r, with S inside the box [kmin, kmax]. A primitive that declares one
+/// (a static core(params)) is bounded by LocalBounds; the others give the global bound.
+struct CoreSet {
+  Vec3 kmin{0.0}, kmax{0.0};
+  double r = 0.0;
+  double depth = 0.0;      ///< f >= -(r + depth) everywhere
+  bool convex = true;      ///< S convex: f is convex, its maximum on a segment is at an end
+  bool pointCore = false;  ///< S is the origin (sphere): exact directional bound
+};
+
 // ---- primitives: d = f(x, y, z) at the local point --------------------------------------------
 
 template <typename T> struct Sphere {
   T r;
   explicit Sphere(const double* pr) : r(T(pr[0])) {}
   T operator()(T x, T y, T z) const { return sqrt(x * x + y * y + z * z) - r; }
+  static CoreSet core(const double* pr) {
+    CoreSet c;
+    c.r = pr[0];
+    c.pointCore = true;
+    return c;
+  }
 };
 
 /// Box (rounding 0) and round box (params: half extents, rounding).
@@ -71,6 +88,19 @@ template <typename T, bool Round> struct BoxT {
   explicit BoxT(const double* pr)
       : rr(Round ? T(pr[3]) : T(0)), bx(T(pr[0]) - rr), by(T(pr[1]) - rr), bz(T(pr[2]) - rr) {}
   T operator()(T x, T y, T z) const { return boxOffsets(abs(x) - bx, abs(y) - by, abs(z) - bz) - rr; }
+  static CoreSet core(const double* pr) {
+    CoreSet c;
+    if (Round) {
+      c.r = pr[3];
+      c.kmax = glm::max(Vec3(pr[0], pr[1], pr[2]) - Vec3(pr[3]), Vec3(0.0));
+      c.depth = std::min({c.kmax.x, c.kmax.y, c.kmax.z});
+    } else {
+      c.kmax = Vec3(pr[0], pr[1], pr[2]);
+      c.depth = std::min({pr[0], pr[1], pr[2]});
+    }
+    c.kmin = -c.kmax;
+    return c;
+  }
 };
 template <typename T> using Box = BoxT<T, false>;
 template <typename T> using RoundBox = BoxT<T, true>;
@@ -81,6 +111,14 @@ template <typename T> struct Torus {
   T operator()(T x, T y, T z) const {
     T qx = sqrt(x * x + z * z) - R;
     return sqrt(qx * qx + y * y) - r;
+  }
+  static CoreSet core(const double* pr) {  // the core circle
+    CoreSet c;
+    c.r = pr[1];
+    c.kmax = Vec3(pr[0], 0.0, pr[0]);
+    c.kmin = -c.kmax;
+    c.convex = false;
+    return c;
   }
 };
 
@@ -99,12 +137,27 @@ template <typename T> struct Capsule {
     T ex = pax - bax * h, ey = pay - bay * h, ez = paz - baz * h;
     return sqrt(ex * ex + ey * ey + ez * ez) - r;
   }
+  static CoreSet core(const double* pr) {  // the segment ab
+    CoreSet c;
+    Vec3 a(pr[0], pr[1], pr[2]), b(pr[3], pr[4], pr[5]);
+    c.kmin = glm::min(a, b);
+    c.kmax = glm::max(a, b);
+    c.r = pr[6];
+    return c;
+  }
 };
 
 template <typename T> struct Cylinder {
   T r, h;
   explicit Cylinder(const double* pr) : r(T(pr[0])), h(T(pr[1])) {}
   T operator()(T x, T y, T z) const { return rectOffsets(sqrt(x * x + z * z) - r, abs(y) - h); }
+  static CoreSet core(const double* pr) {
+    CoreSet c;
+    c.kmax = Vec3(pr[0], pr[1], pr[0]);
+    c.kmin = -c.kmax;
+    c.depth = std::min(pr[0], pr[1]);
+    return c;
+  }
 };
 
 template <typename T> struct Plane {

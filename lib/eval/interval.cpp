@@ -1,8 +1,11 @@
 // Local interval and Lipschitz bounds over segments and boxes (see interval.h).
 #include "eval/interval.h"
 
+#include "eval/formulas.h"
+
 #include <algorithm>
 #include <cmath>
+#include <type_traits>
 #include <vector>
 
 namespace sdfkit::eval {
@@ -30,82 +33,79 @@ struct ValueState {
   double lo = -kInf, hi = kInf, lam = kInf;
 };
 
-bool knownOp(Op op) {
-  switch (op) {
-    case Op::Sphere: case Op::Box: case Op::RoundBox: case Op::Torus: case Op::Capsule: case Op::Cylinder:
-    case Op::Plane: case Op::Affine: case Op::Translate: case Op::Mirror: case Op::Scale: case Op::Min: case Op::Max:
-    case Op::Subtract: case Op::SmoothMin: case Op::SmoothMax: case Op::SmoothSubtract:
-    case Op::BoxFloor: case Op::ClampAbove:
-      return true;
-    default:
-      return false;
-  }
-}
+using Core = formula::CoreSet;
 
-/// Exact value of a primitive at a local point (the same formulas as program.cpp, in double).
-double primitiveValue(Op op, const double* pr, const Vec3& p) {
-  switch (op) {
-    case Op::Sphere: return glm::length(p) - pr[0];
-    case Op::Box:
-    case Op::RoundBox: {
-      double rr = op == Op::RoundBox ? pr[3] : 0.0;
-      Vec3 q = glm::abs(p) - (Vec3(pr[0], pr[1], pr[2]) - Vec3(rr));
-      return glm::length(glm::max(q, Vec3(0.0))) + std::min(std::max(q.x, std::max(q.y, q.z)), 0.0) - rr;
-    }
-    case Op::Torus: {
-      double qx = std::sqrt(p.x * p.x + p.z * p.z) - pr[0];
-      return std::sqrt(qx * qx + p.y * p.y) - pr[1];
-    }
-    case Op::Capsule: {
-      Vec3 a(pr[0], pr[1], pr[2]), ba = Vec3(pr[3], pr[4], pr[5]) - a, pa = p - a;
-      double l2 = glm::dot(ba, ba);
-      double h = l2 > 0 ? std::clamp(glm::dot(pa, ba) / l2, 0.0, 1.0) : 0.0;
-      return glm::length(pa - ba * h) - pr[6];
-    }
-    case Op::Cylinder: {
-      double dx = std::sqrt(p.x * p.x + p.z * p.z) - pr[0], dy = std::abs(p.y) - pr[1];
-      double mx = std::max(dx, 0.0), my = std::max(dy, 0.0);
-      return std::min(std::max(dx, dy), 0.0) + std::sqrt(mx * mx + my * my);
-    }
-    case Op::Plane: return p.x * pr[0] + p.y * pr[1] + p.z * pr[2] + pr[3];
-    default: return 0.0;
+/// The core set that the formula of primitive `op` declares (an empty one when it has none).
+struct CoreOf {
+  const double* pr;
+  template <typename F, typename = void> struct Has : std::false_type {};
+  template <typename F> struct Has<F, std::void_t<decltype(F::core(nullptr))>> : std::true_type {};
+  template <template <typename> class F> static constexpr bool has() { return Has<F<double>>::value; }
+  template <template <typename> class F> Core primitive() const {
+    if constexpr (Has<F<double>>::value) return F<double>::core(pr);
+    else return Core{};
   }
-}
+  template <template <typename> class F> Core pointOp() const { return {}; }
+  template <template <typename> class F> Core axisOp() const { return {}; }
+  template <template <typename> class F> Core valueOp() const { return {}; }
+  template <template <typename> class F> Core valuePointOp() const { return {}; }
+  template <template <typename> class F> Core select() const { return {}; }
+  template <template <typename> class F> Core blend() const { return {}; }
+  template <template <typename> class F> Core chamfer() const { return {}; }
+};
+Core coreOf(Op op, const double* pr) { return visitOp(op, CoreOf{pr}); }
 
-/// The core set of a primitive: f = dist(p, S) - r outside S, with S inside the box K.
-struct Core {
-  Vec3 kmin{0.0}, kmax{0.0};
-  double r = 0.0;
-  double depth = 0.0;     ///< f >= -(r + depth) everywhere
-  bool convex = true;     ///< S convex: f is convex, its maximum on a segment is at an end
-  bool pointCore = false; ///< S is the origin (sphere): exact directional bound
+/// Whether primitive `op` declares a core set.
+struct HasCore {
+  template <template <typename> class F> bool primitive() const { return CoreOf::has<F>(); }
+  template <template <typename> class F> bool pointOp() const { return false; }
+  template <template <typename> class F> bool axisOp() const { return false; }
+  template <template <typename> class F> bool valueOp() const { return false; }
+  template <template <typename> class F> bool valuePointOp() const { return false; }
+  template <template <typename> class F> bool select() const { return false; }
+  template <template <typename> class F> bool blend() const { return false; }
+  template <template <typename> class F> bool chamfer() const { return false; }
 };
 
-Core coreOf(Op op, const double* pr) {
-  Core c;
+/// How the walker bounds each op: the one switch over Op of this file. A primitive is bounded
+/// through the core set its formula declares (eval/formulas.h), if it declares one; a program
+/// holding an op marked Unknown gets the global bound (LocalBounds::complete() is false).
+enum class Bounder : uint8_t {
+  CoreSet, Plane, Affine, Mirror, Scale, ClampAbove, BoxFloor, Min, Max, Subtract, SmoothMin, SmoothMax, SmoothSubtract,
+  Unknown
+};
+
+Bounder bounderOf(Op op) {
   switch (op) {
-    case Op::Sphere: c.r = pr[0]; c.pointCore = true; break;
-    case Op::Box: c.kmax = Vec3(pr[0], pr[1], pr[2]); c.kmin = -c.kmax; c.depth = std::min({pr[0], pr[1], pr[2]}); break;
-    case Op::RoundBox: {
-      c.r = pr[3];
-      c.kmax = glm::max(Vec3(pr[0], pr[1], pr[2]) - Vec3(pr[3]), Vec3(0.0));
-      c.kmin = -c.kmax;
-      c.depth = std::min({c.kmax.x, c.kmax.y, c.kmax.z});
-      break;
-    }
-    case Op::Torus: c.r = pr[1]; c.kmax = Vec3(pr[0], 0.0, pr[0]); c.kmin = -c.kmax; c.convex = false; break;
-    case Op::Capsule: {
-      Vec3 a(pr[0], pr[1], pr[2]), b(pr[3], pr[4], pr[5]);
-      c.kmin = glm::min(a, b);
-      c.kmax = glm::max(a, b);
-      c.r = pr[6];
-      break;
-    }
-    case Op::Cylinder: c.kmax = Vec3(pr[0], pr[1], pr[0]); c.kmin = -c.kmax; c.depth = std::min(pr[0], pr[1]); break;
-    default: break;
+    case Op::Sphere: case Op::Box: case Op::RoundBox: case Op::Torus: case Op::Capsule: case Op::Cylinder:
+    case Op::Gyroid: case Op::SchwarzP: case Op::BoxFrame: case Op::CappedTorus: case Op::Link:
+    case Op::InfiniteCylinder: case Op::RoundedCylinder: case Op::Cone: case Op::RoundCone: case Op::HexPrism:
+    case Op::TriPrism: case Op::Pyramid: case Op::Octahedron: case Op::Rhombus: case Op::Ellipsoid:
+    case Op::Mandelbulb: case Op::Menger: case Op::Circle: case Op::Rect: case Op::Polygon:
+      return visitOp(op, HasCore{}) ? Bounder::CoreSet : Bounder::Unknown;
+    case Op::Plane: return Bounder::Plane;
+    case Op::Affine: case Op::Translate: return Bounder::Affine;
+    case Op::Mirror: return Bounder::Mirror;
+    case Op::Scale: return Bounder::Scale;
+    case Op::ClampAbove: return Bounder::ClampAbove;
+    case Op::BoxFloor: return Bounder::BoxFloor;
+    case Op::Min: return Bounder::Min;
+    case Op::Max: return Bounder::Max;
+    case Op::Subtract: return Bounder::Subtract;
+    case Op::SmoothMin: return Bounder::SmoothMin;
+    case Op::SmoothMax: return Bounder::SmoothMax;
+    case Op::SmoothSubtract: return Bounder::SmoothSubtract;
+    case Op::RepeatCell: case Op::PolarFold: case Op::Elongate: case Op::Twist: case Op::Bend: case Op::Revolve:
+    case Op::Warp: case Op::Offset: case Op::Onion: case Op::Extrude: case Op::DisplaceSine: case Op::DisplaceNoise:
+    case Op::ClampCylinder: case Op::Xor: case Op::ExpMin: case Op::ExpMax: case Op::ExpSubtract:
+    case Op::ChamferMin: case Op::ChamferMax: case Op::ChamferSubtract:
+      return Bounder::Unknown;
   }
-  return c;
+  return Bounder::Unknown;
 }
+
+/// Exact value of a primitive at a local point: its formula (eval/formulas.h) in double.
+double primitiveValue(Op op, const double* pr, const Vec3& p) { return primitiveAt<double>(op, pr, p.x, p.y, p.z); }
 
 /// Exact distance from the segment a + t v (t in [0, len]) to the box [kmin, kmax]: the
 /// squared distance is a convex piecewise quadratic in t; minimise it piece by piece.
@@ -181,11 +181,10 @@ double spectralNorm(const double* m) {
   return std::min(std::sqrt(fro), std::sqrt(lam) * (1.0 + 1e-6) + 1e-12);
 }
 
-double smin(double a, double b, double k) {
-  double h = std::clamp(0.5 + 0.5 * (b - a) / k, 0.0, 1.0);
-  return b + (a - b) * h - k * h * (1.0 - h);
-}
-double smax(double a, double b, double k) { return -smin(-a, -b, k); }
+// The smooth blends are monotone in both operands: their values at the ends of the operand
+// intervals bound them. Their formulas are those of the kernels (eval/formulas.h).
+double smin(double a, double b, double k) { return formula::SmoothMin<double>(&k)(a, b).value; }
+double smax(double a, double b, double k) { return formula::SmoothMax<double>(&k)(a, b).value; }
 
 /// Bound on |h a' + (1 - h) b'| when |a'| <= la, |b'| <= lb and h = clamp(1/2 + x / 2k)
 /// for x in [xlo, xhi]: the bound h la + (1 - h) lb is linear in h, so take the ends.
@@ -210,7 +209,7 @@ struct LocalBounds::Impl {
     affineNorm.assign(p.code().size(), 0.0);
     for (size_t i = 0; i < p.code().size(); ++i) {
       const Instr& in = p.code()[i];
-      if (!knownOp(in.op)) complete = false;
+      if (bounderOf(in.op) == Bounder::Unknown) complete = false;
       if (in.op == Op::Affine) affineNorm[i] = spectralNorm(p.params().data() + in.param);
       if (in.op == Op::Translate) affineNorm[i] = 1.0;
     }
@@ -226,7 +225,7 @@ struct LocalBounds::Impl {
         out = {std::min(fa, fb), std::max(fa, fb), std::abs(glm::dot(n, ps.v))};
       } else {
         Vec3 c = 0.5 * (ps.bmin + ps.bmax), h = 0.5 * (ps.bmax - ps.bmin);
-        double fc = glm::dot(n, c) + pr[3], ext = glm::dot(glm::abs(n), h);
+        double fc = primitiveValue(in.op, pr, c), ext = glm::dot(glm::abs(n), h);
         out = {fc - ext, fc + ext, ps.speed * glm::length(n)};
       }
       return;
@@ -295,43 +294,38 @@ struct LocalBounds::Impl {
     out.lam = before.lo > box.hi ? before.lam : (box.lo > before.hi ? box.lam : std::max(before.lam, box.lam));
   }
 
-  void combine(const Instr& in, const double* pr) {
+  /// min (and max with `isMax`; difference is max(a, -b) with `negateB`).
+  void minMax(const Instr& in, bool isMax, bool negateB) {
     ValueState a = V[in.a], b = V[in.b];
     ValueState& out = V[in.dst];
-    switch (in.op) {
-      case Op::Min:
-        out.lo = std::min(a.lo, b.lo);
-        out.hi = std::min(a.hi, b.hi);
-        out.lam = a.hi < b.lo ? a.lam : (b.hi < a.lo ? b.lam : std::max(a.lam, b.lam));
-        break;
-      case Op::Subtract:
-        b = {-b.hi, -b.lo, b.lam};
-        [[fallthrough]];
-      case Op::Max:
-        out.lo = std::max(a.lo, b.lo);
-        out.hi = std::max(a.hi, b.hi);
-        out.lam = a.lo > b.hi ? a.lam : (b.lo > a.hi ? b.lam : std::max(a.lam, b.lam));
-        break;
-      case Op::SmoothMin: {
-        double k = pr[0];
-        out.lo = smin(a.lo, b.lo, k);
-        out.hi = smin(a.hi, b.hi, k);
-        // df = h da + (1 - h) db with h = clamp(1/2 + (b - a) / 2k) over the interval of b - a
-        out.lam = blendLipschitz(a.lam, b.lam, b.lo - a.hi, b.hi - a.lo, k);
-        break;
-      }
-      case Op::SmoothSubtract:
-        b = {-b.hi, -b.lo, b.lam};
-        [[fallthrough]];
-      case Op::SmoothMax: {
-        double k = pr[0];
-        out.lo = smax(a.lo, b.lo, k);
-        out.hi = smax(a.hi, b.hi, k);
-        // smax(a, b) = -smin(-a, -b): the weight of a is h = clamp(1/2 + (a - b) / 2k)
-        out.lam = blendLipschitz(a.lam, b.lam, a.lo - b.hi, a.hi - b.lo, k);
-        break;
-      }
-      default: break;
+    if (negateB) b = {-b.hi, -b.lo, b.lam};
+    if (!isMax) {
+      out.lo = std::min(a.lo, b.lo);
+      out.hi = std::min(a.hi, b.hi);
+      out.lam = a.hi < b.lo ? a.lam : (b.hi < a.lo ? b.lam : std::max(a.lam, b.lam));
+    } else {
+      out.lo = std::max(a.lo, b.lo);
+      out.hi = std::max(a.hi, b.hi);
+      out.lam = a.lo > b.hi ? a.lam : (b.lo > a.hi ? b.lam : std::max(a.lam, b.lam));
+    }
+  }
+
+  /// Polynomial smooth union (and intersection with `isMax`; difference negates b).
+  void smooth(const Instr& in, const double* pr, bool isMax, bool negateB) {
+    ValueState a = V[in.a], b = V[in.b];
+    ValueState& out = V[in.dst];
+    if (negateB) b = {-b.hi, -b.lo, b.lam};
+    const double k = pr[0];
+    if (!isMax) {
+      out.lo = smin(a.lo, b.lo, k);
+      out.hi = smin(a.hi, b.hi, k);
+      // df = h da + (1 - h) db with h = clamp(1/2 + (b - a) / 2k) over the interval of b - a
+      out.lam = blendLipschitz(a.lam, b.lam, b.lo - a.hi, b.hi - a.lo, k);
+    } else {
+      out.lo = smax(a.lo, b.lo, k);
+      out.hi = smax(a.hi, b.hi, k);
+      // smax(a, b) = -smin(-a, -b): the weight of a is h = clamp(1/2 + (a - b) / 2k)
+      out.lam = blendLipschitz(a.lam, b.lam, a.lo - b.hi, a.hi - b.lo, k);
     }
   }
 
@@ -402,28 +396,32 @@ struct LocalBounds::Impl {
         auto& t = (*trace)[i];
         t.aLo = V[in.a].lo, t.aHi = V[in.a].hi, t.bLo = V[in.b].lo, t.bHi = V[in.b].hi;
       }
-      switch (in.op) {
-        case Op::Sphere: case Op::Box: case Op::RoundBox: case Op::Torus: case Op::Capsule:
-        case Op::Cylinder: case Op::Plane:
-          primitive(in, pr);
-          break;
-        case Op::Affine: case Op::Translate: affine(i, in, pr); break;
-        case Op::Mirror: mirror(in, static_cast<unsigned>(pr[0])); break;
-        case Op::BoxFloor: boxFloor(in, pr); break;
-        case Op::ClampAbove: {
+      switch (bounderOf(in.op)) {
+        case Bounder::CoreSet:
+        case Bounder::Plane: primitive(in, pr); break;
+        case Bounder::Affine: affine(i, in, pr); break;
+        case Bounder::Mirror: mirror(in, static_cast<unsigned>(pr[0])); break;
+        case Bounder::BoxFloor: boxFloor(in, pr); break;
+        case Bounder::ClampAbove: {
           ValueState& v = V[in.dst];
           const double c = pr[0];
           v = {std::min(v.lo, c), std::min(v.hi, c), v.lo > c ? 0.0 : v.lam};
           break;
         }
-        case Op::Scale: {
+        case Bounder::Scale: {
           ValueState& v = V[in.dst];
           double s = pr[0];
           double lo = v.lo * s, hi = v.hi * s;
           v = {std::min(lo, hi), std::max(lo, hi), v.lam * std::abs(s)};
           break;
         }
-        default: combine(in, pr); break;
+        case Bounder::Min: minMax(in, false, false); break;
+        case Bounder::Max: minMax(in, true, false); break;
+        case Bounder::Subtract: minMax(in, true, true); break;
+        case Bounder::SmoothMin: smooth(in, pr, false, false); break;
+        case Bounder::SmoothMax: smooth(in, pr, true, false); break;
+        case Bounder::SmoothSubtract: smooth(in, pr, true, true); break;
+        case Bounder::Unknown: break;  // not reached: run() returns early for incomplete programs
       }
     }
     const ValueState& r = V[0];

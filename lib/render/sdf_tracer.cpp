@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
-#include <unordered_map>
 
 #include "core/error.h"
 #include "eval/prune.h"
@@ -163,7 +162,8 @@ struct Marcher {
         seg = mo->kappa * tau;
         break;
       }
-      default:  // sphere
+      case TracerKind::Sphere:
+      case TracerKind::Vdb:  // not marched here (renderProgram refuses it)
         if (r < thr) {
           hit = done = true;
           return;
@@ -188,159 +188,37 @@ RayHit traceOne(const eval::Program& program, const Ray& ray, TracerKind kind, c
   return RayHit{m.hit, m.t, m.steps, m.atEntry};
 }
 
-/// Forward-mode derivative of the flat program at one point: value and world gradient.
-/// Returns false when the program holds an op it does not know.
-class GradientWalker {
- public:
-  explicit GradientWalker(const eval::Program& prog) : prog_(prog) {
-    P_.resize(size_t(prog.pointRegisters()));
-    J_.resize(size_t(prog.pointRegisters()));
-    V_.resize(size_t(prog.valueRegisters()));
-    G_.resize(size_t(prog.valueRegisters()));
+/// Whether the renderer shades points evaluated by a program holding `op` with the program's
+/// analytic gradient (Program::analyticGradients: forward-mode through the op formulas) or with
+/// tetrahedral differences over the pixel footprint. Every op has an analytic gradient; this
+/// table keeps the choice the reference images were rendered with (tests/data/scene-hashes.txt),
+/// where only these ops took analytic normals. Moving an op to true changes the rendered bytes
+/// of every scene holding it (smoother normals than a footprint difference, which filters
+/// detail finer than a pixel: fractals, noise, dense lattices) and needs the hashes re-recorded.
+bool analyticNormalOp(Op op) {
+  switch (op) {
+    case Op::Sphere: case Op::Box: case Op::RoundBox: case Op::Torus: case Op::Capsule: case Op::Cylinder:
+    case Op::Plane: case Op::Affine: case Op::Translate: case Op::Mirror: case Op::Scale:
+    case Op::Min: case Op::Max: case Op::Subtract: case Op::SmoothMin: case Op::SmoothMax: case Op::SmoothSubtract:
+      return true;
+    case Op::Gyroid: case Op::SchwarzP: case Op::BoxFrame: case Op::CappedTorus: case Op::Link:
+    case Op::InfiniteCylinder: case Op::RoundedCylinder: case Op::Cone: case Op::RoundCone: case Op::HexPrism:
+    case Op::TriPrism: case Op::Pyramid: case Op::Octahedron: case Op::Rhombus: case Op::Ellipsoid:
+    case Op::Mandelbulb: case Op::Menger: case Op::Circle: case Op::Rect: case Op::Polygon:
+    case Op::RepeatCell: case Op::PolarFold: case Op::Elongate: case Op::Twist: case Op::Bend: case Op::Revolve:
+    case Op::Warp: case Op::Offset: case Op::Onion: case Op::Extrude: case Op::DisplaceSine: case Op::DisplaceNoise:
+    case Op::ClampCylinder: case Op::BoxFloor: case Op::ClampAbove: case Op::Xor: case Op::ExpMin: case Op::ExpMax:
+    case Op::ExpSubtract: case Op::ChamferMin: case Op::ChamferMax: case Op::ChamferSubtract:
+      return false;
   }
+  return false;
+}
 
-  bool gradient(const Vec3& pw, Vec3* gOut) {
-    const double* params = prog_.params().data();
-    P_[0] = pw;
-    J_[0] = Mat3(1.0);
-    for (const Instr& in : prog_.code()) {
-      const double* pr = params + in.param;
-      switch (in.op) {
-        case Op::Sphere: case Op::Box: case Op::RoundBox: case Op::Torus: case Op::Capsule:
-        case Op::Cylinder: case Op::Plane: {
-          Vec3 gl;
-          V_[in.dst] = primitive(in.op, pr, P_[in.a], &gl);
-          G_[in.dst] = glm::transpose(J_[in.a]) * gl;  // chain rule: grad_world = J^T grad_local
-          break;
-        }
-        case Op::Affine:
-        case Op::Translate: {
-          Mat3 M(pr[0], pr[3], pr[6], pr[1], pr[4], pr[7], pr[2], pr[5], pr[8]);  // from row-major
-          P_[in.dst] = M * P_[in.a] + Vec3(pr[9], pr[10], pr[11]);
-          J_[in.dst] = M * J_[in.a];
-          break;
-        }
-        case Op::Mirror: {
-          unsigned mask = static_cast<unsigned>(pr[0]);
-          Vec3 p = P_[in.a];
-          Mat3 J = J_[in.a];
-          for (int a = 0; a < 3; ++a)
-            if ((mask & (1u << a)) && p[a] < 0) {
-              p[a] = -p[a];
-              for (int c = 0; c < 3; ++c) J[c][a] = -J[c][a];  // negate row a
-            }
-          P_[in.dst] = p;
-          J_[in.dst] = J;
-          break;
-        }
-        case Op::Scale:
-          V_[in.dst] *= pr[0];
-          G_[in.dst] *= pr[0];
-          break;
-        case Op::Min:
-        case Op::Max:
-        case Op::Subtract: {
-          double a = V_[in.a], b = V_[in.b];
-          Vec3 ga = G_[in.a], gb = G_[in.b];
-          if (in.op == Op::Subtract) {
-            b = -b;
-            gb = -gb;
-          }
-          bool takeB = in.op == Op::Min ? b < a : b > a;
-          V_[in.dst] = takeB ? b : a;
-          G_[in.dst] = takeB ? gb : ga;
-          break;
-        }
-        case Op::SmoothMin:
-        case Op::SmoothMax:
-        case Op::SmoothSubtract: {
-          const double k = pr[0];
-          const double sg = in.op == Op::SmoothMin ? 1.0 : -1.0;
-          const double sb = in.op == Op::SmoothSubtract ? -1.0 : 1.0;
-          double av = sg * V_[in.a], bv = sg * sb * V_[in.b];
-          double h = std::clamp(0.5 + 0.5 * (bv - av) / k, 0.0, 1.0);
-          double r = bv + (av - bv) * h - k * h * (1.0 - h);
-          // d smin / da = h, d smin / db = 1 - h; the signs cancel for the value's gradient.
-          Vec3 g = h * G_[in.a] + (1.0 - h) * sb * G_[in.b];
-          V_[in.dst] = sg * r;
-          G_[in.dst] = g;
-          break;
-        }
-        default:
-          return false;
-      }
-    }
-    *gOut = G_[0];
-    return true;
-  }
-
- private:
-  static double primitive(Op op, const double* pr, const Vec3& p, Vec3* g) {
-    auto safeNorm = [](const Vec3& v) {
-      double l = glm::length(v);
-      return l > 0 ? v / l : Vec3(0.0);
-    };
-    switch (op) {
-      case Op::Sphere:
-        *g = safeNorm(p);
-        return glm::length(p) - pr[0];
-      case Op::Box:
-      case Op::RoundBox: {
-        double rr = op == Op::RoundBox ? pr[3] : 0.0;
-        Vec3 q = glm::abs(p) - (Vec3(pr[0], pr[1], pr[2]) - Vec3(rr));
-        Vec3 s(p.x < 0 ? -1.0 : 1.0, p.y < 0 ? -1.0 : 1.0, p.z < 0 ? -1.0 : 1.0);
-        double mq = std::max(q.x, std::max(q.y, q.z));
-        if (mq > 0) {
-          Vec3 m = glm::max(q, Vec3(0.0));
-          *g = s * safeNorm(m);
-        } else {
-          int axis = q.x >= q.y && q.x >= q.z ? 0 : (q.y >= q.z ? 1 : 2);
-          *g = Vec3(0.0);
-          (*g)[axis] = s[axis];
-        }
-        return glm::length(glm::max(q, Vec3(0.0))) + std::min(mq, 0.0) - rr;
-      }
-      case Op::Torus: {
-        double lxz = std::sqrt(p.x * p.x + p.z * p.z);
-        double qx = lxz - pr[0];
-        double l = std::sqrt(qx * qx + p.y * p.y);
-        Vec3 radial = lxz > 0 ? Vec3(p.x / lxz, 0.0, p.z / lxz) : Vec3(1.0, 0.0, 0.0);
-        *g = l > 0 ? (qx / l) * radial + Vec3(0.0, p.y / l, 0.0) : Vec3(0.0);
-        return l - pr[1];
-      }
-      case Op::Capsule: {
-        Vec3 a(pr[0], pr[1], pr[2]), ba = Vec3(pr[3], pr[4], pr[5]) - a, pa = p - a;
-        double l2 = glm::dot(ba, ba);
-        double h = l2 > 0 ? std::clamp(glm::dot(pa, ba) / l2, 0.0, 1.0) : 0.0;
-        Vec3 e = pa - ba * h;
-        *g = safeNorm(e);
-        return glm::length(e) - pr[6];
-      }
-      case Op::Cylinder: {
-        double lxz = std::sqrt(p.x * p.x + p.z * p.z);
-        Vec3 radial = lxz > 0 ? Vec3(p.x / lxz, 0.0, p.z / lxz) : Vec3(1.0, 0.0, 0.0);
-        Vec3 axial(0.0, p.y < 0 ? -1.0 : 1.0, 0.0);
-        double dx = lxz - pr[0], dy = std::abs(p.y) - pr[1];
-        double mx = std::max(dx, 0.0), my = std::max(dy, 0.0), l = std::sqrt(mx * mx + my * my);
-        if (std::max(dx, dy) > 0) *g = l > 0 ? (mx / l) * radial + (my / l) * axial : radial;
-        else *g = dx > dy ? radial : axial;
-        return std::min(std::max(dx, dy), 0.0) + l;
-      }
-      case Op::Plane:
-        *g = Vec3(pr[0], pr[1], pr[2]);
-        return glm::dot(p, *g) + pr[3];
-      default:
-        *g = Vec3(0.0);
-        return 0.0;
-    }
-  }
-
-  const eval::Program& prog_;
-  std::vector<Vec3> P_;
-  std::vector<Mat3> J_;
-  std::vector<double> V_;
-  std::vector<Vec3> G_;
-};
+bool analyticNormals(const eval::Program& program) {
+  for (const Instr& in : program.code())
+    if (!analyticNormalOp(in.op)) return false;
+  return true;
+}
 
 Vec3 tetrahedralNormal(const eval::Program& program, const Vec3& p, double h, eval::Workspace& ws) {
   static const Vec3 k[4] = {Vec3(1, -1, -1), Vec3(-1, -1, 1), Vec3(-1, 1, -1), Vec3(1, 1, 1)};
@@ -355,18 +233,31 @@ Vec3 tetrahedralNormal(const eval::Program& program, const Vec3& p, double h, ev
   return l > 0 ? n / l : Vec3(0.0, 1.0, 0.0);
 }
 
-Vec3 normalAt(GradientWalker& walker, const eval::Program& program, const Vec3& p, double h, eval::Workspace& ws,
-              bool* usedFiniteDifferences) {
-  Vec3 g;
-  if (walker.gradient(p, &g)) {
-    double l = glm::length(g);
-    if (l > 1e-9 && std::isfinite(l)) {
-      *usedFiniteDifferences = false;
-      return g / l;
-    }
+/// The unit normal from an analytic gradient, or false when it has no direction.
+bool normalFromGradient(const Vec3& g, Vec3* n) {
+  double l = glm::length(g);
+  if (!(l > 1e-9 && std::isfinite(l))) return false;
+  *n = g / l;
+  return true;
+}
+
+/// Normals at n points all evaluated by `program` (analytic where analyticNormals(), else or
+/// where the gradient vanishes tetrahedral differences with step h[i]). Counts the evaluations.
+void normalsAt(const eval::Program& program, const Vec3* p, const double* h, size_t n, Vec3* out, eval::Workspace& ws,
+               std::vector<Vec3>& gradients, uint64_t* evaluations) {
+  const bool analytic = analyticNormals(program);
+  if (analytic) {
+    gradients.resize(n);
+    program.analyticGradients(p, n, nullptr, gradients.data(), ws);
   }
-  *usedFiniteDifferences = true;
-  return tetrahedralNormal(program, p, h, ws);
+  for (size_t i = 0; i < n; ++i) {
+    if (analytic && normalFromGradient(gradients[i], &out[i])) {
+      *evaluations += 1;
+      continue;
+    }
+    out[i] = tetrahedralNormal(program, p[i], h[i], ws);
+    *evaluations += 4;
+  }
 }
 
 /// Region pruning for rendering: the scene bounds are cut into up to 16^3 cells and the program
@@ -411,7 +302,7 @@ class RegionPrograms {
 class SdfTileTracer : public detail::TileTracer {
  public:
   SdfTileTracer(const eval::Program& program, const RenderOptions& options, const RegionPrograms* regions = nullptr)
-      : prog_(program), opt_(options), ws_(program.workspace()), walker_(program), regions_(regions) {
+      : prog_(program), opt_(options), ws_(program.workspace()), regions_(regions) {
     if (options.tracer == TracerKind::Segment) bounds_ = std::make_unique<eval::LocalBounds>(program);
   }
 
@@ -457,25 +348,21 @@ class SdfTileTracer : public detail::TileTracer {
     for (size_t i = 0; i < n; ++i) {
       xs_[i] = points[i].x; ys_[i] = points[i].y; zs_[i] = points[i].z;
     }
+    uint64_t normalEvaluations = 0;
     byRegion(xs_.data(), ys_.data(), zs_.data(), n, [&](const eval::Program& p, const double* x, const double* y,
                                                         const double* z, size_t m, const uint32_t* idx) {
-      rd_.resize(m), rm_.resize(m);
+      rd_.resize(m), rm_.resize(m), rp_.resize(m), rh_.resize(m), rn_.resize(m);
       p.evalMaterials(x, y, z, m, rd_.data(), rm_.data(), ws_);
-      for (size_t j = 0; j < m; ++j) ds_[idx[j]] = rd_[j], mats_[idx[j]] = rm_[j];
-    });
-    c.shadingEvaluations += n;
-    for (size_t i = 0; i < n; ++i) {
-      double step = std::max(1e-6, 0.5 * hits[i].t * opt_.camera.footprint(opt_.height * opt_.samples));
-      bool fd = false;
-      const int cell = regions_ ? regions_->cellOf(points[i].x, points[i].y, points[i].z) : -1;
-      if (cell >= 0) {
-        auto& w = walkers_[cell];
-        if (!w) w = std::make_unique<GradientWalker>(regions_->forCell(cell));
-        out[i].normal = normalAt(*w, regions_->forCell(cell), points[i], step, ws_, &fd);
-      } else {
-        out[i].normal = normalAt(walker_, prog_, points[i], step, ws_, &fd);
+      for (size_t j = 0; j < m; ++j) {
+        ds_[idx[j]] = rd_[j], mats_[idx[j]] = rm_[j];
+        rp_[j] = points[idx[j]];
+        rh_[j] = std::max(1e-6, 0.5 * hits[idx[j]].t * opt_.camera.footprint(opt_.height * opt_.samples));
       }
-      c.shadingEvaluations += fd ? 4 : 1;
+      normalsAt(p, rp_.data(), rh_.data(), m, rn_.data(), ws_, rg_, &normalEvaluations);
+      for (size_t j = 0; j < m; ++j) out[idx[j]].normal = rn_[j];
+    });
+    c.shadingEvaluations += n + normalEvaluations;
+    for (size_t i = 0; i < n; ++i) {
       out[i].baseColor = mats_[i].baseColor;
       out[i].metallic = mats_[i].metallic;
       out[i].roughness = mats_[i].roughness;
@@ -524,12 +411,11 @@ class SdfTileTracer : public detail::TileTracer {
   const eval::Program& prog_;
   const RenderOptions& opt_;
   eval::Workspace ws_;
-  GradientWalker walker_;
   const RegionPrograms* regions_ = nullptr;
-  std::unordered_map<int, std::unique_ptr<GradientWalker>> walkers_;
   std::vector<int> rcell_;
   std::vector<uint32_t> ridx_;
-  std::vector<double> rx_, ry_, rz_, rd_;
+  std::vector<double> rx_, ry_, rz_, rd_, rh_;
+  std::vector<Vec3> rp_, rn_, rg_;  // points, normals and gradients of one region
   std::vector<eval::MaterialSample> rm_;
   std::unique_ptr<eval::LocalBounds> bounds_;
   std::vector<Marcher> marchers_;
@@ -552,9 +438,11 @@ RayHit traceSegment(const eval::Program& program, const Ray& ray, const MarchOpt
 }
 
 Vec3 programNormal(const eval::Program& program, const Vec3& p, double h, eval::Workspace& ws) {
-  GradientWalker walker(program);
-  bool fd = false;
-  return normalAt(walker, program, p, h, ws, &fd);
+  Vec3 n;
+  std::vector<Vec3> scratch;
+  uint64_t evaluations = 0;
+  normalsAt(program, &p, &h, 1, &n, ws, scratch, &evaluations);
+  return n;
 }
 
 RenderResult renderProgram(const eval::Program& program, const SceneFrame& frame, const RenderOptions& options) {
