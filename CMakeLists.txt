@@ -32,6 +32,9 @@ find_package(CGAL REQUIRED)
 find_package(Threads REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# A switch over an enum without a default must name every value: a node type or op added
+# without its case is a compile error (lib/eval, lib/render have no default: over Op or NodeType).
+add_compile_options(-Wswitch -Werror=switch)
 add_compile_definitions(SDFKIT_VERSION="${PROJECT_VERSION}")
 
 add_subdirectory(lib)

@@ -63,18 +63,30 @@ class Compiler {
     if (sdf::isCombinator(n.type)) {
       Op op = Op::Min;
       bool expo = n.blend == sdf::BlendKind::Exponential;
+      enum class BoxRule { Unite, UniteGrown, Intersect, First } rule = BoxRule::Unite;  // difference: the first child's
       switch (n.type) {
         case NodeType::Union: op = Op::Min; break;
-        case NodeType::Intersection: op = Op::Max; break;
-        case NodeType::Difference: op = Op::Subtract; break;
+        case NodeType::Intersection: op = Op::Max; rule = BoxRule::Intersect; break;
+        case NodeType::Difference: op = Op::Subtract; rule = BoxRule::First; break;
         case NodeType::Xor: op = Op::Xor; break;
-        case NodeType::SmoothUnion: op = expo ? Op::ExpMin : Op::SmoothMin; break;
-        case NodeType::SmoothIntersection: op = expo ? Op::ExpMax : Op::SmoothMax; break;
-        case NodeType::SmoothDifference: op = expo ? Op::ExpSubtract : Op::SmoothSubtract; break;
-        case NodeType::ChamferUnion: op = Op::ChamferMin; break;
-        case NodeType::ChamferIntersection: op = Op::ChamferMax; break;
-        case NodeType::ChamferDifference: op = Op::ChamferSubtract; break;
-        default: break;
+        case NodeType::SmoothUnion: op = expo ? Op::ExpMin : Op::SmoothMin; rule = BoxRule::UniteGrown; break;
+        case NodeType::SmoothIntersection: op = expo ? Op::ExpMax : Op::SmoothMax; rule = BoxRule::Intersect; break;
+        case NodeType::SmoothDifference: op = expo ? Op::ExpSubtract : Op::SmoothSubtract; rule = BoxRule::First; break;
+        case NodeType::ChamferUnion: op = Op::ChamferMin; rule = BoxRule::UniteGrown; break;
+        case NodeType::ChamferIntersection: op = Op::ChamferMax; rule = BoxRule::Intersect; break;
+        case NodeType::ChamferDifference: op = Op::ChamferSubtract; rule = BoxRule::First; break;
+        case NodeType::Sphere: case NodeType::Box: case NodeType::RoundBox: case NodeType::Torus:
+        case NodeType::Capsule: case NodeType::Cylinder: case NodeType::Plane: case NodeType::Gyroid:
+        case NodeType::SchwarzP: case NodeType::BoxFrame: case NodeType::CappedTorus: case NodeType::Link:
+        case NodeType::InfiniteCylinder: case NodeType::RoundedCylinder: case NodeType::Cone:
+        case NodeType::RoundCone: case NodeType::HexPrism: case NodeType::TriPrism: case NodeType::Pyramid:
+        case NodeType::Octahedron: case NodeType::Rhombus: case NodeType::Ellipsoid:
+        case NodeType::Mandelbulb: case NodeType::Menger: case NodeType::Circle: case NodeType::Rect:
+        case NodeType::Polygon: case NodeType::Translate: case NodeType::Rotate: case NodeType::Scale:
+        case NodeType::Mirror: case NodeType::Repeat: case NodeType::PolarRepeat: case NodeType::Elongate:
+        case NodeType::Twist: case NodeType::Bend: case NodeType::Round: case NodeType::Onion:
+        case NodeType::Extrude: case NodeType::Revolve: case NodeType::Displace: case NodeType::Warp:
+          fail(n, "internal error: not a combinator");
       }
       bool hasK = op != Op::Min && op != Op::Max && op != Op::Subtract && op != Op::Xor;
       // Unions that lower the field (smooth, chamfer) grow the interior by at most `grow` where the
@@ -94,17 +106,11 @@ class Compiler {
         Instr in{op, static_cast<uint16_t>(vreg), static_cast<uint16_t>(vreg), static_cast<uint16_t>(vreg + 1)};
         if (hasK) in.param = pushParams({n.k});
         prog_.code_.push_back(in);
-        switch (op) {
-          case Op::Min:
-          case Op::Xor: box = Aabb::unite(box, cb); break;
-          case Op::SmoothMin:
-          case Op::ExpMin:
-          case Op::ChamferMin: box = Aabb::unite(box, cb).expanded(grow); break;
-          case Op::Max:
-          case Op::SmoothMax:
-          case Op::ExpMax:
-          case Op::ChamferMax: box = Aabb::intersect(box, cb); break;
-          default: break;  // difference: subset of the first child
+        switch (rule) {
+          case BoxRule::Unite: box = Aabb::unite(box, cb); break;
+          case BoxRule::UniteGrown: box = Aabb::unite(box, cb).expanded(grow); break;
+          case BoxRule::Intersect: box = Aabb::intersect(box, cb); break;
+          case BoxRule::First: break;  // difference: subset of the first child
         }
       }
       L_ = L;
@@ -171,7 +177,21 @@ class Compiler {
           if (!(s3.x == s3.y && s3.y == s3.z)) nonUniform = true;
           break;
         }
-        default: break;
+        case NodeType::Sphere: case NodeType::Box: case NodeType::RoundBox: case NodeType::Torus:
+        case NodeType::Capsule: case NodeType::Cylinder: case NodeType::Plane: case NodeType::Gyroid:
+        case NodeType::SchwarzP: case NodeType::BoxFrame: case NodeType::CappedTorus: case NodeType::Link:
+        case NodeType::InfiniteCylinder: case NodeType::RoundedCylinder: case NodeType::Cone:
+        case NodeType::RoundCone: case NodeType::HexPrism: case NodeType::TriPrism: case NodeType::Pyramid:
+        case NodeType::Octahedron: case NodeType::Rhombus: case NodeType::Ellipsoid:
+        case NodeType::Mandelbulb: case NodeType::Menger: case NodeType::Circle: case NodeType::Rect:
+        case NodeType::Polygon: case NodeType::Union: case NodeType::Intersection: case NodeType::Difference:
+        case NodeType::Xor: case NodeType::SmoothUnion: case NodeType::SmoothIntersection:
+        case NodeType::SmoothDifference: case NodeType::ChamferUnion: case NodeType::ChamferIntersection:
+        case NodeType::ChamferDifference: case NodeType::Mirror: case NodeType::Repeat:
+        case NodeType::PolarRepeat: case NodeType::Elongate: case NodeType::Twist: case NodeType::Bend:
+        case NodeType::Round: case NodeType::Onion: case NodeType::Extrude: case NodeType::Revolve:
+        case NodeType::Displace: case NodeType::Warp:
+          break;  // not reached: the loop runs over transforms only
       }
       // compose: child = step.m * (local.m * parent + local.t) + step.t
       local.m = step.m * local.m;
@@ -457,7 +477,14 @@ class Compiler {
         box = {lo, hi};
         break;
       }
-      default: break;
+      case NodeType::Union: case NodeType::Intersection: case NodeType::Difference: case NodeType::Xor:
+      case NodeType::SmoothUnion: case NodeType::SmoothIntersection: case NodeType::SmoothDifference:
+      case NodeType::ChamferUnion: case NodeType::ChamferIntersection: case NodeType::ChamferDifference:
+      case NodeType::Translate: case NodeType::Rotate: case NodeType::Scale: case NodeType::Mirror:
+      case NodeType::Repeat: case NodeType::PolarRepeat: case NodeType::Elongate: case NodeType::Twist:
+      case NodeType::Bend: case NodeType::Round: case NodeType::Onion: case NodeType::Extrude:
+      case NodeType::Revolve: case NodeType::Displace: case NodeType::Warp:
+        fail(n, "internal error: not a primitive");
     }
     prog_.code_.push_back(in);
     return box;
@@ -646,7 +673,18 @@ Aabb Compiler::emitModifier(const Node& n, int preg, int vreg, int material) {
       double grow = n.amplitude * noise::kNoiseMax * noise::fbmAmplitude(n.octaves, n.gain);
       return cb.empty() ? cb : cb.expanded(grow);
     }
-    default: break;
+    case NodeType::Sphere: case NodeType::Box: case NodeType::RoundBox: case NodeType::Torus:
+    case NodeType::Capsule: case NodeType::Cylinder: case NodeType::Plane: case NodeType::Gyroid:
+    case NodeType::SchwarzP: case NodeType::BoxFrame: case NodeType::CappedTorus: case NodeType::Link:
+    case NodeType::InfiniteCylinder: case NodeType::RoundedCylinder: case NodeType::Cone:
+    case NodeType::RoundCone: case NodeType::HexPrism: case NodeType::TriPrism: case NodeType::Pyramid:
+    case NodeType::Octahedron: case NodeType::Rhombus: case NodeType::Ellipsoid: case NodeType::Mandelbulb:
+    case NodeType::Menger: case NodeType::Circle: case NodeType::Rect: case NodeType::Polygon:
+    case NodeType::Union: case NodeType::Intersection: case NodeType::Difference: case NodeType::Xor:
+    case NodeType::SmoothUnion: case NodeType::SmoothIntersection: case NodeType::SmoothDifference:
+    case NodeType::ChamferUnion: case NodeType::ChamferIntersection: case NodeType::ChamferDifference:
+    case NodeType::Translate: case NodeType::Rotate: case NodeType::Scale: case NodeType::Mirror:
+      break;
   }
   fail(n, "internal error: unhandled node type");
 }

@@ -4,6 +4,27 @@
 
 namespace sdfkit::eval {
 
+namespace {
+
+/// Which operand of a prunable combinator is the result everywhere in the box: 1 (a), 2 (b) or
+/// 0 (either), from the operands' intervals `t`.
+int winnerOf(Op op, const LocalBounds::OperandIntervals& t, const double* pr) {
+  // A small slack keeps float evaluation of the original and the pruned program equal
+  // even where the two operands tie to within rounding.
+  const double e = 1e-6;
+  const bool smooth = op == Op::SmoothMin || op == Op::SmoothMax || op == Op::SmoothSubtract;
+  const double kk = smooth ? pr[0] : 0.0;
+  if (op == Op::Min) return t.aHi + e <= t.bLo ? 1 : (t.bHi + e < t.aLo ? 2 : 0);
+  if (op == Op::Max) return t.aLo >= t.bHi + e ? 1 : (t.bLo > t.aHi + e ? 2 : 0);
+  if (op == Op::Subtract) return t.aLo >= -t.bLo + e ? 1 : 0;
+  if (op == Op::SmoothMin) return t.bLo - t.aHi >= kk + e ? 1 : (t.aLo - t.bHi >= kk + e ? 2 : 0);
+  if (op == Op::SmoothMax) return t.aLo - t.bHi >= kk + e ? 1 : (t.bLo - t.aHi >= kk + e ? 2 : 0);
+  if (op == Op::SmoothSubtract) return t.aLo + t.bLo >= kk + e ? 1 : 0;
+  return 0;
+}
+
+}  // namespace
+
 Program pruneForBox(const Program& program, LocalBounds& bounds, const Aabb& boxWS, PruneStats* stats) {
   const auto& code = program.code();
   if (stats) stats->instructionsBefore = stats->instructionsAfter = code.size();
@@ -18,43 +39,29 @@ Program pruneForBox(const Program& program, LocalBounds& bounds, const Aabb& box
   for (size_t k = code.size(); k-- > 0;) {
     Instr in = code[k];
     switch (in.op) {
-      case Op::Affine:
-      case Op::Translate:
-      case Op::Mirror:
+      // point ops: point[dst] = g(point[a])
+      case Op::Affine: case Op::Translate: case Op::Mirror: case Op::RepeatCell: case Op::PolarFold:
+      case Op::Elongate: case Op::Twist: case Op::Bend: case Op::Revolve: case Op::Warp:
         if (!needP[in.dst]) continue;
         needP[in.dst] = 0;
         needP[in.a] = 1;
         out.push_back(in);
         break;
-      case Op::Scale:
-      case Op::ClampAbove:
+      // value ops reading and writing dst only: dst stays needed
+      case Op::Scale: case Op::ClampAbove: case Op::Offset: case Op::Onion:
         if (!needV[in.dst]) continue;
-        out.push_back(in);  // reads and writes dst: dst stays needed
+        out.push_back(in);
         break;
-      case Op::BoxFloor:
+      // value ops that also read the point register
+      case Op::BoxFloor: case Op::Extrude: case Op::DisplaceSine: case Op::DisplaceNoise: case Op::ClampCylinder:
         if (!needV[in.dst]) continue;
-        needP[in.a] = 1;  // also reads the point register
+        needP[in.a] = 1;
         out.push_back(in);
         break;
       case Op::Min: case Op::Max: case Op::Subtract:
       case Op::SmoothMin: case Op::SmoothMax: case Op::SmoothSubtract: {
         if (!needV[in.dst]) continue;
-        const auto& t = iv[k];
-        const double kk = (in.op == Op::SmoothMin || in.op == Op::SmoothMax || in.op == Op::SmoothSubtract) ? params[in.param] : 0.0;
-        int winner = 0;  // 0 both, 1 a, 2 b
-        // A small slack keeps float evaluation of the original and the pruned program equal
-        // even where the two operands tie to within rounding.
-        const double e = 1e-6;
-        switch (in.op) {
-          case Op::Min: winner = t.aHi + e <= t.bLo ? 1 : (t.bHi + e < t.aLo ? 2 : 0); break;
-          case Op::Max: winner = t.aLo >= t.bHi + e ? 1 : (t.bLo > t.aHi + e ? 2 : 0); break;
-          case Op::Subtract: winner = t.aLo >= -t.bLo + e ? 1 : 0; break;
-          case Op::SmoothMin: winner = t.bLo - t.aHi >= kk + e ? 1 : (t.aLo - t.bHi >= kk + e ? 2 : 0); break;
-          case Op::SmoothMax: winner = t.aLo - t.bHi >= kk + e ? 1 : (t.bLo - t.aHi >= kk + e ? 2 : 0); break;
-          case Op::SmoothSubtract: winner = t.aLo + t.bLo >= kk + e ? 1 : 0; break;
-          default: break;
-        }
-        if (in.dst != in.a) winner = 0;  // only in-place combinators are rewritten
+        int winner = in.dst == in.a ? winnerOf(in.op, iv[k], params + in.param) : 0;  // only in-place ones are rewritten
         if (winner == 1) break;          // dst already holds a: drop the instruction and b
         if (winner == 2) {
           // dst = b: forward it with min(b, b), which also forwards b's material.
@@ -72,7 +79,20 @@ Program pruneForBox(const Program& program, LocalBounds& bounds, const Aabb& box
         out.push_back(in);
         break;
       }
-      default:  // primitives: value[dst] = f(point[a])
+      // binary ops kept whole
+      case Op::Xor: case Op::ExpMin: case Op::ExpMax: case Op::ExpSubtract:
+      case Op::ChamferMin: case Op::ChamferMax: case Op::ChamferSubtract:
+        if (!needV[in.dst]) continue;
+        needV[in.a] = 1;
+        needV[in.b] = 1;
+        out.push_back(in);
+        break;
+      // primitives: value[dst] = f(point[a])
+      case Op::Sphere: case Op::Box: case Op::RoundBox: case Op::Torus: case Op::Capsule: case Op::Cylinder:
+      case Op::Plane: case Op::Gyroid: case Op::SchwarzP: case Op::BoxFrame: case Op::CappedTorus: case Op::Link:
+      case Op::InfiniteCylinder: case Op::RoundedCylinder: case Op::Cone: case Op::RoundCone: case Op::HexPrism:
+      case Op::TriPrism: case Op::Pyramid: case Op::Octahedron: case Op::Rhombus: case Op::Ellipsoid:
+      case Op::Mandelbulb: case Op::Menger: case Op::Circle: case Op::Rect: case Op::Polygon:
         if (!needV[in.dst]) continue;
         needV[in.dst] = 0;
         needP[in.a] = 1;
