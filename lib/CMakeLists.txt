@@ -17,7 +17,8 @@ target_link_libraries(sdfkit_eval PUBLIC sdfkit_sdf PRIVATE TBB::tbb)
 # The batch kernels: sqrt must not set errno (else every sqrt loop keeps a scalar call path and
 # does not vectorise; IEEE sqrt is correctly rounded either way, so results are unchanged), and
 # no floating-point contraction, so that every clone of the kernels (see program.cpp) rounds the same.
-set_source_files_properties(eval/program.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math;-ffp-contract=off")
+# interval.cpp evaluates the same op formulas (eval/formulas.h) pointwise: same flags, same bits.
+set_source_files_properties(eval/program.cpp eval/interval.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math;-ffp-contract=off")
 
 add_library(sdfkit_grid STATIC grid/sample.cpp grid/vdb_file.cpp)
 # The sampler's clip-to-bounds loop and the meshers' per-point loops: same reasoning.

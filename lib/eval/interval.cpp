@@ -294,18 +294,21 @@ struct LocalBounds::Impl {
     out.lam = before.lo > box.hi ? before.lam : (box.lo > before.hi ? box.lam : std::max(before.lam, box.lam));
   }
 
-  /// min (and max with `isMax`; difference is max(a, -b) with `negateB`).
+  /// min (and max with `isMax`; difference is max(a, -b) with `negateB`): monotone in both
+  /// operands, so the formulas at the ends bound them.
   void minMax(const Instr& in, bool isMax, bool negateB) {
     ValueState a = V[in.a], b = V[in.b];
     ValueState& out = V[in.dst];
     if (negateB) b = {-b.hi, -b.lo, b.lam};
     if (!isMax) {
-      out.lo = std::min(a.lo, b.lo);
-      out.hi = std::min(a.hi, b.hi);
+      const formula::Min<double> f(nullptr);
+      out.lo = f(a.lo, b.lo);
+      out.hi = f(a.hi, b.hi);
       out.lam = a.hi < b.lo ? a.lam : (b.hi < a.lo ? b.lam : std::max(a.lam, b.lam));
     } else {
-      out.lo = std::max(a.lo, b.lo);
-      out.hi = std::max(a.hi, b.hi);
+      const formula::Max<double> f(nullptr);
+      out.lo = f(a.lo, b.lo);
+      out.hi = f(a.hi, b.hi);
       out.lam = a.lo > b.hi ? a.lam : (b.lo > a.hi ? b.lam : std::max(a.lam, b.lam));
     }
   }
@@ -332,9 +335,10 @@ struct LocalBounds::Impl {
   void affine(size_t index, const Instr& in, const double* m) {
     const PointState src = P[in.a];
     PointState& dst = P[in.dst];
+    const formula::Affine<double> map(m);  // the kernel's formula (a translation runs it with M = I)
     auto apply = [&](const Vec3& p) {
-      return Vec3(m[0] * p.x + m[1] * p.y + m[2] * p.z + m[9], m[3] * p.x + m[4] * p.y + m[5] * p.z + m[10],
-                  m[6] * p.x + m[7] * p.y + m[8] * p.z + m[11]);
+      const formula::Point<double> q = map(p.x, p.y, p.z);
+      return Vec3(q.x, q.y, q.z);
     };
     if (src.isSegment) {
       dst.isSegment = true;
@@ -404,15 +408,15 @@ struct LocalBounds::Impl {
         case Bounder::BoxFloor: boxFloor(in, pr); break;
         case Bounder::ClampAbove: {
           ValueState& v = V[in.dst];
-          const double c = pr[0];
-          v = {std::min(v.lo, c), std::min(v.hi, c), v.lo > c ? 0.0 : v.lam};
+          const formula::ClampAbove<double> f(pr);  // monotone: the ends map to the ends
+          v = {f(v.lo), f(v.hi), v.lo > pr[0] ? 0.0 : v.lam};
           break;
         }
         case Bounder::Scale: {
           ValueState& v = V[in.dst];
-          double s = pr[0];
-          double lo = v.lo * s, hi = v.hi * s;
-          v = {std::min(lo, hi), std::max(lo, hi), v.lam * std::abs(s)};
+          const formula::Scale<double> f(pr);  // monotone (either way): the ends map to the ends
+          double lo = f(v.lo), hi = f(v.hi);
+          v = {std::min(lo, hi), std::max(lo, hi), v.lam * std::abs(pr[0])};
           break;
         }
         case Bounder::Min: minMax(in, false, false); break;
