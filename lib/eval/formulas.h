@@ -285,6 +285,13 @@ template <typename T> struct Pyramid {
   T h, m2;
   explicit Pyramid(const double* pr) : h(T(pr[0])), m2(T(pr[0] * pr[0] + 0.25)) {}
   T operator()(T x, T y, T z) const {
+    if (y < T(0)) {
+      // Below the base the nearest point is on the base square (the pyramid lies in the prism
+      // over it). IQ's formula measures the slanted faces' planes there, which overshoots the
+      // distance just below the base (up to 0.17 for height 1.2; tests/eval/conformance_test.cpp).
+      T bx = std::max(abs(x) - T(0.5), T(0)), bz = std::max(abs(z) - T(0.5), T(0));
+      return sqrt(bx * bx + y * y + bz * bz);
+    }
     T px = abs(x), pz = abs(z), py = y;
     if (pz > px) std::swap(px, pz);
     px = px - T(0.5);
