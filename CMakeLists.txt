@@ -33,6 +33,8 @@ find_package(CGAL REQUIRED)
 find_package(Threads REQUIRED)
 
 # Warnings live on an interface target that every sdfkit target links privately (never exported).
+# A switch over an enum without a default must name every value: a node type or op added
+# without its case is a compile error (lib/eval, lib/render have no default: over Op or NodeType).
 add_library(sdfkit_warnings INTERFACE)
 target_compile_options(sdfkit_warnings INTERFACE -Wall -Wextra -Wno-unused-parameter -Wswitch -Werror=switch
   $<$<BOOL:${SDFKIT_WERROR}>:-Werror>)
