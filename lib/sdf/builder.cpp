@@ -9,12 +9,6 @@ namespace {
 
 [[noreturn]] void fail(const std::string& what) { throw Error(ErrorKind::InvalidInput, "builder: " + what); }
 
-Node leaf(NodeType type) {
-  Node n;
-  n.type = type;
-  return n;
-}
-
 bool sameMaterial(const Material& a, const Material& b) {
   return a.name == b.name && a.baseColor == b.baseColor && a.metallic == b.metallic && a.roughness == b.roughness;
 }
@@ -69,7 +63,7 @@ Shape Shape::wrap(Node node) const {
 }
 
 Shape Shape::combine(Node head, const std::vector<Shape>& children) {
-  if (children.empty()) fail(std::string(typeName(head.type)) + " needs at least one child");
+  if (children.empty()) fail(std::string(typeName(head.type())) + " needs at least one child");
   head.children.clear();
   head.material = -1;
   Shape s(std::move(head));
@@ -97,387 +91,156 @@ Shape Shape::material(const Material& m) const {
 
 // ---- transforms ----
 
-Shape Shape::translate(const Vec3& offset) const {
-  Node n = leaf(NodeType::Translate);
-  n.offset = offset;
-  return wrap(n);
-}
+Shape Shape::translate(const Vec3& offset) const { return wrap(Node(Translate{offset})); }
 
 Shape Shape::rotate(const Vec3& axis, double degrees) const {
-  double len = glm::length(axis);
-  if (!(len > 1e-12)) fail("rotate: expected a non-zero axis vector");
-  Node n = leaf(NodeType::Rotate);
-  n.rotation = glm::angleAxis(glm::radians(degrees), axis / len);
-  return wrap(n);
+  Rotate r;
+  r.form = Rotate::Form::AxisDegrees;
+  r.axis = axis;
+  r.degrees = degrees;
+  return wrap(Node(r));
 }
 
 Shape Shape::rotate(const glm::dquat& q) const {
-  double len = glm::length(q);
-  if (!(len > 1e-12)) fail("rotate: expected a non-zero quaternion");
-  Node n = leaf(NodeType::Rotate);
-  n.rotation = q / len;
-  return wrap(n);
+  Rotate r;
+  r.form = Rotate::Form::Quaternion;
+  r.quaternion = q;
+  return wrap(Node(r));
 }
 
 Shape Shape::rotateEuler(const Vec3& degrees) const {
-  Vec3 e = glm::radians(degrees);
-  Node n = leaf(NodeType::Rotate);
-  n.rotation = glm::angleAxis(e.z, Vec3(0, 0, 1)) * glm::angleAxis(e.y, Vec3(0, 1, 0)) * glm::angleAxis(e.x, Vec3(1, 0, 0));
-  return wrap(n);
+  Rotate r;
+  r.form = Rotate::Form::Euler;
+  r.euler = degrees;
+  return wrap(Node(r));
 }
 
-Shape Shape::scale(double factor) const {
-  Node n = leaf(NodeType::Scale);
-  n.factor = factor;
-  n.scale3 = Vec3(factor);
-  return wrap(n);
-}
-
-Shape Shape::scale(const Vec3& factors) const {
-  Node n = leaf(NodeType::Scale);
-  n.scale3 = factors;
-  n.factor = std::min({factors.x, factors.y, factors.z});
-  return wrap(n);
-}
+Shape Shape::scale(double factor) const { return wrap(Node(Scale{factor, std::nullopt})); }
+Shape Shape::scale(const Vec3& factors) const { return wrap(Node(Scale{1.0, factors})); }
 
 Shape Shape::mirror(const std::string& axes) const {
-  Node n = leaf(NodeType::Mirror);
-  n.mirrorAxes = 0;
+  Mirror m;
+  m.axes = 0;
   for (char c : axes) {
     unsigned bit = c == 'x' ? 1u : c == 'y' ? 2u : c == 'z' ? 4u : 0u;
-    if (!bit || (n.mirrorAxes & bit)) fail("mirror: expected a string of distinct axes from \"x\", \"y\", \"z\", got \"" + axes + "\"");
-    n.mirrorAxes |= bit;
+    if (!bit || (m.axes & bit)) fail("mirror: expected a string of distinct axes from \"x\", \"y\", \"z\", got \"" + axes + "\"");
+    m.axes |= bit;
   }
-  if (n.mirrorAxes == 0) fail("mirror: expected at least one axis");
-  return wrap(n);
+  if (m.axes == 0) fail("mirror: expected at least one axis");
+  return wrap(Node(m));
 }
 
 Shape Shape::repeat(const Vec3& spacing, const std::optional<glm::ivec3>& limit, bool mirrored) const {
-  Node n = leaf(NodeType::Repeat);
-  n.spacing = spacing;
-  if (limit) n.limit = Vec3(*limit);
-  n.mirrored = mirrored;
-  return wrap(n);
+  return wrap(Node(Repeat{spacing, limit, mirrored}));
 }
 
-Shape Shape::polarRepeat(int count) const {
-  Node n = leaf(NodeType::PolarRepeat);
-  n.count = count;
-  return wrap(n);
-}
-
-Shape Shape::elongate(const Vec3& elongation) const {
-  Node n = leaf(NodeType::Elongate);
-  n.elongation = elongation;
-  return wrap(n);
-}
-
-Shape Shape::twist(double k) const {
-  Node n = leaf(NodeType::Twist);
-  n.k = k;
-  return wrap(n);
-}
-
-Shape Shape::bend(double k) const {
-  Node n = leaf(NodeType::Bend);
-  n.k = k;
-  return wrap(n);
-}
-
-Shape Shape::round(double radius) const {
-  Node n = leaf(NodeType::Round);
-  n.radius = radius;
-  return wrap(n);
-}
-
-Shape Shape::onion(double thickness) const {
-  Node n = leaf(NodeType::Onion);
-  n.thickness = thickness;
-  return wrap(n);
-}
-
-Shape Shape::extrude(double halfHeight) const {
-  Node n = leaf(NodeType::Extrude);
-  n.halfHeight = halfHeight;
-  return wrap(n);
-}
-
-Shape Shape::revolve(double offset) const {
-  Node n = leaf(NodeType::Revolve);
-  n.radius = offset;
-  return wrap(n);
-}
+Shape Shape::polarRepeat(int count) const { return wrap(Node(PolarRepeat{count})); }
+Shape Shape::elongate(const Vec3& elongation) const { return wrap(Node(Elongate{elongation})); }
+Shape Shape::twist(double k) const { return wrap(Node(Twist{{k}})); }
+Shape Shape::bend(double k) const { return wrap(Node(Bend{{k}})); }
+Shape Shape::round(double radius) const { return wrap(Node(Round{radius})); }
+Shape Shape::onion(double thickness) const { return wrap(Node(Onion{thickness})); }
+Shape Shape::extrude(double halfHeight) const { return wrap(Node(Extrude{halfHeight})); }
+Shape Shape::revolve(double offset) const { return wrap(Node(Revolve{offset})); }
 
 Shape Shape::displace(double amplitude, double frequency) const {
-  Node n = leaf(NodeType::Displace);
-  n.displacement = Displacement::Sine;
-  n.amplitude = amplitude;
-  n.frequency = frequency;
-  return wrap(n);
+  Displace d;
+  d.kind = Displacement::Sine;
+  d.amplitude = amplitude;
+  d.frequency = frequency;
+  return wrap(Node(d));
 }
 
 Shape Shape::displaceNoise(double amplitude, double frequency, int octaves, double lacunarity, double gain,
                            int seed) const {
-  Node n = leaf(NodeType::Displace);
-  n.displacement = Displacement::Noise;
-  n.amplitude = amplitude;
-  n.frequency = frequency;
-  n.octaves = octaves;
-  n.lacunarity = lacunarity;
-  n.gain = gain;
-  n.seed = seed;
-  return wrap(n);
+  return wrap(Node(Displace{Displacement::Noise, amplitude, frequency, octaves, lacunarity, gain, seed}));
 }
 
 Shape Shape::warp(double amplitude, double frequency, int octaves, double lacunarity, double gain, int seed) const {
-  Node n = leaf(NodeType::Warp);
-  n.amplitude = amplitude;
-  n.frequency = frequency;
-  n.octaves = octaves;
-  n.lacunarity = lacunarity;
-  n.gain = gain;
-  n.seed = seed;
-  return wrap(n);
+  return wrap(Node(Warp{amplitude, frequency, octaves, lacunarity, gain, seed}));
 }
 
 // ---- primitives ----
 
-Shape sphere(double radius) {
-  Node n = leaf(NodeType::Sphere);
-  n.radius = radius;
-  return Shape(n);
-}
-
-Shape box(const Vec3& halfExtents) {
-  Node n = leaf(NodeType::Box);
-  n.halfExtents = halfExtents;
-  return Shape(n);
-}
-
-Shape roundBox(const Vec3& halfExtents, double radius) {
-  Node n = leaf(NodeType::RoundBox);
-  n.halfExtents = halfExtents;
-  n.radius = radius;
-  return Shape(n);
-}
-
-Shape torus(double majorRadius, double minorRadius) {
-  Node n = leaf(NodeType::Torus);
-  n.majorRadius = majorRadius;
-  n.minorRadius = minorRadius;
-  return Shape(n);
-}
-
-Shape capsule(const Vec3& a, const Vec3& b, double radius) {
-  Node n = leaf(NodeType::Capsule);
-  n.a = a;
-  n.b = b;
-  n.radius = radius;
-  return Shape(n);
-}
-
-Shape cylinder(double radius, double halfHeight) {
-  Node n = leaf(NodeType::Cylinder);
-  n.radius = radius;
-  n.halfHeight = halfHeight;
-  return Shape(n);
-}
-
-Shape plane(const Vec3& normal, double offset) {
-  double len = glm::length(normal);
-  if (!(len > 1e-12)) fail("plane: expected a non-zero normal vector");
-  Node n = leaf(NodeType::Plane);
-  n.normal = normal / len;
-  n.planeOffset = offset;
-  return Shape(n);
-}
-
-Shape boxFrame(const Vec3& halfExtents, double thickness) {
-  Node n = leaf(NodeType::BoxFrame);
-  n.halfExtents = halfExtents;
-  n.thickness = thickness;
-  return Shape(n);
-}
-
+Shape sphere(double radius) { return Shape(Node(Sphere{radius})); }
+Shape box(const Vec3& halfExtents) { return Shape(Node(Box{halfExtents})); }
+Shape roundBox(const Vec3& halfExtents, double radius) { return Shape(Node(RoundBox{halfExtents, radius})); }
+Shape torus(double majorRadius, double minorRadius) { return Shape(Node(Torus{majorRadius, minorRadius})); }
+Shape capsule(const Vec3& a, const Vec3& b, double radius) { return Shape(Node(Capsule{a, b, radius})); }
+Shape cylinder(double radius, double halfHeight) { return Shape(Node(Cylinder{radius, halfHeight})); }
+Shape plane(const Vec3& normal, double offset) { return Shape(Node(Plane{normal, offset})); }
+Shape boxFrame(const Vec3& halfExtents, double thickness) { return Shape(Node(BoxFrame{halfExtents, thickness})); }
 Shape cappedTorus(double majorRadius, double minorRadius, double angleDegrees) {
-  Node n = leaf(NodeType::CappedTorus);
-  n.majorRadius = majorRadius;
-  n.minorRadius = minorRadius;
-  n.angleDegrees = angleDegrees;
-  return Shape(n);
+  return Shape(Node(CappedTorus{majorRadius, minorRadius, angleDegrees}));
 }
-
 Shape link(double halfLength, double majorRadius, double minorRadius) {
-  Node n = leaf(NodeType::Link);
-  n.halfHeight = halfLength;
-  n.majorRadius = majorRadius;
-  n.minorRadius = minorRadius;
-  return Shape(n);
+  return Shape(Node(Link{halfLength, majorRadius, minorRadius}));
 }
-
-Shape infiniteCylinder(double radius) {
-  Node n = leaf(NodeType::InfiniteCylinder);
-  n.radius = radius;
-  return Shape(n);
-}
-
+Shape infiniteCylinder(double radius) { return Shape(Node(InfiniteCylinder{radius})); }
 Shape roundedCylinder(double radius, double rounding, double halfHeight) {
-  Node n = leaf(NodeType::RoundedCylinder);
-  n.radius = radius;
-  n.rounding = rounding;
-  n.halfHeight = halfHeight;
-  return Shape(n);
+  return Shape(Node(RoundedCylinder{radius, rounding, halfHeight}));
 }
-
-Shape cone(double halfHeight, double radius1, double radius2) {
-  Node n = leaf(NodeType::Cone);
-  n.halfHeight = halfHeight;
-  n.radius = radius1;
-  n.radius2 = radius2;
-  return Shape(n);
-}
-
-Shape roundCone(double radius1, double radius2, double height) {
-  Node n = leaf(NodeType::RoundCone);
-  n.radius = radius1;
-  n.radius2 = radius2;
-  n.halfHeight = height;
-  return Shape(n);
-}
-
-Shape hexPrism(double radius, double halfHeight) {
-  Node n = leaf(NodeType::HexPrism);
-  n.radius = radius;
-  n.halfHeight = halfHeight;
-  return Shape(n);
-}
-
-Shape triPrism(double radius, double halfHeight) {
-  Node n = leaf(NodeType::TriPrism);
-  n.radius = radius;
-  n.halfHeight = halfHeight;
-  return Shape(n);
-}
-
-Shape pyramid(double height) {
-  Node n = leaf(NodeType::Pyramid);
-  n.halfHeight = height;
-  return Shape(n);
-}
-
-Shape octahedron(double radius) {
-  Node n = leaf(NodeType::Octahedron);
-  n.radius = radius;
-  return Shape(n);
-}
-
+Shape cone(double halfHeight, double radius1, double radius2) { return Shape(Node(Cone{halfHeight, radius1, radius2})); }
+Shape roundCone(double radius1, double radius2, double height) { return Shape(Node(RoundCone{radius1, radius2, height})); }
+Shape hexPrism(double radius, double halfHeight) { return Shape(Node(HexPrism{{radius, halfHeight}})); }
+Shape triPrism(double radius, double halfHeight) { return Shape(Node(TriPrism{{radius, halfHeight}})); }
+Shape pyramid(double height) { return Shape(Node(Pyramid{height})); }
+Shape octahedron(double radius) { return Shape(Node(Octahedron{radius})); }
 Shape rhombus(double la, double lb, double halfHeight, double rounding) {
-  Node n = leaf(NodeType::Rhombus);
-  n.halfExtents.x = la;
-  n.halfExtents.y = lb;
-  n.halfHeight = halfHeight;
-  n.rounding = rounding;
-  return Shape(n);
+  return Shape(Node(Rhombus{la, lb, halfHeight, rounding}));
 }
-
-Shape ellipsoid(const Vec3& radii) {
-  Node n = leaf(NodeType::Ellipsoid);
-  n.halfExtents = radii;
-  return Shape(n);
-}
-
-Shape gyroid(double period, double thickness) {
-  Node n = leaf(NodeType::Gyroid);
-  n.period = period;
-  n.thickness = thickness;
-  return Shape(n);
-}
-
-Shape schwarzP(double period, double thickness) {
-  Node n = leaf(NodeType::SchwarzP);
-  n.period = period;
-  n.thickness = thickness;
-  return Shape(n);
-}
-
-Shape mandelbulb(double power, int iterations, double bailout) {
-  Node n = leaf(NodeType::Mandelbulb);
-  n.power = power;
-  n.iterations = iterations;
-  n.bailout = bailout;
-  return Shape(n);
-}
-
-Shape menger(int iterations, double halfSize) {
-  Node n = leaf(NodeType::Menger);
-  n.iterations = iterations;
-  n.radius = halfSize;
-  return Shape(n);
-}
-
-Shape circle(double radius) {
-  Node n = leaf(NodeType::Circle);
-  n.radius = radius;
-  return Shape(n);
-}
-
-Shape rect(const glm::dvec2& halfExtents) {
-  Node n = leaf(NodeType::Rect);
-  n.halfExtents = Vec3(halfExtents, 0.0);
-  return Shape(n);
-}
-
-Shape polygon(const std::vector<glm::dvec2>& vertices) {
-  Node n = leaf(NodeType::Polygon);
-  n.vertices = vertices;
-  return Shape(n);
-}
+Shape ellipsoid(const Vec3& radii) { return Shape(Node(Ellipsoid{radii})); }
+Shape gyroid(double period, double thickness) { return Shape(Node(Gyroid{{period, thickness}})); }
+Shape schwarzP(double period, double thickness) { return Shape(Node(SchwarzP{{period, thickness}})); }
+Shape mandelbulb(double power, int iterations, double bailout) { return Shape(Node(Mandelbulb{power, iterations, bailout})); }
+Shape menger(int iterations, double halfSize) { return Shape(Node(Menger{iterations, halfSize})); }
+Shape circle(double radius) { return Shape(Node(Circle{radius})); }
+Shape rect(const glm::dvec2& halfExtents) { return Shape(Node(Rect{halfExtents})); }
+Shape polygon(const std::vector<glm::dvec2>& vertices) { return Shape(Node(Polygon{vertices})); }
 
 // ---- combinators ----
 
 namespace {
 
-Shape binary(NodeType type, const Shape& a, const Shape& b) {
-  if (a.node().type == type && a.node().material < 0) return a.appended(b);
-  return Shape::combine(leaf(type), {a, b});
+template <class T>
+Shape binary(const Shape& a, const Shape& b) {
+  if (std::holds_alternative<T>(a.node().params) && a.node().material < 0) return a.appended(b);
+  return Shape::combine(Node(T{}), {a, b});
 }
 
-Shape blended(NodeType type, const std::vector<Shape>& children, double k, BlendKind blend) {
-  Node n = leaf(type);
-  n.k = k;
-  n.blend = blend;
-  return Shape::combine(n, children);
+template <class T>
+Shape blended(const std::vector<Shape>& children, double k, BlendKind blend) {
+  return Shape::combine(Node(T{{k, blend}}), children);
 }
 
-Shape chamfered(NodeType type, const std::vector<Shape>& children, double radius) {
-  Node n = leaf(type);
-  n.k = radius;
-  return Shape::combine(n, children);
+template <class T>
+Shape chamfered(const std::vector<Shape>& children, double radius) {
+  return Shape::combine(Node(T{{radius}}), children);
 }
 
 }  // namespace
 
-Shape operator|(const Shape& a, const Shape& b) { return binary(NodeType::Union, a, b); }
-Shape operator&(const Shape& a, const Shape& b) { return binary(NodeType::Intersection, a, b); }
-Shape operator-(const Shape& a, const Shape& b) { return binary(NodeType::Difference, a, b); }
-Shape operator^(const Shape& a, const Shape& b) { return binary(NodeType::Xor, a, b); }
-Shape unionOf(const std::vector<Shape>& c) { return Shape::combine(leaf(NodeType::Union), c); }
-Shape intersectionOf(const std::vector<Shape>& c) { return Shape::combine(leaf(NodeType::Intersection), c); }
-Shape differenceOf(const std::vector<Shape>& c) { return Shape::combine(leaf(NodeType::Difference), c); }
-Shape xorOf(const std::vector<Shape>& c) { return Shape::combine(leaf(NodeType::Xor), c); }
+Shape operator|(const Shape& a, const Shape& b) { return binary<Union>(a, b); }
+Shape operator&(const Shape& a, const Shape& b) { return binary<Intersection>(a, b); }
+Shape operator-(const Shape& a, const Shape& b) { return binary<Difference>(a, b); }
+Shape operator^(const Shape& a, const Shape& b) { return binary<Xor>(a, b); }
+Shape unionOf(const std::vector<Shape>& c) { return Shape::combine(Node(Union{}), c); }
+Shape intersectionOf(const std::vector<Shape>& c) { return Shape::combine(Node(Intersection{}), c); }
+Shape differenceOf(const std::vector<Shape>& c) { return Shape::combine(Node(Difference{}), c); }
+Shape xorOf(const std::vector<Shape>& c) { return Shape::combine(Node(Xor{}), c); }
 
-Shape smoothUnion(const Shape& a, const Shape& b, double k, BlendKind blend) { return blended(NodeType::SmoothUnion, {a, b}, k, blend); }
-Shape smoothIntersection(const Shape& a, const Shape& b, double k, BlendKind blend) { return blended(NodeType::SmoothIntersection, {a, b}, k, blend); }
-Shape smoothDifference(const Shape& a, const Shape& b, double k, BlendKind blend) { return blended(NodeType::SmoothDifference, {a, b}, k, blend); }
-Shape smoothUnion(const std::vector<Shape>& c, double k, BlendKind blend) { return blended(NodeType::SmoothUnion, c, k, blend); }
-Shape smoothIntersection(const std::vector<Shape>& c, double k, BlendKind blend) { return blended(NodeType::SmoothIntersection, c, k, blend); }
-Shape smoothDifference(const std::vector<Shape>& c, double k, BlendKind blend) { return blended(NodeType::SmoothDifference, c, k, blend); }
-Shape chamferUnion(const Shape& a, const Shape& b, double r) { return chamfered(NodeType::ChamferUnion, {a, b}, r); }
-Shape chamferIntersection(const Shape& a, const Shape& b, double r) { return chamfered(NodeType::ChamferIntersection, {a, b}, r); }
-Shape chamferDifference(const Shape& a, const Shape& b, double r) { return chamfered(NodeType::ChamferDifference, {a, b}, r); }
-Shape chamferUnion(const std::vector<Shape>& c, double r) { return chamfered(NodeType::ChamferUnion, c, r); }
-Shape chamferIntersection(const std::vector<Shape>& c, double r) { return chamfered(NodeType::ChamferIntersection, c, r); }
-Shape chamferDifference(const std::vector<Shape>& c, double r) { return chamfered(NodeType::ChamferDifference, c, r); }
+Shape smoothUnion(const Shape& a, const Shape& b, double k, BlendKind blend) { return blended<SmoothUnion>({a, b}, k, blend); }
+Shape smoothIntersection(const Shape& a, const Shape& b, double k, BlendKind blend) { return blended<SmoothIntersection>({a, b}, k, blend); }
+Shape smoothDifference(const Shape& a, const Shape& b, double k, BlendKind blend) { return blended<SmoothDifference>({a, b}, k, blend); }
+Shape smoothUnion(const std::vector<Shape>& c, double k, BlendKind blend) { return blended<SmoothUnion>(c, k, blend); }
+Shape smoothIntersection(const std::vector<Shape>& c, double k, BlendKind blend) { return blended<SmoothIntersection>(c, k, blend); }
+Shape smoothDifference(const std::vector<Shape>& c, double k, BlendKind blend) { return blended<SmoothDifference>(c, k, blend); }
+Shape chamferUnion(const Shape& a, const Shape& b, double r) { return chamfered<ChamferUnion>({a, b}, r); }
+Shape chamferIntersection(const Shape& a, const Shape& b, double r) { return chamfered<ChamferIntersection>({a, b}, r); }
+Shape chamferDifference(const Shape& a, const Shape& b, double r) { return chamfered<ChamferDifference>({a, b}, r); }
+Shape chamferUnion(const std::vector<Shape>& c, double r) { return chamfered<ChamferUnion>(c, r); }
+Shape chamferIntersection(const std::vector<Shape>& c, double r) { return chamfered<ChamferIntersection>(c, r); }
+Shape chamferDifference(const std::vector<Shape>& c, double r) { return chamfered<ChamferDifference>(c, r); }
 
 // ---- scenes ----
 
@@ -485,7 +248,7 @@ namespace {
 
 void setPaths(Node& n, const std::string& path) {
   n.jsonPath = path;
-  if (isTransform(n.type)) {
+  if (isTransform(n.type())) {
     setPaths(n.children[0], path + "/child");
   } else {
     for (size_t i = 0; i < n.children.size(); ++i) setPaths(n.children[i], path + "/children/" + std::to_string(i));
@@ -509,7 +272,7 @@ Scene makeScene(const Shape& shape, const SceneOptions& options) {
     int found = -1;
     for (size_t i = 1; i < scene.materials.size(); ++i)
       if (scene.materials[i].name == ref.name) found = static_cast<int>(i);
-    if (found >= 0 && ref.definition && !sameMaterial(scene.materials[found], *ref.definition))
+    if (found >= 0 && ref.definition && !sameMaterial(scene.materials[static_cast<size_t>(found)], *ref.definition))
       fail("material \"" + ref.name + "\" is defined twice with different parameters");
     if (found < 0) {
       if (!ref.definition) fail("material \"" + ref.name + "\" is named but not defined (give it in SceneOptions::materials)");

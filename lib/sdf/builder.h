@@ -5,8 +5,8 @@
 //   Shape s = (sphere(1.0) & box({0.75, 0.75, 0.75})) - cylinder(0.5, 2.0).rotate({1, 0, 0}, 90);
 //   Scene scene = makeScene(s.material(Material{"red", {1, 0, 0}}));
 //
-// Every catalogue node of docs/scene-format.md is a function with the documented defaults as
-// default arguments; every transform and modifier is a method of Shape; combinators are the
+// Every catalogue node of docs/scene-format.md is a function whose default arguments are the
+// node table's defaults (sdf/node.h, e.g. `radius = Sphere{}.radius`); every transform and modifier is a method of Shape; combinators are the
 // operators | (union), & (intersection), - (difference), ^ (xor) and the functions below for
 // n-ary, smooth and chamfer variants. A Shape is a value: every call returns a new Shape and
 // leaves its operands unchanged (copying a Shape copies its tree). Thread safety: like any
@@ -55,28 +55,29 @@ class Shape {
   Shape mirror(const std::string& axes = "x") const;
   /// Domain repetition; `limit` = cells each side per axis (absent: infinite; 0: not repeated on
   /// that axis); `mirrored` reflects every other cell.
-  Shape repeat(const Vec3& spacing = Vec3(1.0), const std::optional<glm::ivec3>& limit = std::nullopt,
+  Shape repeat(const Vec3& spacing = Repeat{}.spacing, const std::optional<glm::ivec3>& limit = std::nullopt,
                bool mirrored = false) const;
-  Shape polarRepeat(int count = 6) const;
+  Shape polarRepeat(int count = PolarRepeat{}.count) const;
   Shape elongate(const Vec3& elongation) const;
   /// `k` radians per unit of y.
-  Shape twist(double k = 1.0) const;
+  Shape twist(double k = Twist{}.k) const;
   /// `k` radians per unit of x.
-  Shape bend(double k = 1.0) const;
-  Shape round(double radius = 0.1) const;
-  Shape onion(double thickness = 0.05) const;
+  Shape bend(double k = Bend{}.k) const;
+  Shape round(double radius = Round{}.radius) const;
+  Shape onion(double thickness = Onion{}.thickness) const;
   /// This 2D shape (xy plane) extruded along z.
-  Shape extrude(double halfHeight = 0.5) const;
+  Shape extrude(double halfHeight = Extrude{}.halfHeight) const;
   /// This 2D shape (xy plane) revolved around the y axis.
-  Shape revolve(double offset = 0.0) const;
+  Shape revolve(double offset = Revolve{}.offset) const;
   /// Sine displacement f + A sin(w x) sin(w y) sin(w z).
-  Shape displace(double amplitude = 0.1, double frequency = 5.0) const;
+  Shape displace(double amplitude = Displace{}.amplitude, double frequency = Displace{}.frequency) const;
   /// Noise displacement f + A fbm(w p).
-  Shape displaceNoise(double amplitude = 0.1, double frequency = 5.0, int octaves = 1, double lacunarity = 2.0,
-                      double gain = 0.5, int seed = 0) const;
+  Shape displaceNoise(double amplitude = Displace{}.amplitude, double frequency = Displace{}.frequency,
+                      int octaves = Displace{}.octaves, double lacunarity = Displace{}.lacunarity,
+                      double gain = Displace{}.gain, int seed = Displace{}.seed) const;
   /// Domain warp: the child at p + A fbm3(w p).
-  Shape warp(double amplitude = 0.1, double frequency = 2.0, int octaves = 1, double lacunarity = 2.0,
-             double gain = 0.5, int seed = 0) const;
+  Shape warp(double amplitude = Warp{}.amplitude, double frequency = Warp{}.frequency, int octaves = Warp{}.octaves,
+             double lacunarity = Warp{}.lacunarity, double gain = Warp{}.gain, int seed = Warp{}.seed) const;
 
   /// Names a material for this node (and every primitive below that names none). A material
   /// named only by name must be given to makeScene (SceneOptions::materials).
@@ -105,33 +106,39 @@ class Shape {
 };
 
 // Primitives, at the origin (docs/scene-format.md, "Primitives").
-Shape sphere(double radius = 1.0);
-Shape box(const Vec3& halfExtents = Vec3(0.5));
-Shape roundBox(const Vec3& halfExtents = Vec3(0.5), double radius = 0.1);
-Shape torus(double majorRadius = 1.0, double minorRadius = 0.25);
-Shape capsule(const Vec3& a = Vec3(0.0, -0.5, 0.0), const Vec3& b = Vec3(0.0, 0.5, 0.0), double radius = 0.25);
-Shape cylinder(double radius = 0.5, double halfHeight = 0.5);
-Shape plane(const Vec3& normal = Vec3(0.0, 1.0, 0.0), double offset = 0.0);
-Shape boxFrame(const Vec3& halfExtents = Vec3(0.5), double thickness = 0.05);
-Shape cappedTorus(double majorRadius = 1.0, double minorRadius = 0.25, double angleDegrees = 90.0);
-Shape link(double halfLength = 0.3, double majorRadius = 0.4, double minorRadius = 0.1);
-Shape infiniteCylinder(double radius = 0.5);
-Shape roundedCylinder(double radius = 0.5, double rounding = 0.1, double halfHeight = 0.5);
-Shape cone(double halfHeight = 0.5, double radius1 = 0.5, double radius2 = 0.0);
-Shape roundCone(double radius1 = 0.5, double radius2 = 0.2, double height = 1.0);
-Shape hexPrism(double radius = 0.5, double halfHeight = 0.5);
-Shape triPrism(double radius = 0.5, double halfHeight = 0.5);
-Shape pyramid(double height = 1.0);
-Shape octahedron(double radius = 1.0);
-Shape rhombus(double la = 0.6, double lb = 0.3, double halfHeight = 0.1, double rounding = 0.05);
-Shape ellipsoid(const Vec3& radii = Vec3(1.0, 0.6, 0.4));
-Shape gyroid(double period = 1.0, double thickness = 0.05);
-Shape schwarzP(double period = 1.0, double thickness = 0.05);
-Shape mandelbulb(double power = 8.0, int iterations = 8, double bailout = 2.0);
-Shape menger(int iterations = 3, double halfSize = 1.0);
+Shape sphere(double radius = Sphere{}.radius);
+Shape box(const Vec3& halfExtents = Box{}.halfExtents);
+Shape roundBox(const Vec3& halfExtents = RoundBox{}.halfExtents, double radius = RoundBox{}.radius);
+Shape torus(double majorRadius = Torus{}.majorRadius, double minorRadius = Torus{}.minorRadius);
+Shape capsule(const Vec3& a = Capsule{}.a, const Vec3& b = Capsule{}.b, double radius = Capsule{}.radius);
+Shape cylinder(double radius = Cylinder{}.radius, double halfHeight = Cylinder{}.halfHeight);
+Shape plane(const Vec3& normal = Plane{}.normal, double offset = Plane{}.offset);
+Shape boxFrame(const Vec3& halfExtents = BoxFrame{}.halfExtents, double thickness = BoxFrame{}.thickness);
+Shape cappedTorus(double majorRadius = CappedTorus{}.majorRadius, double minorRadius = CappedTorus{}.minorRadius,
+                  double angleDegrees = CappedTorus{}.angleDegrees);
+Shape link(double halfLength = Link{}.halfLength, double majorRadius = Link{}.majorRadius,
+           double minorRadius = Link{}.minorRadius);
+Shape infiniteCylinder(double radius = InfiniteCylinder{}.radius);
+Shape roundedCylinder(double radius = RoundedCylinder{}.radius, double rounding = RoundedCylinder{}.rounding,
+                      double halfHeight = RoundedCylinder{}.halfHeight);
+Shape cone(double halfHeight = Cone{}.halfHeight, double radius1 = Cone{}.radius1, double radius2 = Cone{}.radius2);
+Shape roundCone(double radius1 = RoundCone{}.radius1, double radius2 = RoundCone{}.radius2,
+                double height = RoundCone{}.height);
+Shape hexPrism(double radius = HexPrism{}.radius, double halfHeight = HexPrism{}.halfHeight);
+Shape triPrism(double radius = TriPrism{}.radius, double halfHeight = TriPrism{}.halfHeight);
+Shape pyramid(double height = Pyramid{}.height);
+Shape octahedron(double radius = Octahedron{}.radius);
+Shape rhombus(double la = Rhombus{}.la, double lb = Rhombus{}.lb, double halfHeight = Rhombus{}.halfHeight,
+              double rounding = Rhombus{}.rounding);
+Shape ellipsoid(const Vec3& radii = Ellipsoid{}.radii);
+Shape gyroid(double period = Gyroid{}.period, double thickness = Gyroid{}.thickness);
+Shape schwarzP(double period = SchwarzP{}.period, double thickness = SchwarzP{}.thickness);
+Shape mandelbulb(double power = Mandelbulb{}.power, int iterations = Mandelbulb{}.iterations,
+                 double bailout = Mandelbulb{}.bailout);
+Shape menger(int iterations = Menger{}.iterations, double halfSize = Menger{}.halfSize);
 /// 2D shapes (xy plane), meant for extrude and revolve.
-Shape circle(double radius = 0.5);
-Shape rect(const glm::dvec2& halfExtents = glm::dvec2(0.5));
+Shape circle(double radius = Circle{}.radius);
+Shape rect(const glm::dvec2& halfExtents = Rect{}.halfExtents);
 Shape polygon(const std::vector<glm::dvec2>& vertices);
 
 // Combinators. The operators flatten a left operand of the same type that names no material,
@@ -145,18 +152,18 @@ Shape intersectionOf(const std::vector<Shape>& children);
 /// The first child minus the rest.
 Shape differenceOf(const std::vector<Shape>& children);
 Shape xorOf(const std::vector<Shape>& children);
-Shape smoothUnion(const Shape& a, const Shape& b, double k = 0.1, BlendKind blend = BlendKind::Polynomial);
-Shape smoothIntersection(const Shape& a, const Shape& b, double k = 0.1, BlendKind blend = BlendKind::Polynomial);
-Shape smoothDifference(const Shape& a, const Shape& b, double k = 0.1, BlendKind blend = BlendKind::Polynomial);
-Shape smoothUnion(const std::vector<Shape>& children, double k = 0.1, BlendKind blend = BlendKind::Polynomial);
-Shape smoothIntersection(const std::vector<Shape>& children, double k = 0.1, BlendKind blend = BlendKind::Polynomial);
-Shape smoothDifference(const std::vector<Shape>& children, double k = 0.1, BlendKind blend = BlendKind::Polynomial);
-Shape chamferUnion(const Shape& a, const Shape& b, double radius = 0.1);
-Shape chamferIntersection(const Shape& a, const Shape& b, double radius = 0.1);
-Shape chamferDifference(const Shape& a, const Shape& b, double radius = 0.1);
-Shape chamferUnion(const std::vector<Shape>& children, double radius = 0.1);
-Shape chamferIntersection(const std::vector<Shape>& children, double radius = 0.1);
-Shape chamferDifference(const std::vector<Shape>& children, double radius = 0.1);
+Shape smoothUnion(const Shape& a, const Shape& b, double k = SmoothBlend{}.k, BlendKind blend = SmoothBlend{}.blend);
+Shape smoothIntersection(const Shape& a, const Shape& b, double k = SmoothBlend{}.k, BlendKind blend = SmoothBlend{}.blend);
+Shape smoothDifference(const Shape& a, const Shape& b, double k = SmoothBlend{}.k, BlendKind blend = SmoothBlend{}.blend);
+Shape smoothUnion(const std::vector<Shape>& children, double k = SmoothBlend{}.k, BlendKind blend = SmoothBlend{}.blend);
+Shape smoothIntersection(const std::vector<Shape>& children, double k = SmoothBlend{}.k, BlendKind blend = SmoothBlend{}.blend);
+Shape smoothDifference(const std::vector<Shape>& children, double k = SmoothBlend{}.k, BlendKind blend = SmoothBlend{}.blend);
+Shape chamferUnion(const Shape& a, const Shape& b, double radius = Chamfer{}.radius);
+Shape chamferIntersection(const Shape& a, const Shape& b, double radius = Chamfer{}.radius);
+Shape chamferDifference(const Shape& a, const Shape& b, double radius = Chamfer{}.radius);
+Shape chamferUnion(const std::vector<Shape>& children, double radius = Chamfer{}.radius);
+Shape chamferIntersection(const std::vector<Shape>& children, double radius = Chamfer{}.radius);
+Shape chamferDifference(const std::vector<Shape>& children, double radius = Chamfer{}.radius);
 
 /// What a scene holds besides its tree.
 struct SceneOptions {
@@ -169,7 +176,7 @@ struct SceneOptions {
 };
 
 /// The scene of `shape`: material names resolved to the scene's table, JSON paths set to the
-/// nodes' places in writeScene's output ("/sdf/children/0/..."). Throws sdfkit::Error
+/// nodes' places in the scene file ("/sdf/children/0/..."). Throws sdfkit::Error
 /// (InvalidInput) for a material named but never defined, or defined twice differently.
 Scene makeScene(const Shape& shape, const SceneOptions& options = {});
 

@@ -2,12 +2,12 @@
 // type reachable, and real distances.
 #include <gtest/gtest.h>
 
-#include <cstring>
 #include <functional>
 #include <set>
 
 #include "core/error.h"
 #include "eval/program.h"
+#include "same_program.h"
 #include "sdf/builder.h"
 #include "sdf/scene.h"
 #include "test_util.h"
@@ -17,55 +17,16 @@ using namespace sdfkit::sdf;
 
 namespace {
 
-/// Same program: instructions field by field and parameters bit for bit.
-void expectSameProgram(const Scene& a, const Scene& b) {
-  eval::Program pa = eval::compile(a), pb = eval::compile(b);
-  ASSERT_EQ(pa.code().size(), pb.code().size());
-  for (size_t i = 0; i < pa.code().size(); ++i) {
-    const eval::Instr &x = pa.code()[i], &y = pb.code()[i];
-    EXPECT_TRUE(x.op == y.op && x.dst == y.dst && x.a == y.a && x.b == y.b && x.param == y.param &&
-                x.material == y.material)
-        << "instruction " << i;
-  }
-  ASSERT_EQ(pa.params().size(), pb.params().size());
-  EXPECT_EQ(std::memcmp(pa.params().data(), pb.params().data(), pa.params().size() * sizeof(double)), 0);
-  EXPECT_EQ(pa.nodeCount(), pb.nodeCount());
-  EXPECT_EQ(pa.lipschitz(), pb.lipschitz());
-  EXPECT_EQ(pa.exact(), pb.exact());
-}
-
-void expectSameShape(const Node& a, const Node& b) {
-  EXPECT_EQ(a.type, b.type) << a.jsonPath;
-  EXPECT_EQ(a.material, b.material) << a.jsonPath;
+void expectPaths(const Node& a, const Node& b) {
   EXPECT_EQ(a.jsonPath, b.jsonPath);
-  ASSERT_EQ(a.children.size(), b.children.size()) << a.jsonPath;
-  for (size_t i = 0; i < a.children.size(); ++i) expectSameShape(a.children[i], b.children[i]);
+  ASSERT_EQ(a.children.size(), b.children.size());
+  for (size_t i = 0; i < a.children.size(); ++i) expectPaths(a.children[i], b.children[i]);
 }
 
-void expectSameMaterial(const Material& a, const Material& b) {
-  EXPECT_EQ(a.name, b.name);
-  EXPECT_EQ(a.baseColor, b.baseColor) << a.name;
-  EXPECT_EQ(a.metallic, b.metallic) << a.name;
-  EXPECT_EQ(a.roughness, b.roughness) << a.name;
-}
-
+/// The same scene, and the same JSON paths (for messages).
 void expectSameScene(const Scene& built, const Scene& read) {
-  expectSameShape(built.root, read.root);
-  ASSERT_EQ(built.materials.size(), read.materials.size());
-  for (size_t i = 0; i < built.materials.size(); ++i) expectSameMaterial(built.materials[i], read.materials[i]);
-  ASSERT_EQ(built.bounds.has_value(), read.bounds.has_value());
-  if (built.bounds) {
-    EXPECT_EQ(built.bounds->min, read.bounds->min);
-    EXPECT_EQ(built.bounds->max, read.bounds->max);
-  }
-  ASSERT_EQ(built.camera.has_value(), read.camera.has_value());
-  if (built.camera) {
-    EXPECT_EQ(built.camera->eye, read.camera->eye);
-    EXPECT_EQ(built.camera->target, read.camera->target);
-    EXPECT_EQ(built.camera->up, read.camera->up);
-    EXPECT_EQ(built.camera->fovDegrees, read.camera->fovDegrees);
-  }
-  expectSameProgram(built, read);
+  test::expectSameScene(built, read);
+  expectPaths(built.root, read.root);
 }
 
 Camera camera(Vec3 eye, double fov) {
@@ -120,7 +81,7 @@ TEST(Builder, MaterialsSceneEqualsDataFile) {
 
 TEST(Builder, OperatorsFlattenTheLeftOperand) {
   Shape u = sphere() | box() | torus();
-  EXPECT_EQ(u.node().type, NodeType::Union);
+  EXPECT_EQ(u.node().type(), NodeType::Union);
   EXPECT_EQ(u.node().children.size(), 3u);
   Shape nested = sphere() | (box() | torus());
   EXPECT_EQ(nested.node().children.size(), 2u);
@@ -139,6 +100,7 @@ TEST(Builder, MaterialErrors) {
     EXPECT_EQ(std::string(e.what()),
               "builder: material \"gold\" is named but not defined (give it in SceneOptions::materials)");
   }
+
   EXPECT_THROW(sphere().material(Material{"m", {1, 0, 0}}) | box().material(Material{"m", {0, 1, 0}}), Error);
   // the same definition twice is one material
   Scene s = makeScene(sphere().material(Material{"m", {1, 0, 0}}) | box().material(Material{"m", {1, 0, 0}}));
@@ -174,7 +136,7 @@ std::vector<Shape> builderCatalogue() {
 TEST(Builder, EveryNodeTypeIsReachable) {
   std::set<std::string> seen;
   std::function<void(const Node&)> visit = [&](const Node& n) {
-    seen.insert(typeName(n.type));
+    seen.insert(typeName(n.type()));
     for (const Node& c : n.children) visit(c);
   };
   for (const Shape& s : builderCatalogue()) visit(s.node());
@@ -204,7 +166,7 @@ TEST(Builder, DefaultsAreTheDocumentedOnes) {
     SCOPED_TRACE(type);
     Scene built = makeScene(shape);
     Scene read = parseScene(json, "t.json");
-    expectSameProgram(built, read);
+    test::expectSameProgram(built, read);
   }
 }
 
@@ -218,4 +180,13 @@ TEST(Builder, RealDistances) {
   eval::Program csg = eval::compile(makeScene((sphere(1.0) & box({0.75, 0.75, 0.75})) - cylinder(0.5, 2.0).rotate({1, 0, 0}, 90)));
   EXPECT_NEAR(csg.distance({0, 0, 0}), 0.5, 1e-12);
   EXPECT_LT(csg.distance({0.7, 0.7, 0.0}), 0.0);
+}
+
+TEST(Builder, DefaultsComeFromTheNodeTable) {
+  // the builder's default arguments are the structs' member initialisers
+  EXPECT_TRUE(sphere().node() == Node(Sphere{}));
+  EXPECT_TRUE(cone().node() == Node(Cone{}));
+  EXPECT_EQ(cone().node().as<Cone>().radius2, 0.0);  // docs: radius2 (0, top)
+  EXPECT_EQ(sphere().warp().node().as<Warp>().frequency, 2.0);  // docs: frequency (2)
+  EXPECT_EQ(sphere().displace().node().as<Displace>().frequency, 5.0);
 }

@@ -20,8 +20,8 @@ static std::string errorOf(const std::string& json) {
 
 TEST(SceneParse, BareNodeIsAccepted) {
   Scene s = parseScene(R"({"type": "sphere", "radius": 2})", "s.json");
-  EXPECT_EQ(s.root.type, NodeType::Sphere);
-  EXPECT_DOUBLE_EQ(s.root.radius, 2.0);
+  EXPECT_EQ(s.root.type(), NodeType::Sphere);
+  EXPECT_DOUBLE_EQ(s.root.as<Sphere>().radius, 2.0);
   EXPECT_FALSE(s.bounds.has_value());
   EXPECT_EQ(s.materials.size(), 1u);  // the default material
 }
@@ -49,13 +49,14 @@ TEST(SceneParse, FullSceneWithMaterialsBoundsCamera) {
 TEST(SceneParse, RotateFromAxisDegreesEqualsQuaternion) {
   Scene a = parseScene(R"({"type": "rotate", "axis": [0, 0, 2], "degrees": 90, "child": {"type": "sphere"}})", "a");
   Scene b = parseScene(R"({"type": "rotate", "quaternion": [0, 0, 0.70710678, 0.70710678], "child": {"type": "sphere"}})", "b");
-  for (int i = 0; i < 4; ++i) EXPECT_NEAR(a.root.rotation[i], b.root.rotation[i], 1e-7);
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(a.root.as<Rotate>().rotation()[i], b.root.as<Rotate>().rotation()[i], 1e-7);
 }
 
 TEST(SceneParse, MirrorAxesAndPlaneNormalisation) {
   Scene m = parseScene(R"({"type": "mirror", "axes": "xz", "child": {"type": "plane", "normal": [0, 2, 0], "offset": 1}})", "m");
-  EXPECT_EQ(m.root.mirrorAxes, 5u);
-  EXPECT_DOUBLE_EQ(m.root.children[0].normal.y, 1.0);
+  EXPECT_EQ(m.root.as<Mirror>().axes, 5u);
+  EXPECT_DOUBLE_EQ(m.root.children[0].as<Plane>().unitNormal().y, 1.0);
+  EXPECT_DOUBLE_EQ(m.root.children[0].as<Plane>().normal.y, 2.0);  // kept as written, for the writer
 }
 
 TEST(SceneErrors, BadParameterNamesJsonPath) {
@@ -110,4 +111,40 @@ TEST(SceneFiles, MissingFileIsAnIoError) {
     EXPECT_EQ(e.kind(), ErrorKind::Io);
     EXPECT_EQ(std::string(e.what()), "/nonexistent/scene.json: cannot open scene file");
   }
+}
+
+TEST(SceneModel, DefaultsAreTheDocumentedOnes) {
+  // the fat Node of before had cone radius2 = 0.5 and warp frequency = 5 built in, while the
+  // reader and docs/scene-format.md said 0 and 2; each struct now carries the documented value
+  EXPECT_EQ(Cone{}.radius2, 0.0);
+  EXPECT_EQ(Warp{}.frequency, 2.0);
+  EXPECT_EQ(Displace{}.frequency, 5.0);
+  EXPECT_EQ(Cylinder{}.radius, 0.5);
+  EXPECT_TRUE(parseScene(R"({"type": "cone"})", "c").root == Node(Cone{}));
+  EXPECT_TRUE(parseScene(R"({"type": "warp", "child": {"type": "sphere"}})", "w").root == Node(Warp{}, {Node(Sphere{})}));
+}
+
+TEST(SceneModel, TableNamesKindsAndDocs) {
+  int count = 0;
+  const char* const* names = allTypeNames(&count);
+  ASSERT_EQ(count, static_cast<int>(NodeType::Warp) + 1);
+  for (int i = 0; i < count; ++i) {
+    NodeType t = static_cast<NodeType>(i);
+    EXPECT_STREQ(typeName(t), names[i]);
+    EXPECT_GT(std::string(typeDoc(t)).size(), 5u) << names[i];
+  }
+  EXPECT_EQ(kindOf(NodeType::Rect), NodeKind::Primitive2D);
+  EXPECT_TRUE(isCombinator(NodeType::ChamferDifference));
+  EXPECT_TRUE(isTransform(NodeType::Translate));
+  EXPECT_TRUE(isPrimitive(NodeType::Polygon));
+}
+
+TEST(SceneModel, EqualityComparesEveryParameter) {
+  Node a = parseScene(R"({"type": "displace", "kind": "noise", "seed": 3, "child": {"type": "sphere"}})", "a").root;
+  Node b = parseScene(R"({"type": "displace", "kind": "noise", "seed": 4, "child": {"type": "sphere"}})", "b").root;
+  EXPECT_FALSE(a == b);
+  b.params = a.params;
+  EXPECT_TRUE(a == b);
+  b.children[0] = Node(Sphere{0.5});
+  EXPECT_FALSE(a == b);
 }
