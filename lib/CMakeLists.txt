@@ -9,7 +9,7 @@ add_library(sdfkit_core STATIC
 target_include_directories(sdfkit_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(sdfkit_core PUBLIC glm::glm)
 
-add_library(sdfkit_sdf STATIC sdf/node.cpp sdf/scene_json.cpp sdf/builder.cpp)
+add_library(sdfkit_sdf STATIC sdf/node.cpp sdf/scene_json.cpp sdf/scene_write.cpp sdf/builder.cpp)
 target_link_libraries(sdfkit_sdf PUBLIC sdfkit_core PRIVATE nlohmann_json::nlohmann_json)
 
 add_library(sdfkit_eval STATIC eval/compile.cpp eval/program.cpp eval/prune.cpp eval/interval.cpp)

@@ -17,7 +17,7 @@ endfunction()
 file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/tmp)
 
 sdfkit_test(test_core SOURCES core/core_test.cpp LIBS sdfkit_core)
-sdfkit_test(test_sdf SOURCES sdf/scene_test.cpp sdf/scene_errors_test.cpp sdf/builder_test.cpp LIBS sdfkit_eval)
+sdfkit_test(test_sdf SOURCES sdf/scene_test.cpp sdf/scene_errors_test.cpp sdf/scene_write_test.cpp sdf/builder_test.cpp LIBS sdfkit_eval)
 sdfkit_test(test_eval SOURCES eval/program_test.cpp eval/catalogue_test.cpp eval/determinism_test.cpp LIBS sdfkit_eval)
 sdfkit_test(test_grid SOURCES grid/sample_test.cpp LIBS sdfkit_grid OpenVDB::openvdb TBB::tbb)
 sdfkit_test(test_mesh SOURCES mesh/mesher_test.cpp mesh/contour_test.cpp mesh/postprocess_test.cpp LIBS sdfkit_mesh OpenVDB::openvdb TBB::tbb)

@@ -3,6 +3,7 @@
 #include <functional>
 
 #include "core/error.h"
+#include "sdf/scene_write.h"
 
 namespace sdfkit::sdf {
 namespace {
@@ -244,19 +245,6 @@ Shape chamferDifference(const std::vector<Shape>& c, double r) { return chamfere
 
 // ---- scenes ----
 
-namespace {
-
-void setPaths(Node& n, const std::string& path) {
-  n.jsonPath = path;
-  if (isTransform(n.type())) {
-    setPaths(n.children[0], path + "/child");
-  } else {
-    for (size_t i = 0; i < n.children.size(); ++i) setPaths(n.children[i], path + "/children/" + std::to_string(i));
-  }
-}
-
-}  // namespace
-
 Scene makeScene(const Shape& shape, const SceneOptions& options) {
   Scene scene;
   scene.sourceName = options.sourceName;
@@ -285,8 +273,9 @@ Scene makeScene(const Shape& shape, const SceneOptions& options) {
   forEachNode(scene.root, [&](Node& n) {
     if (n.material >= 0) n.material = index[static_cast<size_t>(n.material)];
   });
-  setPaths(scene.root, "/sdf");
-  return scene;
+  // One set of rules: the reader's. Reading back the written scene validates every parameter and
+  // sets the JSON paths; the result equals `scene` (tests/sdf/scene_write_test.cpp).
+  return parseScene(writeScene(scene), options.sourceName);
 }
 
 }  // namespace sdfkit::sdf

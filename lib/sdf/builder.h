@@ -12,7 +12,9 @@
 // leaves its operands unchanged (copying a Shape copies its tree). Thread safety: like any
 // value type (concurrent const use is safe).
 //
-// The builder lives in namespace sdfkit::sdf beside the model it builds.
+// The builder lives in namespace sdfkit::sdf beside the model it builds. makeScene validates the
+// result with the rules and messages of the JSON reader: a built scene is always one a scene
+// file can hold, and its errors name the node's JSON path in writeScene's output.
 #include <glm/gtc/quaternion.hpp>
 
 #include <optional>
@@ -175,9 +177,10 @@ struct SceneOptions {
   std::string sourceName = "builder";  ///< prefixes error messages
 };
 
-/// The scene of `shape`: material names resolved to the scene's table, JSON paths set to the
-/// nodes' places in the scene file ("/sdf/children/0/..."). Throws sdfkit::Error
-/// (InvalidInput) for a material named but never defined, or defined twice differently.
+/// The scene of `shape`: material names resolved to the scene's table, parameters validated and
+/// JSON paths set by reading back writeScene's output (so the result equals the scene that file
+/// holds). Throws sdfkit::Error(InvalidInput): "<sourceName>: <JSON path>: expected ..." for a bad
+/// parameter, "builder: ..." for a material named but never defined, or defined twice differently.
 Scene makeScene(const Shape& shape, const SceneOptions& options = {});
 
 }  // namespace sdfkit::sdf

@@ -100,7 +100,14 @@ TEST(Builder, MaterialErrors) {
     EXPECT_EQ(std::string(e.what()),
               "builder: material \"gold\" is named but not defined (give it in SceneOptions::materials)");
   }
-
+  // parameters are checked by the reader's rules, at the node's JSON path
+  try {
+    makeScene(box() | sphere(-1.0).translate({1, 0, 0}));
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()), "builder: /sdf/children/1/child/radius: expected a positive number, got -1.0");
+  }
+  EXPECT_THROW(makeScene(roundBox(Vec3(0.2), 0.3)), Error);
   EXPECT_THROW(sphere().material(Material{"m", {1, 0, 0}}) | box().material(Material{"m", {0, 1, 0}}), Error);
   // the same definition twice is one material
   Scene s = makeScene(sphere().material(Material{"m", {1, 0, 0}}) | box().material(Material{"m", {1, 0, 0}}));
