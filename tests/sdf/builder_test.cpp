@@ -197,3 +197,29 @@ TEST(Builder, DefaultsComeFromTheNodeTable) {
   EXPECT_EQ(sphere().warp().node().as<Warp>().frequency, 2.0);  // docs: frequency (2)
   EXPECT_EQ(sphere().displace().node().as<Displace>().frequency, 5.0);
 }
+
+TEST(Builder, EveryCatalogueShapeMakesAValidScene) {
+  // makeScene reads back writeScene's output: each built tree survives it unchanged
+  for (const Shape& s : builderCatalogue()) {
+    SCOPED_TRACE(typeName(s.node().type()));
+    Scene scene = makeScene(s);
+    EXPECT_TRUE(scene.root == s.node());
+    EXPECT_EQ(scene.root.jsonPath, "/sdf");
+  }
+}
+
+TEST(Builder, DocsExample) {
+  // the example of docs/scene-format.md, "Building scenes in C++", verbatim
+  Material red{"red", {0.9, 0.15, 0.1}, 0.0, 0.4};
+  Shape s = (sphere(1.0) & box({0.75, 0.75, 0.75})).material(red) - cylinder(0.5, 2.0).rotate({1, 0, 0}, 90);
+  Shape blob = smoothUnion(sphere(0.5).translate({-0.4, 0, 0}), torus(0.5, 0.1), 0.2).twist(1.5);
+  Scene scene = makeScene(s | blob.translate({2, 0, 0}));  // SceneOptions: materials, bounds, camera
+  ASSERT_EQ(scene.materials.size(), 2u);
+  EXPECT_EQ(scene.materials[1].name, "red");
+  EXPECT_EQ(scene.root.children[0].children[0].material, 1);
+  eval::Program p = eval::compile(scene);
+  EXPECT_GT(p.distance({0, 0, 0}), 0.0);   // in the bore
+  EXPECT_LT(p.distance({0.7, 0.0, 0.7}), 0.0);  // in the body
+  EXPECT_EQ(p.material({0.7, 0.0, 0.7}), 1);
+  EXPECT_LT(p.distance({2.5, 0.0, 0.0}), 0.0);  // on the torus tube
+}
