@@ -11,7 +11,7 @@ target_include_directories(sdfkit_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_
 target_link_libraries(sdfkit_core PUBLIC glm::glm)
 target_compile_definitions(sdfkit_core PUBLIC SDFKIT_VERSION="${PROJECT_VERSION}")
 
-add_library(sdfkit_sdf STATIC sdf/node.cpp sdf/scene_json.cpp)
+add_library(sdfkit_sdf STATIC sdf/node.cpp sdf/scene_json.cpp sdf/scene_write.cpp sdf/builder.cpp)
 target_link_libraries(sdfkit_sdf PUBLIC sdfkit_core PRIVATE nlohmann_json::nlohmann_json)
 
 add_library(sdfkit_eval STATIC eval/compile.cpp eval/program.cpp eval/prune.cpp eval/interval.cpp)
