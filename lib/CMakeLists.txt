@@ -20,11 +20,19 @@ target_link_libraries(sdfkit_eval PUBLIC sdfkit_sdf PRIVATE TBB::tbb)
 set_source_files_properties(eval/program.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math;-ffp-contract=off")
 
 add_library(sdfkit_grid STATIC grid/sample.cpp grid/vdb_file.cpp)
-# The sampler's clip-to-bounds loop and the meshers' per-point loops: same reasoning.
-set_source_files_properties(grid/sample.cpp mesh/contour.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math;-ffp-contract=off")
 target_link_libraries(sdfkit_grid PUBLIC sdfkit_eval PRIVATE OpenVDB::openvdb TBB::tbb)
 
-add_library(sdfkit_mesh STATIC mesh/mesh.cpp mesh/vdb_mesher.cpp mesh/contour.cpp mesh/postprocess.cpp)
+# The contour mesher (mesh/contour.h): contour.cpp is the driver and the only one of these files
+# that includes OpenVDB; the passes and their helpers are described in mesh/contour_passes.h.
+set(SDFKIT_CONTOUR_SOURCES
+  mesh/contour.cpp mesh/cube_tables.cpp mesh/cell_topology.cpp mesh/leaf_scan.cpp mesh/hermite.cpp
+  mesh/qef.cpp mesh/marching_cubes.cpp mesh/dual_contouring.cpp mesh/split_quads.cpp)
+# The sampler's clip-to-bounds loop and the meshers' per-point loops: same reasoning (every file
+# the mesher's arithmetic lives in, so that output bytes do not depend on how it is split).
+set_source_files_properties(grid/sample.cpp ${SDFKIT_CONTOUR_SOURCES}
+  PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math;-ffp-contract=off")
+
+add_library(sdfkit_mesh STATIC mesh/mesh.cpp mesh/vdb_mesher.cpp ${SDFKIT_CONTOUR_SOURCES} mesh/postprocess.cpp)
 target_link_libraries(sdfkit_mesh PUBLIC sdfkit_grid PRIVATE OpenVDB::openvdb TBB::tbb OpenMeshCore OpenMeshTools)
 
 add_library(sdfkit_io STATIC io/mesh_file.cpp io/gltf.cpp io/openmesh_io.cpp)

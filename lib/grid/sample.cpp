@@ -94,224 +94,248 @@ struct ClippedField {
 
 enum class Cls : uint8_t { Outside, Inside, Near };
 
-}  // namespace
+/// What the steps of one sample() call share.
+struct Sampling {
+  const eval::Program& program;
+  const SampleOptions& opt;
+  double h;
+  Coord lo, hi;  // the index box
+  float bg;      // background: the band's half width in world units
+  double L;      // Lipschitz bound used to skip nodes (at least 1)
+  tbb::enumerable_thread_specific<eval::Workspace>& workspaces;
+  SampleStats& stats;
+};
 
-LevelSet sample(const eval::Program& program, const SampleOptions& opt, SampleStats* statsOut) {
-  Stopwatch clock;
-  if (!(opt.voxelSize > 0.0)) throw Error(ErrorKind::InvalidInput, "voxel size must be positive");
-  if (!opt.boundsWS.finite() || opt.boundsWS.empty())
-    throw Error(ErrorKind::InvalidInput, "sampling bounds must be finite and non-empty");
-  if (!(opt.halfWidth >= 1.0)) throw Error(ErrorKind::InvalidInput, "--half-width: expected at least 1 voxel");
-  const double h = opt.voxelSize;
-  const Vec3 loW = opt.boundsWS.min / h, hiW = opt.boundsWS.max / h;
-  for (int a = 0; a < 3; ++a)
-    if (std::abs(loW[a]) > 1e9 || std::abs(hiW[a]) > 1e9)
-      throw Error(ErrorKind::InvalidInput, "voxel size too small for the bounds (index range overflows)");
-  const Coord lo(int(std::floor(loW.x)), int(std::floor(loW.y)), int(std::floor(loW.z)));
-  const Coord hi(int(std::ceil(hiW.x)), int(std::ceil(hiW.y)), int(std::ceil(hiW.z)));
-  const float bg = float(opt.halfWidth * h);
-  const double L = std::max(1.0, program.lipschitz());
-  ClippedField field{program, opt.boundsWS};
-  const uint64_t evalStart = program.evaluationCount();
+/// The candidates of one level whose centre is farther than their half-diagonal plus the band
+/// from the surface (|d| / L), classified inside or outside; the others are near (all near in
+/// dense mode).
+std::vector<Cls> classify(const Sampling& S, const std::vector<Coord>& candidates, int s) {
+  std::vector<Cls> cls(candidates.size(), Cls::Near);
+  if (S.opt.dense) return cls;
+  const double h = S.h;
+  const double halfDiag = std::sqrt(3.0) * 0.5 * (s - 1) * h;
+  const double limit = halfDiag + S.opt.halfWidth * h;
+  const ClippedField field{S.program, S.opt.boundsWS};
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, candidates.size(), 256), [&](const tbb::blocked_range<size_t>& r) {
+    eval::Workspace& ws = S.workspaces.local();
+    std::array<float, 256> xs, ys, zs, ds;
+    size_t m = 0, base = r.begin();
+    for (size_t i = r.begin(); i < r.end(); ++i) {
+      const Coord& c = candidates[i];
+      xs[m] = float((c.x() + 0.5 * (s - 1)) * h);
+      ys[m] = float((c.y() + 0.5 * (s - 1)) * h);
+      zs[m] = float((c.z() + 0.5 * (s - 1)) * h);
+      if (++m == xs.size() || i + 1 == r.end()) {
+        field.eval(xs.data(), ys.data(), zs.data(), m, ds.data(), ws);
+        for (size_t j = 0; j < m; ++j) {
+          double d = ds[j];
+          cls[base + j] = std::abs(d) / S.L > limit ? (d < 0 ? Cls::Inside : Cls::Outside) : Cls::Near;
+        }
+        base += m;
+        m = 0;
+      }
+    }
+  });
+  return cls;
+}
 
-  SampleStats stats;
-  stats.denseVoxels = uint64_t(hi.x() - lo.x() + 1) * uint64_t(hi.y() - lo.y() + 1) * uint64_t(hi.z() - lo.z() + 1);
+/// Children of the near nodes of one level (at the leaf level: the near nodes themselves),
+/// generated in parallel in fixed chunks and concatenated in chunk order, so the result does
+/// not depend on the thread count.
+std::vector<Coord> nearChildren(const Sampling& S, const std::vector<Coord>& candidates, const std::vector<Cls>& cls, int level) {
+  const int s = 1 << kLog2[level];
+  const int cs = level + 1 < kLevels ? 1 << kLog2[level + 1] : 0;
+  const Coord lo = S.lo, hi = S.hi;
+  const size_t chunk = 256, nChunks = (candidates.size() + chunk - 1) / chunk;
+  std::vector<std::vector<Coord>> nextOf(nChunks);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nChunks, 1), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t c = r.begin(); c < r.end(); ++c)
+      for (size_t i = c * chunk; i < std::min(candidates.size(), (c + 1) * chunk); ++i) {
+        if (cls[i] != Cls::Near) continue;
+        const Coord& o = candidates[i];
+        if (level + 1 == kLevels) {
+          nextOf[c].push_back(o);
+          continue;
+        }
+        const int x0 = std::max(o.x(), alignDown(lo.x(), cs)), x1 = std::min(o.x() + s - 1, hi.x());
+        const int y0 = std::max(o.y(), alignDown(lo.y(), cs)), y1 = std::min(o.y() + s - 1, hi.y());
+        const int z0 = std::max(o.z(), alignDown(lo.z(), cs)), z1 = std::min(o.z() + s - 1, hi.z());
+        for (int x = x0; x <= x1; x += cs)
+          for (int y = y0; y <= y1; y += cs)
+            for (int z = z0; z <= z1; z += cs) nextOf[c].emplace_back(x, y, z);
+      }
+  });
+  std::vector<Coord> next;
+  size_t total = 0;
+  for (const auto& v : nextOf) total += v.size();
+  next.reserve(total);
+  for (const auto& v : nextOf) next.insert(next.end(), v.begin(), v.end());
+  return next;
+}
 
-  tbb::enumerable_thread_specific<eval::Workspace> workspaces([&] { return program.workspace(); });
-
-  auto grid = openvdb::FloatGrid::create(bg);
-  grid->setTransform(openvdb::math::Transform::createLinearTransform(h));
-  grid->setGridClass(openvdb::GRID_LEVEL_SET);
-  grid->setName(opt.gridName);
-  openvdb::FloatTree& tree = grid->tree();
+/// Descends the node hierarchy from the 4096-blocks covering the index box. Inside tiles above
+/// the leaf level go into the tree serially through one accessor (consecutive tiles share their
+/// parent node); leaf-sized inside tiles into leafLevelInside (assembled with the leaves).
+/// Returns the origins of the leaves to evaluate.
+std::vector<Coord> descend(const Sampling& S, openvdb::FloatTree& tree, std::vector<Coord>& leafLevelInside) {
   openvdb::tree::ValueAccessor<openvdb::FloatTree> treeAcc(tree);  // the serial insertions only
-
-  // Candidates of the top level: 4096-blocks covering the index box.
   std::vector<Coord> candidates;
   {
     const int s = 1 << kLog2[0];
-    for (int x = alignDown(lo.x(), s); x <= hi.x(); x += s)
-      for (int y = alignDown(lo.y(), s); y <= hi.y(); y += s)
-        for (int z = alignDown(lo.z(), s); z <= hi.z(); z += s) candidates.emplace_back(x, y, z);
+    for (int x = alignDown(S.lo.x(), s); x <= S.hi.x(); x += s)
+      for (int y = alignDown(S.lo.y(), s); y <= S.hi.y(); y += s)
+        for (int z = alignDown(S.lo.z(), s); z <= S.hi.z(); z += s) candidates.emplace_back(x, y, z);
   }
-  std::vector<Coord> leafOrigins, leafLevelInside;
+  std::vector<Coord> leafOrigins;
   for (int level = 0; level < kLevels; ++level) {
-    const int s = 1 << kLog2[level];
-    std::vector<Cls> cls(candidates.size(), Cls::Near);
-    if (!opt.dense) {
-      const double halfDiag = std::sqrt(3.0) * 0.5 * (s - 1) * h;
-      const double limit = halfDiag + opt.halfWidth * h;
-      tbb::parallel_for(tbb::blocked_range<size_t>(0, candidates.size(), 256), [&](const tbb::blocked_range<size_t>& r) {
-        eval::Workspace& ws = workspaces.local();
-        std::array<float, 256> xs, ys, zs, ds;
-        size_t m = 0, base = r.begin();
-        for (size_t i = r.begin(); i < r.end(); ++i) {
-          const Coord& c = candidates[i];
-          xs[m] = float((c.x() + 0.5 * (s - 1)) * h);
-          ys[m] = float((c.y() + 0.5 * (s - 1)) * h);
-          zs[m] = float((c.z() + 0.5 * (s - 1)) * h);
-          if (++m == xs.size() || i + 1 == r.end()) {
-            field.eval(xs.data(), ys.data(), zs.data(), m, ds.data(), ws);
-            for (size_t j = 0; j < m; ++j) {
-              double d = ds[j];
-              cls[base + j] = std::abs(d) / L > limit ? (d < 0 ? Cls::Inside : Cls::Outside) : Cls::Near;
-            }
-            base += m;
-            m = 0;
-          }
-        }
-      });
-    }
-    // Children of the near nodes, generated in parallel in fixed chunks (concatenated in chunk
-    // order, so the result does not depend on the thread count); inside tiles are added serially
-    // through one accessor (consecutive tiles share their parent node).
-    const int cs = level + 1 < kLevels ? 1 << kLog2[level + 1] : 0;
-    const size_t chunk = 256, nChunks = (candidates.size() + chunk - 1) / chunk;
-    std::vector<std::vector<Coord>> nextOf(nChunks);
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, nChunks, 1), [&](const tbb::blocked_range<size_t>& r) {
-      for (size_t c = r.begin(); c < r.end(); ++c)
-        for (size_t i = c * chunk; i < std::min(candidates.size(), (c + 1) * chunk); ++i) {
-          if (cls[i] != Cls::Near) continue;
-          const Coord& o = candidates[i];
-          if (level + 1 == kLevels) {
-            nextOf[c].push_back(o);
-            continue;
-          }
-          const int x0 = std::max(o.x(), alignDown(lo.x(), cs)), x1 = std::min(o.x() + s - 1, hi.x());
-          const int y0 = std::max(o.y(), alignDown(lo.y(), cs)), y1 = std::min(o.y() + s - 1, hi.y());
-          const int z0 = std::max(o.z(), alignDown(lo.z(), cs)), z1 = std::min(o.z() + s - 1, hi.z());
-          for (int x = x0; x <= x1; x += cs)
-            for (int y = y0; y <= y1; y += cs)
-              for (int z = z0; z <= z1; z += cs) nextOf[c].emplace_back(x, y, z);
-        }
-    });
+    const std::vector<Cls> cls = classify(S, candidates, 1 << kLog2[level]);
+    std::vector<Coord> next = nearChildren(S, candidates, cls, level);
     for (size_t i = 0; i < candidates.size(); ++i)
       if (cls[i] == Cls::Inside) {
-        if (level + 1 == kLevels) leafLevelInside.push_back(candidates[i]);  // assembled below
-        else treeAcc.addTile(openvdb::Index(kLevels - level), candidates[i], -bg, false);
-        ++stats.insideTiles;
+        if (level + 1 == kLevels) leafLevelInside.push_back(candidates[i]);
+        else treeAcc.addTile(openvdb::Index(kLevels - level), candidates[i], -S.bg, false);
+        ++S.stats.insideTiles;
       }
-    std::vector<Coord> next;
-    size_t total = 0;
-    for (const auto& v : nextOf) total += v.size();
-    next.reserve(total);
-    for (const auto& v : nextOf) next.insert(next.end(), v.begin(), v.end());
     if (level + 1 == kLevels) leafOrigins.swap(next);
     if (level + 1 < kLevels) candidates.swap(next);
   }
+  return leafOrigins;  // (treeAcc, whose cached nodes would predate the assembly, ends here)
+}
 
-  // Fill the leaves in parallel; each task owns its leaves until they are handed to the tree.
+inline int offsetOf(int x, int y, int z) { return (x << 6) | (y << 3) | z; }
+
+/// The 512 values of the leaf at o into vals (LeafNode offset order: x major, z minor). Sparse
+/// mode runs the node test on 4^3 and 2^3 blocks before voxels are evaluated, so the work per
+/// leaf follows the band, not the leaf (voxels of skipped blocks get +-background with the
+/// block's sign, exactly as a dense evaluation would after clamping).
+void evaluateLeaf(const Sampling& S, const ClippedField& field, const Coord& o, eval::Workspace& ws, std::array<float, 512>& vals) {
+  const double h = S.h;
+  const float bg = S.bg;
+  std::array<float, 512> xs, ys, zs, ds;
+  std::array<int, 512> idx;
+  if (S.opt.dense) {
+    for (int i = 0; i < 512; ++i) {
+      xs[size_t(i)] = float((o.x() + (i >> 6)) * h);
+      ys[size_t(i)] = float((o.y() + ((i >> 3) & 7)) * h);
+      zs[size_t(i)] = float((o.z() + (i & 7)) * h);
+    }
+    field.eval(xs.data(), ys.data(), zs.data(), 512, vals.data(), ws);
+    return;
+  }
+  const double limit4 = (std::sqrt(3.0) * 1.5 * h + S.opt.halfWidth * h), limit2 = (std::sqrt(3.0) * 0.5 * h + S.opt.halfWidth * h);
+  // 4^3 blocks
+  float c4[8];
+  for (int b = 0; b < 8; ++b) {
+    xs[size_t(b)] = float((o.x() + (b & 1) * 4 + 1.5) * h);
+    ys[size_t(b)] = float((o.y() + ((b >> 1) & 1) * 4 + 1.5) * h);
+    zs[size_t(b)] = float((o.z() + ((b >> 2) & 1) * 4 + 1.5) * h);
+  }
+  field.eval(xs.data(), ys.data(), zs.data(), 8, c4, ws);
+  // 2^3 blocks of the near 4^3 blocks
+  int n2 = 0;
+  int b2of[64];
+  for (int b = 0; b < 8; ++b) {
+    const int bx = (b & 1) * 4, by = ((b >> 1) & 1) * 4, bz = ((b >> 2) & 1) * 4;
+    if (std::abs(double(c4[b])) / S.L > limit4) {
+      const float v = c4[b] < 0 ? -bg : bg;
+      for (int x = 0; x < 4; ++x)
+        for (int y = 0; y < 4; ++y)
+          for (int z = 0; z < 4; ++z) vals[size_t(offsetOf(bx + x, by + y, bz + z))] = v;
+      continue;
+    }
+    for (int s = 0; s < 8; ++s) {
+      const int sx = bx + (s & 1) * 2, sy = by + ((s >> 1) & 1) * 2, sz = bz + ((s >> 2) & 1) * 2;
+      xs[size_t(n2)] = float((o.x() + sx + 0.5) * h);
+      ys[size_t(n2)] = float((o.y() + sy + 0.5) * h);
+      zs[size_t(n2)] = float((o.z() + sz + 0.5) * h);
+      b2of[n2++] = offsetOf(sx, sy, sz);
+    }
+  }
+  float c2[64];
+  if (n2) field.eval(xs.data(), ys.data(), zs.data(), size_t(n2), c2, ws);
+  // Voxels of the near 2^3 blocks
+  int nv = 0;
+  for (int j = 0; j < n2; ++j) {
+    const int base = b2of[j];
+    const int sx = base >> 6, sy = (base >> 3) & 7, sz = base & 7;
+    if (std::abs(double(c2[j])) / S.L > limit2) {
+      const float v = c2[j] < 0 ? -bg : bg;
+      for (int c = 0; c < 8; ++c) vals[size_t(offsetOf(sx + (c & 1), sy + ((c >> 1) & 1), sz + ((c >> 2) & 1)))] = v;
+      continue;
+    }
+    for (int c = 0; c < 8; ++c) {
+      const int x = sx + (c & 1), y = sy + ((c >> 1) & 1), z = sz + ((c >> 2) & 1);
+      xs[size_t(nv)] = float((o.x() + x) * h);
+      ys[size_t(nv)] = float((o.y() + y) * h);
+      zs[size_t(nv)] = float((o.z() + z) * h);
+      idx[size_t(nv++)] = offsetOf(x, y, z);
+    }
+  }
+  if (nv) field.eval(xs.data(), ys.data(), zs.data(), size_t(nv), ds.data(), ws);
+  for (int j = 0; j < nv; ++j) vals[size_t(idx[size_t(j)])] = ds[size_t(j)];
+}
+
+/// A leaf of the values: nullptr when they are uniform (*inside tells an inside tile from
+/// background). Values and the active mask are written straight into the leaf's buffer.
+LeafT* makeLeaf(const Coord& o, const std::array<float, 512>& vals, float bg, uint8_t* inside) {
+  bool anyActive = false, allNegative = true, allPositive = true;
+  for (int i = 0; i < 512; ++i) {
+    anyActive = anyActive || std::abs(vals[size_t(i)]) < bg;
+    allNegative = allNegative && vals[size_t(i)] < 0;
+    allPositive = allPositive && vals[size_t(i)] >= 0;
+  }
+  if (!anyActive && (allNegative || allPositive)) {
+    *inside = allNegative ? 1 : 0;
+    return nullptr;
+  }
+  auto* leaf = new LeafT(o, bg, false);
+  float* buf = leaf->buffer().data();
+  typename LeafT::NodeMaskType mask;
+  for (int i = 0; i < 512; ++i) {
+    const float d = vals[size_t(i)];
+    const bool on = std::abs(d) < bg;
+    buf[i] = on ? d : (d < 0 ? -bg : bg);
+    if (on) mask.setOn(openvdb::Index(i));
+  }
+  leaf->setValueMask(mask);
+  return leaf;
+}
+
+/// Fills the leaves in parallel; each task owns its leaves until they are handed to the tree.
+/// Large trees are pruned per leaf (through 128^3 and 32^3 blocks, eval/prune.h): union
+/// children provably farther than others, smooth unions whose operands differ by more than k,
+/// and dead code are dropped, exactly over the leaf's voxels.
+std::vector<LeafT*> fillLeaves(const Sampling& S, const std::vector<Coord>& leafOrigins, std::vector<uint8_t>& leafInside) {
   std::vector<LeafT*> leaves(leafOrigins.size(), nullptr);
-  std::vector<uint8_t> leafInside(leafOrigins.size(), 0);
-  // Inside a leaf the same test runs on 4^3 and 2^3 blocks before voxels are evaluated, so
-  // the work per leaf follows the band, not the leaf (voxels of skipped blocks get +-background
-  // with the block's sign, exactly as a dense evaluation would after clamping).
-  const double limit4 = (std::sqrt(3.0) * 1.5 * h + opt.halfWidth * h), limit2 = (std::sqrt(3.0) * 0.5 * h + opt.halfWidth * h);
-  // Large trees are pruned per leaf (through 128^3 and 32^3 blocks, eval/prune.h): union
-  // children provably farther than others, smooth unions whose operands differ by more than k,
-  // and dead code are dropped, exactly over the leaf's voxels.
+  leafInside.assign(leafOrigins.size(), 0);
   std::unique_ptr<eval::LeafPrograms> leafPrograms;
-  if (opt.prune && program.code().size() > 24) {
+  if (S.opt.prune && S.program.code().size() > 24) {
     std::vector<std::array<int, 3>> origins(leafOrigins.size());
     for (size_t i = 0; i < leafOrigins.size(); ++i) origins[i] = {leafOrigins[i].x(), leafOrigins[i].y(), leafOrigins[i].z()};
-    leafPrograms = std::make_unique<eval::LeafPrograms>(program, origins, h, 0);
-    stats.meanInstructionsPerLeaf = leafPrograms->meanInstructions();
+    leafPrograms = std::make_unique<eval::LeafPrograms>(S.program, origins, S.h, 0);
+    S.stats.meanInstructionsPerLeaf = leafPrograms->meanInstructions();
   }
   tbb::parallel_for(tbb::blocked_range<size_t>(0, leafOrigins.size(), 8), [&](const tbb::blocked_range<size_t>& r) {
-    eval::Workspace& ws = workspaces.local();
-    std::array<float, 512> xs, ys, zs, ds, vals;
-    std::array<int, 512> idx;
+    eval::Workspace& ws = S.workspaces.local();
+    std::array<float, 512> vals;
     for (size_t li = r.begin(); li < r.end(); ++li) {
-      const Coord o = leafOrigins[li];
-      const eval::Program& lp = leafPrograms ? leafPrograms->forLeaf(li) : program;
-      ClippedField field{lp, opt.boundsWS};
-      auto offsetOf = [](int x, int y, int z) { return (x << 6) | (y << 3) | z; };
-      if (opt.dense) {
-        for (int i = 0; i < 512; ++i) {  // LeafNode offset order: x major, z minor
-          xs[size_t(i)] = float((o.x() + (i >> 6)) * h);
-          ys[size_t(i)] = float((o.y() + ((i >> 3) & 7)) * h);
-          zs[size_t(i)] = float((o.z() + (i & 7)) * h);
-        }
-        field.eval(xs.data(), ys.data(), zs.data(), 512, vals.data(), ws);
-      } else {
-        // 4^3 blocks
-        float c4[8];
-        for (int b = 0; b < 8; ++b) {
-          xs[size_t(b)] = float((o.x() + (b & 1) * 4 + 1.5) * h);
-          ys[size_t(b)] = float((o.y() + ((b >> 1) & 1) * 4 + 1.5) * h);
-          zs[size_t(b)] = float((o.z() + ((b >> 2) & 1) * 4 + 1.5) * h);
-        }
-        field.eval(xs.data(), ys.data(), zs.data(), 8, c4, ws);
-        // 2^3 blocks of the near 4^3 blocks
-        int n2 = 0;
-        int b2of[64];
-        for (int b = 0; b < 8; ++b) {
-          const int bx = (b & 1) * 4, by = ((b >> 1) & 1) * 4, bz = ((b >> 2) & 1) * 4;
-          if (std::abs(double(c4[b])) / L > limit4) {
-            const float v = c4[b] < 0 ? -bg : bg;
-            for (int x = 0; x < 4; ++x)
-              for (int y = 0; y < 4; ++y)
-                for (int z = 0; z < 4; ++z) vals[size_t(offsetOf(bx + x, by + y, bz + z))] = v;
-            continue;
-          }
-          for (int s = 0; s < 8; ++s) {
-            const int sx = bx + (s & 1) * 2, sy = by + ((s >> 1) & 1) * 2, sz = bz + ((s >> 2) & 1) * 2;
-            xs[size_t(n2)] = float((o.x() + sx + 0.5) * h);
-            ys[size_t(n2)] = float((o.y() + sy + 0.5) * h);
-            zs[size_t(n2)] = float((o.z() + sz + 0.5) * h);
-            b2of[n2++] = offsetOf(sx, sy, sz);
-          }
-        }
-        float c2[64];
-        if (n2) field.eval(xs.data(), ys.data(), zs.data(), size_t(n2), c2, ws);
-        int nv = 0;
-        for (int j = 0; j < n2; ++j) {
-          const int base = b2of[j];
-          const int sx = base >> 6, sy = (base >> 3) & 7, sz = base & 7;
-          if (std::abs(double(c2[j])) / L > limit2) {
-            const float v = c2[j] < 0 ? -bg : bg;
-            for (int c = 0; c < 8; ++c) vals[size_t(offsetOf(sx + (c & 1), sy + ((c >> 1) & 1), sz + ((c >> 2) & 1)))] = v;
-            continue;
-          }
-          for (int c = 0; c < 8; ++c) {
-            const int x = sx + (c & 1), y = sy + ((c >> 1) & 1), z = sz + ((c >> 2) & 1);
-            xs[size_t(nv)] = float((o.x() + x) * h);
-            ys[size_t(nv)] = float((o.y() + y) * h);
-            zs[size_t(nv)] = float((o.z() + z) * h);
-            idx[size_t(nv++)] = offsetOf(x, y, z);
-          }
-        }
-        if (nv) field.eval(xs.data(), ys.data(), zs.data(), size_t(nv), ds.data(), ws);
-        for (int j = 0; j < nv; ++j) vals[size_t(idx[size_t(j)])] = ds[size_t(j)];
-      }
-      bool anyActive = false, allNegative = true, allPositive = true;
-      for (int i = 0; i < 512; ++i) {
-        anyActive = anyActive || std::abs(vals[size_t(i)]) < bg;
-        allNegative = allNegative && vals[size_t(i)] < 0;
-        allPositive = allPositive && vals[size_t(i)] >= 0;
-      }
-      if (!anyActive && (allNegative || allPositive)) {
-        leafInside[li] = allNegative ? 1 : 0;  // uniform: an inside tile, or background
-        continue;
-      }
-      // Values and the active mask are written straight into the leaf's buffer.
-      auto* leaf = new LeafT(o, bg, false);
-      float* buf = leaf->buffer().data();
-      typename LeafT::NodeMaskType mask;
-      for (int i = 0; i < 512; ++i) {
-        const float d = vals[size_t(i)];
-        const bool on = std::abs(d) < bg;
-        buf[i] = on ? d : (d < 0 ? -bg : bg);
-        if (on) mask.setOn(openvdb::Index(i));
-      }
-      leaf->setValueMask(mask);
-      leaves[li] = leaf;
+      const eval::Program& lp = leafPrograms ? leafPrograms->forLeaf(li) : S.program;
+      const ClippedField field{lp, S.opt.boundsWS};
+      evaluateLeaf(S, field, leafOrigins[li], ws, vals);
+      leaves[li] = makeLeaf(leafOrigins[li], vals, S.bg, &leafInside[li]);
     }
   });
-  // Assembly: leaves and leaf-sized inside tiles go into their 128^3 parents in parallel (one
-  // task per parent, parents in coordinate order), then the parents into the tree serially.
+  return leaves;
+}
+
+/// Assembly: leaves and leaf-sized inside tiles go into their 128^3 parents in parallel (one
+/// task per parent, parents in coordinate order), then the parents into the tree serially.
+void assemble(const Sampling& S, openvdb::FloatTree& tree, const std::vector<Coord>& leafOrigins,
+              const std::vector<LeafT*>& leaves, const std::vector<uint8_t>& leafInside,
+              const std::vector<Coord>& leafLevelInside) {
   using Int5 = openvdb::FloatTree::RootNodeType::ChildNodeType;
   using Int4 = Int5::ChildNodeType;
+  const float bg = S.bg;
   struct Item {
     Coord origin;
     LeafT* leaf;  // nullptr: an inside tile
@@ -321,10 +345,10 @@ LevelSet sample(const eval::Program& program, const SampleOptions& opt, SampleSt
   for (size_t li = 0; li < leafOrigins.size(); ++li) {
     if (leaves[li]) {
       items.push_back({leafOrigins[li], leaves[li]});
-      ++stats.leafNodes;
+      ++S.stats.leafNodes;
     } else if (leafInside[li]) {
       items.push_back({leafOrigins[li], nullptr});
-      ++stats.insideTiles;
+      ++S.stats.insideTiles;
     }
   }
   for (const Coord& o : leafLevelInside) items.push_back({o, nullptr});
@@ -356,7 +380,41 @@ LevelSet sample(const eval::Program& program, const SampleOptions& opt, SampleSt
     }
     top->addChild(node);
   }
-  tree.clearAllAccessors();  // treeAcc's cached nodes predate the assembly
+}
+
+}  // namespace
+
+LevelSet sample(const eval::Program& program, const SampleOptions& opt, SampleStats* statsOut) {
+  Stopwatch clock;
+  if (!(opt.voxelSize > 0.0)) throw Error(ErrorKind::InvalidInput, "voxel size must be positive");
+  if (!opt.boundsWS.finite() || opt.boundsWS.empty())
+    throw Error(ErrorKind::InvalidInput, "sampling bounds must be finite and non-empty");
+  if (!(opt.halfWidth >= 1.0)) throw Error(ErrorKind::InvalidInput, "--half-width: expected at least 1 voxel");
+  const double h = opt.voxelSize;
+  const Vec3 loW = opt.boundsWS.min / h, hiW = opt.boundsWS.max / h;
+  for (int a = 0; a < 3; ++a)
+    if (std::abs(loW[a]) > 1e9 || std::abs(hiW[a]) > 1e9)
+      throw Error(ErrorKind::InvalidInput, "voxel size too small for the bounds (index range overflows)");
+  const Coord lo(int(std::floor(loW.x)), int(std::floor(loW.y)), int(std::floor(loW.z)));
+  const Coord hi(int(std::ceil(hiW.x)), int(std::ceil(hiW.y)), int(std::ceil(hiW.z)));
+  const uint64_t evalStart = program.evaluationCount();
+
+  SampleStats stats;
+  stats.denseVoxels = uint64_t(hi.x() - lo.x() + 1) * uint64_t(hi.y() - lo.y() + 1) * uint64_t(hi.z() - lo.z() + 1);
+  tbb::enumerable_thread_specific<eval::Workspace> workspaces([&] { return program.workspace(); });
+  const Sampling S{program, opt, h, lo, hi, float(opt.halfWidth * h), std::max(1.0, program.lipschitz()), workspaces, stats};
+
+  auto grid = openvdb::FloatGrid::create(S.bg);
+  grid->setTransform(openvdb::math::Transform::createLinearTransform(h));
+  grid->setGridClass(openvdb::GRID_LEVEL_SET);
+  grid->setName(opt.gridName);
+  openvdb::FloatTree& tree = grid->tree();
+
+  std::vector<Coord> leafLevelInside;
+  const std::vector<Coord> leafOrigins = descend(S, tree, leafLevelInside);
+  std::vector<uint8_t> leafInside;
+  const std::vector<LeafT*> leaves = fillLeaves(S, leafOrigins, leafInside);
+  assemble(S, tree, leafOrigins, leaves, leafInside, leafLevelInside);
   stats.leavesEvaluated = leafOrigins.size();
   stats.activeVoxels = tree.activeVoxelCount();
   stats.sdfEvaluations = program.evaluationCount() - evalStart;
