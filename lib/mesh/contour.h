@@ -20,6 +20,7 @@
 // Guarantees: indexed, closed, 2-manifold, outward-oriented for a closed level set. Not
 // guaranteed: freedom from self-intersections (dc vertices are clamped to their cells, which
 // bounds but does not exclude them); features thinner than a voxel (counted in the stats).
+// The implementation: contour.cpp (driver) and the passes listed in contour_passes.h.
 #include <cstdint>
 #include <string>
 #include <utility>

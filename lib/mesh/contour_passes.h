@@ -7,8 +7,8 @@
 //   2. computeCrossings (hermite.cpp): crossing positions and normals, the Hermite data;
 //   3. marchingCubes (marching_cubes.cpp), or placeDualVertices then writeDualPolygons
 //      (dual_contouring.cpp).
-// Every pass runs leaf by leaf in parallel and writes only its own leaf's slice, so the output
-// does not depend on the thread count.
+// Every pass runs leaf by leaf in parallel, and each output element is written by one leaf at a
+// position fixed by the numbering, so the output does not depend on the thread count.
 #include <tbb/enumerable_thread_specific.h>
 
 #include <array>
@@ -116,8 +116,8 @@ Crossings computeCrossings(const Context& ctx, const Totals& totals);
 void marchingCubes(const Context& ctx, Crossings&& xs, const Totals& totals, Mesh& mesh);
 
 // Pass 3, dc (dual_contouring.cpp): one vertex per (sub)loop into mesh.positions/normals, and
-// the quads' corners; then, with the grid freed, the polygons around every crossing, grouped by
-// material. Without a program the triangles' materials are left to the driver.
+// the quads' corners; then (the driver frees the grid in between) the polygons around every
+// crossing, with their materials, grouped by material.
 DualTopology placeDualVertices(const Context& ctx, const Crossings& xs, const Totals& totals, Mesh& mesh);
 void writeDualPolygons(const Context& ctx, const Crossings& xs, DualTopology&& topo, Mesh& mesh, ContourStats& stats);
 
