@@ -6,3 +6,5 @@
 #include "pipeline/check_job.h"
 #include "pipeline/pipeline.h"
 #include "pipeline/render_job.h"
+#include "sdf/builder.h"
+#include "sdf/scene_write.h"
