@@ -10,14 +10,10 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
-    // A box with rounded edges, minus a cylinder: the notes' first CSG example.
-    sdfkit::Scene scene = sdfkit::parseScene(R"({
-      "sdf": {"type": "difference", "children": [
-        {"type": "intersection", "children": [
-          {"type": "sphere", "radius": 1.0},
-          {"type": "box", "half_extents": [0.75, 0.75, 0.75]}]},
-        {"type": "cylinder", "radius": 0.5, "half_height": 2.0}]}})",
-                                                 "consumer scene");
+    // The notes' first CSG example: a sphere cut by a box, bored through by a cylinder.
+    using namespace sdfkit::sdf;
+    Shape part = (sphere(1.0) & box({0.75, 0.75, 0.75})) - cylinder(0.5, 2.0);
+    sdfkit::Scene scene = makeScene(part);
     sdfkit::MeshOptions options;
     options.resolution = 96;
     options.topology = true;
