@@ -1,0 +1,311 @@
+// The compiled part of the Python module `sdfkit` (pybind11). Python builds node trees as plain
+// data (python/sdfkit/__init__.py, names and defaults from the node table below); this file
+// compiles them with the scene reader (same validation, same messages) and runs the library:
+// batch evaluation over NumPy arrays with the GIL released, meshing, sampling, saving, rendering.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <cstring>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/error.h"
+#include "pipeline/pipeline.h"
+#include "pipeline/render_job.h"
+#include "sdf/node.h"
+#include "sdf/scene_write.h"
+
+namespace py = pybind11;
+using namespace sdfkit;
+
+namespace {
+
+/// A parsed and compiled scene. Immutable; safe to evaluate from several Python threads.
+struct Compiled {
+  Scene scene;
+  std::shared_ptr<const eval::Program> program;
+};
+
+std::shared_ptr<Compiled> compileJson(const std::string& json, const std::string& source) {
+  auto c = std::make_shared<Compiled>();
+  c->scene = sdfkit::parseScene(json, source);
+  c->program = std::make_shared<const eval::Program>(eval::compile(c->scene));
+  return c;
+}
+
+/// (N, 3) points of any float dtype and order, as double structure-of-arrays.
+struct Points {
+  std::vector<double> x, y, z;
+  size_t n = 0;
+};
+
+Points readPoints(const py::array& arr) {
+  auto a = py::array_t<double, py::array::forcecast>::ensure(arr);
+  if (!a || a.ndim() != 2 || a.shape(1) != 3)
+    throw py::value_error("points: expected an (N, 3) array of numbers");
+  Points p;
+  p.n = size_t(a.shape(0));
+  p.x.resize(p.n), p.y.resize(p.n), p.z.resize(p.n);
+  auto r = a.unchecked<2>();
+  for (size_t i = 0; i < p.n; ++i) p.x[i] = r(i, 0), p.y[i] = r(i, 1), p.z[i] = r(i, 2);
+  return p;
+}
+
+MeshOptions meshOptionsFrom(const py::dict& d) {
+  MeshOptions o;
+  for (auto item : d) {
+    const std::string k = py::str(item.first);
+    py::handle v = item.second;
+    if (v.is_none()) continue;
+    if (k == "method") o.method = parseMeshMethod(v.cast<std::string>());
+    else if (k == "voxel_size") o.voxelSize = v.cast<double>();
+    else if (k == "resolution") o.resolution = v.cast<int>();
+    else if (k == "half_width") o.halfWidth = v.cast<double>();
+    else if (k == "adaptivity") o.adaptivity = v.cast<double>();
+    else if (k == "clean") o.clean = v.cast<bool>();
+    else if (k == "weld") o.weld = v.cast<bool>();
+    else if (k == "decimate") o.decimate = Length::world(v.cast<double>());
+    else if (k == "decimate_voxels") o.decimate = Length::inVoxels(v.cast<double>());
+    else if (k == "max_triangles") o.maxTriangles = v.cast<size_t>();
+    else if (k == "topology") o.topology = v.cast<bool>();
+    else if (k == "threads") o.threads = v.cast<int>();
+    else throw py::type_error("mesh: unknown option '" + k + "'");
+  }
+  return o;
+}
+
+/// A mesh with its report; arrays are copied out on access.
+struct PyMesh {
+  mesh::Mesh mesh;
+  std::string reportJson;
+};
+
+py::array_t<float> vec3Array(const std::vector<Vec3f>& v) {
+  py::array_t<float> out({py::ssize_t(v.size()), py::ssize_t(3)});
+  if (!v.empty()) std::memcpy(out.mutable_data(), v.data(), v.size() * sizeof(Vec3f));
+  return out;
+}
+
+std::string meshReportJson(const MeshReport& r) {
+  ConvertReport c;
+  c.mesh = r;
+  return toJson(c);
+}
+
+struct PyLevelSet {
+  grid::LevelSet levelSet;
+  std::shared_ptr<const eval::Program> program;  // the scene it came from (materials, normals), may be null
+};
+
+/// The default parameters of the node type with variant index i.
+template <size_t... I>
+sdf::NodeParams defaultParams(size_t i, std::index_sequence<I...>) {
+  sdf::NodeParams out;
+  ((i == I ? (void)(out = std::variant_alternative_t<I, sdf::NodeParams>{}) : (void)0), ...);
+  return out;
+}
+
+}  // namespace
+
+PYBIND11_MODULE(_sdfkit, m) {
+  m.doc() = "sdfkit's compiled core; use the sdfkit package";
+  m.attr("__version__") = SDFKIT_VERSION;
+
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const Error& e) {
+      if (e.kind() == ErrorKind::Io) PyErr_SetString(PyExc_OSError, e.what());
+      else if (e.kind() == ErrorKind::InvalidInput) PyErr_SetString(PyExc_ValueError, e.what());
+      else PyErr_SetString(PyExc_RuntimeError, e.what());
+    }
+  });
+
+  // The node table: name, kind, doc, parameter names in table order, defaults as JSON.
+  m.def("node_types", [] {
+    py::list out;
+    int count = 0;
+    sdf::allTypeNames(&count);
+    for (int i = 0; i < count; ++i) {
+      const auto type = static_cast<sdf::NodeType>(i);
+      sdf::Node node;
+      // Combinators and transforms are written with a placeholder child (dropped by the caller).
+      if (sdf::isCombinator(type) || sdf::isTransform(type)) node.children.push_back(sdf::Node{sdf::Sphere{}});
+      node.params = defaultParams(size_t(i), std::make_index_sequence<std::variant_size_v<sdf::NodeParams>>());
+      std::vector<std::string> names;
+      std::visit([&](auto& params) {
+        using T = std::decay_t<decltype(params)>;
+        auto collect = [&](const char* name, auto&&...) { names.push_back(name); };
+        T::fields(params, collect);
+      }, node.params);
+      const char* kind = "";
+      switch (sdf::kindOf(type)) {
+        case sdf::NodeKind::Primitive: kind = "primitive"; break;
+        case sdf::NodeKind::Primitive2D: kind = "primitive_2d"; break;
+        case sdf::NodeKind::Combinator: kind = "combinator"; break;
+        case sdf::NodeKind::Transform: kind = "transform"; break;
+      }
+      out.append(py::make_tuple(sdf::typeName(type), kind, sdf::typeDoc(type), names, sdf::toJson(node)));
+    }
+    return out;
+  });
+
+  py::class_<Compiled, std::shared_ptr<Compiled>>(m, "Compiled")
+      .def(py::init(&compileJson), py::arg("json"), py::arg("source") = "python")
+      .def("to_json", [](const Compiled& c) { return sdf::writeScene(c.scene); })
+      .def("info", [](const Compiled& c) { return toJson(describe(c.scene)); })
+      .def("eval",
+           [](const Compiled& c, const py::array& pts) {
+             Points p = readPoints(pts);
+             py::array_t<double> out(py::ssize_t(p.n));
+             double* d = out.mutable_data();
+             {
+               py::gil_scoped_release release;
+               eval::Workspace ws = c.program->workspace();
+               c.program->eval(p.x.data(), p.y.data(), p.z.data(), p.n, d, ws);
+             }
+             return out;
+           })
+      .def("gradient",
+           [](const Compiled& c, const py::array& pts) {
+             Points p = readPoints(pts);
+             std::vector<Vec3> q(p.n), g(p.n);
+             std::vector<double> d(p.n);
+             py::array_t<double> out({py::ssize_t(p.n), py::ssize_t(3)});
+             {
+               py::gil_scoped_release release;
+               for (size_t i = 0; i < p.n; ++i) q[i] = Vec3(p.x[i], p.y[i], p.z[i]);
+               eval::Workspace ws = c.program->workspace();
+               c.program->analyticGradients(q.data(), p.n, d.data(), g.data(), ws);
+             }
+             std::memcpy(out.mutable_data(), g.data(), p.n * sizeof(Vec3));
+             return out;
+           })
+      .def("material",
+           [](const Compiled& c, const py::array& pts) {
+             Points p = readPoints(pts);
+             py::array_t<int32_t> out(py::ssize_t(p.n));
+             std::vector<double> d(p.n);
+             {
+               py::gil_scoped_release release;
+               eval::Workspace ws = c.program->workspace();
+               c.program->eval(p.x.data(), p.y.data(), p.z.data(), p.n, d.data(), ws, out.mutable_data());
+             }
+             return out;
+           })
+      .def("material_names",
+           [](const Compiled& c) {
+             std::vector<std::string> names;
+             for (const Material& mat : c.scene.materials) names.push_back(mat.name);
+             return names;
+           })
+      .def("mesh",
+           [](const Compiled& c, const py::dict& options) {
+             MeshOptions o = meshOptionsFrom(options);
+             auto out = std::make_unique<PyMesh>();
+             {
+               py::gil_scoped_release release;
+               MeshResult r = meshScene(c.scene, *c.program, o);
+               out->mesh = std::move(r.mesh);
+               out->reportJson = meshReportJson(r.report);
+             }
+             return out;
+           })
+      .def("sample",
+           [](const Compiled& c, std::optional<double> voxelSize, std::optional<int> resolution, double halfWidth) {
+             SampleOptions o;
+             o.voxelSize = voxelSize;
+             o.resolution = resolution;
+             o.halfWidth = halfWidth;
+             auto out = std::make_unique<PyLevelSet>();
+             {
+               py::gil_scoped_release release;
+               out->levelSet = sdfkit::sample(c.scene, *c.program, o).levelSet;
+               out->program = c.program;
+             }
+             return out;
+           },
+           py::arg("voxel_size") = py::none(), py::arg("resolution") = py::none(), py::arg("half_width") = 3.0)
+      .def("render",
+           [](const Compiled& c, const std::string& path, int width, int height, const std::string& tracer,
+              bool shadows, bool ao, std::optional<std::string> camera) {
+             RenderSettings s;
+             s.options.width = width;
+             s.options.height = height;
+             s.options.shadows = shadows;
+             s.options.ao = ao;
+             s.tracer = render::parseTracer(tracer);
+             s.camera = camera;
+             py::gil_scoped_release release;
+             RenderReport r;
+             render::RenderResult img = renderScene(c.scene, s, &r);
+             render::writePng(img.image, path, false);
+             r.output = path;
+             return toJson(r);
+           },
+           py::arg("path"), py::arg("width") = 640, py::arg("height") = 360, py::arg("tracer") = "sphere",
+           py::arg("shadows") = false, py::arg("ao") = false, py::arg("camera") = py::none());
+
+  py::class_<PyMesh>(m, "Mesh")
+      .def_property_readonly("vertices", [](const PyMesh& p) { return vec3Array(p.mesh.positions); })
+      .def_property_readonly("normals", [](const PyMesh& p) { return vec3Array(p.mesh.normals); })
+      .def_property_readonly("triangles",
+                             [](const PyMesh& p) {
+                               py::array_t<uint32_t> out({py::ssize_t(p.mesh.triangleCount()), py::ssize_t(3)});
+                               if (!p.mesh.indices.empty())
+                                 std::memcpy(out.mutable_data(), p.mesh.indices.data(), p.mesh.indices.size() * 4);
+                               return out;
+                             })
+      .def_property_readonly("triangle_materials",
+                             [](const PyMesh& p) {
+                               py::array_t<int32_t> out(py::ssize_t(p.mesh.triangleMaterial.size()));
+                               if (!p.mesh.triangleMaterial.empty())
+                                 std::memcpy(out.mutable_data(), p.mesh.triangleMaterial.data(),
+                                             p.mesh.triangleMaterial.size() * 4);
+                               return out;
+                             })
+      .def_property_readonly("report_json", [](const PyMesh& p) { return p.reportJson; })
+      .def("save",
+           [](const PyMesh& p, const std::string& path, bool binary) {
+             SaveOptions s;
+             s.binary = binary;
+             py::gil_scoped_release release;
+             saveMesh(p.mesh, path, s);
+           },
+           py::arg("path"), py::arg("binary") = true)
+      .def("__len__", [](const PyMesh& p) { return p.mesh.triangleCount(); });
+
+  py::class_<PyLevelSet>(m, "LevelSet")
+      .def_property_readonly("voxel_size", [](const PyLevelSet& l) { return l.levelSet.voxelSize(); })
+      .def_property_readonly("active_voxels", [](const PyLevelSet& l) { return l.levelSet.activeVoxelCount(); })
+      .def_property_readonly("background", [](const PyLevelSet& l) { return l.levelSet.background(); })
+      .def("save", [](const PyLevelSet& l, const std::string& path) { saveLevelSet(l.levelSet, path); })
+      .def("eval",
+           [](const PyLevelSet& l, const py::array& pts) {
+             Points p = readPoints(pts);
+             std::vector<Vec3> q(p.n);
+             for (size_t i = 0; i < p.n; ++i) q[i] = Vec3(p.x[i], p.y[i], p.z[i]);
+             py::array_t<double> out(py::ssize_t(p.n));
+             double* d = out.mutable_data();
+             py::gil_scoped_release release;
+             l.levelSet.sampleWS(q.data(), p.n, d);
+             return out;
+           })
+      .def("mesh", [](const PyLevelSet& l, const py::dict& options) {
+        MeshOptions o = meshOptionsFrom(options);
+        auto out = std::make_unique<PyMesh>();
+        py::gil_scoped_release release;
+        MeshResult r = meshLevelSet(l.levelSet, o);
+        out->mesh = std::move(r.mesh);
+        out->reportJson = meshReportJson(r.report);
+        return out;
+      });
+
+  m.def("load_level_set", [](const std::string& path) {
+    auto out = std::make_unique<PyLevelSet>();
+    out->levelSet = loadLevelSet(path);
+    return out;
+  });
+}

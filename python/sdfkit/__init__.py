@@ -1,0 +1,321 @@
+"""sdfkit from Python: build, evaluate, mesh, sample, render SDFs.
+
+Nodes mirror the JSON scene format (docs/scene-format.md): every catalogue node is a function
+with the JSON parameter names as keyword arguments and the same defaults, combinators take
+nodes, transforms are methods. Nodes are immutable values. See docs/python.md.
+
+    import sdfkit
+    f = sdfkit.sphere(1) & sdfkit.box(half_extents=(0.75, 0.75, 0.75))
+    f -= sdfkit.cylinder(radius=0.5, half_height=2)
+    f.save("out.glb", resolution=128)
+"""
+import copy as _copy
+import json as _json
+
+import numpy as _np
+
+from . import _sdfkit
+
+__version__ = _sdfkit.__version__
+__all__ = ["Node", "Mesh", "LevelSet", "load", "from_json", "load_level_set", "node_types"]
+
+# name -> (kind, doc, parameter names, defaults)
+_TYPES = {}
+for _name, _kind, _doc, _params, _default_json in _sdfkit.node_types():
+    _defaults = _json.loads(_default_json)
+    for _k in ("type", "child", "children"):
+        _defaults.pop(_k, None)
+    _TYPES[_name] = (_kind, _doc, list(_params), _defaults)
+
+
+def node_types():
+    """{name: (kind, doc, parameter names, defaults)} for every node type of the catalogue."""
+    return _copy.deepcopy(_TYPES)
+
+
+def _plain(v):
+    """JSON-ready copies of parameter values (tuples and NumPy arrays become lists)."""
+    if isinstance(v, _np.ndarray):
+        return v.tolist()
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    if isinstance(v, (_np.floating, _np.integer)):
+        return v.item()
+    return v
+
+
+def _params(name, args, kwargs):
+    kind, _, names, _ = _TYPES[name]
+    if len(args) > len(names):
+        raise TypeError(f"{name}() takes at most {len(names)} positional parameters ({', '.join(names)})")
+    out = {}
+    for n, v in zip(names, args):
+        out[n] = _plain(v)
+    for n, v in kwargs.items():
+        if n in out:
+            raise TypeError(f"{name}() got {n!r} twice")
+        out[n] = _plain(v)
+    return out
+
+
+class Node:
+    """An SDF node: an immutable value holding a JSON scene tree (and, at the root, the
+    scene's materials, bounds and camera)."""
+
+    __slots__ = ("_tree", "_scene", "_compiled")
+
+    def __init__(self, tree, scene=None):
+        object.__setattr__(self, "_tree", tree)
+        object.__setattr__(self, "_scene", scene or {})
+        object.__setattr__(self, "_compiled", None)
+
+    def __setattr__(self, name, value):
+        raise AttributeError("sdfkit nodes are immutable; operations return new nodes")
+
+    # --- the scene document -------------------------------------------------------------
+    def _document(self):
+        doc = dict(self._scene)
+        doc["sdf"] = self._tree
+        return doc
+
+    def _core(self):
+        if self._compiled is None:
+            object.__setattr__(self, "_compiled", _sdfkit.Compiled(_json.dumps(self._document()), "python"))
+        return self._compiled
+
+    def to_json(self):
+        """The scene as a JSON document, as sdfkit's writer prints it (the CLI reads it back
+        to the same program)."""
+        return self._core().to_json()
+
+    @property
+    def type(self):
+        return self._tree["type"]
+
+    def tree(self):
+        """A copy of the JSON node tree (dicts and lists)."""
+        return _copy.deepcopy(self._tree)
+
+    def scene(self, materials=None, bounds=None, camera=None):
+        """This node as a scene root with materials {name: {base_color, metallic, roughness}},
+        bounds {"min": [...], "max": [...]} (or a pair of points) and a camera."""
+        s = dict(self._scene)
+        if materials is not None:
+            s["materials"] = _plain(materials) if not isinstance(materials, dict) else {
+                k: {kk: _plain(vv) for kk, vv in v.items()} for k, v in materials.items()}
+        if bounds is not None:
+            if not isinstance(bounds, dict):
+                lo, hi = bounds
+                bounds = {"min": _plain(lo), "max": _plain(hi)}
+            s["bounds"] = {k: _plain(v) for k, v in bounds.items()}
+        if camera is not None:
+            s["camera"] = {k: _plain(v) for k, v in camera.items()}
+        return Node(_copy.deepcopy(self._tree), s)
+
+    def with_material(self, name):
+        """The same node with a material (a name from the scene's materials)."""
+        t = _copy.deepcopy(self._tree)
+        t["material"] = name
+        return Node(t, self._scene)
+
+    def info(self):
+        """Nodes, bounds, Lipschitz bound, exactness, materials (as `sdfkit info --json`)."""
+        return _json.loads(self._core().info())
+
+    # --- evaluation ---------------------------------------------------------------------
+    def eval(self, points):
+        """Signed distances at (N, 3) points (float32 or float64, any order): an (N,) array."""
+        return self._core().eval(_np.asarray(points))
+
+    def __call__(self, points):
+        return self.eval(points)
+
+    def gradient(self, points):
+        """Analytic gradients at (N, 3) points: an (N, 3) array."""
+        return self._core().gradient(_np.asarray(points))
+
+    def material(self, points):
+        """Index of the dominant material at (N, 3) points (into material_names())."""
+        return self._core().material(_np.asarray(points))
+
+    def material_names(self):
+        return self._core().material_names()
+
+    # --- the pipeline -------------------------------------------------------------------
+    def mesh(self, voxel_size=None, resolution=None, method="dc", **options):
+        """Sample and mesh: a Mesh (vertices, triangles, normals, triangle_materials, report).
+        Options as MeshOptions / `sdfkit mesh`: half_width, adaptivity, clean, weld,
+        decimate (world units) or decimate_voxels, max_triangles, topology, threads."""
+        opts = dict(options, voxel_size=voxel_size, resolution=resolution, method=method)
+        return Mesh(self._core().mesh(opts))
+
+    def save(self, path, **mesh_options):
+        """Mesh and write to path (.glb .gltf .obj .ply .stl .off); returns the Mesh."""
+        binary = mesh_options.pop("binary", True)
+        m = self.mesh(**mesh_options)
+        m.save(path, binary=binary)
+        return m
+
+    def sample(self, voxel_size=None, resolution=None, half_width=3.0):
+        """The sparse narrow-band level set (OpenVDB) of the node."""
+        return LevelSet(self._core().sample(voxel_size=voxel_size, resolution=resolution, half_width=half_width))
+
+    def render(self, path, width=640, height=360, tracer="sphere", shadows=False, ao=False, camera=None):
+        """Ray-march to a PNG; returns the report (as `sdfkit render --json`)."""
+        return _json.loads(self._core().render(path, width, height, tracer, shadows, ao, camera))
+
+    # --- operators: the hard CSG versions -----------------------------------------------
+    def __or__(self, other):
+        return union(self, other)
+
+    def __and__(self, other):
+        return intersection(self, other)
+
+    def __sub__(self, other):
+        return difference(self, other)
+
+    def __xor__(self, other):
+        return xor(self, other)
+
+    def __eq__(self, other):
+        return isinstance(other, Node) and self._document() == other._document()
+
+    def __hash__(self):
+        return hash(_json.dumps(self._document(), sort_keys=True))
+
+    def __repr__(self):
+        return f"sdfkit.Node({_json.dumps(self._tree)[:200]})"
+
+
+class Mesh:
+    """A triangle mesh: vertices (V, 3) float32, triangles (T, 3) uint32, normals (V, 3),
+    triangle_materials (T,), and report (the fields of `sdfkit mesh --json`)."""
+
+    def __init__(self, core):
+        self._core = core
+        self.report = _json.loads(core.report_json)
+
+    @property
+    def vertices(self):
+        return self._core.vertices
+
+    @property
+    def triangles(self):
+        return self._core.triangles
+
+    @property
+    def normals(self):
+        return self._core.normals
+
+    @property
+    def triangle_materials(self):
+        return self._core.triangle_materials
+
+    def save(self, path, binary=True):
+        """Write atomically; the format comes from the extension."""
+        self._core.save(path, binary)
+
+    def __len__(self):
+        return len(self._core)
+
+
+class LevelSet:
+    """A sparse narrow-band OpenVDB level set."""
+
+    def __init__(self, core):
+        self._core = core
+
+    @property
+    def voxel_size(self):
+        return self._core.voxel_size
+
+    @property
+    def active_voxels(self):
+        return self._core.active_voxels
+
+    def eval(self, points):
+        """Trilinearly interpolated values at (N, 3) points (clamped to the band outside it)."""
+        return self._core.eval(_np.asarray(points))
+
+    def save(self, path):
+        """Write as .vdb (atomically)."""
+        self._core.save(path)
+
+    def mesh(self, method="dc", **options):
+        return Mesh(self._core.mesh(dict(options, method=method)))
+
+
+def load_level_set(path):
+    return LevelSet(_sdfkit.load_level_set(path))
+
+
+def from_json(text, source="json"):
+    """A node (with its scene's materials, bounds and camera) from a JSON scene document."""
+    doc = _json.loads(text)
+    if not isinstance(doc, dict) or "sdf" not in doc:
+        raise ValueError(f"{source}: expected a scene object with an \"sdf\" node")
+    _sdfkit.Compiled(text, source)  # validate with the scene reader (its messages, JSON paths)
+    tree = doc.pop("sdf")
+    scene = {k: v for k, v in doc.items() if k in ("materials", "bounds", "camera")}
+    return Node(tree, scene)
+
+
+def load(path):
+    """A scene file (.json) as a node."""
+    with open(path, encoding="utf-8") as f:
+        return from_json(f.read(), str(path))
+
+
+# --- one function per catalogue node, generated from the node table ------------------------
+
+def _make_leaf(name):
+    def f(*args, material=None, **kwargs):
+        tree = {"type": name, **_params(name, args, kwargs)}
+        if material is not None:
+            tree["material"] = material
+        return Node(tree)
+    return f
+
+
+def _make_combinator(name):
+    def f(*children, material=None, **kwargs):
+        if not children:
+            raise TypeError(f"{name}() needs at least one node")
+        for c in children:
+            if not isinstance(c, Node):
+                raise TypeError(f"{name}(): children must be sdfkit nodes, got {type(c).__name__}")
+        tree = {"type": name, **_params(name, (), kwargs),
+                "children": [_copy.deepcopy(c._tree) for c in children]}
+        if material is not None:
+            tree["material"] = material
+        scene = {}
+        for c in children:
+            scene.update(c._scene)
+        return Node(tree, scene)
+    return f
+
+
+def _make_transform(name):
+    def f(child, *args, material=None, **kwargs):
+        if not isinstance(child, Node):
+            raise TypeError(f"{name}(): expected an sdfkit node, got {type(child).__name__}")
+        tree = {"type": name, **_params(name, args, kwargs), "child": _copy.deepcopy(child._tree)}
+        if material is not None:
+            tree["material"] = material
+        return Node(tree, child._scene)
+    return f
+
+
+for _name, (_kind, _doc, _names, _defaults) in _TYPES.items():
+    if _kind in ("primitive", "primitive_2d"):
+        _f = _make_leaf(_name)
+    elif _kind == "combinator":
+        _f = _make_combinator(_name)
+    else:
+        _f = _make_transform(_name)
+        setattr(Node, _name, _f)  # transforms are methods too: node.translate(...)
+    _f.__name__ = _name
+    _f.__doc__ = f"{_doc}\n\nParameters (JSON names, defaults): " + ", ".join(
+        f"{n}={_defaults.get(n)!r}" for n in _names)
+    globals()[_name] = _f
+    __all__.append(_name)
