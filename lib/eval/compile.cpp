@@ -29,6 +29,19 @@ struct Affine {
   bool identity() const { return m == Mat3(1.0) && t == Vec3(0.0) && s == 1.0; }
 };
 
+/// Bounds of the half-space n.p + offset <= 0: bounded on one side when it is axis-aligned.
+Aabb halfSpaceBounds(const Vec3& normal, double offset) {
+  Aabb box = Aabb::infinite();
+  for (int axis = 0; axis < 3; ++axis) {
+    if (std::abs(std::abs(normal[axis]) - 1.0) < 1e-12) {
+      double c = -offset / normal[axis];
+      if (normal[axis] > 0) box.max[axis] = c;
+      else box.min[axis] = c;
+    }
+  }
+  return box;
+}
+
 Aabb transformBox(const Aabb& box, const Mat3& parentFromLocal, const Vec3& offset) {
   if (!box.finite()) {
     if (box.empty()) return box;
@@ -322,20 +335,11 @@ class Compiler {
         in.param = pushParams({n.radius, n.halfHeight});
         box = {Vec3(-n.radius, -n.halfHeight, -n.radius), Vec3(n.radius, n.halfHeight, n.radius)};
         break;
-      case NodeType::Plane: {
+      case NodeType::Plane:
         in.op = Op::Plane;
         in.param = pushParams({n.normal.x, n.normal.y, n.normal.z, n.planeOffset});
-        box = Aabb::infinite();
-        // An axis-aligned half-space is bounded on one side: n.p + offset <= 0.
-        for (int axis = 0; axis < 3; ++axis) {
-          if (std::abs(std::abs(n.normal[axis]) - 1.0) < 1e-12) {
-            double c = -n.planeOffset / n.normal[axis];
-            if (n.normal[axis] > 0) box.max[axis] = c;
-            else box.min[axis] = c;
-          }
-        }
+        box = halfSpaceBounds(n.normal, n.planeOffset);
         break;
-      }
       case NodeType::Gyroid:
       case NodeType::SchwarzP: {
         // |grad g| <= sqrt(3) k for both surfaces (k = 2 pi / period), so |g| / (sqrt(3) k) - t
