@@ -20,8 +20,9 @@ install(DIRECTORY ${PROJECT_SOURCE_DIR}/lib/ DESTINATION ${CMAKE_INSTALL_INCLUDE
   PATTERN "vdb_access.h" EXCLUDE PATTERN "cgal_mesh.h" EXCLUDE)
 install(EXPORT sdfkitTargets NAMESPACE sdfkit:: DESTINATION ${SDFKIT_CMAKE_DIR})
 
-# Where this build found OpenVDB's find module (Debian ships only FindOpenVDB.cmake).
-get_filename_component(SDFKIT_OPENVDB_MODULE_DIR /usr/lib/x86_64-linux-gnu/cmake/OpenVDB ABSOLUTE)
+# Where this build found OpenVDB's find module (Debian ships only FindOpenVDB.cmake); the
+# installed config looks there first, then in the usual places of the consumer's machine.
+find_path(SDFKIT_OPENVDB_MODULE_DIR FindOpenVDB.cmake PATHS ${CMAKE_MODULE_PATH} NO_DEFAULT_PATH)
 configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/sdfkitConfig.cmake.in
   ${PROJECT_BINARY_DIR}/sdfkitConfig.cmake INSTALL_DESTINATION ${SDFKIT_CMAKE_DIR})
 write_basic_package_version_file(${PROJECT_BINARY_DIR}/sdfkitConfigVersion.cmake

@@ -46,10 +46,13 @@ target_link_libraries(sdfkit_io PUBLIC sdfkit_mesh
 # stb (Debian's libstb-dev) provides stb_image_write and stb_easy_font.
 find_path(STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb REQUIRED)
 find_library(STB_LIBRARY stb REQUIRED)
+# An imported target, so that the installed package can name it (its config finds libstb again).
+add_library(sdfkit::stb UNKNOWN IMPORTED)
+set_target_properties(sdfkit::stb PROPERTIES IMPORTED_LOCATION ${STB_LIBRARY})
 add_library(sdfkit_render STATIC
   render/camera.cpp render/image.cpp render/sdf_tracer.cpp render/shade.cpp render/vdb_tracer.cpp)
 target_include_directories(sdfkit_render PRIVATE ${STB_INCLUDE_DIR})
-target_link_libraries(sdfkit_render PUBLIC sdfkit_grid PRIVATE OpenVDB::openvdb TBB::tbb ${STB_LIBRARY})
+target_link_libraries(sdfkit_render PUBLIC sdfkit_grid PRIVATE OpenVDB::openvdb TBB::tbb sdfkit::stb)
 # validate <- io. CGAL stays private: only validate/*.cpp see its headers (two of them).
 add_library(sdfkit_validate STATIC validate/validate.cpp validate/mesh_distance.cpp validate/topology.cpp)
 target_link_libraries(sdfkit_validate PUBLIC sdfkit_io PRIVATE CGAL::CGAL TBB::tbb)

@@ -10,3 +10,7 @@ find_package(sdfkit 0.1 REQUIRED)
 
 add_executable(consumer main.cpp)
 target_link_libraries(consumer PRIVATE sdfkit::sdfkit)
+
+# One module alone: the evaluator (and what it depends on: sdf, core), no OpenVDB or CGAL.
+add_executable(consumer_eval eval_only.cpp)
+target_link_libraries(consumer_eval PRIVATE sdfkit::eval)

@@ -16,6 +16,8 @@ test -x "$T/prefix/bin/sdfkit"
 cmake -S "$SRC/examples/consumer" -B "$T/build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH="$T/prefix" >/dev/null
 cmake --build "$T/build" >/dev/null
 "$T/build/consumer" "$T/out.glb"
+# a consumer of one module only (sdfkit::eval)
+test "$("$T/build/consumer_eval")" = "-1 1"
 "$T/prefix/bin/sdfkit" check "$T/out.glb" --json > "$T/report.json"
 python3 - "$T/report.json" <<'PY'
 import json, sys
