@@ -7,7 +7,7 @@ PREFIX ?= /usr/local
 # `make deps` always checks.
 DEPS_STAMP = $(BUILD)/.deps-installed
 
-.PHONY: all deps configure build test demo bench install clean
+.PHONY: all deps configure build test demo bench install python clean
 
 all: build
 
@@ -33,6 +33,11 @@ demo: build
 
 bench: build
 	./scripts/bench.sh $(SDFKIT)
+
+# The Python module into build/python: PYTHONPATH=build/python /usr/bin/python3 -c "import sdfkit"
+python: configure
+	cmake --build $(BUILD) -j $(JOBS) --target _sdfkit
+	@echo "use it with: PYTHONPATH=$(BUILD)/python /usr/bin/python3"
 
 install: build
 	cmake --install $(BUILD) --prefix $(PREFIX)

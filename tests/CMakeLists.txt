@@ -79,3 +79,13 @@ foreach(_block IN LISTS _api_blocks)
   add_test(NAME api_example_${_api_i} COMMAND api_example_${_api_i}
            WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/api_examples/run_${_api_i})
 endforeach()
+
+# The Python module (python/): its own tests, and the docs' defaults against the node table.
+if(SDFKIT_WITH_PYTHON)
+  foreach(t test_module test_docs_defaults)
+    add_test(NAME python_${t} COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python/${t}.py -v)
+    set_tests_properties(python_${t} PROPERTIES TIMEOUT 600 ENVIRONMENT
+      "PYTHONPATH=${PROJECT_BINARY_DIR}/python;SDFKIT_SOURCE_DIR=${PROJECT_SOURCE_DIR};SDFKIT_BINARY=$<TARGET_FILE:sdfkit>;PYTHONDONTWRITEBYTECODE=1")
+  endforeach()
+  add_dependencies(test_pipeline _sdfkit)
+endif()

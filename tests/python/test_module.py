@@ -1,0 +1,146 @@
+"""The Python module: nodes mirror the JSON format, evaluation on NumPy arrays, meshing,
+sampling, saving, and the same program and mesh bytes as the command line."""
+import hashlib
+import json
+import math
+import os
+import subprocess
+import tempfile
+import unittest
+
+import numpy as np
+
+import sdfkit
+
+SRC = os.environ["SDFKIT_SOURCE_DIR"]
+CLI = os.environ["SDFKIT_BINARY"]
+
+
+def sha(path):
+    with open(path, "rb") as f:
+        return hashlib.sha256(f.read()).hexdigest()
+
+
+class Nodes(unittest.TestCase):
+    def test_functions_mirror_the_json_names_and_defaults(self):
+        s = sdfkit.sphere()
+        self.assertEqual(s.tree(), {"type": "sphere"})
+        self.assertEqual(sdfkit.node_types()["sphere"][3], {"radius": 1.0})
+        b = sdfkit.box(half_extents=(0.75, 0.75, 0.75))
+        self.assertEqual(b.tree()["half_extents"], [0.75, 0.75, 0.75])
+        c = sdfkit.cylinder(0.5, 2)  # positional: table order (radius, half_height)
+        self.assertEqual(c.tree(), {"type": "cylinder", "radius": 0.5, "half_height": 2})
+        for name in ("union", "smooth_union", "chamfer_difference", "translate", "twist", "polygon", "mandelbulb"):
+            self.assertTrue(callable(getattr(sdfkit, name)), name)
+        self.assertEqual(len(sdfkit.node_types()), 52)
+
+    def test_operators_and_methods_return_new_immutable_nodes(self):
+        a, b = sdfkit.sphere(1), sdfkit.box()
+        u = a | b
+        self.assertEqual(u.type, "union")
+        self.assertEqual((a & b).type, "intersection")
+        self.assertEqual((a - b).type, "difference")
+        t = a.translate(offset=(1, 0, 0))
+        self.assertEqual(t.tree()["child"], {"type": "sphere", "radius": 1})
+        self.assertEqual(a.tree(), {"type": "sphere", "radius": 1})
+        with self.assertRaises(AttributeError):
+            a.foo = 1
+
+    def test_bad_parameters_raise_with_the_json_path(self):
+        with self.assertRaisesRegex(ValueError, r"python: /sdf/children/1/radius: expected a positive number"):
+            (sdfkit.sphere(1) | sdfkit.sphere(radius=-1)).eval(np.zeros((1, 3)))
+        with self.assertRaises(TypeError):
+            sdfkit.sphere(1, 2)
+
+
+class Evaluation(unittest.TestCase):
+    def test_eval_gradient_material_on_numpy_arrays(self):
+        f = sdfkit.sphere(1)
+        rng = np.random.default_rng(3)
+        p = rng.uniform(-2, 2, size=(1000, 3))
+        for arr in (p, p.astype(np.float32), np.asfortranarray(p)):
+            d = f.eval(arr)
+            self.assertEqual(d.shape, (1000,))
+            np.testing.assert_allclose(d, np.linalg.norm(arr.astype(np.float64), axis=1) - 1, atol=1e-6)
+        g = f.gradient(p)
+        self.assertEqual(g.shape, (1000, 3))
+        np.testing.assert_allclose(g, p / np.linalg.norm(p, axis=1)[:, None], atol=1e-9)
+        m = (sdfkit.sphere(material="red").translate(offset=(3, 0, 0)) | sdfkit.box()).scene(
+            materials={"red": {"base_color": [1, 0, 0]}})
+        ids = m.material(np.array([[3.0, 0, 0], [0, 0, 0]]))
+        names = m.material_names()
+        self.assertEqual([names[i] for i in ids], ["red", "default"])
+        with self.assertRaises(ValueError):
+            f.eval(np.zeros((4, 2)))
+
+
+class Pipeline(unittest.TestCase):
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory()
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def path(self, name):
+        return os.path.join(self.tmp.name, name)
+
+    def test_mesh_is_closed_with_the_right_volume(self):
+        m = sdfkit.sphere(0.8).mesh(resolution=64, topology=True)
+        self.assertEqual(m.vertices.dtype, np.float32)
+        self.assertEqual(m.triangles.dtype, np.uint32)
+        self.assertEqual(m.triangles.shape[1], 3)
+        self.assertEqual(len(m), m.triangles.shape[0])
+        self.assertEqual(m.normals.shape, m.vertices.shape)
+        t = m.report["topology"]
+        self.assertTrue(t["closed"] and t["manifold"])
+        self.assertAlmostEqual(t["volume"], 4 / 3 * math.pi * 0.8 ** 3, delta=0.01 * 4 / 3 * math.pi * 0.8 ** 3)
+        # volume from the arrays themselves (divergence theorem)
+        v = m.vertices.astype(np.float64)[m.triangles]
+        vol = np.einsum("ij,ij->i", v[:, 0], np.cross(v[:, 1], v[:, 2])).sum() / 6
+        self.assertAlmostEqual(vol, t["volume"], places=4)
+
+    def test_a_python_scene_read_by_the_cli_gives_the_same_program_and_mesh_bytes(self):
+        f = (sdfkit.sphere(1) & sdfkit.box(half_extents=(0.75, 0.75, 0.75))) - sdfkit.cylinder(0.5, 2).rotate(
+            axis=(1, 0, 0), degrees=90)
+        scene = self.path("part.json")
+        with open(scene, "w") as fh:
+            fh.write(f.to_json())
+        f.save(self.path("py.glb"), resolution=48)
+        subprocess.run([CLI, "mesh", scene, "-o", self.path("cli.glb"), "--resolution", "48"], check=True,
+                       capture_output=True)
+        self.assertEqual(sha(self.path("py.glb")), sha(self.path("cli.glb")))
+        again = sdfkit.load(scene)
+        self.assertEqual(again.to_json(), f.to_json())
+        info = json.loads(subprocess.run([CLI, "info", scene, "--json"], check=True, capture_output=True).stdout)
+        self.assertEqual(info["instructions"], f.info()["instructions"])
+
+    def test_an_example_scene_loaded_in_python_meshes_to_the_cli_bytes(self):
+        csg = sdfkit.load(os.path.join(SRC, "data", "scenes", "csg.json"))
+        csg.save(self.path("py.glb"), resolution=40)
+        subprocess.run([CLI, "mesh", os.path.join(SRC, "data", "scenes", "csg.json"), "-o", self.path("cli.glb"),
+                        "--resolution", "40"], check=True, capture_output=True)
+        self.assertEqual(sha(self.path("py.glb")), sha(self.path("cli.glb")))
+
+    def test_sample_save_and_mesh_a_level_set(self):
+        ls = sdfkit.torus(1, 0.3).sample(voxel_size=0.05)
+        self.assertAlmostEqual(ls.voxel_size, 0.05)
+        self.assertGreater(ls.active_voxels, 1000)
+        # inside the band the interpolated distance; beyond it the band's half width (3 voxels)
+        d = ls.eval(np.array([[1.25, 0, 0], [1.3, 0, 0], [1.0, 0, 0]]))
+        np.testing.assert_allclose(d, [-0.05, 0.0, -0.15], atol=0.005)
+        ls.save(self.path("t.vdb"))
+        m = sdfkit.load_level_set(self.path("t.vdb")).mesh(method="mc", topology=True)
+        t = m.report["topology"]
+        self.assertTrue(t["closed"])
+        self.assertEqual(t["euler"], 0)  # genus 1
+
+    def test_render_writes_a_png_and_reports(self):
+        r = sdfkit.sphere().render(self.path("s.png"), width=64, height=48)
+        self.assertEqual(r["rays"], 64 * 48)
+        self.assertGreater(r["hits"], 0)
+        with open(self.path("s.png"), "rb") as fh:
+            self.assertEqual(fh.read(8), b"\x89PNG\r\n\x1a\n")
+
+
+if __name__ == "__main__":
+    unittest.main()
