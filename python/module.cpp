@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "pipeline/check_job.h"
 #include "pipeline/pipeline.h"
 #include "pipeline/render_job.h"
 #include "sdf/node.h"
@@ -229,8 +230,8 @@ PYBIND11_MODULE(_sdfkit, m) {
            },
            py::arg("voxel_size") = py::none(), py::arg("resolution") = py::none(), py::arg("half_width") = 3.0)
       .def("render",
-           [](const Compiled& c, const std::string& path, int width, int height, const std::string& tracer,
-              bool shadows, bool ao, std::optional<std::string> camera) {
+           [](const Compiled& c, int width, int height, const std::string& tracer, bool shadows, bool ao,
+              std::optional<std::string> camera, std::optional<std::string> path) {
              RenderSettings s;
              s.options.width = width;
              s.options.height = height;
@@ -238,15 +239,22 @@ PYBIND11_MODULE(_sdfkit, m) {
              s.options.ao = ao;
              s.tracer = render::parseTracer(tracer);
              s.camera = camera;
-             py::gil_scoped_release release;
              RenderReport r;
-             render::RenderResult img = renderScene(c.scene, s, &r);
-             render::writePng(img.image, path, false);
-             r.output = path;
-             return toJson(r);
+             render::RenderResult img;
+             {
+               py::gil_scoped_release release;
+               img = renderScene(c.scene, s, &r);
+               if (path) {
+                 render::writePng(img.image, *path, false);
+                 r.output = *path;
+               }
+             }
+             py::array_t<uint8_t> pixels({py::ssize_t(img.image.height), py::ssize_t(img.image.width), py::ssize_t(4)});
+             std::memcpy(pixels.mutable_data(), img.image.rgba.data(), img.image.rgba.size());
+             return py::make_tuple(pixels, toJson(r));
            },
-           py::arg("path"), py::arg("width") = 640, py::arg("height") = 360, py::arg("tracer") = "sphere",
-           py::arg("shadows") = false, py::arg("ao") = false, py::arg("camera") = py::none());
+           py::arg("width") = 640, py::arg("height") = 360, py::arg("tracer") = "sphere", py::arg("shadows") = false,
+           py::arg("ao") = false, py::arg("camera") = py::none(), py::arg("path") = py::none());
 
   py::class_<PyMesh>(m, "Mesh")
       .def_property_readonly("vertices", [](const PyMesh& p) { return vec3Array(p.mesh.positions); })
@@ -302,6 +310,26 @@ PYBIND11_MODULE(_sdfkit, m) {
         out->reportJson = meshReportJson(r.report);
         return out;
       });
+
+  m.def("check",
+        [](const std::string& a, const std::string& b, size_t samples, uint64_t seed, std::optional<double> voxelSize,
+           std::optional<double> maxErrorVoxels, bool selfIntersections) {
+          CheckOptions o;
+          o.samples = samples;
+          o.seed = seed;
+          o.voxelSize = voxelSize;
+          if (maxErrorVoxels) o.maxError = Length::inVoxels(*maxErrorVoxels);
+          o.selfIntersections = selfIntersections;
+          CheckReport r;
+          {
+            py::gil_scoped_release release;
+            r = sdfkit::check(a, b, o);
+          }
+          return toJson(r, maxErrorVoxels ? std::to_string(*maxErrorVoxels) + "vox" : std::string());
+        },
+        py::arg("a"), py::arg("b") = "", py::arg("samples") = 100000, py::arg("seed") = 1,
+        py::arg("voxel_size") = py::none(), py::arg("max_error_voxels") = py::none(),
+        py::arg("self_intersections") = true);
 
   m.def("load_level_set", [](const std::string& path) {
     auto out = std::make_unique<PyLevelSet>();

@@ -83,14 +83,14 @@ uint64_t attachMaterials(Mesh& mesh, const eval::Program& program) {
   return program.evaluationCount() - start;
 }
 
-Mesh meshLevelSet(const grid::LevelSet& levelSet, const eval::Program* program, const VdbMeshOptions& opt,
+Mesh meshVdb(const grid::LevelSet& levelSet, const eval::Program* program, const VdbMeshOptions& opt,
                   MeshStats* statsOut) {
   Stopwatch clock;
   MeshStats stats;
   if (opt.adaptivity < 0.0 || opt.adaptivity > 1.0)
     throwOptionError("adaptivity", "expected a number in [0, 1]");
   auto grid = grid::vdbGrid(levelSet);
-  if (!grid) throw Error(ErrorKind::Internal, "meshLevelSet: empty level set");
+  if (!grid) throw Error(ErrorKind::Internal, "meshVdb: empty level set");
   std::vector<openvdb::Vec3s> points;
   std::vector<openvdb::Vec3I> tris;
   std::vector<openvdb::Vec4I> quads;

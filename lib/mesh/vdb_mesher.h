@@ -32,7 +32,7 @@ struct MeshStats {
 
 /// `program` may be null (a level set read from a .vdb): normals then come from the
 /// area-weighted face normals and every triangle takes the default material.
-Mesh meshLevelSet(const grid::LevelSet& levelSet, const eval::Program* program, const VdbMeshOptions& options,
+Mesh meshVdb(const grid::LevelSet& levelSet, const eval::Program* program, const VdbMeshOptions& options,
                   MeshStats* stats = nullptr);
 
 /// Fills mesh.normals from the program's gradient and mesh.triangleMaterial from the

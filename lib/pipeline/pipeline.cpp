@@ -106,7 +106,7 @@ mesh::Mesh runMesher(grid::LevelSet levelSet, const eval::Program* program, cons
     mo.adaptivity = o.adaptivity;
     mo.materials = materials;
     mesh::MeshStats ms;
-    mesh::Mesh m = mesh::meshLevelSet(levelSet, program, mo, &ms);
+    mesh::Mesh m = mesh::meshVdb(levelSet, program, mo, &ms);
     r.vdb = ms;
     return m;
   }

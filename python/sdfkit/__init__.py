@@ -17,7 +17,7 @@ import numpy as _np
 from . import _sdfkit
 
 __version__ = _sdfkit.__version__
-__all__ = ["Node", "Mesh", "LevelSet", "load", "from_json", "load_level_set", "node_types"]
+__all__ = ["Node", "Mesh", "LevelSet", "load", "from_json", "load_level_set", "node_types", "check"]
 
 # name -> (kind, doc, parameter names, defaults)
 _TYPES = {}
@@ -160,9 +160,13 @@ class Node:
         """The sparse narrow-band level set (OpenVDB) of the node."""
         return LevelSet(self._core().sample(voxel_size=voxel_size, resolution=resolution, half_width=half_width))
 
-    def render(self, path, width=640, height=360, tracer="sphere", shadows=False, ao=False, camera=None):
-        """Ray-march to a PNG; returns the report (as `sdfkit render --json`)."""
-        return _json.loads(self._core().render(path, width, height, tracer, shadows, ao, camera))
+    def render(self, width=640, height=360, camera=None, tracer="sphere", shadows=False, ao=False, path=None):
+        """Ray-march: an (H, W, 4) uint8 RGBA array; with path, also written as PNG. The report
+        (as `sdfkit render --json`) is in the attribute `last_render_report` of the module."""
+        global last_render_report
+        pixels, report = self._core().render(width, height, tracer, shadows, ao, camera, path)
+        last_render_report = _json.loads(report)
+        return pixels
 
     # --- operators: the hard CSG versions -----------------------------------------------
     def __or__(self, other):
@@ -243,6 +247,41 @@ class LevelSet:
 
     def mesh(self, method="dc", **options):
         return Mesh(self._core.mesh(dict(options, method=method)))
+
+
+last_render_report = None
+
+
+def _as_path(x, tmpdir, name):
+    """A file for check(): paths pass through, nodes become scene files, meshes .glb files,
+    level sets .vdb files (in tmpdir)."""
+    import os
+    if isinstance(x, (str, bytes)) or hasattr(x, "__fspath__"):
+        return os.fspath(x)
+    if isinstance(x, Node):
+        p = os.path.join(tmpdir, name + ".json")
+        with open(p, "w", encoding="utf-8") as f:
+            f.write(x.to_json())
+        return p
+    if isinstance(x, Mesh):
+        p = os.path.join(tmpdir, name + ".glb")
+        x.save(p)
+        return p
+    if isinstance(x, LevelSet):
+        p = os.path.join(tmpdir, name + ".vdb")
+        x.save(p)
+        return p
+    raise TypeError(f"check(): expected a path, Node, Mesh or LevelSet, got {type(x).__name__}")
+
+
+def check(a, b=None, samples=100000, seed=1, voxel_size=None, max_error_voxels=None, self_intersections=True):
+    """Distances and topology between scenes, level sets and meshes (CGAL), as `sdfkit check
+    --json` reports them: a dict. Without b, the topology of mesh a."""
+    import tempfile
+    with tempfile.TemporaryDirectory() as tmp:
+        pa = _as_path(a, tmp, "a")
+        pb = _as_path(b, tmp, "b") if b is not None else ""
+        return _json.loads(_sdfkit.check(pa, pb, samples, seed, voxel_size, max_error_voxels, self_intersections))
 
 
 def load_level_set(path):

@@ -74,7 +74,7 @@ static void BM_MeshVdb(benchmark::State& state) {
   mo.materials = sc.materials;
   size_t tris = 0;
   for (auto _ : state) {
-    mesh::Mesh m = mesh::meshLevelSet(ls, &p, mo);
+    mesh::Mesh m = mesh::meshVdb(ls, &p, mo);
     tris = m.triangleCount();
   }
   state.counters["triangles"] = double(tris);

@@ -21,7 +21,7 @@ static mesh::Mesh run(const char* method, const sdf::Scene& scene, const eval::P
   *h = opt.voxelSize;
   grid::LevelSet ls = grid::sample(p, opt);
   std::string m = method;
-  if (m == "vdb") return mesh::meshLevelSet(ls, &p, {});
+  if (m == "vdb") return mesh::meshVdb(ls, &p, {});
   return mesh::contourLevelSet(ls, &p, m == "mc" ? mesh::ContourMethod::MarchingCubes : mesh::ContourMethod::DualContouring, {});
 }
 

@@ -25,7 +25,7 @@ mesh::Mesh materialsMesh() {
     grid::SampleOptions opt = grid::sampleOptionsFor(p, scene.bounds, std::nullopt, 64);
     mesh::VdbMeshOptions mo;
     mo.materials = scene.materials;
-    cached = mesh::meshLevelSet(grid::sample(p, opt), &p, mo);
+    cached = mesh::meshVdb(grid::sample(p, opt), &p, mo);
   }
   return cached;
 }

@@ -141,7 +141,7 @@ Sharpness boxSharpness(const std::string& json, const std::vector<Vec3>& corners
   grid::SampleOptions opt = grid::sampleOptionsFor(p, scene.bounds, std::nullopt, resolution);
   const double h = opt.voxelSize;
   grid::LevelSet ls = grid::sample(p, opt);
-  mesh::Mesh m = method ? mesh::contourLevelSet(ls, &p, *method, {}) : mesh::meshLevelSet(ls, &p, {});
+  mesh::Mesh m = method ? mesh::contourLevelSet(ls, &p, *method, {}) : mesh::meshVdb(ls, &p, {});
   Sharpness s;
   s.worstCornerVoxels = test::worstCornerVoxels(m, corners, h);
   s.meanNormalErrorDeg = test::meanNormalErrorDegrees(m, p);

@@ -20,7 +20,7 @@ mesh::Mesh meshScene(const sdf::Scene& scene, int resolution, double* voxel = nu
   grid::LevelSet ls = grid::sample(p, opt);
   mesh::VdbMeshOptions mo;
   mo.materials = scene.materials;
-  return mesh::meshLevelSet(ls, &p, mo);
+  return mesh::meshVdb(ls, &p, mo);
 }
 }  // namespace
 

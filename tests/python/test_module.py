@@ -134,12 +134,29 @@ class Pipeline(unittest.TestCase):
         self.assertTrue(t["closed"])
         self.assertEqual(t["euler"], 0)  # genus 1
 
-    def test_render_writes_a_png_and_reports(self):
-        r = sdfkit.sphere().render(self.path("s.png"), width=64, height=48)
+    def test_render_returns_pixels_and_writes_a_png(self):
+        img = sdfkit.sphere().render(width=64, height=48, path=self.path("s.png"))
+        self.assertEqual(img.shape, (48, 64, 4))
+        self.assertEqual(img.dtype, np.uint8)
+        r = sdfkit.last_render_report
         self.assertEqual(r["rays"], 64 * 48)
         self.assertGreater(r["hits"], 0)
+        # the sphere is in the middle of the frame, the corner is background: they differ
+        self.assertFalse(np.array_equal(img[24, 32], img[0, 0]))
         with open(self.path("s.png"), "rb") as fh:
             self.assertEqual(fh.read(8), b"\x89PNG\r\n\x1a\n")
+
+    def test_check_a_mesh_against_its_node(self):
+        f = sdfkit.sphere(0.8)
+        m = f.mesh(resolution=64)
+        h = m.report["voxel_size"]
+        r = sdfkit.check(m, f, samples=20000, voxel_size=h, max_error_voxels=0.5)
+        self.assertEqual(r["comparison"], "mesh_vs_scene")
+        self.assertTrue(r["passed"])
+        self.assertLess(r["hausdorff"], 0.5 * h)
+        self.assertTrue(r["topology"]["a"]["closed"])
+        with self.assertRaises(ValueError):
+            sdfkit.check(f)  # a single input must be a mesh
 
 
 if __name__ == "__main__":

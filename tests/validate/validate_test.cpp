@@ -186,7 +186,7 @@ TEST(Sampling, TouchingSolidsContributeNoContactSheet) {
 TEST(Compare, SphereMeshedAt128IsWithinAQuarterVoxelOfItsScene) {
   Sampled s = sampleAt(sphereScene(), 128);
   EXPECT_DOUBLE_EQ(s.voxelSize, 2.0 / 128);
-  mesh::Mesh m = mesh::meshLevelSet(s.levelSet, s.program.get(), {});
+  mesh::Mesh m = mesh::meshVdb(s.levelSet, s.program.get(), {});
   validate::CompareOptions o;
   o.samples = 50000;
   o.voxelSize = s.voxelSize;
@@ -282,7 +282,7 @@ TEST(Compare, SceneAgainstItsGrid) {
 
 TEST(Compare, DeterministicForAnyThreadCount) {
   Sampled s = sampleAt(test::scenePath("blob.json"), 64);
-  mesh::Mesh m = mesh::meshLevelSet(s.levelSet, s.program.get(), {});
+  mesh::Mesh m = mesh::meshVdb(s.levelSet, s.program.get(), {});
   validate::CompareOptions o;
   o.samples = 20000;
   o.seed = 42;
