@@ -320,7 +320,10 @@ enum class Slope { Max, Chamfer };
 
 /// The lowering of a combinator: the binary op folded over the children, its parameter (blend
 /// radius or chamfer size; none for min, max, subtract and xor) and how bounds and slope combine.
+/// No member has a default.
 struct Blend {
+  Blend(Op op, BoxRule rule, std::optional<double> k, double grow, Slope slope)
+      : op(op), rule(rule), k(k), grow(grow), slope(slope) {}
   Op op;
   BoxRule rule;
   std::optional<double> k;
