@@ -12,7 +12,7 @@
 // driven by that list (sdf/scene_json.cpp, sdf/scene_write.cpp), so a parameter is declared once.
 //
 // Adding a node type: its struct here (in NodeType order, added to NodeParams), its cross-field
-// rules (if any) in node.cpp, its case in eval/compile.cpp, a builder function (sdf/builder.h),
+// rules (if any) in node.cpp, its lowering overload in eval/compile.cpp, a builder function (sdf/builder.h),
 // and its docs line in docs/scene-format.md.
 #include <glm/gtc/quaternion.hpp>
 
