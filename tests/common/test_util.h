@@ -17,9 +17,16 @@ namespace sdfkit::test {
 
 inline std::string sourcePath(const std::string& rel) { return std::string(SDFKIT_SOURCE_DIR) + "/" + rel; }
 inline std::string scenePath(const std::string& name) { return sourcePath("data/scenes/" + name); }
+/// A path in this test process's own folder (SDFKIT_TEST_TMP/<pid>): ctest runs every test in
+/// its own process, in parallel, so two tests never share a file even when they use one name.
 inline std::string tmpPath(const std::string& name) {
-  std::filesystem::create_directories(SDFKIT_TEST_TMP);
-  return std::string(SDFKIT_TEST_TMP) + "/" + name;
+  static const std::string dir = [] {
+    std::string d = std::string(SDFKIT_TEST_TMP) + "/p" + std::to_string(::getpid());
+    std::filesystem::remove_all(d);  // a folder left by an earlier process with the same pid
+    std::filesystem::create_directories(d);
+    return d;
+  }();
+  return dir + "/" + name;
 }
 inline std::string readFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
