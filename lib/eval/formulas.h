@@ -5,15 +5,20 @@
 //    formula in one loop over a batch;
 //  - analytic gradients are the same kernels instantiated with Dual (forward mode);
 //  - the pointwise double path (primitiveAt, used by the local bounds of interval.cpp) calls
-//    the primitive formulas on one point.
+//    the primitive formulas on one point;
+//  - the facts the other evaluators need (local bounds, pruning, rendered normals) are traits
+//    of the formula (see "traits" below).
 // The op -> formula table is visitOp() at the end of this file: the one switch over Op that
-// names a formula, without a default, so an op without a formula does not compile.
+// names a formula, without a default, so an op without a formula does not compile. Everything
+// else that depends on the op (in lib/eval and lib/render) goes through visitOp.
 //
 // Byte identity: each formula does exactly the operations, in the same order, of the kernel it
 // replaced, and the files holding batch kernels are compiled with -ffp-contract=off and
 // -fno-math-errno (lib/CMakeLists.txt), so float and double results are bitwise those of
-// before and equal between the kernel clones. Keep it so: reordering an expression here changes
-// output bytes of every scene that uses the op.
+// before and equal between the kernel clones. One exception on purpose: the pyramid's value below
+// its base (y < 0) was corrected after the move (commit b8c5226; no example scene holds a
+// pyramid, so the recorded scene hashes did not change). Keep it so: reordering an
+// expression here changes output bytes of every scene that uses the op.
 //
 // Parameters: each formula is built from the op's parameter block (Program::params() at
 // Instr::param, laid out by compile.cpp) and converts what it needs to T once, in its
@@ -68,9 +73,36 @@ struct CoreSet {
   bool pointCore = false;  ///< S is the origin (sphere): exact directional bound
 };
 
+// ---- traits: what the other evaluators know of each op ----------------------------------------
+// Every formula states, as static constexpr members, the facts about its op that the evaluators
+// not generated from the formula itself need. They are read through visitOp (formulaTrait below),
+// never by a switch over Op, and a formula lacking one does not compile:
+//  - kBounder (every formula): how LocalBounds (eval/interval.cpp) bounds the op. None gives any
+//    program holding the op the global bound (LocalBounds::complete() is false, and pruneForBox
+//    leaves such a program whole); CoreSet requires a static core(params) (checked there).
+//  - kAnalyticNormal (every formula): whether the renderer (render/sdf_tracer.cpp) may shade a
+//    program holding the op with its analytic gradient, or takes footprint differences. Every op
+//    has an analytic gradient; the flag keeps the choice the reference images were rendered with
+//    (tests/data/scene-hashes.txt): setting it on an op changes the rendered bytes of every scene
+//    holding it (smoother normals than a footprint difference, which filters detail finer than a
+//    pixel: fractals, noise, dense lattices) and needs the hashes re-recorded.
+//  - kPrune (binary formulas): which operand test lets pruneForBox (eval/prune.cpp) drop an
+//    operand that cannot win in a box; Never keeps both. The registers an instruction reads and
+//    writes follow from its kind in visitOp (as in the kernels), so liveness needs nothing more.
+
+/// How LocalBounds bounds an op (kBounder).
+enum class Bounder : uint8_t {
+  None, CoreSet, Plane, Affine, Mirror, Scale, ClampAbove, BoxFloor, Min, Max, Subtract, SmoothMin, SmoothMax,
+  SmoothSubtract
+};
+/// When pruneForBox may replace a binary op by one operand (kPrune).
+enum class Prune : uint8_t { Never, Min, Max, Subtract, SmoothMin, SmoothMax, SmoothSubtract };
+
 // ---- primitives: d = f(x, y, z) at the local point --------------------------------------------
 
 template <typename T> struct Sphere {
+  static constexpr Bounder kBounder = Bounder::CoreSet;
+  static constexpr bool kAnalyticNormal = true;
   T r;
   explicit Sphere(const double* pr) : r(T(pr[0])) {}
   T operator()(T x, T y, T z) const { return sqrt(x * x + y * y + z * z) - r; }
@@ -84,6 +116,8 @@ template <typename T> struct Sphere {
 
 /// Box (rounding 0) and round box (params: half extents, rounding).
 template <typename T, bool Round> struct BoxT {
+  static constexpr Bounder kBounder = Bounder::CoreSet;
+  static constexpr bool kAnalyticNormal = true;
   T rr, bx, by, bz;
   explicit BoxT(const double* pr)
       : rr(Round ? T(pr[3]) : T(0)), bx(T(pr[0]) - rr), by(T(pr[1]) - rr), bz(T(pr[2]) - rr) {}
@@ -106,6 +140,8 @@ template <typename T> using Box = BoxT<T, false>;
 template <typename T> using RoundBox = BoxT<T, true>;
 
 template <typename T> struct Torus {
+  static constexpr Bounder kBounder = Bounder::CoreSet;
+  static constexpr bool kAnalyticNormal = true;
   T R, r;
   explicit Torus(const double* pr) : R(T(pr[0])), r(T(pr[1])) {}
   T operator()(T x, T y, T z) const {
@@ -123,6 +159,8 @@ template <typename T> struct Torus {
 };
 
 template <typename T> struct Capsule {
+  static constexpr Bounder kBounder = Bounder::CoreSet;
+  static constexpr bool kAnalyticNormal = true;
   T ax, ay, az, bax, bay, baz, inv, r;
   explicit Capsule(const double* pr)
       : ax(T(pr[0])), ay(T(pr[1])), az(T(pr[2])), bax(T(pr[3] - pr[0])), bay(T(pr[4] - pr[1])), baz(T(pr[5] - pr[2])) {
@@ -148,6 +186,8 @@ template <typename T> struct Capsule {
 };
 
 template <typename T> struct Cylinder {
+  static constexpr Bounder kBounder = Bounder::CoreSet;
+  static constexpr bool kAnalyticNormal = true;
   T r, h;
   explicit Cylinder(const double* pr) : r(T(pr[0])), h(T(pr[1])) {}
   T operator()(T x, T y, T z) const { return rectOffsets(sqrt(x * x + z * z) - r, abs(y) - h); }
@@ -161,6 +201,8 @@ template <typename T> struct Cylinder {
 };
 
 template <typename T> struct Plane {
+  static constexpr Bounder kBounder = Bounder::Plane;
+  static constexpr bool kAnalyticNormal = true;
   T nx, ny, nz, o;
   explicit Plane(const double* pr) : nx(T(pr[0])), ny(T(pr[1])), nz(T(pr[2])), o(T(pr[3])) {}
   T operator()(T x, T y, T z) const { return x * nx + y * ny + z * nz + o; }
@@ -168,6 +210,8 @@ template <typename T> struct Plane {
 
 /// Thickened gyroid sheet (params: k = 2 pi / period, 1 / (sqrt(3) k), thickness).
 template <typename T> struct Gyroid {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   T k, inv, th;
   explicit Gyroid(const double* pr) : k(T(pr[0])), inv(T(pr[1])), th(T(pr[2])) {}
   T operator()(T x, T y, T z) const {
@@ -179,12 +223,16 @@ template <typename T> struct Gyroid {
 
 /// Thickened Schwarz P sheet (params as the gyroid).
 template <typename T> struct SchwarzP {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   T k, inv, th;
   explicit SchwarzP(const double* pr) : k(T(pr[0])), inv(T(pr[1])), th(T(pr[2])) {}
   T operator()(T x, T y, T z) const { return abs(cos(k * x) + cos(k * y) + cos(k * z)) * inv - th; }
 };
 
 template <typename T> struct BoxFrame {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   T bx, by, bz, e;
   explicit BoxFrame(const double* pr) : bx(T(pr[0])), by(T(pr[1])), bz(T(pr[2])), e(T(pr[3])) {}
   T operator()(T x, T y, T z) const {
@@ -196,6 +244,8 @@ template <typename T> struct BoxFrame {
 
 /// Capped torus in the xy plane (params: sin and cos of the half aperture, R, r).
 template <typename T> struct CappedTorus {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   T scx, scy, ra, rb;
   explicit CappedTorus(const double* pr) : scx(T(pr[0])), scy(T(pr[1])), ra(T(pr[2])), rb(T(pr[3])) {}
   T operator()(T x, T y, T z) const {
@@ -207,6 +257,8 @@ template <typename T> struct CappedTorus {
 };
 
 template <typename T> struct Link {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   T le, r1, r2;
   explicit Link(const double* pr) : le(T(pr[0])), r1(T(pr[1])), r2(T(pr[2])) {}
   T operator()(T x, T y, T z) const {
@@ -217,12 +269,16 @@ template <typename T> struct Link {
 };
 
 template <typename T> struct InfiniteCylinder {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   T r;
   explicit InfiniteCylinder(const double* pr) : r(T(pr[0])) {}
   T operator()(T x, T y, T z) const { return sqrt(x * x + z * z) - r; }
 };
 
 template <typename T> struct RoundedCylinder {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   T r, rb, h;
   explicit RoundedCylinder(const double* pr) : r(T(pr[0])), rb(T(pr[1])), h(T(pr[2])) {}
   T operator()(T x, T y, T z) const { return rectOffsets(sqrt(x * x + z * z) - r + rb, abs(y) - h + rb) - rb; }
@@ -230,6 +286,8 @@ template <typename T> struct RoundedCylinder {
 
 /// Capped cone (params: half height, bottom radius, top radius).
 template <typename T> struct Cone {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   T h, r1, r2, k2x, k2y, invk2;
   explicit Cone(const double* pr)
       : h(T(pr[0])), r1(T(pr[1])), r2(T(pr[2])), k2x(r2 - r1), k2y(T(2) * h),
@@ -246,6 +304,8 @@ template <typename T> struct Cone {
 
 /// Round cone (params: r1, r2, height, and the slope terms b, a of compile.cpp).
 template <typename T> struct RoundCone {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   T r1, r2, h, bb, aa;
   explicit RoundCone(const double* pr) : r1(T(pr[0])), r2(T(pr[1])), h(T(pr[2])), bb(T(pr[3])), aa(T(pr[4])) {}
   T operator()(T x, T y, T z) const {
@@ -258,6 +318,8 @@ template <typename T> struct RoundCone {
 };
 
 template <typename T> struct HexPrism {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   T kx, ky, kz, hx, hy;
   explicit HexPrism(const double* pr)
       : kx(T(-0.8660254037844386)), ky(T(0.5)), kz(T(0.5773502691896258)), hx(T(pr[0])), hy(T(pr[1])) {}
@@ -273,6 +335,8 @@ template <typename T> struct HexPrism {
 };
 
 template <typename T> struct TriPrism {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   T hx, hy;
   explicit TriPrism(const double* pr) : hx(T(pr[0])), hy(T(pr[1])) {}
   T operator()(T x, T y, T z) const {
@@ -282,6 +346,8 @@ template <typename T> struct TriPrism {
 
 /// Pyramid with a unit square base at y = 0 (param: height).
 template <typename T> struct Pyramid {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   T h, m2;
   explicit Pyramid(const double* pr) : h(T(pr[0])), m2(T(pr[0] * pr[0] + 0.25)) {}
   T operator()(T x, T y, T z) const {
@@ -309,6 +375,8 @@ template <typename T> struct Pyramid {
 };
 
 template <typename T> struct Octahedron {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   T s;
   explicit Octahedron(const double* pr) : s(T(pr[0])) {}
   T operator()(T x, T y, T z) const {
@@ -327,6 +395,8 @@ template <typename T> struct Octahedron {
 
 /// Rhombus (params: half diagonals la (x), lb (z), half height (y), rounding).
 template <typename T> struct Rhombus {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   T la, lb, h, ra, inv;
   explicit Rhombus(const double* pr)
       : la(T(pr[0])), lb(T(pr[1])), h(T(pr[2])), ra(T(pr[3])), inv(T(1.0 / (pr[0] * pr[0] + pr[1] * pr[1]))) {}
@@ -342,6 +412,8 @@ template <typename T> struct Rhombus {
 /// (|p / r| - 1) min(r): the notes' non-uniform scale correction applied to the unit sphere.
 /// IQ's k0 (k0 - 1) / k1 is closer to the distance but overshoots (slope 1.7 measured).
 template <typename T> struct Ellipsoid {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   T ix, iy, iz, rmin;
   explicit Ellipsoid(const double* pr) : ix(T(1 / pr[0])), iy(T(1 / pr[1])), iz(T(1 / pr[2])), rmin(T(pr[3])) {}
   T operator()(T x, T y, T z) const {
@@ -352,6 +424,8 @@ template <typename T> struct Ellipsoid {
 
 /// Mandelbulb distance estimator (params: power, iterations, bailout).
 template <typename T> struct Mandelbulb {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   double power;
   int iters;
   T bail, tiny;
@@ -391,6 +465,8 @@ template <typename T> struct Mandelbulb {
 
 /// Menger sponge (params: iterations, half size).
 template <typename T> struct Menger {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   int iters;
   T hs, inv;
   explicit Menger(const double* pr) : iters(int(pr[0])), hs(T(pr[1])), inv(T(1.0 / pr[1])) {}
@@ -416,12 +492,16 @@ template <typename T> struct Menger {
 
 // 2D primitives: read x and y only (an infinite prism along z in 3D).
 template <typename T> struct Circle {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   T r;
   explicit Circle(const double* pr) : r(T(pr[0])) {}
   T operator()(T x, T y, T) const { return sqrt(x * x + y * y) - r; }
 };
 
 template <typename T> struct Rect {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   T bx, by;
   explicit Rect(const double* pr) : bx(T(pr[0])), by(T(pr[1])) {}
   T operator()(T x, T y, T) const { return rectOffsets(abs(x) - bx, abs(y) - by); }
@@ -430,6 +510,8 @@ template <typename T> struct Rect {
 /// Simple polygon (params: vertex count, then x, y per vertex): distance to the nearest edge,
 /// negative inside (crossing-number parity).
 template <typename T> struct Polygon {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   int nv;
   const double* v;
   explicit Polygon(const double* pr) : nv(int(pr[0])), v(pr + 1) {}
@@ -459,6 +541,8 @@ template <typename T> struct Point {
 
 /// p' = p + t (params as Affine: 9 matrix entries, then t).
 template <typename T> struct Translate {
+  static constexpr Bounder kBounder = Bounder::Affine;
+  static constexpr bool kAnalyticNormal = true;
   T tx, ty, tz;
   explicit Translate(const double* pr) : tx(T(pr[9])), ty(T(pr[10])), tz(T(pr[11])) {}
   Point<T> operator()(T x, T y, T z) const { return {x + tx, y + ty, z + tz}; }
@@ -466,6 +550,8 @@ template <typename T> struct Translate {
 
 /// p' = M p + t (params: M row-major, then t).
 template <typename T> struct Affine {
+  static constexpr Bounder kBounder = Bounder::Affine;
+  static constexpr bool kAnalyticNormal = true;
   T m00, m01, m02, m10, m11, m12, m20, m21, m22, tx, ty, tz;
   explicit Affine(const double* pr)
       : m00(T(pr[0])), m01(T(pr[1])), m02(T(pr[2])), m10(T(pr[3])), m11(T(pr[4])), m12(T(pr[5])), m20(T(pr[6])),
@@ -477,6 +563,8 @@ template <typename T> struct Affine {
 
 /// Dihedral fold around y into the wedge 0 <= angle <= pi / n (param: sector angle 2 pi / n).
 template <typename T> struct PolarFold {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   double sector;
   explicit PolarFold(const double* pr) : sector(pr[0]) {}
   Point<T> operator()(T x, T y, T z) const {
@@ -489,6 +577,8 @@ template <typename T> struct PolarFold {
 
 /// p' = p - clamp(p, -h, h) (params: h).
 template <typename T> struct Elongate {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   T hx, hy, hz;
   explicit Elongate(const double* pr) : hx(T(pr[0])), hy(T(pr[1])), hz(T(pr[2])) {}
   Point<T> operator()(T x, T y, T z) const {
@@ -500,6 +590,8 @@ template <typename T> struct Elongate {
 /// point is first clamped radially to the cylinder of radius R holding the child, which bounds
 /// the map's Jacobian (ClampCylinder restores the outside). Params: k, R.
 template <typename T, bool Twist> struct TwistBend {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   T k, R;
   explicit TwistBend(const double* pr) : k(T(pr[0])), R(T(pr[1])) {}
   Point<T> operator()(T x, T y, T z) const {
@@ -522,6 +614,8 @@ template <typename T> using Bend = TwistBend<T, false>;
 
 /// p' = (|p.xz| - o, p.y, 0) (param: o).
 template <typename T> struct Revolve {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   T o;
   explicit Revolve(const double* pr) : o(T(pr[0])) {}
   Point<T> operator()(T x, T y, T z) const { return {sqrt(x * x + z * z) - o, y, T(0)}; }
@@ -529,6 +623,8 @@ template <typename T> struct Revolve {
 
 /// p' = p + A fbm3(w p) (params: A, w, octaves, lacunarity, gain, seed).
 template <typename T> struct Warp {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   T A, w;
   int oct, seed;
   double lac, gain;
@@ -544,6 +640,8 @@ template <typename T> struct Warp {
 
 /// p'.axis = |p.axis| for the axes in the mask (param: mask).
 template <typename T> struct Mirror {
+  static constexpr Bounder kBounder = Bounder::Mirror;
+  static constexpr bool kAnalyticNormal = true;
   unsigned mask;
   explicit Mirror(const double* pr) : mask(static_cast<unsigned>(pr[0])) {}
   struct Axis {
@@ -557,6 +655,8 @@ template <typename T> struct Mirror {
 /// optionally limited to |c| <= limit and mirrored in odd cells. Params: spacing (3), limit
 /// (3, < 0 = none), neighbour bits, mirrored.
 template <typename T> struct RepeatCell {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   const double* pr;
   explicit RepeatCell(const double* p) : pr(p) {}
   struct Axis {
@@ -582,6 +682,8 @@ template <typename T> struct RepeatCell {
 // ---- value ops: d' = g(d) or g(d, x, y, z) --------------------------------------------------------
 
 template <typename T> struct Scale {
+  static constexpr Bounder kBounder = Bounder::Scale;
+  static constexpr bool kAnalyticNormal = true;
   T s;
   explicit Scale(const double* pr) : s(T(pr[0])) {}
   T operator()(T d) const { return d * s; }
@@ -589,12 +691,16 @@ template <typename T> struct Scale {
 
 /// Rounding: d - r.
 template <typename T> struct Offset {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   T r;
   explicit Offset(const double* pr) : r(T(pr[0])) {}
   T operator()(T d) const { return d - r; }
 };
 
 template <typename T> struct Onion {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   T t;
   explicit Onion(const double* pr) : t(T(pr[0])) {}
   T operator()(T d) const { return abs(d) - t; }
@@ -602,6 +708,8 @@ template <typename T> struct Onion {
 
 /// min(d, c): the clamp of plain repetition at half the smallest spacing.
 template <typename T> struct ClampAbove {
+  static constexpr Bounder kBounder = Bounder::ClampAbove;
+  static constexpr bool kAnalyticNormal = false;
   T c;
   explicit ClampAbove(const double* pr) : c(T(pr[0])) {}
   T operator()(T d) const { return std::min(d, c); }
@@ -609,18 +717,24 @@ template <typename T> struct ClampAbove {
 
 /// Extrusion of the 2D value along z by half height h.
 template <typename T> struct Extrude {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   T h;
   explicit Extrude(const double* pr) : h(T(pr[0])) {}
   T operator()(T d, T, T, T z) const { return rectOffsets(d, abs(z) - h); }
 };
 
 template <typename T> struct DisplaceSine {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   T A, w;
   explicit DisplaceSine(const double* pr) : A(T(pr[0])), w(T(pr[1])) {}
   T operator()(T d, T x, T y, T z) const { return d + A * sin(w * x) * sin(w * y) * sin(w * z); }
 };
 
 template <typename T> struct DisplaceNoise {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   T A, w;
   int oct, seed;
   double lac, gain;
@@ -631,6 +745,8 @@ template <typename T> struct DisplaceNoise {
 
 /// max(d, |p.(x, z or y)| - R): restores the outside of a twist or bend (params: R, around y).
 template <typename T> struct ClampCylinder {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
   T R;
   bool aroundY;  // else around z
   explicit ClampCylinder(const double* pr) : R(T(pr[0])), aroundY(pr[1] == 1.0) {}
@@ -642,6 +758,8 @@ template <typename T> struct ClampCylinder {
 
 /// max(d, box(p - c)) (params: centre, half extents): floors a bound by its box distance.
 template <typename T> struct BoxFloor {
+  static constexpr Bounder kBounder = Bounder::BoxFloor;
+  static constexpr bool kAnalyticNormal = false;
   T cx, cy, cz, bx, by, bz;
   explicit BoxFloor(const double* pr)
       : cx(T(pr[0])), cy(T(pr[1])), cz(T(pr[2])), bx(T(pr[3])), by(T(pr[4])), bz(T(pr[5])) {}
@@ -655,24 +773,36 @@ template <typename T> struct BoxFloor {
 // b is the void, material 0).
 
 template <typename T> struct Min {
+  static constexpr Bounder kBounder = Bounder::Min;
+  static constexpr bool kAnalyticNormal = true;
+  static constexpr Prune kPrune = Prune::Min;
   explicit Min(const double*) {}
   static constexpr bool kSubtract = false;
   T operator()(T a, T b) const { return std::min(a, b); }
   static bool takeB(T a, T b) { return b < a; }
 };
 template <typename T> struct Max {
+  static constexpr Bounder kBounder = Bounder::Max;
+  static constexpr bool kAnalyticNormal = true;
+  static constexpr Prune kPrune = Prune::Max;
   explicit Max(const double*) {}
   static constexpr bool kSubtract = false;
   T operator()(T a, T b) const { return std::max(a, b); }
   static bool takeB(T a, T b) { return b > a; }
 };
 template <typename T> struct Subtract {
+  static constexpr Bounder kBounder = Bounder::Subtract;
+  static constexpr bool kAnalyticNormal = true;
+  static constexpr Prune kPrune = Prune::Subtract;
   explicit Subtract(const double*) {}
   static constexpr bool kSubtract = true;
   T operator()(T a, T b) const { return std::max(a, -b); }
   static bool takeB(T a, T b) { return -b > a; }
 };
 template <typename T> struct Xor {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
+  static constexpr Prune kPrune = Prune::Never;
   explicit Xor(const double*) {}
   static constexpr bool kSubtract = false;
   T operator()(T a, T b) const { return std::max(std::min(a, b), -std::max(a, b)); }
@@ -682,6 +812,9 @@ template <typename T> struct Xor {
 /// hg_sdf fOpUnionChamfer: min(min(a, b), (a + b - r) sqrt(1/2)); intersection = -union(-a, -b);
 /// difference = intersection(a, -b). Param: r. Sg: sign applied to both operands, Sb: extra sign of b.
 template <typename T, int Sg, int Sb> struct ChamferT {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
+  static constexpr Prune kPrune = Prune::Never;
   static constexpr bool kSubtract = Sb < 0;
   T r, h, sg, sb;
   explicit ChamferT(const double* pr) : r(T(pr[0])), h(T(std::sqrt(0.5))), sg(T(Sg)), sb(T(Sb)) {}
@@ -702,6 +835,12 @@ template <typename T> struct Blended {
 /// exponential: smin(a, b) = -k log2(2^(-a/k) + 2^(-b/k)), h = 2^(-a/k) / (2^(-a/k) + 2^(-b/k)).
 /// smax(a, b) = -smin(-a, -b); smooth difference = smax(a, -b). Param: k.
 template <typename T, bool Expo, int Sg, int Sb> struct SmoothT {
+  // the walker and the pruning know the polynomial blends only
+  static constexpr Bounder kBounder =
+      Expo ? Bounder::None : (Sg > 0 ? Bounder::SmoothMin : (Sb > 0 ? Bounder::SmoothMax : Bounder::SmoothSubtract));
+  static constexpr bool kAnalyticNormal = !Expo;
+  static constexpr Prune kPrune =
+      Expo ? Prune::Never : (Sg > 0 ? Prune::SmoothMin : (Sb > 0 ? Prune::SmoothMax : Prune::SmoothSubtract));
   static constexpr bool kSubtract = Sb < 0;
   T k, invk, sg, sb;
   explicit SmoothT(const double* pr) : k(T(pr[0])), invk(T(1.0 / pr[0])), sg(T(Sg)), sb(T(Sb)) {}
@@ -805,6 +944,34 @@ template <typename V> [[gnu::always_inline]] inline decltype(auto) visitOp(Op op
   }
   __builtin_unreachable();  // an Op value outside the enum
 }
+
+namespace detail {
+/// Gives every kind of visitOp the same member: R::of<F>() for the op's formula F.
+template <typename R> struct EveryKind {
+  template <template <typename> class F> static constexpr auto primitive() { return R::template of<F>(); }
+  template <template <typename> class F> static constexpr auto pointOp() { return R::template of<F>(); }
+  template <template <typename> class F> static constexpr auto axisOp() { return R::template of<F>(); }
+  template <template <typename> class F> static constexpr auto valueOp() { return R::template of<F>(); }
+  template <template <typename> class F> static constexpr auto valuePointOp() { return R::template of<F>(); }
+  template <template <typename> class F> static constexpr auto select() { return R::template of<F>(); }
+  template <template <typename> class F> static constexpr auto blend() { return R::template of<F>(); }
+  template <template <typename> class F> static constexpr auto chamfer() { return R::template of<F>(); }
+};
+struct BounderTrait {
+  template <template <typename> class F> static constexpr formula::Bounder of() { return F<double>::kBounder; }
+};
+struct AnalyticNormalTrait {
+  template <template <typename> class F> static constexpr bool of() { return F<double>::kAnalyticNormal; }
+};
+}  // namespace detail
+
+/// A trait of op's formula, whatever the op's kind: R::of<F>() (see detail::BounderTrait).
+template <typename R> inline auto formulaTrait(Op op) { return visitOp(op, detail::EveryKind<R>{}); }
+/// The formula's kBounder: how LocalBounds bounds `op`.
+inline formula::Bounder bounderOf(Op op) { return formulaTrait<detail::BounderTrait>(op); }
+/// The formula's kAnalyticNormal: whether rendered normals of a program holding `op` may come from
+/// its analytic gradient.
+inline bool analyticNormalOf(Op op) { return formulaTrait<detail::AnalyticNormalTrait>(op); }
 
 namespace detail {
 template <typename T> struct PrimitiveAt {

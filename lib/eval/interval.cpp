@@ -35,13 +35,17 @@ struct ValueState {
 
 using Core = formula::CoreSet;
 
+using formula::Bounder;
+
 /// The core set that the formula of primitive `op` declares (an empty one when it has none).
+/// kBounder CoreSet and a static core(params) go together.
 struct CoreOf {
   const double* pr;
   template <typename F, typename = void> struct Has : std::false_type {};
   template <typename F> struct Has<F, std::void_t<decltype(F::core(nullptr))>> : std::true_type {};
-  template <template <typename> class F> static constexpr bool has() { return Has<F<double>>::value; }
   template <template <typename> class F> Core primitive() const {
+    static_assert(Has<F<double>>::value == (F<double>::kBounder == Bounder::CoreSet),
+                  "a primitive bounded through its core set (kBounder CoreSet) declares static CoreSet core(params)");
     if constexpr (Has<F<double>>::value) return F<double>::core(pr);
     else return Core{};
   }
@@ -55,54 +59,9 @@ struct CoreOf {
 };
 Core coreOf(Op op, const double* pr) { return visitOp(op, CoreOf{pr}); }
 
-/// Whether primitive `op` declares a core set.
-struct HasCore {
-  template <template <typename> class F> bool primitive() const { return CoreOf::has<F>(); }
-  template <template <typename> class F> bool pointOp() const { return false; }
-  template <template <typename> class F> bool axisOp() const { return false; }
-  template <template <typename> class F> bool valueOp() const { return false; }
-  template <template <typename> class F> bool valuePointOp() const { return false; }
-  template <template <typename> class F> bool select() const { return false; }
-  template <template <typename> class F> bool blend() const { return false; }
-  template <template <typename> class F> bool chamfer() const { return false; }
-};
-
-/// How the walker bounds each op: the one switch over Op of this file. A primitive is bounded
-/// through the core set its formula declares (eval/formulas.h), if it declares one; a program
-/// holding an op marked Unknown gets the global bound (LocalBounds::complete() is false).
-enum class Bounder : uint8_t {
-  CoreSet, Plane, Affine, Mirror, Scale, ClampAbove, BoxFloor, Min, Max, Subtract, SmoothMin, SmoothMax, SmoothSubtract,
-  Unknown
-};
-
-Bounder bounderOf(Op op) {
-  switch (op) {
-    case Op::Sphere: case Op::Box: case Op::RoundBox: case Op::Torus: case Op::Capsule: case Op::Cylinder:
-    case Op::Gyroid: case Op::SchwarzP: case Op::BoxFrame: case Op::CappedTorus: case Op::Link:
-    case Op::InfiniteCylinder: case Op::RoundedCylinder: case Op::Cone: case Op::RoundCone: case Op::HexPrism:
-    case Op::TriPrism: case Op::Pyramid: case Op::Octahedron: case Op::Rhombus: case Op::Ellipsoid:
-    case Op::Mandelbulb: case Op::Menger: case Op::Circle: case Op::Rect: case Op::Polygon:
-      return visitOp(op, HasCore{}) ? Bounder::CoreSet : Bounder::Unknown;
-    case Op::Plane: return Bounder::Plane;
-    case Op::Affine: case Op::Translate: return Bounder::Affine;
-    case Op::Mirror: return Bounder::Mirror;
-    case Op::Scale: return Bounder::Scale;
-    case Op::ClampAbove: return Bounder::ClampAbove;
-    case Op::BoxFloor: return Bounder::BoxFloor;
-    case Op::Min: return Bounder::Min;
-    case Op::Max: return Bounder::Max;
-    case Op::Subtract: return Bounder::Subtract;
-    case Op::SmoothMin: return Bounder::SmoothMin;
-    case Op::SmoothMax: return Bounder::SmoothMax;
-    case Op::SmoothSubtract: return Bounder::SmoothSubtract;
-    case Op::RepeatCell: case Op::PolarFold: case Op::Elongate: case Op::Twist: case Op::Bend: case Op::Revolve:
-    case Op::Warp: case Op::Offset: case Op::Onion: case Op::Extrude: case Op::DisplaceSine: case Op::DisplaceNoise:
-    case Op::ClampCylinder: case Op::Xor: case Op::ExpMin: case Op::ExpMax: case Op::ExpSubtract:
-    case Op::ChamferMin: case Op::ChamferMax: case Op::ChamferSubtract:
-      return Bounder::Unknown;
-  }
-  return Bounder::Unknown;
-}
+// How the walker bounds each op is its formula's kBounder (eval/formulas.h, read by bounderOf):
+// a program holding an op with Bounder::None gets the global bound (LocalBounds::complete() is
+// false).
 
 /// Exact value of a primitive at a local point: its formula (eval/formulas.h) in double.
 double primitiveValue(Op op, const double* pr, const Vec3& p) { return primitiveAt<double>(op, pr, p.x, p.y, p.z); }
@@ -209,7 +168,7 @@ struct LocalBounds::Impl {
     affineNorm.assign(p.code().size(), 0.0);
     for (size_t i = 0; i < p.code().size(); ++i) {
       const Instr& in = p.code()[i];
-      if (bounderOf(in.op) == Bounder::Unknown) complete = false;
+      if (bounderOf(in.op) == Bounder::None) complete = false;
       if (in.op == Op::Affine) affineNorm[i] = spectralNorm(p.params().data() + in.param);
       if (in.op == Op::Translate) affineNorm[i] = 1.0;
     }
@@ -425,7 +384,7 @@ struct LocalBounds::Impl {
         case Bounder::SmoothMin: smooth(in, pr, false, false); break;
         case Bounder::SmoothMax: smooth(in, pr, true, false); break;
         case Bounder::SmoothSubtract: smooth(in, pr, true, true); break;
-        case Bounder::Unknown: break;  // not reached: run() returns early for incomplete programs
+        case Bounder::None: break;  // not reached: run() returns early for incomplete programs
       }
     }
     const ValueState& r = V[0];

@@ -1,27 +1,58 @@
 #include "eval/prune.h"
 
+#include "eval/formulas.h"
+
 #include <vector>
 
 namespace sdfkit::eval {
 
 namespace {
 
+using formula::Prune;
+
 /// Which operand of a prunable combinator is the result everywhere in the box: 1 (a), 2 (b) or
-/// 0 (either), from the operands' intervals `t`.
-int winnerOf(Op op, const LocalBounds::OperandIntervals& t, const double* pr) {
+/// 0 (either), from the operands' intervals `t` and the formula's kPrune rule.
+int winnerOf(Prune rule, const LocalBounds::OperandIntervals& t, const double* pr) {
   // A small slack keeps float evaluation of the original and the pruned program equal
   // even where the two operands tie to within rounding.
   const double e = 1e-6;
-  const bool smooth = op == Op::SmoothMin || op == Op::SmoothMax || op == Op::SmoothSubtract;
-  const double kk = smooth ? pr[0] : 0.0;
-  if (op == Op::Min) return t.aHi + e <= t.bLo ? 1 : (t.bHi + e < t.aLo ? 2 : 0);
-  if (op == Op::Max) return t.aLo >= t.bHi + e ? 1 : (t.bLo > t.aHi + e ? 2 : 0);
-  if (op == Op::Subtract) return t.aLo >= -t.bLo + e ? 1 : 0;
-  if (op == Op::SmoothMin) return t.bLo - t.aHi >= kk + e ? 1 : (t.aLo - t.bHi >= kk + e ? 2 : 0);
-  if (op == Op::SmoothMax) return t.aLo - t.bHi >= kk + e ? 1 : (t.bLo - t.aHi >= kk + e ? 2 : 0);
-  if (op == Op::SmoothSubtract) return t.aLo + t.bLo >= kk + e ? 1 : 0;
+  switch (rule) {
+    case Prune::Never: return 0;
+    case Prune::Min: return t.aHi + e <= t.bLo ? 1 : (t.bHi + e < t.aLo ? 2 : 0);
+    case Prune::Max: return t.aLo >= t.bHi + e ? 1 : (t.bLo > t.aHi + e ? 2 : 0);
+    case Prune::Subtract: return t.aLo >= -t.bLo + e ? 1 : 0;
+    case Prune::SmoothMin: return t.bLo - t.aHi >= pr[0] + e ? 1 : (t.aLo - t.bHi >= pr[0] + e ? 2 : 0);
+    case Prune::SmoothMax: return t.aLo - t.bHi >= pr[0] + e ? 1 : (t.bLo - t.aHi >= pr[0] + e ? 2 : 0);
+    case Prune::SmoothSubtract: return t.aLo + t.bLo >= pr[0] + e ? 1 : 0;
+  }
   return 0;
 }
+
+/// How an instruction uses its registers: from its kind in visitOp, as the kernels use them
+/// (program.cpp), with the binary formulas' kPrune rule.
+enum class Flow : uint8_t {
+  Primitive,   ///< value[dst] = f(point[a])
+  Point,       ///< point[dst] = g(point[a])
+  Value,       ///< value[dst] = g(value[dst])
+  ValuePoint,  ///< value[dst] = g(value[dst], point[a])
+  Binary,      ///< value[dst] = op(value[a], value[b])
+};
+struct Liveness {
+  Flow flow;
+  Prune prune;
+};
+struct LivenessOf {
+  template <template <typename> class F> static constexpr Liveness primitive() { return {Flow::Primitive, Prune::Never}; }
+  template <template <typename> class F> static constexpr Liveness pointOp() { return {Flow::Point, Prune::Never}; }
+  template <template <typename> class F> static constexpr Liveness axisOp() { return {Flow::Point, Prune::Never}; }
+  template <template <typename> class F> static constexpr Liveness valueOp() { return {Flow::Value, Prune::Never}; }
+  template <template <typename> class F> static constexpr Liveness valuePointOp() {
+    return {Flow::ValuePoint, Prune::Never};
+  }
+  template <template <typename> class F> static constexpr Liveness select() { return {Flow::Binary, F<double>::kPrune}; }
+  template <template <typename> class F> static constexpr Liveness blend() { return {Flow::Binary, F<double>::kPrune}; }
+  template <template <typename> class F> static constexpr Liveness chamfer() { return {Flow::Binary, F<double>::kPrune}; }
+};
 
 }  // namespace
 
@@ -38,31 +69,28 @@ Program pruneForBox(const Program& program, LocalBounds& bounds, const Aabb& box
   // Backward liveness over the register stack; combinators are in place (dst == a).
   for (size_t k = code.size(); k-- > 0;) {
     Instr in = code[k];
-    switch (in.op) {
-      // point ops: point[dst] = g(point[a])
-      case Op::Affine: case Op::Translate: case Op::Mirror: case Op::RepeatCell: case Op::PolarFold:
-      case Op::Elongate: case Op::Twist: case Op::Bend: case Op::Revolve: case Op::Warp:
+    const Liveness live = visitOp(in.op, LivenessOf{});
+    switch (live.flow) {
+      case Flow::Point:
         if (!needP[in.dst]) continue;
         needP[in.dst] = 0;
         needP[in.a] = 1;
         out.push_back(in);
         break;
-      // value ops reading and writing dst only: dst stays needed
-      case Op::Scale: case Op::ClampAbove: case Op::Offset: case Op::Onion:
+      case Flow::Value:  // reads and writes dst only: dst stays needed
         if (!needV[in.dst]) continue;
         out.push_back(in);
         break;
-      // value ops that also read the point register
-      case Op::BoxFloor: case Op::Extrude: case Op::DisplaceSine: case Op::DisplaceNoise: case Op::ClampCylinder:
+      case Flow::ValuePoint:  // also reads the point register
         if (!needV[in.dst]) continue;
         needP[in.a] = 1;
         out.push_back(in);
         break;
-      case Op::Min: case Op::Max: case Op::Subtract:
-      case Op::SmoothMin: case Op::SmoothMax: case Op::SmoothSubtract: {
+      case Flow::Binary: {
         if (!needV[in.dst]) continue;
-        int winner = in.dst == in.a ? winnerOf(in.op, iv[k], params + in.param) : 0;  // only in-place ones are rewritten
-        if (winner == 1) break;          // dst already holds a: drop the instruction and b
+        // only in-place ones are rewritten; Prune::Never keeps both operands
+        int winner = in.dst == in.a ? winnerOf(live.prune, iv[k], params + in.param) : 0;
+        if (winner == 1) break;  // dst already holds a: drop the instruction and b
         if (winner == 2) {
           // dst = b: forward it with min(b, b), which also forwards b's material.
           Instr fwd = in;
@@ -79,20 +107,7 @@ Program pruneForBox(const Program& program, LocalBounds& bounds, const Aabb& box
         out.push_back(in);
         break;
       }
-      // binary ops kept whole
-      case Op::Xor: case Op::ExpMin: case Op::ExpMax: case Op::ExpSubtract:
-      case Op::ChamferMin: case Op::ChamferMax: case Op::ChamferSubtract:
-        if (!needV[in.dst]) continue;
-        needV[in.a] = 1;
-        needV[in.b] = 1;
-        out.push_back(in);
-        break;
-      // primitives: value[dst] = f(point[a])
-      case Op::Sphere: case Op::Box: case Op::RoundBox: case Op::Torus: case Op::Capsule: case Op::Cylinder:
-      case Op::Plane: case Op::Gyroid: case Op::SchwarzP: case Op::BoxFrame: case Op::CappedTorus: case Op::Link:
-      case Op::InfiniteCylinder: case Op::RoundedCylinder: case Op::Cone: case Op::RoundCone: case Op::HexPrism:
-      case Op::TriPrism: case Op::Pyramid: case Op::Octahedron: case Op::Rhombus: case Op::Ellipsoid:
-      case Op::Mandelbulb: case Op::Menger: case Op::Circle: case Op::Rect: case Op::Polygon:
+      case Flow::Primitive:
         if (!needV[in.dst]) continue;
         needV[in.dst] = 0;
         needP[in.a] = 1;

@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "core/error.h"
+#include "eval/formulas.h"
 #include "eval/prune.h"
 #include "render/detail.h"
 #include "render/tracer.h"
@@ -188,35 +189,14 @@ RayHit traceOne(const eval::Program& program, const Ray& ray, TracerKind kind, c
   return RayHit{m.hit, m.t, m.steps, m.atEntry};
 }
 
-/// Whether the renderer shades points evaluated by a program holding `op` with the program's
-/// analytic gradient (Program::analyticGradients: forward-mode through the op formulas) or with
-/// tetrahedral differences over the pixel footprint. Every op has an analytic gradient; this
-/// table keeps the choice the reference images were rendered with (tests/data/scene-hashes.txt),
-/// where only these ops took analytic normals. Moving an op to true changes the rendered bytes
-/// of every scene holding it (smoother normals than a footprint difference, which filters
-/// detail finer than a pixel: fractals, noise, dense lattices) and needs the hashes re-recorded.
-bool analyticNormalOp(Op op) {
-  switch (op) {
-    case Op::Sphere: case Op::Box: case Op::RoundBox: case Op::Torus: case Op::Capsule: case Op::Cylinder:
-    case Op::Plane: case Op::Affine: case Op::Translate: case Op::Mirror: case Op::Scale:
-    case Op::Min: case Op::Max: case Op::Subtract: case Op::SmoothMin: case Op::SmoothMax: case Op::SmoothSubtract:
-      return true;
-    case Op::Gyroid: case Op::SchwarzP: case Op::BoxFrame: case Op::CappedTorus: case Op::Link:
-    case Op::InfiniteCylinder: case Op::RoundedCylinder: case Op::Cone: case Op::RoundCone: case Op::HexPrism:
-    case Op::TriPrism: case Op::Pyramid: case Op::Octahedron: case Op::Rhombus: case Op::Ellipsoid:
-    case Op::Mandelbulb: case Op::Menger: case Op::Circle: case Op::Rect: case Op::Polygon:
-    case Op::RepeatCell: case Op::PolarFold: case Op::Elongate: case Op::Twist: case Op::Bend: case Op::Revolve:
-    case Op::Warp: case Op::Offset: case Op::Onion: case Op::Extrude: case Op::DisplaceSine: case Op::DisplaceNoise:
-    case Op::ClampCylinder: case Op::BoxFloor: case Op::ClampAbove: case Op::Xor: case Op::ExpMin: case Op::ExpMax:
-    case Op::ExpSubtract: case Op::ChamferMin: case Op::ChamferMax: case Op::ChamferSubtract:
-      return false;
-  }
-  return false;
-}
-
+/// Whether the renderer shades points evaluated by `program` with the program's analytic gradient
+/// (Program::analyticGradients: forward-mode through the op formulas) or with tetrahedral
+/// differences over the pixel footprint: analytic when every op's formula says so
+/// (kAnalyticNormal in eval/formulas.h, which keeps the choice the reference images were rendered
+/// with; changing it changes the rendered bytes).
 bool analyticNormals(const eval::Program& program) {
   for (const Instr& in : program.code())
-    if (!analyticNormalOp(in.op)) return false;
+    if (!eval::analyticNormalOf(in.op)) return false;
   return true;
 }
 
