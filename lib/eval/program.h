@@ -176,10 +176,11 @@ class Program {
   std::shared_ptr<Counter> counter_;
 };
 
-/// Instruction-set variants of the float and double batch kernels behind Program::eval. They
+/// Instruction-set variants of the batch kernels: the float and double ones behind Program::eval
+/// (with or without material indices) and the Dual ones behind Program::analyticGradients. They
 /// compute bitwise the same results (no FMA or contraction, no approximate reciprocals, no
 /// reassociation), so the choice only changes speed. Auto (the default) takes AVX2 when the CPU
-/// has it. The analytic-gradient and material-blend paths have one (generic) variant.
+/// has it. Only the blended-material path (evalMaterials, materialSample) has one (generic) variant.
 enum class KernelIsa : uint8_t { Auto, Generic, Avx2 };
 /// Process-wide kernel choice, for tests and benchmarks. Returns false (and changes nothing)
 /// when the requested variant cannot run on this CPU.

@@ -9,8 +9,12 @@
 //    float, double and Dual;
 //  - analytic gradients match central differences away from kinks, on both variants;
 //  - LocalBounds over random boxes and segments contains every sampled value, and no sampled
-//    pair changes faster than the returned Lipschitz bound;
-//  - pruneForBox gives bitwise the same values and materials inside random boxes.
+//    pair changes faster than the returned Lipschitz bound (for a node the walker does not know,
+//    LocalBounds returns the global bound: the containment is skipped, the slopes are checked);
+//  - pruneForBox gives bitwise the same values and materials inside random boxes (skipped for a
+//    node the walker does not know: pruneForBox returns its program unchanged);
+//  - pruneForBox drops a distant sphere united with the node in boxes near the node's surface,
+//    with the same values in the box.
 // Seeded RNGs throughout: a failure reproduces.
 #include <gtest/gtest.h>
 
@@ -235,6 +239,9 @@ TEST_P(Conformance, LocalBoundsContainSampledValues) {
   const eval::Program p = compileEntry(e);
   eval::LocalBounds lb(p);
   EXPECT_EQ(lb.complete(), boundsExpectedComplete(e.name)) << e.name;
+  // Without local bounds every query gives [-inf, inf] and the global Lipschitz bound: containing
+  // the samples proves nothing, the slopes still test the global bound.
+  const bool local = lb.complete();
   std::mt19937 rng(404);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
   auto ws = p.workspace();
@@ -242,6 +249,7 @@ TEST_P(Conformance, LocalBoundsContainSampledValues) {
   // The walker's end and corner values are exact at the points it computes (a + len v, corners
   // of transformed boxes), which differ from the sampled points in the last bits: allow that.
   auto check = [&](const eval::LocalBound& b, double f, double what) {
+    if (!local) return;
     const double slack = 1e-12 * std::max(1.0, std::abs(f));
     if (!(f >= b.lo - slack && f <= b.hi + slack) && ++bad <= 5)
       ADD_FAILURE() << e.name << ": value " << f << " outside [" << b.lo << ", " << b.hi << "] (" << what << ")";
@@ -280,11 +288,32 @@ TEST_P(Conformance, LocalBoundsContainSampledValues) {
     }
   }
   EXPECT_EQ(bad, 0);
+  if (!local)
+    GTEST_SKIP() << e.name << ": containment not checked (no local bounds: LocalBounds gives the global bound "
+                 << "[-inf, inf]); the sampled slopes were checked against the global Lipschitz bound";
+}
+
+/// Whether the program holds a polynomial smooth blend: pruning one is exact up to rounding only
+/// (see PruneForBoxKeepsValuesInTheBox).
+bool holdsSmoothBlend(const eval::Program& p) {
+  for (const eval::Instr& in : p.code())
+    if (in.op == eval::Op::SmoothMin || in.op == eval::Op::SmoothMax || in.op == eval::Op::SmoothSubtract) return true;
+  return false;
 }
 
 TEST_P(Conformance, PruneForBoxKeepsValuesInTheBox) {
   const Entry& e = GetParam();
   const eval::Program p = compileEntry(e);
+  {
+    eval::LocalBounds lb(p);
+    if (!lb.complete()) {
+      eval::PruneStats stats;
+      eval::pruneForBox(p, lb, Aabb{Vec3(-0.1), Vec3(0.1)}, &stats);
+      EXPECT_EQ(stats.instructionsAfter, stats.instructionsBefore) << e.name;
+      GTEST_SKIP() << e.name << ": no local bounds, so pruneForBox returns the program unchanged (checked); "
+                   << "nothing to compare";
+    }
+  }
   std::mt19937 rng(505);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
   auto ws = p.workspace();
@@ -293,9 +322,7 @@ TEST_P(Conformance, PruneForBoxKeepsValuesInTheBox) {
   // replaced by its winner, which the formula gives only up to rounding where the winner is a
   // (h = 1: b + (a - b) h rounds, relative to the operands' magnitudes, here below 16). Known;
   // making it exact would change output bytes.
-  bool smoothBlend = false;
-  for (const eval::Instr& in : p.code())
-    smoothBlend |= in.op == eval::Op::SmoothMin || in.op == eval::Op::SmoothMax || in.op == eval::Op::SmoothSubtract;
+  const bool smoothBlend = holdsSmoothBlend(p);
   for (int trial = 0; trial < 40; ++trial) {
     const Aabb box = randomBox(rng, e.extent);
     eval::LocalBounds lb(p);
@@ -334,6 +361,81 @@ TEST_P(Conformance, PruneForBoxKeepsValuesInTheBox) {
   }
   if (boundsExpectedComplete(e.name) && p.code().size() > 3) {
     EXPECT_GT(removed, 0u) << e.name << ": nothing was pruned";
+  }
+}
+
+/// The node's surface between an inside and an outside point (bisection on the program).
+Vec3 surfacePoint(const eval::Program& p, Vec3 in, Vec3 out) {
+  for (int i = 0; i < 60; ++i) {
+    const Vec3 m = 0.5 * (in + out);
+    (p.distance(m) < 0 ? in : out) = m;
+  }
+  return 0.5 * (in + out);
+}
+
+// Pruning with real work for every row: the node united with a sphere 50 away. In boxes near the
+// node's surface the sphere cannot win, so pruneForBox must drop it (and its translation), and the
+// pruned program must give the values of the whole one in the box.
+TEST_P(Conformance, PruneDropsADistantSphere) {
+  const Entry& e = GetParam();
+  const std::string far = R"({"type": "translate", "offset": [50, 0, 0], "child": {"type": "sphere", "radius": 1}})";
+  const eval::Program node = compileEntry(e);
+  const eval::Program p = eval::compile(sdf::parseScene(R"({"type": "union", "children": [)" + e.json + ", " + far + "]}",
+                                                        std::string(e.name) + "+far"));
+  const size_t farCode = eval::compile(sdf::parseScene(far, "far")).code().size();
+  ASSERT_GE(p.code().size(), node.code().size() + farCode) << e.name;
+  {
+    eval::LocalBounds lb(p);
+    if (!lb.complete()) {
+      eval::PruneStats stats;
+      eval::pruneForBox(p, lb, Aabb{Vec3(-0.1), Vec3(0.1)}, &stats);
+      EXPECT_EQ(stats.instructionsAfter, stats.instructionsBefore) << e.name;
+      GTEST_SKIP() << e.name << ": no local bounds (LocalBounds::complete() is false), so pruneForBox keeps the whole "
+                   << "program (checked) and cannot drop the distant sphere";
+    }
+  }
+  const bool smoothBlend = holdsSmoothBlend(p);
+  std::mt19937 rng(606);
+  std::uniform_real_distribution<double> u01(0.0, 1.0), lg(-3.0, -1.0);
+  std::uniform_int_distribution<size_t> pickIn(0, e.inside.size() - 1), pickOut(0, e.outside.size() - 1);
+  auto ws = p.workspace();
+  for (int trial = 0; trial < 40; ++trial) {
+    const Vec3 c = surfacePoint(node, e.inside[pickIn(rng)], e.outside[pickOut(rng)]);
+    Vec3 h;
+    for (int a = 0; a < 3; ++a) h[a] = e.extent * std::pow(10.0, lg(rng));
+    const Vec3 shift = (Vec3(u01(rng), u01(rng), u01(rng)) - Vec3(0.5)) * h;  // the surface inside, off centre
+    const Aabb box{c + shift - h, c + shift + h};
+    eval::LocalBounds lb(p);
+    eval::PruneStats stats;
+    const eval::Program q = eval::pruneForBox(p, lb, box, &stats);
+    ASSERT_LE(stats.instructionsAfter + farCode, stats.instructionsBefore)
+        << e.name << ": the distant sphere was not dropped in box " << trial << " (" << stats.instructionsBefore
+        << " -> " << stats.instructionsAfter << " instructions)";
+    ASSERT_EQ(q.code().size(), stats.instructionsAfter);
+    auto wq = q.workspace();
+    Samples s;
+    for (int i = 0; i < 200; ++i) s.add(box.min + Vec3(u01(rng), u01(rng), u01(rng)) * box.size());
+    const size_t n = s.size();
+    std::vector<double> d0(n), d1(n);
+    std::vector<float> f0(n), f1(n);
+    std::vector<int32_t> m0(n), m1(n);
+    p.eval(s.xd.data(), s.yd.data(), s.zd.data(), n, d0.data(), ws, m0.data());
+    q.eval(s.xd.data(), s.yd.data(), s.zd.data(), n, d1.data(), wq, m1.data());
+    p.eval(s.xf.data(), s.yf.data(), s.zf.data(), n, f0.data(), ws);
+    q.eval(s.xf.data(), s.yf.data(), s.zf.data(), n, f1.data(), wq);
+    for (size_t i = 0; i < n; ++i) {
+      if (smoothBlend) {  // a dropped smooth blend is its winner up to rounding (PruneForBoxKeepsValuesInTheBox)
+        ASSERT_LE(std::abs(d0[i] - d1[i]), 16 * std::numeric_limits<double>::epsilon() * std::max(1.0, std::abs(d0[i])))
+            << e.name << ": pruned double value " << d1[i] << " instead of " << d0[i] << " in box " << trial;
+        ASSERT_LE(std::abs(f0[i] - f1[i]), 16 * std::numeric_limits<float>::epsilon() * std::max(1.0f, std::abs(f0[i])))
+            << e.name << ": pruned float value " << f1[i] << " instead of " << f0[i] << " in box " << trial;
+      } else {
+        ASSERT_TRUE(sameBits(d0[i], d1[i])) << e.name << ": pruned double value " << d1[i] << " instead of " << d0[i]
+                                             << " in box " << trial;
+        ASSERT_TRUE(sameBits(f0[i], f1[i])) << e.name << ": pruned float value differs in box " << trial;
+      }
+      ASSERT_EQ(m0[i], m1[i]) << e.name << ": pruned material differs in box " << trial;
+    }
   }
 }
 
