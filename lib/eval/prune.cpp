@@ -42,16 +42,21 @@ struct Liveness {
   Prune prune;
 };
 struct LivenessOf {
-  template <template <typename> class F> static constexpr Liveness primitive() { return {Flow::Primitive, Prune::Never}; }
+  template <template <typename> class F> static constexpr Liveness primitive() {
+    return {Flow::Primitive, Prune::Never};
+  }
   template <template <typename> class F> static constexpr Liveness pointOp() { return {Flow::Point, Prune::Never}; }
   template <template <typename> class F> static constexpr Liveness axisOp() { return {Flow::Point, Prune::Never}; }
   template <template <typename> class F> static constexpr Liveness valueOp() { return {Flow::Value, Prune::Never}; }
   template <template <typename> class F> static constexpr Liveness valuePointOp() {
     return {Flow::ValuePoint, Prune::Never};
   }
-  template <template <typename> class F> static constexpr Liveness select() { return {Flow::Binary, F<double>::kPrune}; }
-  template <template <typename> class F> static constexpr Liveness blend() { return {Flow::Binary, F<double>::kPrune}; }
-  template <template <typename> class F> static constexpr Liveness chamfer() { return {Flow::Binary, F<double>::kPrune}; }
+  template <template <typename> class F> static constexpr Liveness select() { return binary<F>(); }
+  template <template <typename> class F> static constexpr Liveness blend() { return binary<F>(); }
+  template <template <typename> class F> static constexpr Liveness chamfer() { return binary<F>(); }
+  template <template <typename> class F> static constexpr Liveness binary() {
+    return {Flow::Binary, F<double>::kPrune};
+  }
 };
 
 }  // namespace

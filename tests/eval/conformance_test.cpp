@@ -380,8 +380,8 @@ TEST_P(Conformance, PruneDropsADistantSphere) {
   const Entry& e = GetParam();
   const std::string far = R"({"type": "translate", "offset": [50, 0, 0], "child": {"type": "sphere", "radius": 1}})";
   const eval::Program node = compileEntry(e);
-  const eval::Program p = eval::compile(sdf::parseScene(R"({"type": "union", "children": [)" + e.json + ", " + far + "]}",
-                                                        std::string(e.name) + "+far"));
+  const std::string united = R"({"type": "union", "children": [)" + e.json + ", " + far + "]}";
+  const eval::Program p = eval::compile(sdf::parseScene(united, std::string(e.name) + "+far"));
   const size_t farCode = eval::compile(sdf::parseScene(far, "far")).code().size();
   ASSERT_GE(p.code().size(), node.code().size() + farCode) << e.name;
   {
