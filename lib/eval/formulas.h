@@ -556,7 +556,11 @@ template <typename T> struct Affine {
   explicit Affine(const double* pr)
       : m00(T(pr[0])), m01(T(pr[1])), m02(T(pr[2])), m10(T(pr[3])), m11(T(pr[4])), m12(T(pr[5])), m20(T(pr[6])),
         m21(T(pr[7])), m22(T(pr[8])), tx(T(pr[9])), ty(T(pr[10])), tz(T(pr[11])) {}
-  Point<T> operator()(T a, T b, T c) const {
+  Point<T> operator()(T a, T b, T c) const { return apply(a, b, c, m00, m01, m02, m10, m11, m12, m20, m21, m22, tx, ty, tz); }
+  /// The formula on scalars: the batch kernel calls it with the matrix in local constants (GCC
+  /// keeps twelve locals in registers in the AVX2 clone, but spills the members of `*this`).
+  [[gnu::always_inline]] static Point<T> apply(T a, T b, T c, T m00, T m01, T m02, T m10, T m11, T m12, T m20, T m21,
+                                               T m22, T tx, T ty, T tz) {
     return {m00 * a + m01 * b + m02 * c + tx, m10 * a + m11 * b + m12 * c + ty, m20 * a + m21 * b + m22 * c + tz};
   }
 };

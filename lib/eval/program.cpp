@@ -96,6 +96,18 @@ struct Kernel {
     T* __restrict ox = PX(in->dst); T* __restrict oy = PY(in->dst); T* __restrict oz = PZ(in->dst);
     const F<T> f(pr);
     const size_t m = n;
+    if constexpr (std::is_same_v<F<T>, formula::Affine<T>>) {
+      const T m00 = f.m00, m01 = f.m01, m02 = f.m02, m10 = f.m10, m11 = f.m11, m12 = f.m12, m20 = f.m20, m21 = f.m21,
+              m22 = f.m22, tx = f.tx, ty = f.ty, tz = f.tz;
+      for (size_t i = 0; i < m; ++i) {
+        const formula::Point<T> q =
+            formula::Affine<T>::apply(x[i], y[i], z[i], m00, m01, m02, m10, m11, m12, m20, m21, m22, tx, ty, tz);
+        ox[i] = q.x;
+        oy[i] = q.y;
+        oz[i] = q.z;
+      }
+      return;
+    }
     for (size_t i = 0; i < m; ++i) {
       const formula::Point<T> q = f(x[i], y[i], z[i]);
       ox[i] = q.x;
