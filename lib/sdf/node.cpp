@@ -1,5 +1,7 @@
 #include "sdf/node.h"
 
+#include <cstdio>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -108,6 +110,21 @@ std::optional<Problem> rules(const Rotate& n) {
       break;
     case Rotate::Form::Euler: break;
   }
+  return std::nullopt;
+}
+
+// Factors outside this range make the transform's inverse overflow or lose all precision (and
+// OpenVDB refuses them when sampling); a scene that needs more should scale its units instead.
+constexpr double kMinScale = 1e-6, kMaxScale = 1e6;
+
+std::optional<Problem> rules(const Scale& n) {
+  const Vec3 f = n.factors();
+  for (int a = 0; a < 3; ++a)
+    if (!(f[a] >= kMinScale && f[a] <= kMaxScale)) {
+      char buf[96];
+      std::snprintf(buf, sizeof buf, "expected a scale factor in [1e-06, 1e+06], got %g", f[a]);
+      return Problem{n.perAxis ? "factor/" + std::to_string(a) : std::string("factor"), buf};
+    }
   return std::nullopt;
 }
 

@@ -27,6 +27,9 @@ struct Scene {
   std::string sourceName;        ///< file name used in messages
 };
 
+/// Deepest tree the reader accepts (levels below the root); deeper input is an InvalidInput error.
+constexpr int kMaxTreeDepth = 1000;
+
 /// Parses a scene from JSON text. `sourceName` prefixes every error message.
 /// Throws sdfkit::Error(InvalidInput) with "<source>: <JSON path>: <what was expected>"
 /// or "<source>: byte N (line L, column C): <syntax error>".

@@ -170,7 +170,12 @@ class Parser {
     fail(path, msg);
   }
 
-  Node parseNode(const Json& j, const std::string& path, const Scene& scene) {
+  Node parseNode(const Json& j, const std::string& path, const Scene& scene, int depth = 0) {
+    // Every pass over the tree (this reader, the compiler, the writer) recurses once per level.
+    if (depth > kMaxTreeDepth)
+      fail(path.substr(0, path.find('/', 1) == std::string::npos ? path.size() : path.find('/', 1)),
+           "the tree nests deeper than " + std::to_string(kMaxTreeDepth) +
+               " levels (sdfkit's limit); flatten long chains of transforms or unions");
     if (!j.is_object()) fail(path, "expected an SDF node object with a \"type\", got " + describe(j));
     if (!j.contains("type")) fail(path, "missing member \"type\"");
     const Json& t = j.at("type");
@@ -199,10 +204,10 @@ class Parser {
       if (!ch.is_array() || ch.empty())
         fail(path + "/children", "expected a non-empty array of SDF nodes, got " + describe(ch));
       for (size_t i = 0; i < ch.size(); ++i)
-        n.children.push_back(parseNode(ch[i], path + "/children/" + std::to_string(i), scene));
+        n.children.push_back(parseNode(ch[i], path + "/children/" + std::to_string(i), scene, depth + 1));
     } else if (isTransform(n.type())) {
       if (!j.contains("child")) fail(path, "missing member \"child\" (an SDF node)");
-      n.children.push_back(parseNode(j.at("child"), path + "/child", scene));
+      n.children.push_back(parseNode(j.at("child"), path + "/child", scene, depth + 1));
     }
     return n;
   }

@@ -80,6 +80,8 @@ const Case kCases[] = {
     {R"~({"type": "rotate", "euler": [1, 2], "child": {"type": "sphere"}})~", R"~(scene.json: /euler: expected an array of 3 numbers [x, y, z], got [1,2])~"},
     {R"~({"type": "scale", "factor": 0, "child": {"type": "sphere"}})~", R"~(scene.json: /factor: expected a positive number, got 0)~"},
     {R"~({"type": "scale", "factor": [1, 0, 1], "child": {"type": "sphere"}})~", R"~(scene.json: /factor/1: expected a positive number, got 0)~"},
+    {R"~({"type": "scale", "factor": 1e-30, "child": {"type": "sphere"}})~", R"~(scene.json: /factor: expected a scale factor in [1e-06, 1e+06], got 1e-30)~"},
+    {R"~({"type": "scale", "factor": [1, 2, 1e9], "child": {"type": "sphere"}})~", R"~(scene.json: /factor/2: expected a scale factor in [1e-06, 1e+06], got 1e+09)~"},
     {R"~({"type": "scale", "factor": "2", "child": {"type": "sphere"}})~", R"~(scene.json: /factor: expected a number, got "2")~"},
     {R"~({"type": "mirror", "axes": "", "child": {"type": "sphere"}})~", R"~(scene.json: /axes: expected a string of axes such as "x", "xy" or "xyz", got "")~"},
     {R"~({"type": "mirror", "axes": "xx", "child": {"type": "sphere"}})~", R"~(scene.json: /axes: expected a string of distinct axes from "x", "y", "z", got "xx")~"},
@@ -152,4 +154,36 @@ TEST(SceneErrors, NumberOverflowIsAnInputError) {
     EXPECT_EQ(e.kind(), ErrorKind::InvalidInput);
     EXPECT_EQ(std::string(e.what()), "scene.json: invalid JSON: number overflow parsing '1e400'");
   }
+}
+
+namespace {
+/// A chain of `levels` nodes of `type` around a sphere, as a bare-node document.
+std::string chain(const std::string& type, int levels) {
+  std::string open, close;
+  for (int i = 0; i < levels; ++i) {
+    if (type == "union") open += R"({"type": "union", "children": [)", close += "]}";
+    else open += R"({"type": "translate", "offset": [0.0001, 0, 0], "child": )", close += "}";
+  }
+  return open + R"({"type": "sphere"})" + close;
+}
+}  // namespace
+
+// 20,000 nested transforms or unions used to overflow the stack (exit 139); the reader now
+// refuses trees deeper than kMaxTreeDepth with a message naming the limit, and the limit itself works.
+TEST(SceneErrors, DeepNestingIsAnInputErrorNotACrash) {
+  for (const char* type : {"translate", "union"}) {
+    try {
+      sdf::parseScene(chain(type, 20000), "deep.json");
+      ADD_FAILURE() << type;
+    } catch (const Error& e) {
+      EXPECT_EQ(e.kind(), ErrorKind::InvalidInput);
+      // the path is cut to its first member (the full one would be 1000 levels long)
+      EXPECT_EQ(std::string(e.what()), std::string("deep.json: ") + (std::string(type) == "union" ? "/children" : "/child") +
+                                           ": the tree nests deeper than 1000 levels (sdfkit's limit); flatten long "
+                                           "chains of transforms or unions")
+          << type;
+    }
+  }
+  sdf::Scene ok = sdf::parseScene(chain("translate", sdf::kMaxTreeDepth), "deep.json");
+  EXPECT_EQ(sdf::countNodes(ok.root), size_t(sdf::kMaxTreeDepth) + 1);
 }
