@@ -89,12 +89,6 @@ py::array_t<float> vec3Array(const std::vector<Vec3f>& v) {
   return out;
 }
 
-std::string meshReportJson(const MeshReport& r) {
-  ConvertReport c;
-  c.mesh = r;
-  return toJson(c);
-}
-
 struct PyLevelSet {
   grid::LevelSet levelSet;
   std::shared_ptr<const eval::Program> program;  // the scene it came from (materials, normals), may be null
@@ -210,7 +204,7 @@ PYBIND11_MODULE(_sdfkit, m) {
                py::gil_scoped_release release;
                MeshResult r = meshScene(c.scene, *c.program, o);
                out->mesh = std::move(r.mesh);
-               out->reportJson = meshReportJson(r.report);
+               out->reportJson = toJson(r.report);
              }
              return out;
            })
@@ -307,7 +301,7 @@ PYBIND11_MODULE(_sdfkit, m) {
         py::gil_scoped_release release;
         MeshResult r = meshLevelSet(l.levelSet, o);
         out->mesh = std::move(r.mesh);
-        out->reportJson = meshReportJson(r.report);
+        out->reportJson = toJson(r.report);
         return out;
       });
 

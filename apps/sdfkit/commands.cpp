@@ -66,11 +66,6 @@ std::string cliMessage(const Error& e) {
   return cliText(msg);
 }
 
-double parseLength(const std::string& text, double voxelSize, const std::string& option) {
-  Length l = parseLengthText(text, option);
-  return l.toWorld(voxelSize);
-}
-
 Length parseLengthText(const std::string& text, const std::string& option) {
   std::string num = text;
   bool voxels = false;

@@ -33,7 +33,6 @@ struct MeshArgs {
 
 /// Parses a length given in world units ("0.01") or voxels ("0.5vox"). Throws Error naming
 /// the option.
-double parseLength(const std::string& text, double voxelSize, const std::string& option);
 Length parseLengthText(const std::string& text, const std::string& option);
 
 /// A library text with its option names ("voxel_size") spelled as this command's flags.

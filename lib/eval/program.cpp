@@ -96,6 +96,9 @@ struct Kernel {
     T* __restrict ox = PX(in->dst); T* __restrict oy = PY(in->dst); T* __restrict oz = PZ(in->dst);
     const F<T> f(pr);
     const size_t m = n;
+    // For speed only (same bytes): GCC spills the affine formula object's twelve members in the
+    // AVX2 clone; the matrix in local constants stays in registers. Not a pattern to copy for
+    // other formulas without a measurement (docs/benchmarks.md, the library refactor).
     if constexpr (std::is_same_v<F<T>, formula::Affine<T>>) {
       const T m00 = f.m00, m01 = f.m01, m02 = f.m02, m10 = f.m10, m11 = f.m11, m12 = f.m12, m20 = f.m20, m21 = f.m21,
               m22 = f.m22, tx = f.tx, ty = f.ty, tz = f.tz;

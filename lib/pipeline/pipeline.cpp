@@ -13,17 +13,6 @@
 
 namespace sdfkit {
 
-namespace {
-
-bool hasSuffix(const std::string& s, const std::string& suffix) {
-  if (s.size() < suffix.size()) return false;
-  std::string tail = s.substr(s.size() - suffix.size());
-  for (char& c : tail) c = char(std::tolower(static_cast<unsigned char>(c)));
-  return tail == suffix;
-}
-
-}  // namespace
-
 struct ThreadLimit::Impl {
   tbb::global_control control;
   explicit Impl(size_t n) : control(tbb::global_control::max_allowed_parallelism, n) {}
@@ -40,7 +29,14 @@ Scene parseScene(const std::string& jsonText, const std::string& sourceName) {
   return sdf::parseScene(jsonText, sourceName);
 }
 
-bool isLevelSetPath(const std::string& path) { return hasSuffix(path, ".vdb"); }
+bool hasExtension(const std::string& path, const std::string& extension) {
+  if (path.size() < extension.size()) return false;
+  std::string tail = path.substr(path.size() - extension.size());
+  for (char& c : tail) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return tail == extension;
+}
+
+bool isLevelSetPath(const std::string& path) { return hasExtension(path, ".vdb"); }
 
 // ---------------------------------------------------------------------------------------------
 // Sampling
@@ -66,7 +62,7 @@ Sampled sample(const Scene& scene, const SampleOptions& options) {
 }
 
 void saveLevelSet(const grid::LevelSet& levelSet, const std::string& path) {
-  if (!hasSuffix(path, ".vdb")) throw Error(ErrorKind::InvalidInput, path + ": expected an output path ending in .vdb");
+  if (!isLevelSetPath(path)) throw Error(ErrorKind::InvalidInput, path + ": expected an output path ending in .vdb");
   grid::writeVdb(levelSet, path);
 }
 

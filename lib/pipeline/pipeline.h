@@ -36,6 +36,8 @@ Scene loadScene(const std::string& path);
 /// Parses a scene from JSON text; `sourceName` prefixes every error message.
 Scene parseScene(const std::string& jsonText, const std::string& sourceName = "scene");
 
+/// True when the path ends in `extension` (e.g. ".png"), compared case-insensitively.
+bool hasExtension(const std::string& path, const std::string& extension);
 /// True when the path ends in .vdb (case-insensitive): a level set rather than a scene.
 bool isLevelSetPath(const std::string& path);
 
@@ -203,6 +205,8 @@ SceneInfo describe(const Scene& scene);
 // Reports as JSON (the schema of the command line's --json; docs/pipeline.md)
 
 std::string toJson(const ConvertReport& report);
+/// The mesh part alone (no output, format or write time): what meshScene() measured.
+std::string toJson(const MeshReport& report);
 /// `output` and `writeSeconds` as saveLevelSet() gave them; `totalSeconds` of the whole job.
 std::string toJson(const SampleReport& report, const grid::LevelSet& levelSet, const std::string& output,
                    double writeSeconds, double totalSeconds);

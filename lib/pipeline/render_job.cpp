@@ -14,13 +14,6 @@ namespace sdfkit {
 
 namespace {
 
-bool hasExtension(const std::string& s, const std::string& ext) {
-  if (s.size() < ext.size()) return false;
-  std::string tail = s.substr(s.size() - ext.size());
-  for (char& c : tail) c = char(std::tolower(static_cast<unsigned char>(c)));
-  return tail == ext;
-}
-
 render::Camera chooseCamera(const RenderSettings& s, const render::Camera& base) {
   render::Camera c = s.camera ? render::parseCamera(*s.camera, base) : base;
   c.validate();

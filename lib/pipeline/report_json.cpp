@@ -54,15 +54,16 @@ Json topologyJson(const mesh::Topology& t) {
          {"area", t.area}};
 }
 
-}  // namespace
-
-std::string toJson(const ConvertReport& c) {
-  const MeshReport& r = c.mesh;
+/// A mesh report; with `c`, the whole conversion's (output, format, write and total seconds).
+Json meshReportJson(const MeshReport& r, const ConvertReport* c) {
   Json thin = nullptr;
   Json detail = meshDetailJson(r, thin);
-  Json report{{"output", c.output},
-              {"format", io::formatName(c.format)},
-              {"method", methodName(r.method)},
+  Json report = Json::object();
+  if (c) {
+    report["output"] = c->output;
+    report["format"] = io::formatName(c->format);
+  }
+  report.update(Json{{"method", methodName(r.method)},
               {"triangles", r.triangles},
               {"vertices", r.vertices},
               {"active_voxels", r.activeVoxels},
@@ -73,15 +74,21 @@ std::string toJson(const ConvertReport& c) {
               {"bounds", r.boundsWS ? boxJson(*r.boundsWS) : Json(nullptr)},
               {"mesh_detail", detail},
               {"thin_features", thin},
-              {"post", postJson(r)}};
+              {"post", postJson(r)}});
   if (r.topology) report["topology"] = topologyJson(*r.topology);
-  report["seconds"] = Json{{"sample", r.sampleSeconds}, {"mesh", r.meshSeconds}, {"write", c.writeSeconds},
-                           {"total", c.totalSeconds}};
+  Json seconds{{"sample", r.sampleSeconds}, {"mesh", r.meshSeconds}};
+  if (c) seconds.update(Json{{"write", c->writeSeconds}, {"total", c->totalSeconds}});
+  report["seconds"] = seconds;
   report["triangles_per_s"] = r.meshSeconds > 0 ? double(r.triangles) / r.meshSeconds : 0.0;  // of the mesh stage
-  report["peak_rss_mb"] = c.peakRssMb;
+  report["peak_rss_mb"] = c ? c->peakRssMb : peakRssMb();
   report["warnings"] = r.warnings;
-  return report.dump(2);
+  return report;
 }
+
+}  // namespace
+
+std::string toJson(const ConvertReport& c) { return meshReportJson(c.mesh, &c).dump(2); }
+std::string toJson(const MeshReport& r) { return meshReportJson(r, nullptr).dump(2); }
 
 std::string toJson(const SampleReport& r, const grid::LevelSet& levelSet, const std::string& output,
                    double writeSeconds, double totalSeconds) {

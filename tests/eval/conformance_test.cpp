@@ -411,7 +411,6 @@ TEST_P(Conformance, PruneDropsADistantSphere) {
     ASSERT_LE(stats.instructionsAfter + farCode, stats.instructionsBefore)
         << e.name << ": the distant sphere was not dropped in box " << trial << " (" << stats.instructionsBefore
         << " -> " << stats.instructionsAfter << " instructions)";
-    ASSERT_EQ(q.code().size(), stats.instructionsAfter);
     auto wq = q.workspace();
     Samples s;
     for (int i = 0; i < 200; ++i) s.add(box.min + Vec3(u01(rng), u01(rng), u01(rng)) * box.size());

@@ -28,12 +28,14 @@ constexpr double kPi = 3.14159265358979323846;
 
 const char* kSphere = R"({"sdf": {"type": "sphere", "radius": 0.8}})";
 
-/// The option an error is about and its message, from calling f.
+/// The option an error is about and its message, from calling f. No library message may quote
+/// a command-line flag.
 std::pair<std::string, std::string> optionError(const std::function<void()>& f) {
   try {
     f();
   } catch (const Error& e) {
     EXPECT_EQ(e.kind(), ErrorKind::InvalidInput);
+    EXPECT_EQ(std::string(e.what()).find("--"), std::string::npos) << e.what();
     return {e.option(), e.what()};
   }
   ADD_FAILURE() << "no error";
@@ -148,8 +150,6 @@ TEST(Pipeline, BadOptionsNameTheOptionNotAFlagAndWriteNothing) {
   co.samples = 0;
   e = optionError([&] { check(scenePath("csg.json"), scenePath("csg.json"), co); });
   EXPECT_EQ(e.second, "samples: expected a number of points in [1, 100000000]");
-  // no library message quotes a command-line flag
-  for (const std::string& m : {e.second}) EXPECT_EQ(m.find("--"), std::string::npos) << m;
 }
 
 TEST(Pipeline, RenderAndCheckInOneCallEach) {

@@ -90,6 +90,9 @@ class Pipeline(unittest.TestCase):
         self.assertEqual(m.triangles.dtype, np.uint32)
         self.assertEqual(m.triangles.shape[1], 3)
         self.assertEqual(len(m), m.triangles.shape[0])
+        self.assertEqual(m.report["triangles"], len(m))
+        self.assertNotIn("output", m.report)  # nothing was written: no output, format or write time
+        self.assertEqual(set(m.report["seconds"]), {"sample", "mesh"})
         self.assertEqual(m.normals.shape, m.vertices.shape)
         t = m.report["topology"]
         self.assertTrue(t["closed"] and t["manifold"])

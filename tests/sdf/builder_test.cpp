@@ -152,8 +152,9 @@ TEST(Builder, EveryNodeTypeIsReachable) {
   for (int i = 0; i < count; ++i) EXPECT_TRUE(seen.count(names[i])) << names[i] << " is not reachable from the builder";
 }
 
-TEST(Builder, DefaultsAreTheDocumentedOnes) {
-  // a bare JSON node takes the documented defaults; so does a builder call without arguments
+TEST(Builder, DefaultsAreTheReadersOnes) {
+  // a builder call without arguments gives the program of the bare JSON node (the reader's
+  // defaults); that these are the documented values is tests/python/test_docs_defaults.py's job
   const std::vector<std::pair<Shape, std::string>> cases = {
       {sphere(), "sphere"}, {box(), "box"}, {roundBox(), "round_box"}, {torus(), "torus"}, {capsule(), "capsule"},
       {cylinder(), "cylinder"}, {boxFrame(), "box_frame"}, {cappedTorus(), "capped_torus"}, {link(), "link"},
@@ -189,10 +190,8 @@ TEST(Builder, RealDistances) {
   EXPECT_LT(csg.distance({0.7, 0.7, 0.0}), 0.0);
 }
 
-TEST(Builder, DefaultsComeFromTheNodeTable) {
-  // the builder's default arguments are the structs' member initialisers
-  EXPECT_TRUE(sphere().node() == Node(Sphere{}));
-  EXPECT_TRUE(cone().node() == Node(Cone{}));
+TEST(Builder, DefaultsThatDisagreedWithTheDocs) {
+  // the two defaults that used to differ from docs/scene-format.md, pinned by value
   EXPECT_EQ(cone().node().as<Cone>().radius2, 0.0);  // docs: radius2 (0, top)
   EXPECT_EQ(sphere().warp().node().as<Warp>().frequency, 2.0);  // docs: frequency (2)
   EXPECT_EQ(sphere().displace().node().as<Displace>().frequency, 5.0);

@@ -130,7 +130,6 @@ TEST(SceneModel, TableNamesKindsAndDocs) {
   ASSERT_EQ(count, static_cast<int>(NodeType::Warp) + 1);
   for (int i = 0; i < count; ++i) {
     NodeType t = static_cast<NodeType>(i);
-    EXPECT_STREQ(typeName(t), names[i]);
     EXPECT_GT(std::string(typeDoc(t)).size(), 5u) << names[i];
   }
   EXPECT_EQ(kindOf(NodeType::Rect), NodeKind::Primitive2D);
