@@ -6,7 +6,9 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <cmath>
 #include <cstring>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -15,6 +17,7 @@
 #include "pipeline/check_job.h"
 #include "pipeline/pipeline.h"
 #include "pipeline/render_job.h"
+#include "sdf/custom.h"
 #include "sdf/node.h"
 #include "sdf/scene_write.h"
 
@@ -29,9 +32,83 @@ struct Compiled {
   std::shared_ptr<const eval::Program> program;
 };
 
-std::shared_ptr<Compiled> compileJson(const std::string& json, const std::string& source) {
+/// A NumPy function as a custom node's function (sdfkit.custom): called with an (n, 3) float64
+/// array, it must return n finite distances. Called from sdfkit's worker threads, each call
+/// under the GIL; what goes wrong becomes an sdfkit::Error (a ValueError in Python) that names
+/// the function, and stops the job before anything is written.
+class PyCustomFunction final : public sdf::CustomFunction {
+ public:
+  PyCustomFunction(py::object fn, std::string name) : fn_(std::move(fn)), name_(std::move(name)) {}
+  ~PyCustomFunction() override {
+    if (!Py_IsInitialized()) {
+      fn_.release();  // the interpreter is gone: nothing to give back
+      return;
+    }
+    py::gil_scoped_acquire gil;
+    fn_ = py::object();
+  }
+
+  void evaluate(const double* x, const double* y, const double* z, size_t n, double* out) const override {
+    py::gil_scoped_acquire gil;
+    py::array_t<double> result;
+    try {
+      py::array_t<double> pts({py::ssize_t(n), py::ssize_t(3)});
+      double* p = pts.mutable_data();
+      for (size_t i = 0; i < n; ++i) p[3 * i] = x[i], p[3 * i + 1] = y[i], p[3 * i + 2] = z[i];
+      py::object r = fn_(pts);
+      result = py::array_t<double, py::array::forcecast>::ensure(r);
+      if (!result) fail("returned " + std::string(py::str(py::type::of(r).attr("__name__"))) +
+                        ", expected an array of " + std::to_string(n) + " distances");
+    } catch (py::error_already_set& e) {
+      fail("raised " + std::string(e.what()));
+    }
+    const bool column = result.ndim() == 2 && result.shape(1) == 1;
+    if (!((result.ndim() == 1 || column) && size_t(result.shape(0)) == n)) {
+      std::string shape = "(";
+      for (py::ssize_t d = 0; d < result.ndim(); ++d) shape += (d ? ", " : "") + std::to_string(result.shape(d));
+      if (result.ndim() == 1) shape += ",";
+      fail("returned an array of shape " + shape + ") for " + std::to_string(n) + " points, expected (" +
+           std::to_string(n) + ",)");
+    }
+    const py::ssize_t step = result.strides(0) / py::ssize_t(sizeof(double));
+    const double* r = result.data();
+    for (size_t i = 0; i < n; ++i) {
+      const double v = r[py::ssize_t(i) * step];
+      if (!std::isfinite(v))
+        fail("returned " + std::string(std::isnan(v) ? "NaN" : "an infinite value") + " at (" + std::to_string(x[i]) +
+             ", " + std::to_string(y[i]) + ", " + std::to_string(z[i]) + ")");
+      out[i] = v;
+    }
+  }
+
+ private:
+  [[noreturn]] void fail(const std::string& what) const {
+    throw Error(ErrorKind::InvalidInput, "custom function " + name_ + ": " + what);
+  }
+  py::object fn_;
+  std::string name_;
+};
+
+/// Compiles scene text; custom nodes name their functions in `functions` ({name: callable}).
+std::shared_ptr<Compiled> compileJson(const std::string& json, const std::string& source, const py::object& functions) {
   auto c = std::make_shared<Compiled>();
-  c->scene = sdfkit::parseScene(json, source);
+  std::map<std::string, std::shared_ptr<const sdf::CustomFunction>> made;
+  sdf::CustomResolver resolver;
+  if (!functions.is_none()) {
+    py::dict table = functions.cast<py::dict>();
+    resolver = [&](const std::string& name) -> std::shared_ptr<const sdf::CustomFunction> {
+      auto it = made.find(name);
+      if (it != made.end()) return it->second;
+      if (!table.contains(name)) return nullptr;
+      py::object fn = table[py::str(name)];
+      std::string label = name;
+      if (py::hasattr(fn, "__name__")) label = "'" + std::string(py::str(fn.attr("__name__"))) + "' (" + name + ")";
+      auto impl = std::make_shared<PyCustomFunction>(fn, label);
+      made.emplace(name, impl);
+      return impl;
+    };
+  }
+  c->scene = sdf::parseScene(json, source, resolver);
   c->program = std::make_shared<const eval::Program>(eval::compile(c->scene));
   return c;
 }
@@ -148,7 +225,7 @@ PYBIND11_MODULE(_sdfkit, m) {
   });
 
   py::class_<Compiled, std::shared_ptr<Compiled>>(m, "Compiled")
-      .def(py::init(&compileJson), py::arg("json"), py::arg("source") = "python")
+      .def(py::init(&compileJson), py::arg("json"), py::arg("source") = "python", py::arg("functions") = py::none())
       .def("to_json", [](const Compiled& c) { return sdf::writeScene(c.scene); })
       .def("info", [](const Compiled& c) { return toJson(describe(c.scene)); })
       .def("eval",

@@ -38,7 +38,7 @@ add_dependencies(test_check_cli sdfkit)
 if(SDFKIT_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
-sdfkit_test(test_pipeline SOURCES pipeline/pipeline_test.cpp LIBS sdfkit_pipeline nlohmann_json::nlohmann_json)
+sdfkit_test(test_pipeline SOURCES pipeline/pipeline_test.cpp pipeline/custom_test.cpp LIBS sdfkit_pipeline nlohmann_json::nlohmann_json)
 add_dependencies(test_pipeline sdfkit)
 
 # Output bytes of example scenes against the hashes recorded before the library refactor.
@@ -82,7 +82,7 @@ endforeach()
 
 # The Python module (python/): its own tests, and the docs' defaults against the node table.
 if(SDFKIT_WITH_PYTHON)
-  foreach(t test_module test_docs_defaults)
+  foreach(t test_module test_custom test_docs_defaults)
     add_test(NAME python_${t} COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/${t}.py)
     set_tests_properties(python_${t} PROPERTIES TIMEOUT 600 ENVIRONMENT
       "PYTHONPATH=${PROJECT_BINARY_DIR}/python;SDFKIT_SOURCE_DIR=${PROJECT_SOURCE_DIR};SDFKIT_BINARY=$<TARGET_FILE:sdfkit>;PYTHONDONTWRITEBYTECODE=1")

@@ -354,7 +354,9 @@ class Compiler {
     const Slot at{preg, vreg, material};
     return std::visit(
         [&](const auto& p) -> Aabb {
-          if constexpr (kIsLeaf<std::decay_t<decltype(p)>>) return emitLeaf(lowerPrimitive(p), at);
+          using T = std::decay_t<decltype(p)>;
+          if constexpr (std::is_same_v<T, sdf::Custom>) return emitCustom(p, n, at);
+          else if constexpr (kIsLeaf<T>) return emitLeaf(lowerPrimitive(p), at);
           else return lower(p, n, at);
         },
         n.params);
@@ -438,6 +440,18 @@ class Compiler {
     in.param = pushParams(leaf.params.data(), leaf.params.size());
     prog_.code_.push_back(in);
     return leaf.box;
+  }
+
+  /// A custom node: its function joins the program's table (once per function), the instruction
+  /// names it by index; its box and Lipschitz constant are the ones declared.
+  Aabb emitCustom(const sdf::Custom& c, const Node& n, const Slot& at) {
+    if (!c.impl) fail(n, "custom function \"" + c.function + "\" has no implementation");
+    auto& table = *prog_.customs_;
+    size_t index = std::find(table.begin(), table.end(), c.impl) - table.begin();
+    if (index == table.size()) table.push_back(c.impl);
+    Aabb box = emitLeaf(Leaf(Op::Custom, {double(index)}, Aabb{c.min, c.max}, Exactness::Bound), at);
+    L_ = c.lipschitz;
+    return box;
   }
 
   // ---- Lowerings of the nodes with children: one overload per node struct ----

@@ -533,6 +533,17 @@ template <typename T> struct Polygon {
   }
 };
 
+/// A custom node (sdf/custom.h). Not a per-point formula: the batch kernels call the function
+/// once per batch (program.cpp, Kernel::custom); the call operator, which only the pointwise
+/// evaluator could reach, gives NaN. No local bound (its box and Lipschitz bound are the
+/// program's global bound) and footprint normals (no Dual path through user code).
+template <typename T> struct Custom {
+  static constexpr Bounder kBounder = Bounder::None;
+  static constexpr bool kAnalyticNormal = false;
+  explicit Custom(const double*) {}
+  T operator()(T, T, T) const { return T(std::numeric_limits<double>::quiet_NaN()); }
+};
+
 // ---- point ops: (ox, oy, oz) = g(x, y, z) ------------------------------------------------------
 
 template <typename T> struct Point {
@@ -913,6 +924,7 @@ template <typename V> [[gnu::always_inline]] inline decltype(auto) visitOp(Op op
     case Op::Circle: return v.template primitive<f::Circle>();
     case Op::Rect: return v.template primitive<f::Rect>();
     case Op::Polygon: return v.template primitive<f::Polygon>();
+    case Op::Custom: return v.template primitive<f::Custom>();
     case Op::Affine: return v.template pointOp<f::Affine>();
     case Op::Translate: return v.template pointOp<f::Translate>();
     case Op::Mirror: return v.template axisOp<f::Mirror>();

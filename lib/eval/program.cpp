@@ -18,6 +18,7 @@ struct Workspace::Impl {
   std::vector<double> pointsD, valuesD;
   std::vector<Dual> pointsG, valuesG;
   std::vector<int32_t> materials;
+  std::vector<double> custom;  // custom functions' double points and values (Kernel::custom)
   std::vector<double> blend;  // 5 channels (r, g, b, metallic, roughness) per value register
   template <typename T> std::vector<T>& points();
   template <typename T> std::vector<T>& values();
@@ -51,7 +52,7 @@ constexpr size_t B = Program::kBatch;
 /// not per point, and each loop is a tight loop over restrict-qualified arrays that GCC
 /// vectorises. Every member is always inlined into run(), so each instruction-set variant below
 /// (runGeneric, runAvx2) holds its own copy of every kernel, compiled for that instruction set.
-template <typename T, bool WithMaterial, bool WithBlend>
+template <typename T, bool WithMaterial, bool WithBlend, bool Wide = false>
 struct Kernel {
   T* P;                 // point registers >= 1: x, y, z arrays of B each
   T* V;                 // value registers: B each
@@ -62,24 +63,35 @@ struct Kernel {
   const std::vector<Material>* mats;
   const Instr* in = nullptr;
   const double* pr = nullptr;  // the instruction's parameters
+  const std::vector<std::shared_ptr<const sdf::CustomFunction>>* customs = nullptr;
+  std::vector<double>* scratch = nullptr;  // Kernel::custom's buffers
+  size_t stride = B;  // points per register: B, or (Wide) the batch of a program with custom functions
 
-  [[gnu::always_inline]] T* PX(int r) const { return P + size_t(r) * 3 * B; }
-  [[gnu::always_inline]] T* PY(int r) const { return P + size_t(r) * 3 * B + B; }
-  [[gnu::always_inline]] T* PZ(int r) const { return P + size_t(r) * 3 * B + 2 * B; }
+  [[gnu::always_inline]] size_t S() const {
+    if constexpr (Wide) return stride;
+    else return B;
+  }
+  [[gnu::always_inline]] T* PX(int r) const { return P + size_t(r) * 3 * S(); }
+  [[gnu::always_inline]] T* PY(int r) const { return P + size_t(r) * 3 * S() + S(); }
+  [[gnu::always_inline]] T* PZ(int r) const { return P + size_t(r) * 3 * S() + 2 * S(); }
   [[gnu::always_inline]] const T* PIX(int r) const { return r == 0 ? xIn : PX(r); }
   [[gnu::always_inline]] const T* PIY(int r) const { return r == 0 ? yIn : PY(r); }
   [[gnu::always_inline]] const T* PIZ(int r) const { return r == 0 ? zIn : PZ(r); }
-  [[gnu::always_inline]] T* VAL(int r) const { return V + size_t(r) * B; }
-  [[gnu::always_inline]] int32_t* MAT(int r) const { return M + size_t(r) * B; }
-  [[gnu::always_inline]] double* BL(int r, size_t i) const { return BLD + (size_t(r) * B + i) * 5; }
+  [[gnu::always_inline]] T* VAL(int r) const { return V + size_t(r) * S(); }
+  [[gnu::always_inline]] int32_t* MAT(int r) const { return M + size_t(r) * S(); }
+  [[gnu::always_inline]] double* BL(int r, size_t i) const { return BLD + (size_t(r) * S() + i) * 5; }
 
   /// value[dst] = F(point[a]); the primitive's material tags value[dst].
   template <template <typename> class F> [[gnu::always_inline]] void primitive() {
     const T* __restrict x = PIX(in->a); const T* __restrict y = PIY(in->a); const T* __restrict z = PIZ(in->a);
     T* __restrict d = VAL(in->dst);
-    const F<T> f(pr);
     const size_t m = n;
-    for (size_t i = 0; i < m; ++i) d[i] = f(x[i], y[i], z[i]);
+    if constexpr (std::is_same_v<F<T>, formula::Custom<T>>) {
+      custom(x, y, z, d);
+    } else {
+      const F<T> f(pr);
+      for (size_t i = 0; i < m; ++i) d[i] = f(x[i], y[i], z[i]);
+    }
     if (!WithMaterial) return;
     int32_t* mt = MAT(in->dst);
     for (size_t i = 0; i < m; ++i) mt[i] = in->material;
@@ -88,6 +100,46 @@ struct Kernel {
     const Material& mtl = ms[size_t(in->material) < ms.size() ? size_t(in->material) : 0];
     const double ch[5] = {mtl.baseColor.x, mtl.baseColor.y, mtl.baseColor.z, mtl.metallic, mtl.roughness};
     for (size_t i = 0; i < m; ++i) std::memcpy(BL(in->dst, i), ch, sizeof ch);
+  }
+
+  /// A custom function over the whole batch, in double precision. Dual: the value at the point
+  /// and the gradient by central differences (relative step 1e-6, as Program::gradients), chained
+  /// through the point's Jacobian.
+  [[gnu::noinline]] void custom(const T* x, const T* y, const T* z, T* d) const {
+    const sdf::CustomFunction& fn = *(*customs)[size_t(pr[0])];
+    std::vector<double>& buf = *scratch;
+    if constexpr (std::is_same_v<T, double>) {
+      fn.evaluate(x, y, z, n, d);
+    } else if constexpr (std::is_same_v<T, float>) {
+      buf.resize(4 * n);
+      double *bx = buf.data(), *by = bx + n, *bz = by + n, *bd = bz + n;
+      for (size_t i = 0; i < n; ++i) bx[i] = x[i], by[i] = y[i], bz[i] = z[i];
+      fn.evaluate(bx, by, bz, n, bd);
+      for (size_t i = 0; i < n; ++i) d[i] = float(bd[i]);
+    } else {
+      const size_t k = 7 * n;
+      buf.resize(5 * k);
+      double *bx = buf.data(), *by = bx + k, *bz = by + k, *bd = bz + k, *hs = bd + k;
+      for (size_t i = 0; i < n; ++i) {
+        const double px = x[i].v, py = y[i].v, pz = z[i].v;
+        const double h = 1e-6 * std::max(1.0, std::max({std::abs(px), std::abs(py), std::abs(pz)}));
+        hs[i] = h;
+        for (size_t j = 0; j < 7; ++j) {
+          const size_t at = i * 7 + j;
+          bx[at] = px + (j == 1 ? h : j == 2 ? -h : 0.0);
+          by[at] = py + (j == 3 ? h : j == 4 ? -h : 0.0);
+          bz[at] = pz + (j == 5 ? h : j == 6 ? -h : 0.0);
+        }
+      }
+      fn.evaluate(bx, by, bz, k, bd);
+      for (size_t i = 0; i < n; ++i) {
+        const double* v = bd + i * 7;
+        const double inv = 1.0 / (2.0 * hs[i]);
+        const double fx = (v[1] - v[2]) * inv, fy = (v[3] - v[4]) * inv, fz = (v[5] - v[6]) * inv;
+        d[i] = Dual(v[0], fx * x[i].gx + fy * y[i].gx + fz * z[i].gx, fx * x[i].gy + fy * y[i].gy + fz * z[i].gy,
+                    fx * x[i].gz + fy * y[i].gz + fz * z[i].gz);
+      }
+    }
   }
 
   /// point[dst] = F(point[a]).
@@ -231,20 +283,25 @@ struct Kernel {
   }
 };
 
-/// Runs the program over one batch of n <= B points.
-template <typename T, bool WithMaterial, bool WithBlend = false>
+/// Runs the program over one batch of n <= B points (Wide: of any n, registers of n points each;
+/// for programs with custom functions, which are called once per batch).
+template <typename T, bool WithMaterial, bool WithBlend = false, bool Wide = false>
 [[gnu::always_inline]] inline void run(const Program& prog, const T* xIn, const T* yIn, const T* zIn, size_t n, T* out,
                                        Workspace::Impl& ws, int32_t* matOut, MaterialSample* blendOut = nullptr) {
   static_assert(!WithBlend || WithMaterial, "blending needs material ids");
   const int np = prog.pointRegisters(), nv = prog.valueRegisters();
+  const size_t stride = Wide ? n : B;
   auto& P = ws.points<T>();
   auto& V = ws.values<T>();
-  if (P.size() < size_t(np) * 3 * B) P.resize(size_t(np) * 3 * B);
-  if (V.size() < size_t(nv) * B) V.resize(size_t(nv) * B);
-  if (WithMaterial && ws.materials.size() < size_t(nv) * B) ws.materials.resize(size_t(nv) * B);
-  if (WithBlend && ws.blend.size() < size_t(nv) * B * 5) ws.blend.resize(size_t(nv) * B * 5);
-  Kernel<T, WithMaterial, WithBlend> k{P.data(), V.data(), ws.materials.data(), ws.blend.data(), xIn, yIn, zIn, n,
-                                       &prog.materials()};
+  if (P.size() < size_t(np) * 3 * stride) P.resize(size_t(np) * 3 * stride);
+  if (V.size() < size_t(nv) * stride) V.resize(size_t(nv) * stride);
+  if (WithMaterial && ws.materials.size() < size_t(nv) * stride) ws.materials.resize(size_t(nv) * stride);
+  if (WithBlend && ws.blend.size() < size_t(nv) * stride * 5) ws.blend.resize(size_t(nv) * stride * 5);
+  Kernel<T, WithMaterial, WithBlend, Wide> k{P.data(), V.data(), ws.materials.data(), ws.blend.data(), xIn, yIn, zIn, n,
+                                             &prog.materials()};
+  k.customs = &prog.customFunctions();
+  k.scratch = &ws.custom;
+  k.stride = stride;
   const double* params = prog.params().data();
   for (const Instr& in : prog.code()) {
     k.in = &in;
@@ -300,9 +357,25 @@ bool useAvx2() {
   return isa == KernelIsa::Avx2 || (isa == KernelIsa::Auto && cpuHasAvx2());
 }
 
+/// Programs with custom functions: generic kernels over wide batches (the functions' cost is per
+/// call; the results are bitwise those of the batches of B).
+template <typename T, bool WithMaterial, bool WithBlend = false>
+[[gnu::noinline]] void runWide(const Program& prog, const T* x, const T* y, const T* z, size_t n, T* out,
+                               Workspace::Impl& ws, int32_t* matOut, MaterialSample* blendOut = nullptr) {
+  run<T, WithMaterial, WithBlend, true>(prog, x, y, z, n, out, ws, matOut, blendOut);
+}
+
 template <typename T>
 void evalChunks(const Program& prog, const T* x, const T* y, const T* z, size_t n, T* d, Workspace& ws,
                 int32_t* material) {
+  if (prog.hasCustom()) {
+    for (size_t off = 0; off < n; off += Program::kWideBatch) {
+      size_t m = std::min(Program::kWideBatch, n - off);
+      if (material) runWide<T, true>(prog, x + off, y + off, z + off, m, d + off, ws.impl(), material + off);
+      else runWide<T, false>(prog, x + off, y + off, z + off, m, d + off, ws.impl(), nullptr);
+    }
+    return;
+  }
   const bool avx2 = useAvx2();
   for (size_t off = 0; off < n; off += B) {
     size_t m = std::min(B, n - off);
@@ -340,9 +413,11 @@ void Program::eval(const double* x, const double* y, const double* z, size_t n, 
 
 void Program::evalMaterials(const double* x, const double* y, const double* z, size_t n, double* d,
                             MaterialSample* out, Workspace& ws) const {
-  for (size_t off = 0; off < n; off += B) {
-    size_t m = std::min(B, n - off);
-    run<double, true, true>(*this, x + off, y + off, z + off, m, d + off, ws.impl(), nullptr, out + off);
+  const size_t chunk = hasCustom() ? kWideBatch : B;
+  for (size_t off = 0; off < n; off += chunk) {
+    size_t m = std::min(chunk, n - off);
+    if (hasCustom()) runWide<double, true, true>(*this, x + off, y + off, z + off, m, d + off, ws.impl(), nullptr, out + off);
+    else run<double, true, true>(*this, x + off, y + off, z + off, m, d + off, ws.impl(), nullptr, out + off);
   }
   counter_->add(n);
 }
@@ -378,8 +453,15 @@ Vec3 Program::gradient(const Vec3& p, double h) const {
 }
 
 void Program::gradients(const Vec3* pts, size_t n, Vec3* out, Workspace& ws, double step) const {
-  constexpr size_t kPts = B / 6;
-  double xs[B], ys[B], zs[B], ds[B], hs[kPts];
+  // Programs with custom functions: 6 points per gradient in one call for the whole chunk.
+  const size_t kPts = hasCustom() ? kWideBatch / 6 : B / 6;
+  double xsB[B], ysB[B], zsB[B], dsB[B], hsB[B / 6];
+  double *xs = xsB, *ys = ysB, *zs = zsB, *ds = dsB, *hs = hsB;
+  std::vector<double> wide;
+  if (hasCustom()) {
+    wide.resize(size_t(6 * 4 + 1) * kPts);
+    xs = wide.data(), ys = xs + 6 * kPts, zs = ys + 6 * kPts, ds = zs + 6 * kPts, hs = ds + 6 * kPts;
+  }
   for (size_t off = 0; off < n; off += kPts) {
     size_t m = std::min(kPts, n - off);
     for (size_t i = 0; i < m; ++i) {
@@ -403,9 +485,16 @@ void Program::gradients(const Vec3* pts, size_t n, Vec3* out, Workspace& ws, dou
 
 void Program::analyticGradients(const Vec3* pts, size_t n, double* dist, Vec3* out, Workspace& ws,
                                 int32_t* material) const {
-  Dual xs[B], ys[B], zs[B], ds[B];
-  for (size_t off = 0; off < n; off += B) {
-    size_t m = std::min(B, n - off);
+  Dual xsB[B], ysB[B], zsB[B], dsB[B];
+  Dual *xs = xsB, *ys = ysB, *zs = zsB, *ds = dsB;
+  const size_t chunk = hasCustom() ? std::min(n, kWideBatch) : B;
+  std::vector<Dual> wide;
+  if (hasCustom()) {
+    wide.resize(4 * chunk);
+    xs = wide.data(), ys = xs + chunk, zs = ys + chunk, ds = zs + chunk;
+  }
+  for (size_t off = 0; off < n; off += chunk) {
+    size_t m = std::min(chunk, n - off);
     for (size_t i = 0; i < m; ++i) {
       const Vec3& p = pts[off + i];
       xs[i] = Dual(p.x, 1, 0, 0);
@@ -413,7 +502,10 @@ void Program::analyticGradients(const Vec3* pts, size_t n, double* dist, Vec3* o
       zs[i] = Dual(p.z, 0, 0, 1);
     }
     const bool avx2 = useAvx2();
-    if (material) {
+    if (hasCustom()) {
+      if (material) runWide<Dual, true>(*this, xs, ys, zs, m, ds, ws.impl(), material + off);
+      else runWide<Dual, false>(*this, xs, ys, zs, m, ds, ws.impl(), nullptr);
+    } else if (material) {
       if (avx2) runAvx2<Dual, true>(*this, xs, ys, zs, m, ds, ws.impl(), material + off);
       else runGeneric<Dual, true>(*this, xs, ys, zs, m, ds, ws.impl(), material + off);
     } else {

@@ -27,6 +27,7 @@ enum class Op : uint8_t {
   BoxFrame, CappedTorus, Link, InfiniteCylinder, RoundedCylinder, Cone, RoundCone, HexPrism, TriPrism,
   Pyramid, Octahedron, Rhombus, Ellipsoid, Mandelbulb, Menger,
   Circle, Rect, Polygon,  ///< 2D: read point[a].x, .y only
+  Custom,  ///< a function given by code (sdf/custom.h): value[dst] = customFunctions()[param](point[a]), batched
   // point ops: point[dst] = g(point[a])
   Affine,      ///< p' = M p + t  (params: 9 row-major + 3)
   Translate,   ///< p' = p + t  (params as Affine, with M = identity: 3 adds instead of 9 mul + 9 add)
@@ -52,7 +53,7 @@ enum class Op : uint8_t {
   Min, Max, Subtract, Xor, SmoothMin, SmoothMax, SmoothSubtract, ExpMin, ExpMax, ExpSubtract,
   ChamferMin, ChamferMax, ChamferSubtract,
 };
-constexpr bool isPrimitiveOp(Op op) { return static_cast<int>(op) <= static_cast<int>(Op::Polygon); }
+constexpr bool isPrimitiveOp(Op op) { return static_cast<int>(op) <= static_cast<int>(Op::Custom); }
 /// Binary ops (value[dst] = op(value[a], value[b])) close the enum.
 constexpr bool isBinaryOp(Op op) { return static_cast<int>(op) >= static_cast<int>(Op::Min); }
 
@@ -139,6 +140,14 @@ class Program {
   int pointRegisters() const { return pointRegs_; }
   int valueRegisters() const { return valueRegs_; }
 
+  /// The functions of the custom nodes (sdf/custom.h), indexed by the first parameter of each
+  /// Custom instruction. A program holding one evaluates in wide batches (up to kWideBatch
+  /// points per call of the function) with the generic kernels, and has the global bound only.
+  const std::vector<std::shared_ptr<const sdf::CustomFunction>>& customFunctions() const { return *customs_; }
+  bool hasCustom() const { return !customs_->empty(); }
+  /// Points per call of a custom function when the caller gives that many at once.
+  static constexpr size_t kWideBatch = 16384;
+
   /// A copy of this program running `code` instead (same parameters, registers, materials
   /// and evaluation counter). For region-pruned programs (eval/prune.h).
   Program withCode(std::vector<Instr> code) const {
@@ -153,6 +162,7 @@ class Program {
     p.nodeCount_ = nodeCount_;
     p.materials_ = materials_;
     p.counter_ = counter_;
+    p.customs_ = customs_;
     return p;
   }
 
@@ -174,6 +184,8 @@ class Program {
   size_t nodeCount_ = 0;
   std::vector<Material> materials_{Material{"default"}};
   std::shared_ptr<Counter> counter_;
+  std::shared_ptr<std::vector<std::shared_ptr<const sdf::CustomFunction>>> customs_ =
+      std::make_shared<std::vector<std::shared_ptr<const sdf::CustomFunction>>>();
 };
 
 /// Instruction-set variants of the batch kernels: the float and double ones behind Program::eval

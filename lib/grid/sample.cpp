@@ -275,6 +275,77 @@ void evaluateLeaf(const Sampling& S, const ClippedField& field, const Coord& o, 
   for (int j = 0; j < nv; ++j) vals[size_t(idx[size_t(j)])] = ds[size_t(j)];
 }
 
+/// evaluateLeaf for a group of leaves at once, for programs with custom functions (each call of
+/// a custom function has a fixed cost: a Python function, a network's forward pass): the same
+/// points in three calls per group instead of three per leaf, so the same values.
+void evaluateLeafGroup(const Sampling& S, const ClippedField& field, const Coord* origins, size_t count,
+                       eval::Workspace& ws, std::vector<std::array<float, 512>>& vals) {
+  const double h = S.h;
+  const float bg = S.bg;
+  vals.resize(count);
+  std::vector<float> xs, ys, zs, ds;
+  std::vector<std::pair<uint32_t, int>> at;  // (leaf, voxel offset of the block or voxel)
+  auto push = [&](const Coord& o, double x, double y, double z, uint32_t leaf, int offset) {
+    xs.push_back(float((o.x() + x) * h));
+    ys.push_back(float((o.y() + y) * h));
+    zs.push_back(float((o.z() + z) * h));
+    at.emplace_back(leaf, offset);
+  };
+  auto run = [&] {
+    ds.resize(xs.size());
+    if (!xs.empty()) field.eval(xs.data(), ys.data(), zs.data(), xs.size(), ds.data(), ws);
+  };
+  auto clear = [&] { xs.clear(), ys.clear(), zs.clear(), at.clear(); };
+  auto fill = [&](std::array<float, 512>& v, int base, int size, float value) {
+    const int sx = base >> 6, sy = (base >> 3) & 7, sz = base & 7;
+    for (int x = 0; x < size; ++x)
+      for (int y = 0; y < size; ++y)
+        for (int z = 0; z < size; ++z) v[size_t(offsetOf(sx + x, sy + y, sz + z))] = value;
+  };
+  if (S.opt.dense) {
+    for (uint32_t l = 0; l < count; ++l)
+      for (int i = 0; i < 512; ++i) push(origins[l], i >> 6, (i >> 3) & 7, i & 7, l, i);
+    run();
+    for (size_t j = 0; j < at.size(); ++j) vals[at[j].first][size_t(at[j].second)] = ds[j];
+    return;
+  }
+  const double limit4 = (std::sqrt(3.0) * 1.5 * h + S.opt.halfWidth * h), limit2 = (std::sqrt(3.0) * 0.5 * h + S.opt.halfWidth * h);
+  for (uint32_t l = 0; l < count; ++l)
+    for (int b = 0; b < 8; ++b)
+      push(origins[l], (b & 1) * 4 + 1.5, ((b >> 1) & 1) * 4 + 1.5, ((b >> 2) & 1) * 4 + 1.5, l,
+           offsetOf((b & 1) * 4, ((b >> 1) & 1) * 4, ((b >> 2) & 1) * 4));
+  run();
+  std::vector<std::pair<uint32_t, int>> near4;
+  for (size_t j = 0; j < at.size(); ++j) {
+    if (std::abs(double(ds[j])) / S.L > limit4) fill(vals[at[j].first], at[j].second, 4, ds[j] < 0 ? -bg : bg);
+    else near4.push_back(at[j]);
+  }
+  clear();
+  for (const auto& [l, base] : near4) {
+    const int bx = base >> 6, by = (base >> 3) & 7, bz = base & 7;
+    for (int s = 0; s < 8; ++s) {
+      const int sx = bx + (s & 1) * 2, sy = by + ((s >> 1) & 1) * 2, sz = bz + ((s >> 2) & 1) * 2;
+      push(origins[l], sx + 0.5, sy + 0.5, sz + 0.5, l, offsetOf(sx, sy, sz));
+    }
+  }
+  run();
+  std::vector<std::pair<uint32_t, int>> near2;
+  for (size_t j = 0; j < at.size(); ++j) {
+    if (std::abs(double(ds[j])) / S.L > limit2) fill(vals[at[j].first], at[j].second, 2, ds[j] < 0 ? -bg : bg);
+    else near2.push_back(at[j]);
+  }
+  clear();
+  for (const auto& [l, base] : near2) {
+    const int sx = base >> 6, sy = (base >> 3) & 7, sz = base & 7;
+    for (int c = 0; c < 8; ++c) {
+      const int x = sx + (c & 1), y = sy + ((c >> 1) & 1), z = sz + ((c >> 2) & 1);
+      push(origins[l], x, y, z, l, offsetOf(x, y, z));
+    }
+  }
+  run();
+  for (size_t j = 0; j < at.size(); ++j) vals[at[j].first][size_t(at[j].second)] = ds[j];
+}
+
 /// A leaf of the values: nullptr when they are uniform (*inside tells an inside tile from
 /// background). Values and the active mask are written straight into the leaf's buffer.
 LeafT* makeLeaf(const Coord& o, const std::array<float, 512>& vals, float bg, uint8_t* inside) {
@@ -309,11 +380,28 @@ std::vector<LeafT*> fillLeaves(const Sampling& S, const std::vector<Coord>& leaf
   std::vector<LeafT*> leaves(leafOrigins.size(), nullptr);
   leafInside.assign(leafOrigins.size(), 0);
   std::unique_ptr<eval::LeafPrograms> leafPrograms;
-  if (S.opt.prune && S.program.code().size() > 24) {
+  if (S.opt.prune && S.program.code().size() > 24 && !S.program.hasCustom()) {
     std::vector<std::array<int, 3>> origins(leafOrigins.size());
     for (size_t i = 0; i < leafOrigins.size(); ++i) origins[i] = {leafOrigins[i].x(), leafOrigins[i].y(), leafOrigins[i].z()};
     leafPrograms = std::make_unique<eval::LeafPrograms>(S.program, origins, S.h, 0);
     S.stats.meanInstructionsPerLeaf = leafPrograms->meanInstructions();
+  }
+  if (S.program.hasCustom()) {
+    // Groups of 64 leaves: up to 32,768 points per call of the custom functions.
+    constexpr size_t kGroup = 64;
+    const ClippedField field{S.program, S.opt.boundsWS};
+    const size_t groups = (leafOrigins.size() + kGroup - 1) / kGroup;
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, groups, 1), [&](const tbb::blocked_range<size_t>& r) {
+      eval::Workspace& ws = S.workspaces.local();
+      std::vector<std::array<float, 512>> vals;
+      for (size_t g = r.begin(); g < r.end(); ++g) {
+        const size_t first = g * kGroup, count = std::min(kGroup, leafOrigins.size() - first);
+        evaluateLeafGroup(S, field, leafOrigins.data() + first, count, ws, vals);
+        for (size_t l = 0; l < count; ++l)
+          leaves[first + l] = makeLeaf(leafOrigins[first + l], vals[l], S.bg, &leafInside[first + l]);
+      }
+    });
+    return leaves;
   }
   tbb::parallel_for(tbb::blocked_range<size_t>(0, leafOrigins.size(), 8), [&](const tbb::blocked_range<size_t>& r) {
     eval::Workspace& ws = S.workspaces.local();

@@ -1,6 +1,7 @@
 #include "sdf/builder.h"
 
 #include <functional>
+#include <map>
 
 #include "core/error.h"
 #include "sdf/scene_write.h"
@@ -198,6 +199,15 @@ Shape menger(int iterations, double halfSize) { return Shape(Node(Menger{iterati
 Shape circle(double radius) { return Shape(Node(Circle{radius})); }
 Shape rect(const glm::dvec2& halfExtents) { return Shape(Node(Rect{halfExtents})); }
 Shape polygon(const std::vector<glm::dvec2>& vertices) { return Shape(Node(Polygon{vertices})); }
+Shape custom(std::shared_ptr<const CustomFunction> function, const Aabb& bounds, double lipschitz, std::string name) {
+  Custom c;
+  c.function = std::move(name);
+  c.min = bounds.min;
+  c.max = bounds.max;
+  c.lipschitz = lipschitz;
+  c.impl = std::move(function);
+  return Shape(Node(std::move(c)));
+}
 
 // ---- combinators ----
 
@@ -273,9 +283,21 @@ Scene makeScene(const Shape& shape, const SceneOptions& options) {
   forEachNode(scene.root, [&](Node& n) {
     if (n.material >= 0) n.material = index[static_cast<size_t>(n.material)];
   });
+  // Custom functions travel by name through the text.
+  std::map<std::string, std::shared_ptr<const CustomFunction>> functions;
+  forEachNode(scene.root, [&](Node& n) {
+    if (const Custom* c = n.tryAs<Custom>()) {
+      auto [it, added] = functions.emplace(c->function, c->impl);
+      if (!added && it->second != c->impl)
+        fail("two custom functions are named \"" + c->function + "\" (give each its own name)");
+    }
+  });
   // One set of rules: the reader's. Reading back the written scene validates every parameter and
   // sets the JSON paths; the result equals `scene` (tests/sdf/scene_write_test.cpp).
-  return parseScene(writeScene(scene), options.sourceName);
+  return parseScene(writeScene(scene), options.sourceName, [&](const std::string& name) {
+    auto it = functions.find(name);
+    return it == functions.end() ? nullptr : it->second;
+  });
 }
 
 }  // namespace sdfkit::sdf

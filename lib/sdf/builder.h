@@ -142,6 +142,11 @@ Shape menger(int iterations = Menger{}.iterations, double halfSize = Menger{}.ha
 Shape circle(double radius = Circle{}.radius);
 Shape rect(const glm::dvec2& halfExtents = Rect{}.halfExtents);
 Shape polygon(const std::vector<glm::dvec2>& vertices);
+/// A function given by code (sdf/custom.h), named `name` in scene files (names are unique per
+/// scene: makeScene refuses two functions under one name), with the box holding its surface and
+/// interior and its Lipschitz bound.
+Shape custom(std::shared_ptr<const CustomFunction> function, const Aabb& bounds, double lipschitz = 1.0,
+             std::string name = "custom");
 
 // Combinators. The operators flatten a left operand of the same type that names no material,
 // so a | b | c is one union of three children (the same program as union(union(a, b), c)).

@@ -100,6 +100,12 @@ std::optional<Problem> rules(const Polygon& n) {
   return std::nullopt;
 }
 
+std::optional<Problem> rules(const Custom& n) {
+  for (int a = 0; a < 3; ++a)
+    if (!(n.min[a] < n.max[a])) return Problem{"max", "expected a box: every component of \"max\" larger than that of \"min\""};
+  return std::nullopt;
+}
+
 std::optional<Problem> rules(const Rotate& n) {
   switch (n.form) {
     case Rotate::Form::AxisDegrees:

@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "core/math.h"
+#include "sdf/custom.h"
 
 namespace sdfkit::sdf {
 
@@ -55,6 +56,7 @@ enum class NodeType {
   Circle,   ///< 2D
   Rect,     ///< 2D
   Polygon,  ///< 2D
+  Custom,   ///< a function given by code (sdf/custom.h)
   // combinators (children)
   Union,
   Intersection,
@@ -119,6 +121,7 @@ struct Points2 {};     ///< required: 3 to 256 points [x, y], consecutive points
 struct CellLimit {};   ///< absent (infinite) or three integers >= 0
 struct AxisSet {};     ///< a string of distinct axes from "x", "y", "z"; stored as a bit mask x=1, y=2, z=4
 struct Quaternion {};  ///< four numbers [x, y, z, w]
+struct FunctionName {};  ///< required: a non-empty string naming a custom function (sdf/custom.h)
 }  // namespace check
 
 inline constexpr const char* kBlendNames[] = {"polynomial", "exponential"};
@@ -426,6 +429,26 @@ struct Polygon {
   template <class Self, class V> static void fields(Self& n, V& v) { v("vertices", n.vertices, check::Points2{}); }
 };
 
+/// A function given by code (sdf/custom.h): the reader resolves `function` to an implementation.
+/// Not an exact distance in general; the declared box and Lipschitz bound are trusted.
+struct Custom {
+  static constexpr const char* kName = "custom";
+  static constexpr NodeKind kKind = NodeKind::Primitive;
+  static constexpr const char* kDoc =
+      "a function given by code, e.g. Python's sdfkit.custom (bound; its box and Lipschitz constant are trusted)";
+  std::string function;
+  Vec3 min{-1.0};
+  Vec3 max{1.0};
+  double lipschitz = 1.0;
+  std::shared_ptr<const CustomFunction> impl;  ///< set by the reader's resolver; not compared
+  template <class Self, class V> static void fields(Self& n, V& v) {
+    v("function", n.function, check::FunctionName{});
+    v("min", n.min, check::Vector{});
+    v("max", n.max, check::Vector{});
+    v("lipschitz", n.lipschitz, check::Positive{});
+  }
+};
+
 // ---- combinators ----
 
 struct Plain {
@@ -677,7 +700,7 @@ struct Warp {
 using NodeParams = std::variant<Sphere, Box, RoundBox, Torus, Capsule, Cylinder, Plane, Gyroid, SchwarzP, BoxFrame,
                                 CappedTorus, Link, InfiniteCylinder, RoundedCylinder, Cone, RoundCone, HexPrism,
                                 TriPrism, Pyramid, Octahedron, Rhombus, Ellipsoid, Mandelbulb, Menger, Circle, Rect,
-                                Polygon, Union, Intersection, Difference, Xor, SmoothUnion, SmoothIntersection,
+                                Polygon, Custom, Union, Intersection, Difference, Xor, SmoothUnion, SmoothIntersection,
                                 SmoothDifference, ChamferUnion, ChamferIntersection, ChamferDifference, Translate,
                                 Rotate, Scale, Mirror, Repeat, PolarRepeat, Elongate, Twist, Bend, Round, Onion,
                                 Extrude, Revolve, Displace, Warp>;

@@ -34,6 +34,9 @@ constexpr int kMaxTreeDepth = 1000;
 /// Throws sdfkit::Error(InvalidInput) with "<source>: <JSON path>: <what was expected>"
 /// or "<source>: byte N (line L, column C): <syntax error>".
 Scene parseScene(const std::string& jsonText, const std::string& sourceName);
+/// As above; `custom` nodes name their function through `resolver` (sdf/custom.h). Without one,
+/// a custom node is an error at its "function" member.
+Scene parseScene(const std::string& jsonText, const std::string& sourceName, const CustomResolver& resolver);
 
 /// Reads and parses a scene file. Throws sdfkit::Error (Io when unreadable).
 Scene loadSceneFile(const std::string& path);

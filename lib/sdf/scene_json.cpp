@@ -27,7 +27,7 @@ std::string describe(const Json& v) {
 
 class Parser {
  public:
-  explicit Parser(std::string source) : source_(std::move(source)) {}
+  Parser(std::string source, CustomResolver resolver) : source_(std::move(source)), resolver_(std::move(resolver)) {}
 
   [[noreturn]] void fail(const std::string& path, const std::string& what) const {
     throw Error(ErrorKind::InvalidInput, source_ + ": " + (path.empty() ? "/" : path) + ": " + what);
@@ -53,6 +53,7 @@ class Parser {
 
  private:
   std::string source_;
+  CustomResolver resolver_;
 
   void checkKeys(const Json& obj, const std::string& path, std::vector<const char*> allowed) const {
     for (auto it = obj.begin(); it != obj.end(); ++it) {
@@ -197,6 +198,7 @@ class Parser {
     if (j.contains("material")) n.material = materialIndex(j.at("material"), path + "/material", scene);
     std::visit([&](auto& p) { readParams(p, j, path); }, n.params);
     if (std::optional<Problem> problem = crossCheck(n.params)) fail(path + "/" + problem->member, problem->expected);
+    if (auto* custom = std::get_if<Custom>(&n.params)) resolve(*custom, path);
 
     if (isCombinator(n.type())) {
       if (!j.contains("children")) fail(path, "missing member \"children\" (an array of SDF nodes)");
@@ -411,6 +413,24 @@ class Parser {
     x = glm::dquat(c[3], c[0], c[1], c[2]);
   }
 
+  void read(const Json* v, std::string& x, check::FunctionName, const std::string& path, const char* key) const {
+    if (!v) fail(path, std::string("missing member \"") + key + "\" (the name of a custom function)");
+    if (!v->is_string() || v->get<std::string>().empty())
+      fail(path + "/" + key, "expected the name of a custom function (a non-empty string), got " + describe(*v));
+    x = v->get<std::string>();
+  }
+
+  /// A custom node's function: only the program that defined it can supply it.
+  void resolve(Custom& c, const std::string& path) const {
+    if (resolver_) c.impl = resolver_(c.function);
+    if (c.impl) return;
+    if (!resolver_)
+      fail(path + "/function", "custom function \"" + c.function +
+                                   "\" is not available: custom nodes hold code (Python's sdfkit.custom) and can "
+                                   "only be evaluated by the program that defined them");
+    fail(path + "/function", "unknown custom function \"" + c.function + "\"");
+  }
+
   double finiteNumber(const Json& v, const std::string& path) const {
     if (!v.is_number()) fail(path, "expected a number, got " + describe(v));
     double x = v.get<double>();
@@ -431,7 +451,9 @@ class Parser {
 
 }  // namespace
 
-Scene parseScene(const std::string& text, const std::string& sourceName) {
+Scene parseScene(const std::string& text, const std::string& sourceName) { return parseScene(text, sourceName, {}); }
+
+Scene parseScene(const std::string& text, const std::string& sourceName, const CustomResolver& resolver) {
   Json doc;
   try {
     doc = Json::parse(text);
@@ -456,7 +478,7 @@ Scene parseScene(const std::string& text, const std::string& sourceName) {
     throw Error(ErrorKind::InvalidInput,
                 sourceName + ": invalid JSON: " + (bracket == std::string::npos ? what : what.substr(bracket + 2)));
   }
-  return Parser(sourceName).parseDocument(doc);
+  return Parser(sourceName, resolver).parseDocument(doc);
 }
 
 Scene loadSceneFile(const std::string& path) {

@@ -45,6 +45,7 @@ Json value(unsigned axes, check::AxisSet) {
   return s;
 }
 Json value(const glm::dquat& q, check::Quaternion) { return Json::array({q.x, q.y, q.z, q.w}); }
+Json value(const std::string& name, check::FunctionName) { return name; }
 
 template <class T>
 bool present(const T&) {

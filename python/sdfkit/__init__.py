@@ -17,11 +17,13 @@ import numpy as _np
 from . import _sdfkit
 
 __version__ = _sdfkit.__version__
-__all__ = ["Node", "Mesh", "LevelSet", "load", "from_json", "load_level_set", "node_types", "check"]
+__all__ = ["Node", "Mesh", "LevelSet", "load", "from_json", "load_level_set", "node_types", "check", "custom"]
 
 # name -> (kind, doc, parameter names, defaults)
 _TYPES = {}
 for _name, _kind, _doc, _params, _default_json in _sdfkit.node_types():
+    if _name == "custom":
+        continue  # sdfkit.custom() below: it takes a function, not JSON parameters
     _defaults = _json.loads(_default_json)
     for _k in ("type", "child", "children"):
         _defaults.pop(_k, None)
@@ -80,7 +82,8 @@ class Node:
 
     def _core(self):
         if self._compiled is None:
-            object.__setattr__(self, "_compiled", _sdfkit.Compiled(_json.dumps(self._document()), "python"))
+            object.__setattr__(self, "_compiled",
+                               _sdfkit.Compiled(_json.dumps(self._document()), "python", _FUNCTIONS))
         return self._compiled
 
     def to_json(self):
@@ -284,6 +287,38 @@ def check(a, b=None, samples=100000, seed=1, voxel_size=None, max_error_voxels=N
         return _json.loads(_sdfkit.check(pa, pb, samples, seed, voxel_size, max_error_voxels, self_intersections))
 
 
+# Functions of custom nodes, by the name their nodes carry ("python:<n>:<function name>"). They
+# live as long as the module: a scene written by to_json() and read back by from_json() in the
+# same process finds them; any other reader (the CLI) reports that the function is not available.
+_FUNCTIONS = {}
+
+
+def custom(fn, bounds=((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0)), lipschitz=1.0, material=None):
+    """An SDF written in Python: fn maps an (N, 3) float64 array of points to (N,) distances
+    (vectorised NumPy, or a neural network's forward pass). It meshes, samples, renders, checks
+    and evaluates like any node and composes with every operator and transform.
+
+    bounds: (min corner, max corner), a box holding the surface and the interior.
+    lipschitz: L with |fn(a) - fn(b)| <= L |a - b|; the sparse sampler skips space on it, so it
+    must hold (an overestimate only costs time). sdfkit calls fn from its worker threads with
+    batches of up to 32,768 points (one at a time: the GIL); a function that raises, returns
+    the wrong shape or a NaN stops the job with a ValueError, and nothing is written."""
+    if not callable(fn):
+        raise TypeError(f"custom(): expected a function of (N, 3) points, got {type(fn).__name__}")
+    try:
+        lo, hi = bounds
+    except (TypeError, ValueError):
+        raise ValueError("custom(): bounds: expected (min corner, max corner)") from None
+    name = f"python:{len(_FUNCTIONS) + 1}:{getattr(fn, '__name__', 'function')}"
+    _FUNCTIONS[name] = fn
+    tree = {"type": "custom", "function": name, "min": _plain(lo), "max": _plain(hi), "lipschitz": _plain(lipschitz)}
+    if material is not None:
+        tree["material"] = material
+    node = Node(tree)
+    node._core()  # validate now (bounds, lipschitz): the reader's messages
+    return node
+
+
 def load_level_set(path):
     return LevelSet(_sdfkit.load_level_set(path))
 
@@ -293,7 +328,7 @@ def from_json(text, source="json"):
     doc = _json.loads(text)
     if not isinstance(doc, dict) or "sdf" not in doc:
         raise ValueError(f"{source}: expected a scene object with an \"sdf\" node")
-    _sdfkit.Compiled(text, source)  # validate with the scene reader (its messages, JSON paths)
+    _sdfkit.Compiled(text, source, _FUNCTIONS)  # validate with the scene reader (its messages, JSON paths)
     tree = doc.pop("sdf")
     scene = {k: v for k, v in doc.items() if k in ("materials", "bounds", "camera")}
     return Node(tree, scene)

@@ -11,6 +11,8 @@
 
 #include "core/math.h"
 #include "eval/noise.h"
+#include "sdf/custom.h"
+#include "sdf/scene.h"
 
 namespace sdfkit::test {
 
@@ -45,11 +47,30 @@ inline double twistL(double k, double R) { double kr = k * R; return 0.5 * kr + 
 inline double bendL(double k, double R) { double kr = k * R; return std::sqrt(2 + 2 * kr + kr * kr); }
 inline double fbmSum(int oct, double g) { double s = 0, a = 1; for (int i = 0; i < oct; ++i, a *= g) s += a; return s; }
 
+/// The function of the "custom" row: a sphere of radius 0.8, written as code.
+struct SphereFunction final : sdf::CustomFunction {
+  void evaluate(const double* x, const double* y, const double* z, size_t n, double* out) const override {
+    for (size_t i = 0; i < n; ++i) out[i] = std::sqrt(x[i] * x[i] + y[i] * y[i] + z[i] * z[i]) - 0.8;
+  }
+};
+/// Resolves the catalogue's custom function names ("test:sphere").
+inline sdf::CustomResolver catalogueFunctions() {
+  static const auto sphere = std::make_shared<const SphereFunction>();
+  return [](const std::string& name) -> std::shared_ptr<const sdf::CustomFunction> {
+    return name == "test:sphere" ? sphere : nullptr;
+  };
+}
+/// A catalogue row's scene (its custom functions resolved).
+inline sdf::Scene parseEntry(const std::string& json, const std::string& name) {
+  return sdf::parseScene(json, name, catalogueFunctions());
+}
+
 inline std::vector<Entry> catalogue() {
   // chamfer fold over 3 children: L2 = sqrt(2), L3 = (L2 + 1) / sqrt(2)
   const double c3 = (std::sqrt(2.0) + 1) / std::sqrt(2.0);
   return {
       {"sphere", R"({"type": "sphere", "radius": 0.8})", true, 1, {O}, {Vec3(0.9, 0, 0)}},
+      {"custom", R"({"type": "custom", "function": "test:sphere", "min": [-0.8, -0.8, -0.8], "max": [0.8, 0.8, 0.8]})", false, 1, {O}, {Vec3(0.9, 0, 0)}},
       {"box", R"({"type": "box", "half_extents": [0.8, 0.5, 0.3]})", true, 1, {O}, {Vec3(0, 0.6, 0)}},
       {"round_box", R"({"type": "round_box", "half_extents": [0.8, 0.5, 0.3], "radius": 0.1})", true, 1, {O}, {Vec3(0.79, 0.49, 0.29)}},
       {"box_frame", R"({"type": "box_frame", "half_extents": [0.8, 0.6, 0.5], "thickness": 0.1})", true, 1, {Vec3(0.75, 0.55, 0)}, {O}},

@@ -45,14 +45,14 @@ class Catalogue : public ::testing::TestWithParam<Entry> {};
 
 TEST_P(Catalogue, DeclaredClassAndConstant) {
   const Entry& e = GetParam();
-  auto p = eval::compile(sdf::parseScene(e.json, e.name));
+  auto p = eval::compile(sdfkit::test::parseEntry(e.json, e.name));
   EXPECT_EQ(p.exact(), e.exact);
   EXPECT_NEAR(p.lipschitz(), e.L, 1e-9 * e.L);
 }
 
 TEST_P(Catalogue, LipschitzOnRandomPairs) {
   const Entry& e = GetParam();
-  auto p = eval::compile(sdf::parseScene(e.json, e.name));
+  auto p = eval::compile(sdfkit::test::parseEntry(e.json, e.name));
   auto a = randomPoints(6000, e.extent, 21), b = randomPoints(6000, e.extent, 22);
   for (size_t i = 0; i < 600; ++i) a[i] *= 30.0;  // far from the surface too
   std::mt19937 rng(23);
@@ -69,7 +69,7 @@ TEST_P(Catalogue, LipschitzOnRandomPairs) {
 
 TEST_P(Catalogue, NeverOvershoots) {
   const Entry& e = GetParam();
-  auto p = eval::compile(sdf::parseScene(e.json, e.name));
+  auto p = eval::compile(sdfkit::test::parseEntry(e.json, e.name));
   const double L = p.lipschitz();
   std::mt19937 rng(31);
   std::normal_distribution<double> g(0.0, 1.0);
@@ -100,7 +100,7 @@ TEST_P(Catalogue, NeverOvershoots) {
 TEST_P(Catalogue, ExactNodesAreTheDistance) {
   const Entry& e = GetParam();
   if (!e.exact) GTEST_SKIP() << "bound";
-  auto p = eval::compile(sdf::parseScene(e.json, e.name));
+  auto p = eval::compile(sdfkit::test::parseEntry(e.json, e.name));
   int eikonal = 0, projected = 0, total = 0;
   for (const Vec3& c : randomPoints(2000, e.extent, 41)) {
     double f = p.distance(c);
@@ -117,7 +117,7 @@ TEST_P(Catalogue, ExactNodesAreTheDistance) {
 
 TEST_P(Catalogue, AnalyticGradientMatchesCentralDifferences) {
   const Entry& e = GetParam();
-  auto p = eval::compile(sdf::parseScene(e.json, e.name));
+  auto p = eval::compile(sdfkit::test::parseEntry(e.json, e.name));
   int compared = 0, total = 0;
   for (const Vec3& c : randomPoints(1000, e.extent, 51)) {
     ++total;
@@ -134,7 +134,7 @@ TEST_P(Catalogue, AnalyticGradientMatchesCentralDifferences) {
 
 TEST_P(Catalogue, SignAndNoNaN) {
   const Entry& e = GetParam();
-  auto p = eval::compile(sdf::parseScene(e.json, e.name));
+  auto p = eval::compile(sdfkit::test::parseEntry(e.json, e.name));
   for (const Vec3& q : e.inside) EXPECT_LT(p.distance(q), 0.0) << e.name << " inside " << q.x << "," << q.y << "," << q.z;
   for (const Vec3& q : e.outside) EXPECT_GT(p.distance(q), 0.0) << e.name << " outside " << q.x << "," << q.y << "," << q.z;
   std::vector<Vec3> special{O, Vec3(1e-30, 0, 0), Vec3(0, 1, 0), Vec3(0, -1, 0), Vec3(1, 0, 0), Vec3(0, 0, 1), Vec3(1e6, -1e6, 3e5)};
@@ -153,9 +153,9 @@ TEST_P(Catalogue, SignAndNoNaN) {
 
 TEST_P(Catalogue, FloatDoubleAndMaterialPathsAgree) {
   const Entry& e = GetParam();
-  sdf::Scene scene = sdf::parseScene(R"({"materials": {"m": {"base_color": [0.2, 0.4, 0.6]}}, "sdf": )" +
-                                         e.json.substr(0, e.json.size() - 1) + R"(, "material": "m"}})",
-                                     e.name);
+  sdf::Scene scene = sdfkit::test::parseEntry(R"({"materials": {"m": {"base_color": [0.2, 0.4, 0.6]}}, "sdf": )" +
+                                                  e.json.substr(0, e.json.size() - 1) + R"(, "material": "m"}})",
+                                              e.name);
   auto p = eval::compile(scene);
   auto pts = randomPoints(700, e.extent, 61);
   std::vector<float> xf, yf, zf, df(pts.size());
@@ -232,7 +232,7 @@ TEST(Catalogue, ClosedFormSpotChecks) {
 
 TEST_P(Catalogue, Avx2AndGenericKernelsAreBitwiseIdentical) {
   const Entry& e = GetParam();
-  auto p = eval::compile(sdf::parseScene(e.json, e.name));
+  auto p = eval::compile(sdfkit::test::parseEntry(e.json, e.name));
   if (!eval::setKernelIsa(eval::KernelIsa::Avx2)) GTEST_SKIP() << "no AVX2 on this CPU";
   std::mt19937 rng(31);
   std::uniform_real_distribution<double> u(-e.extent, e.extent);

@@ -49,7 +49,7 @@ std::set<std::string> typeNamesIn(const std::string& json) {
   return names;
 }
 
-eval::Program compileEntry(const Entry& e) { return eval::compile(sdf::parseScene(e.json, e.name)); }
+eval::Program compileEntry(const Entry& e) { return eval::compile(sdfkit::test::parseEntry(e.json, e.name)); }
 
 struct Samples {
   std::vector<Vec3> p;
@@ -173,7 +173,8 @@ TEST_P(Conformance, PointwiseEqualsBatch) {
   for (size_t i = 0; i < s.size(); ++i)
     ASSERT_TRUE(sameBits(p.distance(s.p[i]), b.d[i])) << e.name << " at point " << i;
   // A lone primitive at the origin: the pointwise formula of LocalBounds is the batch kernel.
-  if (p.code().size() != 1 || !eval::isPrimitiveOp(p.code()[0].op)) return;
+  // (Custom functions have no pointwise formula: the kernels call them per batch.)
+  if (p.code().size() != 1 || !eval::isPrimitiveOp(p.code()[0].op) || p.code()[0].op == eval::Op::Custom) return;
   const eval::Instr& in = p.code()[0];
   const double* pr = p.params().data() + in.param;
   for (size_t i = 0; i < s.size(); ++i) {
@@ -381,7 +382,7 @@ TEST_P(Conformance, PruneDropsADistantSphere) {
   const std::string far = R"({"type": "translate", "offset": [50, 0, 0], "child": {"type": "sphere", "radius": 1}})";
   const eval::Program node = compileEntry(e);
   const std::string united = R"({"type": "union", "children": [)" + e.json + ", " + far + "]}";
-  const eval::Program p = eval::compile(sdf::parseScene(united, std::string(e.name) + "+far"));
+  const eval::Program p = eval::compile(sdfkit::test::parseEntry(united, std::string(e.name) + "+far"));
   const size_t farCode = eval::compile(sdf::parseScene(far, "far")).code().size();
   ASSERT_GE(p.code().size(), node.code().size() + farCode) << e.name;
   {

@@ -2,6 +2,8 @@
 // type reachable, and real distances.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include <functional>
 #include <set>
 
@@ -116,10 +118,17 @@ TEST(Builder, MaterialErrors) {
 }
 
 /// One shape of every catalogue node (docs/scene-format.md), through the builder.
+/// A sphere of radius 0.5 as code, for the custom node.
+struct HalfSphere final : CustomFunction {
+  void evaluate(const double* x, const double* y, const double* z, size_t n, double* out) const override {
+    for (size_t i = 0; i < n; ++i) out[i] = std::sqrt(x[i] * x[i] + y[i] * y[i] + z[i] * z[i]) - 0.5;
+  }
+};
+
 std::vector<Shape> builderCatalogue() {
   Shape a = sphere(0.7), b = box({0.5, 0.4, 0.6}).translate({0.6, 0.2, 0});
   return {
-      sphere(0.8), box({0.8, 0.5, 0.3}), roundBox({0.8, 0.5, 0.3}, 0.1), torus(0.8, 0.2),
+      sphere(0.8), custom(std::make_shared<HalfSphere>(), Aabb{Vec3(-0.5), Vec3(0.5)}, 1.0, "half_sphere"), box({0.8, 0.5, 0.3}), roundBox({0.8, 0.5, 0.3}, 0.1), torus(0.8, 0.2),
       capsule({-0.5, 0, 0}, {0.6, 0.3, 0.1}, 0.3), cylinder(0.6, 0.8), plane({1, 2, 0.5}, 0.3),
       boxFrame({0.8, 0.6, 0.5}, 0.1), cappedTorus(0.8, 0.2, 120), link(0.3, 0.5, 0.12), infiniteCylinder(0.6),
       roundedCylinder(0.6, 0.15, 0.8), cone(0.6, 0.7, 0.2), roundCone(0.5, 0.2, 1.0), hexPrism(0.5, 0.7),

@@ -2,6 +2,7 @@
 // for every example scene and a catalogue of every node type and form.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <functional>
 #include <set>
 
@@ -16,9 +17,21 @@ using namespace sdfkit::sdf;
 
 namespace {
 
+/// The custom function of the catalogue row (a unit sphere as code).
+struct UnitSphere final : CustomFunction {
+  void evaluate(const double* x, const double* y, const double* z, size_t n, double* out) const override {
+    for (size_t i = 0; i < n; ++i) out[i] = std::sqrt(x[i] * x[i] + y[i] * y[i] + z[i] * z[i]) - 1.0;
+  }
+};
+const CustomResolver kFunctions = [](const std::string& name) -> std::shared_ptr<const CustomFunction> {
+  static const auto sphere = std::make_shared<const UnitSphere>();
+  return name == "unit_sphere" ? sphere : nullptr;
+};
+Scene readScene(const std::string& text, const std::string& source) { return sdf::parseScene(text, source, kFunctions); }
+
 void expectRoundTrip(const Scene& a) {
   std::string text = writeScene(a);
-  Scene b = parseScene(text, a.sourceName);
+  Scene b = readScene(text, a.sourceName);
   test::expectSameScene(a, b);
   EXPECT_EQ(writeScene(b), text) << "writing is not idempotent";
 }
@@ -27,6 +40,7 @@ void expectRoundTrip(const Scene& a) {
 const std::vector<std::string>& catalogue() {
   static const std::vector<std::string> c = {
       R"({"type": "sphere", "radius": 0.8})",
+      R"({"type": "custom", "function": "unit_sphere", "min": [-1, -1, -1], "max": [1, 1, 1.5], "lipschitz": 1.5})",
       R"({"type": "box", "half_extents": [0.8, 0.5, 0.3]})",
       R"({"type": "round_box", "half_extents": [0.8, 0.5, 0.3], "radius": 0.1})",
       R"({"type": "torus", "major_radius": 0.8, "minor_radius": 0.2})",
@@ -105,7 +119,7 @@ TEST(SceneWrite, CatalogueCoversEveryNodeType) {
     seen.insert(typeName(n.type()));
     for (const Node& c : n.children) visit(c);
   };
-  for (const std::string& json : catalogue()) visit(parseScene(json, "c.json").root);
+  for (const std::string& json : catalogue()) visit(readScene(json, "c.json").root);
   int count = 0;
   const char* const* names = allTypeNames(&count);
   for (int i = 0; i < count; ++i) EXPECT_TRUE(seen.count(names[i])) << names[i];
@@ -114,29 +128,29 @@ TEST(SceneWrite, CatalogueCoversEveryNodeType) {
 TEST(SceneWrite, CatalogueRoundTrips) {
   for (const std::string& json : catalogue()) {
     SCOPED_TRACE(json);
-    expectRoundTrip(parseScene(json, "c.json"));
+    expectRoundTrip(readScene(json, "c.json"));
     // with a material on the node and a scene around it
     std::string scene = R"({"materials": {"m": {"base_color": [0.1, 0.2, 0.3], "metallic": 0.25, "roughness": 0.75}},
       "bounds": {"min": [-2, -2, -2], "max": [2, 2, 2.5]}, "camera": {"eye": [1, 2, 3], "fov": 33},
       "sdf": )" + json.substr(0, json.size() - 1) + R"(, "material": "m"}})";
-    expectRoundTrip(parseScene(scene, "s.json"));
+    expectRoundTrip(readScene(scene, "s.json"));
   }
 }
 
 TEST(SceneWrite, WritesEveryParameterAndTheGivenForm) {
-  std::string cone = writeScene(parseScene(R"({"type": "cone"})", "c"));
+  std::string cone = writeScene(readScene(R"({"type": "cone"})", "c"));
   EXPECT_EQ(cone, "{\n  \"sdf\": {\"type\": \"cone\", \"half_height\": 0.5, \"radius1\": 0.5, \"radius2\": 0.0}\n}\n");
-  std::string rot = writeScene(parseScene(R"({"type": "rotate", "axis": [1, 0, 0], "degrees": 90, "child": {"type": "sphere"}})", "r"));
+  std::string rot = writeScene(readScene(R"({"type": "rotate", "axis": [1, 0, 0], "degrees": 90, "child": {"type": "sphere"}})", "r"));
   EXPECT_EQ(rot, "{\n  \"sdf\": {\n    \"type\": \"rotate\",\n    \"axis\": [1.0, 0.0, 0.0],\n    \"degrees\": 90.0,\n"
                  "    \"child\": {\"type\": \"sphere\", \"radius\": 1.0}\n  }\n}\n");
-  std::string sine = writeScene(parseScene(R"({"type": "displace", "child": {"type": "sphere"}})", "d"));
+  std::string sine = writeScene(readScene(R"({"type": "displace", "child": {"type": "sphere"}})", "d"));
   EXPECT_EQ(sine.find("octaves"), std::string::npos) << sine;  // a sine displacement has no octaves
-  std::string mirror = writeScene(parseScene(R"({"type": "mirror", "axes": "zx", "child": {"type": "sphere"}})", "m"));
+  std::string mirror = writeScene(readScene(R"({"type": "mirror", "axes": "zx", "child": {"type": "sphere"}})", "m"));
   EXPECT_NE(mirror.find("\"axes\": \"xz\""), std::string::npos) << mirror;
 }
 
 TEST(SceneWrite, NodeAloneNeedsItsMaterialTable) {
-  Scene s = parseScene(R"({"materials": {"m": {}}, "sdf": {"type": "sphere", "material": "m"}})", "s");
+  Scene s = readScene(R"({"materials": {"m": {}}, "sdf": {"type": "sphere", "material": "m"}})", "s");
   EXPECT_EQ(toJson(s.root, s.materials), "{\"type\": \"sphere\", \"material\": \"m\", \"radius\": 1.0}\n");
   EXPECT_THROW(toJson(s.root), Error);
 }
