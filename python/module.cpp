@@ -5,9 +5,16 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#include <malloc.h>
+#include <sys/mman.h>
+#include <tbb/parallel_for.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstring>
+#include <fstream>
+#include <mutex>
+#include <sstream>
 #include <map>
 #include <memory>
 #include <string>
@@ -31,6 +38,51 @@ struct Compiled {
   Scene scene;
   std::shared_ptr<const eval::Program> program;
 };
+
+/// Memory as the CLI has it. Large meshes and grids touch hundreds of MB of fresh memory; with
+/// transparent huge pages in "madvise" mode each 4 KiB page costs a fault, so the CLI's launcher
+/// starts it with glibc's huge-page and threshold tunables (apps/sdfkit/launcher.cpp). Python is
+/// running before the module loads, so before each job the module does the same by hand: the
+/// malloc thresholds once (mallopt: large blocks from the heap, freed memory kept), the heap
+/// grown once by a 256 MiB pad and the malloc arenas of TBB's worker threads created, then every
+/// anonymous mapping of 4 MiB or more (the heap, the arenas' reserved space, large blocks)
+/// advised for huge pages. Off when SDFKIT_NO_HUGEPAGES or GLIBC_TUNABLES is set, or THP is not
+/// in "madvise" mode (as the launcher).
+void prepareMemory() {
+  static const bool wanted = [] {
+    if (std::getenv("SDFKIT_NO_HUGEPAGES") || std::getenv("GLIBC_TUNABLES")) return false;
+    std::ifstream f("/sys/kernel/mm/transparent_hugepage/enabled");
+    std::string mode((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    return mode.find("[madvise]") != std::string::npos;
+  }();
+  if (!wanted) return;
+  static std::once_flag once;
+  std::call_once(once, [] {
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);
+    mallopt(M_TRIM_THRESHOLD, 1 << 30);
+    mallopt(M_TOP_PAD, 256 << 20);
+    // grow the heap now (by the pad), so that the job's blocks come from advised space
+    char* top = static_cast<char*>(sbrk(0));
+    std::vector<void*> blocks;
+    while (static_cast<char*>(sbrk(0)) == top && blocks.size() < 64) blocks.push_back(std::malloc(1 << 20));
+    for (void* b : blocks) std::free(b);
+    // the worker threads and their malloc arenas
+    tbb::parallel_for(0, 4096, [](int) { std::free(std::malloc(64)); });
+  });
+  static std::mutex m;
+  std::lock_guard<std::mutex> lock(m);
+  std::ifstream maps("/proc/self/maps");
+  std::string line;
+  while (std::getline(maps, line)) {
+    std::istringstream in(line);
+    std::string range, perms, offset, dev, inode, path;
+    in >> range >> perms >> offset >> dev >> inode >> path;
+    if (!(path.empty() || path == "[heap]") || perms.size() < 4 || perms[3] != 'p') continue;
+    const size_t dash = range.find('-');
+    const uintptr_t a = std::stoull(range.substr(0, dash), nullptr, 16), b = std::stoull(range.substr(dash + 1), nullptr, 16);
+    if (b - a >= (size_t(4) << 20)) madvise(reinterpret_cast<void*>(a), b - a, MADV_HUGEPAGE);
+  }
+}
 
 /// A NumPy function as a custom node's function (sdfkit.custom): called with an (n, 3) float64
 /// array, it must return n finite distances. Called from sdfkit's worker threads, each call
@@ -277,6 +329,7 @@ PYBIND11_MODULE(_sdfkit, m) {
            [](const Compiled& c, const py::dict& options) {
              MeshOptions o = meshOptionsFrom(options);
              auto out = std::make_unique<PyMesh>();
+             prepareMemory();
              {
                py::gil_scoped_release release;
                MeshResult r = meshScene(c.scene, *c.program, o);
@@ -292,6 +345,7 @@ PYBIND11_MODULE(_sdfkit, m) {
              o.resolution = resolution;
              o.halfWidth = halfWidth;
              auto out = std::make_unique<PyLevelSet>();
+             prepareMemory();
              {
                py::gil_scoped_release release;
                out->levelSet = sdfkit::sample(c.scene, *c.program, o).levelSet;
@@ -375,6 +429,7 @@ PYBIND11_MODULE(_sdfkit, m) {
       .def("mesh", [](const PyLevelSet& l, const py::dict& options) {
         MeshOptions o = meshOptionsFrom(options);
         auto out = std::make_unique<PyMesh>();
+        prepareMemory();
         py::gil_scoped_release release;
         MeshResult r = meshLevelSet(l.levelSet, o);
         out->mesh = std::move(r.mesh);

@@ -11,10 +11,16 @@ nodes, transforms are methods. Nodes are immutable values. See docs/python.md.
 """
 import copy as _copy
 import json as _json
-
-import numpy as _np
+import sys as _sys
 
 from . import _sdfkit
+
+
+def _asarray(points):
+    # NumPy is imported on first use, not with the module: a script that only builds, meshes and
+    # saves starts as fast as the command line (numpy's import is ~0.1 s).
+    import numpy
+    return numpy.asarray(points)
 
 __version__ = _sdfkit.__version__
 __all__ = ["Node", "Mesh", "LevelSet", "load", "from_json", "load_level_set", "node_types", "check", "custom"]
@@ -37,11 +43,12 @@ def node_types():
 
 def _plain(v):
     """JSON-ready copies of parameter values (tuples and NumPy arrays become lists)."""
-    if isinstance(v, _np.ndarray):
+    np = _sys.modules.get("numpy")  # values can be NumPy's only when NumPy is loaded
+    if np is not None and isinstance(v, np.ndarray):
         return v.tolist()
     if isinstance(v, (list, tuple)):
         return [_plain(x) for x in v]
-    if isinstance(v, (_np.floating, _np.integer)):
+    if np is not None and isinstance(v, (np.floating, np.integer)):
         return v.item()
     return v
 
@@ -128,18 +135,18 @@ class Node:
     # --- evaluation ---------------------------------------------------------------------
     def eval(self, points):
         """Signed distances at (N, 3) points (float32 or float64, any order): an (N,) array."""
-        return self._core().eval(_np.asarray(points))
+        return self._core().eval(_asarray(points))
 
     def __call__(self, points):
         return self.eval(points)
 
     def gradient(self, points):
         """Analytic gradients at (N, 3) points: an (N, 3) array."""
-        return self._core().gradient(_np.asarray(points))
+        return self._core().gradient(_asarray(points))
 
     def material(self, points):
         """Index of the dominant material at (N, 3) points (into material_names())."""
-        return self._core().material(_np.asarray(points))
+        return self._core().material(_asarray(points))
 
     def material_names(self):
         return self._core().material_names()
@@ -242,7 +249,7 @@ class LevelSet:
 
     def eval(self, points):
         """Trilinearly interpolated values at (N, 3) points (clamped to the band outside it)."""
-        return self._core.eval(_np.asarray(points))
+        return self._core.eval(_asarray(points))
 
     def save(self, path):
         """Write as .vdb (atomically)."""
