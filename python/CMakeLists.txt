@@ -8,5 +8,10 @@ pybind11_add_module(_sdfkit MODULE module.cpp)
 target_link_libraries(_sdfkit PRIVATE sdfkit_pipeline)
 set(SDFKIT_PYTHON_DIR ${PROJECT_BINARY_DIR}/python/sdfkit)
 set_target_properties(_sdfkit PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${SDFKIT_PYTHON_DIR})
-add_custom_command(TARGET _sdfkit POST_BUILD
-  COMMAND ${CMAKE_COMMAND} -E copy_if_different ${CMAKE_CURRENT_SOURCE_DIR}/sdfkit/__init__.py ${SDFKIT_PYTHON_DIR}/__init__.py)
+# The package's Python part, copied whenever it changes (a dependency of _sdfkit, so that
+# `make python` and the tests always see the current one).
+add_custom_command(OUTPUT ${SDFKIT_PYTHON_DIR}/__init__.py
+  COMMAND ${CMAKE_COMMAND} -E copy_if_different ${CMAKE_CURRENT_SOURCE_DIR}/sdfkit/__init__.py ${SDFKIT_PYTHON_DIR}/__init__.py
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sdfkit/__init__.py)
+add_custom_target(sdfkit_python_files ALL DEPENDS ${SDFKIT_PYTHON_DIR}/__init__.py)
+add_dependencies(_sdfkit sdfkit_python_files)
