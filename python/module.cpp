@@ -237,13 +237,22 @@ PYBIND11_MODULE(_sdfkit, m) {
   m.doc() = "sdfkit's compiled core; use the sdfkit package";
   m.attr("__version__") = SDFKIT_VERSION;
 
+  // Bad input (a parameter, an option, a file's content): sdfkit.InputError, a ValueError whose
+  // `option` names the option it is about ("" for scene content, whose message has the JSON path).
+  static py::exception<Error> inputError(m, "InputError", PyExc_ValueError);
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);
     } catch (const Error& e) {
-      if (e.kind() == ErrorKind::Io) PyErr_SetString(PyExc_OSError, e.what());
-      else if (e.kind() == ErrorKind::InvalidInput) PyErr_SetString(PyExc_ValueError, e.what());
-      else PyErr_SetString(PyExc_RuntimeError, e.what());
+      if (e.kind() == ErrorKind::Io) {
+        PyErr_SetString(PyExc_OSError, e.what());
+      } else if (e.kind() == ErrorKind::InvalidInput) {
+        py::object value = py::handle(inputError.ptr())(py::str(e.what()));
+        value.attr("option") = py::str(e.option());
+        PyErr_SetObject(inputError.ptr(), value.ptr());
+      } else {
+        PyErr_SetString(PyExc_RuntimeError, e.what());
+      }
     }
   });
 
@@ -426,6 +435,33 @@ PYBIND11_MODULE(_sdfkit, m) {
              l.levelSet.sampleWS(q.data(), p.n, d);
              return out;
            })
+      .def("render",
+           [](const PyLevelSet& l, int width, int height, bool shadows, bool ao, std::optional<std::string> camera,
+              std::optional<std::string> path) {
+             RenderSettings s;
+             s.options.width = width;
+             s.options.height = height;
+             s.options.shadows = shadows;
+             s.options.ao = ao;
+             s.tracer = render::TracerKind::Vdb;
+             s.camera = camera;
+             RenderReport r;
+             render::RenderResult img;
+             prepareMemory();
+             {
+               py::gil_scoped_release release;
+               img = renderLevelSet(l.levelSet, s, &r);
+               if (path) {
+                 render::writePng(img.image, *path, false);
+                 r.output = *path;
+               }
+             }
+             py::array_t<uint8_t> pixels({py::ssize_t(img.image.height), py::ssize_t(img.image.width), py::ssize_t(4)});
+             std::memcpy(pixels.mutable_data(), img.image.rgba.data(), img.image.rgba.size());
+             return py::make_tuple(pixels, toJson(r));
+           },
+           py::arg("width") = 640, py::arg("height") = 360, py::arg("shadows") = false, py::arg("ao") = false,
+           py::arg("camera") = py::none(), py::arg("path") = py::none())
       .def("mesh", [](const PyLevelSet& l, const py::dict& options) {
         MeshOptions o = meshOptionsFrom(options);
         auto out = std::make_unique<PyMesh>();

@@ -23,7 +23,9 @@ def _asarray(points):
     return numpy.asarray(points)
 
 __version__ = _sdfkit.__version__
-__all__ = ["Node", "Mesh", "LevelSet", "load", "from_json", "load_level_set", "node_types", "check", "custom"]
+InputError = _sdfkit.InputError  # a ValueError: bad parameters, options or file content; .option names the option
+
+__all__ = ["Node", "Mesh", "LevelSet", "InputError", "load", "from_json", "load_level_set", "node_types", "check", "custom"]
 
 # name -> (kind, doc, parameter names, defaults)
 _TYPES = {}
@@ -256,7 +258,16 @@ class LevelSet:
         self._core.save(path)
 
     def mesh(self, method="dc", **options):
+        """Mesh the level set (as Node.mesh, without sampling: the grid's voxel size)."""
         return Mesh(self._core.mesh(dict(options, method=method)))
+
+    def render(self, width=640, height=360, camera=None, shadows=False, ao=False, path=None):
+        """Ray-trace the level set (OpenVDB's intersector, as `sdfkit render X.vdb`): an (H, W, 4)
+        uint8 array; the report is in sdfkit.last_render_report."""
+        global last_render_report
+        pixels, report = self._core.render(width, height, shadows, ao, camera, path)
+        last_render_report = _json.loads(report)
+        return pixels
 
 
 last_render_report = None

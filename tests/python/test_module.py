@@ -52,6 +52,18 @@ class Nodes(unittest.TestCase):
         with self.assertRaises(TypeError):
             sdfkit.sphere(1, 2)
 
+    def test_errors_are_input_errors_naming_the_option(self):
+        with self.assertRaises(sdfkit.InputError) as cm:
+            sdfkit.sphere(1).mesh(voxel_size=-1)
+        self.assertTrue(issubclass(sdfkit.InputError, ValueError))
+        self.assertEqual(cm.exception.option, "voxel_size")
+        self.assertIn("voxel_size", str(cm.exception))
+        self.assertNotIn("--", str(cm.exception))  # library messages name options, not flags
+        with self.assertRaises(sdfkit.InputError) as cm:
+            sdfkit.sphere(radius=0).eval(np.zeros((1, 3)))
+        self.assertEqual(cm.exception.option, "")
+        self.assertEqual(str(cm.exception), "python: /sdf/radius: expected a positive number, got 0")
+
 
 class Evaluation(unittest.TestCase):
     def test_eval_gradient_material_on_numpy_arrays(self):
@@ -136,6 +148,21 @@ class Pipeline(unittest.TestCase):
         t = m.report["topology"]
         self.assertTrue(t["closed"])
         self.assertEqual(t["euler"], 0)  # genus 1
+        # rendered by OpenVDB's ray intersector, as `sdfkit render t.vdb`
+        px = ls.render(80, 60, path=self.path("t.png"))
+        self.assertEqual(px.shape, (60, 80, 4))
+        self.assertEqual(sdfkit.last_render_report["tracer"], "vdb")
+        self.assertGreater(len(np.unique(px.reshape(-1, 4), axis=0)), 10)  # shaded, not blank
+        self.assertTrue(os.path.getsize(self.path("t.png")) > 100)
+
+    def test_every_mesh_format_round_trips(self):
+        m = sdfkit.sphere(0.8).mesh(resolution=32)
+        for ext in ("glb", "gltf", "obj", "ply", "stl", "off"):
+            path = self.path("s." + ext)
+            m.save(path)
+            r = sdfkit.check(path)
+            self.assertTrue(r["topology"]["a"]["closed"], ext)
+            self.assertEqual(r["topology"]["a"]["triangles"], len(m), ext)
 
     def test_render_returns_pixels_and_writes_a_png(self):
         img = sdfkit.sphere().render(width=64, height=48, path=self.path("s.png"))
