@@ -28,6 +28,9 @@ Scene loadScene(const std::string& path) { return sdf::loadSceneFile(path); }
 Scene parseScene(const std::string& jsonText, const std::string& sourceName) {
   return sdf::parseScene(jsonText, sourceName);
 }
+Scene parseScene(const std::string& jsonText, const std::string& sourceName, const sdf::CustomResolver& resolver) {
+  return sdf::parseScene(jsonText, sourceName, resolver);
+}
 
 bool hasExtension(const std::string& path, const std::string& extension) {
   if (path.size() < extension.size()) return false;

@@ -35,6 +35,8 @@ using sdf::Scene;
 Scene loadScene(const std::string& path);
 /// Parses a scene from JSON text; `sourceName` prefixes every error message.
 Scene parseScene(const std::string& jsonText, const std::string& sourceName = "scene");
+/// As above; custom nodes name their functions through `resolver` (sdf/custom.h).
+Scene parseScene(const std::string& jsonText, const std::string& sourceName, const sdf::CustomResolver& resolver);
 
 /// True when the path ends in `extension` (e.g. ".png"), compared case-insensitively.
 bool hasExtension(const std::string& path, const std::string& extension);
