@@ -66,6 +66,14 @@ class Nodes(unittest.TestCase):
 
 
 class Evaluation(unittest.TestCase):
+    def test_gradients_match_finite_differences(self):
+        f = sdfkit.smooth_union(sdfkit.torus(1, 0.3).twist(k=0.5), sdfkit.box().translate((0.5, 0, 0)), k=0.2)
+        p = np.random.default_rng(11).uniform(-1.5, 1.5, (2000, 3))
+        h = 1e-6
+        fd = np.stack([(f.eval(p + h * e) - f.eval(p - h * e)) / (2 * h) for e in np.eye(3)], axis=1)
+        err = np.linalg.norm(f.gradient(p) - fd, axis=1)
+        self.assertGreater(np.mean(err < 1e-5), 0.98)  # all but points next to a kink of the box
+
     def test_eval_gradient_material_on_numpy_arrays(self):
         f = sdfkit.sphere(1)
         rng = np.random.default_rng(3)
