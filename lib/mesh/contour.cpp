@@ -71,7 +71,7 @@ void gatherLeaves(const GridT& grid, Context& ctx) {
     leafIndex.emplace(leafKey(Coord(o.x, o.y, o.z)), uint32_t(i));
   }
 
-  if (ctx.program && ctx.program->code().size() > 24) {
+  if (ctx.program && ctx.program->code().size() > 24 && !ctx.program->hasCustom()) {  // (custom: no local bounds)
     std::vector<std::array<int, 3>> origins(leaves.size());
     for (size_t i = 0; i < leaves.size(); ++i) origins[i] = {leaves[i].origin.x, leaves[i].origin.y, leaves[i].origin.z};
     ctx.leafPrograms = std::make_unique<eval::LeafPrograms>(*ctx.program, origins, ctx.h, 2);

@@ -3,6 +3,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "mesh/contour_passes.h"
@@ -32,6 +33,11 @@ struct EdgeBatch {
     Vec3 q = p0[i];
     q[axisOf[i]] += h * tt;
     return q;
+  }
+  /// The next leaf's gathered crossings after these (groups of leaves, computeCrossings).
+  void append(const EdgeBatch& o) {
+    auto cat = [](auto& a, const auto& b) { a.insert(a.end(), b.begin(), b.end()); };
+    cat(ta, o.ta), cat(fa, o.fa), cat(tb, o.tb), cat(fb, o.fb), cat(side, o.side), cat(p0, o.p0), cat(axisOf, o.axisOf);
   }
 };
 
@@ -182,13 +188,29 @@ Crossings computeCrossings(const Context& ctx, const Totals& totals) {
   // dc takes each quad's material from its crossing (found by the same evaluation as the normal).
   xs.materials = ctx.dc && ctx.program && ctx.opt->materials.size() > 1;
   xs.mat.resize(xs.materials ? numCrossings : 0);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, ctx.leaves.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
+  // Programs with custom functions (sdf/custom.h) refine 64 leaves per batch: a custom function
+  // costs per call, and the leaves' crossings are numbered consecutively, so a group's crossings
+  // are one range. (One program for all leaves: such programs are not pruned per leaf.)
+  const size_t group = ctx.program && ctx.program->hasCustom() ? 64 : 1;
+  const size_t groups = (ctx.leaves.size() + group - 1) / group;
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, groups, group > 1 ? 1 : 4), [&](const tbb::blocked_range<size_t>& r) {
     Scratch& t = ctx.local();
-    EdgeBatch E;
-    for (size_t li = r.begin(); li < r.end(); ++li) {
+    EdgeBatch E, one;
+    for (size_t gi = r.begin(); gi < r.end(); ++gi) {
+      const size_t li = gi * group, end = std::min(ctx.leaves.size(), li + group);
       const LeafData& L = ctx.leaves[li];
-      if (!L.crossingCount) continue;
-      gatherEdges(ctx, li, E, xs);
+      if (group == 1) {
+        if (!L.crossingCount) continue;
+        gatherEdges(ctx, li, E, xs);
+      } else {
+        E = EdgeBatch();
+        for (size_t lj = li; lj < end; ++lj) {
+          if (!ctx.leaves[lj].crossingCount) continue;
+          gatherEdges(ctx, lj, one, xs);
+          E.append(one);
+        }
+        if (E.p0.empty()) continue;
+      }
       refineEdges(ctx, li, t, E);
       crossingGradients(ctx, li, t, E, xs);
       for (size_t i = 0; i < E.pts.size(); ++i) {
