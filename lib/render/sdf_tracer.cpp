@@ -200,14 +200,11 @@ bool analyticNormals(const eval::Program& program) {
   return true;
 }
 
-Vec3 tetrahedralNormal(const eval::Program& program, const Vec3& p, double h, eval::Workspace& ws) {
-  static const Vec3 k[4] = {Vec3(1, -1, -1), Vec3(-1, -1, 1), Vec3(-1, 1, -1), Vec3(1, 1, 1)};
-  double xs[4], ys[4], zs[4], ds[4];
-  for (int i = 0; i < 4; ++i) {
-    Vec3 q = p + h * k[i];
-    xs[i] = q.x; ys[i] = q.y; zs[i] = q.z;
-  }
-  program.eval(xs, ys, zs, 4, ds, ws);
+const Vec3 kTetrahedron[4] = {Vec3(1, -1, -1), Vec3(-1, -1, 1), Vec3(-1, 1, -1), Vec3(1, 1, 1)};
+
+/// The normal from the values at the tetrahedral stencil p + h k[i].
+Vec3 stencilNormal(const double* ds) {
+  const Vec3* k = kTetrahedron;
   Vec3 n = k[0] * ds[0] + k[1] * ds[1] + k[2] * ds[2] + k[3] * ds[3];
   double l = glm::length(n);
   return l > 0 ? n / l : Vec3(0.0, 1.0, 0.0);
@@ -222,7 +219,8 @@ bool normalFromGradient(const Vec3& g, Vec3* n) {
 }
 
 /// Normals at n points all evaluated by `program` (analytic where analyticNormals(), else or
-/// where the gradient vanishes tetrahedral differences with step h[i]). Counts the evaluations.
+/// where the gradient vanishes tetrahedral differences with step h[i], all stencils in one
+/// evaluation: one call of a custom function per batch). Counts the evaluations.
 void normalsAt(const eval::Program& program, const Vec3* p, const double* h, size_t n, Vec3* out, eval::Workspace& ws,
                std::vector<Vec3>& gradients, uint64_t* evaluations) {
   const bool analytic = analyticNormals(program);
@@ -230,14 +228,25 @@ void normalsAt(const eval::Program& program, const Vec3* p, const double* h, siz
     gradients.resize(n);
     program.analyticGradients(p, n, nullptr, gradients.data(), ws);
   }
+  std::vector<uint32_t> stencil;
   for (size_t i = 0; i < n; ++i) {
     if (analytic && normalFromGradient(gradients[i], &out[i])) {
       *evaluations += 1;
       continue;
     }
-    out[i] = tetrahedralNormal(program, p[i], h[i], ws);
-    *evaluations += 4;
+    stencil.push_back(uint32_t(i));
   }
+  if (stencil.empty()) return;
+  const size_t m = stencil.size();
+  std::vector<double> xs(4 * m), ys(4 * m), zs(4 * m), ds(4 * m);
+  for (size_t j = 0; j < m; ++j)
+    for (int k = 0; k < 4; ++k) {
+      const Vec3 q = p[stencil[j]] + h[stencil[j]] * kTetrahedron[k];
+      xs[4 * j + size_t(k)] = q.x, ys[4 * j + size_t(k)] = q.y, zs[4 * j + size_t(k)] = q.z;
+    }
+  program.eval(xs.data(), ys.data(), zs.data(), 4 * m, ds.data(), ws);
+  for (size_t j = 0; j < m; ++j) out[stencil[j]] = stencilNormal(&ds[4 * j]);
+  *evaluations += 4 * m;
 }
 
 /// Region pruning for rendering: the scene bounds are cut into up to 16^3 cells and the program
