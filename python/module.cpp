@@ -8,6 +8,7 @@
 #include <malloc.h>
 #include <sys/mman.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -44,9 +45,8 @@ struct Compiled {
 /// starts it with glibc's huge-page and threshold tunables (apps/sdfkit/launcher.cpp). Python is
 /// running before the module loads, so before each job the module does the same by hand: the
 /// malloc thresholds once (mallopt: large blocks from the heap, freed memory kept), the heap
-/// grown once by a 256 MiB pad and the malloc arenas of TBB's worker threads created, then every
-/// anonymous mapping of 4 MiB or more (the heap, the arenas' reserved space, large blocks)
-/// advised for huge pages. Off when SDFKIT_NO_HUGEPAGES or GLIBC_TUNABLES is set, or THP is not
+/// grown once by a 256 MiB pad and the malloc arenas of TBB's worker threads created, then the
+/// heap and those arenas advised for huge pages. Off when SDFKIT_NO_HUGEPAGES or GLIBC_TUNABLES is set, or THP is not
 /// in "madvise" mode (as the launcher).
 void prepareMemory() {
   static const bool wanted = [] {
@@ -69,6 +69,10 @@ void prepareMemory() {
     // the worker threads and their malloc arenas
     tbb::parallel_for(0, 4096, [](int) { std::free(std::malloc(64)); });
   });
+  // Only malloc's own space: the heap, and the arenas of other threads (glibc reserves each as a
+  // 64 MiB region aligned to 64 MiB, HEAP_MAX_SIZE on 64-bit). Users' arrays, thread stacks and
+  // other mappings are left as they are.
+  constexpr uintptr_t kArena = uintptr_t(64) << 20;
   static std::mutex m;
   std::lock_guard<std::mutex> lock(m);
   std::ifstream maps("/proc/self/maps");
@@ -80,7 +84,8 @@ void prepareMemory() {
     if (!(path.empty() || path == "[heap]") || perms.size() < 4 || perms[3] != 'p') continue;
     const size_t dash = range.find('-');
     const uintptr_t a = std::stoull(range.substr(0, dash), nullptr, 16), b = std::stoull(range.substr(dash + 1), nullptr, 16);
-    if (b - a >= (size_t(4) << 20)) madvise(reinterpret_cast<void*>(a), b - a, MADV_HUGEPAGE);
+    if (path == "[heap]") madvise(reinterpret_cast<void*>(a), b - a, MADV_HUGEPAGE);
+    else if (a % kArena == 0 && b - a <= kArena) madvise(reinterpret_cast<void*>(a), kArena, MADV_HUGEPAGE);
   }
 }
 
@@ -102,18 +107,28 @@ class PyCustomFunction final : public sdf::CustomFunction {
 
   void evaluate(const double* x, const double* y, const double* z, size_t n, double* out) const override {
     py::gil_scoped_acquire gil;
-    py::array_t<double> result;
+    py::object r;
     try {
       py::array_t<double> pts({py::ssize_t(n), py::ssize_t(3)});
       double* p = pts.mutable_data();
       for (size_t i = 0; i < n; ++i) p[3 * i] = x[i], p[3 * i + 1] = y[i], p[3 * i + 2] = z[i];
-      py::object r = fn_(pts);
-      result = py::array_t<double, py::array::forcecast>::ensure(r);
-      if (!result) fail("returned " + std::string(py::str(py::type::of(r).attr("__name__"))) +
-                        ", expected an array of " + std::to_string(n) + " distances");
+      // In an isolated region: a function that evaluates other nodes runs their parallel loops
+      // without this thread picking up the job's own tasks (whose workspace it is using).
+      tbb::this_task_arena::isolate([&] { r = fn_(pts); });
     } catch (py::error_already_set& e) {
+      if (!e.matches(PyExc_Exception)) throw;  // KeyboardInterrupt, SystemExit: not the function's error
       fail("raised " + std::string(e.what()));
     }
+    py::array_t<double> result;
+    bool converted = false;
+    try {
+      result = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(r);
+      converted = bool(result);
+    } catch (py::error_already_set&) {
+    }
+    if (!converted)
+      fail("returned " + std::string(py::str(py::type::of(r).attr("__name__"))) + ", expected an array of " +
+           std::to_string(n) + " distances");
     const bool column = result.ndim() == 2 && result.shape(1) == 1;
     if (!((result.ndim() == 1 || column) && size_t(result.shape(0)) == n)) {
       std::string shape = "(";
@@ -122,10 +137,9 @@ class PyCustomFunction final : public sdf::CustomFunction {
       fail("returned an array of shape " + shape + ") for " + std::to_string(n) + " points, expected (" +
            std::to_string(n) + ",)");
     }
-    const py::ssize_t step = result.strides(0) / py::ssize_t(sizeof(double));
-    const double* r = result.data();
+    const double* values = result.data();  // C-contiguous: (n,) or (n, 1)
     for (size_t i = 0; i < n; ++i) {
-      const double v = r[py::ssize_t(i) * step];
+      const double v = values[i];
       if (!std::isfinite(v))
         fail("returned " + std::string(std::isnan(v) ? "NaN" : "an infinite value") + " at (" + std::to_string(x[i]) +
              ", " + std::to_string(y[i]) + ", " + std::to_string(z[i]) + ")");
@@ -141,26 +155,31 @@ class PyCustomFunction final : public sdf::CustomFunction {
   std::string name_;
 };
 
+/// Resolves custom nodes' function names through `functions` ({name: callable}, the package's
+/// registry), one PyCustomFunction per name. Callable with or without the GIL.
+sdf::CustomResolver pythonResolver(const py::object& functions) {
+  if (functions.is_none()) return {};
+  auto table = std::make_shared<py::object>(functions);
+  auto made = std::make_shared<std::map<std::string, std::shared_ptr<const sdf::CustomFunction>>>();
+  return [table, made](const std::string& name) -> std::shared_ptr<const sdf::CustomFunction> {
+    py::gil_scoped_acquire gil;
+    auto it = made->find(name);
+    if (it != made->end()) return it->second;
+    py::dict d = table->cast<py::dict>();
+    if (!d.contains(name)) return nullptr;
+    py::object fn = d[py::str(name)];
+    std::string label = name;
+    if (py::hasattr(fn, "__name__")) label = "'" + std::string(py::str(fn.attr("__name__"))) + "' (" + name + ")";
+    auto impl = std::make_shared<PyCustomFunction>(fn, label);
+    made->emplace(name, impl);
+    return impl;
+  };
+}
+
 /// Compiles scene text; custom nodes name their functions in `functions` ({name: callable}).
 std::shared_ptr<Compiled> compileJson(const std::string& json, const std::string& source, const py::object& functions) {
   auto c = std::make_shared<Compiled>();
-  std::map<std::string, std::shared_ptr<const sdf::CustomFunction>> made;
-  sdf::CustomResolver resolver;
-  if (!functions.is_none()) {
-    py::dict table = functions.cast<py::dict>();
-    resolver = [&](const std::string& name) -> std::shared_ptr<const sdf::CustomFunction> {
-      auto it = made.find(name);
-      if (it != made.end()) return it->second;
-      if (!table.contains(name)) return nullptr;
-      py::object fn = table[py::str(name)];
-      std::string label = name;
-      if (py::hasattr(fn, "__name__")) label = "'" + std::string(py::str(fn.attr("__name__"))) + "' (" + name + ")";
-      auto impl = std::make_shared<PyCustomFunction>(fn, label);
-      made.emplace(name, impl);
-      return impl;
-    };
-  }
-  c->scene = sdf::parseScene(json, source, resolver);
+  c->scene = sdf::parseScene(json, source, pythonResolver(functions));
   c->program = std::make_shared<const eval::Program>(eval::compile(c->scene));
   return c;
 }
@@ -239,7 +258,8 @@ PYBIND11_MODULE(_sdfkit, m) {
 
   // Bad input (a parameter, an option, a file's content): sdfkit.InputError, a ValueError whose
   // `option` names the option it is about ("" for scene content, whose message has the JSON path).
-  static py::exception<Error> inputError(m, "InputError", PyExc_ValueError);
+  // (Allocated once and never destroyed: it must outlive the interpreter's finalisation.)
+  static py::exception<Error>& inputError = *new py::exception<Error>(m, "InputError", PyExc_ValueError);
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);
@@ -475,8 +495,9 @@ PYBIND11_MODULE(_sdfkit, m) {
 
   m.def("check",
         [](const std::string& a, const std::string& b, size_t samples, uint64_t seed, std::optional<double> voxelSize,
-           std::optional<double> maxErrorVoxels, bool selfIntersections) {
+           std::optional<double> maxErrorVoxels, bool selfIntersections, const py::object& functions) {
           CheckOptions o;
+          o.functions = pythonResolver(functions);
           o.samples = samples;
           o.seed = seed;
           o.voxelSize = voxelSize;
@@ -491,7 +512,7 @@ PYBIND11_MODULE(_sdfkit, m) {
         },
         py::arg("a"), py::arg("b") = "", py::arg("samples") = 100000, py::arg("seed") = 1,
         py::arg("voxel_size") = py::none(), py::arg("max_error_voxels") = py::none(),
-        py::arg("self_intersections") = true);
+        py::arg("self_intersections") = true, py::arg("functions") = py::none());
 
   m.def("load_level_set", [](const std::string& path) {
     auto out = std::make_unique<PyLevelSet>();

@@ -89,5 +89,7 @@ if(SDFKIT_WITH_PYTHON)
   endforeach()
   add_dependencies(test_pipeline _sdfkit)
   add_test(NAME python_pip_install COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/python/pip_install_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
-  set_tests_properties(python_pip_install PROPERTIES TIMEOUT 600)
+  # RUN_SERIAL: it runs `cmake --build` on this tree (a no-op after the build, but never while
+  # other tests use the module).
+  set_tests_properties(python_pip_install PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 endif()

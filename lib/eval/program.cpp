@@ -131,7 +131,8 @@ struct Kernel {
           bz[at] = pz + (j == 5 ? h : j == 6 ? -h : 0.0);
         }
       }
-      fn.evaluate(bx, by, bz, k, bd);
+      for (size_t off = 0; off < k; off += Program::kWideBatch)  // at most kWideBatch points per call
+        fn.evaluate(bx + off, by + off, bz + off, std::min(Program::kWideBatch, k - off), bd + off);
       for (size_t i = 0; i < n; ++i) {
         const double* v = bd + i * 7;
         const double inv = 1.0 / (2.0 * hs[i]);

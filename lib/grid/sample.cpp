@@ -387,20 +387,27 @@ std::vector<LeafT*> fillLeaves(const Sampling& S, const std::vector<Coord>& leaf
     S.stats.meanInstructionsPerLeaf = leafPrograms->meanInstructions();
   }
   if (S.program.hasCustom()) {
-    // Groups of 64 leaves: up to 32,768 points per call of the custom functions.
+    // Groups of 64 leaves: up to 32,768 points per evaluation (Program::eval calls the custom
+    // functions with up to kWideBatch of them at once). A custom function may fail: the leaves
+    // made so far are freed before the error goes on.
     constexpr size_t kGroup = 64;
     const ClippedField field{S.program, S.opt.boundsWS};
     const size_t groups = (leafOrigins.size() + kGroup - 1) / kGroup;
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, groups, 1), [&](const tbb::blocked_range<size_t>& r) {
-      eval::Workspace& ws = S.workspaces.local();
-      std::vector<std::array<float, 512>> vals;
-      for (size_t g = r.begin(); g < r.end(); ++g) {
-        const size_t first = g * kGroup, count = std::min(kGroup, leafOrigins.size() - first);
-        evaluateLeafGroup(S, field, leafOrigins.data() + first, count, ws, vals);
-        for (size_t l = 0; l < count; ++l)
-          leaves[first + l] = makeLeaf(leafOrigins[first + l], vals[l], S.bg, &leafInside[first + l]);
-      }
-    });
+    try {
+      tbb::parallel_for(tbb::blocked_range<size_t>(0, groups, 1), [&](const tbb::blocked_range<size_t>& r) {
+        eval::Workspace& ws = S.workspaces.local();
+        std::vector<std::array<float, 512>> vals;
+        for (size_t g = r.begin(); g < r.end(); ++g) {
+          const size_t first = g * kGroup, count = std::min(kGroup, leafOrigins.size() - first);
+          evaluateLeafGroup(S, field, leafOrigins.data() + first, count, ws, vals);
+          for (size_t l = 0; l < count; ++l)
+            leaves[first + l] = makeLeaf(leafOrigins[first + l], vals[l], S.bg, &leafInside[first + l]);
+        }
+      });
+    } catch (...) {
+      for (LeafT* leaf : leaves) delete leaf;
+      throw;
+    }
     return leaves;
   }
   tbb::parallel_for(tbb::blocked_range<size_t>(0, leafOrigins.size(), 8), [&](const tbb::blocked_range<size_t>& r) {

@@ -42,14 +42,14 @@ struct Loaded {
   bool isMesh() const { return info.kind == CheckInput::Kind::Mesh; }
 };
 
-std::unique_ptr<Loaded> load(const std::string& path) {
+std::unique_ptr<Loaded> load(const std::string& path, const sdf::CustomResolver& functions) {
   auto in = std::make_unique<Loaded>();
   CheckInput& i = in->info;
   i.path = path;
   const std::string ext = lower(std::filesystem::path(path).extension().string());
   if (ext == ".json") {
     i.kind = CheckInput::Kind::Scene;
-    in->scene = sdf::loadSceneFile(path);
+    in->scene = sdf::loadSceneFile(path, functions);
     in->program = std::make_unique<eval::Program>(eval::compile(in->scene));
     in->field = validate::Field::fromProgram(*in->program, in->scene.bounds);
     i.exact = in->program->exact();
@@ -145,8 +145,8 @@ CheckReport check(const std::string& pathA, const std::string& pathB, const Chec
   CheckReport r;
   r.options = o;
   Stopwatch clock;
-  std::unique_ptr<Loaded> a = load(pathA);
-  std::unique_ptr<Loaded> b = pathB.empty() ? nullptr : load(pathB);
+  std::unique_ptr<Loaded> a = load(pathA, o.functions);
+  std::unique_ptr<Loaded> b = pathB.empty() ? nullptr : load(pathB, o.functions);
   r.loadSeconds = clock.seconds();
   if (!b && !a->isMesh())
     throw Error(ErrorKind::InvalidInput, pathA + ": a single input must be a mesh (for its topology report); "

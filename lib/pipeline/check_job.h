@@ -19,6 +19,7 @@ struct CheckOptions {
   std::optional<int> resolution;    ///< "resolution": voxel size as meshing at N derives it from the scene
   bool selfIntersections = true;    ///< "self_intersections": count intersecting triangle pairs
   int threads = 0;                  ///< "threads"
+  sdf::CustomResolver functions;    ///< custom functions of scene inputs (sdf/custom.h); none by default
 };
 
 /// One loaded input of a check.

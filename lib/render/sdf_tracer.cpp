@@ -445,9 +445,11 @@ RenderResult renderProgram(const eval::Program& program, const SceneFrame& frame
   setup.maxDistance = frame.maxDistance;
   setup.clipRays = true;
   // Region pruning for long programs (not for the segment tracer, whose local bounds walk the
-  // whole program along each segment).
+  // whole program along each segment, nor for programs with custom functions: they have no local
+  // bounds, and cells would split each batch into one call per cell).
   std::unique_ptr<RegionPrograms> regions;
-  if (options.pruneRegions && program.code().size() > 24 && options.tracer != TracerKind::Segment && b.finite())
+  if (options.pruneRegions && program.code().size() > 24 && options.tracer != TracerKind::Segment && b.finite() &&
+      !program.hasCustom())
     regions = std::make_unique<RegionPrograms>(program, b);
   const RegionPrograms* rp = regions.get();
   RenderResult result = detail::renderTiles(options, setup, [&] { return std::make_unique<SdfTileTracer>(program, options, rp); });

@@ -40,5 +40,7 @@ Scene parseScene(const std::string& jsonText, const std::string& sourceName, con
 
 /// Reads and parses a scene file. Throws sdfkit::Error (Io when unreadable).
 Scene loadSceneFile(const std::string& path);
+/// As above, with custom functions resolved by `resolver`.
+Scene loadSceneFile(const std::string& path, const CustomResolver& resolver);
 
 }  // namespace sdfkit::sdf

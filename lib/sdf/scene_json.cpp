@@ -481,12 +481,14 @@ Scene parseScene(const std::string& text, const std::string& sourceName, const C
   return Parser(sourceName, resolver).parseDocument(doc);
 }
 
-Scene loadSceneFile(const std::string& path) {
+Scene loadSceneFile(const std::string& path) { return loadSceneFile(path, {}); }
+
+Scene loadSceneFile(const std::string& path, const CustomResolver& resolver) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(ErrorKind::Io, path + ": cannot open scene file");
   std::stringstream ss;
   ss << in.rdbuf();
-  return parseScene(ss.str(), path);
+  return parseScene(ss.str(), path, resolver);
 }
 
 }  // namespace sdfkit::sdf

@@ -10,8 +10,10 @@ nodes, transforms are methods. Nodes are immutable values. See docs/python.md.
     f.save("out.glb", resolution=128)
 """
 import copy as _copy
+import itertools as _itertools
 import json as _json
 import sys as _sys
+import uuid as _uuid
 
 from . import _sdfkit
 
@@ -302,13 +304,18 @@ def check(a, b=None, samples=100000, seed=1, voxel_size=None, max_error_voxels=N
     with tempfile.TemporaryDirectory() as tmp:
         pa = _as_path(a, tmp, "a")
         pb = _as_path(b, tmp, "b") if b is not None else ""
-        return _json.loads(_sdfkit.check(pa, pb, samples, seed, voxel_size, max_error_voxels, self_intersections))
+        return _json.loads(_sdfkit.check(pa, pb, samples, seed, voxel_size, max_error_voxels, self_intersections,
+                                         _FUNCTIONS))
 
 
-# Functions of custom nodes, by the name their nodes carry ("python:<n>:<function name>"). They
+# Functions of custom nodes, by the name their nodes carry ("python:<nonce>:<n>:<function name>"). They
 # live as long as the module: a scene written by to_json() and read back by from_json() in the
 # same process finds them; any other reader (the CLI) reports that the function is not available.
 _FUNCTIONS = {}
+_FUNCTION_IDS = _itertools.count(1)
+# Names carry this process's nonce: a scene file written by another process cannot bind to a
+# function of this one by number.
+_NONCE = _uuid.uuid4().hex[:8]
 
 
 def custom(fn, bounds=((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0)), lipschitz=1.0, material=None):
@@ -319,7 +326,7 @@ def custom(fn, bounds=((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0)), lipschitz=1.0, mate
     bounds: (min corner, max corner), a box holding the surface and the interior.
     lipschitz: L with |fn(a) - fn(b)| <= L |a - b|; the sparse sampler skips space on it, so it
     must hold (an overestimate only costs time). sdfkit calls fn from its worker threads with
-    batches of up to 32,768 points (one at a time: the GIL); a function that raises, returns
+    batches of up to 16,384 points (one at a time: the GIL); a function that raises, returns
     the wrong shape or a NaN stops the job with a ValueError, and nothing is written."""
     if not callable(fn):
         raise TypeError(f"custom(): expected a function of (N, 3) points, got {type(fn).__name__}")
@@ -327,14 +334,13 @@ def custom(fn, bounds=((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0)), lipschitz=1.0, mate
         lo, hi = bounds
     except (TypeError, ValueError):
         raise ValueError("custom(): bounds: expected (min corner, max corner)") from None
-    name = f"python:{len(_FUNCTIONS) + 1}:{getattr(fn, '__name__', 'function')}"
+    name = f"python:{_NONCE}:{next(_FUNCTION_IDS)}:{getattr(fn, '__name__', 'function')}"
     _FUNCTIONS[name] = fn
     tree = {"type": "custom", "function": name, "min": _plain(lo), "max": _plain(hi), "lipschitz": _plain(lipschitz)}
+    Node(tree)._core()  # validate now (bounds, lipschitz): the reader's messages (the material: in its scene)
     if material is not None:
         tree["material"] = material
-    node = Node(tree)
-    node._core()  # validate now (bounds, lipschitz): the reader's messages
-    return node
+    return Node(tree)
 
 
 def load_level_set(path):

@@ -35,6 +35,17 @@ struct CountingSphere final : sdf::CustomFunction {
   }
 };
 
+/// Fails on its `after`-th call (from whichever thread makes it).
+struct FailsLater final : sdf::CustomFunction {
+  explicit FailsLater(uint64_t after) : after(after) {}
+  uint64_t after;
+  mutable std::atomic<uint64_t> calls{0};
+  void evaluate(const double* x, const double* y, const double* z, size_t n, double* out) const override {
+    if (++calls >= after) throw Error(ErrorKind::InvalidInput, "my function: failed on call " + std::to_string(after));
+    for (size_t i = 0; i < n; ++i) out[i] = std::sqrt(x[i] * x[i] + y[i] * y[i] + z[i] * z[i]) - 0.8;
+  }
+};
+
 struct Throwing final : sdf::CustomFunction {
   void evaluate(const double*, const double*, const double*, size_t, double*) const override {
     throw Error(ErrorKind::InvalidInput, "my function: out of coffee");
@@ -178,4 +189,70 @@ TEST(Custom, RendersLikeTheCatalogueSphere) {
   for (size_t i = 0; i < a.image.rgba.size(); ++i) far += std::abs(int(a.image.rgba[i]) - int(b.image.rgba[i])) > 8 ? 1 : 0;
   EXPECT_GT(fn->calls.load(), 0u);
   EXPECT_LE(far, a.image.rgba.size() / 200) << "channels differing by more than 8/255";
+}
+
+TEST(Custom, AnErrorInAWorkerThreadMidJobReachesTheCallerUnchanged) {
+  for (MeshMethod method : {MeshMethod::DualContouring, MeshMethod::MarchingCubes, MeshMethod::Vdb}) {
+    SCOPED_TRACE(methodName(method));
+    auto fn = std::make_shared<FailsLater>(40);
+    const Scene scene = sdf::makeScene(sdf::custom(fn, Aabb{Vec3(-0.8), Vec3(0.8)}, 1.0, "late"));
+    MeshOptions o;
+    o.method = method;
+    o.resolution = 128;
+    o.threads = 2;
+    try {
+      meshScene(scene, o);
+      ADD_FAILURE() << "no error";
+    } catch (const Error& e) {
+      EXPECT_STREQ(e.what(), "my function: failed on call 40");
+    }
+  }
+}
+
+TEST(Custom, TwoFunctionsAndOneUsedTwiceEvaluateAsTheirCatalogueNodes) {
+  using namespace sdf;
+  auto a = std::make_shared<CountingSphere>(0.5), b = std::make_shared<CountingSphere>(0.3);
+  Shape ca = custom(a, Aabb{Vec3(-0.5), Vec3(0.5)}, 1.0, "a"), cb = custom(b, Aabb{Vec3(-0.3), Vec3(0.3)}, 1.0, "b");
+  Scene withCustom = makeScene(smoothUnion(ca.translate({0.4, 0, 0}), cb, 0.1) | ca.translate({-0.6, 0, 0}));
+  Scene catalogue = makeScene(smoothUnion(sphere(0.5).translate({0.4, 0, 0}), sphere(0.3), 0.1) |
+                              sphere(0.5).translate({-0.6, 0, 0}));
+  const eval::Program p = eval::compile(withCustom), q = eval::compile(catalogue);
+  EXPECT_EQ(p.customFunctions().size(), 2u);  // one entry per function, however often it is used
+  for (const Vec3& x : randomPoints(2000, 1.5, 3)) ASSERT_NEAR(p.distance(x), q.distance(x), 1e-12);
+  // and a name given to two different functions is refused
+  try {
+    makeScene(custom(a, Aabb{Vec3(-1), Vec3(1)}, 1.0, "f") | custom(b, Aabb{Vec3(-1), Vec3(1)}, 1.0, "f"));
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "builder: two custom functions are named \"f\" (give each its own name)");
+  }
+}
+
+TEST(Custom, GroupedLeavesHoldTheValuesOfTheFunctionAtEveryVoxel) {
+  // The sampler evaluates custom programs 64 leaves at a time (evaluateLeafGroup): every voxel
+  // near the surface holds the float value of the program at its centre, as per-leaf sampling
+  // gives it.
+  auto fn = std::make_shared<CountingSphere>(0.8);
+  sdf::SceneOptions big;
+  big.bounds = Aabb{Vec3(-1.5), Vec3(1.5)};
+  const Scene scene = sdf::makeScene(sdf::custom(fn, Aabb{Vec3(-0.8), Vec3(0.8)}, 1.0, "ball"), big);
+  const eval::Program program = eval::compile(scene);
+  SampleOptions so;
+  so.voxelSize = 0.025;
+  const Sampled s = sample(scene, program, so);
+  const double h = s.levelSet.voxelSize();
+  eval::Workspace ws = program.workspace();
+  size_t compared = 0;
+  for (int i = -40; i <= 40; ++i)
+    for (int j = -40; j <= 40; ++j)
+      for (int k = -40; k <= 40; ++k) {
+        const Vec3 p(i * h, j * h, k * h);
+        if (std::abs(glm::length(p) - 0.8) > 1.5 * h) continue;
+        const float x = float(p.x), y = float(p.y), z = float(p.z);
+        float d = 0;
+        program.eval(&x, &y, &z, 1, &d, ws);
+        ASSERT_NEAR(s.levelSet.sampleWS(p), d, 1e-6) << i << " " << j << " " << k;
+        ++compared;
+      }
+  EXPECT_GT(compared, 10000u);
 }

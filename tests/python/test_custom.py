@@ -102,7 +102,7 @@ class Custom(unittest.TestCase):
         cases = [
             (lambda p: np.zeros((len(p), 3)), "returned an array of shape ("),
             (lambda p: np.full(len(p), np.nan), "returned NaN at ("),
-            (lambda p: np.zeros(len(p) + 1), "for "),
+            (lambda p: np.zeros(len(p) + 1), "returned an array of shape (6,) for 5 points, expected (5,)"),
             (lambda p: "far", "returned str, expected an array of 5 distances"),
         ]
         for fn, expected in cases:
@@ -118,6 +118,47 @@ class Custom(unittest.TestCase):
         self.assertIn("/sdf/lipschitz: expected a positive number, got 0", str(cm.exception))
         with self.assertRaises(TypeError):
             sdfkit.custom("not a function")
+
+    def test_a_failure_midway_through_a_job_is_reported_and_nothing_is_written(self):
+        calls = [0]
+
+        def late(p):
+            calls[0] += 1
+            if calls[0] == 30:
+                raise RuntimeError("the network ran out of memory")
+            return np.linalg.norm(p, axis=1) - 0.8
+        node = sdfkit.custom(late, bounds=((-0.8,) * 3, (0.8,) * 3))
+        out = self.path("late.stl")
+        with self.assertRaises(sdfkit.InputError) as cm:
+            node.save(out, resolution=128, threads=2)
+        self.assertIn("raised RuntimeError: the network ran out of memory", str(cm.exception))
+        self.assertFalse(os.path.exists(out))
+        self.assertEqual(os.listdir(self.tmp.name), [])
+
+    def test_materials_and_two_functions_in_one_scene(self):
+        a = sdfkit.custom(numpy_sphere(0.5), bounds=((-0.5,) * 3, (0.5,) * 3), material="red")
+        b = sdfkit.custom(numpy_sphere(0.3), bounds=((-0.3,) * 3, (0.3,) * 3))
+        f = (a.translate((0.5, 0, 0)) | b.translate((-0.4, 0, 0)) | a.translate((-1.2, 0, 0))).scene(
+            materials={"red": {"base_color": [1, 0, 0]}})
+        g = (sdfkit.sphere(0.5, material="red").translate((0.5, 0, 0)) | sdfkit.sphere(0.3).translate((-0.4, 0, 0))
+             | sdfkit.sphere(0.5, material="red").translate((-1.2, 0, 0))).scene(
+            materials={"red": {"base_color": [1, 0, 0]}})
+        pts = np.random.default_rng(8).uniform(-1.8, 1.8, (4000, 3))
+        np.testing.assert_allclose(f.eval(pts), g.eval(pts), atol=1e-12)
+        np.testing.assert_array_equal(f.material(pts), g.material(pts))
+        m = f.mesh(resolution=96)
+        ref = g.mesh(resolution=96)
+        red = np.count_nonzero(m.triangle_materials == 1) / len(m)
+        self.assertAlmostEqual(red, np.count_nonzero(ref.triangle_materials == 1) / len(ref), delta=0.01)
+        self.assertGreater(red, 0.5)
+
+    def test_check_measures_a_custom_node_against_its_mesh(self):
+        node = sdfkit.custom(numpy_sphere(0.8), bounds=((-0.8,) * 3, (0.8,) * 3))
+        m = node.mesh(resolution=64)
+        r = sdfkit.check(m, node, voxel_size=m.report["voxel_size"], samples=20000)
+        self.assertEqual(r["b"]["kind"], "scene")
+        self.assertEqual(r["comparison"], "mesh_vs_scene")
+        self.assertLess(r["hausdorff_voxels"], 0.5)
 
     def test_json_round_trip_in_process_and_a_clear_cli_error(self):
         node = sdfkit.custom(numpy_sphere(0.7)).translate((0.1, 0, 0))
