@@ -6,5 +6,6 @@
 #include "pipeline/check_job.h"
 #include "pipeline/pipeline.h"
 #include "pipeline/render_job.h"
+#include "pipeline/resources.h"
 #include "sdf/builder.h"
 #include "sdf/scene_write.h"

@@ -72,6 +72,7 @@ MeshOptions meshOptionsFrom(const py::dict& d) {
     else if (k == "max_triangles") o.maxTriangles = v.cast<size_t>();
     else if (k == "topology") o.topology = v.cast<bool>();
     else if (k == "threads") o.threads = v.cast<int>();
+    else if (k == "max_memory") o.maxMemory = v.cast<uint64_t>();
     else throw py::type_error("mesh: unknown option '" + k + "'");
   }
   return o;
@@ -114,6 +115,7 @@ PYBIND11_MODULE(_sdfkit, m) {
     } catch (const Error& e) {
       if (e.kind() == ErrorKind::Io) PyErr_SetString(PyExc_OSError, e.what());
       else if (e.kind() == ErrorKind::InvalidInput) PyErr_SetString(PyExc_ValueError, e.what());
+      else if (e.kind() == ErrorKind::Resources) PyErr_SetString(PyExc_MemoryError, e.what());
       else PyErr_SetString(PyExc_RuntimeError, e.what());
     }
   });

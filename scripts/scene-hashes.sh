@@ -19,7 +19,11 @@ for s in $SCENES; do
   "$SDFKIT" sample "$f" -o "$T/$s.vdb" --resolution "$RES" >/dev/null 2>&1
   echo "$(sha256sum < "$T/$s.vdb" | cut -c1-64)  $s/sample.vdb"
   for t in sphere enhanced segment vdb; do
-    "$SDFKIT" render "$f" -o "$T/$s-$t.png" --width 96 --height 64 --tracer "$t" --resolution "$RES" --shadows --ao >/dev/null 2>&1
+    # --resolution applies to the vdb tracer only (the others never read it; it is an error for them)
+    res=""
+    [ "$t" = vdb ] && res="--resolution $RES"
+    # shellcheck disable=SC2086
+    "$SDFKIT" render "$f" -o "$T/$s-$t.png" --width 96 --height 64 --tracer "$t" $res --shadows --ao >/dev/null 2>&1
     echo "$(sha256sum < "$T/$s-$t.png" | cut -c1-64)  $s/render-$t.png"
   done
 done

@@ -28,6 +28,8 @@ sdfkit_test(test_mesh SOURCES mesh/mesher_test.cpp mesh/contour_test.cpp mesh/po
 sdfkit_test(test_io SOURCES io/io_test.cpp LIBS sdfkit_io TinyGLTF::TinyGLTF)
 sdfkit_test(test_cli SOURCES cli/cli_test.cpp LIBS sdfkit_io nlohmann_json::nlohmann_json)
 add_dependencies(test_cli sdfkit)
+sdfkit_test(test_reliability_cli SOURCES cli/reliability_cli_test.cpp LIBS nlohmann_json::nlohmann_json)
+add_dependencies(test_reliability_cli sdfkit)
 sdfkit_test(test_render SOURCES render/render_test.cpp LIBS sdfkit_render TBB::tbb)
 sdfkit_test(test_render_cli SOURCES cli/render_cli_test.cpp LIBS sdfkit_core nlohmann_json::nlohmann_json)
 add_dependencies(test_render_cli sdfkit)
@@ -44,6 +46,11 @@ add_dependencies(test_pipeline sdfkit)
 # Output bytes of example scenes against the hashes recorded before the library refactor.
 add_test(NAME scene_hashes COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/scene_hashes_test.sh $<TARGET_FILE:sdfkit> ${PROJECT_SOURCE_DIR})
 set_tests_properties(scene_hashes PROPERTIES TIMEOUT 600)
+
+# The bad-input corpus (tests/bad-inputs/expected.tsv) through the command line, in its own folder.
+add_test(NAME bad_inputs COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/bad-inputs/run.sh $<TARGET_FILE:sdfkit> ${PROJECT_SOURCE_DIR}
+                                 ${CMAKE_CURRENT_BINARY_DIR}/tmp/bad_inputs)
+set_tests_properties(bad_inputs PROPERTIES TIMEOUT 600)
 
 # The installed package: find_package(sdfkit) from examples/consumer, mesh closed.
 add_test(NAME installed_package COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/package/package_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})

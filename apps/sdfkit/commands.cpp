@@ -1,6 +1,7 @@
 // mesh, sample and info: flags -> library options -> library call -> printed report.
 #include "commands.h"
 
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -30,7 +31,7 @@ std::string cliText(const std::string& text) {
   // Library texts name options in snake_case ("voxel_size"); the command line spells them as
   // flags ("--voxel-size"). Names with an underscore are replaced wherever they stand as a word.
   static const char* const kOptions[] = {"voxel_size", "half_width", "max_triangles", "max_error",
-                                         "max_steps",  "heatmap_max", "tile_size"};
+                                         "max_steps",  "heatmap_max", "tile_size",     "max_memory"};
   std::string out = text;
   for (const char* name : kOptions) {
     const std::string n = name;
@@ -85,7 +86,39 @@ Length parseLengthText(const std::string& text, const std::string& option) {
   return Length{v, voxels};
 }
 
+uint64_t parseSizeText(const std::string& text, const std::string& option) {
+  std::string num = text;
+  double unit = 1.0;
+  if (!num.empty() && (num.back() == 'B' || num.back() == 'b') && num.size() > 1 &&
+      std::isalpha(static_cast<unsigned char>(num[num.size() - 2])))
+    num.pop_back();  // "4GB" as "4G"
+  if (!num.empty()) {
+    switch (std::toupper(static_cast<unsigned char>(num.back()))) {
+      case 'K': unit = 1024.0; break;
+      case 'M': unit = 1024.0 * 1024; break;
+      case 'G': unit = 1024.0 * 1024 * 1024; break;
+      case 'T': unit = 1024.0 * 1024 * 1024 * 1024; break;
+      default: break;
+    }
+    if (unit > 1.0) num.pop_back();
+  }
+  size_t used = 0;
+  double v = 0;
+  try {
+    v = std::stod(num, &used);
+  } catch (...) {
+    used = 0;
+  }
+  if (num.empty() || used != num.size() || !(v > 0.0) || !std::isfinite(v * unit) || v * unit >= 1.8e19)
+    throw Error(ErrorKind::InvalidInput, option + ": expected a memory size such as 4G, 512M or 1.5G, got '" + text + "'");
+  return uint64_t(v * unit);
+}
+
 int runMesh(const MeshArgs& a) {
+  if (a.asciiOutput && !hasExtension(a.output, ".ply") && !hasExtension(a.output, ".stl"))
+    throw Error(ErrorKind::InvalidInput, "--ascii: applies to .ply and .stl outputs only, not to " + a.output);
+  if (a.maxTriangles && *a.maxTriangles == 0)
+    throw Error(ErrorKind::InvalidInput, "--max-triangles: expected a positive number of triangles, got 0 (omit it for no limit)");
   MeshOptions o;
   o.method = parseMeshMethod(a.method);
   o.voxelSize = a.res.voxelSize;
@@ -95,7 +128,8 @@ int runMesh(const MeshArgs& a) {
   o.clean = a.clean;
   o.weld = a.weld;
   if (!a.decimate.empty()) o.decimate = parseLengthText(a.decimate, "--decimate");
-  o.maxTriangles = a.maxTriangles;
+  o.maxTriangles = a.maxTriangles.value_or(0);
+  if (!a.maxMemory.empty()) o.maxMemory = parseSizeText(a.maxMemory, "--max-memory");
   o.topology = a.topology;
   o.threads = a.threads;
   SaveOptions save;
@@ -125,12 +159,16 @@ int runSample(const SampleArgs& a) {
   ThreadLimit limit(a.threads);
   if (!isLevelSetPath(a.output))
     throw Error(ErrorKind::InvalidInput, a.output + ": expected an output path ending in .vdb");
-  checkWritableTarget(a.output);
+  if (isLevelSetPath(a.input))
+    throw Error(ErrorKind::InvalidInput, a.input + ": this is a level set; sample reads a scene (.json)");
   SampleOptions o;
   o.voxelSize = a.res.voxelSize;
   o.resolution = a.res.resolution;
   o.halfWidth = a.res.halfWidthOr(3.0);
   o.dense = a.dense;
+  if (!a.maxMemory.empty()) o.maxMemory = parseSizeText(a.maxMemory, "--max-memory");
+  validateSampleOptions(o);  // every option before any work
+  checkWritableTarget(a.output);
   Sampled s = sample(loadScene(a.input), o);
   Stopwatch clock;
   saveLevelSet(s.levelSet, a.output);

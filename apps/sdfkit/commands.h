@@ -26,7 +26,8 @@ struct MeshArgs {
   bool topology = false;  ///< add a topology report (closed, manifold, volume, area)
   bool asciiOutput = false;
   std::string decimate;      ///< max error: world units, or voxels as "0.5vox"; empty = off
-  size_t maxTriangles = 0;   ///< 0 = no limit
+  std::optional<size_t> maxTriangles;  ///< unset = no limit
+  std::string maxMemory;     ///< e.g. "4G"; empty = the library's default (a share of physical memory)
   bool clean = true;         ///< remove zero-area triangles (edge collapses)
   bool weld = false;         ///< merge vertices with identical positions first
 };
@@ -34,6 +35,10 @@ struct MeshArgs {
 /// Parses a length given in world units ("0.01") or voxels ("0.5vox"). Throws Error naming
 /// the option.
 Length parseLengthText(const std::string& text, const std::string& option);
+
+/// Parses a memory size: bytes, or a number with K, M, G or T (powers of 1024; "4G", "512M",
+/// "1.5G"). Throws Error naming the option.
+uint64_t parseSizeText(const std::string& text, const std::string& option);
 
 /// A library text with its option names ("voxel_size") spelled as this command's flags.
 std::string cliText(const std::string& text);
@@ -48,6 +53,7 @@ struct SampleArgs {
   int threads = 0;
   bool json = false;
   bool dense = false;
+  std::string maxMemory;  ///< e.g. "4G"; empty = the library's default
 };
 
 struct InfoArgs {

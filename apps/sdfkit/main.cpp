@@ -40,6 +40,8 @@ CLI::App* addMeshCommand(CLI::App& app, sdfkit::app::MeshArgs& meshArgs) {
   mesh->add_option("--max-triangles", meshArgs.maxTriangles, "Decimate down to at most N triangles");
   mesh->add_flag("!--no-clean", meshArgs.clean, "Keep zero-area triangles (by default they are collapsed away)");
   mesh->add_flag("--weld", meshArgs.weld, "Merge vertices with identical positions before cleaning");
+  mesh->add_option("--max-memory", meshArgs.maxMemory,
+                   "Refuse (exit 3) a job whose estimated peak memory exceeds SIZE, e.g. 4G or 512M (default: 75% of physical memory)");
   return mesh;
 }
 
@@ -51,6 +53,8 @@ CLI::App* addSampleCommand(CLI::App& app, sdfkit::app::SampleArgs& sampleArgs) {
   sample->add_option("--threads", sampleArgs.threads, "Worker threads (default 0: all cores)");
   sample->add_flag("--json", sampleArgs.json, "Print one JSON report on stdout");
   sample->add_flag("--dense", sampleArgs.dense, "Evaluate every voxel of the bounds (baseline for comparisons)");
+  sample->add_option("--max-memory", sampleArgs.maxMemory,
+                     "Refuse (exit 3) a job whose estimated peak memory exceeds SIZE, e.g. 4G or 512M (default: 75% of physical memory)");
   return sample;
 }
 
@@ -124,6 +128,8 @@ int main(int argc, char** argv) {
   CLI::App app{"sdfkit: signed distance functions to sparse level sets, meshes and images"};
   app.set_version_flag("--version", std::string("sdfkit ") + SDFKIT_VERSION);
   app.require_subcommand(1);
+  app.footer("Exit codes: 0 ok, 1 check failed (check --max-error), 2 bad input (file, option; nothing written), "
+             "3 refused for resources (the job's estimated memory exceeds --max-memory), 4 internal error.");
 
   sdfkit::app::MeshArgs meshArgs;
   sdfkit::app::SampleArgs sampleArgs;

@@ -9,10 +9,17 @@ void throwOptionError(const std::string& option, const std::string& what) {
   throw Error(ErrorKind::InvalidInput, option, what);
 }
 
+Error Error::inFile(const std::string& file) const {
+  const std::string msg = what();
+  if (file.empty() || !option_.empty() || msg.compare(0, file.size() + 1, file + ":") == 0) return *this;
+  return Error(kind_, file + ": " + msg);
+}
+
 int exitCodeFor(ErrorKind kind) {
   switch (kind) {
     case ErrorKind::InvalidInput: return 2;
     case ErrorKind::Io: return 2;
+    case ErrorKind::Resources: return 3;
     case ErrorKind::Internal: return 4;
   }
   return 4;

@@ -8,7 +8,8 @@ namespace sdfkit {
 
 enum class ErrorKind {
   InvalidInput,  ///< a scene, mesh or option the user gave is malformed (exit code 2)
-  Io,            ///< a file could not be read or written (exit code 2 for inputs, 3 for outputs)
+  Io,            ///< a file could not be read or written (exit code 2)
+  Resources,     ///< the job was refused: its estimated memory exceeds the limit (exit code 3)
   Internal,      ///< a bug or an unexpected library failure (exit code 4)
 };
 
@@ -27,6 +28,10 @@ class Error : public std::runtime_error {
   ErrorKind kind() const { return kind_; }
   /// The option the error is about ("voxel_size"), or "" when it is about an input file.
   const std::string& option() const { return option_; }
+  /// This error with "<file>: " in front, for errors found after reading a file (compiling a
+  /// scene, choosing its bounds) that do not name it yet; unchanged when it is about an option,
+  /// already starts with the file's name, or `file` is empty.
+  Error inFile(const std::string& file) const;
 
  private:
   ErrorKind kind_;
@@ -36,7 +41,7 @@ class Error : public std::runtime_error {
 /// An InvalidInput error about an option: "<option>: <what>".
 [[noreturn]] void throwOptionError(const std::string& option, const std::string& what);
 
-/// Process exit code for an error of this kind (2 for bad input).
+/// Process exit code for an error of this kind: 2 bad input, 3 refused for resources, 4 internal.
 int exitCodeFor(ErrorKind kind);
 
 /// Closest candidate by edit distance, or "" when nothing is reasonably close.

@@ -781,7 +781,12 @@ Program compile(const sdf::Node& root) {
 }
 
 Program compile(const sdf::Scene& scene) {
-  Program prog = compile(scene.root);
+  Program prog;
+  try {
+    prog = compile(scene.root);
+  } catch (const Error& e) {
+    throw e.inFile(scene.sourceName);  // "/sdf: twist needs a bounded child" names the scene file
+  }
   prog.materials_ = scene.materials;
   if (prog.materials_.empty()) prog.materials_.push_back(Material{"default"});
   return prog;

@@ -8,6 +8,7 @@
 #include <array>
 #include <optional>
 #include <cmath>
+#include <cstdio>
 
 #include "core/error.h"
 #include "core/process.h"
@@ -18,6 +19,8 @@ namespace sdfkit::grid {
 
 using openvdb::Coord;
 using LeafT = openvdb::FloatTree::LeafNodeType;
+
+constexpr double kMaxCoordinate = 1e9;
 
 double resolveVoxelSize(const Aabb& bounds, std::optional<double> voxelSize, std::optional<int> resolution) {
   if (voxelSize && resolution)
@@ -37,7 +40,21 @@ double resolveVoxelSize(const Aabb& bounds, std::optional<double> voxelSize, std
 Aabb samplingBounds(const eval::Program& program, const std::optional<Aabb>& sceneBounds,
                     std::optional<double> voxelSize, std::optional<int> resolution, double halfWidth,
                     double* voxelSizeOut) {
+  // The grid stores single-precision values and OpenVDB indexes voxels with 32-bit integers:
+  // coordinates beyond 1e9 world units lose every digit that a voxel needs.
+  auto checkReach = [](const Aabb& b, const char* which) {
+    const double reach = std::max({std::abs(b.min.x), std::abs(b.min.y), std::abs(b.min.z), std::abs(b.max.x),
+                                   std::abs(b.max.y), std::abs(b.max.z)});
+    if (reach > kMaxCoordinate) {
+      char text[64];
+      std::snprintf(text, sizeof text, "%g", reach);
+      throw Error(ErrorKind::InvalidInput, std::string(which) + " reach " + text +
+                                               " world units, beyond sdfkit's limit of 1e+09 (the level set holds "
+                                               "single-precision values); scale the scene down");
+    }
+  };
   if (sceneBounds) {
+    checkReach(*sceneBounds, "the scene's bounds");
     *voxelSizeOut = resolveVoxelSize(*sceneBounds, voxelSize, resolution);
     return *sceneBounds;
   }
@@ -45,8 +62,9 @@ Aabb samplingBounds(const eval::Program& program, const std::optional<Aabb>& sce
   if (nb.empty()) throw Error(ErrorKind::InvalidInput, "the scene is empty: its SDF has no interior anywhere");
   if (!nb.finite())
     throw Error(ErrorKind::InvalidInput,
-                "the scene is unbounded (it contains a plane or another infinite node): add \"bounds\": "
+                "the scene is unbounded (it contains a plane, a 2D shape outside extrude and revolve, or another infinite node): add \"bounds\": "
                 "{\"min\": [x,y,z], \"max\": [x,y,z]} to the scene file");
+  checkReach(nb, "the nodes' bounds");
   double h = resolveVoxelSize(nb, voxelSize, resolution);
   *voxelSizeOut = h;
   return nb.expanded((halfWidth + 2.0) * h);

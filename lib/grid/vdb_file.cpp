@@ -1,10 +1,12 @@
 // LevelSet accessors and .vdb file I/O.
 #include <openvdb/io/File.h>
+#include <openvdb/io/Stream.h>
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/Interpolation.h>
 
 #include <cctype>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -109,20 +111,54 @@ void writeVdb(const LevelSet& ls, const std::string& path) {
 
 LevelSet readVdb(const std::string& path) {
   initOpenVdb();
-  if (!std::filesystem::exists(path)) throw Error(ErrorKind::Io, path + ": no such file");
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) throw Error(ErrorKind::Io, path + ": no such file");
+  const uintmax_t size = std::filesystem::file_size(path, ec);
+  if (ec) throw Error(ErrorKind::Io, path + ": cannot read (not a regular file?)");
+  if (size == 0) throw Error(ErrorKind::InvalidInput, path + ": the file is empty; expected an OpenVDB level set");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(ErrorKind::Io, path + ": cannot open for reading");
+  char head[8] = {};
+  in.read(head, sizeof head);
+  // OpenVDB's magic number, 0x56444220 as a little-endian int64: " BDV" and four zero bytes.
+  if (size < 8 || std::memcmp(head, " BDV\0\0\0\0", 8) != 0) {
+    const std::string text(head, size_t(in.gcount()));
+    const size_t first = text.find_first_not_of(" \t\r\n");
+    if (first != std::string::npos && text[first] == '{')
+      throw Error(ErrorKind::InvalidInput, path + ": this is JSON text (a scene?), not an OpenVDB level set; a scene "
+                                                  "file needs the extension .json");
+    throw Error(ErrorKind::InvalidInput, path + ": not an OpenVDB file (it does not start with the .vdb magic number)");
+  }
+  in.seekg(0);
+  // OpenVDB's readers do not check the stream after each read: a cut file makes them read
+  // lengths from a failed stream (a 200-byte cut printed a 1.7 GB message). Reading through a
+  // stream that throws at the first short read stops at the cut.
+  in.exceptions(std::ios::failbit | std::ios::badbit | std::ios::eofbit);
+  auto brief = [](std::string what) {
+    if (what.size() > 200) what = what.substr(0, 200) + "...";
+    for (char& c : what)
+      if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) >= 0x7f) c = '?';
+    return what;
+  };
   openvdb::GridPtrVecPtr grids;
   try {
-    openvdb::io::File file(path);
-    file.open();
-    grids = file.getGrids();
-    file.close();
+    openvdb::io::Stream stream(in, /*delayLoad=*/false);
+    grids = stream.getGrids();
+  } catch (const std::ios_base::failure&) {
+    throw Error(ErrorKind::InvalidInput, path + ": truncated or corrupt .vdb file: a read ran past its end (" +
+                                             std::to_string(size) + " bytes)");
+  } catch (const std::bad_alloc&) {
+    throw Error(ErrorKind::InvalidInput, path + ": corrupt .vdb file: it declares a size that cannot be allocated");
+  } catch (const std::length_error&) {
+    throw Error(ErrorKind::InvalidInput, path + ": corrupt .vdb file: it declares a size that cannot be allocated");
   } catch (const openvdb::Exception& e) {
-    throw Error(ErrorKind::InvalidInput, path + ": not a readable .vdb file: " + e.what());
+    throw Error(ErrorKind::InvalidInput, path + ": not a readable .vdb file: " + brief(e.what()));
   }
-  for (auto& g : *grids) {
-    auto fg = openvdb::gridPtrCast<openvdb::FloatGrid>(g);
-    if (fg && fg->getGridClass() == openvdb::GRID_LEVEL_SET) return wrapVdbGrid(fg);
-  }
+  if (grids)
+    for (auto& g : *grids) {
+      auto fg = openvdb::gridPtrCast<openvdb::FloatGrid>(g);
+      if (fg && fg->getGridClass() == openvdb::GRID_LEVEL_SET) return wrapVdbGrid(fg);
+    }
   throw Error(ErrorKind::InvalidInput, path + ": expected a float grid of class level set; the file has none");
 }
 

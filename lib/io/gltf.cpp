@@ -265,7 +265,14 @@ mesh::Mesh readGltf(const std::string& path) {
   bool binary = meshFormatFromPath(path) == MeshFormat::Glb;
   bool ok = binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
                    : loader.LoadASCIIFromFile(&model, &err, &warn, path);
-  if (!ok) throw Error(ErrorKind::InvalidInput, path + ": not a readable glTF file: " + (err.empty() ? warn : err));
+  if (!ok) {
+    // tinygltf's text may hold several lines and a JSON library's prefix; keep its first line.
+    std::string what = err.empty() ? warn : err;
+    what = what.substr(0, what.find('\n'));
+    if (what.rfind("[json.exception.", 0) == 0 && what.find("] ") != std::string::npos) what = what.substr(what.find("] ") + 2);
+    if (what.size() > 300) what = what.substr(0, 300) + "...";
+    throw Error(ErrorKind::InvalidInput, path + ": not a readable glTF file: " + what);
+  }
   mesh::Mesh out;
   out.materials.push_back(Material{"default"});
   for (const auto& m : model.materials) {

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <new>
+#include <stdexcept>
 
 #include "core/error.h"
 
@@ -41,8 +43,14 @@ void writeMesh(const mesh::Mesh& mesh, const std::string& path, const WriteOptio
 mesh::Mesh readMesh(const std::string& path) {
   MeshFormat f = meshFormatFromPath(path);
   if (!std::filesystem::exists(path)) throw Error(ErrorKind::Io, path + ": no such file");
-  if (f == MeshFormat::Glb || f == MeshFormat::Gltf) return readGltf(path);
-  return readOpenMesh(path);
+  try {
+    if (f == MeshFormat::Glb || f == MeshFormat::Gltf) return readGltf(path);
+    return readOpenMesh(path);
+  } catch (const std::bad_alloc&) {
+    throw Error(ErrorKind::InvalidInput, path + ": the file declares more data than can be allocated (corrupt?)");
+  } catch (const std::length_error&) {
+    throw Error(ErrorKind::InvalidInput, path + ": the file declares more data than can be allocated (corrupt?)");
+  }
 }
 
 }  // namespace sdfkit::io

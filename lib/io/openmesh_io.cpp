@@ -2,6 +2,7 @@
 #include <OpenMesh/Core/IO/MeshIO.hh>
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <iostream>
@@ -29,6 +30,7 @@ namespace {
 /// "element face F"; binary STL: the triangle count, checked against the file size).
 struct Declared {
   std::optional<size_t> vertices, faces;
+  bool binaryStl = false;  ///< a binary STL whose size matches its triangle count
 };
 
 std::string readHead(const std::string& path, size_t bytes, size_t* fileSize) {
@@ -71,25 +73,79 @@ Declared declaredCounts(const std::string& path, MeshFormat format) {
       }
     }
     if (!sawMagic) throw Error(ErrorKind::InvalidInput, path + ": expected an OFF header (the file does not start with OFF)");
-    if (numbers.size() >= 2 && numbers[0] >= 0 && numbers[1] >= 0) {
+    if (numbers.size() >= 2 && (numbers[0] < 0 || numbers[1] < 0))
+      throw Error(ErrorKind::InvalidInput, path + ": the OFF header declares " + std::to_string(numbers[0]) + " vertices and " +
+                                               std::to_string(numbers[1]) + " faces; expected non-negative counts");
+    if (numbers.size() >= 2) {
       d.vertices = size_t(numbers[0]);
       d.faces = size_t(numbers[1]);
+      // At least "0 0 0\n" per vertex and "3 0 1 2\n" per face.
+      const long double need = 6.0L * (long double)numbers[0] + 8.0L * (long double)numbers[1];
+      if (need > (long double)size)
+        throw Error(ErrorKind::InvalidInput, path + ": the counts do not fit the file: the header declares " +
+                                                 std::to_string(numbers[0]) + " vertices and " + std::to_string(numbers[1]) +
+                                                 " faces, which need at least " + std::to_string((unsigned long long)need) +
+                                                 " bytes; the file has " + std::to_string(size));
     }
   } else if (format == MeshFormat::Ply) {
     if (head.rfind("ply", 0) != 0) throw Error(ErrorKind::InvalidInput, path + ": expected a PLY header (the file does not start with ply)");
-    std::istringstream ss(head);
+    // The header, up to end_header (read further than the first 4 KiB if needed).
+    std::string header = readHead(path, 1 << 16, &size);
+    const size_t endAt = header.find("end_header");
+    if (endAt == std::string::npos)
+      throw Error(ErrorKind::InvalidInput, path + ": the PLY header has no end_header line (in its first 64 KiB)");
+    const size_t bodyAt = std::min(header.find('\n', endAt) == std::string::npos ? size : header.find('\n', endAt) + 1, size);
+    header.resize(endAt);
+    std::istringstream ss(header);
     std::string line;
+    bool binary = false;
+    // Each element's smallest size in bytes: binary, the sizes of its scalars and of its lists'
+    // counts (a list may be empty); ASCII, two characters per property (a digit and a space).
+    struct Element { std::string name; long double count = 0; size_t minBytes = 0; };
+    std::vector<Element> elements;
+    auto scalarSize = [](const std::string& t) -> size_t {
+      if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
+      if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
+      if (t == "double" || t == "float64") return 8;
+      return 4;
+    };
     while (std::getline(ss, line)) {
       std::istringstream ls(line);
-      std::string kw, what;
-      long long n = -1;
+      std::string kw, what, countText;
       ls >> kw;
-      if (kw == "end_header") break;
-      if (kw == "element" && (ls >> what >> n) && n >= 0) {
-        if (what == "vertex") d.vertices = size_t(n);
-        if (what == "face") d.faces = size_t(n);
+      if (kw == "format") {
+        ls >> what;
+        binary = what != "ascii";
+      } else if (kw == "element") {
+        ls >> what >> countText;
+        char* end = nullptr;
+        const long double n = std::strtold(countText.c_str(), &end);
+        if (countText.empty() || *end != 0 || !(n >= 0) || n != std::floor(n))
+          throw Error(ErrorKind::InvalidInput, path + ": the PLY header declares element " + what + " with count '" +
+                                                   countText + "'; expected a non-negative integer");
+        elements.push_back(Element{what, n, 0});
+        if (n <= 1e18) {
+          if (what == "vertex") d.vertices = size_t(n);
+          if (what == "face") d.faces = size_t(n);
+        }
+      } else if (kw == "property" && !elements.empty()) {
+        ls >> what;
+        if (what == "list") ls >> what;  // "property list uchar int vertex_indices": the count's type
+        elements.back().minBytes += binary ? scalarSize(what) : 2;
       }
     }
+    long double need = 0;
+    std::string counts;
+    for (const Element& e : elements) {
+      need += e.count * (long double)std::max<size_t>(1, e.minBytes);
+      counts += (counts.empty() ? "" : ", ") + std::to_string((unsigned long long)std::min<long double>(e.count, 1.8e19L)) + " " + e.name;
+    }
+    if (need > (long double)(size - bodyAt))
+      throw Error(ErrorKind::InvalidInput, path + ": the counts do not fit the file: the header declares " + counts +
+                                               " elements, which need at least " +
+                                               std::to_string((unsigned long long)std::min<long double>(need, 1.8e19L)) +
+                                               " bytes; the file holds " + std::to_string(size - bodyAt) +
+                                               " bytes after its header");
   } else if (format == MeshFormat::Stl) {
     bool ascii = head.rfind("solid", 0) == 0 && head.find("facet") != std::string::npos;
     if (!ascii) {
@@ -101,6 +157,7 @@ Declared declaredCounts(const std::string& path, MeshFormat format) {
                                                  " triangles (" + std::to_string(84 + 50 * uint64_t(n)) +
                                                  " bytes) but the file has " + std::to_string(size) + " bytes");
       d.faces = n;
+      d.binaryStl = true;
     }
   }
   return d;
@@ -166,6 +223,44 @@ size_t countOccurrences(const std::string& text, const std::string& what) {
   return n;
 }
 
+/// A binary STL, read here rather than by OpenMesh, which drops the triangles whose corners
+/// coincide after welding (zero-area triangles are common in meshes from other tools; the file
+/// is complete): every triangle is kept, corners welded by exact position in order of first
+/// appearance. Zero-area triangles are counted and skipped where a measurement needs it
+/// (validate::TopologyReport::degenerateTriangles).
+mesh::Mesh readBinaryStl(const std::string& path, size_t triangles) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(ErrorKind::Io, path + ": cannot open for reading");
+  in.seekg(84);
+  mesh::Mesh out;
+  out.materials.push_back(Material{"default"});
+  out.indices.reserve(triangles * 3);
+  std::unordered_map<std::string, uint32_t> index;
+  std::vector<char> block(50 * 4096);
+  for (size_t done = 0; done < triangles;) {
+    const size_t n = std::min<size_t>(4096, triangles - done);
+    in.read(block.data(), std::streamsize(50 * n));
+    if (size_t(in.gcount()) != 50 * n)
+      throw Error(ErrorKind::InvalidInput, path + ": truncated binary STL: triangle " + std::to_string(done + size_t(in.gcount()) / 50) +
+                                               " of " + std::to_string(triangles) + " ends past the end of the file");
+    for (size_t t = 0; t < n; ++t) {
+      const char* rec = block.data() + 50 * t + 12;  // after the facet normal
+      for (int c = 0; c < 3; ++c) {
+        float p[3];
+        std::memcpy(p, rec + 12 * c, 12);
+        if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2]))
+          throw Error(ErrorKind::InvalidInput, path + ": triangle " + std::to_string(done + t) + " has a corner that is not a finite number");
+        auto [it, fresh] = index.emplace(std::string(rec + 12 * c, 12), uint32_t(out.positions.size()));
+        if (fresh) out.positions.emplace_back(p[0], p[1], p[2]);
+        out.indices.push_back(it->second);
+      }
+    }
+    done += n;
+  }
+  out.triangleMaterial.assign(out.triangleCount(), kDefaultMaterial);
+  return out;
+}
+
 }  // namespace
 
 void writeOpenMesh(const mesh::Mesh& mesh, const std::string& path, MeshFormat format, const WriteOptions& options) {
@@ -206,6 +301,7 @@ void writeOpenMesh(const mesh::Mesh& mesh, const std::string& path, MeshFormat f
 mesh::Mesh readOpenMesh(const std::string& path) {
   const MeshFormat format = meshFormatFromPath(path);
   const Declared declared = declaredCounts(path, format);
+  if (declared.binaryStl) return readBinaryStl(path, *declared.faces);
   TriMesh om;
   om.request_vertex_status();  // OpenMesh marks the vertices it duplicates for non-manifold faces
   OpenMesh::IO::Options opt;

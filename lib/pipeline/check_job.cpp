@@ -51,7 +51,11 @@ std::unique_ptr<Loaded> load(const std::string& path) {
     i.kind = CheckInput::Kind::Scene;
     in->scene = sdf::loadSceneFile(path);
     in->program = std::make_unique<eval::Program>(eval::compile(in->scene));
-    in->field = validate::Field::fromProgram(*in->program, in->scene.bounds);
+    try {
+      in->field = validate::Field::fromProgram(*in->program, in->scene.bounds);
+    } catch (const Error& e) {
+      throw e.inFile(path);
+    }
     i.exact = in->program->exact();
     i.lipschitz = in->program->lipschitz();
     i.clippedToBounds = in->scene.bounds.has_value();

@@ -10,8 +10,15 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/process.h"
+#include "pipeline/resources.h"
 
 namespace sdfkit {
+
+namespace detail {
+void checkSceneJob(const Scene& scene, const eval::Program& program, std::optional<double> voxelSize,
+                   std::optional<int> resolution, double halfWidth, bool mesh, bool vdbMesher,
+                   std::optional<uint64_t> maxMemory);  // resources.cpp
+}  // namespace detail
 
 struct ThreadLimit::Impl {
   tbb::global_control control;
@@ -42,11 +49,19 @@ bool isLevelSetPath(const std::string& path) { return hasExtension(path, ".vdb")
 // Sampling
 
 Sampled sample(const Scene& scene, const eval::Program& program, const SampleOptions& options) {
+  validateSampleOptions(options);
   ThreadLimit limit(options.threads);
   Stopwatch clock;
   Sampled s;
-  grid::SampleOptions opt = grid::sampleOptionsFor(program, scene.bounds, options.voxelSize, options.resolution,
-                                                   options.halfWidth);
+  grid::SampleOptions opt;
+  try {
+    opt = grid::sampleOptionsFor(program, scene.bounds, options.voxelSize, options.resolution, options.halfWidth);
+    if (options.maxMemory != kNoMemoryCheck)
+      detail::checkSceneJob(scene, program, options.voxelSize, options.resolution, options.halfWidth, false, false,
+                            options.maxMemory);
+  } catch (const Error& e) {
+    throw e.inFile(scene.sourceName);  // "the scene is unbounded" names the file
+  }
   opt.dense = options.dense;
   s.report.voxelSize = opt.voxelSize;
   s.report.boundsWS = opt.boundsWS;
@@ -67,6 +82,42 @@ void saveLevelSet(const grid::LevelSet& levelSet, const std::string& path) {
 }
 
 grid::LevelSet loadLevelSet(const std::string& path) { return grid::readVdb(path); }
+
+void validateSamplingOptions(std::optional<double> voxelSize, std::optional<int> resolution,
+                             std::optional<double> halfWidth) {
+  if (voxelSize && resolution) throwOptionError("voxel_size", "exclusive with resolution: give one of them");
+  if (voxelSize && (!(*voxelSize > 0.0) || !std::isfinite(*voxelSize)))
+    throwOptionError("voxel_size", "expected a positive number");
+  if (resolution && (*resolution < 2 || *resolution > 16384))
+    throwOptionError("resolution", "expected an integer in [2, 16384]");
+  if (halfWidth && (!(*halfWidth >= 1.0) || !(*halfWidth <= 64.0)))
+    throwOptionError("half_width", "expected a number of voxels in [1, 64]");
+}
+
+void validateSampleOptions(const SampleOptions& o) {
+  validateSamplingOptions(o.voxelSize, o.resolution, o.halfWidth);
+  if (o.threads < 0) throwOptionError("threads", "expected a number >= 0 (0 = all cores)");
+  if (o.maxMemory && *o.maxMemory == 0) throwOptionError("max_memory", "expected a positive size such as 4G or 512M");
+}
+
+void validateMeshOptions(const MeshOptions& o, MeshInput input) {
+  validateSamplingOptions(o.voxelSize, o.resolution, o.halfWidth);
+  if (o.threads < 0) throwOptionError("threads", "expected a number >= 0 (0 = all cores)");
+  if (!(o.adaptivity >= 0.0 && o.adaptivity <= 1.0)) throwOptionError("adaptivity", "expected a number in [0, 1]");
+  if (o.adaptivity != 0.0 && o.method != MeshMethod::Vdb)
+    throwOptionError("adaptivity", std::string("applies to method vdb only; method ") + methodName(o.method) +
+                                       " does not simplify (use decimate)");
+  if (o.decimate && (!(o.decimate->value >= 0.0) || !std::isfinite(o.decimate->value)))
+    throwOptionError("decimate", "expected a non-negative finite length");
+  if (o.weld && !o.clean) throwOptionError("weld", "merges vertices as part of cleaning; it does nothing without clean");
+  if (o.maxMemory && *o.maxMemory == 0) throwOptionError("max_memory", "expected a positive size such as 4G or 512M");
+  if (input == MeshInput::LevelSet) {
+    const char* own = "does not apply to a level set input (the level set has its own voxel size and band)";
+    if (o.voxelSize) throwOptionError("voxel_size", own);
+    if (o.resolution) throwOptionError("resolution", own);
+    if (o.halfWidth) throwOptionError("half_width", own);
+  }
+}
 
 // ---------------------------------------------------------------------------------------------
 // Meshing
@@ -89,10 +140,7 @@ MeshMethod parseMeshMethod(const std::string& name) {
 
 namespace {
 
-void checkMeshOptions(const MeshOptions& o) {
-  if (o.decimate && (!(o.decimate->value >= 0.0) || !std::isfinite(o.decimate->value)))
-    throwOptionError("decimate", "expected a non-negative finite length");
-}
+void checkMeshOptions(const MeshOptions& o) { validateMeshOptions(o, MeshInput::Any); }
 
 /// Runs the chosen mesher; fills the mesher's part of the report.
 mesh::Mesh runMesher(grid::LevelSet levelSet, const eval::Program* program, const std::vector<Material>& materials,
@@ -159,6 +207,15 @@ MeshResult meshScene(const Scene& scene, const eval::Program& program, const Mes
   so.voxelSize = o.voxelSize;
   so.resolution = o.resolution;
   so.halfWidth = o.halfWidth.value_or(o.method == MeshMethod::Vdb ? 3.0 : 1.0);
+  try {
+    // The whole job's estimate before the grid is allocated (it covers the sampling).
+    (void)grid::sampleOptionsFor(program, scene.bounds, so.voxelSize, so.resolution, so.halfWidth);
+    detail::checkSceneJob(scene, program, so.voxelSize, so.resolution, so.halfWidth, true, o.method == MeshMethod::Vdb,
+                          o.maxMemory);
+  } catch (const Error& e) {
+    throw e.inFile(scene.sourceName);
+  }
+  so.maxMemory = kNoMemoryCheck;
   Sampled s = sample(scene, program, so);
   r.sampleSeconds = s.report.seconds;
   r.voxelSize = s.report.voxelSize;
@@ -187,6 +244,7 @@ MeshResult meshLevelSet(grid::LevelSet levelSet, const MeshOptions& o) {
   r.voxelSize = levelSet.voxelSize();
   r.activeVoxels = levelSet.activeVoxelCount();
   r.leafNodes = levelSet.leafCount();
+  refuseAbove(estimateMesh(levelSet, o), o.maxMemory.value_or(defaultMaxMemory()), "the level set");
   Stopwatch clock;
   out.mesh = runMesher(std::move(levelSet), nullptr, {}, o, r);
   r.meshSeconds = clock.seconds();
@@ -196,9 +254,14 @@ MeshResult meshLevelSet(grid::LevelSet levelSet, const MeshOptions& o) {
 
 MeshResult meshFile(const std::string& inputPath, const MeshOptions& o) {
   checkMeshOptions(o);
+  for (const char* ext : {".glb", ".gltf", ".obj", ".ply", ".stl", ".off"})
+    if (hasExtension(inputPath, ext))
+      throw Error(ErrorKind::InvalidInput, inputPath + ": this is a mesh; expected a scene (.json) or a level set (.vdb) to mesh");
   if (isLevelSetPath(inputPath)) {
+    validateMeshOptions(o, MeshInput::LevelSet);
     Stopwatch clock;
     grid::LevelSet ls = grid::readVdb(inputPath);
+    refuseAbove(estimateMesh(ls, o), o.maxMemory.value_or(defaultMaxMemory()), inputPath);
     const double tRead = clock.seconds();
     MeshResult m = meshLevelSet(std::move(ls), o);
     m.report.sampleSeconds = tRead;
@@ -218,7 +281,8 @@ ConvertReport convert(const std::string& inputPath, const std::string& outputPat
   Stopwatch total;
   ConvertReport r;
   r.output = outputPath;
-  r.format = io::meshFormatFromPath(outputPath);  // fail before any work
+  validateMeshOptions(options, isLevelSetPath(inputPath) ? MeshInput::LevelSet : MeshInput::Scene);  // before any work
+  r.format = io::meshFormatFromPath(outputPath);
   checkWritableTarget(outputPath);
   MeshResult m = meshFile(inputPath, options);
   Stopwatch clock;

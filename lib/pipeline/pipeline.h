@@ -75,7 +75,16 @@ struct SampleOptions {
   double halfWidth = 3.0;            ///< "half_width", voxels in [1, 64]
   bool dense = false;                ///< evaluate every voxel of the bounds (baseline)
   int threads = 0;                   ///< "threads": 0 = all cores
+  /// "max_memory" in bytes: a job estimated above it is refused before allocating
+  /// (ErrorKind::Resources); unset: defaultMaxMemory() (pipeline/resources.h).
+  std::optional<uint64_t> maxMemory;
 };
+
+/// SampleOptions::maxMemory value that skips the estimate (meshScene() has checked the job).
+constexpr uint64_t kNoMemoryCheck = ~uint64_t(0);
+
+/// Checks every sampling option without doing any work; throws Error about the option.
+void validateSampleOptions(const SampleOptions& options);
 
 struct SampleReport {
   grid::SampleStats stats;
@@ -126,7 +135,17 @@ struct MeshOptions {
   size_t maxTriangles = 0;           ///< "max_triangles": decimate down to at most N (0 = off)
   bool topology = false;             ///< "topology": add the edge-topology report
   int threads = 0;                   ///< "threads": 0 = all cores
+  /// "max_memory" in bytes: a job estimated above it is refused before allocating
+  /// (ErrorKind::Resources, exit code 3); unset: defaultMaxMemory() (pipeline/resources.h).
+  std::optional<uint64_t> maxMemory;
 };
+
+/// What a mesh job reads: options that do not apply to it are errors (resolution of a .vdb).
+enum class MeshInput { Any, Scene, LevelSet };
+/// Checks every option value and combination without doing any work (adaptivity with dc or mc,
+/// weld without clean, voxel_size for a level set, ...); throws Error about the option.
+/// Every meshing call runs it first.
+void validateMeshOptions(const MeshOptions& options, MeshInput input = MeshInput::Any);
 
 /// One report for every mesher. Fields that a mesher does not produce stay unset.
 struct MeshReport {

@@ -55,8 +55,12 @@ render::RenderResult renderScene(const Scene& scene, const RenderSettings& s, Re
   render::RenderResult result;
   if (opt.tracer == render::TracerKind::Vdb) {
     Stopwatch clock;
-    grid::SampleOptions so = grid::sampleOptionsFor(program, scene.bounds, s.sampling.voxelSize, s.sampling.resolution,
-                                                    s.sampling.halfWidth);
+    grid::SampleOptions so;
+    try {
+      so = grid::sampleOptionsFor(program, scene.bounds, s.sampling.voxelSize, s.sampling.resolution, s.sampling.halfWidth);
+    } catch (const Error& e) {
+      throw e.inFile(scene.sourceName);
+    }
     grid::LevelSet ls = grid::sample(program, so);
     r.sampleSeconds = clock.seconds();
     r.voxelSize = so.voxelSize;
@@ -101,6 +105,12 @@ RenderReport renderToFile(const std::string& inputPath, const std::string& outpu
   if (!s.heatmap.empty()) checkWritableTarget(s.heatmap);
   if (isLevelSetPath(inputPath) && s.tracer && *s.tracer != render::TracerKind::Vdb)
     throwOptionError("tracer", std::string(render::tracerName(*s.tracer)) + ": a level set is rendered with the vdb tracer");
+  const char* sampling = s.sampling.voxelSize ? "voxel_size" : s.sampling.resolution ? "resolution" : nullptr;
+  if (sampling && isLevelSetPath(inputPath))
+    throwOptionError(sampling, "does not apply to a level set input (the level set has its own voxel size)");
+  if (sampling && !(s.tracer && *s.tracer == render::TracerKind::Vdb))
+    throwOptionError(sampling, "applies to tracer vdb only (it samples the scene into a level set); the other tracers "
+                               "evaluate the SDF itself");
   RenderReport r;
   r.output = outputPath;
   r.heatmap = s.heatmap;

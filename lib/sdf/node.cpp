@@ -97,6 +97,12 @@ std::optional<Problem> rules(const Polygon& n) {
   for (size_t i = 1; i < n.vertices.size(); ++i)
     if (n.vertices[i] == n.vertices[i - 1])
       return Problem{"vertices/" + std::to_string(i), "expected a point different from the previous one"};
+  bool flat = true;  // every vertex on the line through the first two: no area to fill
+  for (size_t i = 2; i < n.vertices.size() && flat; ++i) {
+    const auto a = n.vertices[1] - n.vertices[0], b = n.vertices[i] - n.vertices[0];
+    flat = a.x * b.y - a.y * b.x == 0.0;
+  }
+  if (flat) return Problem{"vertices", "expected a polygon of non-zero area; its vertices lie on one line"};
   return std::nullopt;
 }
 

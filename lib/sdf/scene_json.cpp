@@ -5,7 +5,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 #include <string>
 #include <utility>
@@ -19,10 +22,55 @@ namespace {
 
 using Json = nlohmann::ordered_json;
 
+/// Appends v as dump() writes it, stopping once `out` holds more than 40 characters (so a
+/// huge or 200,000-deep value costs nothing and cannot overflow the stack).
+void dumpBrief(const Json& v, std::string& out) {
+  if (out.size() > 40) return;
+  if (v.is_array() || v.is_object()) {
+    out += v.is_array() ? '[' : '{';
+    bool first = true;
+    for (auto it = v.begin(); it != v.end() && out.size() <= 40; ++it) {
+      if (!first) out += ',';
+      first = false;
+      if (v.is_object()) out += Json(it.key()).dump() + ":";
+      dumpBrief(it.value(), out);
+    }
+    out += v.is_array() ? ']' : '}';
+  } else {
+    out += v.dump();
+  }
+}
+
 std::string describe(const Json& v) {
-  std::string s = v.dump();
+  std::string s;
+  dumpBrief(v, s);
   if (s.size() > 40) s = s.substr(0, 37) + "...";
   return s;
+}
+
+/// Bytes of the input quoted in a message, with control and non-ASCII bytes as \xNN (a binary
+/// file must not print raw bytes on the terminal).
+std::string printable(const std::string& text) {
+  std::string out;
+  for (unsigned char c : text) {
+    if (c >= 0x20 && c < 0x7f) {
+      out += char(c);
+    } else {
+      char hex[5];
+      std::snprintf(hex, sizeof hex, "\\x%02x", c);
+      out += hex;
+    }
+  }
+  return out;
+}
+
+/// "byte N (line L, column C)" of a 1-based byte index into the text.
+std::string bytePlace(const std::string& text, size_t byte) {
+  size_t line = 1, col = 1;
+  for (size_t i = 0; i + 1 < byte && i < text.size(); ++i) {
+    if (text[i] == '\n') { ++line; col = 1; } else { ++col; }
+  }
+  return "byte " + std::to_string(byte) + " (line " + std::to_string(line) + ", column " + std::to_string(col) + ")";
 }
 
 class Parser {
@@ -208,6 +256,18 @@ class Parser {
     } else if (isTransform(n.type())) {
       if (!j.contains("child")) fail(path, "missing member \"child\" (an SDF node)");
       n.children.push_back(parseNode(j.at("child"), path + "/child", scene, depth + 1));
+      if (n.type() == NodeType::Extrude || n.type() == NodeType::Revolve) {
+        // Their child is a shape in the xy plane; a 3D primitive below them means a mistake.
+        std::vector<const Node*> stack{&n.children[0]};
+        while (!stack.empty()) {
+          const Node* c = stack.back();
+          stack.pop_back();
+          if (isPrimitive(c->type()) && !is2D(c->type()))
+            fail(c->jsonPath, std::string("expected a 2D shape (circle, rect, polygon, or CSG and transforms of them) "
+                                          "under ") + typeName(n.type()) + ", got a 3D " + typeName(c->type()));
+          for (const Node& g : c->children) stack.push_back(&g);
+        }
+      }
     }
     return n;
   }
@@ -432,34 +492,61 @@ class Parser {
 }  // namespace
 
 Scene parseScene(const std::string& text, const std::string& sourceName) {
+  // What the bytes are when they are not JSON text at all: name the kind of file.
+  if (text.compare(0, 8, std::string(" BDV\0\0\0\0", 8)) == 0)
+    throw Error(ErrorKind::InvalidInput, sourceName + ": this is an OpenVDB level set, not a scene; a level set file "
+                                                      "needs the extension .vdb");
+  if (text.compare(0, 4, "glTF") == 0)
+    throw Error(ErrorKind::InvalidInput, sourceName + ": this is a binary glTF mesh, not a scene; a mesh file needs "
+                                                      "its extension (.glb)");
   Json doc;
+  // Duplicate members: JSON readers disagree on which one wins, so a scene must not have them.
+  std::vector<std::set<std::string>> keys;
+  auto onEvent = [&](int, Json::parse_event_t event, Json& parsed) {
+    if (event == Json::parse_event_t::object_start) keys.emplace_back();
+    else if (event == Json::parse_event_t::object_end && !keys.empty()) keys.pop_back();
+    else if (event == Json::parse_event_t::key && !keys.empty() && !keys.back().insert(parsed.get<std::string>()).second)
+      throw Error(ErrorKind::InvalidInput, sourceName + ": the member \"" + printable(parsed.get<std::string>()) +
+                                               "\" appears twice in one object; expected each member once");
+    return true;
+  };
   try {
-    doc = Json::parse(text);
+    doc = Json::parse(text, onEvent);
   } catch (const Json::parse_error& e) {
     // e.byte is the 1-based index of the byte where parsing failed.
-    size_t byte = e.byte;
-    size_t line = 1, col = 1;
-    for (size_t i = 0; i + 1 < byte && i < text.size(); ++i) {
-      if (text[i] == '\n') { ++line; col = 1; } else { ++col; }
-    }
     std::string what = e.what();
     // nlohmann prefixes "[json.exception.parse_error.101] parse error at line 1, column 2: "
     size_t colon = what.find(": ");
     std::string detail = colon == std::string::npos ? what : what.substr(colon + 2);
-    throw Error(ErrorKind::InvalidInput, sourceName + ": byte " + std::to_string(byte) + " (line " +
-                                             std::to_string(line) + ", column " + std::to_string(col) +
-                                             "): invalid JSON: " + detail);
+    throw Error(ErrorKind::InvalidInput, sourceName + ": " + bytePlace(text, e.byte) + ": invalid JSON: " + printable(detail));
+  } catch (const Json::out_of_range& e) {
+    // 406 "number overflow parsing '1e400'": nlohmann gives no position; the literal's first
+    // occurrence in the text is where it stands.
+    std::string what = e.what();
+    const size_t q1 = what.find('\''), q2 = what.rfind('\'');
+    if (e.id == 406 && q1 != std::string::npos && q2 > q1) {
+      const std::string literal = what.substr(q1 + 1, q2 - q1 - 1);
+      const size_t at = text.find(literal);
+      throw Error(ErrorKind::InvalidInput, sourceName + ": " + (at == std::string::npos ? std::string() : bytePlace(text, at + 1) + ": ") +
+                                               "the number " + printable(literal) +
+                                               " is out of range (the largest magnitude is about 1.8e308)");
+    }
+    size_t bracket = what.find("] ");
+    throw Error(ErrorKind::InvalidInput,
+                sourceName + ": invalid JSON: " + printable(bracket == std::string::npos ? what : what.substr(bracket + 2)));
   } catch (const Json::exception& e) {
-    // e.g. out_of_range 406 "number overflow parsing '1e400'": no position is known
     std::string what = e.what();
     size_t bracket = what.find("] ");
     throw Error(ErrorKind::InvalidInput,
-                sourceName + ": invalid JSON: " + (bracket == std::string::npos ? what : what.substr(bracket + 2)));
+                sourceName + ": invalid JSON: " + printable(bracket == std::string::npos ? what : what.substr(bracket + 2)));
   }
   return Parser(sourceName).parseDocument(doc);
 }
 
 Scene loadSceneFile(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) throw Error(ErrorKind::Io, path + ": no such file");
+  if (std::filesystem::is_directory(path, ec)) throw Error(ErrorKind::Io, path + ": is a folder, not a scene file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(ErrorKind::Io, path + ": cannot open scene file");
   std::stringstream ss;

@@ -145,7 +145,8 @@ class Node:
     def mesh(self, voxel_size=None, resolution=None, method="dc", **options):
         """Sample and mesh: a Mesh (vertices, triangles, normals, triangle_materials, report).
         Options as MeshOptions / `sdfkit mesh`: half_width, adaptivity, clean, weld,
-        decimate (world units) or decimate_voxels, max_triangles, topology, threads."""
+        decimate (world units) or decimate_voxels, max_triangles, topology, threads,
+        max_memory (bytes; a job estimated above it raises MemoryError before allocating)."""
         opts = dict(options, voxel_size=voxel_size, resolution=resolution, method=method)
         return Mesh(self._core().mesh(opts))
 

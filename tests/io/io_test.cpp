@@ -222,7 +222,7 @@ TEST(MeshFiles, BrokenFilesOfEveryFormatAreRejectedWithTheirName) {
     }
   };
   // Truncated to half their size.
-  std::map<std::string, std::string> expected = {{".ply", "could not read"},
+  std::map<std::string, std::string> expected = {{".ply", "the counts do not fit the file"},
                                                  {".stl", "the header declares"},
                                                  {".glb", "not a readable glTF file"},
                                                  {".off", "refer to vertices that the file does not define"}};

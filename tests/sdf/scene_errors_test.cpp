@@ -152,7 +152,7 @@ TEST(SceneErrors, NumberOverflowIsAnInputError) {
     FAIL() << "expected an error";
   } catch (const Error& e) {
     EXPECT_EQ(e.kind(), ErrorKind::InvalidInput);
-    EXPECT_EQ(std::string(e.what()), "scene.json: invalid JSON: number overflow parsing '1e400'");
+    EXPECT_EQ(std::string(e.what()), "scene.json: byte 30 (line 1, column 30): the number 1e400 is out of range (the largest magnitude is about 1.8e308)");
   }
 }
 

@@ -109,7 +109,7 @@ TEST(SceneFiles, MissingFileIsAnIoError) {
     FAIL();
   } catch (const Error& e) {
     EXPECT_EQ(e.kind(), ErrorKind::Io);
-    EXPECT_EQ(std::string(e.what()), "/nonexistent/scene.json: cannot open scene file");
+    EXPECT_EQ(std::string(e.what()), "/nonexistent/scene.json: no such file");
   }
 }
 
