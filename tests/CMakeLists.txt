@@ -40,7 +40,7 @@ add_dependencies(test_check_cli sdfkit)
 if(SDFKIT_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
-sdfkit_test(test_pipeline SOURCES pipeline/pipeline_test.cpp LIBS sdfkit_pipeline nlohmann_json::nlohmann_json)
+sdfkit_test(test_pipeline SOURCES pipeline/pipeline_test.cpp pipeline/resources_test.cpp LIBS sdfkit_pipeline nlohmann_json::nlohmann_json)
 add_dependencies(test_pipeline sdfkit)
 
 # Output bytes of example scenes against the hashes recorded before the library refactor.

@@ -1,6 +1,8 @@
 #include "io/mesh_file.h"
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <new>
 #include <stdexcept>
@@ -44,8 +46,19 @@ mesh::Mesh readMesh(const std::string& path) {
   MeshFormat f = meshFormatFromPath(path);
   if (!std::filesystem::exists(path)) throw Error(ErrorKind::Io, path + ": no such file");
   try {
-    if (f == MeshFormat::Glb || f == MeshFormat::Gltf) return readGltf(path);
-    return readOpenMesh(path);
+    mesh::Mesh m = f == MeshFormat::Glb || f == MeshFormat::Gltf ? readGltf(path) : readOpenMesh(path);
+    // Every measurement (CGAL's trees, volumes) needs finite corners; a NaN stopped `check`
+    // with a floating-point exception.
+    for (size_t i = 0; i < m.positions.size(); ++i) {
+      const Vec3f& p = m.positions[i];
+      if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
+        char text[128];
+        std::snprintf(text, sizeof text, "vertex %zu is not a finite point (%g, %g, %g)", i, double(p.x), double(p.y),
+                      double(p.z));
+        throw Error(ErrorKind::InvalidInput, path + ": " + text);
+      }
+    }
+    return m;
   } catch (const std::bad_alloc&) {
     throw Error(ErrorKind::InvalidInput, path + ": the file declares more data than can be allocated (corrupt?)");
   } catch (const std::length_error&) {
