@@ -209,7 +209,6 @@ MeshResult meshScene(const Scene& scene, const eval::Program& program, const Mes
   so.halfWidth = o.halfWidth.value_or(o.method == MeshMethod::Vdb ? 3.0 : 1.0);
   try {
     // The whole job's estimate before the grid is allocated (it covers the sampling).
-    (void)grid::sampleOptionsFor(program, scene.bounds, so.voxelSize, so.resolution, so.halfWidth);
     detail::checkSceneJob(scene, program, so.voxelSize, so.resolution, so.halfWidth, true, o.method == MeshMethod::Vdb,
                           o.maxMemory);
   } catch (const Error& e) {
