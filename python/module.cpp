@@ -220,6 +220,7 @@ MeshOptions meshOptionsFrom(const py::dict& d) {
     else if (k == "max_triangles") o.maxTriangles = v.cast<size_t>();
     else if (k == "topology") o.topology = v.cast<bool>();
     else if (k == "threads") o.threads = v.cast<int>();
+    else if (k == "max_memory") o.maxMemory = v.cast<uint64_t>();
     else throw py::type_error("mesh: unknown option '" + k + "'");
   }
   return o;
@@ -270,6 +271,8 @@ PYBIND11_MODULE(_sdfkit, m) {
         py::object value = py::handle(inputError.ptr())(py::str(e.what()));
         value.attr("option") = py::str(e.option());
         PyErr_SetObject(inputError.ptr(), value.ptr());
+      } else if (e.kind() == ErrorKind::Resources) {
+        PyErr_SetString(PyExc_MemoryError, e.what());
       } else {
         PyErr_SetString(PyExc_RuntimeError, e.what());
       }
