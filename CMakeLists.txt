@@ -13,6 +13,12 @@ option(SDFKIT_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(SDFKIT_BUILD_BENCH "Build the Google Benchmark targets" ON)
 option(SDFKIT_WERROR "Treat compiler warnings as errors" OFF)
 option(SDFKIT_WITH_PYTHON "Build the Python module (pybind11-dev, python3-numpy)" ON)
+# Sanitizer builds (make sanitize; docs/testing.md): "address,undefined" or "thread". Every
+# sdfkit target is instrumented; Debian's OpenVDB, TBB, OpenMesh and CGAL binaries are not.
+set(SDFKIT_SANITIZE "" CACHE STRING "Build with -fsanitize=<value> (address,undefined | thread)")
+# libFuzzer targets (make fuzz; tests/fuzz/): needs clang (Debian's clang-14, libclang-rt-14-dev).
+# Every sdfkit target is built with -fsanitize=fuzzer-no-link,address,undefined.
+option(SDFKIT_FUZZ "Build the libFuzzer targets in tests/fuzz (clang only)" OFF)
 # Debian's interpreter (its python3-numpy), not a python3 that happens to come first on PATH.
 if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
   set(Python_EXECUTABLE /usr/bin/python3)
@@ -45,6 +51,19 @@ target_compile_options(sdfkit_warnings INTERFACE -Wall -Wextra -Wno-unused-param
   $<$<BOOL:${SDFKIT_WERROR}>:-Werror>)
 link_libraries($<BUILD_INTERFACE:sdfkit_warnings>)
 
+if(SDFKIT_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "SDFKIT_FUZZ needs clang (configure with CXX=clang++-14)")
+  endif()
+  set(SDFKIT_SANITIZE "address,undefined")
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+if(SDFKIT_SANITIZE)
+  add_compile_options(-fsanitize=${SDFKIT_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=undefined -g)
+  add_link_options(-fsanitize=${SDFKIT_SANITIZE})
+  add_compile_definitions(SDFKIT_SANITIZED)
+endif()
+
 add_subdirectory(lib)
 add_subdirectory(apps)
 include(cmake/package.cmake)
@@ -54,4 +73,7 @@ endif()
 if(SDFKIT_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(SDFKIT_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

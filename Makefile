@@ -7,7 +7,7 @@ PREFIX ?= /usr/local
 # `make deps` always checks.
 DEPS_STAMP = $(BUILD)/.deps-installed
 
-.PHONY: all deps configure build test demo bench install python clean
+.PHONY: all deps configure build test demo bench install python clean fuzz sanitize
 
 all: build
 
@@ -39,8 +39,17 @@ python: configure
 	cmake --build $(BUILD) -j $(JOBS) --target _sdfkit
 	@echo "use it with: PYTHONPATH=$(BUILD)/python /usr/bin/python3"
 
+# libFuzzer targets (clang-14, build-fuzz), FUZZ_SECONDS (default 60) each; docs/testing.md.
+fuzz: build
+	./scripts/install-deps.sh fuzz
+	JOBS=$(JOBS) ./scripts/fuzz.sh $(SDFKIT)
+
+# The suite under ASan+UBSan (build-asan), the parallel parts under TSan (build-tsan).
+sanitize: $(DEPS_STAMP)
+	JOBS=$(JOBS) ./scripts/sanitize.sh
+
 install: build
 	cmake --install $(BUILD) --prefix $(PREFIX)
 
 clean:
-	rm -rf $(BUILD) out
+	rm -rf $(BUILD) out build-asan build-tsan build-fuzz

@@ -1,8 +1,13 @@
 #!/bin/sh
 # Installs the Debian 12 packages that sdfkit's build, tests, demo and benchmarks use.
 # Idempotent: only missing packages are installed. Uses sudo when not root.
+#   install-deps.sh        what `make build`, `make test`, `make demo` and `make sanitize` use
+#   install-deps.sh fuzz   also clang-14 and its libFuzzer/sanitizer runtimes, for `make fuzz`
+#                          (llvm-14 brings llvm-symbolizer, for readable sanitizer stacks)
 set -eu
-PKGS="build-essential cmake ninja-build ccache pkg-config
+EXTRA=""
+if [ "${1:-}" = fuzz ]; then EXTRA="clang-14 libclang-rt-14-dev llvm-14"; fi
+PKGS="$EXTRA build-essential cmake ninja-build ccache pkg-config
 libopenvdb-dev libopenvdb-tools libboost-iostreams-dev libopenmesh-dev libcgal-dev libcgal-demo
 libtinygltf-dev libglm-dev libtbb-dev libcli11-dev nlohmann-json3-dev libstb-dev libfmt-dev
 libgtest-dev libgmock-dev libbenchmark-dev libgmp-dev libmpfr-dev libeigen3-dev

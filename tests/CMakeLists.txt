@@ -28,6 +28,10 @@ sdfkit_test(test_mesh SOURCES mesh/mesher_test.cpp mesh/contour_test.cpp mesh/po
 sdfkit_test(test_io SOURCES io/io_test.cpp LIBS sdfkit_io TinyGLTF::TinyGLTF)
 sdfkit_test(test_cli SOURCES cli/cli_test.cpp LIBS sdfkit_io nlohmann_json::nlohmann_json)
 add_dependencies(test_cli sdfkit)
+sdfkit_test(test_reliability_cli SOURCES cli/reliability_cli_test.cpp LIBS sdfkit_core)
+add_dependencies(test_reliability_cli sdfkit)
+sdfkit_test(test_determinism_cli SOURCES cli/determinism_cli_test.cpp LIBS sdfkit_core)
+add_dependencies(test_determinism_cli sdfkit)
 sdfkit_test(test_render SOURCES render/render_test.cpp LIBS sdfkit_render TBB::tbb)
 sdfkit_test(test_render_cli SOURCES cli/render_cli_test.cpp LIBS sdfkit_core nlohmann_json::nlohmann_json)
 add_dependencies(test_render_cli sdfkit)
@@ -40,6 +44,22 @@ if(SDFKIT_BUILD_BENCH)
 endif()
 sdfkit_test(test_pipeline SOURCES pipeline/pipeline_test.cpp LIBS sdfkit_pipeline nlohmann_json::nlohmann_json)
 add_dependencies(test_pipeline sdfkit)
+
+# Fuzz regressions (tests/fuzz/regressions/<target>/): every saved input replayed through the
+# harness of the fuzz targets, built here with the normal compiler and flags.
+add_executable(fuzz_replay fuzz/harness.cpp fuzz/replay_main.cpp)
+target_link_libraries(fuzz_replay PRIVATE sdfkit_io)
+foreach(t scene glb gltf obj ply stl off vdb)
+  file(GLOB _fuzz_inputs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/regressions/${t}/*)
+  list(FILTER _fuzz_inputs EXCLUDE REGEX "README.md$")
+  if(_fuzz_inputs)
+    add_test(NAME fuzz_regressions_${t} COMMAND fuzz_replay ${t} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/regressions/${t})
+    set_tests_properties(fuzz_regressions_${t} PROPERTIES TIMEOUT 300 ENVIRONMENT "TMPDIR=${CMAKE_CURRENT_BINARY_DIR}/tmp")
+  endif()
+endforeach()
+# The harness itself, on the example scenes (valid inputs: no finding).
+add_test(NAME fuzz_harness_scenes COMMAND fuzz_replay scene ${PROJECT_SOURCE_DIR}/data/scenes)
+set_tests_properties(fuzz_harness_scenes PROPERTIES ENVIRONMENT "TMPDIR=${CMAKE_CURRENT_BINARY_DIR}/tmp")
 
 # Output bytes of example scenes against the hashes recorded before the library refactor.
 add_test(NAME scene_hashes COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/scene_hashes_test.sh $<TARGET_FILE:sdfkit> ${PROJECT_SOURCE_DIR})

@@ -8,6 +8,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/process.h"
+#include "output_path.h"
 #include "pipeline/pipeline.h"
 
 namespace sdfkit::app {
@@ -86,6 +87,7 @@ Length parseLengthText(const std::string& text, const std::string& option) {
 }
 
 int runMesh(const MeshArgs& a) {
+  refuseOutputOverInput({a.output}, {a.input});
   MeshOptions o;
   o.method = parseMeshMethod(a.method);
   o.voxelSize = a.res.voxelSize;
@@ -122,6 +124,7 @@ int runMesh(const MeshArgs& a) {
 
 int runSample(const SampleArgs& a) {
   Stopwatch total;
+  refuseOutputOverInput({a.output}, {a.input});
   ThreadLimit limit(a.threads);
   if (!isLevelSetPath(a.output))
     throw Error(ErrorKind::InvalidInput, a.output + ": expected an output path ending in .vdb");

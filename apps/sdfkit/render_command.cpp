@@ -4,11 +4,13 @@
 #include <cstdio>
 #include <iostream>
 
+#include "output_path.h"
 #include "pipeline/render_job.h"
 
 namespace sdfkit::app {
 
 int runRender(const RenderArgs& a) {
+  refuseOutputOverInput({a.output, a.heatmap}, {a.input});
   RenderSettings s;
   render::RenderOptions& opt = s.options;
   opt.width = a.width;

@@ -1,7 +1,12 @@
 #include "core/atomic_file.h"
 
+#include <fcntl.h>
+#include <sys/types.h>
+
+#include <cerrno>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -54,6 +59,45 @@ void unregisterTemp(int slot) {
   g_tempUsed[slot] = 0;
 }
 
+/// The test hook (docs/testing.md): SDFKIT_TEST_KILL_AT=<point> makes the process kill
+/// itself with SIGKILL when a write reaches that point, so tests stop a run at a known place
+/// instead of after a guessed delay. SIGKILL runs no handler and no cleanup, as a crash or
+/// the OOM killer would.
+void killPoint(const char* point) {
+  static const char* const wanted = std::getenv("SDFKIT_TEST_KILL_AT");
+  if (wanted && std::strcmp(wanted, point) == 0) ::kill(::getpid(), SIGKILL);
+}
+
+constexpr const char* kTempMarker = ".sdfkit-tmp-";
+
+std::string tempName(const fs::path& target, long pid) {
+  return "." + target.stem().string() + kTempMarker + std::to_string(pid) + target.extension().string();
+}
+
+/// Removes the temporary files of earlier writes of this target whose process is gone (a
+/// run killed with SIGKILL cannot remove its own): ".<stem>.sdfkit-tmp-<pid><ext>" in the
+/// target's folder, where no process <pid> exists. A temporary of a live process (another
+/// run writing the same target right now) is left alone.
+void removeStaleTemps(const fs::path& dir, const fs::path& target) {
+  const std::string prefix = "." + target.stem().string() + kTempMarker;
+  const std::string suffix = target.extension().string();
+  std::error_code ec;
+  fs::directory_iterator it(dir, ec), end;
+  for (; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.size() <= prefix.size() + suffix.size() || name.compare(0, prefix.size(), prefix) != 0 ||
+        name.compare(name.size() - suffix.size(), suffix.size(), suffix) != 0)
+      continue;
+    const std::string digits = name.substr(prefix.size(), name.size() - prefix.size() - suffix.size());
+    if (digits.empty() || digits.size() > 9 || digits.find_first_not_of("0123456789") != std::string::npos) continue;
+    const long pid = std::stol(digits);
+    if (pid <= 0 || pid == long(::getpid())) continue;
+    if (::kill(pid_t(pid), 0) == 0 || errno != ESRCH) continue;  // alive (or not ours to judge)
+    std::error_code rm;
+    fs::remove(it->path(), rm);
+  }
+}
+
 }  // namespace
 
 void checkWritableTarget(const std::string& targetPath) {
@@ -73,17 +117,28 @@ void writeFileAtomically(const std::string& targetPath,
   checkWritableTarget(targetPath);
   fs::path target(targetPath);
   fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
-  std::string tmpName = "." + target.stem().string() + ".sdfkit-tmp-" + std::to_string(getpid()) +
-                        target.extension().string();
-  std::string tmpPath = (dir / tmpName).string();
+  removeStaleTemps(dir, target);
+  std::string tmpPath = (dir / tempName(target, long(getpid()))).string();
   int slot = registerTemp(tmpPath);
   try {
+    // The temporary exists (empty) before the writer runs, so every kill point below finds it.
+    const int fd = ::open(tmpPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+    if (fd < 0) throw Error(ErrorKind::Io, targetPath + ": cannot write: " + std::strerror(errno));
+    ::close(fd);
+    killPoint("after-temp-open");
     write(tmpPath);
     std::error_code ec;
-    if (!fs::exists(tmpPath, ec))
-      throw Error(ErrorKind::Io, targetPath + ": cannot write: the writer produced no file");
+    const auto size = fs::file_size(tmpPath, ec);
+    if (ec) throw Error(ErrorKind::Io, targetPath + ": cannot write: the writer produced no file");
+    if (std::getenv("SDFKIT_TEST_KILL_AT") && std::strcmp(std::getenv("SDFKIT_TEST_KILL_AT"), "mid-write") == 0) {
+      // A writer killed half-way: the temporary holds the first half of the bytes.
+      fs::resize_file(tmpPath, size / 2, ec);
+      killPoint("mid-write");
+    }
+    killPoint("before-rename");
     fs::rename(tmpPath, target, ec);
     if (ec) throw Error(ErrorKind::Io, targetPath + ": cannot write: " + ec.message());
+    killPoint("after-rename");
   } catch (...) {
     std::error_code ec;
     fs::remove(tmpPath, ec);

@@ -11,7 +11,13 @@ namespace sdfkit {
 /// the same extension (libraries that choose a format by extension keep working), then
 /// renames it onto targetPath. On an exception from write, or when the rename fails, the
 /// temporary file is removed and the error propagates (as sdfkit::Error for I/O errors).
-/// Temporary files are also removed on SIGINT/SIGTERM.
+/// Temporary files are also removed on SIGINT/SIGTERM. A process killed outright (SIGKILL,
+/// a crash) cannot remove its temporary, ".<stem>.sdfkit-tmp-<pid><ext>": the next write of
+/// the same target removes every such file whose process no longer exists.
+///
+/// Test hook: with SDFKIT_TEST_KILL_AT set to after-temp-open (empty temporary), mid-write
+/// (temporary truncated to half the bytes), before-rename (temporary complete) or after-rename,
+/// the process sends itself SIGKILL at that point of the first write that reaches it.
 void writeFileAtomically(const std::string& targetPath, const std::function<void(const std::string& tmpPath)>& write);
 
 /// Writes bytes atomically.

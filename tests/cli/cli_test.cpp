@@ -102,25 +102,7 @@ TEST(Cli, SameInputSameBytesWhateverTheThreadCount) {
   EXPECT_EQ(test::readFile(va), test::readFile(vb));
 }
 
-TEST(Cli, KilledRunLeavesNoPartialFile) {
-  std::string dir = test::tmpPath("killed");
-  fs::create_directories(dir);
-  std::string out = dir + "/killed.glb";
-  test::writeFile(out, "old contents");
-  pid_t pid = fork();
-  if (pid == 0) {
-    std::string scene = test::scenePath("csg.json");
-    execl(SDFKIT_BINARY, SDFKIT_BINARY, "mesh", scene.c_str(), "-o", out.c_str(), "--resolution", "768", (char*)nullptr);
-    _exit(127);
-  }
-  std::this_thread::sleep_for(std::chrono::milliseconds(700));
-  kill(pid, SIGTERM);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  EXPECT_EQ(test::readFile(out), "old contents");
-  for (auto& e : fs::directory_iterator(dir))
-    EXPECT_EQ(e.path().filename().string().find(".sdfkit-tmp-"), std::string::npos) << e.path();
-}
+// Killed runs: tests/cli/reliability_cli_test.cpp (deterministic kill points, not a sleep).
 
 TEST(Cli, CsgAt256PassesTheKhronosValidator) {
   std::string out = test::tmpPath("csg256.glb");

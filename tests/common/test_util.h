@@ -1,7 +1,10 @@
 #pragma once
 // Shared fixtures for the test suites: paths and small helpers.
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
+
+#include <cstdlib>
 
 #include <algorithm>
 #include <array>
@@ -17,16 +20,25 @@ namespace sdfkit::test {
 
 inline std::string sourcePath(const std::string& rel) { return std::string(SDFKIT_SOURCE_DIR) + "/" + rel; }
 inline std::string scenePath(const std::string& name) { return sourcePath("data/scenes/" + name); }
-/// A path in this test process's own folder (SDFKIT_TEST_TMP/<pid>): ctest runs every test in
+/// A path in this test process's own folder (SDFKIT_TEST_TMP/p<pid>): ctest runs every test in
 /// its own process, in parallel, so two tests never share a file even when they use one name.
+/// The folder is removed when the process ends with every test passed (kept after a failure,
+/// or always with SDFKIT_KEEP_TEST_TMP=1), so repeated runs do not fill the disk.
 inline std::string tmpPath(const std::string& name) {
-  static const std::string dir = [] {
-    std::string d = std::string(SDFKIT_TEST_TMP) + "/p" + std::to_string(::getpid());
-    std::filesystem::remove_all(d);  // a folder left by an earlier process with the same pid
-    std::filesystem::create_directories(d);
-    return d;
-  }();
-  return dir + "/" + name;
+  struct Folder {
+    std::string path;
+    Folder() : path(std::string(SDFKIT_TEST_TMP) + "/p" + std::to_string(::getpid())) {
+      std::filesystem::remove_all(path);  // a folder left by an earlier process with the same pid
+      std::filesystem::create_directories(path);
+    }
+    ~Folder() {
+      std::error_code ec;
+      if (!std::getenv("SDFKIT_KEEP_TEST_TMP") && ::testing::UnitTest::GetInstance()->Passed())
+        std::filesystem::remove_all(path, ec);
+    }
+  };
+  static const Folder folder;
+  return folder.path + "/" + name;
 }
 inline std::string readFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
