@@ -2,7 +2,8 @@
 # make sanitize: the whole suite under ASan+UBSan (build-asan), then the parallel sampler,
 # meshers and renderer tests under TSan (build-tsan). docs/testing.md says what runs and why.
 #   SANITIZE_ONLY=asan|tsan    one of the two
-#   ASAN_TESTS=REGEX           a subset of the ASan run (ctest -R), e.g. CI's
+#   ASAN_TARGETS="test_io ..." build only these test executables (and sdfkit) and run their
+#                              tests (ctest -L: each test is labelled with its executable); CI's subset
 #   JOBS=N                     build and test parallelism
 set -eu
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
@@ -17,14 +18,20 @@ if [ -z "$ONLY" ] || [ "$ONLY" = asan ]; then
   B="$ROOT/build-asan"
   # shellcheck disable=SC2086
   [ -f "$B/build.ninja" ] || cmake -S "$ROOT" -B "$B" $COMMON -DSDFKIT_SANITIZE=address,undefined >/dev/null
-  cmake --build "$B" -j "$JOBS"
+  if [ -n "${ASAN_TARGETS:-}" ]; then
+    # shellcheck disable=SC2086
+    cmake --build "$B" -j "$JOBS" --target sdfkit $ASAN_TARGETS
+  else
+    cmake --build "$B" -j "$JOBS"
+  fi
   # installed_package builds examples/consumer against the installed package with the normal
   # compiler flags (it would need the sanitizer runtime in its link line): the normal suite runs it.
   export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:strict_string_checks=1:detect_stack_use_after_return=1:suppressions=$SUPP/asan.supp"
   export LSAN_OPTIONS="suppressions=$SUPP/lsan.supp:print_suppressions=0"
   export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:suppressions=$SUPP/ubsan.supp"
-  if [ -n "${ASAN_TESTS:-}" ]; then
-    (cd "$B" && ctest --output-on-failure -j "$JOBS" -E installed_package -R "$ASAN_TESTS")
+  if [ -n "${ASAN_TARGETS:-}" ]; then
+    labels=$(echo $ASAN_TARGETS | tr ' ' '|')
+    (cd "$B" && ctest --output-on-failure -j "$JOBS" -E installed_package -L "^($labels)\$")
   else
     (cd "$B" && ctest --output-on-failure -j "$JOBS" -E installed_package)
   fi
@@ -35,12 +42,12 @@ if [ -z "$ONLY" ] || [ "$ONLY" = tsan ]; then
   # shellcheck disable=SC2086
   [ -f "$B/build.ninja" ] || cmake -S "$ROOT" -B "$B" $COMMON -DSDFKIT_SANITIZE=thread >/dev/null
   # The parallel parts: the sampler (test_grid), the meshers (test_mesh), the renderer
-  # (test_render), and the CLI determinism test that runs them with 1, 2 and 8 threads.
-  cmake --build "$B" -j "$JOBS" --target test_grid test_mesh test_render test_determinism_cli sdfkit
+  # (test_render); not the command line (it would add CGAL's validate module to the build).
+  cmake --build "$B" -j "$JOBS" --target test_grid test_mesh test_render
   # Debian's TBB and OpenVDB are not instrumented: TSan cannot see their synchronisation
   # (task hand-off between workers), so reports whose stack is inside them are suppressed.
   export TSAN_OPTIONS="suppressions=$SUPP/tsan.supp:halt_on_error=1:second_deadlock_stack=1:report_signal_unsafe=0"
-  for t in test_grid test_mesh test_render test_determinism_cli; do
+  for t in test_grid test_mesh test_render; do
     echo "tsan: $t"
     "$B/tests/$t" --gtest_brief=1
   done

@@ -11,7 +11,9 @@ function(sdfkit_test name)
     SDFKIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     SDFKIT_BINARY="$<TARGET_FILE:sdfkit>"
     SDFKIT_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  # The label is the executable, so that a build of some executables runs their tests
+  # (ctest -L '^(test_core|test_io)$', scripts/sanitize.sh).
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS ${name})
 endfunction()
 
 file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/tmp)
@@ -54,12 +56,13 @@ foreach(t scene glb gltf obj ply stl off vdb)
   list(FILTER _fuzz_inputs EXCLUDE REGEX "README.md$")
   if(_fuzz_inputs)
     add_test(NAME fuzz_regressions_${t} COMMAND fuzz_replay ${t} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/regressions/${t})
-    set_tests_properties(fuzz_regressions_${t} PROPERTIES TIMEOUT 300 ENVIRONMENT "TMPDIR=${CMAKE_CURRENT_BINARY_DIR}/tmp")
+    set_tests_properties(fuzz_regressions_${t} PROPERTIES TIMEOUT 300 LABELS fuzz_replay
+      ENVIRONMENT "TMPDIR=${CMAKE_CURRENT_BINARY_DIR}/tmp")
   endif()
 endforeach()
 # The harness itself, on the example scenes (valid inputs: no finding).
 add_test(NAME fuzz_harness_scenes COMMAND fuzz_replay scene ${PROJECT_SOURCE_DIR}/data/scenes)
-set_tests_properties(fuzz_harness_scenes PROPERTIES ENVIRONMENT "TMPDIR=${CMAKE_CURRENT_BINARY_DIR}/tmp")
+set_tests_properties(fuzz_harness_scenes PROPERTIES LABELS fuzz_replay ENVIRONMENT "TMPDIR=${CMAKE_CURRENT_BINARY_DIR}/tmp")
 
 # Output bytes of example scenes against the hashes recorded before the library refactor.
 add_test(NAME scene_hashes COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/scene_hashes_test.sh $<TARGET_FILE:sdfkit> ${PROJECT_SOURCE_DIR})

@@ -47,4 +47,21 @@ std::string nearestName(const std::string& name, const char* const* candidates, 
   return bestDist <= limit ? best : std::string();
 }
 
+std::string libraryMessage(const std::string& text, size_t maxBytes) {
+  std::string out;
+  out.reserve(std::min(text.size(), maxBytes) + 1);
+  size_t i = 0;
+  for (; i < text.size() && out.size() < maxBytes; ++i) {
+    unsigned char c = static_cast<unsigned char>(text[i]);
+    char put = (c == '\n' || c == '\r' || c == '\t' || c == ' ') ? ' ' : (c < 0x20 || c >= 0x7f) ? '?' : char(c);
+    if (put == ' ' && (out.empty() || out.back() == ' ')) continue;
+    out.push_back(put);
+  }
+  // The rest of a cut text counts only if it holds more than spaces.
+  const bool cut = text.find_first_not_of(" \t\r\n", i) != std::string::npos;
+  while (!out.empty() && out.back() == ' ') out.pop_back();
+  if (cut) out += "... (" + std::to_string(text.size()) + " bytes)";
+  return out;
+}
+
 }  // namespace sdfkit

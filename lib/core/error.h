@@ -39,6 +39,12 @@ class Error : public std::runtime_error {
 /// Process exit code for an error of this kind (2 for bad input).
 int exitCodeFor(ErrorKind kind);
 
+/// A third-party library's message (tinygltf, OpenVDB, OpenMesh) fit to quote in an Error:
+/// one line (line breaks and tabs become spaces, runs of spaces one, ends trimmed), control
+/// and non-ASCII bytes as '?', at most maxBytes (longer text is cut and says how long it was).
+/// Library messages can quote the input: a lying length in a .vdb made one 1.3 GB long.
+std::string libraryMessage(const std::string& text, size_t maxBytes = 300);
+
 /// Closest candidate by edit distance, or "" when nothing is reasonably close.
 std::string nearestName(const std::string& name, const char* const* candidates, int count);
 

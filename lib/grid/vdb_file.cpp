@@ -117,7 +117,13 @@ LevelSet readVdb(const std::string& path) {
     grids = file.getGrids();
     file.close();
   } catch (const openvdb::Exception& e) {
-    throw Error(ErrorKind::InvalidInput, path + ": not a readable .vdb file: " + e.what());
+    throw Error(ErrorKind::InvalidInput, path + ": not a readable .vdb file: " + libraryMessage(e.what()));
+  } catch (const std::bad_alloc&) {
+    // OpenVDB allocates what a length in the file declares before reading it.
+    throw Error(ErrorKind::InvalidInput, path + ": not a readable .vdb file: a length in it asks for more memory than "
+                                                "there is (is the file truncated or damaged?)");
+  } catch (const std::exception& e) {
+    throw Error(ErrorKind::InvalidInput, path + ": not a readable .vdb file: " + libraryMessage(e.what()));
   }
   for (auto& g : *grids) {
     auto fg = openvdb::gridPtrCast<openvdb::FloatGrid>(g);

@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -227,9 +228,14 @@ struct AccessorView {
     components = tinygltf::GetNumComponentsInType(uint32_t(a.type));
     int csize = tinygltf::GetComponentSizeInBytes(uint32_t(a.componentType));
     if (components <= 0 || csize <= 0) throw Error(ErrorKind::InvalidInput, path + ": " + what + ": bad accessor type");
-    stride = size_t(a.ByteStride(view));
-    size_t need = view.byteOffset + a.byteOffset + (a.count ? (a.count - 1) * stride + size_t(components * csize) : 0);
-    if (need > buf.data.size())
+    const int byteStride = a.ByteStride(view);
+    if (byteStride <= 0) throw Error(ErrorKind::InvalidInput, path + ": " + what + ": bad byteStride");
+    stride = size_t(byteStride);
+    // Every term is checked against the buffer's size first, so the sum cannot overflow.
+    const size_t size = buf.data.size();
+    if (view.byteOffset > size || a.byteOffset > size || a.count > size || stride > size ||
+        view.byteOffset + a.byteOffset +
+                (a.count ? (a.count - 1) * stride + size_t(components * csize) : 0) > size)
       throw Error(ErrorKind::InvalidInput, path + ": " + what + ": accessor reads past the end of its buffer");
     base = buf.data.data() + view.byteOffset + a.byteOffset;
   }
@@ -265,7 +271,8 @@ mesh::Mesh readGltf(const std::string& path) {
   bool binary = meshFormatFromPath(path) == MeshFormat::Glb;
   bool ok = binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
                    : loader.LoadASCIIFromFile(&model, &err, &warn, path);
-  if (!ok) throw Error(ErrorKind::InvalidInput, path + ": not a readable glTF file: " + (err.empty() ? warn : err));
+  if (!ok)
+    throw Error(ErrorKind::InvalidInput, path + ": not a readable glTF file: " + libraryMessage(err.empty() ? warn : err));
   mesh::Mesh out;
   out.materials.push_back(Material{"default"});
   for (const auto& m : model.materials) {
@@ -282,6 +289,11 @@ mesh::Mesh readGltf(const std::string& path) {
   // Primitives of one mesh instance often share POSITION/NORMAL accessors: load each
   // (node, POSITION accessor) once and let the primitives index into it.
   std::map<std::pair<int, int>, uint32_t> loadedBase;
+  auto accessor = [&](int index, const std::string& where) -> const tinygltf::Accessor& {
+    if (index < 0 || size_t(index) >= model.accessors.size())
+      throw Error(ErrorKind::InvalidInput, path + ": " + where + ": invalid accessor index " + std::to_string(index));
+    return model.accessors[size_t(index)];
+  };
   std::function<void(int, const glm::dmat4&, int)> visit = [&](int ni, const glm::dmat4& parent, int depth) {
     if (ni < 0 || size_t(ni) >= model.nodes.size() || depth > 64)
       throw Error(ErrorKind::InvalidInput, path + ": /nodes/" + std::to_string(ni) + ": invalid node reference");
@@ -299,7 +311,7 @@ mesh::Mesh readGltf(const std::string& path) {
         auto it = prim.attributes.find("POSITION");
         if (it == prim.attributes.end())
           throw Error(ErrorKind::InvalidInput, path + ": " + where + ": primitive has no POSITION attribute");
-        const auto& pacc = model.accessors.at(size_t(it->second));
+        const auto& pacc = accessor(it->second, where + "/attributes/POSITION");
         auto key = std::make_pair(ni, it->second);
         auto found = loadedBase.find(key);
         const uint32_t base = found != loadedBase.end() ? found->second : uint32_t(out.positions.size());
@@ -313,7 +325,7 @@ mesh::Mesh readGltf(const std::string& path) {
           }
           auto nit = prim.attributes.find("NORMAL");
           if (nit != prim.attributes.end()) {
-            const auto& nacc = model.accessors.at(size_t(nit->second));
+            const auto& nacc = accessor(nit->second, where + "/attributes/NORMAL");
             AccessorView nv(model, nacc, path, where + "/attributes/NORMAL");
             if (nacc.count != pacc.count)
               throw Error(ErrorKind::InvalidInput, path + ": " + where + ": NORMAL and POSITION counts differ");
@@ -326,16 +338,22 @@ mesh::Mesh readGltf(const std::string& path) {
             hasNormals = false;
           }
         }
+        if (prim.material >= 0 && size_t(prim.material) >= model.materials.size())
+          throw Error(ErrorKind::InvalidInput, path + ": " + where + "/material: invalid material index");
+        const int32_t material = prim.material >= 0 ? prim.material + 1 : 0;
         bool flip = glm::determinant(glm::dmat3(world)) < 0;
         std::vector<uint32_t> idx;
         if (prim.indices >= 0) {
-          const auto& iacc = model.accessors.at(size_t(prim.indices));
+          const auto& iacc = accessor(prim.indices, where + "/indices");
           AccessorView iv(model, iacc, path, where + "/indices");
           for (size_t i = 0; i < iacc.count; ++i) {
             double v = iv.get(i, 0);
+            if (!(v >= 0.0) || v != std::floor(v))  // float or signed index accessors
+              throw Error(ErrorKind::InvalidInput, path + ": " + where + "/indices: index " + std::to_string(v) +
+                                                       " is not a vertex number");
             if (v >= double(pacc.count))
               throw Error(ErrorKind::InvalidInput, path + ": " + where + "/indices: index " +
-                                                       std::to_string(uint64_t(v)) + " out of range");
+                                                       std::to_string(v) + " out of range");
             idx.push_back(uint32_t(v));
           }
         } else {
@@ -346,7 +364,7 @@ mesh::Mesh readGltf(const std::string& path) {
         for (size_t t = 0; t + 2 < idx.size(); t += 3) {
           if (flip) out.indices.insert(out.indices.end(), {base + idx[t], base + idx[t + 2], base + idx[t + 1]});
           else out.indices.insert(out.indices.end(), {base + idx[t], base + idx[t + 1], base + idx[t + 2]});
-          out.triangleMaterial.push_back(prim.material >= 0 ? prim.material + 1 : 0);
+          out.triangleMaterial.push_back(material);
         }
       }
     }
@@ -354,6 +372,8 @@ mesh::Mesh readGltf(const std::string& path) {
   };
   if (!model.scenes.empty()) {
     int s = model.defaultScene >= 0 ? model.defaultScene : 0;
+    if (size_t(s) >= model.scenes.size())
+      throw Error(ErrorKind::InvalidInput, path + ": /scene: invalid scene index " + std::to_string(s));
     for (int n : model.scenes[size_t(s)].nodes) visit(n, glm::dmat4(1.0), 0);
   } else {
     for (size_t n = 0; n < model.nodes.size(); ++n) visit(int(n), glm::dmat4(1.0), 0);

@@ -45,7 +45,7 @@ std::string readHead(const std::string& path, size_t bytes, size_t* fileSize) {
 Declared declaredCounts(const std::string& path, MeshFormat format) {
   Declared d;
   size_t size = 0;
-  std::string head = readHead(path, 4096, &size);
+  std::string head = readHead(path, format == MeshFormat::Ply ? 65536 : 4096, &size);
   if (size == 0) throw Error(ErrorKind::InvalidInput, path + ": the file is empty");
   if (format == MeshFormat::Off) {
     std::istringstream ss(head);
@@ -79,17 +79,33 @@ Declared declaredCounts(const std::string& path, MeshFormat format) {
     if (head.rfind("ply", 0) != 0) throw Error(ErrorKind::InvalidInput, path + ": expected a PLY header (the file does not start with ply)");
     std::istringstream ss(head);
     std::string line;
+    bool ended = false;
+    size_t lineNo = 0;
     while (std::getline(ss, line)) {
+      ++lineNo;
+      // OpenMesh's PLY header parser never returns on some damaged headers (found by fuzzing):
+      // the header must be text (no control bytes; UTF-8 comments are fine) and end within the
+      // first 64 KiB.
+      for (char c : line)
+        if ((static_cast<unsigned char>(c) < 0x20 && c != '\t' && c != '\r') || c == 0x7f)
+          throw Error(ErrorKind::InvalidInput, path + ": PLY header line " + std::to_string(lineNo) +
+                                                   " holds bytes that are not text (is the header damaged?)");
       std::istringstream ls(line);
       std::string kw, what;
       long long n = -1;
       ls >> kw;
-      if (kw == "end_header") break;
+      if (kw == "end_header") {
+        ended = true;
+        break;
+      }
       if (kw == "element" && (ls >> what >> n) && n >= 0) {
         if (what == "vertex") d.vertices = size_t(n);
         if (what == "face") d.faces = size_t(n);
       }
     }
+    if (!ended)
+      throw Error(ErrorKind::InvalidInput, path + ": the PLY header has no end_header line in its first 64 KiB "
+                                                "(is the file truncated?)");
   } else if (format == MeshFormat::Stl) {
     bool ascii = head.rfind("solid", 0) == 0 && head.find("facet") != std::string::npos;
     if (!ascii) {
@@ -106,34 +122,63 @@ Declared declaredCounts(const std::string& path, MeshFormat format) {
   return d;
 }
 
-/// Routes OpenMesh's omerr/omlog chatter into a string for the duration of a read, so that
-/// its complaints become part of our error messages instead of stray lines on stderr.
+/// Routes OpenMesh's omerr/omlog/omout chatter into a string for the duration of a read, so
+/// that its complaints become part of our error messages instead of stray lines on stderr.
+/// OpenMesh's streams are connected once, to switchable buffers that forward to
+/// std::cerr/clog/cout outside a capture: mostream::disconnect() leaks the holder that
+/// connect() allocated (LeakSanitizer, found by fuzzing), so reconnecting per read leaked
+/// 64 bytes per file.
 class CaptureOpenMeshLog {
  public:
   CaptureOpenMeshLog() : lock_(mutex()) {
-    // OpenMesh connects omerr to std::cerr, omlog to std::clog and omout to std::cout.
-    omerr().disconnect(std::cerr);
-    omlog().disconnect(std::clog);
-    omout().disconnect(std::cout);
-    omerr().connect(text_);
-    omlog().connect(text_);
-    omout().connect(text_);
+    static Streams& s = streams();
+    for (SwitchBuf* b : {&s.err, &s.log, &s.out}) b->capture = &text_;
   }
   ~CaptureOpenMeshLog() {
     flush();
-    omerr().disconnect(text_);
-    omlog().disconnect(text_);
-    omout().disconnect(text_);
-    omerr().connect(std::cerr);
-    omlog().connect(std::clog);
-    omout().connect(std::cout);
+    static Streams& s = streams();
+    for (SwitchBuf* b : {&s.err, &s.log, &s.out}) b->capture = nullptr;
   }
   std::string text() {
     flush();
-    return text_.str();
+    return text_;
   }
 
  private:
+  /// Writes to *capture while it is set, else to the stream OpenMesh had.
+  struct SwitchBuf : std::streambuf {
+    explicit SwitchBuf(std::ostream& fallback) : fallback(fallback) {}
+    std::ostream& fallback;
+    std::string* capture = nullptr;
+    int overflow(int c) override {
+      if (c == traits_type::eof()) return traits_type::not_eof(c);
+      if (capture) capture->push_back(char(c));
+      else fallback.put(char(c));
+      return c;
+    }
+    std::streamsize xsputn(const char* p, std::streamsize n) override {
+      if (capture) capture->append(p, size_t(n));
+      else fallback.write(p, n);
+      return n;
+    }
+  };
+  struct Streams {
+    SwitchBuf err{std::cerr}, log{std::clog}, out{std::cout};
+    std::ostream errStream{&err}, logStream{&log}, outStream{&out};
+    Streams() {
+      // OpenMesh connects omerr to std::cerr, omlog to std::clog and omout to std::cout.
+      omerr().disconnect(std::cerr);
+      omlog().disconnect(std::clog);
+      omout().disconnect(std::cout);
+      omerr().connect(errStream);
+      omlog().connect(logStream);
+      omout().connect(outStream);
+    }
+  };
+  static Streams& streams() {
+    static Streams* s = new Streams;  // never destroyed: OpenMesh's streams outlive static destructors
+    return *s;
+  }
   static void flush() {
     omerr().flush();
     omlog().flush();
@@ -144,7 +189,7 @@ class CaptureOpenMeshLog {
     return m;
   }
   std::lock_guard<std::mutex> lock_;
-  std::ostringstream text_;
+  std::string text_;
 };
 
 /// Lines holding something other than a comment (OFF), for the truncation hint.
@@ -216,7 +261,7 @@ mesh::Mesh readOpenMesh(const std::string& path) {
     ok = OpenMesh::IO::read_mesh(om, path, opt);
     log = capture.text();
   }
-  auto firstLine = [&] { return log.substr(0, log.find('\n')); };
+  auto firstLine = [&] { return libraryMessage(log.substr(0, log.find('\n'))); };
   if (!ok)
     throw Error(ErrorKind::InvalidInput, path + ": OpenMesh could not read this file as " + std::string(formatName(format)) +
                                              (log.empty() ? std::string() : " (" + firstLine() + ")"));

@@ -448,13 +448,13 @@ Scene parseScene(const std::string& text, const std::string& sourceName) {
     std::string detail = colon == std::string::npos ? what : what.substr(colon + 2);
     throw Error(ErrorKind::InvalidInput, sourceName + ": byte " + std::to_string(byte) + " (line " +
                                              std::to_string(line) + ", column " + std::to_string(col) +
-                                             "): invalid JSON: " + detail);
+                                             "): invalid JSON: " + libraryMessage(detail));
   } catch (const Json::exception& e) {
     // e.g. out_of_range 406 "number overflow parsing '1e400'": no position is known
     std::string what = e.what();
     size_t bracket = what.find("] ");
     throw Error(ErrorKind::InvalidInput,
-                sourceName + ": invalid JSON: " + (bracket == std::string::npos ? what : what.substr(bracket + 2)));
+                sourceName + ": invalid JSON: " + libraryMessage(bracket == std::string::npos ? what : what.substr(bracket + 2)));
   }
   return Parser(sourceName).parseDocument(doc);
 }
