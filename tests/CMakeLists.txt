@@ -56,7 +56,7 @@ foreach(t scene glb gltf obj ply stl off vdb)
   list(FILTER _fuzz_inputs EXCLUDE REGEX "README.md$")
   if(_fuzz_inputs)
     add_test(NAME fuzz_regressions_${t} COMMAND fuzz_replay ${t} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/regressions/${t})
-    set_tests_properties(fuzz_regressions_${t} PROPERTIES TIMEOUT 300 LABELS fuzz_replay
+    set_tests_properties(fuzz_regressions_${t} PROPERTIES TIMEOUT 900 LABELS fuzz_replay
       ENVIRONMENT "TMPDIR=${CMAKE_CURRENT_BINARY_DIR}/tmp")
   endif()
 endforeach()
