@@ -9,6 +9,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/process.h"
+#include "output_path.h"
 #include "pipeline/pipeline.h"
 
 namespace sdfkit::app {
@@ -119,6 +120,7 @@ int runMesh(const MeshArgs& a) {
     throw Error(ErrorKind::InvalidInput, "--ascii: applies to .ply and .stl outputs only, not to " + a.output);
   if (a.maxTriangles && *a.maxTriangles == 0)
     throw Error(ErrorKind::InvalidInput, "--max-triangles: expected a positive number of triangles, got 0 (omit it for no limit)");
+  refuseOutputOverInput({a.output}, {a.input});
   MeshOptions o;
   o.method = parseMeshMethod(a.method);
   o.voxelSize = a.res.voxelSize;
@@ -156,6 +158,7 @@ int runMesh(const MeshArgs& a) {
 
 int runSample(const SampleArgs& a) {
   Stopwatch total;
+  refuseOutputOverInput({a.output}, {a.input});
   ThreadLimit limit(a.threads);
   if (!isLevelSetPath(a.output))
     throw Error(ErrorKind::InvalidInput, a.output + ": expected an output path ending in .vdb");
