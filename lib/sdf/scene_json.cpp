@@ -49,10 +49,14 @@ std::string describe(const Json& v) {
 }
 
 /// Bytes of the input quoted in a message, with control and non-ASCII bytes as \xNN (a binary
-/// file must not print raw bytes on the terminal).
+/// file must not print raw bytes on the terminal), at most 240 of them (messages stay one short line).
 std::string printable(const std::string& text) {
   std::string out;
   for (unsigned char c : text) {
+    if (out.size() >= 240) {
+      out += "...";
+      break;
+    }
     if (c >= 0x20 && c < 0x7f) {
       out += char(c);
     } else {

@@ -51,8 +51,8 @@ TEST(Determinism, SampleGivesTheSameBytesForOneTwoAndEightThreads) {
 TEST(Determinism, EveryTracerGivesTheSameBytesForOneTwoAndEightThreads) {
   for (const char* tracer : {"sphere", "enhanced", "segment", "vdb"}) {
     expectSameBytesForEveryThreadCount(std::string("render_") + tracer,
-                                       "render " + test::scenePath("showcase.json") + " --width 96 --height 64 --shadows --ao "
-                                       "--resolution 64 --tracer " + tracer,
+                                       "render " + test::scenePath("showcase.json") + " --width 96 --height 64 --shadows --ao " +
+                                           (std::string(tracer) == "vdb" ? "--resolution 64 " : "") + "--tracer " + tracer,
                                        ".png");
   }
 }
