@@ -44,8 +44,8 @@ struct Compiled {
 /// transparent huge pages in "madvise" mode each 4 KiB page costs a fault, so the CLI's launcher
 /// starts it with glibc's huge-page and threshold tunables (apps/sdfkit/launcher.cpp). Python is
 /// running before the module loads, so before each job the module does the same by hand: the
-/// malloc thresholds once (mallopt: large blocks from the heap, freed memory kept), the heap
-/// grown once by a 256 MiB pad and the malloc arenas of TBB's worker threads created, then the
+/// malloc settings once (mallopt: every block from the heap, freed memory kept), the heap
+/// grown once by a 1 GiB pad and the malloc arenas of TBB's worker threads created, then the
 /// heap and those arenas advised for huge pages. Off when SDFKIT_NO_HUGEPAGES or GLIBC_TUNABLES is set, or THP is not
 /// in "madvise" mode (as the launcher).
 void prepareMemory() {
@@ -58,9 +58,11 @@ void prepareMemory() {
   if (!wanted) return;
   static std::once_flag once;
   std::call_once(once, [] {
-    mallopt(M_MMAP_THRESHOLD, 32 << 20);
+    // Every block from the heap (no mmap of large blocks: those would get no advice), the heap
+    // grown 1 GiB of address space at a time (advised below), freed memory kept up to 1 GiB.
+    mallopt(M_MMAP_MAX, 0);
     mallopt(M_TRIM_THRESHOLD, 1 << 30);
-    mallopt(M_TOP_PAD, 256 << 20);
+    mallopt(M_TOP_PAD, 1 << 30);
     // grow the heap now (by the pad), so that the job's blocks come from advised space
     char* top = static_cast<char*>(sbrk(0));
     std::vector<void*> blocks;
