@@ -245,6 +245,37 @@ struct PyLevelSet {
   std::shared_ptr<const eval::Program> program;  // the scene it came from (materials, normals), may be null
 };
 
+/// The settings of a render call from Python (the tracer is the caller's).
+RenderSettings renderSettings(int width, int height, bool shadows, bool ao, const std::optional<std::string>& camera) {
+  RenderSettings s;
+  s.options.width = width;
+  s.options.height = height;
+  s.options.shadows = shadows;
+  s.options.ao = ao;
+  s.camera = camera;
+  return s;
+}
+
+/// Runs `draw` without the GIL (writing the PNG when a path is given) and returns
+/// (pixels (H, W, 4) uint8, report JSON).
+template <class Draw>
+py::tuple renderToPython(const RenderSettings& s, const std::optional<std::string>& path, Draw draw) {
+  RenderReport r;
+  render::RenderResult img;
+  prepareMemory();
+  {
+    py::gil_scoped_release release;
+    img = draw(s, &r);
+    if (path) {
+      render::writePng(img.image, *path, false);
+      r.output = *path;
+    }
+  }
+  py::array_t<uint8_t> pixels({py::ssize_t(img.image.height), py::ssize_t(img.image.width), py::ssize_t(4)});
+  std::memcpy(pixels.mutable_data(), img.image.rgba.data(), img.image.rgba.size());
+  return py::make_tuple(pixels, toJson(r));
+}
+
 /// The default parameters of the node type with variant index i.
 template <size_t... I>
 sdf::NodeParams defaultParams(size_t i, std::index_sequence<I...>) {
@@ -391,26 +422,9 @@ PYBIND11_MODULE(_sdfkit, m) {
       .def("render",
            [](const Compiled& c, int width, int height, const std::string& tracer, bool shadows, bool ao,
               std::optional<std::string> camera, std::optional<std::string> path) {
-             RenderSettings s;
-             s.options.width = width;
-             s.options.height = height;
-             s.options.shadows = shadows;
-             s.options.ao = ao;
+             RenderSettings s = renderSettings(width, height, shadows, ao, camera);
              s.tracer = render::parseTracer(tracer);
-             s.camera = camera;
-             RenderReport r;
-             render::RenderResult img;
-             {
-               py::gil_scoped_release release;
-               img = renderScene(c.scene, s, &r);
-               if (path) {
-                 render::writePng(img.image, *path, false);
-                 r.output = *path;
-               }
-             }
-             py::array_t<uint8_t> pixels({py::ssize_t(img.image.height), py::ssize_t(img.image.width), py::ssize_t(4)});
-             std::memcpy(pixels.mutable_data(), img.image.rgba.data(), img.image.rgba.size());
-             return py::make_tuple(pixels, toJson(r));
+             return renderToPython(s, path, [&](const RenderSettings& rs, RenderReport* r) { return renderScene(c.scene, rs, r); });
            },
            py::arg("width") = 640, py::arg("height") = 360, py::arg("tracer") = "sphere", py::arg("shadows") = false,
            py::arg("ao") = false, py::arg("camera") = py::none(), py::arg("path") = py::none());
@@ -463,27 +477,9 @@ PYBIND11_MODULE(_sdfkit, m) {
       .def("render",
            [](const PyLevelSet& l, int width, int height, bool shadows, bool ao, std::optional<std::string> camera,
               std::optional<std::string> path) {
-             RenderSettings s;
-             s.options.width = width;
-             s.options.height = height;
-             s.options.shadows = shadows;
-             s.options.ao = ao;
+             RenderSettings s = renderSettings(width, height, shadows, ao, camera);
              s.tracer = render::TracerKind::Vdb;
-             s.camera = camera;
-             RenderReport r;
-             render::RenderResult img;
-             prepareMemory();
-             {
-               py::gil_scoped_release release;
-               img = renderLevelSet(l.levelSet, s, &r);
-               if (path) {
-                 render::writePng(img.image, *path, false);
-                 r.output = *path;
-               }
-             }
-             py::array_t<uint8_t> pixels({py::ssize_t(img.image.height), py::ssize_t(img.image.width), py::ssize_t(4)});
-             std::memcpy(pixels.mutable_data(), img.image.rgba.data(), img.image.rgba.size());
-             return py::make_tuple(pixels, toJson(r));
+             return renderToPython(s, path, [&](const RenderSettings& rs, RenderReport* r) { return renderLevelSet(l.levelSet, rs, r); });
            },
            py::arg("width") = 640, py::arg("height") = 360, py::arg("shadows") = false, py::arg("ao") = false,
            py::arg("camera") = py::none(), py::arg("path") = py::none())

@@ -332,13 +332,19 @@ void evaluateLeafGroup(const Sampling& S, const ClippedField& field, const Coord
     for (int b = 0; b < 8; ++b)
       push(origins[l], (b & 1) * 4 + 1.5, ((b >> 1) & 1) * 4 + 1.5, ((b >> 2) & 1) * 4 + 1.5, l,
            offsetOf((b & 1) * 4, ((b >> 1) & 1) * 4, ((b >> 2) & 1) * 4));
-  run();
-  std::vector<std::pair<uint32_t, int>> near4;
-  for (size_t j = 0; j < at.size(); ++j) {
-    if (std::abs(double(ds[j])) / S.L > limit4) fill(vals[at[j].first], at[j].second, 4, ds[j] < 0 ? -bg : bg);
-    else near4.push_back(at[j]);
-  }
-  clear();
+  // The blocks of this stage (size^3 voxels at `at`) farther than `limit` are filled with the
+  // background of their sign; the others are returned for the next stage.
+  auto keepNear = [&](double limit, int size) {
+    run();
+    std::vector<std::pair<uint32_t, int>> near;
+    for (size_t j = 0; j < at.size(); ++j) {
+      if (std::abs(double(ds[j])) / S.L > limit) fill(vals[at[j].first], at[j].second, size, ds[j] < 0 ? -bg : bg);
+      else near.push_back(at[j]);
+    }
+    clear();
+    return near;
+  };
+  const std::vector<std::pair<uint32_t, int>> near4 = keepNear(limit4, 4);
   for (const auto& [l, base] : near4) {
     const int bx = base >> 6, by = (base >> 3) & 7, bz = base & 7;
     for (int s = 0; s < 8; ++s) {
@@ -346,13 +352,7 @@ void evaluateLeafGroup(const Sampling& S, const ClippedField& field, const Coord
       push(origins[l], sx + 0.5, sy + 0.5, sz + 0.5, l, offsetOf(sx, sy, sz));
     }
   }
-  run();
-  std::vector<std::pair<uint32_t, int>> near2;
-  for (size_t j = 0; j < at.size(); ++j) {
-    if (std::abs(double(ds[j])) / S.L > limit2) fill(vals[at[j].first], at[j].second, 2, ds[j] < 0 ? -bg : bg);
-    else near2.push_back(at[j]);
-  }
-  clear();
+  const std::vector<std::pair<uint32_t, int>> near2 = keepNear(limit2, 2);
   for (const auto& [l, base] : near2) {
     const int sx = base >> 6, sy = (base >> 3) & 7, sz = base & 7;
     for (int c = 0; c < 8; ++c) {

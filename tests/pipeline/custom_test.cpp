@@ -4,7 +4,6 @@
 
 #include <atomic>
 #include <cmath>
-#include <filesystem>
 #include <random>
 
 #include "core/error.h"
@@ -157,20 +156,17 @@ TEST(Custom, SamplesInWideBatchesAndMeshesClosedToTheSphereVolume) {
   }
 }
 
-TEST(Custom, AnErrorInTheFunctionStopsTheJobWithItsMessageAndWritesNothing) {
+TEST(Custom, AnErrorInTheFunctionStopsTheJobWithItsMessage) {
+  // (Failing on the first call; AnErrorInAWorkerThreadMidJob... fails halfway through a job.)
   const Scene scene = sdf::makeScene(sdf::custom(std::make_shared<Throwing>(), Aabb{Vec3(-1), Vec3(1)}, 1.0, "t"));
-  const std::string out = sdfkit::test::tmpPath("custom_throw.glb");
-  std::filesystem::remove(out);
   MeshOptions o;
   o.resolution = 32;
   try {
-    MeshResult r = meshScene(scene, o);
-    saveMesh(r.mesh, out, SaveOptions{});
+    meshScene(scene, o);
     ADD_FAILURE() << "no error";
   } catch (const Error& e) {
     EXPECT_STREQ(e.what(), "my function: out of coffee");
   }
-  EXPECT_FALSE(std::filesystem::exists(out));
 }
 
 TEST(Custom, RendersLikeTheCatalogueSphere) {
