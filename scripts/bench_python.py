@@ -10,13 +10,12 @@ import os
 import sys
 import time
 
-import numpy as np
-
 SRC = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def csg(p):
     """sphere(1) & box(0.75) - three cylinders of radius 0.5 (x, y, z): the CSG example."""
+    import numpy as np
     x, y, z = p[:, 0], p[:, 1], p[:, 2]
     sphere = np.sqrt(x * x + y * y + z * z) - 1.0
     q = np.abs(p) - 0.75
@@ -26,11 +25,13 @@ def csg(p):
 
 
 def zero_area(vertices, triangles):
+    import numpy as np
     v = vertices.astype(np.float64)[triangles]
     return int(np.count_nonzero(np.linalg.norm(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), axis=1) == 0))
 
 
 def write_stl(path, vertices, triangles):
+    import numpy as np
     v = vertices.astype(np.float32)[triangles]
     n = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
     rec = np.zeros(len(triangles), dtype=[("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")])
@@ -42,13 +43,17 @@ def write_stl(path, vertices, triangles):
 
 
 def main():
+    # NumPy is imported by the cases that use it only: the csg-python case runs what a user's
+    # script would (sdfkit imports NumPy lazily), so its time is comparable with the CLI's.
     case, n, out = sys.argv[1], int(sys.argv[2]), sys.argv[3]
     h = 1.6 / n
     t0 = time.time()
     if case == "csg-python":
         import sdfkit
+        t1 = time.time()
         m = sdfkit.load(os.path.join(SRC, "data/scenes/csg.json")).save(out, voxel_size=h)
-        print(json.dumps({"triangles": len(m), "seconds": time.time() - t0}))
+        t2 = time.time()
+        print(json.dumps({"triangles": len(m), "seconds": t2 - t0, "job_seconds": t2 - t1}))
     elif case == "numpy-sdfkit":
         import sdfkit
         node = sdfkit.custom(csg, bounds=((-0.8,) * 3, (0.8,) * 3), lipschitz=1.0)
@@ -56,6 +61,7 @@ def main():
         print(json.dumps({"triangles": len(m), "zero_area": zero_area(m.vertices, m.triangles),
                           "seconds": time.time() - t0}))
     elif case == "numpy-skimage":
+        import numpy as np
         from skimage import measure
         ax = np.arange(-0.8 - 2 * h, 0.8 + 2.5 * h, h)  # the bounds plus a margin, as sdfkit samples
         X, Y, Z = np.meshgrid(ax, ax, ax, indexing="ij")

@@ -12,8 +12,8 @@ nodes, transforms are methods. Nodes are immutable values. See docs/python.md.
 import copy as _copy
 import itertools as _itertools
 import json as _json
+import os as _os
 import sys as _sys
-import uuid as _uuid
 
 from . import _sdfkit
 
@@ -316,7 +316,7 @@ _FUNCTIONS = {}
 _FUNCTION_IDS = _itertools.count(1)
 # Names carry this process's nonce: a scene file written by another process cannot bind to a
 # function of this one by number.
-_NONCE = _uuid.uuid4().hex[:8]
+_NONCE = _os.urandom(4).hex()
 
 
 def custom(fn, bounds=((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0)), lipschitz=1.0, material=None):
