@@ -67,7 +67,7 @@ endif()
 
 add_subdirectory(lib)
 if(SDFKIT_FUZZ)
-  set(_fuzzed sdf/node.cpp sdf/scene_json.cpp eval/compile.cpp grid/vdb_file.cpp io/mesh_file.cpp io/gltf.cpp io/openmesh_io.cpp)
+  set(_fuzzed sdf/node.cpp sdf/scene_json.cpp eval/compile.cpp grid/vdb_file.cpp io/mesh_file.cpp io/gltf.cpp io/plain_io.cpp io/plain_readers.cpp)
   list(TRANSFORM _fuzzed PREPEND ${PROJECT_SOURCE_DIR}/lib/)
   set_property(SOURCE ${_fuzzed} DIRECTORY ${PROJECT_SOURCE_DIR}/lib APPEND PROPERTY COMPILE_OPTIONS ${SDFKIT_FUZZ_FLAGS})
 endif()

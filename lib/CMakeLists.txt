@@ -2,7 +2,7 @@
 #   core <- sdf <- eval <- grid <- mesh <- io <- validate
 #                          grid <- render
 # OpenVDB types appear only in grid/, mesh/ and render/vdb_tracer.cpp; tinygltf only in io/;
-# OpenMesh in io/ and mesh/postprocess.cpp; CGAL only in validate/*.cpp.
+# OpenMesh only in mesh/postprocess.cpp; CGAL only in validate/*.cpp.
 
 add_library(sdfkit_core STATIC
   core/atomic_file.cpp core/error.cpp core/process.cpp)
@@ -38,9 +38,10 @@ set_source_files_properties(grid/sample.cpp ${SDFKIT_CONTOUR_SOURCES}
 add_library(sdfkit_mesh STATIC mesh/mesh.cpp mesh/vdb_mesher.cpp ${SDFKIT_CONTOUR_SOURCES} mesh/postprocess.cpp)
 target_link_libraries(sdfkit_mesh PUBLIC sdfkit_grid PRIVATE OpenVDB::openvdb TBB::tbb OpenMeshCore OpenMeshTools)
 
-add_library(sdfkit_io STATIC io/mesh_file.cpp io/gltf.cpp io/openmesh_io.cpp)
+# STL, PLY, OBJ and OFF by sdfkit itself (plain_*.cpp); OpenMesh stays in mesh/ for decimation.
+add_library(sdfkit_io STATIC io/mesh_file.cpp io/gltf.cpp io/plain_io.cpp io/plain_writers.cpp io/plain_readers.cpp)
 target_link_libraries(sdfkit_io PUBLIC sdfkit_mesh
-  PRIVATE TinyGLTF::TinyGLTF OpenMeshCore OpenMeshTools nlohmann_json::nlohmann_json)
+  PRIVATE TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
 
 # Ray marching and level-set ray tracing; OpenVDB only in render/vdb_tracer.cpp.
 # stb (Debian's libstb-dev) provides stb_image_write and stb_easy_font.

@@ -39,14 +39,14 @@ const char* formatName(MeshFormat f) {
 void writeMesh(const mesh::Mesh& mesh, const std::string& path, const WriteOptions& options) {
   MeshFormat f = meshFormatFromPath(path);
   if (f == MeshFormat::Glb || f == MeshFormat::Gltf) writeGltf(mesh, path, f == MeshFormat::Glb, options);
-  else writeOpenMesh(mesh, path, f, options);
+  else writePlainMesh(mesh, path, f, options);
 }
 
 mesh::Mesh readMesh(const std::string& path) {
   MeshFormat f = meshFormatFromPath(path);
   if (!std::filesystem::exists(path)) throw Error(ErrorKind::Io, path + ": no such file");
   try {
-    mesh::Mesh m = f == MeshFormat::Glb || f == MeshFormat::Gltf ? readGltf(path) : readOpenMesh(path);
+    mesh::Mesh m = f == MeshFormat::Glb || f == MeshFormat::Gltf ? readGltf(path) : readPlainMesh(path, f);
     // Every measurement (CGAL's trees, volumes) needs finite corners; a NaN stopped `check`
     // with a floating-point exception.
     for (size_t i = 0; i < m.positions.size(); ++i) {

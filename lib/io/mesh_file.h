@@ -1,6 +1,7 @@
 #pragma once
-// Mesh files. Writers: .glb/.gltf (+ .bin) through tinygltf; .obj, .ply, .stl, .off through
-// OpenMesh. Every writer is atomic (core/atomic_file.h). Readers return the same flat Mesh.
+// Mesh files. .glb/.gltf (+ .bin) through tinygltf; .obj (+ .mtl), .ply, .stl, .off by sdfkit's
+// own streaming writers and one-pass readers (plain_writers.cpp, plain_readers.cpp). Every writer
+// is atomic (core/atomic_file.h). Readers return the same flat Mesh.
 #include <string>
 
 #include "mesh/mesh.h"
@@ -15,22 +16,28 @@ MeshFormat meshFormatFromPath(const std::string& path);
 const char* formatName(MeshFormat format);
 
 struct WriteOptions {
-  bool binary = true;       ///< .ply and .stl: binary (true) or ASCII
+  bool binary = true;       ///< .ply and .stl: binary (true, little-endian) or ASCII
   bool writeNormals = true;
   std::string generator = std::string("sdfkit ") + SDFKIT_VERSION;
 };
 
-/// Writes the mesh; the format comes from the extension. Bytes depend only on the mesh.
+/// Writes the mesh; the format comes from the extension. Bytes depend only on the mesh and the
+/// options (numbers by std::to_chars: shortest round-trip text, locale-independent).
+/// .obj also writes an .mtl of the same stem next to it (Kd = base colour, Pm/Pr = metallic and
+/// roughness), when the mesh has materials; .ply carries a `material` int per face and the
+/// material table as header comments ("comment material I R G B METALLIC ROUGHNESS NAME").
 void writeMesh(const mesh::Mesh& mesh, const std::string& path, const WriteOptions& options = {});
 
-/// Reads a mesh (all glTF primitives of triangle mode, with node transforms applied).
-/// Throws Error(Io / InvalidInput) naming the file and the problem.
+/// Reads a mesh (all glTF primitives of triangle mode, with node transforms applied; polygons
+/// of the other formats fan-triangulated). Throws Error(Io / InvalidInput) naming the file and
+/// the problem: "PATH: line N: expected ..." in text, "PATH: byte OFFSET: ..." in binary data.
 mesh::Mesh readMesh(const std::string& path);
 
 // Format-specific entry points (used by writeMesh / readMesh).
 void writeGltf(const mesh::Mesh& mesh, const std::string& path, bool binary, const WriteOptions& options);
 mesh::Mesh readGltf(const std::string& path);
-void writeOpenMesh(const mesh::Mesh& mesh, const std::string& path, MeshFormat format, const WriteOptions& options);
-mesh::Mesh readOpenMesh(const std::string& path);
+/// .stl, .ply, .obj, .off (format must be one of them).
+void writePlainMesh(const mesh::Mesh& mesh, const std::string& path, MeshFormat format, const WriteOptions& options);
+mesh::Mesh readPlainMesh(const std::string& path, MeshFormat format);
 
 }  // namespace sdfkit::io

@@ -85,7 +85,7 @@ TEST(Gltf, SameMeshSameBytes) {
   EXPECT_EQ(test::readFile(test::tmpPath("a.glb")), test::readFile(test::tmpPath("b.glb")));
 }
 
-TEST(OpenMeshFormats, RoundTripKeepsTopology) {
+TEST(PlainFormats, RoundTripKeepsTopology) {
   mesh::Mesh m = materialsMesh();
   mesh::Topology ref = mesh::analyzeTopology(m);
   for (const char* ext : {".obj", ".ply", ".stl", ".off"}) {
@@ -225,7 +225,7 @@ TEST(MeshFiles, BrokenFilesOfEveryFormatAreRejectedWithTheirName) {
   std::map<std::string, std::string> expected = {{".ply", "the counts do not fit the file"},
                                                  {".stl", "the header declares"},
                                                  {".glb", "not a readable glTF file"},
-                                                 {".off", "refer to vertices that the file does not define"}};
+                                                 {".off", "got the end of the file"}};
   for (const auto& [ext, what] : expected) {
     std::string good = test::tmpPath("whole" + ext), bad = test::tmpPath("half" + ext);
     io::writeMesh(m, good);
@@ -235,9 +235,9 @@ TEST(MeshFiles, BrokenFilesOfEveryFormatAreRejectedWithTheirName) {
   }
   // Faces that name vertices the file does not have.
   test::writeFile(test::tmpPath("badindex.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 9\n");
-  expectBroken(test::tmpPath("badindex.obj"), "1 face(s) refer to vertices");
+  expectBroken(test::tmpPath("badindex.obj"), "line 5: expected a vertex index from 1 to 3 (or -3 to -1), got '9'");
   test::writeFile(test::tmpPath("badindex.off"), "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n");
-  expectBroken(test::tmpPath("badindex.off"), "1 face(s) refer to vertices");
+  expectBroken(test::tmpPath("badindex.off"), "line 6: expected a vertex index from 0 to 2, got '7'");
   // Not the format the extension promises, or empty.
   test::writeFile(test::tmpPath("notply.ply"), "hello");
   expectBroken(test::tmpPath("notply.ply"), "expected a PLY header");
@@ -251,9 +251,9 @@ TEST(MeshFiles, BrokenFilesOfEveryFormatAreRejectedWithTheirName) {
   expectBroken(test::tmpPath("nobin.gltf"), "not a readable glTF file");
 }
 
-TEST(OpenMeshFormats, NonManifoldAndMisorientedFacesAreReadAsInTheFile) {
-  // A tetrahedron with one face flipped, and a fin (three faces on one edge). OpenMesh's
-  // importer splits such faces onto duplicated vertices; the reader maps them back.
+TEST(PlainFormats, NonManifoldAndMisorientedFacesAreReadAsInTheFile) {
+  // A tetrahedron with one face flipped, and a fin (three faces on one edge): read as written
+  // (OpenMesh's importer split such faces onto duplicated vertices).
   test::writeFile(test::tmpPath("flipped.off"),
                   "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 1 2 3\n3 0 3 2\n");
   mesh::Mesh ok = io::readMesh(test::tmpPath("flipped.off"));

@@ -1,0 +1,314 @@
+// STL, PLY, OBJ (+ .mtl) and OFF, streamed straight from the mesh arrays through a 4 MiB
+// buffer (io/plain_io.h): no copy of the mesh, numbers by std::to_chars (the same mesh gives
+// the same bytes on every machine and locale), every file written atomically.
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <set>
+
+#include "core/atomic_file.h"
+#include "io/mesh_file.h"
+#include "io/plain_io.h"
+
+namespace sdfkit::io {
+
+namespace {
+
+using detail::OutBuffer;
+
+int32_t materialOf(const mesh::Mesh& mesh, size_t t) {
+  return mesh.triangleMaterial.size() == mesh.triangleCount() ? mesh.triangleMaterial[t] : kDefaultMaterial;
+}
+
+bool writesNormals(const mesh::Mesh& mesh, const WriteOptions& options) {
+  return options.writeNormals && !mesh.positions.empty() && mesh.normals.size() == mesh.positions.size();
+}
+
+/// Every index must name a vertex: a writer never emits a file its own reader rejects.
+void checkIndices(const mesh::Mesh& mesh, const std::string& path) {
+  const size_t nv = mesh.positions.size();
+  for (size_t i = 0; i < mesh.indices.size(); ++i)
+    if (mesh.indices[i] >= nv)
+      throw Error(ErrorKind::Internal, path + ": triangle " + std::to_string(i / 3) + " refers to vertex " +
+                                           std::to_string(mesh.indices[i]) + " of " + std::to_string(nv));
+}
+
+/// One line of text: a name without line breaks (PLY comments) or without blanks (OBJ names).
+std::string oneLine(const std::string& s, bool noBlanks) {
+  std::string out = s;
+  for (char& c : out)
+    if (c == '\n' || c == '\r' || (noBlanks && (c == ' ' || c == '\t'))) c = '_';
+  return out;
+}
+
+Vec3f faceNormal(const mesh::Mesh& mesh, size_t t) {
+  const Vec3f& a = mesh.positions[mesh.indices[3 * t]];
+  const Vec3f& b = mesh.positions[mesh.indices[3 * t + 1]];
+  const Vec3f& c = mesh.positions[mesh.indices[3 * t + 2]];
+  const Vec3f n = glm::cross(b - a, c - a);
+  const float len = std::sqrt(n.x * n.x + n.y * n.y + n.z * n.z);
+  return len > 0.0f && std::isfinite(len) ? n / len : Vec3f(0.0f);
+}
+
+/// "x y z" with shortest round-trip floats.
+char* format3(char* p, const Vec3f& v) {
+  p = OutBuffer::formatFloat(p, v.x);
+  *p++ = ' ';
+  p = OutBuffer::formatFloat(p, v.y);
+  *p++ = ' ';
+  return OutBuffer::formatFloat(p, v.z);
+}
+
+void writeStlBody(const mesh::Mesh& mesh, OutBuffer& out, bool binary, const WriteOptions& options) {
+  const size_t nt = mesh.triangleCount();
+  if (binary) {
+    char header[80] = {};
+    // Not "solid...": readers tell ASCII from binary STL by that word.
+    const std::string text = "binary STL, " + oneLine(options.generator, false);
+    std::memcpy(header, text.data(), std::min<size_t>(80, text.size()));
+    out.put(std::string_view(header, 80));
+    out.putRaw(uint32_t(nt));
+    for (size_t t = 0; t < nt; ++t) {
+      char* p = out.reserve(50);
+      const Vec3f n = faceNormal(mesh, t);
+      std::memcpy(p, &n, 12);
+      for (int k = 0; k < 3; ++k) std::memcpy(p + 12 + 12 * k, &mesh.positions[mesh.indices[3 * t + size_t(k)]], 12);
+      p[48] = p[49] = 0;
+      out.commit(p + 50);
+    }
+    return;
+  }
+  out.put("solid sdfkit\n");
+  for (size_t t = 0; t < nt; ++t) {
+    char* p = out.reserve(512);
+    auto text = [&](const char* s) {
+      const size_t n = std::strlen(s);
+      std::memcpy(p, s, n);
+      p += n;
+    };
+    text("facet normal ");
+    p = format3(p, faceNormal(mesh, t));
+    text("\n  outer loop\n");
+    for (int k = 0; k < 3; ++k) {
+      text("    vertex ");
+      p = format3(p, mesh.positions[mesh.indices[3 * t + size_t(k)]]);
+      *p++ = '\n';
+    }
+    text("  endloop\nendfacet\n");
+    out.commit(p);
+  }
+  out.put("endsolid sdfkit\n");
+}
+
+void writePlyBody(const mesh::Mesh& mesh, OutBuffer& out, bool binary, const WriteOptions& options) {
+  const size_t nv = mesh.positions.size(), nt = mesh.triangleCount();
+  const bool normals = writesNormals(mesh, options);
+  std::string h = "ply\nformat ";
+  h += binary ? "binary_little_endian 1.0\n" : "ascii 1.0\n";
+  h += "comment generator " + oneLine(options.generator, false) + "\n";
+  // The materials, so that sdfkit reads them back: index, linear base colour, metallic,
+  // roughness, name. The faces' `material` property indexes this list.
+  for (size_t i = 0; i < mesh.materials.size(); ++i) {
+    const Material& m = mesh.materials[i];
+    char num[40];
+    h += "comment material " + std::to_string(i);
+    for (double v : {m.baseColor.r, m.baseColor.g, m.baseColor.b, m.metallic, m.roughness})
+      h += " " + std::string(num, OutBuffer::formatDouble(num, v));
+    h += " " + oneLine(m.name, false) + "\n";
+  }
+  h += "element vertex " + std::to_string(nv) + "\nproperty float x\nproperty float y\nproperty float z\n";
+  if (normals) h += "property float nx\nproperty float ny\nproperty float nz\n";
+  h += "element face " + std::to_string(nt) + "\nproperty list uchar int vertex_indices\nproperty int material\nend_header\n";
+  out.put(h);
+  if (binary) {
+    for (size_t i = 0; i < nv; ++i) {
+      char* p = out.reserve(24);
+      std::memcpy(p, &mesh.positions[i], 12);
+      if (normals) std::memcpy(p + 12, &mesh.normals[i], 12);
+      out.commit(p + (normals ? 24 : 12));
+    }
+    for (size_t t = 0; t < nt; ++t) {
+      char* p = out.reserve(17);
+      p[0] = 3;
+      std::memcpy(p + 1, &mesh.indices[3 * t], 12);
+      const int32_t mat = materialOf(mesh, t);
+      std::memcpy(p + 13, &mat, 4);
+      out.commit(p + 17);
+    }
+    return;
+  }
+  for (size_t i = 0; i < nv; ++i) {
+    char* p = out.reserve(128);
+    p = format3(p, mesh.positions[i]);
+    if (normals) {
+      *p++ = ' ';
+      p = format3(p, mesh.normals[i]);
+    }
+    *p++ = '\n';
+    out.commit(p);
+  }
+  for (size_t t = 0; t < nt; ++t) {
+    char* p = out.reserve(96);
+    *p++ = '3';
+    for (int k = 0; k < 3; ++k) {
+      *p++ = ' ';
+      p = OutBuffer::formatUint(p, mesh.indices[3 * t + size_t(k)]);
+    }
+    *p++ = ' ';
+    p = std::to_chars(p, p + 16, materialOf(mesh, t)).ptr;
+    *p++ = '\n';
+    out.commit(p);
+  }
+}
+
+/// OBJ names of the materials: blanks replaced, made unique by their index where needed.
+std::vector<std::string> objMaterialNames(const mesh::Mesh& mesh) {
+  std::vector<std::string> names;
+  std::set<std::string> seen;
+  for (size_t i = 0; i < mesh.materials.size(); ++i) {
+    std::string n = oneLine(mesh.materials[i].name, true);
+    if (n.empty()) n = "material";
+    if (!seen.insert(n).second) {
+      n += "_" + std::to_string(i);
+      seen.insert(n);
+    }
+    names.push_back(n);
+  }
+  return names;
+}
+
+void writeObjBody(const mesh::Mesh& mesh, OutBuffer& out, const WriteOptions& options, const std::string& mtlName,
+                  const std::vector<std::string>& materialNames) {
+  const size_t nv = mesh.positions.size(), nt = mesh.triangleCount();
+  const bool normals = writesNormals(mesh, options);
+  out.put("# " + oneLine(options.generator, false) + "\n");
+  if (!mtlName.empty()) out.put("mtllib " + mtlName + "\n");
+  for (size_t i = 0; i < nv; ++i) {
+    char* p = out.reserve(64);
+    *p++ = 'v';
+    *p++ = ' ';
+    p = format3(p, mesh.positions[i]);
+    *p++ = '\n';
+    out.commit(p);
+  }
+  if (normals)
+    for (size_t i = 0; i < nv; ++i) {
+      char* p = out.reserve(64);
+      *p++ = 'v';
+      *p++ = 'n';
+      *p++ = ' ';
+      p = format3(p, mesh.normals[i]);
+      *p++ = '\n';
+      out.commit(p);
+    }
+  int32_t current = std::numeric_limits<int32_t>::min();
+  for (size_t t = 0; t < nt; ++t) {
+    const int32_t mat = materialOf(mesh, t);
+    if (mat != current && !materialNames.empty()) {
+      current = mat;
+      out.put("usemtl " + (mat >= 0 && size_t(mat) < materialNames.size() ? materialNames[size_t(mat)]
+                                                                             : "material_" + std::to_string(mat)) + "\n");
+    }
+    char* p = out.reserve(96);
+    *p++ = 'f';
+    for (int k = 0; k < 3; ++k) {
+      *p++ = ' ';
+      const uint64_t v = uint64_t(mesh.indices[3 * t + size_t(k)]) + 1;
+      p = OutBuffer::formatUint(p, v);
+      if (normals) {
+        *p++ = '/';
+        *p++ = '/';
+        p = OutBuffer::formatUint(p, v);
+      }
+    }
+    *p++ = '\n';
+    out.commit(p);
+  }
+}
+
+void writeMtlBody(const mesh::Mesh& mesh, OutBuffer& out, const WriteOptions& options,
+                  const std::vector<std::string>& names) {
+  out.put("# " + oneLine(options.generator, false) + "\n");
+  for (size_t i = 0; i < mesh.materials.size(); ++i) {
+    const Material& m = mesh.materials[i];
+    char num[40];
+    std::string s = "newmtl " + names[i] + "\nKd";
+    for (double v : {m.baseColor.r, m.baseColor.g, m.baseColor.b}) s += " " + std::string(num, OutBuffer::formatDouble(num, v));
+    // Pm, Pr: the PBR extension of the MTL format (metallic, roughness).
+    s += "\nPm " + std::string(num, OutBuffer::formatDouble(num, m.metallic));
+    s += "\nPr " + std::string(num, OutBuffer::formatDouble(num, m.roughness)) + "\n";
+    out.put(s);
+  }
+}
+
+void writeOffBody(const mesh::Mesh& mesh, OutBuffer& out) {
+  const size_t nv = mesh.positions.size(), nt = mesh.triangleCount();
+  out.put("OFF\n" + std::to_string(nv) + " " + std::to_string(nt) + " 0\n");
+  for (size_t i = 0; i < nv; ++i) {
+    char* p = out.reserve(64);
+    p = format3(p, mesh.positions[i]);
+    *p++ = '\n';
+    out.commit(p);
+  }
+  for (size_t t = 0; t < nt; ++t) {
+    char* p = out.reserve(80);
+    *p++ = '3';
+    for (int k = 0; k < 3; ++k) {
+      *p++ = ' ';
+      p = OutBuffer::formatUint(p, mesh.indices[3 * t + size_t(k)]);
+    }
+    *p++ = '\n';
+    out.commit(p);
+  }
+}
+
+template <class Body>
+void writeAtomically(const std::string& path, Body body) {
+  writeFileAtomically(path, [&](const std::string& tmp) {
+    OutBuffer out(tmp, path);
+    body(out);
+    out.close();
+  });
+}
+
+}  // namespace
+
+void writePlainMesh(const mesh::Mesh& mesh, const std::string& path, MeshFormat format, const WriteOptions& options) {
+  checkIndices(mesh, path);
+  const size_t nt = mesh.triangleCount();
+  switch (format) {
+    case MeshFormat::Stl:
+      if (options.binary && nt > std::numeric_limits<uint32_t>::max())
+        throw Error(ErrorKind::InvalidInput, path + ": " + std::to_string(nt) + " triangles do not fit a binary STL (at most 4294967295)");
+      writeAtomically(path, [&](OutBuffer& out) { writeStlBody(mesh, out, options.binary, options); });
+      return;
+    case MeshFormat::Ply:
+      if (mesh.positions.size() > size_t(std::numeric_limits<int32_t>::max()))
+        throw Error(ErrorKind::InvalidInput, path + ": " + std::to_string(mesh.positions.size()) +
+                                                 " vertices do not fit the PLY writer's int indices");
+      writeAtomically(path, [&](OutBuffer& out) { writePlyBody(mesh, out, options.binary, options); });
+      return;
+    case MeshFormat::Obj: {
+      // The .mtl next to the .obj (same stem), first: the .obj that names it is complete only after.
+      const std::vector<std::string> names = objMaterialNames(mesh);
+      std::string mtlName;
+      if (!names.empty()) {
+        std::filesystem::path mtl(path);
+        mtl.replace_extension(".mtl");
+        mtlName = mtl.filename().string();
+        writeAtomically(mtl.string(), [&](OutBuffer& out) { writeMtlBody(mesh, out, options, names); });
+      }
+      writeAtomically(path, [&](OutBuffer& out) { writeObjBody(mesh, out, options, mtlName, names); });
+      return;
+    }
+    case MeshFormat::Off:
+      writeAtomically(path, [&](OutBuffer& out) { writeOffBody(mesh, out); });
+      return;
+    case MeshFormat::Glb:
+    case MeshFormat::Gltf:
+      break;
+  }
+  throw Error(ErrorKind::Internal, path + ": writePlainMesh called for a glTF file");
+}
+
+}  // namespace sdfkit::io
