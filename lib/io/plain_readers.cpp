@@ -332,18 +332,20 @@ mesh::Mesh readPly(const std::string& path) {
   // property (a digit and a separator).
   const size_t bodyBytes = size_t(f.data() + f.size() - c.p);
   long double need = 0;
+  size_t firstOver = 0;  // the line of the element from which the counts exceed the file
   std::string counts;
-  for (const PlyElement& e : elements) counts += (counts.empty() ? "" : ", ") + str(e.count) + " " + e.name;
   for (const PlyElement& e : elements) {
+    counts += (counts.empty() ? "" : ", ") + str(e.count) + " " + e.name;
     size_t minBytes = 0;
     for (const PlyProperty& p : e.properties) minBytes += binary ? plySize(p.list ? p.countType : p.type) : 2;
     need += (long double)e.count * (long double)std::max<size_t>(1, minBytes);
-    if (need > (long double)bodyBytes)
-      failAtLine(path, e.line, "the counts do not fit the file: the header declares " + counts +
-                                   " elements, which need at least " +
-                                   std::to_string((unsigned long long)std::min<long double>(need, 1.8e19L)) +
-                                   " bytes; the file holds " + str(bodyBytes) + " bytes after its header");
+    if (need > (long double)bodyBytes && !firstOver) firstOver = e.line;
   }
+  if (firstOver)
+    failAtLine(path, firstOver, "the counts do not fit the file: the header declares " + counts +
+                                    " elements, which need at least " +
+                                    std::to_string((unsigned long long)std::min<long double>(need, 1.8e19L)) +
+                                    " bytes; the file holds " + str(bodyBytes) + " bytes after its header");
 
   PlyBody body(path, f.data(), c.p, f.data() + f.size(), *format);
   body.setLine(c.line);

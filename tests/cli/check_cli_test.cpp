@@ -153,7 +153,7 @@ TEST(CheckCli, BadInputExitsTwoWithAMessageNamingTheFile) {
   test::writeFile(broken, "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 5\n");
   r = run("check " + scene + " " + broken);
   EXPECT_EQ(r.code, 2);
-  EXPECT_EQ(r.err, "sdfkit: error: " + broken + ": 1 face(s) refer to vertices that the file does not define\n");
+  EXPECT_EQ(r.err, "sdfkit: error: " + broken + ": line 6: expected a vertex index from 0 to 2, got '5'\n");
   std::string ico = writeIcosphere(1.0, test::tmpPath("cli_ico_bad.obj"));
   r = run("check " + scene + " " + ico + " --max-error 0.5vox");
   EXPECT_EQ(r.code, 2);
