@@ -41,7 +41,7 @@ target_link_libraries(sdfkit_mesh PUBLIC sdfkit_grid PRIVATE OpenVDB::openvdb TB
 # STL, PLY, OBJ and OFF by sdfkit itself (plain_*.cpp); OpenMesh stays in mesh/ for decimation.
 add_library(sdfkit_io STATIC io/mesh_file.cpp io/gltf.cpp io/plain_io.cpp io/plain_writers.cpp io/plain_readers.cpp)
 target_link_libraries(sdfkit_io PUBLIC sdfkit_mesh
-  PRIVATE TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
+  PRIVATE TinyGLTF::TinyGLTF TBB::tbb nlohmann_json::nlohmann_json)
 
 # Ray marching and level-set ray tracing; OpenVDB only in render/vdb_tracer.cpp.
 # stb (Debian's libstb-dev) provides stb_image_write and stb_easy_font.

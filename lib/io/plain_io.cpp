@@ -36,6 +36,11 @@ void OutBuffer::put(std::string_view s) {
   }
 }
 
+void OutBuffer::write(const char* data, size_t n) {
+  flush();
+  if (n && std::fwrite(data, 1, n, file_) != n) throw Error(ErrorKind::Io, target_ + ": write failed (disk full?)");
+}
+
 void OutBuffer::close() {
   flush();
   std::FILE* f = file_;

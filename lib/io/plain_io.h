@@ -43,6 +43,8 @@ class OutBuffer {
     std::memcpy(p, &v, sizeof(T));
     used_ += sizeof(T);
   }
+  /// Writes bytes straight to the file (after what the buffer holds), without copying them.
+  void write(const char* data, size_t n);
   /// Flushes, closes and throws Error(Io) if anything failed.
   void close();
 

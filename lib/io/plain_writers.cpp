@@ -1,9 +1,12 @@
 // STL, PLY, OBJ (+ .mtl) and OFF, streamed straight from the mesh arrays through a 4 MiB
 // buffer (io/plain_io.h): no copy of the mesh, numbers by std::to_chars (the same mesh gives
 // the same bytes on every machine and locale), every file written atomically.
+#include <tbb/parallel_for.h>
+
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <memory>
 #include <set>
 
 #include "core/atomic_file.h"
@@ -15,6 +18,42 @@ namespace sdfkit::io {
 namespace {
 
 using detail::OutBuffer;
+
+/// Formats items [0, n) (format(i, p) writes at most maxBytes at p and returns the end) in
+/// blocks of 2 MiB at most, several blocks at a time in parallel (TBB: --threads applies), each
+/// into its own buffer, written in order: the bytes do not depend on the thread count. Text
+/// formatting (std::to_chars) is what the text formats spend their time on.
+class BlockFormatter {
+ public:
+  static constexpr size_t kBlocksPerRound = 8;
+  explicit BlockFormatter(size_t maxBytes)
+      : maxBytes_(maxBytes), blockItems_(std::max<size_t>(1024, (size_t(2) << 20) / maxBytes)) {}
+  template <class Format>
+  void run(OutBuffer& out, size_t n, const Format& format) {
+    if (n <= blockItems_) {  // small: straight into the output buffer
+      for (size_t i = 0; i < n; ++i) out.commit(format(i, out.reserve(maxBytes_)));
+      return;
+    }
+    if (!buffers_[0])
+      for (auto& b : buffers_) b.reset(new char[blockItems_ * maxBytes_]);  // uninitialised: no page zeroing
+    size_t lengths[kBlocksPerRound];
+    for (size_t first = 0; first < n; first += blockItems_ * kBlocksPerRound) {
+      const size_t blocks = std::min(kBlocksPerRound, (n - first + blockItems_ - 1) / blockItems_);
+      tbb::parallel_for(size_t(0), blocks, [&](size_t b) {
+        const size_t begin = first + b * blockItems_, end = std::min(n, begin + blockItems_);
+        char* p = buffers_[b].get();
+        for (size_t i = begin; i < end; ++i) p = format(i, p);
+        lengths[b] = size_t(p - buffers_[b].get());
+      });
+      for (size_t b = 0; b < blocks; ++b) out.write(buffers_[b].get(), lengths[b]);
+    }
+  }
+
+ private:
+  size_t maxBytes_;
+  size_t blockItems_;
+  std::unique_ptr<char[]> buffers_[kBlocksPerRound];
+};
 
 int32_t materialOf(const mesh::Mesh& mesh, size_t t) {
   return mesh.triangleMaterial.size() == mesh.triangleCount() ? mesh.triangleMaterial[t] : kDefaultMaterial;
@@ -68,19 +107,17 @@ void writeStlBody(const mesh::Mesh& mesh, OutBuffer& out, bool binary, const Wri
     std::memcpy(header, text.data(), std::min<size_t>(80, text.size()));
     out.put(std::string_view(header, 80));
     out.putRaw(uint32_t(nt));
-    for (size_t t = 0; t < nt; ++t) {
-      char* p = out.reserve(50);
+    BlockFormatter(50).run(out, nt, [&](size_t t, char* p) {
       const Vec3f n = faceNormal(mesh, t);
       std::memcpy(p, &n, 12);
       for (int k = 0; k < 3; ++k) std::memcpy(p + 12 + 12 * k, &mesh.positions[mesh.indices[3 * t + size_t(k)]], 12);
       p[48] = p[49] = 0;
-      out.commit(p + 50);
-    }
+      return p + 50;
+    });
     return;
   }
   out.put("solid sdfkit\n");
-  for (size_t t = 0; t < nt; ++t) {
-    char* p = out.reserve(512);
+  BlockFormatter(512).run(out, nt, [&](size_t t, char* p) {
     auto text = [&](const char* s) {
       const size_t n = std::strlen(s);
       std::memcpy(p, s, n);
@@ -95,8 +132,8 @@ void writeStlBody(const mesh::Mesh& mesh, OutBuffer& out, bool binary, const Wri
       *p++ = '\n';
     }
     text("  endloop\nendfacet\n");
-    out.commit(p);
-  }
+    return p;
+  });
   out.put("endsolid sdfkit\n");
 }
 
@@ -137,18 +174,16 @@ void writePlyBody(const mesh::Mesh& mesh, OutBuffer& out, bool binary, const Wri
     }
     return;
   }
-  for (size_t i = 0; i < nv; ++i) {
-    char* p = out.reserve(128);
+  BlockFormatter(128).run(out, nv, [&](size_t i, char* p) {
     p = format3(p, mesh.positions[i]);
     if (normals) {
       *p++ = ' ';
       p = format3(p, mesh.normals[i]);
     }
     *p++ = '\n';
-    out.commit(p);
-  }
-  for (size_t t = 0; t < nt; ++t) {
-    char* p = out.reserve(96);
+    return p;
+  });
+  BlockFormatter(96).run(out, nt, [&](size_t t, char* p) {
     *p++ = '3';
     for (int k = 0; k < 3; ++k) {
       *p++ = ' ';
@@ -157,8 +192,8 @@ void writePlyBody(const mesh::Mesh& mesh, OutBuffer& out, bool binary, const Wri
     *p++ = ' ';
     p = std::to_chars(p, p + 16, materialOf(mesh, t)).ptr;
     *p++ = '\n';
-    out.commit(p);
-  }
+    return p;
+  });
 }
 
 /// OBJ names of the materials: blanks replaced, made unique by their index where needed.
@@ -183,46 +218,48 @@ void writeObjBody(const mesh::Mesh& mesh, OutBuffer& out, const WriteOptions& op
   const bool normals = writesNormals(mesh, options);
   out.put("# " + oneLine(options.generator, false) + "\n");
   if (!mtlName.empty()) out.put("mtllib " + mtlName + "\n");
-  for (size_t i = 0; i < nv; ++i) {
-    char* p = out.reserve(64);
+  BlockFormatter(64).run(out, nv, [&](size_t i, char* p) {
     *p++ = 'v';
     *p++ = ' ';
     p = format3(p, mesh.positions[i]);
     *p++ = '\n';
-    out.commit(p);
-  }
+    return p;
+  });
   if (normals)
-    for (size_t i = 0; i < nv; ++i) {
-      char* p = out.reserve(64);
+    BlockFormatter(64).run(out, nv, [&](size_t i, char* p) {
       *p++ = 'v';
       *p++ = 'n';
       *p++ = ' ';
       p = format3(p, mesh.normals[i]);
       *p++ = '\n';
-      out.commit(p);
-    }
-  int32_t current = std::numeric_limits<int32_t>::min();
-  for (size_t t = 0; t < nt; ++t) {
-    const int32_t mat = materialOf(mesh, t);
-    if (mat != current && !materialNames.empty()) {
-      current = mat;
+      return p;
+    });
+  // Faces, one material run at a time (a `usemtl` before each).
+  BlockFormatter faces(80);
+  for (size_t first = 0; first < nt;) {
+    const int32_t mat = materialOf(mesh, first);
+    size_t end = first + 1;
+    while (end < nt && materialOf(mesh, end) == mat) ++end;
+    if (!materialNames.empty())
       out.put("usemtl " + (mat >= 0 && size_t(mat) < materialNames.size() ? materialNames[size_t(mat)]
                                                                              : "material_" + std::to_string(mat)) + "\n");
-    }
-    char* p = out.reserve(96);
-    *p++ = 'f';
-    for (int k = 0; k < 3; ++k) {
-      *p++ = ' ';
-      const uint64_t v = uint64_t(mesh.indices[3 * t + size_t(k)]) + 1;
-      p = OutBuffer::formatUint(p, v);
-      if (normals) {
-        *p++ = '/';
-        *p++ = '/';
+    faces.run(out, end - first, [&](size_t i, char* p) {
+      const size_t t = first + i;
+      *p++ = 'f';
+      for (int k = 0; k < 3; ++k) {
+        *p++ = ' ';
+        const uint64_t v = uint64_t(mesh.indices[3 * t + size_t(k)]) + 1;
         p = OutBuffer::formatUint(p, v);
+        if (normals) {
+          *p++ = '/';
+          *p++ = '/';
+          p = OutBuffer::formatUint(p, v);
+        }
       }
-    }
-    *p++ = '\n';
-    out.commit(p);
+      *p++ = '\n';
+      return p;
+    });
+    first = end;
   }
 }
 
@@ -244,22 +281,20 @@ void writeMtlBody(const mesh::Mesh& mesh, OutBuffer& out, const WriteOptions& op
 void writeOffBody(const mesh::Mesh& mesh, OutBuffer& out) {
   const size_t nv = mesh.positions.size(), nt = mesh.triangleCount();
   out.put("OFF\n" + std::to_string(nv) + " " + std::to_string(nt) + " 0\n");
-  for (size_t i = 0; i < nv; ++i) {
-    char* p = out.reserve(64);
+  BlockFormatter(64).run(out, nv, [&](size_t i, char* p) {
     p = format3(p, mesh.positions[i]);
     *p++ = '\n';
-    out.commit(p);
-  }
-  for (size_t t = 0; t < nt; ++t) {
-    char* p = out.reserve(80);
+    return p;
+  });
+  BlockFormatter(80).run(out, nt, [&](size_t t, char* p) {
     *p++ = '3';
     for (int k = 0; k < 3; ++k) {
       *p++ = ' ';
       p = OutBuffer::formatUint(p, mesh.indices[3 * t + size_t(k)]);
     }
     *p++ = '\n';
-    out.commit(p);
-  }
+    return p;
+  });
 }
 
 template <class Body>

@@ -15,7 +15,10 @@
 #include "io/mesh_file.h"
 #include "mesh/vdb_mesher.h"
 #include "sdf/scene.h"
+#include "mesh_fixtures.h"
 #include "test_util.h"
+
+#include <tbb/global_control.h>
 
 using namespace sdfkit;
 namespace fs = std::filesystem;
@@ -111,6 +114,36 @@ TEST(PlainFormats, SameMeshSameBytes) {
     EXPECT_TRUE(bytes == test::readFile(b)) << c.name;
   }
   EXPECT_EQ(test::readFile(test::tmpPath("a/rt.mtl")), test::readFile(test::tmpPath("b/rt.mtl")));
+}
+
+TEST(PlainFormats, LargeMeshSameBytesWhateverTheThreadCountAndExactRoundTrip) {
+  // 81,920 triangles: more than one block of the parallel formatter (plain_writers.cpp).
+  mesh::Mesh m = test::icosphere(1.0, 6);
+  m.normals = m.positions;
+  m.triangleMaterial.assign(m.triangleCount(), 0);
+  for (size_t t = m.triangleCount() / 2; t < m.triangleCount(); ++t) m.triangleMaterial[t] = 1;
+  m.materials = {Material{"default"}, Material{"second", {0.25, 0.5, 1}, 1.0, 0.125}};
+  for (const Case& c : kCases) {
+    io::WriteOptions wo;
+    wo.binary = c.binary;
+    fs::create_directories(test::tmpPath("one"));
+    fs::create_directories(test::tmpPath("all"));
+    const std::string one = test::tmpPath(std::string("one/") + c.name), all = test::tmpPath(std::string("all/") + c.name);
+    {
+      tbb::global_control single(tbb::global_control::max_allowed_parallelism, 1);
+      io::writeMesh(m, one, wo);
+    }
+    io::writeMesh(m, all, wo);
+    EXPECT_TRUE(test::readFile(one) == test::readFile(all)) << c.name;
+    const mesh::Mesh back = io::readMesh(all);
+    ASSERT_EQ(back.triangleCount(), m.triangleCount()) << c.name;
+    if (fs::path(all).extension() == ".stl") continue;
+    EXPECT_TRUE(sameBits(back.positions, m.positions)) << c.name;
+    EXPECT_EQ(back.indices, m.indices) << c.name;
+    if (fs::path(all).extension() == ".off") continue;
+    EXPECT_TRUE(sameBits(back.normals, m.normals)) << c.name;
+    EXPECT_EQ(back.triangleMaterial, m.triangleMaterial) << c.name;
+  }
 }
 
 TEST(PlainFormats, FixedLayoutOfASmallMesh) {
