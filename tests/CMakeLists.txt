@@ -27,7 +27,7 @@ sdfkit_test(test_eval SOURCES eval/program_test.cpp eval/catalogue_test.cpp eval
 set_source_files_properties(eval/conformance_test.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math;-ffp-contract=off")
 sdfkit_test(test_grid SOURCES grid/sample_test.cpp LIBS sdfkit_grid OpenVDB::openvdb TBB::tbb)
 sdfkit_test(test_mesh SOURCES mesh/mesher_test.cpp mesh/contour_test.cpp mesh/postprocess_test.cpp mesh/qef_test.cpp LIBS sdfkit_mesh OpenVDB::openvdb TBB::tbb)
-sdfkit_test(test_io SOURCES io/io_test.cpp io/plain_formats_test.cpp LIBS sdfkit_io TinyGLTF::TinyGLTF TBB::tbb)
+sdfkit_test(test_io SOURCES io/io_test.cpp io/plain_formats_test.cpp LIBS sdfkit_io TinyGLTF::TinyGLTF TBB::tbb OpenMeshCore)
 sdfkit_test(test_cli SOURCES cli/cli_test.cpp LIBS sdfkit_io nlohmann_json::nlohmann_json)
 add_dependencies(test_cli sdfkit)
 sdfkit_test(test_reliability_cli SOURCES cli/reliability_cli_test.cpp LIBS nlohmann_json::nlohmann_json)

@@ -1,5 +1,7 @@
 // sdfkit's own STL, PLY, OBJ and OFF writers and readers (lib/io/plain_*.cpp): exact round
 // trips, same bytes for the same mesh, atomic failures, and the messages of broken files.
+#include <OpenMesh/Core/IO/MeshIO.hh>
+#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 #include <gtest/gtest.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
@@ -333,5 +335,40 @@ TEST(PlainFormats, FuzzFindingsOfOpenMeshAreOrdinaryErrorsNow) {
       EXPECT_EQ(std::string(e.what()).rfind(test::sourcePath(rel) + ": ", 0), 0u) << e.what();
     }
     EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 2.0) << rel;
+  }
+}
+
+namespace {
+struct OmTraits : public OpenMesh::DefaultTraits {};
+using OmMesh = OpenMesh::TriMesh_ArrayKernelT<OmTraits>;
+}  // namespace
+
+TEST(PlainFormats, OpenMeshReadsWhatTheWritersWrite) {
+  // A second, independent reader (OpenMesh's, which sdfkit used until issue 18) on every format:
+  // the same vertex and triangle counts, the same corners.
+  const mesh::Mesh m = test::icosphere(1.0, 3);
+  for (const Case& c : kCases) {
+    const std::string path = test::tmpPath(std::string("om_") + c.name);
+    io::WriteOptions wo;
+    wo.binary = c.binary;
+    io::writeMesh(m, path, wo);
+    OmMesh om;
+    OpenMesh::IO::Options opt;
+    ASSERT_TRUE(OpenMesh::IO::read_mesh(om, path, opt)) << c.name;
+    EXPECT_EQ(om.n_vertices(), m.positions.size()) << c.name;
+    ASSERT_EQ(om.n_faces(), m.triangleCount()) << c.name;
+    size_t t = 0;
+    for (auto f : om.faces()) {
+      auto v = om.fv_range(f).begin();
+      const auto p = om.point(*v);
+      // OpenMesh may start a face at another corner: find the first corner among the three.
+      bool found = false;
+      for (int k = 0; k < 3; ++k) {
+        const Vec3f& q = m.positions[m.indices[3 * t + size_t(k)]];
+        found = found || (p[0] == q.x && p[1] == q.y && p[2] == q.z);
+      }
+      EXPECT_TRUE(found) << c.name << " face " << t;
+      ++t;
+    }
   }
 }
