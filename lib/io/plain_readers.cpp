@@ -77,22 +77,43 @@ float expectFloat(const std::string& path, TextCursor& c, const char* what) {
   return v;
 }
 
+/// Skips a solid's name: the rest of its line, up to a "facet" or "endsolid" on the same line
+/// (files without line breaks).
+void skipSolidName(TextCursor& c) {
+  for (;;) {
+    const std::string_view t = c.token();
+    if (t.empty()) {
+      c.nextLine();
+      return;
+    }
+    if (t == "facet" || t == "endsolid") {
+      c.p = t.data();
+      return;
+    }
+  }
+}
+
 mesh::Mesh readAsciiStl(const std::string& path, const MappedFile& f) {
   mesh::Mesh out;
   TextCursor c{f.data(), f.data() + f.size()};
   detail::PositionWelder weld(out.positions, f.size() / 256 + 16);
   std::vector<uint32_t> loop;
   expectWord(path, c, "solid");
-  c.nextLine();  // the solid's name
+  skipSolidName(c);
   for (;;) {
     const size_t line = c.line;
     const std::string_view t = c.tokenAcrossLines();
     if (t == "endsolid") {
-      c.nextLine();
+      // The name after endsolid: the rest of the line, up to a following "solid".
+      for (std::string_view n = c.token(); !n.empty(); n = c.token())
+        if (n == "solid") {
+          c.p = n.data();
+          break;
+        }
       const std::string_view next = c.tokenAcrossLines();
       if (next.empty()) break;
       if (next == "solid") {  // several solids in one file
-        c.nextLine();
+        skipSolidName(c);
         continue;
       }
       failAtLine(path, c.line, "expected 'solid' or the end of the file after 'endsolid', got " + quote(next));
@@ -100,7 +121,10 @@ mesh::Mesh readAsciiStl(const std::string& path, const MappedFile& f) {
     if (t != "facet")
       failAtLine(path, t.empty() ? line : c.line,
                  "expected 'facet' or 'endsolid', " + (t.empty() ? std::string("found the end of the file") : "got " + quote(t)));
-    c.nextLine();  // "normal nx ny nz": recomputed from the corners where needed
+    // "normal nx ny nz": read past (recomputed from the corners where needed); tokens, not the
+    // rest of the line, so that files without line breaks read too.
+    expectWord(path, c, "normal");
+    for (int k = 0; k < 3; ++k) c.tokenAcrossLines();
     expectWord(path, c, "outer");
     expectWord(path, c, "loop");
     loop.clear();

@@ -265,6 +265,13 @@ TEST(PlainFormats, ReadsTheVariantsOtherToolsWrite) {
   mesh::Mesh stl = io::readMesh(test::tmpPath("two.stl"));
   EXPECT_EQ(stl.positions.size(), 4u);
   EXPECT_EQ(stl.indices, (std::vector<uint32_t>{0, 1, 2, 1, 3, 2}));
+  // The same without line breaks.
+  test::writeFile(test::tmpPath("oneline.stl"),
+                  "solid a facet normal 0 0 1 outer loop vertex 0 0 0 vertex 1 0 0 vertex 0 1 0 endloop endfacet endsolid a "
+                  "solid b facet normal 0 0 1 outer loop vertex 1 0 0 vertex 1 1 0 vertex 0 1 0 endloop endfacet endsolid b");
+  mesh::Mesh oneLine = io::readMesh(test::tmpPath("oneline.stl"));
+  EXPECT_EQ(oneLine.positions, stl.positions);
+  EXPECT_EQ(oneLine.indices, stl.indices);
 }
 
 TEST(PlainFormats, BrokenFilesGetTheLineOrByteAndWhatWasExpected) {
