@@ -178,7 +178,10 @@ TEST(ReliabilityCli, TheSuggestedResolutionFitsAndRunsUnderTheLimit) {
   r = run("mesh " + scene + " -o " + out + " --resolution " + std::to_string(fits) + " --max-memory 200M --json");
   ASSERT_EQ(r.code, 0) << r.err;
   // The estimate is meant to overestimate: the job it lets through stays under the limit.
+  // (Not under a sanitizer: ASan's shadow memory and quarantine are outside any estimate.)
+#ifndef SDFKIT_SANITIZED
   EXPECT_LT(Json::parse(r.out)["peak_rss_mb"].get<double>(), 200.0);
+#endif
   // sample has the same limit.
   const std::string vdb = test::tmpPath("limit_csg.vdb");
   r = run("sample " + scene + " -o " + vdb + " --resolution 2048 --max-memory 100M");
