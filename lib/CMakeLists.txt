@@ -2,7 +2,8 @@
 #   core <- sdf <- eval <- grid <- mesh <- io <- validate
 #                          grid <- render
 # OpenVDB types appear only in grid/, mesh/ and render/vdb_tracer.cpp; tinygltf only in io/;
-# OpenMesh in io/ and mesh/postprocess.cpp; CGAL only in validate/*.cpp.
+# OpenMesh in io/ and mesh/postprocess.cpp; CGAL only in validate/*.cpp and
+# mesh/self_intersections.cpp (kernel predicates).
 
 add_library(sdfkit_core STATIC
   core/atomic_file.cpp core/error.cpp core/process.cpp)
@@ -35,8 +36,10 @@ set(SDFKIT_CONTOUR_SOURCES
 set_source_files_properties(grid/sample.cpp ${SDFKIT_CONTOUR_SOURCES}
   PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math;-ffp-contract=off")
 
-add_library(sdfkit_mesh STATIC mesh/mesh.cpp mesh/vdb_mesher.cpp ${SDFKIT_CONTOUR_SOURCES} mesh/postprocess.cpp)
-target_link_libraries(sdfkit_mesh PUBLIC sdfkit_grid PRIVATE OpenVDB::openvdb TBB::tbb OpenMeshCore OpenMeshTools)
+# Self-intersection tests and their repair: CGAL's kernel predicates, in self_intersections.cpp only.
+add_library(sdfkit_mesh STATIC mesh/mesh.cpp mesh/vdb_mesher.cpp ${SDFKIT_CONTOUR_SOURCES} mesh/postprocess.cpp
+  mesh/self_intersections.cpp mesh/intersection_repair.cpp)
+target_link_libraries(sdfkit_mesh PUBLIC sdfkit_grid PRIVATE OpenVDB::openvdb TBB::tbb OpenMeshCore OpenMeshTools CGAL::CGAL)
 
 add_library(sdfkit_io STATIC io/mesh_file.cpp io/gltf.cpp io/openmesh_io.cpp)
 target_link_libraries(sdfkit_io PUBLIC sdfkit_mesh

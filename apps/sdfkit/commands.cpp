@@ -97,6 +97,7 @@ int runMesh(const MeshArgs& a) {
   if (!a.decimate.empty()) o.decimate = parseLengthText(a.decimate, "--decimate");
   o.maxTriangles = a.maxTriangles;
   o.topology = a.topology;
+  o.selfIntersections = a.selfIntersections;
   o.threads = a.threads;
   SaveOptions save;
   save.binary = !a.asciiOutput;
@@ -117,6 +118,7 @@ int runMesh(const MeshArgs& a) {
                 t.closed() ? "yes" : "no", t.manifold() ? "yes" : "no", t.oriented() ? "yes" : "no", int(t.components),
                 t.euler, t.signedVolume, t.area);
   }
+  if (m.selfIntersections) std::printf("self-intersecting triangle pairs: %zu\n", *m.selfIntersections);
   return 0;
 }
 

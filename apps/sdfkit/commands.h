@@ -23,7 +23,8 @@ struct MeshArgs {
   double adaptivity = 0.0;
   int threads = 0;
   bool json = false;
-  bool topology = false;  ///< add a topology report (closed, manifold, volume, area)
+  bool topology = false;  ///< add a topology report (closed, manifold, volume, area, self-intersections)
+  bool selfIntersections = false;  ///< count self-intersecting triangle pairs
   bool asciiOutput = false;
   std::string decimate;      ///< max error: world units, or voxels as "0.5vox"; empty = off
   size_t maxTriangles = 0;   ///< 0 = no limit

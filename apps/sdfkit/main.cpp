@@ -32,7 +32,10 @@ CLI::App* addMeshCommand(CLI::App& app, sdfkit::app::MeshArgs& meshArgs) {
   mesh->add_option("--adaptivity", meshArgs.adaptivity, "volumeToMesh adaptivity in [0, 1] (default 0)");
   mesh->add_option("--threads", meshArgs.threads, "Worker threads (default 0: all cores)");
   mesh->add_flag("--json", meshArgs.json, "Print one JSON report on stdout");
-  mesh->add_flag("--topology", meshArgs.topology, "Report closedness, manifoldness, volume and area");
+  mesh->add_flag("--topology", meshArgs.topology,
+                 "Report closedness, manifoldness, volume, area and self-intersecting triangle pairs");
+  mesh->add_flag("--self-intersections", meshArgs.selfIntersections,
+                 "Count self-intersecting triangle pairs of the result (CGAL; in --json as self_intersections)");
   mesh->add_flag("--ascii", meshArgs.asciiOutput, "Write .ply and .stl as text");
   mesh->add_option("--decimate", meshArgs.decimate,
                    "Decimate with OpenMesh (quadric + Hausdorff + normal-flip guard) so that no removed vertex "

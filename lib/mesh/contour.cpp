@@ -15,6 +15,7 @@
 #include "core/process.h"
 #include "grid/vdb_access.h"
 #include "mesh/contour_passes.h"
+#include "mesh/self_intersections.h"
 #include "mesh/vdb_mesher.h"
 
 namespace sdfkit::mesh {
@@ -112,6 +113,7 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
   ctx.dc = method == ContourMethod::DualContouring;
   ctx.h = grid.voxelSize()[0];
   ctx.tolerance = 1e-4 * ctx.h;
+  if (program) ctx.clip = opt.clipBoundsWS;
   const uint64_t evalStart = program ? program->evaluationCount() : 0;
   tbb::enumerable_thread_specific<std::unique_ptr<Scratch>> tls([&] {
     auto t = std::make_unique<Scratch>();
@@ -131,8 +133,10 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
 
   Mesh mesh;
   mesh.materials = opt.materials.empty() ? std::vector<Material>{Material{"default"}} : opt.materials;
+  std::vector<Vec3f> fallback;
+  std::vector<uint8_t> feature;
   if (!ctx.dc) {
-    marchingCubes(ctx, std::move(xs), totals, mesh);
+    marchingCubes(ctx, std::move(xs), totals, mesh, fallback);
   } else {
     DualTopology topo = placeDualVertices(ctx, xs, totals, mesh);
     // The grid is not read again: free it if the caller gave it away.
@@ -140,10 +144,70 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
     gridPtr.reset();
     levelSet = grid::LevelSet();
     endPhase("vertices");
+    fallback = std::move(topo.fallback);
+    feature = std::move(topo.feature);
     writeDualPolygons(ctx, xs, std::move(topo), mesh, stats);
+    // Fan centres (polygons next to split loops) sit on their crossing; their fallback is the
+    // centroid of their ring's fallbacks (every ring vertex is in two of the fan's triangles).
+    const size_t dualVertices = fallback.size();
+    std::vector<Vec3> sum(mesh.positions.size() - dualVertices, Vec3(0.0));
+    std::vector<int> count(sum.size(), 0);
+    for (size_t t = 0; t < mesh.triangleCount(); ++t)
+      for (int k = 0; k < 3; ++k) {
+        const uint32_t c = mesh.indices[3 * t + size_t(k)];
+        if (c < dualVertices) continue;
+        for (int j = 1; j < 3; ++j) {
+          const uint32_t o = mesh.indices[3 * t + size_t((k + j) % 3)];
+          sum[c - dualVertices] += Vec3(o < dualVertices ? fallback[o] : mesh.positions[o]);
+        }
+        count[c - dualVertices] += 2;
+      }
+    for (size_t i = 0; i < sum.size(); ++i)
+      fallback.push_back(count[i] ? Vec3f(sum[i] / double(count[i])) : mesh.positions[dualVertices + i]);
   }
 
   endPhase("polygons");
+  if (opt.repairIntersections) {
+    // Moved vertices go back onto the surface: two Newton steps on the (clipped) SDF along the
+    // vertex normal, at most half a voxel from where the repair put them.
+    Projector project;
+    std::optional<eval::Workspace> ws;
+    if (program) {
+      ws.emplace(program->workspace());
+      project = [&](const std::vector<uint32_t>& verts, std::vector<Vec3f>& pts) {
+        const size_t n = pts.size();
+        std::vector<float> x(n), y(n), z(n), d(n);
+        const std::vector<Vec3f> start = pts;
+        for (int it = 0; it < 2; ++it) {
+          for (size_t i = 0; i < n; ++i) x[i] = pts[i].x, y[i] = pts[i].y, z[i] = pts[i].z;
+          program->eval(x.data(), y.data(), z.data(), n, d.data(), *ws);
+          if (ctx.clip) clipToBox(*ctx.clip, x.data(), y.data(), z.data(), n, d.data());
+          for (size_t i = 0; i < n; ++i) {
+            const Vec3 nrm(mesh.normals[verts[i]]);
+            Vec3 q = Vec3(pts[i]) - double(d[i]) * nrm;
+            const Vec3 off = q - Vec3(start[i]);
+            const double l = glm::length(off);
+            if (l > 0.5 * ctx.h) q = Vec3(start[i]) + off * (0.5 * ctx.h / l);
+            pts[i] = Vec3f(q);
+          }
+        }
+      };
+    }
+    feature.resize(mesh.positions.size(), 0);
+    // First with corners (QEF rank 3) kept in place: the repair works around them (neighbours,
+    // flips), so that the sharpest features stay exact. Only if that leaves pairs, again with the
+    // corners free to move to their mass points too.
+    std::vector<Vec3f> pinned = fallback;
+    for (size_t v = 0; v < feature.size(); ++v)
+      if (feature[v] == 2) pinned[v] = mesh.positions[v];
+    const RepairStats rs = repairSelfIntersections(mesh, fallback, feature, project, &pinned);
+    stats.intersectingPairs = rs.initialPairs;
+    stats.repairedVertices = rs.movedVertices;
+    stats.flippedEdges = rs.flippedEdges;
+    stats.remainingIntersections = rs.remainingPairs;
+  }
+  fallback = std::vector<Vec3f>();
+  endPhase("intersections");
   if (program) {
     if (!ctx.dc) attachMaterials(mesh, *program);
     stats.sdfEvaluations = program->evaluationCount() - evalStart;

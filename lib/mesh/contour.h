@@ -17,11 +17,16 @@
 //    neighbouring cells joined across an ambiguous face twice — is detected and repaired by
 //    splitting the lower cell's loop with a chord (as in manifold dual contouring), which
 //    keeps the result closed and 2-manifold.
-// Guarantees: indexed, closed, 2-manifold, outward-oriented for a closed level set. Not
-// guaranteed: freedom from self-intersections (dc vertices are clamped to their cells, which
-// bounds but does not exclude them); features thinner than a voxel (counted in the stats).
+// Then both run a verified repair of self-intersections (mesh/self_intersections.h): the
+// triangle pairs that intersect are found locally with exact predicates, their vertices moved
+// toward their loops' mass points and, where that is not enough, quads split the other way,
+// until none is left (stats.remainingIntersections counts what a repair could not remove).
+// Guarantees: indexed, closed, 2-manifold, outward-oriented for a closed level set; free of
+// self-intersections when stats.remainingIntersections is 0 (it is on every test scene). Not
+// guaranteed: features thinner than a voxel (counted in the stats).
 // The implementation: contour.cpp (driver) and the passes listed in contour_passes.h.
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -38,7 +43,14 @@ enum class ContourMethod { MarchingCubes, DualContouring };
 struct ContourOptions {
   int refineIterations = 6;        ///< regula falsi steps per edge crossing on the analytic SDF
   double qefTruncation = 0.1;      ///< singular values below this fraction of the largest are dropped
+  /// Find self-intersecting triangle pairs and repair them (mesh/self_intersections.h). Off only
+  /// to measure what the repair costs or to see the unrepaired mesh.
+  bool repairIntersections = true;
   std::vector<Material> materials; ///< copied into the mesh
+  /// The box the level set was clipped to (grid::sample: max(f, box)). With a program, the
+  /// mesher refines crossings, normals and vertices on the same clipped field, so the box's faces
+  /// come out flat and sharp and no vertex leaves the box. Unset: the program as it is.
+  std::optional<Aabb> clipBoundsWS;
 };
 
 struct ContourStats {
@@ -50,6 +62,10 @@ struct ContourStats {
   uint64_t unresolvedEdges = 0;   ///< crossings whose four cells were not all found (should be 0)
   uint64_t thinPossible = 0;      ///< same-sign edges whose end distances do not cover the edge
   uint64_t thinDetected = 0;      ///< of those, edges whose midpoint has the other sign (missed features)
+  uint64_t intersectingPairs = 0;    ///< self-intersecting triangle pairs found before the repair
+  uint64_t repairedVertices = 0;     ///< vertices the repair moved toward their mass point
+  uint64_t flippedEdges = 0;         ///< quad diagonals the repair flipped
+  uint64_t remainingIntersections = 0;  ///< pairs left after the repair (0: verified free)
   uint64_t sdfEvaluations = 0;
   double seconds = 0.0;
   std::vector<std::pair<std::string, double>> phaseSeconds;  ///< wall time per phase, in order

@@ -26,6 +26,13 @@
 
 namespace sdfkit::mesh::detail {
 
+/// d = max(d, box(p)) with the sampler's float formula (grid/sample.cpp): the clipped field.
+void clipToBox(const Aabb& box, const float* x, const float* y, const float* z, size_t n, float* d);
+/// The box's signed distance at p (float formula) and its gradient (unit; the nearest face's
+/// normal inside).
+float boxDistance(const Aabb& box, const Vec3& p);
+Vec3 boxGradient(const Aabb& box, const Vec3& p);
+
 struct GridSampler;  // the thread's OpenVDB accessor to the level set (defined in contour.cpp)
 
 /// Per-thread scratch of the passes (one per worker thread, made and destroyed in contour.cpp).
@@ -53,6 +60,7 @@ struct Context {
   // in single precision too); a point counts as on the surface when |f| < tolerance, well above
   // the float rounding of a distance (about 1e-7 of the coordinates' magnitude).
   double tolerance = 0.0;
+  std::optional<Aabb> clip;        // with a program: the field is max(f, box(clip))
   std::vector<LeafData> leaves;    // in the tree's (deterministic) order
   std::vector<Neighbourhood> nbrs;  // per leaf
   // Large trees are pruned per leaf (through 128^3 and 32^3 blocks): every SDF query of the
@@ -71,6 +79,7 @@ struct Context {
       t.x[j] = float(q.x), t.y[j] = float(q.y), t.z[j] = float(q.z);
     }
     progFor(li).eval(t.x.data(), t.y.data(), t.z.data(), m, t.d.data(), *t.ws);
+    if (clip) clipToBox(*clip, t.x.data(), t.y.data(), t.z.data(), m, t.d.data());
   }
 };
 
@@ -101,6 +110,8 @@ struct DualTopology {
   };
   std::vector<uint32_t> slots;
   std::vector<std::vector<Split>> splits;  // per leaf
+  std::vector<Vec3f> fallback;  // per vertex: its loop's mass point (for the intersection repair)
+  std::vector<uint8_t> feature;  // per vertex: 0 smooth, 1 crease, 2 corner (the repair moves corners last)
 };
 
 // Pass 1 (leaf_scan.cpp). scanLeaves fills every LeafData but the bases; numberLeaves gives
@@ -113,7 +124,9 @@ Totals numberLeaves(std::vector<LeafData>& leaves, ContourStats& stats);
 Crossings computeCrossings(const Context& ctx, const Totals& totals);
 
 // Pass 3, mc (marching_cubes.cpp): the loops triangulated; takes the crossings as its vertices.
-void marchingCubes(const Context& ctx, Crossings&& xs, const Totals& totals, Mesh& mesh);
+// fallback: per vertex, where the intersection repair may move it (crossings: where they are;
+// centre vertices: their loop's mass point).
+void marchingCubes(const Context& ctx, Crossings&& xs, const Totals& totals, Mesh& mesh, std::vector<Vec3f>& fallback);
 
 // Pass 3, dc (dual_contouring.cpp): one vertex per (sub)loop into mesh.positions/normals, and
 // the quads' corners; then (the driver frees the grid in between) the polygons around every
@@ -124,7 +137,8 @@ void writeDualPolygons(const Context& ctx, const Crossings& xs, DualTopology&& t
 /// Splits quads (corners counter-clockwise, indices into `pos`) into two triangles each, along
 /// the diagonal whose midpoint lies closer to the surface of `program` (evaluated with ws); without
 /// a program, along the shorter diagonal. Writes 6 indices per quad to out (split_quads.cpp).
+/// With `clip`, the midpoints' distances are those of the clipped field.
 void splitQuads(const std::vector<std::array<uint32_t, 4>>& quads, const std::vector<Vec3f>& pos,
-                const eval::Program* program, eval::Workspace* ws, uint32_t* out);
+                const eval::Program* program, eval::Workspace* ws, uint32_t* out, const std::optional<Aabb>& clip);
 
 }  // namespace sdfkit::mesh::detail

@@ -25,8 +25,9 @@ namespace {
 /// One leaf's vertices, in numbering order (from LeafData::loopBase): QEF point, normal (the
 /// loop's average Hermite normal) and the box the projection onto the surface stays in.
 struct LeafVertices {
-  std::vector<Vec3> vp, vn, vlo, vhi;
-  void clear() { vp.clear(), vn.clear(), vlo.clear(), vhi.clear(); }
+  std::vector<Vec3> vp, vn, vlo, vhi, vm;  // vm: the mass point (the repair's fallback)
+  std::vector<uint8_t> feature;             // 0 smooth, 1 crease (QEF rank 2), 2 corner (rank 3)
+  void clear() { vp.clear(), vn.clear(), vlo.clear(), vhi.clear(), vm.clear(), feature.clear(); }
 };
 
 inline bool insideBox(const Vec3& p, const Vec3& lo, const Vec3& hi) {
@@ -85,7 +86,7 @@ void placeVertex(const Context& ctx, size_t li, const Crossings& xs, Scratch& t,
   const Neighbourhood& N = ctx.nbrs[li];
   const SubLoop& S = C.subs[s];
   Vec3 P[12], Nm[12];  // loop Hermite data
-  Vec3 navg(0.0);
+  Vec3 navg(0.0), mass(0.0);
   int k = 0;
   for (int i = 0; i < S.n; ++i) {
     int e = S.edges[i];
@@ -93,6 +94,7 @@ void placeVertex(const Context& ctx, size_t li, const Crossings& xs, Scratch& t,
       P[k] = Vec3(xs.pos[C.ids[e]]);
       Nm[k] = Vec3(xs.nrm[C.ids[e]]);
       navg += Nm[k];
+      mass += P[k];
       ++k;
     }
     if (!S.chordAfter[i]) {  // real segment e -> next[e] on face segFace[e]
@@ -115,6 +117,8 @@ void placeVertex(const Context& ctx, size_t li, const Crossings& xs, Scratch& t,
   if (!ok) pos = glm::clamp(pos, lo, hi);
   double l = glm::length(navg);
   V.vp.push_back(pos);
+  V.vm.push_back(k ? mass / double(k) : 0.5 * (lo + hi));
+  V.feature.push_back(uint8_t(rank >= 3 ? 2 : rank == 2 ? 1 : 0));
   V.vn.push_back(l > 1e-12 ? navg / l : Vec3(0, 1, 0));
   // The projection stays in the cell, or in the box spanned by the cell and the QEF point for
   // the corners that were allowed to poke into an empty neighbour cell.
@@ -325,7 +329,7 @@ void writeLeafPolygons(const Context& ctx, const Crossings& xs, const std::vecto
     s.quadMat.push_back(quadMaterial(xs, g));
   }
   s.tri.resize(6 * s.quads.size());
-  splitQuads(s.quads, mesh.positions, ctx.program ? &ctx.progFor(li) : nullptr, s.ws ? &*s.ws : nullptr, s.tri.data());
+  splitQuads(s.quads, mesh.positions, ctx.program ? &ctx.progFor(li) : nullptr, s.ws ? &*s.ws : nullptr, s.tri.data(), ctx.clip);
   s.at.clear();
   for (const Run& run : runs) s.at.push_back(run.at);
   auto emit = [&](int32_t m, const uint32_t* t3) {
@@ -364,6 +368,8 @@ DualTopology placeDualVertices(const Context& ctx, const Crossings& xs, const To
   topo.splits.resize(ctx.leaves.size());
   mesh.positions.resize(totals.loops);
   mesh.normals.resize(totals.loops);
+  topo.fallback.resize(totals.loops);
+  topo.feature.resize(totals.loops);
   tbb::parallel_for(tbb::blocked_range<size_t>(0, ctx.leaves.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
     Scratch& t = ctx.local();
     float B[kB * kB * kB];
@@ -378,6 +384,8 @@ DualTopology placeDualVertices(const Context& ctx, const Crossings& xs, const To
       for (size_t i = 0; i < V.vp.size(); ++i) {
         mesh.positions[L.loopBase + i] = Vec3f(V.vp[i]);
         mesh.normals[L.loopBase + i] = Vec3f(V.vn[i]);
+        topo.fallback[L.loopBase + i] = Vec3f(V.vm[i]);
+        topo.feature[L.loopBase + i] = V.feature[i];
       }
     }
   });

@@ -153,6 +153,30 @@ void differenceNormals(const Context& ctx, size_t li, Scratch& t, EdgeBatch& E, 
   }
 }
 
+/// The clipped field max(f, box): at crossings where the box is the larger term, the box's normal
+/// (the clip planes are sharp features like any other). f is evaluated only near the box.
+void clipGradients(const Context& ctx, size_t li, Scratch& t, EdgeBatch& E) {
+  const size_t n = E.pts.size();
+  std::vector<float> b(n);
+  t.active.clear();
+  for (size_t i = 0; i < n; ++i) {
+    b[i] = boxDistance(*ctx.clip, E.pts[i]);
+    if (b[i] > -2.0 * ctx.h) t.active.push_back(uint32_t(i));
+  }
+  if (t.active.empty()) return;
+  const size_t m = t.active.size();
+  t.x.resize(m), t.y.resize(m), t.z.resize(m), t.d.resize(m);
+  for (size_t j = 0; j < m; ++j) {
+    const Vec3& q = E.pts[t.active[j]];
+    t.x[j] = float(q.x), t.y[j] = float(q.y), t.z[j] = float(q.z);
+  }
+  ctx.progFor(li).eval(t.x.data(), t.y.data(), t.z.data(), m, t.d.data(), *t.ws);
+  for (size_t j = 0; j < m; ++j) {
+    const uint32_t i = t.active[j];
+    if (b[i] >= t.d[j]) E.grads[i] = boxGradient(*ctx.clip, E.pts[i]);
+  }
+}
+
 /// Unnormalised gradients at E.pts into E.grads: forward-mode analytic gradients, a difference
 /// stencil for long programs, or the grid's gradient without a program.
 void crossingGradients(const Context& ctx, size_t li, Scratch& t, EdgeBatch& E, Crossings& xs) {
@@ -167,6 +191,7 @@ void crossingGradients(const Context& ctx, size_t li, Scratch& t, EdgeBatch& E, 
   } else {
     gridGradients(t, E.pts.data(), n, ctx.h, E.grads.data());
   }
+  if (ctx.program && ctx.clip) clipGradients(ctx, li, t, E);
 }
 
 }  // namespace

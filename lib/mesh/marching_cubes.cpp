@@ -59,6 +59,14 @@ void triangulateLoops(const Context& ctx, size_t li, const std::vector<Vec3f>& p
   }
 }
 
+/// Where the clip box is the larger term of the clipped field (d, the clipped distances), its
+/// gradient replaces the program's.
+void clippedGradients(const Context& ctx, const std::vector<Vec3>& cp, const std::vector<float>& d, std::vector<Vec3>& cg) {
+  if (!ctx.clip) return;
+  for (size_t i = 0; i < cp.size(); ++i)
+    if (boxDistance(*ctx.clip, cp[i]) >= d[i]) cg[i] = boxGradient(*ctx.clip, cp[i]);
+}
+
 /// Centre vertices of long loops: Newton steps onto the surface, kept inside their cell; their
 /// normals from the final gradient.
 void projectCentres(const Context& ctx, size_t li, Scratch& t, LeafPolygons& P) {
@@ -73,6 +81,7 @@ void projectCentres(const Context& ctx, size_t li, Scratch& t, LeafPolygons& P) 
     for (size_t i = 0; i < cp.size(); ++i) t.active[i] = uint32_t(i);
     ctx.evalActive(li, t, cp);
     prog.gradients(cp.data(), cp.size(), cg.data(), *t.ws);
+    clippedGradients(ctx, cp, t.d, cg);
     for (size_t i = 0; i < cp.size(); ++i) {
       double g2 = glm::dot(cg[i], cg[i]);
       if (g2 > 1e-12) cp[i] -= double(t.d[i]) * cg[i] / g2;
@@ -81,16 +90,22 @@ void projectCentres(const Context& ctx, size_t li, Scratch& t, LeafPolygons& P) 
     }
   }
   prog.gradients(cp.data(), cp.size(), cg.data(), *t.ws);
+  if (ctx.clip) {
+    ctx.evalActive(li, t, cp);
+    clippedGradients(ctx, cp, t.d, cg);
+  }
 }
 
 }  // namespace
 
-void marchingCubes(const Context& ctx, Crossings&& xs, const Totals& totals, Mesh& mesh) {
+void marchingCubes(const Context& ctx, Crossings&& xs, const Totals& totals, Mesh& mesh, std::vector<Vec3f>& fallback) {
   // The crossings are the first vertices (computeCrossings() reserved room for the centres).
   mesh.positions = std::move(xs.pos);
   mesh.normals = std::move(xs.nrm);
   mesh.positions.resize(size_t(totals.crossings) + totals.extra);
   mesh.normals.resize(size_t(totals.crossings) + totals.extra);
+  fallback.resize(mesh.positions.size());
+  std::copy(mesh.positions.begin(), mesh.positions.begin() + totals.crossings, fallback.begin());
   // Threads read the crossings' entries and write their own leaf's centres: no reallocation.
   const std::vector<Vec3f>& pos = mesh.positions;
   std::vector<std::vector<uint32_t>> tris(ctx.leaves.size());
@@ -105,6 +120,7 @@ void marchingCubes(const Context& ctx, Crossings&& xs, const Totals& totals, Mes
       auto& out = tris[li];
       P.quads.clear(), P.cp.clear(), P.cCell.clear();
       triangulateLoops(ctx, li, pos, totals, B, P, out);
+      for (size_t i = 0; i < P.cp.size(); ++i) fallback[totals.crossings + L.extraBase + i] = Vec3f(P.cp[i]);
       projectCentres(ctx, li, t, P);
       for (size_t i = 0; i < P.cp.size(); ++i) {
         const size_t c = totals.crossings + L.extraBase + i;
@@ -115,7 +131,7 @@ void marchingCubes(const Context& ctx, Crossings&& xs, const Totals& totals, Mes
       // Quads: the diagonal whose midpoint lies closer to the surface (shorter without an SDF).
       const size_t at = out.size();
       out.resize(at + 6 * P.quads.size());
-      splitQuads(P.quads, pos, ctx.program ? &ctx.progFor(li) : nullptr, t.ws ? &*t.ws : nullptr, out.data() + at);
+      splitQuads(P.quads, pos, ctx.program ? &ctx.progFor(li) : nullptr, t.ws ? &*t.ws : nullptr, out.data() + at, ctx.clip);
     }
   });
   size_t total = 0;

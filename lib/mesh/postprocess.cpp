@@ -17,6 +17,7 @@
 
 #include "core/error.h"
 #include "core/process.h"
+#include "mesh/self_intersections.h"
 #include "mesh/vdb_mesher.h"
 
 namespace sdfkit::mesh {
@@ -36,14 +37,18 @@ using OMesh = OpenMesh::TriMesh_ArrayKernelT<Traits>;
 struct Converted {
   OMesh om;
   OpenMesh::FPropHandleT<int32_t> material;
+  OpenMesh::VPropHandleT<uint32_t> original;  // the vertex's index in the input mesh
   size_t rejected = 0;
 };
 
 void toOpenMesh(const Mesh& m, Converted& c) {
   c.om.add_property(c.material);
+  c.om.add_property(c.original);
   std::vector<OMesh::VertexHandle> vh(m.positions.size());
-  for (size_t i = 0; i < m.positions.size(); ++i)
+  for (size_t i = 0; i < m.positions.size(); ++i) {
     vh[i] = c.om.add_vertex(OMesh::Point(m.positions[i].x, m.positions[i].y, m.positions[i].z));
+    c.om.property(c.original, vh[i]) = uint32_t(i);
+  }
   for (size_t t = 0; t < m.triangleCount(); ++t) {
     const uint32_t* v = &m.indices[t * 3];
     auto fh = c.om.add_face(vh[v[0]], vh[v[1]], vh[v[2]]);
@@ -55,21 +60,149 @@ void toOpenMesh(const Mesh& m, Converted& c) {
   }
 }
 
-void fromOpenMesh(Converted& c, Mesh& m) {
+void fromOpenMesh(Converted& c, Mesh& m, std::vector<uint32_t>* original = nullptr) {
   c.om.garbage_collection();
   m.positions.clear();
   m.indices.clear();
   m.triangleMaterial.clear();
   m.positions.reserve(c.om.n_vertices());
+  if (original) original->clear();
   for (auto v : c.om.vertices()) {
     auto p = c.om.point(v);
     m.positions.emplace_back(float(p[0]), float(p[1]), float(p[2]));
+    if (original) original->push_back(c.om.property(c.original, v));
   }
   for (auto f : c.om.faces()) {
     for (auto v : c.om.fv_range(f)) m.indices.push_back(uint32_t(v.idx()));
     m.triangleMaterial.push_back(c.om.property(c.material, f));
   }
 }
+
+/// A binary decimation module: refuses a collapse after which a triangle around the kept vertex
+/// would intersect another triangle (mesh/self_intersections.h: exact predicates). Candidates come
+/// from a grid of face boxes, updated after every collapse (stale entries are skipped by checking
+/// the face's current box).
+template <class MeshT>
+class ModIntersectionT : public OpenMesh::Decimater::ModBaseT<MeshT> {
+ public:
+  DECIMATING_MODULE(ModIntersectionT, MeshT, Intersection);
+  explicit ModIntersectionT(MeshT& mesh) : Base(mesh, true) {}
+
+  void initialize() override {
+    Mesh& m = this->mesh();
+    double extent = 0.0;
+    size_t n = 0;
+    for (auto f : m.faces()) {
+      const Box b = boxOf(f);
+      extent += double(std::max({b.hi.x - b.lo.x, b.hi.y - b.lo.y, b.hi.z - b.lo.z}));
+      ++n;
+    }
+    cell_ = n ? std::max(4.0 * extent / double(n), 1e-30) : 1.0;
+    grid_.clear();
+    stamp_.assign(m.n_faces(), 0);
+    for (auto f : m.faces()) insert(f);
+  }
+
+  float collapse_priority(const CollapseInfo& ci) override {
+    Mesh& m = this->mesh();
+    // The triangles around v0 as they would be after the collapse (v0 -> v1, at p1).
+    tris_.clear();
+    Box all{Vec3f(std::numeric_limits<float>::max()), Vec3f(-std::numeric_limits<float>::max())};
+    for (auto f : m.vf_range(ci.v0)) {
+      if (f == ci.fl || f == ci.fr) continue;
+      Tri t;
+      int k = 0;
+      for (auto v : m.fv_range(f)) {
+        const auto vv = v == ci.v0 ? ci.v1 : v;
+        t.id[k] = uint32_t(vv.idx());
+        const auto& p = m.point(vv);
+        t.p[k++] = Vec3f(float(p[0]), float(p[1]), float(p[2]));
+      }
+      const Vec3 n = glm::cross(Vec3(t.p[1]) - Vec3(t.p[0]), Vec3(t.p[2]) - Vec3(t.p[0]));
+      if (glm::dot(n, n) == 0.0) return Base::ILLEGAL_COLLAPSE;  // a zero-area triangle
+      t.box = {glm::min(t.p[0], glm::min(t.p[1], t.p[2])), glm::max(t.p[0], glm::max(t.p[1], t.p[2]))};
+      all.lo = glm::min(all.lo, t.box.lo), all.hi = glm::max(all.hi, t.box.hi);
+      tris_.push_back(t);
+    }
+    for (size_t i = 0; i < tris_.size(); ++i)
+      for (size_t j = i + 1; j < tris_.size(); ++j)
+        if (overlap(tris_[i].box, tris_[j].box) && trianglesIntersect(tris_[i].id, tris_[i].p, tris_[j].id, tris_[j].p))
+          return Base::ILLEGAL_COLLAPSE;
+    ++epoch_;
+    for (auto f : m.vf_range(ci.v0)) stamp_[size_t(f.idx())] = epoch_;  // replaced by tris_
+    const int64_t x0 = cellOf(all.lo.x), x1 = cellOf(all.hi.x), y0 = cellOf(all.lo.y), y1 = cellOf(all.hi.y),
+                  z0 = cellOf(all.lo.z), z1 = cellOf(all.hi.z);
+    for (int64_t x = x0; x <= x1; ++x)
+      for (int64_t y = y0; y <= y1; ++y)
+        for (int64_t z = z0; z <= z1; ++z) {
+          auto it = grid_.find(key(x, y, z));
+          if (it == grid_.end()) continue;
+          for (int fi : it->second) {
+            if (stamp_[size_t(fi)] == epoch_) continue;
+            stamp_[size_t(fi)] = epoch_;
+            const typename Mesh::FaceHandle g(fi);
+            if (m.status(g).deleted()) continue;
+            Tri o;
+            int k = 0;
+            for (auto v : m.fv_range(g)) {
+              o.id[k] = uint32_t(v.idx());
+              const auto& p = m.point(v);
+              o.p[k++] = Vec3f(float(p[0]), float(p[1]), float(p[2]));
+            }
+            o.box = {glm::min(o.p[0], glm::min(o.p[1], o.p[2])), glm::max(o.p[0], glm::max(o.p[1], o.p[2]))};
+            if (!overlap(o.box, all)) continue;
+            for (const Tri& t : tris_)
+              if (overlap(t.box, o.box) && trianglesIntersect(t.id, t.p, o.id, o.p)) return Base::ILLEGAL_COLLAPSE;
+          }
+        }
+    return Base::LEGAL_COLLAPSE;
+  }
+
+  void postprocess_collapse(const CollapseInfo& ci) override {
+    for (auto f : this->mesh().vf_range(ci.v1)) insert(f);
+  }
+
+ private:
+  struct Box {
+    Vec3f lo, hi;
+  };
+  struct Tri {
+    uint32_t id[3];
+    Vec3f p[3];
+    Box box;
+  };
+  static bool overlap(const Box& a, const Box& b) {
+    return a.lo.x <= b.hi.x && b.lo.x <= a.hi.x && a.lo.y <= b.hi.y && b.lo.y <= a.hi.y && a.lo.z <= b.hi.z &&
+           b.lo.z <= a.hi.z;
+  }
+  Box boxOf(typename Mesh::FaceHandle f) {
+    Box b{Vec3f(std::numeric_limits<float>::max()), Vec3f(-std::numeric_limits<float>::max())};
+    for (auto v : this->mesh().fv_range(f)) {
+      const auto& p = this->mesh().point(v);
+      const Vec3f q{float(p[0]), float(p[1]), float(p[2])};
+      b.lo = glm::min(b.lo, q), b.hi = glm::max(b.hi, q);
+    }
+    return b;
+  }
+  int64_t cellOf(float c) const { return int64_t(std::floor(double(c) / cell_)); }
+  static uint64_t key(int64_t x, int64_t y, int64_t z) {
+    return (uint64_t(x & 0x1fffff) << 42) | (uint64_t(y & 0x1fffff) << 21) | uint64_t(z & 0x1fffff);
+  }
+  void insert(typename Mesh::FaceHandle f) {
+    const Box b = boxOf(f);
+    for (int64_t x = cellOf(b.lo.x); x <= cellOf(b.hi.x); ++x)
+      for (int64_t y = cellOf(b.lo.y); y <= cellOf(b.hi.y); ++y)
+        for (int64_t z = cellOf(b.lo.z); z <= cellOf(b.hi.z); ++z) {
+          auto& l = grid_[key(x, y, z)];
+          if (l.empty() || l.back() != f.idx()) l.push_back(f.idx());
+        }
+  }
+  double cell_ = 1.0;
+  std::unordered_map<uint64_t, std::vector<int>> grid_;
+  std::vector<uint32_t> stamp_;
+  uint32_t epoch_ = 0;
+  std::vector<Tri> tris_;
+};
 
 }  // namespace
 
@@ -264,19 +397,82 @@ void weldAndClean(Mesh& mesh, bool weld, PostStats* statsOut) {
   if (statsOut) *statsOut = stats;
 }
 
+namespace {
+/// One decimation of `mesh` (OpenMesh Decimater) with the given vertices locked; `original`:
+/// per result vertex, its index in the input.
+void decimateOnce(Mesh& mesh, const DecimateOptions& opt, const std::vector<uint8_t>& locked,
+                  std::vector<uint32_t>& original);
+}  // namespace
+
 void decimate(Mesh& mesh, const DecimateOptions& opt, const eval::Program* program, PostStats* statsOut) {
   Stopwatch clock;
   if (!(opt.maxError > 0.0) && opt.maxTriangles == 0)
     throwOptionError("decimate", "expected a maximum error or a maximum triangle count (max_triangles)");
   PostStats stats;
   stats.trianglesBefore = mesh.triangleCount();
+  // Collapses that would make two triangles intersect are refused (ModIntersectionT), judged
+  // when the decimater ranks them; a collapse elsewhere can make a ranking stale, so the result is
+  // verified, and if a pair remains the decimation runs again from the input with the vertices
+  // around that pair locked. If that still fails, the input is kept (it was intersection-free or
+  // not, as it came): decimation never adds a self-intersection.
+  const bool inputFree = selfIntersectingPairs(mesh).empty();
+  std::vector<uint8_t> locked(mesh.positions.size(), 0);
+  Mesh result;
+  bool done = false;
+  for (int attempt = 0; attempt < 4 && !done; ++attempt) {
+    result = mesh;
+    std::vector<uint32_t> original;
+    decimateOnce(result, opt, locked, original);
+    if (!inputFree) {  // nothing to keep: the module still refuses new intersections
+      done = true;
+      break;
+    }
+    const std::vector<TrianglePair> pairs = selfIntersectingPairs(result);
+    if (pairs.empty()) {
+      done = true;
+      break;
+    }
+    // Lock the vertices of the offending triangles and their input neighbours.
+    std::vector<uint8_t> mark(mesh.positions.size(), 0);
+    for (const TrianglePair& p : pairs)
+      for (uint32_t t : {p.a, p.b})
+        for (int k = 0; k < 3; ++k) mark[original[result.indices[3 * size_t(t) + size_t(k)]]] = 1;
+    for (size_t t = 0; t < mesh.triangleCount(); ++t) {
+      const uint32_t* v = &mesh.indices[3 * t];
+      if (mark[v[0]] || mark[v[1]] || mark[v[2]]) locked[v[0]] = locked[v[1]] = locked[v[2]] = 1;
+    }
+    stats.decimationRetries++;
+  }
+  stats.decimationKeptInput = !done;
+  if (done) {
+    mesh = std::move(result);
+    if (program) {
+      attachNormals(mesh, *program);
+    } else {
+      computeFaceWeightedNormals(mesh);
+    }
+  }
+  sortByMaterial(mesh);
+  stats.trianglesAfter = mesh.triangleCount();
+  stats.seconds = clock.seconds();
+  if (statsOut) *statsOut = stats;
+}
+
+namespace {
+
+void decimateOnce(Mesh& mesh, const DecimateOptions& opt, const std::vector<uint8_t>& locked,
+                  std::vector<uint32_t>& original) {
   Converted c;
   toOpenMesh(mesh, c);
   if (c.rejected)
     throw Error(ErrorKind::Internal, std::to_string(c.rejected) + " triangles are not 2-manifold; cannot decimate");
+  for (auto v : c.om.vertices())
+    if (locked[c.om.property(c.original, v)]) c.om.status(v).set_locked(true);
   c.om.update_face_normals();
   using Decimater = OpenMesh::Decimater::DecimaterT<OMesh>;
   Decimater dec(c.om);
+  ModIntersectionT<OMesh>::Handle intersection;
+  dec.add(intersection);
   OpenMesh::Decimater::ModQuadricT<OMesh>::Handle quadric;
   OpenMesh::Decimater::ModNormalFlippingT<OMesh>::Handle flip;
   OpenMesh::Decimater::ModHausdorffT<OMesh>::Handle hausdorff;
@@ -294,16 +490,9 @@ void decimate(Mesh& mesh, const DecimateOptions& opt, const eval::Program* progr
   dec.initialize();
   if (opt.maxTriangles > 0) dec.decimate_to_faces(0, opt.maxTriangles);
   else dec.decimate();
-  fromOpenMesh(c, mesh);
-  if (program) {
-    attachNormals(mesh, *program);
-  } else {
-    computeFaceWeightedNormals(mesh);
-  }
-  sortByMaterial(mesh);
-  stats.trianglesAfter = mesh.triangleCount();
-  stats.seconds = clock.seconds();
-  if (statsOut) *statsOut = stats;
+  fromOpenMesh(c, mesh, &original);
 }
+
+}  // namespace
 
 }  // namespace sdfkit::mesh

@@ -20,6 +20,8 @@ struct PostStats {
   size_t trianglesBefore = 0, trianglesAfter = 0;
   size_t weldedVertices = 0;
   size_t degenerateRemoved = 0;
+  size_t decimationRetries = 0;  ///< decimations run again (vertices locked) to avoid an intersection
+  bool decimationKeptInput = false;  ///< no intersection-free decimation was found: the input was kept
   double seconds = 0.0;
 };
 
@@ -32,7 +34,10 @@ struct PostStats {
 void weldAndClean(Mesh& mesh, bool weld, PostStats* stats = nullptr);
 
 /// Quadric-error decimation (Garland-Heckbert priority) bounded by a Hausdorff tolerance and a
-/// normal-flip guard. Normals are recomputed from `program` when given, else from the faces.
+/// normal-flip guard. Collapses that would make triangles intersect are refused, and the result
+/// is verified (mesh/self_intersections.h): an intersection-free input gives an
+/// intersection-free output (the input itself, with stats.decimationKeptInput, if four attempts
+/// with the vertices around remaining pairs locked all failed). Normals are recomputed from `program` when given, else from the faces.
 /// Throws Error(InvalidInput) if neither bound is set.
 void decimate(Mesh& mesh, const DecimateOptions& options, const eval::Program* program, PostStats* stats = nullptr);
 

@@ -10,6 +10,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/process.h"
+#include "validate/validate.h"
 
 namespace sdfkit {
 
@@ -108,6 +109,7 @@ mesh::Mesh runMesher(grid::LevelSet levelSet, const eval::Program* program, cons
   }
   mesh::ContourOptions co;
   co.materials = materials;
+  if (program) co.clipBoundsWS = r.boundsWS;  // the sampled field is max(f, box)
   mesh::ContourStats cs;
   mesh::Mesh m = mesh::contourLevelSet(std::move(levelSet), program,
                                        o.method == MeshMethod::MarchingCubes ? mesh::ContourMethod::MarchingCubes
@@ -145,6 +147,7 @@ void postProcess(mesh::Mesh& m, const eval::Program* program, const MeshOptions&
   r.vertices = m.vertexCount();
   r.materials = mesh::materialRuns(m).size();
   if (o.topology) r.topology = mesh::analyzeTopology(m);
+  if (o.selfIntersections || o.topology) r.selfIntersections = validate::analyzeTopology(m).selfIntersections;
 }
 
 }  // namespace

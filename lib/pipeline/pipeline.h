@@ -124,7 +124,10 @@ struct MeshOptions {
   bool weld = false;                 ///< "weld": merge bit-identical positions before cleaning
   std::optional<Length> decimate;    ///< "decimate": maximum error of OpenMesh decimation
   size_t maxTriangles = 0;           ///< "max_triangles": decimate down to at most N (0 = off)
-  bool topology = false;             ///< "topology": add the edge-topology report
+  bool topology = false;             ///< "topology": add the edge-topology report (and self_intersections)
+  /// "self_intersections": count the result's self-intersecting triangle pairs (CGAL, as
+  /// `sdfkit check` does); costs about as much as meshing, so only when asked (or with topology).
+  bool selfIntersections = false;
   int threads = 0;                   ///< "threads": 0 = all cores
 };
 
@@ -145,6 +148,7 @@ struct MeshReport {
   std::optional<mesh::PostStats> decimation; ///< when decimated
   double decimateMaxError = 0.0;             ///< world units, when decimated
   std::optional<mesh::Topology> topology;    ///< when MeshOptions::topology
+  std::optional<size_t> selfIntersections;   ///< when MeshOptions::selfIntersections or topology
   /// What the user should know (thin features missed, empty surface); no option flags named.
   std::vector<std::string> warnings;
   double sampleSeconds = 0.0, meshSeconds = 0.0;

@@ -19,7 +19,9 @@ Json meshDetailJson(const MeshReport& r, Json& thin) {
   if (!r.contour) return nullptr;
   const mesh::ContourStats& cs = *r.contour;
   Json d{{"cells", cs.cells},   {"crossings", cs.crossings},           {"loops", cs.loops},
-         {"ambiguous_faces", cs.ambiguousFaces}, {"split_loops", cs.splitLoops}, {"unresolved_edges", cs.unresolvedEdges}};
+         {"ambiguous_faces", cs.ambiguousFaces}, {"split_loops", cs.splitLoops}, {"unresolved_edges", cs.unresolvedEdges},
+         {"intersecting_pairs_repaired", cs.intersectingPairs}, {"repaired_vertices", cs.repairedVertices},
+         {"flipped_edges", cs.flippedEdges}, {"unrepaired_pairs", cs.remainingIntersections}};
   Json phases = Json::object();
   for (const auto& [name, sec] : cs.phaseSeconds) phases[name] = sec;
   d["seconds"] = phases;
@@ -76,6 +78,7 @@ Json meshReportJson(const MeshReport& r, const ConvertReport* c) {
               {"thin_features", thin},
               {"post", postJson(r)}});
   if (r.topology) report["topology"] = topologyJson(*r.topology);
+  if (r.selfIntersections) report["self_intersections"] = *r.selfIntersections;
   Json seconds{{"sample", r.sampleSeconds}, {"mesh", r.meshSeconds}};
   if (c) seconds.update(Json{{"write", c->writeSeconds}, {"total", c->totalSeconds}});
   report["seconds"] = seconds;

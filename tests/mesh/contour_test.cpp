@@ -10,6 +10,7 @@
 #include "grid/level_set.h"
 #include "grid/vdb_access.h"
 #include "mesh/contour.h"
+#include "mesh/self_intersections.h"
 #include "mesh/vdb_mesher.h"
 #include "sdf/scene.h"
 #include "mesh_expect.h"
@@ -36,6 +37,7 @@ Meshed contourScene(const sdf::Scene& scene, std::optional<int> resolution, Cont
   grid::LevelSet ls = grid::sample(p, opt);
   mesh::ContourOptions co;
   co.materials = scene.materials;
+  co.clipBoundsWS = opt.boundsWS;  // as the pipeline does: the sampled field is max(f, box)
   out.mesh = mesh::contourLevelSet(ls, &p, method, co, &out.stats);
   return out;
 }
@@ -75,6 +77,55 @@ TEST(Contour, OneVoxelBandGivesTheSameClosedMesh) {
     }
 }
 
+// The field is clipped to the bounds (max(f, box)); the box's faces are sharp features like any
+// other. A plane and a sphere cut by bounds that fall on voxel centres and between them: every
+// vertex inside the bounds and on the clipped surface (within 0.05 voxel: faces, edges and dc's
+// corners), and dc's volume within 0.5 % of the clipped solid's.
+TEST(Contour, BoundsClipGivesFlatSharpBoxFaces) {
+  struct Case {
+    const char* sdf;
+    Aabb bounds;
+    double volume;  // of the clipped solid
+  };
+  const double pi = glm::pi<double>();
+  auto capped = [&](double r, double cut) {  // a sphere of radius r without the cap below y = -cut
+    const double hc = r - cut;
+    return 4.0 / 3.0 * pi * r * r * r - pi * hc * hc * (3 * r - hc) / 3.0;
+  };
+  const std::vector<Case> cases = {
+      {R"({"type": "plane"})", {Vec3(-1.0), Vec3(1.0)}, 4.0},                                         // on voxel centres
+      {R"({"type": "plane"})", {Vec3(-1.0, -1.03, -1.0), Vec3(1.0)}, 2.0 * 2.0 * 1.03},              // off in y
+      {R"({"type": "plane"})", {Vec3(-0.97, -1.03, -1.011), Vec3(1.013, 0.5, 0.993)}, 1.983 * 1.03 * 2.004},
+      {R"({"type": "sphere", "radius": 1})", {Vec3(-1.2, -0.5, -1.2), Vec3(1.2)}, capped(1.0, 0.5)},
+      {R"({"type": "sphere", "radius": 1})", {Vec3(-1.2, -0.4837, -1.2), Vec3(1.2)}, capped(1.0, 0.4837)},
+  };
+  for (const Case& c : cases) {
+    sdf::Scene scene = sdf::parseScene(c.sdf, "clip");
+    scene.bounds = c.bounds;
+    auto p = eval::compile(scene);
+    for (ContourMethod method : {ContourMethod::DualContouring, ContourMethod::MarchingCubes})
+      for (int res : {32, 64}) {
+        Meshed r = contourScene(scene, res, method, 1.0);
+        const std::string what = std::string(c.sdf) + " " + methodName(method) + " @" + std::to_string(res) +
+                                 " bounds y " + std::to_string(c.bounds.min.y);
+        test::expectClosedManifoldOutward(r.mesh, what);
+        double worst = 0.0, outside = 0.0;
+        for (const Vec3f& v : r.mesh.positions) {
+          const Vec3 q(v);
+          const Vec3 d = glm::abs(q - c.bounds.center()) - 0.5 * c.bounds.size();
+          const double box = glm::length(glm::max(d, Vec3(0.0))) + std::min(std::max(d.x, std::max(d.y, d.z)), 0.0);
+          const double f = std::max(p.distance(q), box);
+          worst = std::max(worst, std::abs(f) / r.h);
+          for (int a = 0; a < 3; ++a) outside = std::max({outside, c.bounds.min[a] - q[a], q[a] - c.bounds.max[a]});
+        }
+        EXPECT_LE(outside, 1e-6) << what;
+        EXPECT_LE(worst, 0.05) << what;
+        if (method == ContourMethod::DualContouring)
+          EXPECT_NEAR(mesh::analyzeTopology(r.mesh).signedVolume, c.volume, 0.005 * c.volume) << what;
+      }
+  }
+}
+
 TEST(Contour, SphereVolumeAndGenus) {
   sdf::Scene scene = sdf::parseScene(R"({"type": "sphere", "radius": 1})", "sphere");
   const double v = 4.0 / 3.0 * glm::pi<double>();
@@ -93,7 +144,7 @@ TEST(Contour, SphereVolumeAndGenus) {
 // would join two loops twice. Both meshers must stay closed and 2-manifold on every one.
 TEST(Contour, RandomFieldsAlwaysGiveClosedManifolds) {
   openvdb::initialize();
-  uint64_t ambiguous = 0, splits = 0;
+  uint64_t ambiguous = 0, splits = 0, repaired = 0;
   for (unsigned seed = 1; seed <= 300; ++seed) {
     std::mt19937 rng(seed);
     std::uniform_real_distribution<float> u(-1.0f, 1.0f);
@@ -119,6 +170,9 @@ TEST(Contour, RandomFieldsAlwaysGiveClosedManifolds) {
       ASSERT_EQ(t.nonManifoldVertices, 0u) << "seed " << seed << " " << methodName(method);
       ASSERT_EQ(t.misorientedEdges, 0u) << "seed " << seed << " " << methodName(method);
       ASSERT_EQ(st.unresolvedEdges, 0u);
+      ASSERT_EQ(st.remainingIntersections, 0u) << "seed " << seed << " " << methodName(method);
+      ASSERT_TRUE(mesh::selfIntersectingPairs(m).empty()) << "seed " << seed << " " << methodName(method);
+      repaired += st.intersectingPairs;
       if (method == ContourMethod::DualContouring) {
         ambiguous += st.ambiguousFaces;
         splits += st.splitLoops;
@@ -127,6 +181,7 @@ TEST(Contour, RandomFieldsAlwaysGiveClosedManifolds) {
   }
   EXPECT_GT(ambiguous, 1000u);
   EXPECT_GT(splits, 0u);  // the repair path is exercised
+  EXPECT_GT(repaired, 1000u);  // the intersection repair is exercised (49,163 pairs when written)
 }
 
 namespace {

@@ -5,6 +5,7 @@
 #include "grid/level_set.h"
 #include "mesh/contour.h"
 #include "mesh/postprocess.h"
+#include "mesh/self_intersections.h"
 #include "sdf/scene.h"
 #include "test_util.h"
 
@@ -16,6 +17,7 @@ mesh::Mesh meshOf(const sdf::Scene& scene, const eval::Program& p, int resolutio
   *h = opt.voxelSize;
   mesh::ContourOptions co;
   co.materials = scene.materials;
+  co.clipBoundsWS = opt.boundsWS;
   return mesh::contourLevelSet(grid::sample(p, opt), &p, mesh::ContourMethod::DualContouring, co);
 }
 }  // namespace
@@ -66,6 +68,31 @@ TEST(Decimate, MaxTrianglesIsHonoured) {
   EXPECT_GT(m.triangleCount(), 1900u);
   EXPECT_TRUE(mesh::analyzeTopology(m).closed());
   EXPECT_THROW(mesh::decimate(m, mesh::DecimateOptions{}, &p), Error);
+}
+
+// Collapses that would make triangles intersect are refused and the result is verified: an
+// intersection-free input (the meshers' output) stays intersection-free, down to few triangles,
+// on the twisted and showcase scenes.
+TEST(Decimate, DecimationAddsNoSelfIntersections) {
+  for (const char* name : {"twisted.json", "showcase.json"}) {
+    sdf::Scene scene = sdf::loadSceneFile(test::scenePath(name));
+    auto p = eval::compile(scene);
+    double h = 0;
+    mesh::Mesh m = meshOf(scene, p, 40, &h);
+    ASSERT_TRUE(mesh::selfIntersectingPairs(m).empty()) << name;
+    for (size_t keep : {size_t(10)}) {
+      mesh::Mesh d = m;
+      mesh::DecimateOptions o;
+      o.maxTriangles = m.triangleCount() / keep;
+      mesh::PostStats st;
+      mesh::decimate(d, o, &p, &st);
+      EXPECT_LT(d.triangleCount(), m.triangleCount()) << name;
+      EXPECT_FALSE(st.decimationKeptInput) << name;
+      EXPECT_TRUE(mesh::selfIntersectingPairs(d).empty()) << name << " 1/" << keep;
+      const mesh::Topology t = mesh::analyzeTopology(d);
+      EXPECT_TRUE(t.closed() && t.manifold() && t.oriented()) << name;
+    }
+  }
 }
 
 TEST(Clean, CollapsesZeroAreaTrianglesAndKeepsClosedness) {

@@ -1,0 +1,215 @@
+// The verified local repair of self-intersections; see self_intersections.h.
+#include <algorithm>
+#include <array>
+
+#include "mesh/self_intersections.h"
+
+namespace sdfkit::mesh {
+
+namespace {
+
+/// Vertex -> triangles, kept up to date across flips.
+struct Incidence {
+  std::vector<std::vector<uint32_t>> tris;
+  explicit Incidence(const Mesh& m) : tris(m.positions.size()) {
+    for (size_t t = 0; t < m.triangleCount(); ++t)
+      for (int k = 0; k < 3; ++k) tris[m.indices[3 * t + k]].push_back(uint32_t(t));
+  }
+  void remove(uint32_t v, uint32_t t) {
+    auto& l = tris[v];
+    l.erase(std::remove(l.begin(), l.end(), t), l.end());
+  }
+};
+
+/// The triangle other than t holding the directed edge u -> w, or -1.
+int64_t triangleWithEdge(const Mesh& m, const Incidence& inc, uint32_t u, uint32_t w, uint32_t t) {
+  for (uint32_t s : inc.tris[u]) {
+    if (s == t) continue;
+    const uint32_t* v = &m.indices[3 * size_t(s)];
+    for (int k = 0; k < 3; ++k)
+      if (v[k] == u && v[(k + 1) % 3] == w) return s;
+  }
+  return -1;
+}
+
+bool edgeExists(const Mesh& m, const Incidence& inc, uint32_t u, uint32_t w) {
+  for (uint32_t s : inc.tris[u]) {
+    const uint32_t* v = &m.indices[3 * size_t(s)];
+    if (v[0] == w || v[1] == w || v[2] == w) return true;
+  }
+  return false;
+}
+
+/// Flips one edge of triangle t (longest first) whose flip keeps the mesh 2-manifold; returns the
+/// other triangle changed, or -1.
+int64_t flipEdgeOf(Mesh& m, Incidence& inc, uint32_t t) {
+  uint32_t* v = &m.indices[3 * size_t(t)];
+  std::array<int, 3> order{0, 1, 2};
+  auto len = [&](int k) {
+    const Vec3 d = Vec3(m.positions[v[(k + 1) % 3]]) - Vec3(m.positions[v[k]]);
+    return glm::dot(d, d);
+  };
+  std::sort(order.begin(), order.end(), [&](int a, int b) { return len(a) > len(b); });
+  for (int k : order) {
+    const uint32_t u = v[k], w = v[(k + 1) % 3], x = v[(k + 2) % 3];
+    const int64_t t2 = triangleWithEdge(m, inc, w, u, t);
+    if (t2 < 0) continue;
+    uint32_t* v2 = &m.indices[3 * size_t(t2)];
+    uint32_t y = v2[0] + v2[1] + v2[2] - u - w;
+    if (y == x || edgeExists(m, inc, x, y)) continue;
+    // (u, w, x) and (w, u, y) -> (x, u, y) and (y, w, x): the same oriented boundary.
+    v[0] = x, v[1] = u, v[2] = y;
+    v2[0] = y, v2[1] = w, v2[2] = x;
+    inc.remove(w, t), inc.remove(u, uint32_t(t2));
+    inc.tris[y].push_back(t), inc.tris[x].push_back(uint32_t(t2));
+    return t2;
+  }
+  return -1;
+}
+
+}  // namespace
+
+namespace {
+void repairRounds(Mesh& m, const TriangleIndex& index, std::vector<TrianglePair> pairs, const std::vector<Vec3f>& original,
+                  const std::vector<Vec3f>& fallback, const std::vector<uint8_t>& feature, const Projector& project,
+                  int maxRounds, RepairStats& st);
+}  // namespace
+
+RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback, const std::vector<uint8_t>& feature,
+                                    const Projector& project, const std::vector<Vec3f>* retry, int maxRounds) {
+  RepairStats st;
+  const TriangleIndex index(m);
+  const std::vector<TrianglePair> found = index.allPairs(m);
+  st.initialPairs = found.size();
+  if (found.empty()) return st;
+  const std::vector<Vec3f> original = m.positions;
+  const std::vector<uint32_t> originalIndices = m.indices;
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    const std::vector<Vec3f>& fb = attempt == 0 && retry ? *retry : fallback;
+    if (attempt == 1) {
+      if (!retry || st.remainingPairs == 0) break;
+      m.positions = original, m.indices = originalIndices;  // start again from the input
+    }
+    repairRounds(m, index, found, original, fb, feature, project, maxRounds, st);
+  }
+  return st;
+}
+
+namespace {
+
+void repairRounds(Mesh& m, const TriangleIndex& index, std::vector<TrianglePair> pairs, const std::vector<Vec3f>& original,
+                  const std::vector<Vec3f>& fallback, const std::vector<uint8_t>& feature, const Projector& project,
+                  int maxRounds, RepairStats& st) {
+  // Queries pass the largest distance a vertex has moved so far (maxMoved), so they stay exact.
+  double maxMoved = 0.0;
+  const size_t nv = m.positions.size(), nt = m.triangleCount();
+  std::vector<uint8_t> level(nv, 0), moved(nv, 0), flipped(nt, 0), dirtyMark(nt, 0), smoothed(nv, 0);
+  Incidence inc(m);
+  std::vector<uint32_t> flippedList;  // triangles whose corners changed: not where the index filed them
+  for (int round = 0; round < maxRounds && !pairs.empty(); ++round) {
+    st.rounds++;
+    std::vector<uint32_t> bad;
+    for (const TrianglePair& p : pairs) bad.push_back(p.a), bad.push_back(p.b);
+    std::sort(bad.begin(), bad.end());
+    bad.erase(std::unique(bad.begin(), bad.end()), bad.end());
+    std::vector<uint32_t> changedVerts, dirty;
+    auto markDirty = [&](uint32_t t) {
+      if (!dirtyMark[t]) dirtyMark[t] = 1, dirty.push_back(t);
+    };
+    // One step of vertex v toward its fallback (halfway, then all the way), once per round; the
+    // targets are projected onto the surface (when a projector is given) after the loop.
+    std::vector<Vec3f> targets;
+    auto done = [&](uint32_t v) { return level[v] >= 2 || original[v] == fallback[v]; };
+    auto featureOf = [&](uint32_t v) { return feature.empty() ? 0 : int(feature[v]); };
+    auto step = [&](uint32_t v) {
+      if (done(v) || moved[v]) return;
+      moved[v] = 1;
+      if (level[v] == 0) st.movedVertices++;
+      level[v]++;
+      targets.push_back(level[v] == 1 ? Vec3f(0.5 * (Vec3(original[v]) + Vec3(fallback[v]))) : fallback[v]);
+      changedVerts.push_back(v);
+    };
+    for (uint32_t t : bad) {
+      // Plain vertices first; feature vertices (corners, creases) only once those are at their
+      // fallback, so that a fold next to a feature does not cost the feature its sharpness.
+      bool atFallback = true;
+      for (int pass = 0; pass < 2 && atFallback; ++pass)  // plain vertices, then features
+        for (int k = 0; k < 3; ++k) {
+          const uint32_t v = m.indices[3 * size_t(t) + k];
+          if (done(v) || (pass == 0 && featureOf(v) > 0)) continue;
+          atFallback = false;
+          step(v);
+        }
+      if (atFallback && flipped[t]) {
+        // Its own corners and its flip did not help: relax the neighbourhood (the corners of the
+        // triangles around its corners), which is where the other sheet's fold comes from.
+        for (int k = 0; k < 3; ++k)
+          for (uint32_t s2 : inc.tris[m.indices[3 * size_t(t) + k]])
+            for (int j = 0; j < 3; ++j) step(m.indices[3 * size_t(s2) + j]);
+      }
+      if (atFallback && !flipped[t]) {
+        flipped[t] = 1;
+        const int64_t t2 = flipEdgeOf(m, inc, t);
+        if (t2 >= 0) {
+          flipped[size_t(t2)] = 1;
+          flippedList.push_back(t), flippedList.push_back(uint32_t(t2));
+          st.flippedEdges++;
+          markDirty(t), markDirty(uint32_t(t2));
+        }
+      }
+    }
+    if (project && !changedVerts.empty()) project(changedVerts, targets);
+    for (size_t i = 0; i < changedVerts.size(); ++i) {
+      const uint32_t v = changedVerts[i];
+      m.positions[v] = targets[i];
+      maxMoved = std::max(maxMoved, double(glm::length(Vec3(targets[i]) - Vec3(original[v]))));
+    }
+    if (changedVerts.empty() && dirty.empty()) {
+      // Last resort, where the fallbacks and flips did not help: each corner of a remaining
+      // triangle moves toward the centroid of its neighbours (halfway or all the way) when that
+      // lowers the number of pairs its triangles take part in (verified, exact).
+      std::vector<uint32_t> corners;
+      for (uint32_t t : bad)
+        for (int k = 0; k < 3; ++k) corners.push_back(m.indices[3 * size_t(t) + k]);
+      std::sort(corners.begin(), corners.end());
+      corners.erase(std::unique(corners.begin(), corners.end()), corners.end());
+      for (uint32_t v : corners) {
+        if (smoothed[v] >= 8) continue;
+        smoothed[v]++;
+        Vec3 c(0.0);
+        int n = 0;
+        for (uint32_t s2 : inc.tris[v])
+          for (int j = 0; j < 3; ++j)
+            if (m.indices[3 * size_t(s2) + j] != v) c += Vec3(m.positions[m.indices[3 * size_t(s2) + j]]), ++n;
+        if (!n) continue;
+        c /= double(n);
+        const Vec3f here = m.positions[v];
+        size_t best = index.pairsOf(m, inc.tris[v], flippedList, maxMoved + 2.0 * glm::length(c - Vec3(here))).size();
+        Vec3f bestAt = here;
+        for (double f : {0.5, 1.0}) {
+          m.positions[v] = Vec3f(Vec3(here) + f * (c - Vec3(here)));
+          const size_t k = index.pairsOf(m, inc.tris[v], flippedList, maxMoved + 2.0 * glm::length(c - Vec3(here))).size();
+          if (k < best) best = k, bestAt = m.positions[v];
+        }
+        m.positions[v] = bestAt;
+        if (bestAt != here) changedVerts.push_back(v), st.smoothedVertices++;
+        maxMoved = std::max(maxMoved, double(glm::length(Vec3(bestAt) - Vec3(original[v]))));
+      }
+    }
+    for (uint32_t v : changedVerts) {
+      moved[v] = 0;
+      for (uint32_t t : inc.tris[v]) markDirty(t);
+    }
+    if (dirty.empty()) break;  // nothing left to try
+    std::vector<TrianglePair> next = index.pairsOf(m, dirty, flippedList, maxMoved);
+    for (const TrianglePair& p : pairs)
+      if (!dirtyMark[p.a] && !dirtyMark[p.b]) next.push_back(p);
+    for (uint32_t t : dirty) dirtyMark[t] = 0;
+    pairs.swap(next);
+  }
+  st.remainingPairs = pairs.size();
+}
+
+}  // namespace
+
+}  // namespace sdfkit::mesh

@@ -1,0 +1,403 @@
+// Self-intersection tests of indexed meshes; see self_intersections.h. The only file of lib/mesh
+// that includes CGAL (kernel predicates only: they compile quickly, unlike PMP).
+#include "mesh/self_intersections.h"
+
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/intersections.h>
+#include <tbb/blocked_range.h>
+#include <tbb/combinable.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
+
+#include <algorithm>
+#include <glm/gtc/constants.hpp>
+#include <cmath>
+
+namespace sdfkit::mesh {
+
+namespace {
+
+using K = CGAL::Exact_predicates_inexact_constructions_kernel;
+using P3 = K::Point_3;
+
+inline P3 cp(const Vec3f& p) { return P3(double(p.x), double(p.y), double(p.z)); }
+
+/// Sign of the side of q relative to the plane through a, b, c when the floating-point value is
+/// certain (error bound well below its magnitude); 0 when it is not.
+inline int certainSide(const Vec3f& a, const Vec3f& b, const Vec3f& c, const Vec3f& q) {
+  const double bx = double(b.x) - a.x, by = double(b.y) - a.y, bz = double(b.z) - a.z;
+  const double cx = double(c.x) - a.x, cy = double(c.y) - a.y, cz = double(c.z) - a.z;
+  const double qx = double(q.x) - a.x, qy = double(q.y) - a.y, qz = double(q.z) - a.z;
+  const double nx = by * cz - bz * cy, ny = bz * cx - bx * cz, nz = bx * cy - by * cx;
+  const double s = nx * qx + ny * qy + nz * qz;
+  const double mag = (std::abs(bx) + std::abs(by) + std::abs(bz)) * (std::abs(cx) + std::abs(cy) + std::abs(cz)) *
+                     (std::abs(qx) + std::abs(qy) + std::abs(qz));
+  if (std::abs(s) <= 1e-12 * mag) return 0;
+  return s > 0 ? 1 : -1;
+}
+
+/// True when q0 and q1 lie certainly strictly on the same side of the plane of triangle (a, b, c).
+inline bool certainlySameSide(const Vec3f& a, const Vec3f& b, const Vec3f& c, const Vec3f& q0, const Vec3f& q1) {
+  const int s0 = certainSide(a, b, c, q0);
+  return s0 != 0 && s0 == certainSide(a, b, c, q1);
+}
+
+/// True when, projected onto the coordinate plane most orthogonal to a's normal, some edge line of
+/// either triangle certainly separates them (a margin far above rounding): then they are disjoint
+/// in 3D too. Decides the common coplanar pairs of flat regions without exact arithmetic.
+bool separatedInPlane(const Vec3f a[3], const Vec3f b[3]) {
+  const Vec3 n = glm::cross(Vec3(a[1]) - Vec3(a[0]), Vec3(a[2]) - Vec3(a[0]));
+  const Vec3 an = glm::abs(n);
+  const int drop = an.x >= an.y && an.x >= an.z ? 0 : an.y >= an.z ? 1 : 2;
+  const int u = (drop + 1) % 3, w = (drop + 2) % 3;
+  auto sepBy = [&](const Vec3f t[3], const Vec3f o[3]) {
+    // Orientation of t in the plane, so that "outside" an edge is well defined.
+    const double ta = (double(t[1][u]) - t[0][u]) * (double(t[2][w]) - t[0][w]) -
+                      (double(t[1][w]) - t[0][w]) * (double(t[2][u]) - t[0][u]);
+    if (ta == 0.0) return false;
+    const double sg = ta > 0 ? 1.0 : -1.0;
+    for (int e = 0; e < 3; ++e) {
+      const Vec3f &p = t[e], &q = t[(e + 1) % 3];
+      const double ex = double(q[u]) - p[u], ey = double(q[w]) - p[w];
+      bool allOut = true;
+      for (int k = 0; k < 3 && allOut; ++k) {
+        const double dx = double(o[k][u]) - p[u], dy = double(o[k][w]) - p[w];
+        const double c = sg * (ex * dy - ey * dx);
+        allOut = c < -1e-9 * (std::abs(ex) + std::abs(ey)) * (std::abs(dx) + std::abs(dy));
+      }
+      if (allOut) return true;
+    }
+    return false;
+  };
+  return sepBy(a, b) || sepBy(b, a);
+}
+
+bool degenerate(const Mesh& m, uint32_t t) {
+  const uint32_t* v = &m.indices[3 * size_t(t)];
+  if (v[0] == v[1] || v[1] == v[2] || v[0] == v[2]) return true;
+  return CGAL::collinear(cp(m.positions[v[0]]), cp(m.positions[v[1]]), cp(m.positions[v[2]]));
+}
+
+inline bool overlap(const Box& a, const Box& b) {
+  return a.lo.x <= b.hi.x && b.lo.x <= a.hi.x && a.lo.y <= b.hi.y && b.lo.y <= a.hi.y && a.lo.z <= b.hi.z &&
+         b.lo.z <= a.hi.z;
+}
+
+/// Per vertex: whether its fan is certainly embedded. Projected onto the plane normal to the
+/// fan's mean normal, every triangle is positively oriented (with a margin well above rounding)
+/// and the angles at the vertex add up to 2 pi: a closed fan whose projection winds once, so it
+/// covers each direction once and no two of its triangles meet other than along their shared
+/// edge or at the vertex. Pairs sharing such a vertex need no test. Conservative: a fan it cannot
+/// certify (open, non-manifold, steep, degenerate) is tested pair by pair.
+std::vector<uint8_t> embeddedFans(const Mesh& m) {
+  const size_t nv = m.positions.size(), nt = m.triangleCount();
+  std::vector<uint32_t> start(nv + 1, 0), list(3 * nt);
+  for (uint32_t v : m.indices) start[v + 1]++;
+  for (size_t v = 0; v < nv; ++v) start[v + 1] += start[v];
+  {
+    std::vector<uint32_t> at(start.begin(), start.end() - 1);
+    for (size_t t = 0; t < nt; ++t)
+      for (int k = 0; k < 3; ++k) list[at[m.indices[3 * t + size_t(k)]]++] = uint32_t(t);
+  }
+  std::vector<uint8_t> safe(nv, 0);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 4096), [&](const tbb::blocked_range<size_t>& r) {
+    std::vector<uint32_t> as, bs;
+    for (size_t v = r.begin(); v < r.end(); ++v) {
+      const uint32_t b0 = start[v], b1 = start[v + 1];
+      if (b1 - b0 < 3) continue;
+      const Vec3 c(m.positions[v]);
+      Vec3 nsum(0.0);
+      as.clear(), bs.clear();
+      for (uint32_t i = b0; i < b1; ++i) {
+        const uint32_t* tv = &m.indices[3 * size_t(list[i])];
+        const int k = tv[0] == v ? 0 : tv[1] == v ? 1 : 2;
+        const uint32_t a = tv[(k + 1) % 3], b = tv[(k + 2) % 3];
+        as.push_back(a), bs.push_back(b);
+        nsum += glm::cross(Vec3(m.positions[a]) - c, Vec3(m.positions[b]) - c);
+      }
+      std::sort(as.begin(), as.end()), std::sort(bs.begin(), bs.end());
+      if (as != bs || std::adjacent_find(as.begin(), as.end()) != as.end()) continue;  // not one closed fan
+      const double ln = glm::length(nsum);
+      if (!(ln > 0.0)) continue;
+      const Vec3 d = nsum / ln;
+      const Vec3 e1 = glm::normalize(std::abs(d.x) < 0.6 ? glm::cross(d, Vec3(1, 0, 0)) : glm::cross(d, Vec3(0, 1, 0)));
+      const Vec3 e2 = glm::cross(d, e1);
+      // Every projected triangle positively oriented: the ring winds around the vertex a whole
+      // number of times, counted as the sectors that hold the direction e1 (each sector is
+      // under pi, so it holds e1 when its first edge is at or below it and its second above).
+      int winding = 0;
+      bool ok = true;
+      for (uint32_t i = b0; i < b1 && ok; ++i) {
+        const uint32_t* tv = &m.indices[3 * size_t(list[i])];
+        const int k = tv[0] == v ? 0 : tv[1] == v ? 1 : 2;
+        const Vec3 pa = Vec3(m.positions[tv[(k + 1) % 3]]) - c, pb = Vec3(m.positions[tv[(k + 2) % 3]]) - c;
+        const double ax = glm::dot(pa, e1), ay = glm::dot(pa, e2), bx = glm::dot(pb, e1), by = glm::dot(pb, e2);
+        const double cr = ax * by - ay * bx;
+        ok = cr > 1e-9 * (std::abs(ax) + std::abs(ay)) * (std::abs(bx) + std::abs(by));
+        if (ay <= 0.0 && by > 0.0) ++winding;  // with cr > 0 the sector crosses +e1, not -e1
+      }
+      safe[v] = ok && winding == 1;
+    }
+  });
+  return safe;
+}
+
+}  // namespace
+
+bool trianglesIntersect(const Mesh& m, uint32_t a, uint32_t b) {
+  const uint32_t* ha = &m.indices[3 * size_t(a)];
+  const uint32_t* hb = &m.indices[3 * size_t(b)];
+  const Vec3f pa[3] = {m.positions[ha[0]], m.positions[ha[1]], m.positions[ha[2]]};
+  const Vec3f pb[3] = {m.positions[hb[0]], m.positions[hb[1]], m.positions[hb[2]]};
+  return trianglesIntersect(ha, pa, hb, pb);
+}
+
+bool trianglesIntersect(const uint32_t ha[3], const Vec3f pa[3], const uint32_t hb[3], const Vec3f pb[3]) {
+  // Corner positions by vertex id (ids of a then of b), so that the tests below read like
+  // lookups into one position array.
+  struct Lookup {
+    const uint32_t *ha, *hb;
+    const Vec3f *pa, *pb;
+    const Vec3f& operator[](uint32_t id) const {
+      for (int k = 0; k < 3; ++k)
+        if (ha[k] == id) return pa[k];
+      for (int k = 0; k < 3; ++k)
+        if (hb[k] == id) return pb[k];
+      return pa[0];
+    }
+  } P{ha, hb, pa, pb};
+  int shared = 0, ia = -1, ib = -1;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      if (ha[i] == hb[j]) {
+        ++shared;
+        if (ia < 0) ia = i, ib = j;
+      }
+  if (shared == 3) return true;  // the same triangle twice
+  if (shared == 2) {
+    // A shared edge: they intersect when the fourth point lies in the plane, on the same side of
+    // the edge as the third (folded onto each other).
+    int ra = 0, rb = 0;
+    for (int i = 0; i < 3; ++i) {
+      if (ha[i] != hb[0] && ha[i] != hb[1] && ha[i] != hb[2]) ra = i;
+      if (hb[i] != ha[0] && hb[i] != ha[1] && hb[i] != ha[2]) rb = i;
+    }
+    const Vec3f &r = P[ha[ra]], &s = P[hb[rb]], &p = P[ha[(ra + 1) % 3]], &q = P[ha[(ra + 2) % 3]];
+    if (certainSide(p, q, r, s) != 0) return false;
+    // Coplanar: folded onto each other only if r and s are on the same side of the edge p q. For
+    // an edge traversed both ways (an oriented mesh) that means opposite normals, so clearly
+    // agreeing normals rule it out without the exact test.
+    if (hb[(rb + 1) % 3] == ha[(ra + 2) % 3]) {
+      const Vec3 na = glm::cross(Vec3(q) - Vec3(p), Vec3(r) - Vec3(p));
+      const Vec3 nb = glm::cross(Vec3(p) - Vec3(q), Vec3(s) - Vec3(q));
+      if (glm::dot(na, nb) > 1e-6 * glm::length(na) * glm::length(nb)) return false;
+    }
+    const P3 pp = cp(p), pq = cp(q), pr = cp(r), ps = cp(s);
+    return CGAL::coplanar(pp, pq, pr, ps) && CGAL::coplanar_orientation(pp, pq, pr, ps) == CGAL::POSITIVE;
+  }
+  const Vec3f &a0 = P[ha[0]], &a1 = P[ha[1]], &a2 = P[ha[2]];
+  const Vec3f &b0 = P[hb[0]], &b1 = P[hb[1]], &b2 = P[hb[2]];
+  if (shared == 1) {
+    // A shared vertex: they intersect when the opposite edge of one meets the other.
+    const Vec3f &sa0 = P[ha[(ia + 1) % 3]], &sa1 = P[ha[(ia + 2) % 3]];
+    const Vec3f &sb0 = P[hb[(ib + 1) % 3]], &sb1 = P[hb[(ib + 2) % 3]];
+    const bool clearB = certainlySameSide(a0, a1, a2, sb0, sb1);  // b's opposite edge misses a's plane
+    const bool clearA = certainlySameSide(b0, b1, b2, sa0, sa1);
+    if (clearA && clearB) return false;
+    const K::Triangle_3 ta(cp(a0), cp(a1), cp(a2)), tb(cp(b0), cp(b1), cp(b2));
+    if (!clearB && CGAL::do_intersect(ta, K::Segment_3(cp(sb0), cp(sb1)))) return true;
+    return !clearA && CGAL::do_intersect(tb, K::Segment_3(cp(sa0), cp(sa1)));
+  }
+  const int s0 = certainSide(a0, a1, a2, b0);
+  if (s0 != 0 && s0 == certainSide(a0, a1, a2, b1) && s0 == certainSide(a0, a1, a2, b2)) return false;
+  const int r0 = certainSide(b0, b1, b2, a0);
+  if (r0 != 0 && r0 == certainSide(b0, b1, b2, a1) && r0 == certainSide(b0, b1, b2, a2)) return false;
+  if (separatedInPlane(pa, pb)) return false;
+  return CGAL::do_intersect(K::Triangle_3(cp(a0), cp(a1), cp(a2)), K::Triangle_3(cp(b0), cp(b1), cp(b2)));
+}
+
+namespace {
+
+void sortPairs(std::vector<TrianglePair>& out) {
+  std::sort(out.begin(), out.end(), [](const TrianglePair& x, const TrianglePair& y) {
+    return x.a != y.a ? x.a < y.a : x.b < y.b;
+  });
+  out.erase(std::unique(out.begin(), out.end(), [](const TrianglePair& x, const TrianglePair& y) {
+              return x.a == y.a && x.b == y.b;
+            }), out.end());
+}
+
+}  // namespace
+
+TriangleIndex::TriangleIndex(const Mesh& m, double margin) : margin_(margin) {
+  const size_t nt = m.triangleCount();
+  box_.resize(nt);
+  tbb::combinable<double> extent([] { return 0.0; });
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 4096), [&](const tbb::blocked_range<size_t>& r) {
+    double& e = extent.local();
+    for (size_t t = r.begin(); t < r.end(); ++t) {
+      box_[t] = boxOf(m, uint32_t(t));
+      const Vec3f d = box_[t].hi - box_[t].lo;
+      e += double(std::max(d.x, std::max(d.y, d.z)));
+    }
+  });
+  const Aabb all = boundsOf(m);
+  origin_ = all.min;
+  const Vec3 span = all.max - all.min;
+  const double maxSpan = std::max(span.x, std::max(span.y, span.z));
+  const double meanExtent = nt ? extent.combine([](double x, double y) { return x + y; }) / double(nt) : 0.0;
+  cell_ = std::max({2.0 * meanExtent, maxSpan / double(1 << 20), 1e-30});
+  // Triangles no larger than a cell are filed once, by the cell of their centre; two of them
+  // whose boxes overlap have centres at most a cell apart on each axis. Larger ones are listed.
+  std::vector<std::pair<uint64_t, uint32_t>> filed;
+  filed.reserve(nt);
+  for (size_t t = 0; t < nt; ++t) {
+    const Vec3f d = box_[t].hi - box_[t].lo;
+    if (double(std::max(d.x, std::max(d.y, d.z))) > cell_) big_.push_back(uint32_t(t));
+    else filed.emplace_back(keyOf(0.5 * (Vec3(box_[t].lo) + Vec3(box_[t].hi))), uint32_t(t));
+  }
+  tbb::parallel_sort(filed.begin(), filed.end());
+  order_.resize(filed.size());
+  sortedBox_.resize(filed.size());
+  for (size_t i = 0; i < filed.size(); ++i) {
+    order_[i] = filed[i].second;
+    sortedBox_[i] = box_[filed[i].second];
+    if (i == 0 || filed[i].first != filed[i - 1].first) {
+      cellKey_.push_back(filed[i].first);
+      cellStart_.push_back(uint32_t(i));
+    }
+  }
+  cellStart_.push_back(uint32_t(filed.size()));
+}
+
+uint64_t TriangleIndex::keyOf(const Vec3& p) const {
+  uint64_t k = 0;
+  for (int a = 0; a < 3; ++a) k = (k << 21) | coord(p[a], a);
+  return k;
+}
+
+uint64_t TriangleIndex::coord(double x, int a) const {
+  const double c = std::floor((x - origin_[a]) / cell_) + 1.0;  // +1: room for a neighbour below
+  return uint64_t(std::clamp(c, 0.0, double((1 << 21) - 1)));
+}
+
+int64_t TriangleIndex::findCell(uint64_t key) const {
+  auto it = std::lower_bound(cellKey_.begin(), cellKey_.end(), key);
+  return it != cellKey_.end() && *it == key ? int64_t(it - cellKey_.begin()) : -1;
+}
+
+Box TriangleIndex::boxOf(const Mesh& m, uint32_t t) {
+  const uint32_t* v = &m.indices[3 * size_t(t)];
+  const Vec3f &p0 = m.positions[v[0]], &p1 = m.positions[v[1]], &p2 = m.positions[v[2]];
+  return {glm::min(p0, glm::min(p1, p2)), glm::max(p0, glm::max(p1, p2))};
+}
+
+void TriangleIndex::candidates(const Box& q, double margin, std::vector<uint32_t>& out) const {
+  // Filed centres within the query box grown by half a cell and the margin.
+  const double g = 0.5 * cell_ + margin;
+  uint64_t lo[3], hi[3];
+  for (int a = 0; a < 3; ++a) lo[a] = coord(double(q.lo[a]) - g, a), hi[a] = coord(double(q.hi[a]) + g, a);
+  for (uint64_t x = lo[0]; x <= hi[0]; ++x)
+    for (uint64_t y = lo[1]; y <= hi[1]; ++y)
+      for (uint64_t z = lo[2]; z <= hi[2]; ++z) {
+        const int64_t c = findCell((x << 42) | (y << 21) | z);
+        if (c < 0) continue;
+        out.insert(out.end(), order_.begin() + cellStart_[size_t(c)], order_.begin() + cellStart_[size_t(c) + 1]);
+      }
+  out.insert(out.end(), big_.begin(), big_.end());
+}
+
+std::vector<TrianglePair> TriangleIndex::allPairs(const Mesh& m) const {
+  std::vector<TrianglePair> out;
+  const std::vector<uint8_t> safe = embeddedFans(m);
+  auto test = [&](uint32_t a, uint32_t b, std::vector<TrianglePair>& f) {
+    const uint32_t* va = &m.indices[3 * size_t(a)];
+    const uint32_t* vb = &m.indices[3 * size_t(b)];
+    for (int i = 0; i < 3; ++i)  // a shared vertex with an embedded fan: they cannot meet
+      if (safe[va[i]] && (va[i] == vb[0] || va[i] == vb[1] || va[i] == vb[2])) return;
+    if (trianglesIntersect(m, a, b)) f.push_back({std::min(a, b), std::max(a, b)});
+  };
+  tbb::combinable<std::vector<TrianglePair>> found;
+  const size_t nc = cellKey_.size();
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nc, 256), [&](const tbb::blocked_range<size_t>& r) {
+    std::vector<TrianglePair>& f = found.local();
+    for (size_t c = r.begin(); c < r.end(); ++c) {
+      const uint32_t b0 = cellStart_[c], b1 = cellStart_[c + 1];
+      for (uint32_t i = b0; i < b1; ++i)
+        for (uint32_t j = i + 1; j < b1; ++j)
+          if (overlap(sortedBox_[i], sortedBox_[j])) test(order_[i], order_[j], f);
+      // The 13 neighbour cells after this one (the other 13 see this one).
+      const uint64_t k = cellKey_[c];
+      const uint64_t x = k >> 42, y = (k >> 21) & 0x1fffff, z = k & 0x1fffff;
+      for (int dx = 0; dx <= 1; ++dx)
+        for (int dy = dx ? -1 : 0; dy <= 1; ++dy)
+          for (int dz = (dx || dy) ? -1 : 1; dz <= 1; ++dz) {
+            const int64_t n = findCell(((x + uint64_t(dx)) << 42) | ((y + uint64_t(dy)) << 21) | (z + uint64_t(dz)));
+            if (n < 0) continue;
+            for (uint32_t i = b0; i < b1; ++i)
+              for (uint32_t j = cellStart_[size_t(n)]; j < cellStart_[size_t(n) + 1]; ++j)
+                if (overlap(sortedBox_[i], sortedBox_[j])) test(order_[i], order_[j], f);
+          }
+    }
+  });
+  // Large triangles against everything near them.
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, big_.size(), 16), [&](const tbb::blocked_range<size_t>& r) {
+    std::vector<TrianglePair>& f = found.local();
+    std::vector<uint32_t> cand;
+    for (size_t i = r.begin(); i < r.end(); ++i) {
+      const uint32_t a = big_[i];
+      cand.clear();
+      candidates(box_[a], 0.0, cand);
+      for (uint32_t b : cand)
+        if (b != a && !(isBig(b) && b < a) && overlap(box_[a], box_[b])) test(a, b, f);
+    }
+  });
+  found.combine_each([&](const std::vector<TrianglePair>& f) { out.insert(out.end(), f.begin(), f.end()); });
+  // Degenerate triangles (rare): exact collinearity only where the float area is tiny.
+  for (size_t t = 0; t < m.triangleCount(); ++t) {
+    const uint32_t* v = &m.indices[3 * t];
+    const Vec3 e1 = Vec3(m.positions[v[1]]) - Vec3(m.positions[v[0]]);
+    const Vec3 e2 = Vec3(m.positions[v[2]]) - Vec3(m.positions[v[0]]);
+    const Vec3 n = glm::cross(e1, e2);
+    if (glm::dot(n, n) <= 1e-20 * glm::dot(e1, e1) * glm::dot(e2, e2) && degenerate(m, uint32_t(t)))
+      out.push_back({uint32_t(t), uint32_t(t)});
+  }
+  sortPairs(out);
+  return out;
+}
+
+bool TriangleIndex::isBig(uint32_t t) const { return std::binary_search(big_.begin(), big_.end(), t); }
+
+std::vector<TrianglePair> TriangleIndex::pairsOf(const Mesh& m, const std::vector<uint32_t>& only,
+                                                 const std::vector<uint32_t>& extra) const {
+  return pairsOf(m, only, extra, margin_);
+}
+
+std::vector<TrianglePair> TriangleIndex::pairsOf(const Mesh& m, const std::vector<uint32_t>& only,
+                                                 const std::vector<uint32_t>& extra, double margin) const {
+  std::vector<TrianglePair> out;
+  std::vector<uint8_t> inOnly(m.triangleCount(), 0);
+  for (uint32_t t : only) inOnly[t] = 1;
+  std::vector<uint32_t> cand;
+  for (uint32_t a : only) {
+    if (degenerate(m, a)) out.push_back({a, a});
+    const Box ba = boxOf(m, a);
+    cand.clear();
+    candidates(ba, margin, cand);
+    for (uint32_t b : extra)
+      if (overlap(ba, boxOf(m, b))) cand.push_back(b);
+    for (uint32_t b : cand) {
+      if (b == a || (inOnly[b] && b < a)) continue;
+      if (overlap(ba, boxOf(m, b)) && trianglesIntersect(m, a, b)) out.push_back({std::min(a, b), std::max(a, b)});
+    }
+  }
+  sortPairs(out);
+  return out;
+}
+
+std::vector<TrianglePair> selfIntersectingPairs(const Mesh& m) {
+  if (m.triangleCount() == 0) return {};
+  return TriangleIndex(m).allPairs(m);
+}
+
+}  // namespace sdfkit::mesh

@@ -1,0 +1,100 @@
+#pragma once
+// Self-intersections of an indexed triangle mesh, found locally and decided exactly, and their
+// repair. Two triangles intersect when they meet other than through their shared vertices or
+// shared edge: the definition of CGAL's PMP::self_intersections (validate::analyzeTopology
+// counts the same pairs over a whole mesh). Candidates are the pairs whose bounding boxes
+// overlap (a uniform grid of cells about twice the mean triangle size); each candidate is first
+// tried with a floating-point plane-side test whose error bound is checked, and decided with
+// CGAL's exact predicates (Epick) when that test cannot tell. CGAL's headers stay in
+// self_intersections.cpp.
+// Thread safety: the functions are reentrant; they parallelise internally (TBB).
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "mesh/mesh.h"
+
+namespace sdfkit::mesh {
+
+struct TrianglePair {
+  uint32_t a = 0, b = 0;  ///< triangle indices, a < b; a == b: a degenerate triangle (collinear corners)
+};
+
+/// The intersecting pairs (sorted). A degenerate triangle is reported as the pair (t, t): its
+/// neighbours touch along a segment, which CGAL counts as intersections.
+std::vector<TrianglePair> selfIntersectingPairs(const Mesh& mesh);
+
+struct Box {
+  Vec3f lo, hi;
+};
+
+/// The candidate structure: triangles filed by the grid cell of their box centre (cells of twice
+/// the mean triangle size), larger triangles in a list. Built once for a mesh; `margin` (world
+/// units) lets later queries stay exact after vertices moved by up to that much.
+class TriangleIndex {
+ public:
+  explicit TriangleIndex(const Mesh& mesh, double margin = 0.0);
+  /// Every intersecting pair of the mesh as indexed (vertices not moved since).
+  std::vector<TrianglePair> allPairs(const Mesh& mesh) const;
+  /// The pairs with a triangle in `only`, on the mesh as it is now (vertices moved by at most the
+  /// margin since indexing; triangles whose corners changed must be in `only` or `extra`).
+  std::vector<TrianglePair> pairsOf(const Mesh& mesh, const std::vector<uint32_t>& only,
+                                    const std::vector<uint32_t>& extra) const;
+  /// The same with the margin given: the largest distance any vertex moved since indexing.
+  std::vector<TrianglePair> pairsOf(const Mesh& mesh, const std::vector<uint32_t>& only,
+                                    const std::vector<uint32_t>& extra, double margin) const;
+
+ private:
+  static Box boxOf(const Mesh& m, uint32_t t);
+  uint64_t coord(double x, int axis) const;
+  uint64_t keyOf(const Vec3& p) const;
+  int64_t findCell(uint64_t key) const;
+  bool isBig(uint32_t t) const;
+  /// Triangles that may overlap box q: filed in the cells near it, and the large ones.
+  void candidates(const Box& q, double margin, std::vector<uint32_t>& out) const;
+  double margin_ = 0.0, cell_ = 1.0;
+  Vec3 origin_{0.0};
+  std::vector<Box> box_;              // per triangle, at indexing
+  std::vector<uint32_t> order_;       // filed triangles by cell
+  std::vector<Box> sortedBox_;        // their boxes, in that order
+  std::vector<uint64_t> cellKey_;     // sorted
+  std::vector<uint32_t> cellStart_;   // into order_, one more than cellKey_
+  std::vector<uint32_t> big_;         // sorted
+};
+
+/// Whether triangles a and b of the mesh intersect (CGAL's definition; exact).
+bool trianglesIntersect(const Mesh& mesh, uint32_t a, uint32_t b);
+/// The same for two triangles given by vertex ids (equal ids: a shared vertex) and corners.
+bool trianglesIntersect(const uint32_t ia[3], const Vec3f pa[3], const uint32_t ib[3], const Vec3f pb[3]);
+
+struct RepairStats {
+  size_t initialPairs = 0;   ///< intersecting pairs found before the repair
+  size_t movedVertices = 0;  ///< vertices moved toward their fallback position
+  size_t flippedEdges = 0;   ///< edges flipped (a quad split along its other diagonal)
+  size_t smoothedVertices = 0;  ///< last resort: vertices moved toward their neighbours' centroid
+  size_t rounds = 0;         ///< detect-repair rounds
+  size_t remainingPairs = 0; ///< pairs left after the repair (0 unless it gave up)
+};
+
+/// Removes self-intersections by local moves, verified: every triangle that takes part in an
+/// intersecting pair has its vertices moved halfway, then all the way, to their fallback
+/// positions (dc: the mass point of the vertex's loop; mc: the crossings stay, centre vertices go
+/// to their loop's mass point), plain vertices before feature vertices, projected onto the surface
+/// by `project` when given; then its longest edge (the diagonal of its quad) is flipped, when the
+/// flip keeps the mesh 2-manifold; then the corners of the triangles around it move; as a last
+/// resort a corner moves toward the centroid of its neighbours when that lowers its count of pairs. After each round the changed triangles are tested again against their
+/// neighbourhood, until no pair is left or `maxRounds` have run. Connectivity stays closed,
+/// 2-manifold and oriented (moves keep it; a flip replaces two triangles by two with the same
+/// boundary). `fallback` has one position per vertex.
+/// Moves points (the new positions of the given vertices) onto the surface, in place.
+using Projector = std::function<void(const std::vector<uint32_t>& vertices, std::vector<Vec3f>& points)>;
+/// `feature` (empty, or one per vertex: 0 plain, 1 crease, 2 corner): features move only after the
+/// plain vertices of their triangle.
+/// `retry` (optional): first repair with these fallbacks (e.g. with corners kept in place) and,
+/// only if that leaves pairs, start again from the input with `fallback`.
+RepairStats repairSelfIntersections(Mesh& mesh, const std::vector<Vec3f>& fallback, const std::vector<uint8_t>& feature = {},
+                                    const Projector& project = {}, const std::vector<Vec3f>* retry = nullptr,
+                                    int maxRounds = 48);
+
+}  // namespace sdfkit::mesh
