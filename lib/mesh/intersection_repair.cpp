@@ -84,13 +84,19 @@ RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback,
   if (found.empty()) return st;
   const std::vector<Vec3f> original = m.positions;
   const std::vector<uint32_t> originalIndices = m.indices;
-  for (int attempt = 0; attempt < 2; ++attempt) {
-    const std::vector<Vec3f>& fb = attempt == 0 && retry ? *retry : fallback;
-    if (attempt == 1) {
-      if (!retry || st.remainingPairs == 0) break;
-      m.positions = original, m.indices = originalIndices;  // start again from the input
+  // Attempts, each from the input, until one leaves no pair: the preferred fallbacks (`retry`,
+  // e.g. corners kept) projected onto the surface; the plain fallbacks projected; the plain
+  // fallbacks as they are (projection can bring a fold back).
+  static const Projector none;
+  for (int attempt = 0; attempt < 3; ++attempt) {
+    if (attempt == 0 && !retry) continue;
+    if (attempt == 1 && !project) continue;
+    if (st.rounds > 0) {
+      if (st.remainingPairs == 0) break;
+      m.positions = original, m.indices = originalIndices;
     }
-    repairRounds(m, index, found, original, fb, feature, project, maxRounds, st);
+    const std::vector<Vec3f>& fb = attempt == 0 ? *retry : fallback;
+    repairRounds(m, index, found, original, fb, feature, attempt < 2 ? project : none, maxRounds, st);
   }
   return st;
 }

@@ -92,7 +92,8 @@ using Projector = std::function<void(const std::vector<uint32_t>& vertices, std:
 /// `feature` (empty, or one per vertex: 0 plain, 1 crease, 2 corner): features move only after the
 /// plain vertices of their triangle.
 /// `retry` (optional): first repair with these fallbacks (e.g. with corners kept in place) and,
-/// only if that leaves pairs, start again from the input with `fallback`.
+/// only if that leaves pairs, start again from the input with `fallback` (projected, then, if
+/// pairs remain, not projected).
 RepairStats repairSelfIntersections(Mesh& mesh, const std::vector<Vec3f>& fallback, const std::vector<uint8_t>& feature = {},
                                     const Projector& project = {}, const std::vector<Vec3f>* retry = nullptr,
                                     int maxRounds = 48);
