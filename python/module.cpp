@@ -5,8 +5,18 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#include <malloc.h>
+#include <sys/mman.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+#include <unistd.h>
 
+#include <cmath>
 #include <cstring>
+#include <fstream>
+#include <mutex>
+#include <sstream>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -15,6 +25,7 @@
 #include "pipeline/check_job.h"
 #include "pipeline/pipeline.h"
 #include "pipeline/render_job.h"
+#include "sdf/custom.h"
 #include "sdf/node.h"
 #include "sdf/scene_write.h"
 
@@ -29,9 +40,148 @@ struct Compiled {
   std::shared_ptr<const eval::Program> program;
 };
 
-std::shared_ptr<Compiled> compileJson(const std::string& json, const std::string& source) {
+/// Memory as the CLI has it. Large meshes and grids touch hundreds of MB of fresh memory; with
+/// transparent huge pages in "madvise" mode each 4 KiB page costs a fault, so the CLI's launcher
+/// starts it with glibc's huge-page and threshold tunables (apps/sdfkit/launcher.cpp). Python is
+/// running before the module loads, so before each job the module does the same by hand: the
+/// malloc settings once (mallopt: every block from the heap, freed memory kept), the heap
+/// grown once by a 1 GiB pad and the malloc arenas of TBB's worker threads created, then the
+/// heap and those arenas advised for huge pages. Off when SDFKIT_NO_HUGEPAGES or GLIBC_TUNABLES is set, or THP is not
+/// in "madvise" mode (as the launcher).
+void prepareMemory() {
+  static const bool wanted = [] {
+    if (std::getenv("SDFKIT_NO_HUGEPAGES") || std::getenv("GLIBC_TUNABLES")) return false;
+    std::ifstream f("/sys/kernel/mm/transparent_hugepage/enabled");
+    std::string mode((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    return mode.find("[madvise]") != std::string::npos;
+  }();
+  if (!wanted) return;
+  static std::once_flag once;
+  std::call_once(once, [] {
+    // Every block from the heap (no mmap of large blocks: those would get no advice), the heap
+    // grown 1 GiB of address space at a time (advised below), freed memory kept up to 1 GiB.
+    mallopt(M_MMAP_MAX, 0);
+    mallopt(M_TRIM_THRESHOLD, 1 << 30);
+    mallopt(M_TOP_PAD, 1 << 30);
+    // grow the heap now (by the pad), so that the job's blocks come from advised space
+    char* top = static_cast<char*>(sbrk(0));
+    std::vector<void*> blocks;
+    while (static_cast<char*>(sbrk(0)) == top && blocks.size() < 64) blocks.push_back(std::malloc(1 << 20));
+    for (void* b : blocks) std::free(b);
+    // the worker threads and their malloc arenas
+    tbb::parallel_for(0, 4096, [](int) { std::free(std::malloc(64)); });
+  });
+  // Only malloc's own space: the heap, and the arenas of other threads (glibc reserves each as a
+  // 64 MiB region aligned to 64 MiB, HEAP_MAX_SIZE on 64-bit). Users' arrays, thread stacks and
+  // other mappings are left as they are.
+  constexpr uintptr_t kArena = uintptr_t(64) << 20;
+  static std::mutex m;
+  std::lock_guard<std::mutex> lock(m);
+  std::ifstream maps("/proc/self/maps");
+  std::string line;
+  while (std::getline(maps, line)) {
+    std::istringstream in(line);
+    std::string range, perms, offset, dev, inode, path;
+    in >> range >> perms >> offset >> dev >> inode >> path;
+    if (!(path.empty() || path == "[heap]") || perms.size() < 4 || perms[3] != 'p') continue;
+    const size_t dash = range.find('-');
+    const uintptr_t a = std::stoull(range.substr(0, dash), nullptr, 16), b = std::stoull(range.substr(dash + 1), nullptr, 16);
+    if (path == "[heap]") madvise(reinterpret_cast<void*>(a), b - a, MADV_HUGEPAGE);
+    else if (a % kArena == 0 && b - a <= kArena) madvise(reinterpret_cast<void*>(a), kArena, MADV_HUGEPAGE);
+  }
+}
+
+/// A NumPy function as a custom node's function (sdfkit.custom): called with an (n, 3) float64
+/// array, it must return n finite distances. Called from sdfkit's worker threads, each call
+/// under the GIL; what goes wrong becomes an sdfkit::Error (a ValueError in Python) that names
+/// the function, and stops the job before anything is written.
+class PyCustomFunction final : public sdf::CustomFunction {
+ public:
+  PyCustomFunction(py::object fn, std::string name) : fn_(std::move(fn)), name_(std::move(name)) {}
+  ~PyCustomFunction() override {
+    if (!Py_IsInitialized()) {
+      fn_.release();  // the interpreter is gone: nothing to give back
+      return;
+    }
+    py::gil_scoped_acquire gil;
+    fn_ = py::object();
+  }
+
+  void evaluate(const double* x, const double* y, const double* z, size_t n, double* out) const override {
+    py::gil_scoped_acquire gil;
+    py::object r;
+    try {
+      py::array_t<double> pts({py::ssize_t(n), py::ssize_t(3)});
+      double* p = pts.mutable_data();
+      for (size_t i = 0; i < n; ++i) p[3 * i] = x[i], p[3 * i + 1] = y[i], p[3 * i + 2] = z[i];
+      // In an isolated region: a function that evaluates other nodes runs their parallel loops
+      // without this thread picking up the job's own tasks (whose workspace it is using).
+      tbb::this_task_arena::isolate([&] { r = fn_(pts); });
+    } catch (py::error_already_set& e) {
+      if (!e.matches(PyExc_Exception)) throw;  // KeyboardInterrupt, SystemExit: not the function's error
+      fail("raised " + std::string(e.what()));
+    }
+    py::array_t<double> result;
+    bool converted = false;
+    try {
+      result = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(r);
+      converted = bool(result);
+    } catch (py::error_already_set&) {
+    }
+    if (!converted)
+      fail("returned " + std::string(py::str(py::type::of(r).attr("__name__"))) + ", expected an array of " +
+           std::to_string(n) + " distances");
+    const bool column = result.ndim() == 2 && result.shape(1) == 1;
+    if (!((result.ndim() == 1 || column) && size_t(result.shape(0)) == n)) {
+      std::string shape = "(";
+      for (py::ssize_t d = 0; d < result.ndim(); ++d) shape += (d ? ", " : "") + std::to_string(result.shape(d));
+      if (result.ndim() == 1) shape += ",";
+      fail("returned an array of shape " + shape + ") for " + std::to_string(n) + " points, expected (" +
+           std::to_string(n) + ",)");
+    }
+    const double* values = result.data();  // C-contiguous: (n,) or (n, 1)
+    for (size_t i = 0; i < n; ++i) {
+      const double v = values[i];
+      if (!std::isfinite(v))
+        fail("returned " + std::string(std::isnan(v) ? "NaN" : "an infinite value") + " at (" + std::to_string(x[i]) +
+             ", " + std::to_string(y[i]) + ", " + std::to_string(z[i]) + ")");
+      out[i] = v;
+    }
+  }
+
+ private:
+  [[noreturn]] void fail(const std::string& what) const {
+    throw Error(ErrorKind::InvalidInput, "custom function " + name_ + ": " + what);
+  }
+  py::object fn_;
+  std::string name_;
+};
+
+/// Resolves custom nodes' function names through `functions` ({name: callable}, the package's
+/// registry), one PyCustomFunction per name. Callable with or without the GIL.
+sdf::CustomResolver pythonResolver(const py::object& functions) {
+  if (functions.is_none()) return {};
+  auto table = std::make_shared<py::object>(functions);
+  auto made = std::make_shared<std::map<std::string, std::shared_ptr<const sdf::CustomFunction>>>();
+  return [table, made](const std::string& name) -> std::shared_ptr<const sdf::CustomFunction> {
+    py::gil_scoped_acquire gil;
+    auto it = made->find(name);
+    if (it != made->end()) return it->second;
+    py::dict d = table->cast<py::dict>();
+    if (!d.contains(name)) return nullptr;
+    py::object fn = d[py::str(name)];
+    std::string label = name;
+    if (py::hasattr(fn, "__name__")) label = "'" + std::string(py::str(fn.attr("__name__"))) + "' (" + name + ")";
+    auto impl = std::make_shared<PyCustomFunction>(fn, label);
+    made->emplace(name, impl);
+    return impl;
+  };
+}
+
+/// Compiles scene text; custom nodes name their functions in `functions` ({name: callable}).
+std::shared_ptr<Compiled> compileJson(const std::string& json, const std::string& source, const py::object& functions) {
   auto c = std::make_shared<Compiled>();
-  c->scene = sdfkit::parseScene(json, source);
+  c->scene = sdf::parseScene(json, source, pythonResolver(functions));
   c->program = std::make_shared<const eval::Program>(eval::compile(c->scene));
   return c;
 }
@@ -72,6 +222,7 @@ MeshOptions meshOptionsFrom(const py::dict& d) {
     else if (k == "max_triangles") o.maxTriangles = v.cast<size_t>();
     else if (k == "topology") o.topology = v.cast<bool>();
     else if (k == "threads") o.threads = v.cast<int>();
+    else if (k == "max_memory") o.maxMemory = v.cast<uint64_t>();
     else throw py::type_error("mesh: unknown option '" + k + "'");
   }
   return o;
@@ -94,6 +245,37 @@ struct PyLevelSet {
   std::shared_ptr<const eval::Program> program;  // the scene it came from (materials, normals), may be null
 };
 
+/// The settings of a render call from Python (the tracer is the caller's).
+RenderSettings renderSettings(int width, int height, bool shadows, bool ao, const std::optional<std::string>& camera) {
+  RenderSettings s;
+  s.options.width = width;
+  s.options.height = height;
+  s.options.shadows = shadows;
+  s.options.ao = ao;
+  s.camera = camera;
+  return s;
+}
+
+/// Runs `draw` without the GIL (writing the PNG when a path is given) and returns
+/// (pixels (H, W, 4) uint8, report JSON).
+template <class Draw>
+py::tuple renderToPython(const RenderSettings& s, const std::optional<std::string>& path, Draw draw) {
+  RenderReport r;
+  render::RenderResult img;
+  prepareMemory();
+  {
+    py::gil_scoped_release release;
+    img = draw(s, &r);
+    if (path) {
+      render::writePng(img.image, *path, false);
+      r.output = *path;
+    }
+  }
+  py::array_t<uint8_t> pixels({py::ssize_t(img.image.height), py::ssize_t(img.image.width), py::ssize_t(4)});
+  std::memcpy(pixels.mutable_data(), img.image.rgba.data(), img.image.rgba.size());
+  return py::make_tuple(pixels, toJson(r));
+}
+
 /// The default parameters of the node type with variant index i.
 template <size_t... I>
 sdf::NodeParams defaultParams(size_t i, std::index_sequence<I...>) {
@@ -108,13 +290,25 @@ PYBIND11_MODULE(_sdfkit, m) {
   m.doc() = "sdfkit's compiled core; use the sdfkit package";
   m.attr("__version__") = SDFKIT_VERSION;
 
+  // Bad input (a parameter, an option, a file's content): sdfkit.InputError, a ValueError whose
+  // `option` names the option it is about ("" for scene content, whose message has the JSON path).
+  // (Allocated once and never destroyed: it must outlive the interpreter's finalisation.)
+  static py::exception<Error>& inputError = *new py::exception<Error>(m, "InputError", PyExc_ValueError);
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);
     } catch (const Error& e) {
-      if (e.kind() == ErrorKind::Io) PyErr_SetString(PyExc_OSError, e.what());
-      else if (e.kind() == ErrorKind::InvalidInput) PyErr_SetString(PyExc_ValueError, e.what());
-      else PyErr_SetString(PyExc_RuntimeError, e.what());
+      if (e.kind() == ErrorKind::Io) {
+        PyErr_SetString(PyExc_OSError, e.what());
+      } else if (e.kind() == ErrorKind::InvalidInput) {
+        py::object value = py::handle(inputError.ptr())(py::str(e.what()));
+        value.attr("option") = py::str(e.option());
+        PyErr_SetObject(inputError.ptr(), value.ptr());
+      } else if (e.kind() == ErrorKind::Resources) {
+        PyErr_SetString(PyExc_MemoryError, e.what());
+      } else {
+        PyErr_SetString(PyExc_RuntimeError, e.what());
+      }
     }
   });
 
@@ -148,7 +342,7 @@ PYBIND11_MODULE(_sdfkit, m) {
   });
 
   py::class_<Compiled, std::shared_ptr<Compiled>>(m, "Compiled")
-      .def(py::init(&compileJson), py::arg("json"), py::arg("source") = "python")
+      .def(py::init(&compileJson), py::arg("json"), py::arg("source") = "python", py::arg("functions") = py::none())
       .def("to_json", [](const Compiled& c) { return sdf::writeScene(c.scene); })
       .def("info", [](const Compiled& c) { return toJson(describe(c.scene)); })
       .def("eval",
@@ -200,6 +394,7 @@ PYBIND11_MODULE(_sdfkit, m) {
            [](const Compiled& c, const py::dict& options) {
              MeshOptions o = meshOptionsFrom(options);
              auto out = std::make_unique<PyMesh>();
+             prepareMemory();
              {
                py::gil_scoped_release release;
                MeshResult r = meshScene(c.scene, *c.program, o);
@@ -215,6 +410,7 @@ PYBIND11_MODULE(_sdfkit, m) {
              o.resolution = resolution;
              o.halfWidth = halfWidth;
              auto out = std::make_unique<PyLevelSet>();
+             prepareMemory();
              {
                py::gil_scoped_release release;
                out->levelSet = sdfkit::sample(c.scene, *c.program, o).levelSet;
@@ -226,26 +422,9 @@ PYBIND11_MODULE(_sdfkit, m) {
       .def("render",
            [](const Compiled& c, int width, int height, const std::string& tracer, bool shadows, bool ao,
               std::optional<std::string> camera, std::optional<std::string> path) {
-             RenderSettings s;
-             s.options.width = width;
-             s.options.height = height;
-             s.options.shadows = shadows;
-             s.options.ao = ao;
+             RenderSettings s = renderSettings(width, height, shadows, ao, camera);
              s.tracer = render::parseTracer(tracer);
-             s.camera = camera;
-             RenderReport r;
-             render::RenderResult img;
-             {
-               py::gil_scoped_release release;
-               img = renderScene(c.scene, s, &r);
-               if (path) {
-                 render::writePng(img.image, *path, false);
-                 r.output = *path;
-               }
-             }
-             py::array_t<uint8_t> pixels({py::ssize_t(img.image.height), py::ssize_t(img.image.width), py::ssize_t(4)});
-             std::memcpy(pixels.mutable_data(), img.image.rgba.data(), img.image.rgba.size());
-             return py::make_tuple(pixels, toJson(r));
+             return renderToPython(s, path, [&](const RenderSettings& rs, RenderReport* r) { return renderScene(c.scene, rs, r); });
            },
            py::arg("width") = 640, py::arg("height") = 360, py::arg("tracer") = "sphere", py::arg("shadows") = false,
            py::arg("ao") = false, py::arg("camera") = py::none(), py::arg("path") = py::none());
@@ -295,9 +474,19 @@ PYBIND11_MODULE(_sdfkit, m) {
              l.levelSet.sampleWS(q.data(), p.n, d);
              return out;
            })
+      .def("render",
+           [](const PyLevelSet& l, int width, int height, bool shadows, bool ao, std::optional<std::string> camera,
+              std::optional<std::string> path) {
+             RenderSettings s = renderSettings(width, height, shadows, ao, camera);
+             s.tracer = render::TracerKind::Vdb;
+             return renderToPython(s, path, [&](const RenderSettings& rs, RenderReport* r) { return renderLevelSet(l.levelSet, rs, r); });
+           },
+           py::arg("width") = 640, py::arg("height") = 360, py::arg("shadows") = false, py::arg("ao") = false,
+           py::arg("camera") = py::none(), py::arg("path") = py::none())
       .def("mesh", [](const PyLevelSet& l, const py::dict& options) {
         MeshOptions o = meshOptionsFrom(options);
         auto out = std::make_unique<PyMesh>();
+        prepareMemory();
         py::gil_scoped_release release;
         MeshResult r = meshLevelSet(l.levelSet, o);
         out->mesh = std::move(r.mesh);
@@ -307,8 +496,9 @@ PYBIND11_MODULE(_sdfkit, m) {
 
   m.def("check",
         [](const std::string& a, const std::string& b, size_t samples, uint64_t seed, std::optional<double> voxelSize,
-           std::optional<double> maxErrorVoxels, bool selfIntersections) {
+           std::optional<double> maxErrorVoxels, bool selfIntersections, const py::object& functions) {
           CheckOptions o;
+          o.functions = pythonResolver(functions);
           o.samples = samples;
           o.seed = seed;
           o.voxelSize = voxelSize;
@@ -323,7 +513,7 @@ PYBIND11_MODULE(_sdfkit, m) {
         },
         py::arg("a"), py::arg("b") = "", py::arg("samples") = 100000, py::arg("seed") = 1,
         py::arg("voxel_size") = py::none(), py::arg("max_error_voxels") = py::none(),
-        py::arg("self_intersections") = true);
+        py::arg("self_intersections") = true, py::arg("functions") = py::none());
 
   m.def("load_level_set", [](const std::string& path) {
     auto out = std::make_unique<PyLevelSet>();

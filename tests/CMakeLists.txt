@@ -11,7 +11,9 @@ function(sdfkit_test name)
     SDFKIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     SDFKIT_BINARY="$<TARGET_FILE:sdfkit>"
     SDFKIT_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  # The label is the executable, so that a build of some executables runs their tests
+  # (ctest -L '^(test_core|test_io)$', scripts/sanitize.sh).
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS ${name})
 endfunction()
 
 file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/tmp)
@@ -30,6 +32,12 @@ sdfkit_test(test_mesh_intersections SOURCES mesh/intersection_free_test.cpp LIBS
 sdfkit_test(test_io SOURCES io/io_test.cpp LIBS sdfkit_io TinyGLTF::TinyGLTF)
 sdfkit_test(test_cli SOURCES cli/cli_test.cpp LIBS sdfkit_io nlohmann_json::nlohmann_json)
 add_dependencies(test_cli sdfkit)
+sdfkit_test(test_reliability_cli SOURCES cli/reliability_cli_test.cpp LIBS nlohmann_json::nlohmann_json)
+add_dependencies(test_reliability_cli sdfkit)
+sdfkit_test(test_data_loss_cli SOURCES cli/data_loss_cli_test.cpp LIBS sdfkit_core)
+add_dependencies(test_data_loss_cli sdfkit)
+sdfkit_test(test_determinism_cli SOURCES cli/determinism_cli_test.cpp LIBS sdfkit_core)
+add_dependencies(test_determinism_cli sdfkit)
 sdfkit_test(test_render SOURCES render/render_test.cpp LIBS sdfkit_render TBB::tbb)
 sdfkit_test(test_render_cli SOURCES cli/render_cli_test.cpp LIBS sdfkit_core nlohmann_json::nlohmann_json)
 add_dependencies(test_render_cli sdfkit)
@@ -40,12 +48,34 @@ add_dependencies(test_check_cli sdfkit)
 if(SDFKIT_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
-sdfkit_test(test_pipeline SOURCES pipeline/pipeline_test.cpp LIBS sdfkit_pipeline nlohmann_json::nlohmann_json)
+sdfkit_test(test_pipeline SOURCES pipeline/pipeline_test.cpp pipeline/custom_test.cpp pipeline/resources_test.cpp LIBS sdfkit_pipeline nlohmann_json::nlohmann_json)
 add_dependencies(test_pipeline sdfkit)
+
+# Fuzz regressions (tests/fuzz/regressions/<target>/): every saved input replayed through the
+# harness of the fuzz targets, built here with the normal compiler and flags.
+add_executable(fuzz_replay fuzz/harness.cpp fuzz/replay_main.cpp)
+target_link_libraries(fuzz_replay PRIVATE sdfkit_io)
+foreach(t scene glb gltf obj ply stl off vdb)
+  file(GLOB _fuzz_inputs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/regressions/${t}/*)
+  list(FILTER _fuzz_inputs EXCLUDE REGEX "README.md$")
+  if(_fuzz_inputs)
+    add_test(NAME fuzz_regressions_${t} COMMAND fuzz_replay ${t} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/regressions/${t})
+    set_tests_properties(fuzz_regressions_${t} PROPERTIES TIMEOUT 900 LABELS fuzz_replay
+      ENVIRONMENT "TMPDIR=${CMAKE_CURRENT_BINARY_DIR}/tmp")
+  endif()
+endforeach()
+# The harness itself, on the example scenes (valid inputs: no finding).
+add_test(NAME fuzz_harness_scenes COMMAND fuzz_replay scene ${PROJECT_SOURCE_DIR}/data/scenes)
+set_tests_properties(fuzz_harness_scenes PROPERTIES LABELS fuzz_replay ENVIRONMENT "TMPDIR=${CMAKE_CURRENT_BINARY_DIR}/tmp")
 
 # Output bytes of example scenes against the hashes recorded before the library refactor.
 add_test(NAME scene_hashes COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/scene_hashes_test.sh $<TARGET_FILE:sdfkit> ${PROJECT_SOURCE_DIR})
 set_tests_properties(scene_hashes PROPERTIES TIMEOUT 600)
+
+# The bad-input corpus (tests/bad-inputs/expected.tsv) through the command line, in its own folder.
+add_test(NAME bad_inputs COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/bad-inputs/run.sh $<TARGET_FILE:sdfkit> ${PROJECT_SOURCE_DIR}
+                                 ${CMAKE_CURRENT_BINARY_DIR}/tmp/bad_inputs)
+set_tests_properties(bad_inputs PROPERTIES TIMEOUT 600)
 
 # The installed package: find_package(sdfkit) from examples/consumer, mesh closed.
 add_test(NAME installed_package COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/package/package_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
@@ -84,10 +114,14 @@ endforeach()
 
 # The Python module (python/): its own tests, and the docs' defaults against the node table.
 if(SDFKIT_WITH_PYTHON)
-  foreach(t test_module test_docs_defaults)
+  foreach(t test_module test_custom test_docs_defaults test_docs_examples)
     add_test(NAME python_${t} COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/${t}.py)
     set_tests_properties(python_${t} PROPERTIES TIMEOUT 600 ENVIRONMENT
       "PYTHONPATH=${PROJECT_BINARY_DIR}/python;SDFKIT_SOURCE_DIR=${PROJECT_SOURCE_DIR};SDFKIT_BINARY=$<TARGET_FILE:sdfkit>;PYTHONDONTWRITEBYTECODE=1")
   endforeach()
   add_dependencies(test_pipeline _sdfkit)
+  add_test(NAME python_pip_install COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/python/pip_install_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+  # RUN_SERIAL: it runs `cmake --build` on this tree (a no-op after the build, but never while
+  # other tests use the module).
+  set_tests_properties(python_pip_install PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 endif()

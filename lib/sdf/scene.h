@@ -34,8 +34,13 @@ constexpr int kMaxTreeDepth = 1000;
 /// Throws sdfkit::Error(InvalidInput) with "<source>: <JSON path>: <what was expected>"
 /// or "<source>: byte N (line L, column C): <syntax error>".
 Scene parseScene(const std::string& jsonText, const std::string& sourceName);
+/// As above; `custom` nodes name their function through `resolver` (sdf/custom.h). Without one,
+/// a custom node is an error at its "function" member.
+Scene parseScene(const std::string& jsonText, const std::string& sourceName, const CustomResolver& resolver);
 
 /// Reads and parses a scene file. Throws sdfkit::Error (Io when unreadable).
 Scene loadSceneFile(const std::string& path);
+/// As above, with custom functions resolved by `resolver`.
+Scene loadSceneFile(const std::string& path, const CustomResolver& resolver);
 
 }  // namespace sdfkit::sdf

@@ -10,18 +10,30 @@ nodes, transforms are methods. Nodes are immutable values. See docs/python.md.
     f.save("out.glb", resolution=128)
 """
 import copy as _copy
+import itertools as _itertools
 import json as _json
-
-import numpy as _np
+import os as _os
+import sys as _sys
 
 from . import _sdfkit
 
+
+def _asarray(points):
+    # NumPy is imported on first use, not with the module: a script that only builds, meshes and
+    # saves starts as fast as the command line (numpy's import is ~0.1 s).
+    import numpy
+    return numpy.asarray(points)
+
 __version__ = _sdfkit.__version__
-__all__ = ["Node", "Mesh", "LevelSet", "load", "from_json", "load_level_set", "node_types", "check"]
+InputError = _sdfkit.InputError  # a ValueError: bad parameters, options or file content; .option names the option
+
+__all__ = ["Node", "Mesh", "LevelSet", "InputError", "load", "from_json", "load_level_set", "node_types", "check", "custom"]
 
 # name -> (kind, doc, parameter names, defaults)
 _TYPES = {}
 for _name, _kind, _doc, _params, _default_json in _sdfkit.node_types():
+    if _name == "custom":
+        continue  # sdfkit.custom() below: it takes a function, not JSON parameters
     _defaults = _json.loads(_default_json)
     for _k in ("type", "child", "children"):
         _defaults.pop(_k, None)
@@ -35,11 +47,12 @@ def node_types():
 
 def _plain(v):
     """JSON-ready copies of parameter values (tuples and NumPy arrays become lists)."""
-    if isinstance(v, _np.ndarray):
+    np = _sys.modules.get("numpy")  # values can be NumPy's only when NumPy is loaded
+    if np is not None and isinstance(v, np.ndarray):
         return v.tolist()
     if isinstance(v, (list, tuple)):
         return [_plain(x) for x in v]
-    if isinstance(v, (_np.floating, _np.integer)):
+    if np is not None and isinstance(v, (np.floating, np.integer)):
         return v.item()
     return v
 
@@ -80,7 +93,8 @@ class Node:
 
     def _core(self):
         if self._compiled is None:
-            object.__setattr__(self, "_compiled", _sdfkit.Compiled(_json.dumps(self._document()), "python"))
+            object.__setattr__(self, "_compiled",
+                               _sdfkit.Compiled(_json.dumps(self._document()), "python", _FUNCTIONS))
         return self._compiled
 
     def to_json(self):
@@ -125,18 +139,18 @@ class Node:
     # --- evaluation ---------------------------------------------------------------------
     def eval(self, points):
         """Signed distances at (N, 3) points (float32 or float64, any order): an (N,) array."""
-        return self._core().eval(_np.asarray(points))
+        return self._core().eval(_asarray(points))
 
     def __call__(self, points):
         return self.eval(points)
 
     def gradient(self, points):
         """Analytic gradients at (N, 3) points: an (N, 3) array."""
-        return self._core().gradient(_np.asarray(points))
+        return self._core().gradient(_asarray(points))
 
     def material(self, points):
         """Index of the dominant material at (N, 3) points (into material_names())."""
-        return self._core().material(_np.asarray(points))
+        return self._core().material(_asarray(points))
 
     def material_names(self):
         return self._core().material_names()
@@ -145,7 +159,8 @@ class Node:
     def mesh(self, voxel_size=None, resolution=None, method="dc", **options):
         """Sample and mesh: a Mesh (vertices, triangles, normals, triangle_materials, report).
         Options as MeshOptions / `sdfkit mesh`: half_width, adaptivity, clean, weld,
-        decimate (world units) or decimate_voxels, max_triangles, topology, threads."""
+        decimate (world units) or decimate_voxels, max_triangles, topology, threads,
+        max_memory (bytes; a job estimated above it raises MemoryError before allocating)."""
         opts = dict(options, voxel_size=voxel_size, resolution=resolution, method=method)
         return Mesh(self._core().mesh(opts))
 
@@ -239,14 +254,23 @@ class LevelSet:
 
     def eval(self, points):
         """Trilinearly interpolated values at (N, 3) points (clamped to the band outside it)."""
-        return self._core.eval(_np.asarray(points))
+        return self._core.eval(_asarray(points))
 
     def save(self, path):
         """Write as .vdb (atomically)."""
         self._core.save(path)
 
     def mesh(self, method="dc", **options):
+        """Mesh the level set (as Node.mesh, without sampling: the grid's voxel size)."""
         return Mesh(self._core.mesh(dict(options, method=method)))
+
+    def render(self, width=640, height=360, camera=None, shadows=False, ao=False, path=None):
+        """Ray-trace the level set (OpenVDB's intersector, as `sdfkit render X.vdb`): an (H, W, 4)
+        uint8 array; the report is in sdfkit.last_render_report."""
+        global last_render_report
+        pixels, report = self._core.render(width, height, shadows, ao, camera, path)
+        last_render_report = _json.loads(report)
+        return pixels
 
 
 last_render_report = None
@@ -281,7 +305,43 @@ def check(a, b=None, samples=100000, seed=1, voxel_size=None, max_error_voxels=N
     with tempfile.TemporaryDirectory() as tmp:
         pa = _as_path(a, tmp, "a")
         pb = _as_path(b, tmp, "b") if b is not None else ""
-        return _json.loads(_sdfkit.check(pa, pb, samples, seed, voxel_size, max_error_voxels, self_intersections))
+        return _json.loads(_sdfkit.check(pa, pb, samples, seed, voxel_size, max_error_voxels, self_intersections,
+                                         _FUNCTIONS))
+
+
+# Functions of custom nodes, by the name their nodes carry ("python:<nonce>:<n>:<function name>"). They
+# live as long as the module: a scene written by to_json() and read back by from_json() in the
+# same process finds them; any other reader (the CLI) reports that the function is not available.
+_FUNCTIONS = {}
+_FUNCTION_IDS = _itertools.count(1)
+# Names carry this process's nonce: a scene file written by another process cannot bind to a
+# function of this one by number.
+_NONCE = _os.urandom(4).hex()
+
+
+def custom(fn, bounds=((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0)), lipschitz=1.0, material=None):
+    """An SDF written in Python: fn maps an (N, 3) float64 array of points to (N,) distances
+    (vectorised NumPy, or a neural network's forward pass). It meshes, samples, renders, checks
+    and evaluates like any node and composes with every operator and transform.
+
+    bounds: (min corner, max corner), a box holding the surface and the interior.
+    lipschitz: L with |fn(a) - fn(b)| <= L |a - b|; the sparse sampler skips space on it, so it
+    must hold (an overestimate only costs time). sdfkit calls fn from its worker threads with
+    batches of up to 16,384 points (one at a time: the GIL); a function that raises, returns
+    the wrong shape or a NaN stops the job with a ValueError, and nothing is written."""
+    if not callable(fn):
+        raise TypeError(f"custom(): expected a function of (N, 3) points, got {type(fn).__name__}")
+    try:
+        lo, hi = bounds
+    except (TypeError, ValueError):
+        raise ValueError("custom(): bounds: expected (min corner, max corner)") from None
+    name = f"python:{_NONCE}:{next(_FUNCTION_IDS)}:{getattr(fn, '__name__', 'function')}"
+    _FUNCTIONS[name] = fn
+    tree = {"type": "custom", "function": name, "min": _plain(lo), "max": _plain(hi), "lipschitz": _plain(lipschitz)}
+    Node(tree)._core()  # validate now (bounds, lipschitz): the reader's messages (the material: in its scene)
+    if material is not None:
+        tree["material"] = material
+    return Node(tree)
 
 
 def load_level_set(path):
@@ -293,7 +353,7 @@ def from_json(text, source="json"):
     doc = _json.loads(text)
     if not isinstance(doc, dict) or "sdf" not in doc:
         raise ValueError(f"{source}: expected a scene object with an \"sdf\" node")
-    _sdfkit.Compiled(text, source)  # validate with the scene reader (its messages, JSON paths)
+    _sdfkit.Compiled(text, source, _FUNCTIONS)  # validate with the scene reader (its messages, JSON paths)
     tree = doc.pop("sdf")
     scene = {k: v for k, v in doc.items() if k in ("materials", "bounds", "camera")}
     return Node(tree, scene)
