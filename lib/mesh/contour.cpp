@@ -200,7 +200,11 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
     std::vector<Vec3f> pinned = fallback;
     for (size_t v = 0; v < feature.size(); ++v)
       if (feature[v] == 2) pinned[v] = mesh.positions[v];
-    const RepairStats rs = repairSelfIntersections(mesh, fallback, feature, project, &pinned);
+    // dc vertices lie in their cells [i h, (i+1) h]^3: the lattice certificate proves most of the
+    // mesh free without pair tests (self_intersections.h). mc's vertices sit on cell edges.
+    const RepairStats rs =
+        repairSelfIntersections(mesh, fallback, feature, project, &pinned, 48, ctx.dc ? ctx.h : 0.0);
+    stats.uncertifiedTriangles = rs.uncertifiedTriangles;
     stats.intersectingPairs = rs.initialPairs;
     stats.repairedVertices = rs.movedVertices;
     stats.flippedEdges = rs.flippedEdges;

@@ -1,6 +1,9 @@
 // The verified local repair of self-intersections; see self_intersections.h.
 #include <algorithm>
 #include <array>
+#include <unordered_map>
+#include <cmath>
+#include <optional>
 
 #include "mesh/self_intersections.h"
 
@@ -8,12 +11,28 @@ namespace sdfkit::mesh {
 
 namespace {
 
-/// Vertex -> triangles, kept up to date across flips.
+/// Vertex -> triangles, kept up to date across flips. A flat list for the whole mesh, copied into
+/// an editable list per vertex the first time the repair looks at that vertex (it looks at few).
 struct Incidence {
-  std::vector<std::vector<uint32_t>> tris;
-  explicit Incidence(const Mesh& m) : tris(m.positions.size()) {
-    for (size_t t = 0; t < m.triangleCount(); ++t)
-      for (int k = 0; k < 3; ++k) tris[m.indices[3 * t + k]].push_back(uint32_t(t));
+  struct Lists {
+    std::vector<uint32_t> start, list;
+    mutable std::unordered_map<uint32_t, std::vector<uint32_t>> live;
+    std::vector<uint32_t>& operator[](uint32_t v) const {
+      auto it = live.find(v);
+      if (it == live.end())
+        it = live.emplace(v, std::vector<uint32_t>(list.begin() + start[v], list.begin() + start[v + 1])).first;
+      return it->second;
+    }
+  } tris;
+  explicit Incidence(const Mesh& m) {
+    const size_t nv = m.positions.size(), nt = m.triangleCount();
+    tris.start.assign(nv + 1, 0);
+    tris.list.resize(3 * nt);
+    for (uint32_t v : m.indices) tris.start[v + 1]++;
+    for (size_t v = 0; v < nv; ++v) tris.start[v + 1] += tris.start[v];
+    std::vector<uint32_t> at(tris.start.begin(), tris.start.end() - 1);
+    for (size_t t = 0; t < nt; ++t)
+      for (int k = 0; k < 3; ++k) tris.list[at[m.indices[3 * t + size_t(k)]]++] = uint32_t(t);
   }
   void remove(uint32_t v, uint32_t t) {
     auto& l = tris[v];
@@ -76,14 +95,55 @@ void repairRounds(Mesh& m, const TriangleIndex& index, std::vector<TrianglePair>
 }  // namespace
 
 RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback, const std::vector<uint8_t>& feature,
-                                    const Projector& project, const std::vector<Vec3f>* retry, int maxRounds) {
+                                    const Projector& project, const std::vector<Vec3f>* retry, int maxRounds,
+                                    double latticeH) {
   RepairStats st;
-  const TriangleIndex index(m);
-  const std::vector<TrianglePair> found = index.allPairs(m);
+  std::vector<TrianglePair> found;
+  std::optional<TriangleIndex> built;
+  if (latticeH > 0.0) {
+    LatticeCheckStats ls;
+    found = selfIntersectingPairsOnLattice(m, latticeH, &ls);
+    st.uncertifiedTriangles = ls.uncertifiedTriangles;
+  } else {
+    built.emplace(m);
+    found = built->allPairs(m);
+    st.uncertifiedTriangles = m.triangleCount();
+  }
   st.initialPairs = found.size();
   if (found.empty()) return st;
   const std::vector<Vec3f> original = m.positions;
   const std::vector<uint32_t> originalIndices = m.indices;
+  if (!built) {
+    // With the lattice check: an index of the triangles near the pairs only (boxes within 8
+    // cells of theirs), much cheaper than one of the whole mesh; the result is verified below on
+    // the whole mesh, and repaired again with a full index if the local one missed a pair.
+    const double reach = 8.0 * latticeH, coarse = 16.0 * latticeH;
+    std::vector<uint64_t> near;
+    auto key = [&](double x, double y, double z) {
+      auto c = [&](double u) { return uint64_t(int64_t(std::floor(u / coarse)) + (int64_t(1) << 20)) & 0x1fffff; };
+      return (c(x) << 42) | (c(y) << 21) | c(z);
+    };
+    for (const TrianglePair& p : found)
+      for (uint32_t t : {p.a, p.b}) {
+        const uint32_t* v = &m.indices[3 * size_t(t)];
+        Vec3 lo(m.positions[v[0]]), hi = lo;
+        for (int k = 1; k < 3; ++k) lo = glm::min(lo, Vec3(m.positions[v[k]])), hi = glm::max(hi, Vec3(m.positions[v[k]]));
+        lo -= Vec3(reach), hi += Vec3(reach);
+        for (double x = std::floor(lo.x / coarse); x <= std::floor(hi.x / coarse); ++x)
+          for (double y = std::floor(lo.y / coarse); y <= std::floor(hi.y / coarse); ++y)
+            for (double z = std::floor(lo.z / coarse); z <= std::floor(hi.z / coarse); ++z)
+              near.push_back(key((x + 0.5) * coarse, (y + 0.5) * coarse, (z + 0.5) * coarse));
+      }
+    std::sort(near.begin(), near.end());
+    near.erase(std::unique(near.begin(), near.end()), near.end());
+    std::vector<uint32_t> subset;
+    for (size_t t = 0; t < m.triangleCount(); ++t) {
+      const Vec3 p(m.positions[m.indices[3 * t]]);
+      if (std::binary_search(near.begin(), near.end(), key(p.x, p.y, p.z))) subset.push_back(uint32_t(t));
+    }
+    built.emplace(m, subset);
+  }
+  const TriangleIndex& index = *built;
   // Attempts, each from the input, until one leaves no pair: the preferred fallbacks (`retry`,
   // e.g. corners kept) projected onto the surface; the plain fallbacks projected; the plain
   // fallbacks as they are (projection can bring a fold back).
@@ -97,6 +157,18 @@ RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback,
     }
     const std::vector<Vec3f>& fb = attempt == 0 ? *retry : fallback;
     repairRounds(m, index, found, original, fb, feature, attempt < 2 ? project : none, maxRounds, st);
+  }
+  if (latticeH > 0.0) {
+    // Verified on the whole mesh, exactly. The local index cannot see a pair with a triangle
+    // outside it: if one appeared, everything again with the full index.
+    const std::vector<TrianglePair> left = selfIntersectingPairsOnLattice(m, latticeH);
+    if (left.size() > st.remainingPairs) {
+      m.positions = original, m.indices = originalIndices;
+      RepairStats full = repairSelfIntersections(m, fallback, feature, project, retry, maxRounds, 0.0);
+      full.uncertifiedTriangles = st.uncertifiedTriangles;
+      return full;
+    }
+    st.remainingPairs = left.size();
   }
   return st;
 }

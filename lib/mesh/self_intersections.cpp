@@ -229,15 +229,29 @@ void sortPairs(std::vector<TrianglePair>& out) {
 
 }  // namespace
 
-TriangleIndex::TriangleIndex(const Mesh& m, double margin) : margin_(margin) {
+TriangleIndex::TriangleIndex(const Mesh& m, double margin) : TriangleIndex(m, std::vector<uint32_t>(), margin, true) {}
+
+TriangleIndex::TriangleIndex(const Mesh& m, const std::vector<uint32_t>& subset) : TriangleIndex(m, subset, 0.0, false) {}
+
+TriangleIndex::TriangleIndex(const Mesh& m, const std::vector<uint32_t>& subset, double margin, bool everything) : margin_(margin) {
   const size_t nt = m.triangleCount();
-  box_.resize(nt);
+  // A local index keeps the boxes of its own triangles only (box_ is read by allPairs, which a
+  // local index does not serve).
+  std::vector<Box> localBox;
+  if (everything) box_.resize(nt);
+  else localBox.resize(subset.size());
+  auto boxAt = [&](size_t t) -> Box& {
+    return everything ? box_[t] : localBox[size_t(std::lower_bound(subset.begin(), subset.end(), uint32_t(t)) - subset.begin())];
+  };
+  const size_t nIdx = everything ? nt : subset.size();
   tbb::combinable<double> extent([] { return 0.0; });
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 4096), [&](const tbb::blocked_range<size_t>& r) {
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nIdx, 4096), [&](const tbb::blocked_range<size_t>& r) {
     double& e = extent.local();
-    for (size_t t = r.begin(); t < r.end(); ++t) {
-      box_[t] = boxOf(m, uint32_t(t));
-      const Vec3f d = box_[t].hi - box_[t].lo;
+    for (size_t i = r.begin(); i < r.end(); ++i) {
+      const size_t t = everything ? i : subset[i];
+      Box& b = boxAt(t);
+      b = boxOf(m, uint32_t(t));
+      const Vec3f d = b.hi - b.lo;
       e += double(std::max(d.x, std::max(d.y, d.z)));
     }
   });
@@ -245,23 +259,25 @@ TriangleIndex::TriangleIndex(const Mesh& m, double margin) : margin_(margin) {
   origin_ = all.min;
   const Vec3 span = all.max - all.min;
   const double maxSpan = std::max(span.x, std::max(span.y, span.z));
-  const double meanExtent = nt ? extent.combine([](double x, double y) { return x + y; }) / double(nt) : 0.0;
+  const double meanExtent = nIdx ? extent.combine([](double x, double y) { return x + y; }) / double(nIdx) : 0.0;
   cell_ = std::max({2.0 * meanExtent, maxSpan / double(1 << 20), 1e-30});
   // Triangles no larger than a cell are filed once, by the cell of their centre; two of them
   // whose boxes overlap have centres at most a cell apart on each axis. Larger ones are listed.
   std::vector<std::pair<uint64_t, uint32_t>> filed;
-  filed.reserve(nt);
-  for (size_t t = 0; t < nt; ++t) {
-    const Vec3f d = box_[t].hi - box_[t].lo;
+  filed.reserve(nIdx);
+  for (size_t i = 0; i < nIdx; ++i) {
+    const size_t t = everything ? i : subset[i];
+    const Box& b = everything ? box_[t] : localBox[i];
+    const Vec3f d = b.hi - b.lo;
     if (double(std::max(d.x, std::max(d.y, d.z))) > cell_) big_.push_back(uint32_t(t));
-    else filed.emplace_back(keyOf(0.5 * (Vec3(box_[t].lo) + Vec3(box_[t].hi))), uint32_t(t));
+    else filed.emplace_back(keyOf(0.5 * (Vec3(b.lo) + Vec3(b.hi))), uint32_t(t));
   }
   tbb::parallel_sort(filed.begin(), filed.end());
   order_.resize(filed.size());
   sortedBox_.resize(filed.size());
   for (size_t i = 0; i < filed.size(); ++i) {
     order_[i] = filed[i].second;
-    sortedBox_[i] = box_[filed[i].second];
+    sortedBox_[i] = boxAt(filed[i].second);
     if (i == 0 || filed[i].first != filed[i - 1].first) {
       cellKey_.push_back(filed[i].first);
       cellStart_.push_back(uint32_t(i));
@@ -376,8 +392,9 @@ std::vector<TrianglePair> TriangleIndex::pairsOf(const Mesh& m, const std::vecto
 std::vector<TrianglePair> TriangleIndex::pairsOf(const Mesh& m, const std::vector<uint32_t>& only,
                                                  const std::vector<uint32_t>& extra, double margin) const {
   std::vector<TrianglePair> out;
-  std::vector<uint8_t> inOnly(m.triangleCount(), 0);
-  for (uint32_t t : only) inOnly[t] = 1;
+  std::vector<uint32_t> sortedOnly = only;
+  std::sort(sortedOnly.begin(), sortedOnly.end());
+  auto inOnly = [&](uint32_t t) { return std::binary_search(sortedOnly.begin(), sortedOnly.end(), t); };
   std::vector<uint32_t> cand;
   for (uint32_t a : only) {
     if (degenerate(m, a)) out.push_back({a, a});
@@ -387,7 +404,7 @@ std::vector<TrianglePair> TriangleIndex::pairsOf(const Mesh& m, const std::vecto
     for (uint32_t b : extra)
       if (overlap(ba, boxOf(m, b))) cand.push_back(b);
     for (uint32_t b : cand) {
-      if (b == a || (inOnly[b] && b < a)) continue;
+      if (b == a || (b < a && inOnly(b))) continue;
       if (overlap(ba, boxOf(m, b)) && trianglesIntersect(m, a, b)) out.push_back({std::min(a, b), std::max(a, b)});
     }
   }
@@ -398,6 +415,333 @@ std::vector<TrianglePair> TriangleIndex::pairsOf(const Mesh& m, const std::vecto
 std::vector<TrianglePair> selfIntersectingPairs(const Mesh& m) {
   if (m.triangleCount() == 0) return {};
   return TriangleIndex(m).allPairs(m);
+}
+
+}  // namespace sdfkit::mesh
+
+// ---------------------------------------------------------------------------------------------
+// The lattice certificate (selfIntersectingPairsOnLattice; the argument in docs/meshing.md).
+namespace sdfkit::mesh {
+
+namespace {
+
+/// Vertex -> incident triangles (CSR), each with the vertex that follows this one in it.
+struct Incident {
+  std::vector<uint32_t> start, list, next;
+  explicit Incident(const Mesh& m) {
+    const size_t nv = m.positions.size(), nt = m.triangleCount();
+    start.assign(nv + 1, 0);
+    list.resize(3 * nt);
+    next.resize(3 * nt);
+    for (uint32_t v : m.indices) start[v + 1]++;
+    for (size_t v = 0; v < nv; ++v) start[v + 1] += start[v];
+    std::vector<uint32_t> at(start.begin(), start.end() - 1);
+    for (size_t t = 0; t < nt; ++t)
+      for (int k = 0; k < 3; ++k) {
+        const uint32_t i = at[m.indices[3 * t + size_t(k)]]++;
+        list[i] = uint32_t(t), next[i] = m.indices[3 * t + size_t((k + 1) % 3)];
+      }
+  }
+};
+
+/// The only triangle holding the directed edge u -> w (searched among u's triangles), or -1 when
+/// there is none or more than one.
+inline int64_t uniqueWithEdge(const Mesh&, const Incident& inc, uint32_t u, uint32_t w) {
+  int64_t found = -1;
+  for (uint32_t i = inc.start[u]; i < inc.start[u + 1]; ++i) {
+    if (inc.next[i] != w) continue;
+    if (found >= 0) return -1;
+    found = inc.list[i];
+  }
+  return found;
+}
+
+inline uint32_t thirdOf(const Mesh& m, uint32_t s, uint32_t u, uint32_t w) {
+  const uint32_t* v = &m.indices[3 * size_t(s)];
+  return v[0] != u && v[0] != w ? v[0] : v[1] != u && v[1] != w ? v[1] : v[2];
+}
+
+/// Per vertex: its fan is embedded (as embeddedFans: projected along the fan's mean normal, it
+/// winds once with positive triangles). Per triangle corner (3 t + k, vertex x = corner k of fan
+/// triangle t = (x, a, b)): the one triangle (b, a, w) across the link edge a -> b belongs to x's
+/// extended star: it is positive in the same projection and w lies strictly inside the open
+/// sector of (x, a, b).
+void starCertificates(const Mesh& m, const Incident& inc, std::vector<uint8_t>& fanOk, std::vector<uint8_t>& cornerOk) {
+  const size_t nv = m.positions.size();
+  fanOk.assign(nv, 0);
+  cornerOk.assign(3 * m.triangleCount(), 0);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 4096), [&](const tbb::blocked_range<size_t>& r) {
+    std::vector<uint32_t> as, bs;
+    for (size_t v = r.begin(); v < r.end(); ++v) {
+      const uint32_t b0 = inc.start[v], b1 = inc.start[v + 1];
+      if (b1 - b0 < 3) continue;
+      const Vec3 c(m.positions[v]);
+      Vec3 nsum(0.0);
+      as.clear(), bs.clear();
+      for (uint32_t i = b0; i < b1; ++i) {
+        const uint32_t* tv = &m.indices[3 * size_t(inc.list[i])];
+        const int k = tv[0] == v ? 0 : tv[1] == v ? 1 : 2;
+        const uint32_t a = tv[(k + 1) % 3], b = tv[(k + 2) % 3];
+        as.push_back(a), bs.push_back(b);
+        nsum += glm::cross(Vec3(m.positions[a]) - c, Vec3(m.positions[b]) - c);
+      }
+      std::sort(as.begin(), as.end()), std::sort(bs.begin(), bs.end());
+      if (as != bs || std::adjacent_find(as.begin(), as.end()) != as.end()) continue;
+      const double ln = glm::length(nsum);
+      if (!(ln > 0.0)) continue;
+      const Vec3 d = nsum / ln;
+      const Vec3 e1 = glm::normalize(std::abs(d.x) < 0.6 ? glm::cross(d, Vec3(1, 0, 0)) : glm::cross(d, Vec3(0, 1, 0)));
+      const Vec3 e2 = glm::cross(d, e1);
+      auto proj = [&](uint32_t u, double& x, double& y) {
+        const Vec3 q = Vec3(m.positions[u]) - c;
+        x = glm::dot(q, e1), y = glm::dot(q, e2);
+      };
+      auto positive = [](double ax, double ay, double bx, double by) {  // cross(a, b) certainly > 0
+        return ax * by - ay * bx > 1e-9 * (std::abs(ax) + std::abs(ay)) * (std::abs(bx) + std::abs(by));
+      };
+      int winding = 0;
+      bool fan = true;
+      for (uint32_t i = b0; i < b1 && fan; ++i) {
+        const uint32_t* tv = &m.indices[3 * size_t(inc.list[i])];
+        const int k = tv[0] == v ? 0 : tv[1] == v ? 1 : 2;
+        double ax, ay, bx, by;
+        proj(tv[(k + 1) % 3], ax, ay), proj(tv[(k + 2) % 3], bx, by);
+        fan = positive(ax, ay, bx, by);
+        if (ay <= 0.0 && by > 0.0) ++winding;
+      }
+      if (!fan || winding != 1) continue;
+      fanOk[v] = 1;
+      for (uint32_t i = b0; i < b1; ++i) {
+        const uint32_t t = inc.list[i];
+        const uint32_t* tv = &m.indices[3 * size_t(t)];
+        const int k = tv[0] == v ? 0 : tv[1] == v ? 1 : 2;
+        const uint32_t a = tv[(k + 1) % 3], b = tv[(k + 2) % 3];
+        // The triangle across the link edge a -> b: the only one holding b -> a.
+        const int64_t o = uniqueWithEdge(m, inc, b, a);
+        if (o < 0) continue;
+        const uint32_t w = thirdOf(m, uint32_t(o), a, b);
+        if (w == v) continue;
+        double ax, ay, bx, by, wx, wy;
+        proj(a, ax, ay), proj(b, bx, by), proj(w, wx, wy);
+        cornerOk[3 * size_t(t) + size_t(k)] = positive(ax, ay, wx, wy) && positive(wx, wy, bx, by) &&  // inside the sector
+                                              positive(ax - bx, ay - by, wx - bx, wy - by);           // (b, a, w) positive
+      }
+    }
+  });
+}
+
+constexpr int64_t kCellBias = int64_t(1) << 20;  // cell coordinates in [-2^20, 2^20)
+
+inline uint64_t cellKey(int64_t x, int64_t y, int64_t z) {
+  return (uint64_t(x + kCellBias) << 42) | (uint64_t(y + kCellBias) << 21) | uint64_t(z + kCellBias);
+}
+
+/// The closed cells holding a point, on one axis: [lo, lo + span] (span 0 or 1; a point within
+/// rounding of a plane counts in both cells, so the range holds every closed cell holding it).
+struct CellRange {
+  int32_t lo[3];
+  uint8_t span[3];
+  bool ok;
+};
+
+inline CellRange rangeOf(const Vec3f& p, double h) {
+  CellRange r{};
+  r.ok = true;
+  for (int a = 0; a < 3; ++a) {
+    const double u = double(p[a]) / h;
+    const double lo = std::floor(u - 1e-6), hi = std::floor(u + 1e-6);
+    if (!(lo > -double(kCellBias) + 4 && hi < double(kCellBias) - 4)) { r.ok = false; return r; }
+    r.lo[a] = int32_t(lo);
+    r.span[a] = uint8_t(hi - lo);
+  }
+  return r;
+}
+
+inline bool rangeHolds(const CellRange& r, int64_t x, int64_t y, int64_t z) {
+  return x >= r.lo[0] && x <= r.lo[0] + r.span[0] && y >= r.lo[1] && y <= r.lo[1] + r.span[1] && z >= r.lo[2] &&
+         z <= r.lo[2] + r.span[2];
+}
+
+}  // namespace
+
+std::vector<TrianglePair> selfIntersectingPairsOnLattice(const Mesh& m, double h, LatticeCheckStats* stats) {
+  const size_t nv = m.positions.size(), nt = m.triangleCount();
+  if (nt == 0) return {};
+  // 1. Per vertex, the closed cells holding it; per cell, its occupants (sorted by key).
+  std::vector<CellRange> range(nv);
+  std::vector<uint32_t> entryStart(nv + 1, 0);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 8192), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t v = r.begin(); v < r.end(); ++v) {
+      range[v] = rangeOf(m.positions[v], h);
+      const CellRange& c = range[v];
+      entryStart[v + 1] = c.ok ? uint32_t((c.span[0] + 1) * (c.span[1] + 1) * (c.span[2] + 1)) : 0;
+    }
+  });
+  for (size_t v = 0; v < nv; ++v) entryStart[v + 1] += entryStart[v];
+  std::vector<std::pair<uint64_t, uint32_t>> occ(entryStart[nv]);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 8192), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t v = r.begin(); v < r.end(); ++v) {
+      const CellRange& c = range[v];
+      if (!c.ok) continue;
+      uint32_t at = entryStart[v];
+      for (int dx = 0; dx <= c.span[0]; ++dx)
+        for (int dy = 0; dy <= c.span[1]; ++dy)
+          for (int dz = 0; dz <= c.span[2]; ++dz)
+            occ[at++] = {cellKey(c.lo[0] + dx, c.lo[1] + dy, c.lo[2] + dz), uint32_t(v)};
+    }
+  });
+  entryStart = std::vector<uint32_t>();
+  tbb::parallel_sort(occ.begin(), occ.end());
+  // A vertex is exclusive when it is the only occupant of every cell it is in.
+  std::vector<uint8_t> exclusive(nv, 0);
+  for (size_t v = 0; v < nv; ++v) exclusive[v] = range[v].ok;
+  for (size_t i = 0; i < occ.size();) {
+    size_t j = i + 1;
+    while (j < occ.size() && occ[j].first == occ[i].first) ++j;
+    if (j - i > 1)
+      for (size_t k = i; k < j; ++k) exclusive[occ[k].second] = 0;
+    i = j;
+  }
+  // 2. Star certificates.
+  const Incident inc(m);
+  std::vector<uint8_t> cert, cornerOk;
+  starCertificates(m, inc, cert, cornerOk);
+  std::vector<uint8_t> goodV(nv);
+  for (size_t v = 0; v < nv; ++v) goodV[v] = exclusive[v] && cert[v];
+  auto good = [&](uint32_t y) { return goodV[y] != 0; };
+  // The corner of y in fan triangle o.
+  auto cornerIn = [&](uint32_t o, uint32_t y) {
+    const uint32_t* v = &m.indices[3 * size_t(o)];
+    return 3 * size_t(o) + size_t(v[0] == y ? 0 : v[1] == y ? 1 : 2);
+  };
+  // 3. Per triangle: certified when every cell of its cell box is held by a good vertex of its
+  // extended star (its corners, or the third corner of a neighbour across one of its edges).
+  std::vector<uint8_t> certified(nt, 0);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 4096), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t t = r.begin(); t < r.end(); ++t) {
+      const uint32_t* tv = &m.indices[3 * t];
+      if (tv[0] == tv[1] || tv[1] == tv[2] || tv[0] == tv[2]) continue;
+      int64_t lo[3], hi[3];
+      bool ok = true;
+      for (int k = 0; k < 3 && ok; ++k) ok = range[tv[k]].ok;
+      if (!ok) continue;
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = hi[a] = range[tv[0]].lo[a];
+        for (int k = 0; k < 3; ++k) {
+          const CellRange& c = range[tv[k]];
+          lo[a] = std::min<int64_t>(lo[a], c.lo[a]);
+          hi[a] = std::max<int64_t>(hi[a], c.lo[a] + c.span[a]);
+        }
+        ok = ok && hi[a] - lo[a] <= 2;
+      }
+      if (!ok) continue;
+      uint32_t star[6];
+      int ns = 0, oppDone = 0;
+      for (int k = 0; k < 3; ++k)
+        if (good(tv[k])) star[ns++] = tv[k];
+      for (int64_t x = lo[0]; x <= hi[0] && ok; ++x)
+        for (int64_t y = lo[1]; y <= hi[1] && ok; ++y)
+          for (int64_t z = lo[2]; z <= hi[2] && ok; ++z) {
+            bool covered = false;
+            for (int i = 0; i < ns && !covered; ++i) covered = rangeHolds(range[star[i]], x, y, z);
+            while (!covered && oppDone < 3) {
+              // The neighbour across edge tv[k] -> tv[k+1] holds tv[k+1] -> tv[k].
+              const int k = oppDone++;
+              const uint32_t u = tv[k], w = tv[(k + 1) % 3];
+              const int64_t o = uniqueWithEdge(m, inc, w, u);
+              if (o < 0) continue;
+              const uint32_t q = thirdOf(m, uint32_t(o), u, w);
+              if (!good(q) || !cornerOk[cornerIn(uint32_t(o), q)]) continue;  // t in q's extended star
+              star[ns++] = q;
+              covered = rangeHolds(range[q], x, y, z);
+            }
+            ok = covered;
+          }
+      certified[t] = ok;
+    }
+  });
+  std::vector<uint32_t> open;
+  for (size_t t = 0; t < nt; ++t)
+    if (!certified[t]) open.push_back(uint32_t(t));
+  if (stats) stats->uncertifiedTriangles = open.size();
+  if (open.size() > nt / 4) {  // not a dc mesh in its cells: the general index
+    if (stats) stats->fellBack = true;
+    return selfIntersectingPairs(m);
+  }
+  std::vector<TrianglePair> out;
+  // 4. Uncertified against certified: a certified triangle meeting uncertified s does so in a
+  // closed cell X that s's box reaches and whose only occupant y is good, with the triangle in
+  // y's extended star: y's fan and the triangles across its link edges.
+  auto lookup = [&](uint64_t key, uint32_t& y) {
+    auto it = std::lower_bound(occ.begin(), occ.end(), std::make_pair(key, uint32_t(0)));
+    if (it == occ.end() || it->first != key) return false;
+    if (it + 1 != occ.end() && (it + 1)->first == key) return false;
+    y = it->second;
+    return true;
+  };
+  tbb::combinable<std::vector<TrianglePair>> found;
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, open.size(), 64), [&](const tbb::blocked_range<size_t>& r) {
+    std::vector<TrianglePair>& f = found.local();
+    std::vector<uint32_t> cand;
+    for (size_t i = r.begin(); i < r.end(); ++i) {
+      const uint32_t s = open[i];
+      const Box bs = [&] {
+        const uint32_t* v = &m.indices[3 * size_t(s)];
+        const Vec3f &p0 = m.positions[v[0]], &p1 = m.positions[v[1]], &p2 = m.positions[v[2]];
+        return Box{glm::min(p0, glm::min(p1, p2)), glm::max(p0, glm::max(p1, p2))};
+      }();
+      int64_t lo[3], hi[3];
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = int64_t(std::floor(double(bs.lo[a]) / h - 1e-6));
+        hi[a] = int64_t(std::floor(double(bs.hi[a]) / h + 1e-6));
+      }
+      cand.clear();
+      for (int64_t x = lo[0]; x <= hi[0]; ++x)
+        for (int64_t y = lo[1]; y <= hi[1]; ++y)
+          for (int64_t z = lo[2]; z <= hi[2]; ++z) {
+            uint32_t occupant;
+            if (std::abs(x) >= kCellBias - 4 || std::abs(y) >= kCellBias - 4 || std::abs(z) >= kCellBias - 4) continue;
+            if (!lookup(cellKey(x, y, z), occupant) || !good(occupant)) continue;
+            for (uint32_t j = inc.start[occupant]; j < inc.start[occupant + 1]; ++j) {
+              const uint32_t ft = inc.list[j];
+              cand.push_back(ft);
+              const uint32_t* tv = &m.indices[3 * size_t(ft)];
+              const int k = tv[0] == occupant ? 0 : tv[1] == occupant ? 1 : 2;
+              if (!cornerOk[3 * size_t(ft) + size_t(k)]) continue;
+              const uint32_t a = tv[(k + 1) % 3], b = tv[(k + 2) % 3];
+              const int64_t o = uniqueWithEdge(m, inc, b, a);
+              if (o >= 0) cand.push_back(uint32_t(o));
+            }
+          }
+      std::sort(cand.begin(), cand.end());
+      cand.erase(std::unique(cand.begin(), cand.end()), cand.end());
+      const uint32_t* vs = &m.indices[3 * size_t(s)];
+      for (uint32_t t : cand) {
+        if (t == s || !certified[t]) continue;  // uncertified pairs: below
+        const uint32_t* vt = &m.indices[3 * size_t(t)];
+        const Box bt{glm::min(m.positions[vt[0]], glm::min(m.positions[vt[1]], m.positions[vt[2]])),
+                     glm::max(m.positions[vt[0]], glm::max(m.positions[vt[1]], m.positions[vt[2]]))};
+        if (!overlap(bs, bt)) continue;
+        bool skip = false;  // a shared vertex with an embedded fan
+        for (int k = 0; k < 3 && !skip; ++k)
+          skip = (cert[vs[k]] & 1) && (vs[k] == vt[0] || vs[k] == vt[1] || vs[k] == vt[2]);
+        if (!skip && trianglesIntersect(m, s, t)) f.push_back({std::min(s, t), std::max(s, t)});
+      }
+    }
+  });
+  found.combine_each([&](const std::vector<TrianglePair>& f) { out.insert(out.end(), f.begin(), f.end()); });
+  // 5. Uncertified against uncertified: the general index over those triangles only (with the
+  // same vertex ids, so shared corners count as shared), and degenerate triangles.
+  if (!open.empty()) {
+    Mesh sub;
+    sub.positions = m.positions;
+    sub.indices.resize(3 * open.size());
+    for (size_t i = 0; i < open.size(); ++i)
+      for (int k = 0; k < 3; ++k) sub.indices[3 * i + size_t(k)] = m.indices[3 * size_t(open[i]) + size_t(k)];
+    for (const TrianglePair& p : selfIntersectingPairs(sub)) out.push_back({open[p.a], open[p.b]});
+  }
+  sortPairs(out);
+  return out;
 }
 
 }  // namespace sdfkit::mesh

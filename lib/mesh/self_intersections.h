@@ -25,6 +25,20 @@ struct TrianglePair {
 /// neighbours touch along a segment, which CGAL counts as intersections.
 std::vector<TrianglePair> selfIntersectingPairs(const Mesh& mesh);
 
+/// What the lattice certificate (selfIntersectingPairsOnLattice) left to pairwise tests.
+struct LatticeCheckStats {
+  size_t uncertifiedTriangles = 0;  ///< triangles tested pair by pair (the rest are certified)
+  bool fellBack = false;            ///< too many uncertified: the whole mesh went through TriangleIndex
+};
+
+/// The same pairs as selfIntersectingPairs (exactly: the same set), found with a certificate on
+/// the lattice of cubes [i h, (i+1) h]^3 (the dc cells) that proves most of the mesh free
+/// without pair tests: a triangle whose cell box is covered by cells occupied by exactly one
+/// vertex each, that vertex in the triangle's extended star and that star certified embedded,
+/// cannot meet another such triangle (the argument is in docs/meshing.md). Only the pairs with an
+/// uncertified triangle are tested. Deterministic (independent of the thread count).
+std::vector<TrianglePair> selfIntersectingPairsOnLattice(const Mesh& mesh, double h, LatticeCheckStats* stats = nullptr);
+
 struct Box {
   Vec3f lo, hi;
 };
@@ -35,6 +49,9 @@ struct Box {
 class TriangleIndex {
  public:
   explicit TriangleIndex(const Mesh& mesh, double margin = 0.0);
+  /// Only the triangles in `subset` (sorted) are filed: queries return no other (a local index,
+  /// for a repair whose result is verified on the whole mesh afterwards).
+  TriangleIndex(const Mesh& mesh, const std::vector<uint32_t>& subset);
   /// Every intersecting pair of the mesh as indexed (vertices not moved since).
   std::vector<TrianglePair> allPairs(const Mesh& mesh) const;
   /// The pairs with a triangle in `only`, on the mesh as it is now (vertices moved by at most the
@@ -46,6 +63,7 @@ class TriangleIndex {
                                     const std::vector<uint32_t>& extra, double margin) const;
 
  private:
+  TriangleIndex(const Mesh& mesh, const std::vector<uint32_t>& subset, double margin, bool all);
   static Box boxOf(const Mesh& m, uint32_t t);
   uint64_t coord(double x, int axis) const;
   uint64_t keyOf(const Vec3& p) const;
@@ -75,6 +93,7 @@ struct RepairStats {
   size_t smoothedVertices = 0;  ///< last resort: vertices moved toward their neighbours' centroid
   size_t rounds = 0;         ///< detect-repair rounds
   size_t remainingPairs = 0; ///< pairs left after the repair (0 unless it gave up)
+  size_t uncertifiedTriangles = 0;  ///< lattice check: triangles that needed pair tests (all, without it)
 };
 
 /// Removes self-intersections by local moves, verified: every triangle that takes part in an
@@ -94,8 +113,11 @@ using Projector = std::function<void(const std::vector<uint32_t>& vertices, std:
 /// `retry` (optional): first repair with these fallbacks (e.g. with corners kept in place) and,
 /// only if that leaves pairs, start again from the input with `fallback` (projected, then, if
 /// pairs remain, not projected).
+/// `latticeH` > 0: the first check (of the whole input) uses selfIntersectingPairsOnLattice with
+/// that cell size (dc meshes, whose vertices lie in their cells); the index for the repair rounds
+/// is built only when pairs were found.
 RepairStats repairSelfIntersections(Mesh& mesh, const std::vector<Vec3f>& fallback, const std::vector<uint8_t>& feature = {},
                                     const Projector& project = {}, const std::vector<Vec3f>* retry = nullptr,
-                                    int maxRounds = 48);
+                                    int maxRounds = 48, double latticeH = 0.0);
 
 }  // namespace sdfkit::mesh

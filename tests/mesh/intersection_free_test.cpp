@@ -5,10 +5,13 @@
 // so that they run in parallel.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <map>
 #include <string>
 #include <tuple>
 
+#include "eval/program.h"
+#include "mesh/contour.h"
 #include "mesh/self_intersections.h"
 #include "pipeline/pipeline.h"
 #include "sdf/scene.h"
@@ -93,5 +96,41 @@ std::string caseName(const ::testing::TestParamInfo<Case>& info) {
 }
 
 INSTANTIATE_TEST_SUITE_P(ExampleScenes, IntersectionFree, ::testing::ValuesIn(cases()), caseName);
+
+// The lattice certificate (mesh/self_intersections.h) finds exactly the pairs the general index
+// finds, on dc meshes before their repair (so that there are pairs to find): every example scene
+// but the city at 64 and 96, with band half widths 1 (as sdfkit mesh samples) and 3.
+TEST(LatticeCheck, FindsTheSamePairsAsTheIndexOnUnrepairedDcMeshes) {
+  size_t pairs = 0, uncertified = 0, triangles = 0;
+  for (const std::string& name : test::exampleScenes()) {
+    if (name == "city.json") continue;
+    const sdf::Scene scene = sdf::loadSceneFile(test::scenePath(name));
+    const eval::Program program = eval::compile(scene);
+    for (int res : {64, 96})
+      for (double hw : {1.0, 3.0}) {
+        SampleOptions so;
+        so.resolution = res;
+        so.halfWidth = hw;
+        Sampled s = sample(scene, program, so);
+        mesh::ContourOptions co;
+        co.repairIntersections = false;
+        co.clipBoundsWS = s.report.boundsWS;
+        const double h = s.report.voxelSize;
+        const mesh::Mesh m = mesh::contourLevelSet(std::move(s.levelSet), &program, mesh::ContourMethod::DualContouring, co);
+        mesh::LatticeCheckStats ls;
+        const std::vector<mesh::TrianglePair> a = mesh::selfIntersectingPairsOnLattice(m, h, &ls);
+        const std::vector<mesh::TrianglePair> b = mesh::selfIntersectingPairs(m);
+        const std::string what = name + " @" + std::to_string(res) + " hw " + std::to_string(hw);
+        ASSERT_EQ(a.size(), b.size()) << what;
+        for (size_t i = 0; i < a.size(); ++i) {
+          ASSERT_EQ(a[i].a, b[i].a) << what;
+          ASSERT_EQ(a[i].b, b[i].b) << what;
+        }
+        pairs += a.size(), uncertified += ls.uncertifiedTriangles, triangles += m.triangleCount();
+      }
+  }
+  EXPECT_GT(pairs, 100u);  // there was something to find
+  std::printf("lattice check: %zu pairs, %zu of %zu triangles uncertified\n", pairs, uncertified, triangles);
+}
 
 }  // namespace
