@@ -2,6 +2,9 @@
 #include <algorithm>
 #include <array>
 #include <unordered_map>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 #include <cmath>
 #include <optional>
 
@@ -114,34 +117,45 @@ RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback,
   const std::vector<Vec3f> original = m.positions;
   const std::vector<uint32_t> originalIndices = m.indices;
   if (!built) {
-    // With the lattice check: an index of the triangles near the pairs only (boxes within 8
-    // cells of theirs), much cheaper than one of the whole mesh; the result is verified below on
-    // the whole mesh, and repaired again with a full index if the local one missed a pair.
+    // With the lattice check: an index of the triangles near the pairs only, much cheaper than
+    // one of the whole mesh. The region: the cubes (16 voxels) that the pairs' triangle boxes,
+    // grown by 8 voxels, reach; every triangle whose box meets the region is filed. A query that
+    // stays in the region then finds what a full index finds; one that leaves it marks the index
+    // incomplete, and the repair runs again from the input with a full index.
     const double reach = 8.0 * latticeH, coarse = 16.0 * latticeH;
-    std::vector<uint64_t> near;
-    auto key = [&](double x, double y, double z) {
-      auto c = [&](double u) { return uint64_t(int64_t(std::floor(u / coarse)) + (int64_t(1) << 20)) & 0x1fffff; };
-      return (c(x) << 42) | (c(y) << 21) | c(z);
-    };
+    std::vector<uint64_t> region;
     for (const TrianglePair& p : found)
       for (uint32_t t : {p.a, p.b}) {
         const uint32_t* v = &m.indices[3 * size_t(t)];
         Vec3 lo(m.positions[v[0]]), hi = lo;
         for (int k = 1; k < 3; ++k) lo = glm::min(lo, Vec3(m.positions[v[k]])), hi = glm::max(hi, Vec3(m.positions[v[k]]));
         lo -= Vec3(reach), hi += Vec3(reach);
-        for (double x = std::floor(lo.x / coarse); x <= std::floor(hi.x / coarse); ++x)
-          for (double y = std::floor(lo.y / coarse); y <= std::floor(hi.y / coarse); ++y)
-            for (double z = std::floor(lo.z / coarse); z <= std::floor(hi.z / coarse); ++z)
-              near.push_back(key((x + 0.5) * coarse, (y + 0.5) * coarse, (z + 0.5) * coarse));
+        for (int64_t x = int64_t(std::floor(lo.x / coarse)); x <= int64_t(std::floor(hi.x / coarse)); ++x)
+          for (int64_t y = int64_t(std::floor(lo.y / coarse)); y <= int64_t(std::floor(hi.y / coarse)); ++y)
+            for (int64_t z = int64_t(std::floor(lo.z / coarse)); z <= int64_t(std::floor(hi.z / coarse)); ++z)
+              region.push_back(TriangleIndex::regionKey(x, y, z));
       }
-    std::sort(near.begin(), near.end());
-    near.erase(std::unique(near.begin(), near.end()), near.end());
+    std::sort(region.begin(), region.end());
+    region.erase(std::unique(region.begin(), region.end()), region.end());
+    std::vector<uint8_t> inRegion(m.triangleCount(), 0);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, m.triangleCount(), 8192), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t t = r.begin(); t < r.end(); ++t) {
+        const uint32_t* v = &m.indices[3 * t];
+        Vec3 lo(m.positions[v[0]]), hi = lo;
+        for (int k = 1; k < 3; ++k) lo = glm::min(lo, Vec3(m.positions[v[k]])), hi = glm::max(hi, Vec3(m.positions[v[k]]));
+        bool in = false;
+        for (int64_t x = int64_t(std::floor(lo.x / coarse)); x <= int64_t(std::floor(hi.x / coarse)) && !in; ++x)
+          for (int64_t y = int64_t(std::floor(lo.y / coarse)); y <= int64_t(std::floor(hi.y / coarse)) && !in; ++y)
+            for (int64_t z = int64_t(std::floor(lo.z / coarse)); z <= int64_t(std::floor(hi.z / coarse)) && !in; ++z)
+              in = std::binary_search(region.begin(), region.end(), TriangleIndex::regionKey(x, y, z));
+        inRegion[t] = in;
+      }
+    });
     std::vector<uint32_t> subset;
-    for (size_t t = 0; t < m.triangleCount(); ++t) {
-      const Vec3 p(m.positions[m.indices[3 * t]]);
-      if (std::binary_search(near.begin(), near.end(), key(p.x, p.y, p.z))) subset.push_back(uint32_t(t));
-    }
+    for (size_t t = 0; t < m.triangleCount(); ++t)
+      if (inRegion[t]) subset.push_back(uint32_t(t));
     built.emplace(m, subset);
+    built->setRegion(coarse, std::move(region));
   }
   const TriangleIndex& index = *built;
   // Attempts, each from the input, until one leaves no pair: the preferred fallbacks (`retry`,
@@ -158,17 +172,12 @@ RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback,
     const std::vector<Vec3f>& fb = attempt == 0 ? *retry : fallback;
     repairRounds(m, index, found, original, fb, feature, attempt < 2 ? project : none, maxRounds, st);
   }
-  if (latticeH > 0.0) {
-    // Verified on the whole mesh, exactly. The local index cannot see a pair with a triangle
-    // outside it: if one appeared, everything again with the full index.
-    const std::vector<TrianglePair> left = selfIntersectingPairsOnLattice(m, latticeH);
-    if (left.size() > st.remainingPairs) {
-      m.positions = original, m.indices = originalIndices;
-      RepairStats full = repairSelfIntersections(m, fallback, feature, project, retry, maxRounds, 0.0);
-      full.uncertifiedTriangles = st.uncertifiedTriangles;
-      return full;
-    }
-    st.remainingPairs = left.size();
+  if (index.incomplete()) {
+    // A query left the local index's region: everything again with the full index.
+    m.positions = original, m.indices = originalIndices;
+    RepairStats full = repairSelfIntersections(m, fallback, feature, project, retry, maxRounds, 0.0);
+    full.uncertifiedTriangles = st.uncertifiedTriangles;
+    return full;
   }
   return st;
 }

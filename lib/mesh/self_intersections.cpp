@@ -309,6 +309,18 @@ Box TriangleIndex::boxOf(const Mesh& m, uint32_t t) {
 }
 
 void TriangleIndex::candidates(const Box& q, double margin, std::vector<uint32_t>& out) const {
+  if (coarse_ > 0.0) {
+    // The query box grown by the margin must lie in the region, where every triangle is filed.
+    int64_t rl[3], rh[3];
+    for (int a = 0; a < 3; ++a) {
+      rl[a] = int64_t(std::floor((double(q.lo[a]) - margin) / coarse_));
+      rh[a] = int64_t(std::floor((double(q.hi[a]) + margin) / coarse_));
+    }
+    for (int64_t x = rl[0]; x <= rh[0] && !incomplete_; ++x)
+      for (int64_t y = rl[1]; y <= rh[1] && !incomplete_; ++y)
+        for (int64_t z = rl[2]; z <= rh[2] && !incomplete_; ++z)
+          if (!std::binary_search(region_.begin(), region_.end(), regionKey(x, y, z))) incomplete_ = true;
+  }
   // Filed centres within the query box grown by half a cell and the margin.
   const double g = 0.5 * cell_ + margin;
   uint64_t lo[3], hi[3];

@@ -52,6 +52,15 @@ class TriangleIndex {
   /// Only the triangles in `subset` (sorted) are filed: queries return no other (a local index,
   /// for a repair whose result is verified on the whole mesh afterwards).
   TriangleIndex(const Mesh& mesh, const std::vector<uint32_t>& subset);
+  /// For a local index: the region (cubes of side `coarse`, keys from regionKey) whose every
+  /// triangle is filed. A query reaching outside it marks the index incomplete, since a triangle
+  /// outside the subset might have been a candidate.
+  void setRegion(double coarse, std::vector<uint64_t> sortedCells) { coarse_ = coarse, region_ = std::move(sortedCells); }
+  bool incomplete() const { return incomplete_; }
+  static uint64_t regionKey(int64_t x, int64_t y, int64_t z) {
+    const int64_t b = int64_t(1) << 20;
+    return (uint64_t(x + b) << 42) | (uint64_t(y + b) << 21) | uint64_t(z + b);
+  }
   /// Every intersecting pair of the mesh as indexed (vertices not moved since).
   std::vector<TrianglePair> allPairs(const Mesh& mesh) const;
   /// The pairs with a triangle in `only`, on the mesh as it is now (vertices moved by at most the
@@ -79,6 +88,9 @@ class TriangleIndex {
   std::vector<uint64_t> cellKey_;     // sorted
   std::vector<uint32_t> cellStart_;   // into order_, one more than cellKey_
   std::vector<uint32_t> big_;         // sorted
+  double coarse_ = 0.0;               // a local index's region (setRegion)
+  std::vector<uint64_t> region_;
+  mutable bool incomplete_ = false;
 };
 
 /// Whether triangles a and b of the mesh intersect (CGAL's definition; exact).
