@@ -133,6 +133,7 @@ int runMesh(const MeshArgs& a) {
   o.maxTriangles = a.maxTriangles.value_or(0);
   if (!a.maxMemory.empty()) o.maxMemory = parseSizeText(a.maxMemory, "--max-memory");
   o.topology = a.topology;
+  o.selfIntersections = a.selfIntersections;
   o.threads = a.threads;
   SaveOptions save;
   save.binary = !a.asciiOutput;
@@ -153,6 +154,7 @@ int runMesh(const MeshArgs& a) {
                 t.closed() ? "yes" : "no", t.manifold() ? "yes" : "no", t.oriented() ? "yes" : "no", int(t.components),
                 t.euler, t.signedVolume, t.area);
   }
+  if (m.selfIntersections) std::printf("self-intersecting triangle pairs: %zu\n", *m.selfIntersections);
   return 0;
 }
 

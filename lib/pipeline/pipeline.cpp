@@ -11,6 +11,7 @@
 #include "core/error.h"
 #include "core/process.h"
 #include "pipeline/resources.h"
+#include "validate/validate.h"
 
 namespace sdfkit {
 
@@ -159,6 +160,7 @@ mesh::Mesh runMesher(grid::LevelSet levelSet, const eval::Program* program, cons
   }
   mesh::ContourOptions co;
   co.materials = materials;
+  if (program) co.clipBoundsWS = r.boundsWS;  // the sampled field is max(f, box)
   mesh::ContourStats cs;
   mesh::Mesh m = mesh::contourLevelSet(std::move(levelSet), program,
                                        o.method == MeshMethod::MarchingCubes ? mesh::ContourMethod::MarchingCubes
@@ -196,6 +198,7 @@ void postProcess(mesh::Mesh& m, const eval::Program* program, const MeshOptions&
   r.vertices = m.vertexCount();
   r.materials = mesh::materialRuns(m).size();
   if (o.topology) r.topology = mesh::analyzeTopology(m);
+  if (o.selfIntersections || o.topology) r.selfIntersections = validate::analyzeTopology(m).selfIntersections;
 }
 
 }  // namespace

@@ -1,0 +1,759 @@
+// Self-intersection tests of indexed meshes; see self_intersections.h. The only file of lib/mesh
+// that includes CGAL (kernel predicates only: they compile quickly, unlike PMP).
+#include "mesh/self_intersections.h"
+
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/intersections.h>
+#include <tbb/blocked_range.h>
+#include <tbb/combinable.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
+
+#include <algorithm>
+#include <glm/gtc/constants.hpp>
+#include <cmath>
+
+namespace sdfkit::mesh {
+
+namespace {
+
+using K = CGAL::Exact_predicates_inexact_constructions_kernel;
+using P3 = K::Point_3;
+
+inline P3 cp(const Vec3f& p) { return P3(double(p.x), double(p.y), double(p.z)); }
+
+/// Sign of the side of q relative to the plane through a, b, c when the floating-point value is
+/// certain (error bound well below its magnitude); 0 when it is not.
+inline int certainSide(const Vec3f& a, const Vec3f& b, const Vec3f& c, const Vec3f& q) {
+  const double bx = double(b.x) - a.x, by = double(b.y) - a.y, bz = double(b.z) - a.z;
+  const double cx = double(c.x) - a.x, cy = double(c.y) - a.y, cz = double(c.z) - a.z;
+  const double qx = double(q.x) - a.x, qy = double(q.y) - a.y, qz = double(q.z) - a.z;
+  const double nx = by * cz - bz * cy, ny = bz * cx - bx * cz, nz = bx * cy - by * cx;
+  const double s = nx * qx + ny * qy + nz * qz;
+  const double mag = (std::abs(bx) + std::abs(by) + std::abs(bz)) * (std::abs(cx) + std::abs(cy) + std::abs(cz)) *
+                     (std::abs(qx) + std::abs(qy) + std::abs(qz));
+  if (std::abs(s) <= 1e-12 * mag) return 0;
+  return s > 0 ? 1 : -1;
+}
+
+/// True when q0 and q1 lie certainly strictly on the same side of the plane of triangle (a, b, c).
+inline bool certainlySameSide(const Vec3f& a, const Vec3f& b, const Vec3f& c, const Vec3f& q0, const Vec3f& q1) {
+  const int s0 = certainSide(a, b, c, q0);
+  return s0 != 0 && s0 == certainSide(a, b, c, q1);
+}
+
+/// True when, projected onto the coordinate plane most orthogonal to a's normal, some edge line of
+/// either triangle certainly separates them (a margin far above rounding): then they are disjoint
+/// in 3D too. Decides the common coplanar pairs of flat regions without exact arithmetic.
+bool separatedInPlane(const Vec3f a[3], const Vec3f b[3]) {
+  const Vec3 n = glm::cross(Vec3(a[1]) - Vec3(a[0]), Vec3(a[2]) - Vec3(a[0]));
+  const Vec3 an = glm::abs(n);
+  const int drop = an.x >= an.y && an.x >= an.z ? 0 : an.y >= an.z ? 1 : 2;
+  const int u = (drop + 1) % 3, w = (drop + 2) % 3;
+  auto sepBy = [&](const Vec3f t[3], const Vec3f o[3]) {
+    // Orientation of t in the plane, so that "outside" an edge is well defined.
+    const double ta = (double(t[1][u]) - t[0][u]) * (double(t[2][w]) - t[0][w]) -
+                      (double(t[1][w]) - t[0][w]) * (double(t[2][u]) - t[0][u]);
+    if (ta == 0.0) return false;
+    const double sg = ta > 0 ? 1.0 : -1.0;
+    for (int e = 0; e < 3; ++e) {
+      const Vec3f &p = t[e], &q = t[(e + 1) % 3];
+      const double ex = double(q[u]) - p[u], ey = double(q[w]) - p[w];
+      bool allOut = true;
+      for (int k = 0; k < 3 && allOut; ++k) {
+        const double dx = double(o[k][u]) - p[u], dy = double(o[k][w]) - p[w];
+        const double c = sg * (ex * dy - ey * dx);
+        allOut = c < -1e-9 * (std::abs(ex) + std::abs(ey)) * (std::abs(dx) + std::abs(dy));
+      }
+      if (allOut) return true;
+    }
+    return false;
+  };
+  return sepBy(a, b) || sepBy(b, a);
+}
+
+bool degenerate(const Mesh& m, uint32_t t) {
+  const uint32_t* v = &m.indices[3 * size_t(t)];
+  if (v[0] == v[1] || v[1] == v[2] || v[0] == v[2]) return true;
+  return CGAL::collinear(cp(m.positions[v[0]]), cp(m.positions[v[1]]), cp(m.positions[v[2]]));
+}
+
+inline bool overlap(const Box& a, const Box& b) {
+  return a.lo.x <= b.hi.x && b.lo.x <= a.hi.x && a.lo.y <= b.hi.y && b.lo.y <= a.hi.y && a.lo.z <= b.hi.z &&
+         b.lo.z <= a.hi.z;
+}
+
+/// Per vertex: whether its fan is certainly embedded. Projected onto the plane normal to the
+/// fan's mean normal, every triangle is positively oriented (with a margin well above rounding)
+/// and the angles at the vertex add up to 2 pi: a closed fan whose projection winds once, so it
+/// covers each direction once and no two of its triangles meet other than along their shared
+/// edge or at the vertex. Pairs sharing such a vertex need no test. Conservative: a fan it cannot
+/// certify (open, non-manifold, steep, degenerate) is tested pair by pair.
+std::vector<uint8_t> embeddedFans(const Mesh& m) {
+  const size_t nv = m.positions.size(), nt = m.triangleCount();
+  std::vector<uint32_t> start(nv + 1, 0), list(3 * nt);
+  for (uint32_t v : m.indices) start[v + 1]++;
+  for (size_t v = 0; v < nv; ++v) start[v + 1] += start[v];
+  {
+    std::vector<uint32_t> at(start.begin(), start.end() - 1);
+    for (size_t t = 0; t < nt; ++t)
+      for (int k = 0; k < 3; ++k) list[at[m.indices[3 * t + size_t(k)]]++] = uint32_t(t);
+  }
+  std::vector<uint8_t> safe(nv, 0);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 4096), [&](const tbb::blocked_range<size_t>& r) {
+    std::vector<uint32_t> as, bs;
+    for (size_t v = r.begin(); v < r.end(); ++v) {
+      const uint32_t b0 = start[v], b1 = start[v + 1];
+      if (b1 - b0 < 3) continue;
+      const Vec3 c(m.positions[v]);
+      Vec3 nsum(0.0);
+      as.clear(), bs.clear();
+      for (uint32_t i = b0; i < b1; ++i) {
+        const uint32_t* tv = &m.indices[3 * size_t(list[i])];
+        const int k = tv[0] == v ? 0 : tv[1] == v ? 1 : 2;
+        const uint32_t a = tv[(k + 1) % 3], b = tv[(k + 2) % 3];
+        as.push_back(a), bs.push_back(b);
+        nsum += glm::cross(Vec3(m.positions[a]) - c, Vec3(m.positions[b]) - c);
+      }
+      std::sort(as.begin(), as.end()), std::sort(bs.begin(), bs.end());
+      if (as != bs || std::adjacent_find(as.begin(), as.end()) != as.end()) continue;  // not one closed fan
+      const double ln = glm::length(nsum);
+      if (!(ln > 0.0)) continue;
+      const Vec3 d = nsum / ln;
+      const Vec3 e1 = glm::normalize(std::abs(d.x) < 0.6 ? glm::cross(d, Vec3(1, 0, 0)) : glm::cross(d, Vec3(0, 1, 0)));
+      const Vec3 e2 = glm::cross(d, e1);
+      // Every projected triangle positively oriented: the ring winds around the vertex a whole
+      // number of times, counted as the sectors that hold the direction e1 (each sector is
+      // under pi, so it holds e1 when its first edge is at or below it and its second above).
+      int winding = 0;
+      bool ok = true;
+      for (uint32_t i = b0; i < b1 && ok; ++i) {
+        const uint32_t* tv = &m.indices[3 * size_t(list[i])];
+        const int k = tv[0] == v ? 0 : tv[1] == v ? 1 : 2;
+        const Vec3 pa = Vec3(m.positions[tv[(k + 1) % 3]]) - c, pb = Vec3(m.positions[tv[(k + 2) % 3]]) - c;
+        const double ax = glm::dot(pa, e1), ay = glm::dot(pa, e2), bx = glm::dot(pb, e1), by = glm::dot(pb, e2);
+        const double cr = ax * by - ay * bx;
+        ok = cr > 1e-9 * (std::abs(ax) + std::abs(ay)) * (std::abs(bx) + std::abs(by));
+        if (ay <= 0.0 && by > 0.0) ++winding;  // with cr > 0 the sector crosses +e1, not -e1
+      }
+      safe[v] = ok && winding == 1;
+    }
+  });
+  return safe;
+}
+
+}  // namespace
+
+bool trianglesIntersect(const Mesh& m, uint32_t a, uint32_t b) {
+  const uint32_t* ha = &m.indices[3 * size_t(a)];
+  const uint32_t* hb = &m.indices[3 * size_t(b)];
+  const Vec3f pa[3] = {m.positions[ha[0]], m.positions[ha[1]], m.positions[ha[2]]};
+  const Vec3f pb[3] = {m.positions[hb[0]], m.positions[hb[1]], m.positions[hb[2]]};
+  return trianglesIntersect(ha, pa, hb, pb);
+}
+
+bool trianglesIntersect(const uint32_t ha[3], const Vec3f pa[3], const uint32_t hb[3], const Vec3f pb[3]) {
+  // Corner positions by vertex id (ids of a then of b), so that the tests below read like
+  // lookups into one position array.
+  struct Lookup {
+    const uint32_t *ha, *hb;
+    const Vec3f *pa, *pb;
+    const Vec3f& operator[](uint32_t id) const {
+      for (int k = 0; k < 3; ++k)
+        if (ha[k] == id) return pa[k];
+      for (int k = 0; k < 3; ++k)
+        if (hb[k] == id) return pb[k];
+      return pa[0];
+    }
+  } P{ha, hb, pa, pb};
+  int shared = 0, ia = -1, ib = -1;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      if (ha[i] == hb[j]) {
+        ++shared;
+        if (ia < 0) ia = i, ib = j;
+      }
+  if (shared == 3) return true;  // the same triangle twice
+  if (shared == 2) {
+    // A shared edge: they intersect when the fourth point lies in the plane, on the same side of
+    // the edge as the third (folded onto each other).
+    int ra = 0, rb = 0;
+    for (int i = 0; i < 3; ++i) {
+      if (ha[i] != hb[0] && ha[i] != hb[1] && ha[i] != hb[2]) ra = i;
+      if (hb[i] != ha[0] && hb[i] != ha[1] && hb[i] != ha[2]) rb = i;
+    }
+    const Vec3f &r = P[ha[ra]], &s = P[hb[rb]], &p = P[ha[(ra + 1) % 3]], &q = P[ha[(ra + 2) % 3]];
+    if (certainSide(p, q, r, s) != 0) return false;
+    // Coplanar: folded onto each other only if r and s are on the same side of the edge p q. For
+    // an edge traversed both ways (an oriented mesh) that means opposite normals, so clearly
+    // agreeing normals rule it out without the exact test.
+    if (hb[(rb + 1) % 3] == ha[(ra + 2) % 3]) {
+      const Vec3 na = glm::cross(Vec3(q) - Vec3(p), Vec3(r) - Vec3(p));
+      const Vec3 nb = glm::cross(Vec3(p) - Vec3(q), Vec3(s) - Vec3(q));
+      if (glm::dot(na, nb) > 1e-6 * glm::length(na) * glm::length(nb)) return false;
+    }
+    const P3 pp = cp(p), pq = cp(q), pr = cp(r), ps = cp(s);
+    return CGAL::coplanar(pp, pq, pr, ps) && CGAL::coplanar_orientation(pp, pq, pr, ps) == CGAL::POSITIVE;
+  }
+  const Vec3f &a0 = P[ha[0]], &a1 = P[ha[1]], &a2 = P[ha[2]];
+  const Vec3f &b0 = P[hb[0]], &b1 = P[hb[1]], &b2 = P[hb[2]];
+  if (shared == 1) {
+    // A shared vertex: they intersect when the opposite edge of one meets the other.
+    const Vec3f &sa0 = P[ha[(ia + 1) % 3]], &sa1 = P[ha[(ia + 2) % 3]];
+    const Vec3f &sb0 = P[hb[(ib + 1) % 3]], &sb1 = P[hb[(ib + 2) % 3]];
+    const bool clearB = certainlySameSide(a0, a1, a2, sb0, sb1);  // b's opposite edge misses a's plane
+    const bool clearA = certainlySameSide(b0, b1, b2, sa0, sa1);
+    if (clearA && clearB) return false;
+    const K::Triangle_3 ta(cp(a0), cp(a1), cp(a2)), tb(cp(b0), cp(b1), cp(b2));
+    if (!clearB && CGAL::do_intersect(ta, K::Segment_3(cp(sb0), cp(sb1)))) return true;
+    return !clearA && CGAL::do_intersect(tb, K::Segment_3(cp(sa0), cp(sa1)));
+  }
+  const int s0 = certainSide(a0, a1, a2, b0);
+  if (s0 != 0 && s0 == certainSide(a0, a1, a2, b1) && s0 == certainSide(a0, a1, a2, b2)) return false;
+  const int r0 = certainSide(b0, b1, b2, a0);
+  if (r0 != 0 && r0 == certainSide(b0, b1, b2, a1) && r0 == certainSide(b0, b1, b2, a2)) return false;
+  if (separatedInPlane(pa, pb)) return false;
+  return CGAL::do_intersect(K::Triangle_3(cp(a0), cp(a1), cp(a2)), K::Triangle_3(cp(b0), cp(b1), cp(b2)));
+}
+
+namespace {
+
+void sortPairs(std::vector<TrianglePair>& out) {
+  std::sort(out.begin(), out.end(), [](const TrianglePair& x, const TrianglePair& y) {
+    return x.a != y.a ? x.a < y.a : x.b < y.b;
+  });
+  out.erase(std::unique(out.begin(), out.end(), [](const TrianglePair& x, const TrianglePair& y) {
+              return x.a == y.a && x.b == y.b;
+            }), out.end());
+}
+
+}  // namespace
+
+TriangleIndex::TriangleIndex(const Mesh& m, double margin) : TriangleIndex(m, std::vector<uint32_t>(), margin, true) {}
+
+TriangleIndex::TriangleIndex(const Mesh& m, const std::vector<uint32_t>& subset) : TriangleIndex(m, subset, 0.0, false) {}
+
+TriangleIndex::TriangleIndex(const Mesh& m, const std::vector<uint32_t>& subset, double margin, bool everything) : margin_(margin) {
+  const size_t nt = m.triangleCount();
+  // A local index keeps the boxes of its own triangles only (box_ is read by allPairs, which a
+  // local index does not serve).
+  std::vector<Box> localBox;
+  if (everything) box_.resize(nt);
+  else localBox.resize(subset.size());
+  auto boxAt = [&](size_t t) -> Box& {
+    return everything ? box_[t] : localBox[size_t(std::lower_bound(subset.begin(), subset.end(), uint32_t(t)) - subset.begin())];
+  };
+  const size_t nIdx = everything ? nt : subset.size();
+  tbb::combinable<double> extent([] { return 0.0; });
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nIdx, 4096), [&](const tbb::blocked_range<size_t>& r) {
+    double& e = extent.local();
+    for (size_t i = r.begin(); i < r.end(); ++i) {
+      const size_t t = everything ? i : subset[i];
+      Box& b = boxAt(t);
+      b = boxOf(m, uint32_t(t));
+      const Vec3f d = b.hi - b.lo;
+      e += double(std::max(d.x, std::max(d.y, d.z)));
+    }
+  });
+  const Aabb all = boundsOf(m);
+  origin_ = all.min;
+  const Vec3 span = all.max - all.min;
+  const double maxSpan = std::max(span.x, std::max(span.y, span.z));
+  const double meanExtent = nIdx ? extent.combine([](double x, double y) { return x + y; }) / double(nIdx) : 0.0;
+  cell_ = std::max({2.0 * meanExtent, maxSpan / double(1 << 20), 1e-30});
+  // Triangles no larger than a cell are filed once, by the cell of their centre; two of them
+  // whose boxes overlap have centres at most a cell apart on each axis. Larger ones are listed.
+  std::vector<std::pair<uint64_t, uint32_t>> filed;
+  filed.reserve(nIdx);
+  for (size_t i = 0; i < nIdx; ++i) {
+    const size_t t = everything ? i : subset[i];
+    const Box& b = everything ? box_[t] : localBox[i];
+    const Vec3f d = b.hi - b.lo;
+    if (double(std::max(d.x, std::max(d.y, d.z))) > cell_) big_.push_back(uint32_t(t));
+    else filed.emplace_back(keyOf(0.5 * (Vec3(b.lo) + Vec3(b.hi))), uint32_t(t));
+  }
+  tbb::parallel_sort(filed.begin(), filed.end());
+  order_.resize(filed.size());
+  sortedBox_.resize(filed.size());
+  for (size_t i = 0; i < filed.size(); ++i) {
+    order_[i] = filed[i].second;
+    sortedBox_[i] = boxAt(filed[i].second);
+    if (i == 0 || filed[i].first != filed[i - 1].first) {
+      cellKey_.push_back(filed[i].first);
+      cellStart_.push_back(uint32_t(i));
+    }
+  }
+  cellStart_.push_back(uint32_t(filed.size()));
+}
+
+uint64_t TriangleIndex::keyOf(const Vec3& p) const {
+  uint64_t k = 0;
+  for (int a = 0; a < 3; ++a) k = (k << 21) | coord(p[a], a);
+  return k;
+}
+
+uint64_t TriangleIndex::coord(double x, int a) const {
+  const double c = std::floor((x - origin_[a]) / cell_) + 1.0;  // +1: room for a neighbour below
+  return uint64_t(std::clamp(c, 0.0, double((1 << 21) - 1)));
+}
+
+int64_t TriangleIndex::findCell(uint64_t key) const {
+  auto it = std::lower_bound(cellKey_.begin(), cellKey_.end(), key);
+  return it != cellKey_.end() && *it == key ? int64_t(it - cellKey_.begin()) : -1;
+}
+
+Box TriangleIndex::boxOf(const Mesh& m, uint32_t t) {
+  const uint32_t* v = &m.indices[3 * size_t(t)];
+  const Vec3f &p0 = m.positions[v[0]], &p1 = m.positions[v[1]], &p2 = m.positions[v[2]];
+  return {glm::min(p0, glm::min(p1, p2)), glm::max(p0, glm::max(p1, p2))};
+}
+
+void TriangleIndex::candidates(const Box& q, double margin, std::vector<uint32_t>& out) const {
+  if (coarse_ > 0.0) {
+    // The query box grown by the margin must lie in the region, where every triangle is filed.
+    int64_t rl[3], rh[3];
+    for (int a = 0; a < 3; ++a) {
+      rl[a] = int64_t(std::floor((double(q.lo[a]) - margin) / coarse_));
+      rh[a] = int64_t(std::floor((double(q.hi[a]) + margin) / coarse_));
+    }
+    for (int64_t x = rl[0]; x <= rh[0] && !incomplete_; ++x)
+      for (int64_t y = rl[1]; y <= rh[1] && !incomplete_; ++y)
+        for (int64_t z = rl[2]; z <= rh[2] && !incomplete_; ++z)
+          if (!std::binary_search(region_.begin(), region_.end(), regionKey(x, y, z))) incomplete_ = true;
+  }
+  // Filed centres within the query box grown by half a cell and the margin.
+  const double g = 0.5 * cell_ + margin;
+  uint64_t lo[3], hi[3];
+  for (int a = 0; a < 3; ++a) lo[a] = coord(double(q.lo[a]) - g, a), hi[a] = coord(double(q.hi[a]) + g, a);
+  for (uint64_t x = lo[0]; x <= hi[0]; ++x)
+    for (uint64_t y = lo[1]; y <= hi[1]; ++y)
+      for (uint64_t z = lo[2]; z <= hi[2]; ++z) {
+        const int64_t c = findCell((x << 42) | (y << 21) | z);
+        if (c < 0) continue;
+        out.insert(out.end(), order_.begin() + cellStart_[size_t(c)], order_.begin() + cellStart_[size_t(c) + 1]);
+      }
+  out.insert(out.end(), big_.begin(), big_.end());
+}
+
+std::vector<TrianglePair> TriangleIndex::allPairs(const Mesh& m) const {
+  std::vector<TrianglePair> out;
+  const std::vector<uint8_t> safe = embeddedFans(m);
+  auto test = [&](uint32_t a, uint32_t b, std::vector<TrianglePair>& f) {
+    const uint32_t* va = &m.indices[3 * size_t(a)];
+    const uint32_t* vb = &m.indices[3 * size_t(b)];
+    for (int i = 0; i < 3; ++i)  // a shared vertex with an embedded fan: they cannot meet
+      if (safe[va[i]] && (va[i] == vb[0] || va[i] == vb[1] || va[i] == vb[2])) return;
+    if (trianglesIntersect(m, a, b)) f.push_back({std::min(a, b), std::max(a, b)});
+  };
+  tbb::combinable<std::vector<TrianglePair>> found;
+  const size_t nc = cellKey_.size();
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nc, 256), [&](const tbb::blocked_range<size_t>& r) {
+    std::vector<TrianglePair>& f = found.local();
+    for (size_t c = r.begin(); c < r.end(); ++c) {
+      const uint32_t b0 = cellStart_[c], b1 = cellStart_[c + 1];
+      for (uint32_t i = b0; i < b1; ++i)
+        for (uint32_t j = i + 1; j < b1; ++j)
+          if (overlap(sortedBox_[i], sortedBox_[j])) test(order_[i], order_[j], f);
+      // The 13 neighbour cells after this one (the other 13 see this one).
+      const uint64_t k = cellKey_[c];
+      const uint64_t x = k >> 42, y = (k >> 21) & 0x1fffff, z = k & 0x1fffff;
+      for (int dx = 0; dx <= 1; ++dx)
+        for (int dy = dx ? -1 : 0; dy <= 1; ++dy)
+          for (int dz = (dx || dy) ? -1 : 1; dz <= 1; ++dz) {
+            const int64_t n = findCell(((x + uint64_t(dx)) << 42) | ((y + uint64_t(dy)) << 21) | (z + uint64_t(dz)));
+            if (n < 0) continue;
+            for (uint32_t i = b0; i < b1; ++i)
+              for (uint32_t j = cellStart_[size_t(n)]; j < cellStart_[size_t(n) + 1]; ++j)
+                if (overlap(sortedBox_[i], sortedBox_[j])) test(order_[i], order_[j], f);
+          }
+    }
+  });
+  // Large triangles against everything near them.
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, big_.size(), 16), [&](const tbb::blocked_range<size_t>& r) {
+    std::vector<TrianglePair>& f = found.local();
+    std::vector<uint32_t> cand;
+    for (size_t i = r.begin(); i < r.end(); ++i) {
+      const uint32_t a = big_[i];
+      cand.clear();
+      candidates(box_[a], 0.0, cand);
+      for (uint32_t b : cand)
+        if (b != a && !(isBig(b) && b < a) && overlap(box_[a], box_[b])) test(a, b, f);
+    }
+  });
+  found.combine_each([&](const std::vector<TrianglePair>& f) { out.insert(out.end(), f.begin(), f.end()); });
+  // Degenerate triangles (rare): exact collinearity only where the float area is tiny.
+  for (size_t t = 0; t < m.triangleCount(); ++t) {
+    const uint32_t* v = &m.indices[3 * t];
+    const Vec3 e1 = Vec3(m.positions[v[1]]) - Vec3(m.positions[v[0]]);
+    const Vec3 e2 = Vec3(m.positions[v[2]]) - Vec3(m.positions[v[0]]);
+    const Vec3 n = glm::cross(e1, e2);
+    if (glm::dot(n, n) <= 1e-20 * glm::dot(e1, e1) * glm::dot(e2, e2) && degenerate(m, uint32_t(t)))
+      out.push_back({uint32_t(t), uint32_t(t)});
+  }
+  sortPairs(out);
+  return out;
+}
+
+bool TriangleIndex::isBig(uint32_t t) const { return std::binary_search(big_.begin(), big_.end(), t); }
+
+std::vector<TrianglePair> TriangleIndex::pairsOf(const Mesh& m, const std::vector<uint32_t>& only,
+                                                 const std::vector<uint32_t>& extra) const {
+  return pairsOf(m, only, extra, margin_);
+}
+
+std::vector<TrianglePair> TriangleIndex::pairsOf(const Mesh& m, const std::vector<uint32_t>& only,
+                                                 const std::vector<uint32_t>& extra, double margin) const {
+  std::vector<TrianglePair> out;
+  std::vector<uint32_t> sortedOnly = only;
+  std::sort(sortedOnly.begin(), sortedOnly.end());
+  auto inOnly = [&](uint32_t t) { return std::binary_search(sortedOnly.begin(), sortedOnly.end(), t); };
+  std::vector<uint32_t> cand;
+  for (uint32_t a : only) {
+    if (degenerate(m, a)) out.push_back({a, a});
+    const Box ba = boxOf(m, a);
+    cand.clear();
+    candidates(ba, margin, cand);
+    for (uint32_t b : extra)
+      if (overlap(ba, boxOf(m, b))) cand.push_back(b);
+    for (uint32_t b : cand) {
+      if (b == a || (b < a && inOnly(b))) continue;
+      if (overlap(ba, boxOf(m, b)) && trianglesIntersect(m, a, b)) out.push_back({std::min(a, b), std::max(a, b)});
+    }
+  }
+  sortPairs(out);
+  return out;
+}
+
+std::vector<TrianglePair> selfIntersectingPairs(const Mesh& m) {
+  if (m.triangleCount() == 0) return {};
+  return TriangleIndex(m).allPairs(m);
+}
+
+}  // namespace sdfkit::mesh
+
+// ---------------------------------------------------------------------------------------------
+// The lattice certificate (selfIntersectingPairsOnLattice; the argument in docs/meshing.md).
+namespace sdfkit::mesh {
+
+namespace {
+
+/// Vertex -> incident triangles (CSR), each with the vertex that follows this one in it.
+struct Incident {
+  std::vector<uint32_t> start, list, next;
+  explicit Incident(const Mesh& m) {
+    const size_t nv = m.positions.size(), nt = m.triangleCount();
+    start.assign(nv + 1, 0);
+    list.resize(3 * nt);
+    next.resize(3 * nt);
+    for (uint32_t v : m.indices) start[v + 1]++;
+    for (size_t v = 0; v < nv; ++v) start[v + 1] += start[v];
+    std::vector<uint32_t> at(start.begin(), start.end() - 1);
+    for (size_t t = 0; t < nt; ++t)
+      for (int k = 0; k < 3; ++k) {
+        const uint32_t i = at[m.indices[3 * t + size_t(k)]]++;
+        list[i] = uint32_t(t), next[i] = m.indices[3 * t + size_t((k + 1) % 3)];
+      }
+  }
+};
+
+/// The only triangle holding the directed edge u -> w (searched among u's triangles), or -1 when
+/// there is none or more than one.
+inline int64_t uniqueWithEdge(const Mesh&, const Incident& inc, uint32_t u, uint32_t w) {
+  int64_t found = -1;
+  for (uint32_t i = inc.start[u]; i < inc.start[u + 1]; ++i) {
+    if (inc.next[i] != w) continue;
+    if (found >= 0) return -1;
+    found = inc.list[i];
+  }
+  return found;
+}
+
+inline uint32_t thirdOf(const Mesh& m, uint32_t s, uint32_t u, uint32_t w) {
+  const uint32_t* v = &m.indices[3 * size_t(s)];
+  return v[0] != u && v[0] != w ? v[0] : v[1] != u && v[1] != w ? v[1] : v[2];
+}
+
+/// Per vertex: its fan is embedded (as embeddedFans: projected along the fan's mean normal, it
+/// winds once with positive triangles). Per triangle corner (3 t + k, vertex x = corner k of fan
+/// triangle t = (x, a, b)): the one triangle (b, a, w) across the link edge a -> b belongs to x's
+/// extended star: it is positive in the same projection and w lies strictly inside the open
+/// sector of (x, a, b).
+void starCertificates(const Mesh& m, const Incident& inc, std::vector<uint8_t>& fanOk, std::vector<uint8_t>& cornerOk) {
+  const size_t nv = m.positions.size();
+  fanOk.assign(nv, 0);
+  cornerOk.assign(3 * m.triangleCount(), 0);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 4096), [&](const tbb::blocked_range<size_t>& r) {
+    std::vector<uint32_t> as, bs;
+    for (size_t v = r.begin(); v < r.end(); ++v) {
+      const uint32_t b0 = inc.start[v], b1 = inc.start[v + 1];
+      if (b1 - b0 < 3) continue;
+      const Vec3 c(m.positions[v]);
+      Vec3 nsum(0.0);
+      as.clear(), bs.clear();
+      for (uint32_t i = b0; i < b1; ++i) {
+        const uint32_t* tv = &m.indices[3 * size_t(inc.list[i])];
+        const int k = tv[0] == v ? 0 : tv[1] == v ? 1 : 2;
+        const uint32_t a = tv[(k + 1) % 3], b = tv[(k + 2) % 3];
+        as.push_back(a), bs.push_back(b);
+        nsum += glm::cross(Vec3(m.positions[a]) - c, Vec3(m.positions[b]) - c);
+      }
+      std::sort(as.begin(), as.end()), std::sort(bs.begin(), bs.end());
+      if (as != bs || std::adjacent_find(as.begin(), as.end()) != as.end()) continue;
+      const double ln = glm::length(nsum);
+      if (!(ln > 0.0)) continue;
+      const Vec3 d = nsum / ln;
+      const Vec3 e1 = glm::normalize(std::abs(d.x) < 0.6 ? glm::cross(d, Vec3(1, 0, 0)) : glm::cross(d, Vec3(0, 1, 0)));
+      const Vec3 e2 = glm::cross(d, e1);
+      auto proj = [&](uint32_t u, double& x, double& y) {
+        const Vec3 q = Vec3(m.positions[u]) - c;
+        x = glm::dot(q, e1), y = glm::dot(q, e2);
+      };
+      auto positive = [](double ax, double ay, double bx, double by) {  // cross(a, b) certainly > 0
+        return ax * by - ay * bx > 1e-9 * (std::abs(ax) + std::abs(ay)) * (std::abs(bx) + std::abs(by));
+      };
+      int winding = 0;
+      bool fan = true;
+      for (uint32_t i = b0; i < b1 && fan; ++i) {
+        const uint32_t* tv = &m.indices[3 * size_t(inc.list[i])];
+        const int k = tv[0] == v ? 0 : tv[1] == v ? 1 : 2;
+        double ax, ay, bx, by;
+        proj(tv[(k + 1) % 3], ax, ay), proj(tv[(k + 2) % 3], bx, by);
+        fan = positive(ax, ay, bx, by);
+        if (ay <= 0.0 && by > 0.0) ++winding;
+      }
+      if (!fan || winding != 1) continue;
+      fanOk[v] = 1;
+      for (uint32_t i = b0; i < b1; ++i) {
+        const uint32_t t = inc.list[i];
+        const uint32_t* tv = &m.indices[3 * size_t(t)];
+        const int k = tv[0] == v ? 0 : tv[1] == v ? 1 : 2;
+        const uint32_t a = tv[(k + 1) % 3], b = tv[(k + 2) % 3];
+        // The triangle across the link edge a -> b: the only one holding b -> a.
+        const int64_t o = uniqueWithEdge(m, inc, b, a);
+        if (o < 0) continue;
+        const uint32_t w = thirdOf(m, uint32_t(o), a, b);
+        if (w == v) continue;
+        double ax, ay, bx, by, wx, wy;
+        proj(a, ax, ay), proj(b, bx, by), proj(w, wx, wy);
+        cornerOk[3 * size_t(t) + size_t(k)] = positive(ax, ay, wx, wy) && positive(wx, wy, bx, by) &&  // inside the sector
+                                              positive(ax - bx, ay - by, wx - bx, wy - by);           // (b, a, w) positive
+      }
+    }
+  });
+}
+
+constexpr int64_t kCellBias = int64_t(1) << 20;  // cell coordinates in [-2^20, 2^20)
+
+inline uint64_t cellKey(int64_t x, int64_t y, int64_t z) {
+  return (uint64_t(x + kCellBias) << 42) | (uint64_t(y + kCellBias) << 21) | uint64_t(z + kCellBias);
+}
+
+/// The closed cells holding a point, on one axis: [lo, lo + span] (span 0 or 1; a point within
+/// rounding of a plane counts in both cells, so the range holds every closed cell holding it).
+struct CellRange {
+  int32_t lo[3];
+  uint8_t span[3];
+  bool ok;
+};
+
+inline CellRange rangeOf(const Vec3f& p, double h) {
+  CellRange r{};
+  r.ok = true;
+  for (int a = 0; a < 3; ++a) {
+    const double u = double(p[a]) / h;
+    const double lo = std::floor(u - 1e-6), hi = std::floor(u + 1e-6);
+    if (!(lo > -double(kCellBias) + 4 && hi < double(kCellBias) - 4)) { r.ok = false; return r; }
+    r.lo[a] = int32_t(lo);
+    r.span[a] = uint8_t(hi - lo);
+  }
+  return r;
+}
+
+inline bool rangeHolds(const CellRange& r, int64_t x, int64_t y, int64_t z) {
+  return x >= r.lo[0] && x <= r.lo[0] + r.span[0] && y >= r.lo[1] && y <= r.lo[1] + r.span[1] && z >= r.lo[2] &&
+         z <= r.lo[2] + r.span[2];
+}
+
+}  // namespace
+
+std::vector<TrianglePair> selfIntersectingPairsOnLattice(const Mesh& m, double h, LatticeCheckStats* stats) {
+  const size_t nv = m.positions.size(), nt = m.triangleCount();
+  if (nt == 0) return {};
+  // 1. Per vertex, the closed cells holding it; per cell, its occupants (sorted by key).
+  std::vector<CellRange> range(nv);
+  std::vector<uint32_t> entryStart(nv + 1, 0);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 8192), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t v = r.begin(); v < r.end(); ++v) {
+      range[v] = rangeOf(m.positions[v], h);
+      const CellRange& c = range[v];
+      entryStart[v + 1] = c.ok ? uint32_t((c.span[0] + 1) * (c.span[1] + 1) * (c.span[2] + 1)) : 0;
+    }
+  });
+  for (size_t v = 0; v < nv; ++v) entryStart[v + 1] += entryStart[v];
+  std::vector<std::pair<uint64_t, uint32_t>> occ(entryStart[nv]);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 8192), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t v = r.begin(); v < r.end(); ++v) {
+      const CellRange& c = range[v];
+      if (!c.ok) continue;
+      uint32_t at = entryStart[v];
+      for (int dx = 0; dx <= c.span[0]; ++dx)
+        for (int dy = 0; dy <= c.span[1]; ++dy)
+          for (int dz = 0; dz <= c.span[2]; ++dz)
+            occ[at++] = {cellKey(c.lo[0] + dx, c.lo[1] + dy, c.lo[2] + dz), uint32_t(v)};
+    }
+  });
+  entryStart = std::vector<uint32_t>();
+  tbb::parallel_sort(occ.begin(), occ.end());
+  // A vertex is exclusive when it is the only occupant of every cell it is in.
+  std::vector<uint8_t> exclusive(nv, 0);
+  for (size_t v = 0; v < nv; ++v) exclusive[v] = range[v].ok;
+  for (size_t i = 0; i < occ.size();) {
+    size_t j = i + 1;
+    while (j < occ.size() && occ[j].first == occ[i].first) ++j;
+    if (j - i > 1)
+      for (size_t k = i; k < j; ++k) exclusive[occ[k].second] = 0;
+    i = j;
+  }
+  // 2. Star certificates.
+  const Incident inc(m);
+  std::vector<uint8_t> cert, cornerOk;
+  starCertificates(m, inc, cert, cornerOk);
+  std::vector<uint8_t> goodV(nv);
+  for (size_t v = 0; v < nv; ++v) goodV[v] = exclusive[v] && cert[v];
+  auto good = [&](uint32_t y) { return goodV[y] != 0; };
+  // The corner of y in fan triangle o.
+  auto cornerIn = [&](uint32_t o, uint32_t y) {
+    const uint32_t* v = &m.indices[3 * size_t(o)];
+    return 3 * size_t(o) + size_t(v[0] == y ? 0 : v[1] == y ? 1 : 2);
+  };
+  // 3. Per triangle: certified when every cell of its cell box is held by a good vertex of its
+  // extended star (its corners, or the third corner of a neighbour across one of its edges).
+  std::vector<uint8_t> certified(nt, 0);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 4096), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t t = r.begin(); t < r.end(); ++t) {
+      const uint32_t* tv = &m.indices[3 * t];
+      if (tv[0] == tv[1] || tv[1] == tv[2] || tv[0] == tv[2]) continue;
+      int64_t lo[3], hi[3];
+      bool ok = true;
+      for (int k = 0; k < 3 && ok; ++k) ok = range[tv[k]].ok;
+      if (!ok) continue;
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = hi[a] = range[tv[0]].lo[a];
+        for (int k = 0; k < 3; ++k) {
+          const CellRange& c = range[tv[k]];
+          lo[a] = std::min<int64_t>(lo[a], c.lo[a]);
+          hi[a] = std::max<int64_t>(hi[a], c.lo[a] + c.span[a]);
+        }
+        ok = ok && hi[a] - lo[a] <= 2;
+      }
+      if (!ok) continue;
+      uint32_t star[6];
+      int ns = 0, oppDone = 0;
+      for (int k = 0; k < 3; ++k)
+        if (good(tv[k])) star[ns++] = tv[k];
+      for (int64_t x = lo[0]; x <= hi[0] && ok; ++x)
+        for (int64_t y = lo[1]; y <= hi[1] && ok; ++y)
+          for (int64_t z = lo[2]; z <= hi[2] && ok; ++z) {
+            bool covered = false;
+            for (int i = 0; i < ns && !covered; ++i) covered = rangeHolds(range[star[i]], x, y, z);
+            while (!covered && oppDone < 3) {
+              // The neighbour across edge tv[k] -> tv[k+1] holds tv[k+1] -> tv[k].
+              const int k = oppDone++;
+              const uint32_t u = tv[k], w = tv[(k + 1) % 3];
+              const int64_t o = uniqueWithEdge(m, inc, w, u);
+              if (o < 0) continue;
+              const uint32_t q = thirdOf(m, uint32_t(o), u, w);
+              if (!good(q) || !cornerOk[cornerIn(uint32_t(o), q)]) continue;  // t in q's extended star
+              star[ns++] = q;
+              covered = rangeHolds(range[q], x, y, z);
+            }
+            ok = covered;
+          }
+      certified[t] = ok;
+    }
+  });
+  std::vector<uint32_t> open;
+  for (size_t t = 0; t < nt; ++t)
+    if (!certified[t]) open.push_back(uint32_t(t));
+  if (stats) stats->uncertifiedTriangles = open.size();
+  if (open.size() > nt / 4) {  // not a dc mesh in its cells: the general index
+    if (stats) stats->fellBack = true;
+    return selfIntersectingPairs(m);
+  }
+  std::vector<TrianglePair> out;
+  // 4. Uncertified against certified: a certified triangle meeting uncertified s does so in a
+  // closed cell X that s's box reaches and whose only occupant y is good, with the triangle in
+  // y's extended star: y's fan and the triangles across its link edges.
+  auto lookup = [&](uint64_t key, uint32_t& y) {
+    auto it = std::lower_bound(occ.begin(), occ.end(), std::make_pair(key, uint32_t(0)));
+    if (it == occ.end() || it->first != key) return false;
+    if (it + 1 != occ.end() && (it + 1)->first == key) return false;
+    y = it->second;
+    return true;
+  };
+  tbb::combinable<std::vector<TrianglePair>> found;
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, open.size(), 64), [&](const tbb::blocked_range<size_t>& r) {
+    std::vector<TrianglePair>& f = found.local();
+    std::vector<uint32_t> cand;
+    for (size_t i = r.begin(); i < r.end(); ++i) {
+      const uint32_t s = open[i];
+      const Box bs = [&] {
+        const uint32_t* v = &m.indices[3 * size_t(s)];
+        const Vec3f &p0 = m.positions[v[0]], &p1 = m.positions[v[1]], &p2 = m.positions[v[2]];
+        return Box{glm::min(p0, glm::min(p1, p2)), glm::max(p0, glm::max(p1, p2))};
+      }();
+      int64_t lo[3], hi[3];
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = int64_t(std::floor(double(bs.lo[a]) / h - 1e-6));
+        hi[a] = int64_t(std::floor(double(bs.hi[a]) / h + 1e-6));
+      }
+      cand.clear();
+      for (int64_t x = lo[0]; x <= hi[0]; ++x)
+        for (int64_t y = lo[1]; y <= hi[1]; ++y)
+          for (int64_t z = lo[2]; z <= hi[2]; ++z) {
+            uint32_t occupant;
+            if (std::abs(x) >= kCellBias - 4 || std::abs(y) >= kCellBias - 4 || std::abs(z) >= kCellBias - 4) continue;
+            if (!lookup(cellKey(x, y, z), occupant) || !good(occupant)) continue;
+            for (uint32_t j = inc.start[occupant]; j < inc.start[occupant + 1]; ++j) {
+              const uint32_t ft = inc.list[j];
+              cand.push_back(ft);
+              const uint32_t* tv = &m.indices[3 * size_t(ft)];
+              const int k = tv[0] == occupant ? 0 : tv[1] == occupant ? 1 : 2;
+              if (!cornerOk[3 * size_t(ft) + size_t(k)]) continue;
+              const uint32_t a = tv[(k + 1) % 3], b = tv[(k + 2) % 3];
+              const int64_t o = uniqueWithEdge(m, inc, b, a);
+              if (o >= 0) cand.push_back(uint32_t(o));
+            }
+          }
+      std::sort(cand.begin(), cand.end());
+      cand.erase(std::unique(cand.begin(), cand.end()), cand.end());
+      const uint32_t* vs = &m.indices[3 * size_t(s)];
+      for (uint32_t t : cand) {
+        if (t == s || !certified[t]) continue;  // uncertified pairs: below
+        const uint32_t* vt = &m.indices[3 * size_t(t)];
+        const Box bt{glm::min(m.positions[vt[0]], glm::min(m.positions[vt[1]], m.positions[vt[2]])),
+                     glm::max(m.positions[vt[0]], glm::max(m.positions[vt[1]], m.positions[vt[2]]))};
+        if (!overlap(bs, bt)) continue;
+        bool skip = false;  // a shared vertex with an embedded fan
+        for (int k = 0; k < 3 && !skip; ++k)
+          skip = (cert[vs[k]] & 1) && (vs[k] == vt[0] || vs[k] == vt[1] || vs[k] == vt[2]);
+        if (!skip && trianglesIntersect(m, s, t)) f.push_back({std::min(s, t), std::max(s, t)});
+      }
+    }
+  });
+  found.combine_each([&](const std::vector<TrianglePair>& f) { out.insert(out.end(), f.begin(), f.end()); });
+  // 5. Uncertified against uncertified: the general index over those triangles only (with the
+  // same vertex ids, so shared corners count as shared), and degenerate triangles.
+  if (!open.empty()) {
+    Mesh sub;
+    sub.positions = m.positions;
+    sub.indices.resize(3 * open.size());
+    for (size_t i = 0; i < open.size(); ++i)
+      for (int k = 0; k < 3; ++k) sub.indices[3 * i + size_t(k)] = m.indices[3 * size_t(open[i]) + size_t(k)];
+    for (const TrianglePair& p : selfIntersectingPairs(sub)) out.push_back({open[p.a], open[p.b]});
+  }
+  sortPairs(out);
+  return out;
+}
+
+}  // namespace sdfkit::mesh
