@@ -93,4 +93,8 @@ void writeVdb(const LevelSet& levelSet, const std::string& path);
 /// Reads the first FloatGrid level set of a .vdb file. Throws Error on failure.
 LevelSet readVdb(const std::string& path);
 
+/// d = max(d, box(p)) for n world points, in float: how sample() clips the field to its bounds.
+/// The meshers refine on the same clipped field through this function (same bytes).
+void clipToBox(const Aabb& boundsWS, const float* x, const float* y, const float* z, size_t n, float* d);
+
 }  // namespace sdfkit::grid

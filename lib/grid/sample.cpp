@@ -85,6 +85,18 @@ SampleOptions sampleOptionsFor(const eval::Program& program, const std::optional
   return opt;
 }
 
+void clipToBox(const Aabb& boundsWS, const float* x, const float* y, const float* z, size_t n, float* d) {
+  const Vec3 c = boundsWS.center(), h = 0.5 * boundsWS.size();
+  const float cx = float(c.x), cy = float(c.y), cz = float(c.z);
+  const float hx = float(h.x), hy = float(h.y), hz = float(h.z);
+  for (size_t i = 0; i < n; ++i) {
+    float qx = std::abs(x[i] - cx) - hx, qy = std::abs(y[i] - cy) - hy, qz = std::abs(z[i] - cz) - hz;
+    float mx = std::max(qx, 0.f), my = std::max(qy, 0.f), mz = std::max(qz, 0.f);
+    float box = std::sqrt(mx * mx + my * my + mz * mz) + std::min(std::max(qx, std::max(qy, qz)), 0.f);
+    d[i] = std::max(d[i], box);
+  }
+}
+
 namespace {
 
 constexpr int kLevels = 3;
@@ -99,14 +111,7 @@ struct ClippedField {
   Aabb bounds;
   void eval(const float* x, const float* y, const float* z, size_t n, float* d, eval::Workspace& ws) const {
     program.eval(x, y, z, n, d, ws);
-    const float cx = float(bounds.center().x), cy = float(bounds.center().y), cz = float(bounds.center().z);
-    const float hx = float(0.5 * bounds.size().x), hy = float(0.5 * bounds.size().y), hz = float(0.5 * bounds.size().z);
-    for (size_t i = 0; i < n; ++i) {
-      float qx = std::abs(x[i] - cx) - hx, qy = std::abs(y[i] - cy) - hy, qz = std::abs(z[i] - cz) - hz;
-      float mx = std::max(qx, 0.f), my = std::max(qy, 0.f), mz = std::max(qz, 0.f);
-      float box = std::sqrt(mx * mx + my * my + mz * mz) + std::min(std::max(qx, std::max(qy, qz)), 0.f);
-      d[i] = std::max(d[i], box);
-    }
+    clipToBox(bounds, x, y, z, n, d);
   }
 };
 

@@ -181,7 +181,7 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
         for (int it = 0; it < 2; ++it) {
           for (size_t i = 0; i < n; ++i) x[i] = pts[i].x, y[i] = pts[i].y, z[i] = pts[i].z;
           program->eval(x.data(), y.data(), z.data(), n, d.data(), *ws);
-          if (ctx.clip) clipToBox(*ctx.clip, x.data(), y.data(), z.data(), n, d.data());
+          if (ctx.clip) grid::clipToBox(*ctx.clip, x.data(), y.data(), z.data(), n, d.data());
           for (size_t i = 0; i < n; ++i) {
             const Vec3 nrm(mesh.normals[verts[i]]);
             Vec3 q = Vec3(pts[i]) - double(d[i]) * nrm;

@@ -22,12 +22,11 @@
 #include "eval/prune.h"
 #include "mesh/contour.h"
 #include "mesh/leaf_block.h"
+#include "grid/level_set.h"
 #include "mesh/mesh.h"
 
 namespace sdfkit::mesh::detail {
 
-/// d = max(d, box(p)) with the sampler's float formula (grid/sample.cpp): the clipped field.
-void clipToBox(const Aabb& box, const float* x, const float* y, const float* z, size_t n, float* d);
 /// The box's signed distance at p (float formula) and its gradient (unit; the nearest face's
 /// normal inside).
 float boxDistance(const Aabb& box, const Vec3& p);
@@ -79,7 +78,7 @@ struct Context {
       t.x[j] = float(q.x), t.y[j] = float(q.y), t.z[j] = float(q.z);
     }
     progFor(li).eval(t.x.data(), t.y.data(), t.z.data(), m, t.d.data(), *t.ws);
-    if (clip) clipToBox(*clip, t.x.data(), t.y.data(), t.z.data(), m, t.d.data());
+    if (clip) grid::clipToBox(*clip, t.x.data(), t.y.data(), t.z.data(), m, t.d.data());
   }
 };
 

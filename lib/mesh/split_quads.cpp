@@ -19,7 +19,7 @@ void splitQuads(const std::vector<std::array<uint32_t, 4>>& quads, const std::ve
     }
   if (program && nq) {
     program->eval(qx.data(), qy.data(), qz.data(), 2 * nq, qd.data(), *ws);
-    if (clip) clipToBox(*clip, qx.data(), qy.data(), qz.data(), 2 * nq, qd.data());
+    if (clip) grid::clipToBox(*clip, qx.data(), qy.data(), qz.data(), 2 * nq, qd.data());
   }
   for (size_t q = 0; q < nq; ++q) {
     const auto& Q = quads[q];
@@ -35,21 +35,10 @@ void splitQuads(const std::vector<std::array<uint32_t, 4>>& quads, const std::ve
 
 namespace sdfkit::mesh::detail {
 
-void clipToBox(const Aabb& bounds, const float* x, const float* y, const float* z, size_t n, float* d) {
-  const float cx = float(bounds.center().x), cy = float(bounds.center().y), cz = float(bounds.center().z);
-  const float hx = float(0.5 * bounds.size().x), hy = float(0.5 * bounds.size().y), hz = float(0.5 * bounds.size().z);
-  for (size_t i = 0; i < n; ++i) {
-    float qx = std::abs(x[i] - cx) - hx, qy = std::abs(y[i] - cy) - hy, qz = std::abs(z[i] - cz) - hz;
-    float mx = std::max(qx, 0.f), my = std::max(qy, 0.f), mz = std::max(qz, 0.f);
-    float box = std::sqrt(mx * mx + my * my + mz * mz) + std::min(std::max(qx, std::max(qy, qz)), 0.f);
-    d[i] = std::max(d[i], box);
-  }
-}
-
 float boxDistance(const Aabb& box, const Vec3& p) {
   const float x = float(p.x), y = float(p.y), z = float(p.z);
   float d = -std::numeric_limits<float>::infinity();
-  clipToBox(box, &x, &y, &z, 1, &d);
+  grid::clipToBox(box, &x, &y, &z, 1, &d);
   return d;
 }
 
