@@ -63,8 +63,11 @@ target_link_libraries(sdfkit_validate PUBLIC sdfkit_io PRIVATE CGAL::CGAL TBB::t
 
 # The pipeline as library calls (scene -> level set -> mesh -> file, render, check); the
 # command line is a thin layer over it.
-add_library(sdfkit_pipeline STATIC pipeline/pipeline.cpp pipeline/report_json.cpp pipeline/render_job.cpp pipeline/check_job.cpp pipeline/resources.cpp)
-target_link_libraries(sdfkit_pipeline PUBLIC sdfkit_io sdfkit_render sdfkit_validate PRIVATE TBB::tbb nlohmann_json::nlohmann_json)
+add_library(sdfkit_fields STATIC fields/fields.cpp fields/mesh_sdf.cpp fields/mesh_to_level_set.cpp)
+target_link_libraries(sdfkit_fields PUBLIC sdfkit_io PRIVATE OpenVDB::openvdb CGAL::CGAL TBB::tbb)
+
+add_library(sdfkit_pipeline STATIC pipeline/pipeline.cpp pipeline/training_set.cpp pipeline/report_json.cpp pipeline/render_job.cpp pipeline/check_job.cpp pipeline/resources.cpp)
+target_link_libraries(sdfkit_pipeline PUBLIC sdfkit_io sdfkit_render sdfkit_validate sdfkit_fields PRIVATE TBB::tbb nlohmann_json::nlohmann_json)
 
 # sdfkit::sdfkit: every module. Per-module aliases sdfkit::<module>, the names the installed
 # package exports (cmake/package.cmake).
@@ -72,8 +75,8 @@ add_library(sdfkit_all INTERFACE)
 target_link_libraries(sdfkit_all INTERFACE sdfkit_pipeline)
 set_target_properties(sdfkit_all PROPERTIES EXPORT_NAME sdfkit)
 add_library(sdfkit::sdfkit ALIAS sdfkit_all)
-set(SDFKIT_MODULES core sdf eval grid mesh io render validate pipeline PARENT_SCOPE)
-foreach(m core sdf eval grid mesh io render validate pipeline)
+set(SDFKIT_MODULES core sdf eval grid mesh io render validate fields pipeline PARENT_SCOPE)
+foreach(m core sdf eval grid mesh io render validate fields pipeline)
   add_library(sdfkit::${m} ALIAS sdfkit_${m})
   set_target_properties(sdfkit_${m} PROPERTIES EXPORT_NAME ${m})
 endforeach()

@@ -181,7 +181,7 @@ sdf::CustomResolver pythonResolver(const py::object& functions) {
 /// Compiles scene text; custom nodes name their functions in `functions` ({name: callable}).
 std::shared_ptr<Compiled> compileJson(const std::string& json, const std::string& source, const py::object& functions) {
   auto c = std::make_shared<Compiled>();
-  c->scene = sdf::parseScene(json, source, pythonResolver(functions));
+  c->scene = sdfkit::parseScene(json, source, pythonResolver(functions));  // mesh and grid nodes read their files
   c->program = std::make_shared<const eval::Program>(eval::compile(c->scene));
   return c;
 }

@@ -165,8 +165,12 @@ int runSample(const SampleArgs& a) {
   if (!isLevelSetPath(a.output))
     throw Error(ErrorKind::InvalidInput, a.output + ": expected an output path ending in .vdb");
   if (isLevelSetPath(a.input))
-    throw Error(ErrorKind::InvalidInput, a.input + ": this is a level set; sample reads a scene (.json)");
+    throw Error(ErrorKind::InvalidInput, a.input + ": this is a level set; sample reads a scene (.json) or a mesh");
   SampleOptions o;
+  if (a.sign == "auto") o.meshSign = sdf::MeshSign::Auto;
+  else if (a.sign == "pseudonormal") o.meshSign = sdf::MeshSign::Pseudonormal;
+  else if (a.sign == "winding") o.meshSign = sdf::MeshSign::Winding;
+  else throw Error(ErrorKind::InvalidInput, "--sign: expected auto, pseudonormal or winding, got " + a.sign);
   o.voxelSize = a.res.voxelSize;
   o.resolution = a.res.resolution;
   o.halfWidth = a.res.halfWidthOr(3.0);
@@ -174,7 +178,8 @@ int runSample(const SampleArgs& a) {
   if (!a.maxMemory.empty()) o.maxMemory = parseSizeText(a.maxMemory, "--max-memory");
   validateSampleOptions(o);  // every option before any work
   checkWritableTarget(a.output);
-  Sampled s = sample(loadScene(a.input), o);
+  Sampled s = isMeshPath(a.input) ? sampleMeshFile(a.input, o) : sample(loadScene(a.input), o);
+  printWarnings(s.report.warnings);
   Stopwatch clock;
   saveLevelSet(s.levelSet, a.output);
   const double tWrite = clock.seconds();
@@ -183,6 +188,13 @@ int runSample(const SampleArgs& a) {
     return 0;
   }
   const grid::SampleStats& st = s.report.stats;
+  if (!s.report.meshSign.empty()) {
+    std::printf("wrote %s: %s active voxels in %s leaves (voxel %.6g), sign by %s, %.3f s, peak %.0f MB\n", a.output.c_str(),
+                withCommas(st.activeVoxels).c_str(), withCommas(st.leafNodes).c_str(), s.report.voxelSize,
+                s.report.meshSign == "pseudonormal" ? "OpenVDB's meshToLevelSet (watertight mesh)" : "winding number",
+                total.seconds(), peakRssMb());
+    return 0;
+  }
   std::printf("wrote %s: %s active voxels in %s leaves (voxel %.6g), %s SDF evaluations (%.2f%% of dense), %.3f s, peak %.0f MB\n",
               a.output.c_str(), withCommas(st.activeVoxels).c_str(), withCommas(st.leafNodes).c_str(), s.report.voxelSize,
               withCommas(st.sdfEvaluations).c_str(),
@@ -192,7 +204,9 @@ int runSample(const SampleArgs& a) {
 }
 
 int runInfo(const InfoArgs& a) {
-  SceneInfo info = describe(loadScene(a.input));
+  Scene scene = loadScene(a.input);
+  printWarnings(scene.warnings);
+  SceneInfo info = describe(scene);
   if (a.json) {
     std::cout << toJson(info) << "\n";
     return 0;
@@ -209,6 +223,7 @@ int runInfo(const InfoArgs& a) {
   std::printf("materials:");
   for (const Material& m : info.materials) std::printf(" %s", m.name.c_str());
   std::printf("\n");
+  for (const std::string& f : info.files) std::printf("file node %s\n", f.c_str());
   return 0;
 }
 

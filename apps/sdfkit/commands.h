@@ -55,6 +55,7 @@ struct SampleArgs {
   bool json = false;
   bool dense = false;
   std::string maxMemory;  ///< e.g. "4G"; empty = the library's default
+  std::string sign = "auto";  ///< mesh inputs: auto | pseudonormal | winding
 };
 
 struct InfoArgs {

@@ -8,9 +8,11 @@
 #include <sstream>
 #include <vector>
 
+#include "core/atomic_file.h"
 #include "core/error.h"
 #include "eval/program.h"
-#include "sdf/scene.h"
+#include "output_path.h"
+#include "pipeline/pipeline.h"
 
 namespace sdfkit::app {
 namespace {
@@ -61,18 +63,39 @@ int runEval(const EvalArgs& a, std::istream& stdinStream, std::ostream& out) {
   if (a.format != "csv" && a.format != "json") throw Error(ErrorKind::InvalidInput, "--format: expected csv or json, got " + a.format);
   if (a.points.empty() == (a.random == 0))
     throw Error(ErrorKind::InvalidInput, "eval: give either --points FILE|- or --random N");
-  sdf::Scene scene = sdf::loadSceneFile(a.input);
+  if ((a.nearSurface > 0.0 || !a.output.empty()) && a.random == 0)
+    throw Error(ErrorKind::InvalidInput, "eval: --near-surface and --output need --random N");
+  if (!a.output.empty()) {
+    if (!hasExtension(a.output, ".csv") && !hasExtension(a.output, ".npy"))
+      throw Error(ErrorKind::InvalidInput, a.output + ": expected an output path ending in .csv or .npy");
+    refuseOutputOverInput({a.output}, {a.input});
+    checkWritableTarget(a.output);
+  }
+  sdf::Scene scene = loadScene(a.input);
+  for (const std::string& w : scene.warnings) std::cerr << "sdfkit: warning: " << w << "\n";
   eval::Program program = eval::compile(scene);
 
   std::vector<Vec3> pts;
   if (a.random > 0) {
-    Aabb box = scene.bounds ? *scene.bounds : program.bounds();
-    if (!box.finite() || box.empty())
-      throw Error(ErrorKind::InvalidInput, a.input + ": --random needs finite bounds (add \"bounds\" to the scene)");
-    std::mt19937_64 rng(a.seed);
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    pts.resize(a.random);
-    for (Vec3& p : pts) p = box.min + Vec3(u(rng), u(rng), u(rng)) * box.size();
+    TrainingSetOptions to;
+    to.points = a.random;
+    to.seed = a.seed;
+    to.nearSurface = a.nearSurface;
+    to.nearFraction = a.nearFraction;
+    TrainingSet ts;
+    try {
+      ts = trainingSet(scene, to);
+    } catch (const Error& e) {
+      if (e.option() == "near_surface") throw Error(ErrorKind::InvalidInput, std::string("--near-surface: ") + e.what());
+      throw;
+    }
+    if (!a.output.empty()) {
+      saveTrainingSet(ts, a.output);
+      out << "wrote " << a.output << ": " << ts.pointsWS.size() << " points (" << ts.uniformPoints << " uniform in the box, "
+          << ts.pointsWS.size() - ts.uniformPoints << " near the surface), x y z distance gx gy gz\n";
+      return 0;
+    }
+    pts = std::move(ts.pointsWS);
   } else {
     std::ifstream file;
     std::istream* in = &stdinStream;

@@ -49,8 +49,11 @@ CLI::App* addMeshCommand(CLI::App& app, sdfkit::app::MeshArgs& meshArgs) {
 }
 
 CLI::App* addSampleCommand(CLI::App& app, sdfkit::app::SampleArgs& sampleArgs) {
-  auto* sample = app.add_subcommand("sample", "Sample a scene into a sparse OpenVDB level set (.vdb)");
-  sample->add_option("input", sampleArgs.input, "Scene file (.json)")->required();
+  auto* sample = app.add_subcommand("sample", "Sample a scene or a mesh into a sparse OpenVDB level set (.vdb)");
+  sample->add_option("input", sampleArgs.input, "Scene file (.json) or mesh (.off .obj .ply .stl .glb .gltf)")->required();
+  sample->add_option("--sign", sampleArgs.sign,
+                     "Mesh inputs: auto (default: pseudonormals if watertight, else winding number), pseudonormal, winding")
+      ->check(CLI::IsMember({"auto", "pseudonormal", "winding"}));
   sample->add_option("-o,--output", sampleArgs.output, "Output level set (.vdb)")->required();
   addResolution(sample, sampleArgs.res);
   sample->add_option("--threads", sampleArgs.threads, "Worker threads (default 0: all cores)");
@@ -113,7 +116,7 @@ CLI::App* addCheckCommand(CLI::App& app, sdfkit::app::CheckArgs& checkArgs) {
 
 CLI::App* addEvalCommand(CLI::App& app, sdfkit::app::EvalArgs& evalArgs) {
   auto* evalCmd = app.add_subcommand("eval", "Print the distance (and gradient, material) at points, one line per point");
-  evalCmd->add_option("input", evalArgs.input, "Scene file (.json)")->required();
+  evalCmd->add_option("input", evalArgs.input, "Scene file (.json) or mesh (.off .obj .ply .stl .glb .gltf)")->required();
   auto* evPts = evalCmd->add_option("--points", evalArgs.points, "File of \"x y z\" or \"x,y,z\" lines, - for stdin");
   auto* evRnd = evalCmd->add_option("--random", evalArgs.random, "N random points in the scene's bounds");
   evPts->excludes(evRnd);
@@ -122,6 +125,13 @@ CLI::App* addEvalCommand(CLI::App& app, sdfkit::app::EvalArgs& evalArgs) {
   evalCmd->add_flag("--material", evalArgs.material, "Add the dominant material's name");
   evalCmd->add_option("--format", evalArgs.format, "csv (default) or json (one object per line)")
       ->check(CLI::IsMember({"csv", "json"}));
+  evalCmd->add_option("--near-surface", evalArgs.nearSurface,
+                      "With --random: put a share of the points near the surface, offset by N(0, SIGMA^2) per axis")
+      ->check(CLI::NonNegativeNumber);
+  evalCmd->add_option("--near-fraction", evalArgs.nearFraction, "Share of --random points near the surface (default 0.5)")
+      ->check(CLI::Range(0.0, 1.0));
+  evalCmd->add_option("-o,--output", evalArgs.output,
+                      "With --random: write the training set x,y,z,distance,gx,gy,gz to FILE (.csv or .npy) instead of stdout");
   return evalCmd;
 }
 

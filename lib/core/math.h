@@ -12,6 +12,9 @@ using Vec3 = glm::dvec3;
 using Vec3f = glm::vec3;
 using Mat3 = glm::dmat3;
 
+/// The largest component.
+inline double maxComponent(const Vec3& v) { return std::max({v.x, v.y, v.z}); }
+
 /// Axis-aligned box in world space. An empty box has min > max.
 struct Aabb {
   Vec3 min{std::numeric_limits<double>::infinity()};

@@ -356,6 +356,8 @@ class Compiler {
         [&](const auto& p) -> Aabb {
           using T = std::decay_t<decltype(p)>;
           if constexpr (std::is_same_v<T, sdf::Custom>) return emitCustom(p, n, at);
+          else if constexpr (std::is_same_v<T, sdf::MeshFile> || std::is_same_v<T, sdf::GridFile>)
+            return emitFile(p.resolved, n, at);
           else if constexpr (kIsLeaf<T>) return emitLeaf(lowerPrimitive(p), at);
           else return lower(p, n, at);
         },
@@ -451,6 +453,17 @@ class Compiler {
     if (index == table.size()) table.push_back(c.impl);
     Aabb box = emitLeaf(Leaf(Op::Custom, {double(index)}, Aabb{c.min, c.max}, Exactness::Bound), at);
     L_ = c.lipschitz;
+    return box;
+  }
+
+  /// A mesh or grid node: the field its file resolver made, evaluated as a custom function.
+  Aabb emitFile(const std::shared_ptr<const sdf::FileField>& field, const Node& n, const Slot& at) {
+    if (!field || !field->function) fail(n, std::string(sdf::typeName(n.type())) + " node without its file's field");
+    auto& table = *prog_.customs_;
+    size_t index = std::find(table.begin(), table.end(), field->function) - table.begin();
+    if (index == table.size()) table.push_back(field->function);
+    Aabb box = emitLeaf(Leaf(Op::Custom, {double(index)}, field->boundsLS, field->exact ? Exactness::Exact : Exactness::Bound), at);
+    L_ = field->lipschitz;
     return box;
   }
 

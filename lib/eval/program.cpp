@@ -117,6 +117,20 @@ struct Kernel {
       fn.evaluate(bx, by, bz, n, bd);
       for (size_t i = 0; i < n; ++i) d[i] = float(bd[i]);
     } else {
+      // The function's own gradients when it has them (a mesh node's), chained the same way.
+      buf.resize(7 * n);
+      {
+        double *bx = buf.data(), *by = bx + n, *bz = by + n, *bd = bz + n, *gx = bd + n, *gy = gx + n, *gz = gy + n;
+        for (size_t i = 0; i < n; ++i) bx[i] = x[i].v, by[i] = y[i].v, bz[i] = z[i].v;
+        if (fn.evaluateGradients(bx, by, bz, n, bd, gx, gy, gz)) {
+          for (size_t i = 0; i < n; ++i) {
+            const double fx = gx[i], fy = gy[i], fz = gz[i];
+            d[i] = Dual(bd[i], fx * x[i].gx + fy * y[i].gx + fz * z[i].gx, fx * x[i].gy + fy * y[i].gy + fz * z[i].gy,
+                        fx * x[i].gz + fy * y[i].gz + fz * z[i].gz);
+          }
+          return;
+        }
+      }
       const size_t k = 7 * n;
       buf.resize(5 * k);
       double *bx = buf.data(), *by = bx + k, *bz = by + k, *bd = bz + k, *hs = bd + k;

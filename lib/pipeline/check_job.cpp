@@ -49,7 +49,7 @@ std::unique_ptr<Loaded> load(const std::string& path, const sdf::CustomResolver&
   const std::string ext = lower(std::filesystem::path(path).extension().string());
   if (ext == ".json") {
     i.kind = CheckInput::Kind::Scene;
-    in->scene = sdf::loadSceneFile(path, functions);
+    in->scene = loadScene(path, functions);
     in->program = std::make_unique<eval::Program>(eval::compile(in->scene));
     try {
       in->field = validate::Field::fromProgram(*in->program, in->scene.bounds);

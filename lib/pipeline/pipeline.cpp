@@ -5,12 +5,16 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
+#include <filesystem>
 #include <utility>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/process.h"
+#include "fields/fields.h"
 #include "pipeline/resources.h"
+#include "sdf/scene_write.h"
 #include "validate/validate.h"
 
 namespace sdfkit {
@@ -32,12 +36,42 @@ ThreadLimit::ThreadLimit(int threads) {
 }
 ThreadLimit::~ThreadLimit() = default;
 
-Scene loadScene(const std::string& path) { return sdf::loadSceneFile(path); }
+sdf::FileResolver fileResolver() { return fields::fileResolver(); }
+
+bool isMeshPath(const std::string& path) {
+  for (const char* e : {".glb", ".gltf", ".obj", ".ply", ".stl", ".off"})
+    if (hasExtension(path, e)) return true;
+  return false;
+}
+
+Scene sceneOfMesh(const std::string& meshPath, sdf::MeshSign sign) {
+  // The same JSON a user would write, so that paths, checks and messages are the reader's.
+  sdf::Scene written;
+  sdf::MeshFile m;
+  m.path = meshPath;
+  m.sign = sign;
+  written.root = sdf::Node(m);
+  sdf::Resolvers r;
+  r.files = fileResolver();
+  return sdf::parseScene(sdf::writeScene(written), meshPath, r);
+}
+
+Scene loadScene(const std::string& path) { return loadScene(path, sdf::CustomResolver{}); }
+Scene loadScene(const std::string& path, const sdf::CustomResolver& resolver) {
+  if (isMeshPath(path)) return sceneOfMesh(path);
+  sdf::Resolvers r;
+  r.custom = resolver;
+  r.files = fileResolver();
+  return sdf::loadSceneFile(path, r);
+}
 Scene parseScene(const std::string& jsonText, const std::string& sourceName) {
-  return sdf::parseScene(jsonText, sourceName);
+  return sdfkit::parseScene(jsonText, sourceName, sdf::CustomResolver{});
 }
 Scene parseScene(const std::string& jsonText, const std::string& sourceName, const sdf::CustomResolver& resolver) {
-  return sdf::parseScene(jsonText, sourceName, resolver);
+  sdf::Resolvers r;
+  r.custom = resolver;
+  r.files = fileResolver();
+  return sdf::parseScene(jsonText, sourceName, r);
 }
 
 bool hasExtension(const std::string& path, const std::string& extension) {
@@ -72,7 +106,68 @@ Sampled sample(const Scene& scene, const eval::Program& program, const SampleOpt
   s.levelSet = grid::sample(program, opt, &s.report.stats);
   s.report.instructions = program.code().size();
   s.report.seconds = clock.seconds();
+  s.report.warnings = scene.warnings;
   return s;
+}
+
+Sampled sampleMesh(const mesh::Mesh& mesh, const SampleOptions& options, const std::string& name) {
+  validateSampleOptions(options);
+  if (options.dense) throwOptionError("dense", "not supported for meshes (OpenVDB's meshToLevelSet is sparse)");
+  ThreadLimit limit(options.threads);
+  Stopwatch clock;
+  if (mesh.triangleCount() == 0) throw Error(ErrorKind::InvalidInput, name + ": the mesh has no triangles");
+  const Aabb box = mesh::boundsOf(mesh);
+  const double extent = maxComponent(box.max - box.min);
+  if (!(extent > 0.0) || !std::isfinite(extent))
+    throw Error(ErrorKind::InvalidInput, name + ": the mesh has no extent (every vertex at one point) or a non-finite vertex");
+  const double h = options.voxelSize ? *options.voxelSize : extent / double(options.resolution.value_or(256));
+  // Memory: OpenVDB's meshToVolume keeps a float and a primitive index per band voxel (with leaf
+  // overhead ~16 bytes), the distance trees ~150 bytes per triangle.
+  double area = 0.0;
+  for (size_t t = 0; t + 2 < mesh.indices.size(); t += 3) {
+    const Vec3 a(mesh.positions[mesh.indices[t]]), b(mesh.positions[mesh.indices[t + 1]]), c(mesh.positions[mesh.indices[t + 2]]);
+    area += 0.5 * glm::length(glm::cross(b - a, c - a));
+  }
+  const uint64_t maxMemory = options.maxMemory.value_or(defaultMaxMemory());
+  if (maxMemory != kNoMemoryCheck) {
+    const double perVoxelArea = 2.0 * options.halfWidth * area * 16.0;
+    const double base = double(mesh.triangleCount()) * 150.0 + 64e6;
+    ResourceEstimate e;
+    e.voxelSize = h;
+    e.triangles = 0;
+    e.peakBytes = base + perVoxelArea / (h * h);
+    if (double(maxMemory) > base) {
+      e.fittingVoxelSize = std::sqrt(perVoxelArea / (double(maxMemory) - base));
+      e.fittingResolution = int(std::floor(extent / e.fittingVoxelSize));
+    }
+    refuseAbove(e, maxMemory, name);
+  }
+  fields::MeshToLevelSetOptions o;
+  o.voxelSize = h;
+  o.halfWidth = options.halfWidth;
+  o.sign = options.meshSign;
+  o.name = std::filesystem::path(name).stem().string();
+  fields::MeshToLevelSetReport rep;
+  Sampled s;
+  try {
+    s.levelSet = fields::meshToLevelSet(mesh, o, &rep);
+  } catch (const Error& e) {
+    if (!e.option().empty()) throw;
+    throw e.inFile(name);
+  }
+  s.report.voxelSize = h;
+  s.report.boundsWS = box;
+  s.report.stats.activeVoxels = rep.activeVoxels;
+  s.report.stats.leafNodes = s.levelSet.leafCount();
+  s.report.meshSign = rep.sign == sdf::MeshSign::Pseudonormal ? "pseudonormal" : "winding";
+  for (const std::string& w : rep.warnings) s.report.warnings.push_back(name + ": " + w);
+  s.report.seconds = clock.seconds();
+  return s;
+}
+
+Sampled sampleMeshFile(const std::string& path, const SampleOptions& options) {
+  validateSampleOptions(options);
+  return sampleMesh(io::readMesh(path), options, path);
 }
 
 Sampled sample(const Scene& scene, const SampleOptions& options) {
@@ -209,6 +304,7 @@ MeshResult meshScene(const Scene& scene, const eval::Program& program, const Mes
   MeshResult out;
   MeshReport& r = out.report;
   r.method = o.method;
+  r.warnings = scene.warnings;
   SampleOptions so;
   so.voxelSize = o.voxelSize;
   so.resolution = o.resolution;
@@ -316,6 +412,17 @@ SceneInfo describe(const Scene& scene) {
   info.pointRegisters = program.pointRegisters();
   info.valueRegisters = program.valueRegisters();
   info.materials = scene.materials;
+  info.warnings = scene.warnings;
+  std::vector<const sdf::Node*> stack{&scene.root};
+  while (!stack.empty()) {
+    const sdf::Node* n = stack.back();
+    stack.pop_back();
+    std::shared_ptr<const sdf::FileField> f;
+    if (const auto* m = n->tryAs<sdf::MeshFile>()) f = m->resolved;
+    if (const auto* g = n->tryAs<sdf::GridFile>()) f = g->resolved;
+    if (f) info.files.push_back((n->jsonPath.empty() ? std::string("/") : n->jsonPath) + ": " + f->description);
+    for (auto it = n->children.rbegin(); it != n->children.rend(); ++it) stack.push_back(&*it);
+  }
   return info;
 }
 

@@ -31,12 +31,25 @@ namespace sdfkit {
 
 using sdf::Scene;
 
-/// Reads and parses a scene file (.json). Throws Error naming the file and the JSON path.
+/// Reads and parses a scene file (.json), or makes the scene of a mesh file (sceneOfMesh). Mesh
+/// and grid nodes' files are read through fileResolver(). Throws Error naming the file and the
+/// JSON path; warnings (e.g. an open mesh) are in Scene::warnings.
 Scene loadScene(const std::string& path);
+/// As above; custom nodes name their functions through `resolver` (sdf/custom.h).
+Scene loadScene(const std::string& path, const sdf::CustomResolver& resolver);
 /// Parses a scene from JSON text; `sourceName` prefixes every error message.
 Scene parseScene(const std::string& jsonText, const std::string& sourceName = "scene");
 /// As above; custom nodes name their functions through `resolver` (sdf/custom.h).
 Scene parseScene(const std::string& jsonText, const std::string& sourceName, const sdf::CustomResolver& resolver);
+
+/// Reads mesh and grid nodes' files (fields/fields.h: exact mesh distances through CGAL, .vdb
+/// grids); loadScene and parseScene use it. A resolver reads each file once.
+sdf::FileResolver fileResolver();
+/// True for the mesh formats io::readMesh reads (.glb .gltf .obj .ply .stl .off).
+bool isMeshPath(const std::string& path);
+/// A mesh file as a scene: one mesh node (exact distances, sign by `sign`), bounds unset (the
+/// mesh's box, padded by the jobs as for any scene).
+Scene sceneOfMesh(const std::string& meshPath, sdf::MeshSign sign = sdf::MeshSign::Auto);
 
 /// True when the path ends in `extension` (e.g. ".png"), compared case-insensitively.
 bool hasExtension(const std::string& path, const std::string& extension);
@@ -80,6 +93,8 @@ struct SampleOptions {
   /// "max_memory" in bytes: a job estimated above it is refused before allocating
   /// (ErrorKind::Resources); unset: defaultMaxMemory() (pipeline/resources.h).
   std::optional<uint64_t> maxMemory;
+  /// "sign": how sampleMesh() tells inside from outside (docs/mesh-nodes.md); scenes ignore it.
+  sdf::MeshSign meshSign = sdf::MeshSign::Auto;
 };
 
 /// SampleOptions::maxMemory value that skips the estimate (meshScene() has checked the job).
@@ -94,6 +109,10 @@ struct SampleReport {
   double voxelSize = 0.0;
   Aabb boundsWS;             ///< sampled world-space box
   double seconds = 0.0;
+  /// sampleMesh(): the sign method used ("pseudonormal": OpenVDB's meshToLevelSet, "winding");
+  /// empty for scenes.
+  std::string meshSign;
+  std::vector<std::string> warnings;  ///< the scene's (Scene::warnings) and the mesh's
 };
 
 struct Sampled {
@@ -105,6 +124,11 @@ struct Sampled {
 Sampled sample(const Scene& scene, const eval::Program& program, const SampleOptions& options = {});
 /// Compiles and samples a scene.
 Sampled sample(const Scene& scene, const SampleOptions& options = {});
+/// Samples a mesh into a narrow-band level set (fields::meshToLevelSet): resolution counts voxels
+/// along the longest axis of the mesh's box; `dense` is not supported (Error about "dense").
+Sampled sampleMesh(const mesh::Mesh& mesh, const SampleOptions& options = {}, const std::string& name = "mesh");
+/// Reads a mesh file and samples it; errors name the file.
+Sampled sampleMeshFile(const std::string& path, const SampleOptions& options = {});
 /// Writes a level set as .vdb (atomically). Throws Error when the path does not end in .vdb.
 void saveLevelSet(const grid::LevelSet& levelSet, const std::string& path);
 /// Reads a .vdb level set.
@@ -223,8 +247,41 @@ struct SceneInfo {
   size_t instructions = 0;
   int pointRegisters = 0, valueRegisters = 0;
   std::vector<Material> materials;
+  std::vector<std::string> files;     ///< one line per mesh or grid node (what its file gave)
+  std::vector<std::string> warnings;  ///< Scene::warnings
 };
 SceneInfo describe(const Scene& scene);
+
+// ---------------------------------------------------------------------------------------------
+// Training sets for neural SDFs (docs/mesh-nodes.md#training-sets)
+
+/// Points with their signed distances and gradients: `points` in all, of which a share
+/// `nearFraction` (when nearSurface > 0) near the surface: points on it (by projection of a
+/// thin band, close to uniform by area) moved by a normal offset N(0, nearSurface^2) per axis;
+/// the rest uniform in the box. Seeded: the same scene and options give the same set, whatever
+/// the number of threads.
+struct TrainingSetOptions {
+  size_t points = 0;            ///< "points", >= 1
+  double nearSurface = 0.0;     ///< "near_surface": the offsets' standard deviation (world units); 0: uniform only
+  double nearFraction = 0.5;    ///< "near_fraction" in [0, 1]
+  uint64_t seed = 1;            ///< "seed"
+  std::optional<Aabb> boxWS;    ///< uniform points' box; default: the scene's bounds, else its nodes' box
+  int threads = 0;              ///< "threads": 0 = all cores
+};
+
+struct TrainingSet {
+  std::vector<Vec3> pointsWS;
+  std::vector<double> distances;   ///< signed, negative inside
+  std::vector<Vec3> gradients;     ///< analytic (mesh nodes: the unit direction from the closest point)
+  size_t uniformPoints = 0;        ///< the first uniformPoints are the uniform ones
+  size_t surfaceMisses = 0;        ///< near-surface points drawn again because a projection failed
+};
+
+/// Throws Error about an option, or naming the scene when it has no finite box.
+TrainingSet trainingSet(const Scene& scene, const TrainingSetOptions& options);
+/// Writes x, y, z, distance, gx, gy, gz per point: .csv (a header line) or .npy (float64, shape
+/// (N, 7), C order: NumPy's numpy.load reads it), atomically. Throws Error for another extension.
+void saveTrainingSet(const TrainingSet& set, const std::string& path);
 
 // ---------------------------------------------------------------------------------------------
 // Reports as JSON (the schema of the command line's --json; docs/pipeline.md)

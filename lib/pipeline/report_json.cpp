@@ -110,7 +110,9 @@ std::string toJson(const SampleReport& r, const grid::LevelSet& levelSet, const 
               {"bounds", boxJson(r.boundsWS)},
               {"grid_memory_mb", double(levelSet.memoryBytes()) / (1024.0 * 1024.0)},
               {"seconds", Json{{"sample", s.seconds}, {"write", writeSeconds}, {"total", totalSeconds}}},
-              {"peak_rss_mb", peakRssMb()}};
+              {"peak_rss_mb", peakRssMb()},
+              {"warnings", r.warnings}};
+  if (!r.meshSign.empty()) report["sign"] = r.meshSign;
   return report.dump(2);
 }
 
@@ -129,6 +131,8 @@ std::string toJson(const SceneInfo& info) {
               {"instructions", info.instructions},
               {"registers", Json{{"point", info.pointRegisters}, {"value", info.valueRegisters}}},
               {"materials", mats}};
+  report["files"] = info.files;
+  report["warnings"] = info.warnings;
   return report.dump(2);
 }
 

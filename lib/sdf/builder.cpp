@@ -199,6 +199,20 @@ Shape menger(int iterations, double halfSize) { return Shape(Node(Menger{iterati
 Shape circle(double radius) { return Shape(Node(Circle{radius})); }
 Shape rect(const glm::dvec2& halfExtents) { return Shape(Node(Rect{halfExtents})); }
 Shape polygon(const std::vector<glm::dvec2>& vertices) { return Shape(Node(Polygon{vertices})); }
+Shape meshFile(const std::string& path, MeshSign sign, double voxelSize) {
+  MeshFile m;
+  m.path = path;
+  m.sign = sign;
+  m.voxelSize = voxelSize;
+  return Shape(Node(m));
+}
+
+Shape gridFile(const std::string& path) {
+  GridFile g;
+  g.path = path;
+  return Shape(Node(g));
+}
+
 Shape custom(std::shared_ptr<const CustomFunction> function, const Aabb& bounds, double lipschitz, std::string name) {
   Custom c;
   c.function = std::move(name);
@@ -294,10 +308,13 @@ Scene makeScene(const Shape& shape, const SceneOptions& options) {
   });
   // One set of rules: the reader's. Reading back the written scene validates every parameter and
   // sets the JSON paths; the result equals `scene` (tests/sdf/scene_write_test.cpp).
-  return parseScene(writeScene(scene), options.sourceName, [&](const std::string& name) {
+  Resolvers resolvers;
+  resolvers.custom = [&](const std::string& name) {
     auto it = functions.find(name);
     return it == functions.end() ? nullptr : it->second;
-  });
+  };
+  resolvers.files = options.files;
+  return parseScene(writeScene(scene), options.sourceName, resolvers);
 }
 
 }  // namespace sdfkit::sdf

@@ -147,6 +147,11 @@ Shape polygon(const std::vector<glm::dvec2>& vertices);
 /// interior and its Lipschitz bound.
 Shape custom(std::shared_ptr<const CustomFunction> function, const Aabb& bounds, double lipschitz = 1.0,
              std::string name = "custom");
+/// A triangle mesh file (docs/mesh-nodes.md): exact distances, or its level set (voxelSize > 0).
+/// makeScene reads the file through SceneOptions::files.
+Shape meshFile(const std::string& path, MeshSign sign = MeshSign::Auto, double voxelSize = 0.0);
+/// A level set file (.vdb); makeScene reads it through SceneOptions::files.
+Shape gridFile(const std::string& path);
 
 // Combinators. The operators flatten a left operand of the same type that names no material,
 // so a | b | c is one union of three children (the same program as union(union(a, b), c)).
@@ -180,6 +185,9 @@ struct SceneOptions {
   std::optional<Aabb> bounds;
   std::optional<Camera> camera;
   std::string sourceName = "builder";  ///< prefixes error messages
+  /// Reads the files of mesh and grid nodes: sdfkit::fileResolver() (pipeline/pipeline.h);
+  /// relative paths start from the working directory.
+  FileResolver files;
 };
 
 /// The scene of `shape`: material names resolved to the scene's table, parameters validated and

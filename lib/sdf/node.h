@@ -57,6 +57,8 @@ enum class NodeType {
   Rect,     ///< 2D
   Polygon,  ///< 2D
   Custom,   ///< a function given by code (sdf/custom.h)
+  MeshFile, ///< a triangle mesh read from a file (docs/mesh-nodes.md)
+  GridFile, ///< a level set read from a .vdb file
   // combinators (children)
   Union,
   Intersection,
@@ -122,6 +124,7 @@ struct CellLimit {};   ///< absent (infinite) or three integers >= 0
 struct AxisSet {};     ///< a string of distinct axes from "x", "y", "z"; stored as a bit mask x=1, y=2, z=4
 struct Quaternion {};  ///< four numbers [x, y, z, w]
 struct FunctionName {};  ///< required: a non-empty string naming a custom function (sdf/custom.h)
+struct FilePath {};      ///< required: a non-empty string, a file path (relative to the scene file's folder)
 }  // namespace check
 
 inline constexpr const char* kBlendNames[] = {"polynomial", "exponential"};
@@ -449,6 +452,47 @@ struct Custom {
   }
 };
 
+/// How a mesh node decides inside from outside (docs/mesh-nodes.md).
+enum class MeshSign {
+  Auto,          ///< pseudonormals for closed, 2-manifold, oriented, intersection-free meshes, else winding
+  Pseudonormal,  ///< angle-weighted pseudonormal at the closest point (exact for closed manifold meshes)
+  Winding,       ///< generalised winding number >= 1/2 (robust to holes, non-manifold parts, self-intersections)
+};
+inline constexpr const char* kMeshSignNames[] = {"auto", "pseudonormal", "winding"};
+
+/// A triangle mesh read from a file: the exact signed distance to its triangles, or (voxel_size >
+/// 0) the level set sampled from it. The reader's file resolver reads the file (sdf/scene.h).
+struct MeshFile {
+  static constexpr const char* kName = "mesh";
+  static constexpr NodeKind kKind = NodeKind::Primitive;
+  static constexpr const char* kDoc =
+      "a triangle mesh file (.off .obj .ply .stl .glb .gltf): exact distance to its triangles, or its level set "
+      "(voxel_size > 0)";
+  std::string path;
+  MeshSign sign = MeshSign::Auto;
+  double voxelSize = 0.0;  ///< 0: exact distances (AABB tree); > 0: a level set of this voxel size
+  double halfWidth = 3.0;  ///< the level set's narrow band, voxels
+  std::shared_ptr<const FileField> resolved;  ///< set by the reader's file resolver; not compared
+  template <class Self, class V> static void fields(Self& n, V& v) {
+    v("path", n.path, check::FilePath{});
+    v("sign", n.sign, check::Choice{kMeshSignNames, 3});
+    v("voxel_size", n.voxelSize, check::NonNegative{});
+    v("half_width", n.halfWidth, check::Range{1.0, 64.0});
+  }
+};
+
+/// A narrow-band level set read from a .vdb file: trilinear inside its band, a conservative
+/// lower bound of the distance outside it.
+struct GridFile {
+  static constexpr const char* kName = "grid";
+  static constexpr NodeKind kKind = NodeKind::Primitive;
+  static constexpr const char* kDoc =
+      "a level set file (.vdb): interpolated in its band, a lower bound of the distance outside";
+  std::string path;
+  std::shared_ptr<const FileField> resolved;  ///< set by the reader's file resolver; not compared
+  template <class Self, class V> static void fields(Self& n, V& v) { v("path", n.path, check::FilePath{}); }
+};
+
 // ---- combinators ----
 
 struct Plain {
@@ -700,7 +744,7 @@ struct Warp {
 using NodeParams = std::variant<Sphere, Box, RoundBox, Torus, Capsule, Cylinder, Plane, Gyroid, SchwarzP, BoxFrame,
                                 CappedTorus, Link, InfiniteCylinder, RoundedCylinder, Cone, RoundCone, HexPrism,
                                 TriPrism, Pyramid, Octahedron, Rhombus, Ellipsoid, Mandelbulb, Menger, Circle, Rect,
-                                Polygon, Custom, Union, Intersection, Difference, Xor, SmoothUnion, SmoothIntersection,
+                                Polygon, Custom, MeshFile, GridFile, Union, Intersection, Difference, Xor, SmoothUnion, SmoothIntersection,
                                 SmoothDifference, ChamferUnion, ChamferIntersection, ChamferDifference, Translate,
                                 Rotate, Scale, Mirror, Repeat, PolarRepeat, Elongate, Twist, Bend, Round, Onion,
                                 Extrude, Revolve, Displace, Warp>;

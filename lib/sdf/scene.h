@@ -1,6 +1,8 @@
 #pragma once
 // Scene files: JSON documents holding an SDF tree, materials, bounds and a camera.
 // Format reference: docs/scene-format.md.
+#include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -25,6 +27,25 @@ struct Scene {
   std::optional<Aabb> bounds;    ///< world-space bounds given in the file
   std::optional<Camera> camera;  ///< camera given in the file
   std::string sourceName;        ///< file name used in messages
+  /// What the reader noticed but accepted (e.g. a mesh node's open mesh), each prefixed with the
+  /// source and JSON path; the jobs pass them on in their reports.
+  std::vector<std::string> warnings;
+};
+
+/// Reads the file of a `mesh` or `grid` node (`params` holds a MeshFile or a GridFile) at
+/// `resolvedPath` (absolute, or relative to the working directory) and returns its field. Throws
+/// Error naming the file; the reader adds the JSON path. pipeline::fileResolver() is the one
+/// that reads meshes (CGAL) and .vdb grids (OpenVDB).
+using FileResolver =
+    std::function<std::shared_ptr<const FileField>(const NodeParams& params, const std::string& resolvedPath)>;
+
+/// What the reader needs from its caller for nodes that hold code or files.
+struct Resolvers {
+  CustomResolver custom;  ///< custom nodes' functions; null: a custom node is an error
+  FileResolver files;     ///< mesh and grid nodes' files; null: such a node is an error
+  /// Folder that relative paths of mesh and grid nodes start from. loadSceneFile sets it to the
+  /// scene file's folder; empty: the working directory.
+  std::string baseDirectory;
 };
 
 /// Deepest tree the reader accepts (levels below the root); deeper input is an InvalidInput error.
@@ -38,9 +59,15 @@ Scene parseScene(const std::string& jsonText, const std::string& sourceName);
 /// a custom node is an error at its "function" member.
 Scene parseScene(const std::string& jsonText, const std::string& sourceName, const CustomResolver& resolver);
 
+/// As above, with every resolver.
+Scene parseScene(const std::string& jsonText, const std::string& sourceName, const Resolvers& resolvers);
+
 /// Reads and parses a scene file. Throws sdfkit::Error (Io when unreadable).
 Scene loadSceneFile(const std::string& path);
 /// As above, with custom functions resolved by `resolver`.
 Scene loadSceneFile(const std::string& path, const CustomResolver& resolver);
+/// As above, with every resolver; relative file paths start from the scene file's folder unless
+/// resolvers.baseDirectory is set.
+Scene loadSceneFile(const std::string& path, const Resolvers& resolvers);
 
 }  // namespace sdfkit::sdf

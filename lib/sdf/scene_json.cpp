@@ -79,7 +79,7 @@ std::string bytePlace(const std::string& text, size_t byte) {
 
 class Parser {
  public:
-  Parser(std::string source, CustomResolver resolver) : source_(std::move(source)), resolver_(std::move(resolver)) {}
+  Parser(std::string source, Resolvers resolvers) : source_(std::move(source)), resolvers_(std::move(resolvers)) {}
 
   [[noreturn]] void fail(const std::string& path, const std::string& what) const {
     throw Error(ErrorKind::InvalidInput, source_ + ": " + (path.empty() ? "/" : path) + ": " + what);
@@ -100,12 +100,14 @@ class Parser {
     } else {
       fail("", "expected a scene object with an \"sdf\" member, or an SDF node with a \"type\"");
     }
+    scene.warnings = warnings_;
     return scene;
   }
 
  private:
   std::string source_;
-  CustomResolver resolver_;
+  Resolvers resolvers_;
+  mutable std::vector<std::string> warnings_;  ///< Scene::warnings, in the order the nodes were read
 
   void checkKeys(const Json& obj, const std::string& path, std::vector<const char*> allowed) const {
     for (auto it = obj.begin(); it != obj.end(); ++it) {
@@ -251,6 +253,8 @@ class Parser {
     std::visit([&](auto& p) { readParams(p, j, path); }, n.params);
     if (std::optional<Problem> problem = crossCheck(n.params)) fail(path + "/" + problem->member, problem->expected);
     if (auto* custom = std::get_if<Custom>(&n.params)) resolve(*custom, path);
+    if (auto* file = std::get_if<MeshFile>(&n.params)) file->resolved = resolveFile(n.params, file->path, path);
+    if (auto* file = std::get_if<GridFile>(&n.params)) file->resolved = resolveFile(n.params, file->path, path);
 
     if (isCombinator(n.type())) {
       if (!j.contains("children")) fail(path, "missing member \"children\" (an array of SDF nodes)");
@@ -484,8 +488,35 @@ class Parser {
     x = v->get<std::string>();
   }
 
+  void read(const Json* v, std::string& x, check::FilePath, const std::string& path, const char* key) const {
+    if (!v) fail(path, std::string("missing member \"") + key + "\" (a file path)");
+    if (!v->is_string() || v->get<std::string>().empty())
+      fail(path + "/" + key, "expected a file path (a non-empty string), got " + describe(*v));
+    x = v->get<std::string>();
+  }
+
+  /// A mesh or grid node's file, through the file resolver; its errors get the JSON path.
+  std::shared_ptr<const FileField> resolveFile(const NodeParams& params, const std::string& file,
+                                               const std::string& path) const {
+    if (!resolvers_.files)
+      fail(path + "/path", std::string("a ") + typeName(static_cast<NodeType>(params.index())) +
+                               " node needs a file reader: load the scene through sdfkit's pipeline (sdfkit::loadScene)");
+    std::filesystem::path p(file);
+    if (p.is_relative() && !resolvers_.baseDirectory.empty()) p = std::filesystem::path(resolvers_.baseDirectory) / p;
+    std::shared_ptr<const FileField> field;
+    try {
+      field = resolvers_.files(params, p.lexically_normal().string());
+    } catch (const Error& e) {
+      fail(path + "/path", e.what());
+    }
+    if (!field || !field->function) fail(path + "/path", "the file gave no field");
+    for (const std::string& w : field->warnings) warnings_.push_back(source_ + ": " + path + ": " + w);
+    return field;
+  }
+
   /// A custom node's function: only the program that defined it can supply it.
   void resolve(Custom& c, const std::string& path) const {
+    const CustomResolver& resolver_ = resolvers_.custom;
     if (resolver_) c.impl = resolver_(c.function);
     if (c.impl) return;
     if (!resolver_)
@@ -515,9 +546,17 @@ class Parser {
 
 }  // namespace
 
-Scene parseScene(const std::string& text, const std::string& sourceName) { return parseScene(text, sourceName, {}); }
+Scene parseScene(const std::string& text, const std::string& sourceName) {
+  return parseScene(text, sourceName, CustomResolver{});
+}
 
 Scene parseScene(const std::string& text, const std::string& sourceName, const CustomResolver& resolver) {
+  Resolvers r;
+  r.custom = resolver;
+  return parseScene(text, sourceName, r);
+}
+
+Scene parseScene(const std::string& text, const std::string& sourceName, const Resolvers& resolvers) {
   // What the bytes are when they are not JSON text at all: name the kind of file.
   if (text.compare(0, 8, std::string(" BDV\0\0\0\0", 8)) == 0)
     throw Error(ErrorKind::InvalidInput, sourceName + ": this is an OpenVDB level set, not a scene; a level set file "
@@ -566,12 +605,18 @@ Scene parseScene(const std::string& text, const std::string& sourceName, const C
     throw Error(ErrorKind::InvalidInput,
                 sourceName + ": invalid JSON: " + printable(bracket == std::string::npos ? what : what.substr(bracket + 2)));
   }
-  return Parser(sourceName, resolver).parseDocument(doc);
+  return Parser(sourceName, resolvers).parseDocument(doc);
 }
 
-Scene loadSceneFile(const std::string& path) { return loadSceneFile(path, {}); }
+Scene loadSceneFile(const std::string& path) { return loadSceneFile(path, CustomResolver{}); }
 
 Scene loadSceneFile(const std::string& path, const CustomResolver& resolver) {
+  Resolvers r;
+  r.custom = resolver;
+  return loadSceneFile(path, r);
+}
+
+Scene loadSceneFile(const std::string& path, const Resolvers& resolvers) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) throw Error(ErrorKind::Io, path + ": no such file");
   if (std::filesystem::is_directory(path, ec)) throw Error(ErrorKind::Io, path + ": is a folder, not a scene file");
@@ -579,7 +624,9 @@ Scene loadSceneFile(const std::string& path, const CustomResolver& resolver) {
   if (!in) throw Error(ErrorKind::Io, path + ": cannot open scene file");
   std::stringstream ss;
   ss << in.rdbuf();
-  return parseScene(ss.str(), path, resolver);
+  Resolvers r = resolvers;
+  if (r.baseDirectory.empty()) r.baseDirectory = std::filesystem::path(path).parent_path().string();
+  return parseScene(ss.str(), path, r);
 }
 
 }  // namespace sdfkit::sdf

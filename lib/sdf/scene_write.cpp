@@ -46,6 +46,7 @@ Json value(unsigned axes, check::AxisSet) {
 }
 Json value(const glm::dquat& q, check::Quaternion) { return Json::array({q.x, q.y, q.z, q.w}); }
 Json value(const std::string& name, check::FunctionName) { return name; }
+Json value(const std::string& path, check::FilePath) { return path; }
 
 template <class T>
 bool present(const T&) {
