@@ -48,6 +48,8 @@ add_dependencies(test_check_cli sdfkit)
 if(SDFKIT_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+sdfkit_test(test_fields SOURCES fields/mesh_nodes_test.cpp LIBS sdfkit_pipeline nlohmann_json::nlohmann_json)
+add_dependencies(test_fields sdfkit)
 sdfkit_test(test_pipeline SOURCES pipeline/pipeline_test.cpp pipeline/custom_test.cpp pipeline/resources_test.cpp LIBS sdfkit_pipeline nlohmann_json::nlohmann_json)
 add_dependencies(test_pipeline sdfkit)
 

@@ -1,7 +1,8 @@
-// A mesh into a narrow-band level set through OpenVDB: meshToLevelSet for watertight meshes;
-// for the others, OpenVDB's unsigned distances with the sign of the generalised winding number at
-// every band voxel, then signedFloodFill, which carries those signs into the tiles and voxels
-// beyond the band (they lie on the side of the band voxels next to them, never across a hole).
+// A mesh into a narrow-band level set through OpenVDB: its unsigned distances in the band, the
+// sign of every band voxel from the mesh (pseudonormals for watertight meshes, the generalised
+// winding number for the others), then signedFloodFill, which carries those signs into the tiles
+// and voxels beyond the band (they lie on the side of the band voxels next to them, never across
+// a hole).
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/MeshToVolume.h>
 #include <openvdb/tools/SignedFloodFill.h>
@@ -48,29 +49,33 @@ grid::LevelSet meshToLevelSet(const mesh::Mesh& m, const MeshToLevelSetOptions& 
   const openvdb::math::Transform::Ptr xform = openvdb::math::Transform::createLinearTransform(o.voxelSize);
   const float halfWidth = float(o.halfWidth);
   openvdb::FloatGrid::Ptr g;
-  if (rep.sign == sdf::MeshSign::Pseudonormal) {
-    g = openvdb::tools::meshToLevelSet<openvdb::FloatGrid>(*xform, points, triangles, halfWidth);
-  } else {
-    const std::vector<openvdb::Vec4I> quads;
-    g = openvdb::tools::meshToUnsignedDistanceField<openvdb::FloatGrid>(*xform, points, triangles, quads, halfWidth);
-    // The sign of each band voxel from the winding number at its centre; leaves are disjoint, and
-    // each writes only its own buffer (no accessor is shared).
-    openvdb::tree::LeafManager<openvdb::FloatTree> leaves(g->tree());
-    leaves.foreach([&](openvdb::FloatTree::LeafNodeType& leaf, size_t) {
-      std::vector<Vec3> centres;
-      std::vector<openvdb::Index> offsets;
-      for (auto it = leaf.beginValueOn(); it; ++it) {
-        const openvdb::Vec3d w = xform->indexToWorld(it.getCoord());
-        centres.emplace_back(w.x(), w.y(), w.z());
-        offsets.push_back(it.pos());
-      }
-      std::vector<double> wn(centres.size());
-      for (size_t i = 0; i < centres.size(); ++i) wn[i] = sdf.windingNumber(centres[i]);
-      for (size_t i = 0; i < centres.size(); ++i)
-        if (wn[i] >= 0.5) leaf.setValueOnly(offsets[i], -std::abs(leaf.getValue(offsets[i])));
-    });
-    openvdb::tools::signedFloodFill(g->tree());
-  }
+  // OpenVDB's unsigned distances are exact in the whole band (its signed meshToLevelSet left band
+  // voxels up to 1.4 voxels off the exact distance on armadillo at 128: voxels the band's dilation
+  // did not reach keep the background). The sign of each band voxel comes from the mesh: the
+  // pseudonormal at the closest point (watertight meshes) or the winding number.
+  const std::vector<openvdb::Vec4I> quads;
+  g = openvdb::tools::meshToUnsignedDistanceField<openvdb::FloatGrid>(*xform, points, triangles, quads, halfWidth);
+  // Leaves are disjoint, and each writes only its own buffer (no accessor is shared).
+  openvdb::tree::LeafManager<openvdb::FloatTree> leaves(g->tree());
+  const bool winding = rep.sign == sdf::MeshSign::Winding;
+  leaves.foreach([&](openvdb::FloatTree::LeafNodeType& leaf, size_t) {
+    std::vector<Vec3> centres;
+    std::vector<openvdb::Index> offsets;
+    for (auto it = leaf.beginValueOn(); it; ++it) {
+      const openvdb::Vec3d w = xform->indexToWorld(it.getCoord());
+      centres.emplace_back(w.x(), w.y(), w.z());
+      offsets.push_back(it.pos());
+    }
+    std::vector<double> v(centres.size());
+    if (winding) {
+      for (size_t i = 0; i < centres.size(); ++i) v[i] = 0.5 - sdf.windingNumber(centres[i]);
+    } else {
+      for (size_t i = 0; i < centres.size(); ++i) sdf.signedDistances(&centres[i], 1, &v[i]);
+    }
+    for (size_t i = 0; i < centres.size(); ++i)
+      if (v[i] < 0.0) leaf.setValueOnly(offsets[i], -std::abs(leaf.getValue(offsets[i])));
+  });
+  openvdb::tools::signedFloodFill(g->tree());
   g->setGridClass(openvdb::GRID_LEVEL_SET);
   g->setName(o.name.empty() ? std::string("mesh") : o.name);
   rep.activeVoxels = g->activeVoxelCount();

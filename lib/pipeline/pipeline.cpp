@@ -45,15 +45,16 @@ bool isMeshPath(const std::string& path) {
 }
 
 Scene sceneOfMesh(const std::string& meshPath, sdf::MeshSign sign) {
-  // The same JSON a user would write, so that paths, checks and messages are the reader's.
-  sdf::Scene written;
   sdf::MeshFile m;
   m.path = meshPath;
   m.sign = sign;
-  written.root = sdf::Node(m);
-  sdf::Resolvers r;
-  r.files = fileResolver();
-  return sdf::parseScene(sdf::writeScene(written), meshPath, r);
+  m.resolved = fileResolver()(sdf::NodeParams(m), meshPath);  // errors name the file ("PATH: line N: ...")
+  Scene scene;
+  scene.sourceName = meshPath;
+  scene.root = sdf::Node(m);
+  scene.root.jsonPath = "";
+  for (const std::string& w : m.resolved->warnings) scene.warnings.push_back(meshPath + ": " + w);
+  return scene;
 }
 
 Scene loadScene(const std::string& path) { return loadScene(path, sdf::CustomResolver{}); }
@@ -355,9 +356,6 @@ MeshResult meshLevelSet(grid::LevelSet levelSet, const MeshOptions& o) {
 
 MeshResult meshFile(const std::string& inputPath, const MeshOptions& o) {
   checkMeshOptions(o);
-  for (const char* ext : {".glb", ".gltf", ".obj", ".ply", ".stl", ".off"})
-    if (hasExtension(inputPath, ext))
-      throw Error(ErrorKind::InvalidInput, inputPath + ": this is a mesh; expected a scene (.json) or a level set (.vdb) to mesh");
   if (isLevelSetPath(inputPath)) {
     validateMeshOptions(o, MeshInput::LevelSet);
     Stopwatch clock;

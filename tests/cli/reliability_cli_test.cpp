@@ -105,7 +105,7 @@ TEST(ReliabilityCli, OptionsThatDoNotApplyAreErrors) {
   expectRefused("render " + vdb + " -o " + png + " --resolution 64 --width 8 --height 8",
                 "--resolution: does not apply to a level set input (the level set has its own voxel size)", png);
   const std::string vdbOut = test::tmpPath("na_out.vdb");
-  expectRefused("sample " + vdb + " -o " + vdbOut, vdb + ": this is a level set; sample reads a scene (.json)", vdbOut);
+  expectRefused("sample " + vdb + " -o " + vdbOut, vdb + ": this is a level set; sample reads a scene (.json) or a mesh", vdbOut);
   // The same options apply where they belong.
   EXPECT_EQ(run("mesh " + scene + " -o " + out + " --resolution 24 --method vdb --adaptivity 0.5").code, 0);
   EXPECT_EQ(run("render " + scene + " -o " + png + " --resolution 32 --tracer vdb --width 8 --height 8").code, 0);

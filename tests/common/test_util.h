@@ -83,4 +83,21 @@ inline std::vector<std::string> exampleScenes() {
   return names;
 }
 
+/// True when the example scene has mesh or grid nodes: those read files, which only the
+/// pipeline's loader does (sdfkit::loadScene); tests of the lower modules skip them.
+inline bool hasFileNodes(const std::string& name) {
+  const std::string text = readFile(scenePath(name));
+  for (const char* t : {"\"type\": \"mesh\"", "\"type\": \"grid\"", "\"type\":\"mesh\"", "\"type\":\"grid\""})
+    if (text.find(t) != std::string::npos) return true;
+  return false;
+}
+
+/// The example scenes made of catalogue nodes only (every one a module below the pipeline reads).
+inline std::vector<std::string> catalogueScenes() {
+  std::vector<std::string> names;
+  for (const std::string& n : exampleScenes())
+    if (!hasFileNodes(n)) names.push_back(n);
+  return names;
+}
+
 }  // namespace sdfkit::test

@@ -65,7 +65,7 @@ TEST(Determinism, BatchedEvaluationIsBitwiseThePointwiseOne) {
   for (eval::KernelIsa isa : {eval::KernelIsa::Generic, eval::KernelIsa::Avx2}) {
   if (!eval::setKernelIsa(isa)) continue;
   SCOPED_TRACE(isa == eval::KernelIsa::Avx2 ? "AVX2 kernels" : "generic kernels");
-  for (const std::string& name : test::exampleScenes()) {
+  for (const std::string& name : test::catalogueScenes()) {
     sdf::Scene sc = sdf::loadSceneFile(test::scenePath(name));
     eval::Program prog = eval::compile(sc);
     const size_t n = 1000;
@@ -103,7 +103,7 @@ TEST(Determinism, BatchedEvaluationIsBitwiseThePointwiseOne) {
 TEST(Determinism, Avx2KernelsAreBitwiseTheGenericOnes) {
   KernelIsaGuard guard;
   if (!eval::setKernelIsa(eval::KernelIsa::Avx2)) GTEST_SKIP() << "no AVX2 on this CPU";
-  for (const std::string& name : test::exampleScenes()) {
+  for (const std::string& name : test::catalogueScenes()) {
     sdf::Scene sc = sdf::loadSceneFile(test::scenePath(name));
     eval::Program prog = eval::compile(sc);
     const size_t n = 4000;

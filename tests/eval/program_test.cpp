@@ -147,7 +147,7 @@ TEST(Batch, FloatAndDoubleBatchesAgreeWithPointwise) {
 }
 
 TEST(Properties, LipschitzBoundHoldsOnExampleScenes) {
-  for (const std::string& name : test::exampleScenes()) {
+  for (const std::string& name : test::catalogueScenes()) {
     auto p = eval::compile(sdf::loadSceneFile(test::scenePath(name)));
     auto a = randomPoints(5000, 2.5, 11), b = randomPoints(5000, 2.5, 12);
     std::mt19937 rng(5);
@@ -161,7 +161,7 @@ TEST(Properties, LipschitzBoundHoldsOnExampleScenes) {
 }
 
 TEST(Properties, NodeBoundsContainTheInterior) {
-  for (const std::string& name : test::exampleScenes()) {
+  for (const std::string& name : test::catalogueScenes()) {
     auto p = eval::compile(sdf::loadSceneFile(test::scenePath(name)));
     ASSERT_TRUE(p.bounds().finite()) << name;
     int inside = 0;

@@ -49,7 +49,7 @@ const char* methodName(ContourMethod m) { return m == ContourMethod::MarchingCub
 
 TEST(Contour, EveryExampleSceneIsClosedManifoldOutward) {
   for (ContourMethod method : {ContourMethod::MarchingCubes, ContourMethod::DualContouring})
-    for (const std::string& name : test::exampleScenes()) {
+    for (const std::string& name : test::catalogueScenes()) {
       Meshed r = contourScene(sdf::loadSceneFile(test::scenePath(name)), 96, method);
       test::expectClosedManifoldOutward(r.mesh, std::string(methodName(method)) + " " + name);
       EXPECT_EQ(r.stats.unresolvedEdges, 0u) << name;
@@ -70,7 +70,7 @@ TEST(Contour, OneVoxelBandGivesTheSameClosedMesh) {
   EXPECT_EQ(thin.stats.unresolvedEdges, 0u);
   test::expectClosedManifoldOutward(thin.mesh, "csg 512, 1-voxel band");
   for (ContourMethod method : {ContourMethod::MarchingCubes, ContourMethod::DualContouring})
-    for (const std::string& name : test::exampleScenes()) {
+    for (const std::string& name : test::catalogueScenes()) {
       Meshed r = contourScene(sdf::loadSceneFile(test::scenePath(name)), 64, method, 1.0);
       test::expectClosedManifoldOutward(r.mesh, std::string(methodName(method)) + ", 1-voxel band, " + name);
       EXPECT_EQ(r.stats.unresolvedEdges, 0u) << name;

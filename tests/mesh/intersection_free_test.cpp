@@ -5,6 +5,7 @@
 // so that they run in parallel.
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <cstdio>
 #include <map>
 #include <string>
@@ -52,7 +53,7 @@ TEST_P(IntersectionFree, ClosedManifoldAfterWeldingNoCoincidentVertices) {
   MeshOptions o;
   o.method = parseMeshMethod(method);
   o.resolution = resolution;
-  MeshResult r = meshScene(sdf::loadSceneFile(test::scenePath(name)), o);
+  MeshResult r = meshScene(sdfkit::loadScene(test::scenePath(name)), o);
   ASSERT_GT(r.mesh.triangleCount(), 0u) << what;
   const validate::TopologyReport t = validate::analyzeTopology(r.mesh);
   // The repair's own count of what it could not remove agrees with CGAL's.
@@ -92,6 +93,8 @@ std::vector<Case> cases() {
 std::string caseName(const ::testing::TestParamInfo<Case>& info) {
   std::string n = std::get<0>(info.param);
   n = n.substr(0, n.find('.'));
+  for (char& c : n)
+    if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';  // gtest names: letters, digits, '_'
   return n + "_" + std::get<1>(info.param) + "_" + std::to_string(std::get<2>(info.param));
 }
 
@@ -104,7 +107,7 @@ TEST(LatticeCheck, FindsTheSamePairsAsTheIndexOnUnrepairedDcMeshes) {
   size_t pairs = 0, uncertified = 0, triangles = 0;
   for (const std::string& name : test::exampleScenes()) {
     if (name == "city.json") continue;
-    const sdf::Scene scene = sdf::loadSceneFile(test::scenePath(name));
+    const sdf::Scene scene = sdfkit::loadScene(test::scenePath(name));
     const eval::Program program = eval::compile(scene);
     for (int res : {64, 96})
       for (double hw : {1.0, 3.0}) {

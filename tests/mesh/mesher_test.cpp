@@ -43,7 +43,7 @@ TEST(VdbMesher, SphereVolumeAreaClosedOutward) {
 }
 
 TEST(VdbMesher, EveryExampleSceneIsClosedManifoldOutward) {
-  for (const std::string& name : test::exampleScenes()) {
+  for (const std::string& name : test::catalogueScenes()) {
     sdf::Scene scene = sdf::loadSceneFile(test::scenePath(name));
     mesh::Mesh m = meshScene(scene, 96);
     EXPECT_GT(m.triangleCount(), 1000u) << name;

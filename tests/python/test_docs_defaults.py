@@ -51,7 +51,7 @@ class DocsDefaults(unittest.TestCase):
     def test_every_node_type_has_a_row_and_its_defaults_are_the_tables(self):
         table = rows()
         types = sdfkit.node_types()
-        self.assertEqual(len(types), 52)
+        self.assertEqual(len(types), 54)
         checked = 0
         for name, (kind, doc, params, defaults) in types.items():
             with self.subTest(node=name):

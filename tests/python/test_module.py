@@ -32,7 +32,7 @@ class Nodes(unittest.TestCase):
         self.assertEqual(c.tree(), {"type": "cylinder", "radius": 0.5, "half_height": 2})
         for name in ("union", "smooth_union", "chamfer_difference", "translate", "twist", "polygon", "mandelbulb"):
             self.assertTrue(callable(getattr(sdfkit, name)), name)
-        self.assertEqual(len(sdfkit.node_types()), 52)
+        self.assertEqual(len(sdfkit.node_types()), 54)
 
     def test_operators_and_methods_return_new_immutable_nodes(self):
         a, b = sdfkit.sphere(1), sdfkit.box()

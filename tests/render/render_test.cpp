@@ -215,7 +215,7 @@ TEST(Render, SegmentNeedsFewerEvaluationsOnTheBlob) {
 }
 
 TEST(LocalBounds, BoundValuesAndSlopesOnSegments) {
-  for (const std::string& name : test::exampleScenes()) {
+  for (const std::string& name : test::catalogueScenes()) {
     sdf::Scene scene = sdf::loadSceneFile(test::scenePath(name));
     auto p = eval::compile(scene);
     eval::LocalBounds lb(p);

@@ -97,7 +97,7 @@ TEST(SceneErrors, WrongShapes) {
 }
 
 TEST(SceneFiles, ExamplesParse) {
-  for (const std::string& name : test::exampleScenes()) {
+  for (const std::string& name : test::catalogueScenes()) {
     Scene s = loadSceneFile(test::scenePath(name));
     EXPECT_GT(countNodes(s.root), 1u) << name;
   }

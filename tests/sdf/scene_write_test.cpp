@@ -107,7 +107,7 @@ const std::vector<std::string>& catalogue() {
 }  // namespace
 
 TEST(SceneWrite, ExampleScenesRoundTrip) {
-  for (const std::string& name : test::exampleScenes()) {
+  for (const std::string& name : test::catalogueScenes()) {
     SCOPED_TRACE(name);
     expectRoundTrip(loadSceneFile(test::scenePath(name)));
   }
