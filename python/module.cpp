@@ -515,6 +515,58 @@ PYBIND11_MODULE(_sdfkit, m) {
         py::arg("voxel_size") = py::none(), py::arg("max_error_voxels") = py::none(),
         py::arg("self_intersections") = true, py::arg("functions") = py::none());
 
+  // A mesh file into a level set (OpenVDB; signs by pseudonormals or the winding number).
+  m.def(
+      "sample_mesh",
+      [](const std::string& path, std::optional<double> voxelSize, std::optional<int> resolution, double halfWidth,
+         const std::string& sign) {
+        SampleOptions o;
+        o.voxelSize = voxelSize;
+        o.resolution = resolution;
+        o.halfWidth = halfWidth;
+        if (sign == "auto") o.meshSign = sdf::MeshSign::Auto;
+        else if (sign == "pseudonormal") o.meshSign = sdf::MeshSign::Pseudonormal;
+        else if (sign == "winding") o.meshSign = sdf::MeshSign::Winding;
+        else throw Error(ErrorKind::InvalidInput, "sign", "expected \"auto\", \"pseudonormal\" or \"winding\", got \"" + sign + "\"");
+        auto out = std::make_unique<PyLevelSet>();
+        std::vector<std::string> warnings;
+        {
+          py::gil_scoped_release release;
+          Sampled s = sampleMeshFile(path, o);
+          out->levelSet = std::move(s.levelSet);
+          warnings = std::move(s.report.warnings);
+        }
+        return py::make_tuple(std::move(out), warnings);
+      },
+      py::arg("path"), py::arg("voxel_size") = py::none(), py::arg("resolution") = py::none(), py::arg("half_width") = 3.0,
+      py::arg("sign") = "auto");
+
+  // A training set: (N, 7) float64 rows x, y, z, distance, gx, gy, gz (TrainingSetOptions).
+  m.def(
+      "training_set",
+      [](const Compiled& c, size_t points, double nearSurface, double nearFraction, uint64_t seed) {
+        TrainingSetOptions o;
+        o.points = points;
+        o.nearSurface = nearSurface;
+        o.nearFraction = nearFraction;
+        o.seed = seed;
+        TrainingSet t;
+        {
+          py::gil_scoped_release release;
+          t = trainingSet(c.scene, o);
+        }
+        py::array_t<double> out({py::ssize_t(t.pointsWS.size()), py::ssize_t(7)});
+        auto a = out.mutable_unchecked<2>();
+        for (size_t i = 0; i < t.pointsWS.size(); ++i) {
+          const double row[7] = {t.pointsWS[i].x, t.pointsWS[i].y, t.pointsWS[i].z, t.distances[i],
+                                 t.gradients[i].x, t.gradients[i].y, t.gradients[i].z};
+          for (int k = 0; k < 7; ++k) a(py::ssize_t(i), k) = row[k];
+        }
+        return out;
+      },
+      py::arg("compiled"), py::arg("points"), py::arg("near_surface") = 0.0, py::arg("near_fraction") = 0.5,
+      py::arg("seed") = 1);
+
   m.def("load_level_set", [](const std::string& path) {
     auto out = std::make_unique<PyLevelSet>();
     out->levelSet = loadLevelSet(path);

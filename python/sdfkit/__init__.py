@@ -27,7 +27,8 @@ def _asarray(points):
 __version__ = _sdfkit.__version__
 InputError = _sdfkit.InputError  # a ValueError: bad parameters, options or file content; .option names the option
 
-__all__ = ["Node", "Mesh", "LevelSet", "InputError", "load", "from_json", "load_level_set", "node_types", "check", "custom"]
+__all__ = ["Node", "Mesh", "LevelSet", "InputError", "load", "from_json", "load_level_set", "sample_mesh", "node_types",
+           "check", "custom"]
 
 # name -> (kind, doc, parameter names, defaults)
 _TYPES = {}
@@ -170,6 +171,12 @@ class Node:
         m = self.mesh(**mesh_options)
         m.save(path, binary=binary)
         return m
+
+    def training_set(self, points, near_surface=0.0, near_fraction=0.5, seed=1):
+        """Neural-SDF training data: an (N, 7) float64 array of x, y, z, distance, gx, gy, gz:
+        uniform points in the bounds and, with near_surface = sigma > 0, a share near_fraction
+        of points on the surface offset by N(0, sigma^2) per axis (as `sdfkit eval --random`)."""
+        return _sdfkit.training_set(self._core(), points, near_surface, near_fraction, seed)
 
     def sample(self, voxel_size=None, resolution=None, half_width=3.0):
         """The sparse narrow-band level set (OpenVDB) of the node."""
@@ -348,6 +355,31 @@ def load_level_set(path):
     return LevelSet(_sdfkit.load_level_set(path))
 
 
+def sample_mesh(path, voxel_size=None, resolution=None, half_width=3.0, sign="auto"):
+    """A mesh file (.off .obj .ply .stl .glb .gltf) as a narrow-band level set (OpenVDB's exact
+    unsigned distances, signs by pseudonormals for watertight meshes, else the generalised winding
+    number; docs/mesh-nodes.md). Warnings (e.g. "the mesh is not watertight ...") go to
+    warnings.warn."""
+    core, warnings = _sdfkit.sample_mesh(str(path), voxel_size, resolution, half_width, sign)
+    import warnings as _warnings
+    for w in warnings:
+        _warnings.warn(w, stacklevel=2)
+    return LevelSet(core)
+
+
+def _absolute_file_paths(tree, folder):
+    """Mesh and grid nodes' relative paths made absolute from `folder` (a scene file's)."""
+    if isinstance(tree, dict):
+        if tree.get("type") in ("mesh", "grid") and isinstance(tree.get("path"), str) and not _os.path.isabs(tree["path"]):
+            tree["path"] = _os.path.normpath(_os.path.join(folder, tree["path"]))
+        for k in ("child", "children"):
+            if k in tree:
+                _absolute_file_paths(tree[k], folder)
+    elif isinstance(tree, list):
+        for t in tree:
+            _absolute_file_paths(t, folder)
+
+
 def from_json(text, source="json"):
     """A node (with its scene's materials, bounds and camera) from a JSON scene document."""
     doc = _json.loads(text)
@@ -360,9 +392,19 @@ def from_json(text, source="json"):
 
 
 def load(path):
-    """A scene file (.json) as a node."""
+    """A scene file (.json) as a node; a mesh file as a mesh node. Mesh and grid nodes' relative
+    paths start from the scene file's folder."""
+    path = str(path)
+    if _os.path.splitext(path)[1].lower() in (".off", ".obj", ".ply", ".stl", ".glb", ".gltf"):
+        return Node({"type": "mesh", "path": _os.path.abspath(path)})
     with open(path, encoding="utf-8") as f:
-        return from_json(f.read(), str(path))
+        doc = _json.load(f)
+    if isinstance(doc, dict) and "sdf" in doc:
+        _absolute_file_paths(doc["sdf"], _os.path.dirname(_os.path.abspath(path)))
+    elif isinstance(doc, dict):
+        _absolute_file_paths(doc, _os.path.dirname(_os.path.abspath(path)))
+        doc = {"sdf": doc}
+    return from_json(_json.dumps(doc), path)
 
 
 # --- one function per catalogue node, generated from the node table ------------------------

@@ -128,8 +128,11 @@ TEST(ConformanceCoverage, CatalogueCoversEveryNodeTypeAndEveryOp) {
   int count = 0;
   const char* const* names = sdf::allTypeNames(&count);
   ASSERT_GT(count, 40);
-  for (int i = 0; i < count; ++i)
+  for (int i = 0; i < count; ++i) {
+    // mesh and grid nodes read files (through the pipeline's resolver): tests/fields covers them
+    if (std::string(names[i]) == "mesh" || std::string(names[i]) == "grid") continue;
     EXPECT_TRUE(seen.count(names[i])) << "node type \"" << names[i] << "\" has no row in tests/eval/catalogue.h";
+  }
   for (int op = 0; op <= int(eval::Op::ChamferSubtract); ++op)
     EXPECT_TRUE(ops.count(op)) << "Op " << op << " is in no compiled catalogue program";
 }

@@ -156,6 +156,10 @@ TEST(Builder, EveryNodeTypeIsReachable) {
     for (const Node& c : n.children) visit(c);
   };
   for (const Shape& s : builderCatalogue()) visit(s.node());
+  // mesh and grid nodes: reachable as meshFile() and gridFile() (read by makeScene through
+  // SceneOptions::files; tests/fields covers them)
+  visit(meshFile("x.off").node());
+  visit(gridFile("x.vdb").node());
   int count = 0;
   const char* const* names = allTypeNames(&count);
   for (int i = 0; i < count; ++i) EXPECT_TRUE(seen.count(names[i])) << names[i] << " is not reachable from the builder";
