@@ -1,6 +1,7 @@
 # One target per concern; dependencies run one way:
 #   core <- sdf <- eval <- grid <- mesh <- io <- validate
 #                          grid <- render
+#                  eval <- query (collision queries)
 # OpenVDB types appear only in grid/, mesh/ and render/vdb_tracer.cpp; tinygltf only in io/;
 # OpenMesh only in mesh/postprocess.cpp; CGAL only in validate/*.cpp and
 # mesh/self_intersections.cpp (kernel predicates).
@@ -57,14 +58,17 @@ add_library(sdfkit_render STATIC
   render/camera.cpp render/image.cpp render/sdf_tracer.cpp render/shade.cpp render/vdb_tracer.cpp)
 target_include_directories(sdfkit_render PRIVATE ${STB_INCLUDE_DIR})
 target_link_libraries(sdfkit_render PUBLIC sdfkit_grid PRIVATE OpenVDB::openvdb TBB::tbb sdfkit::stb)
+# Collision and physics queries (closest points, ray casts, sweeps, shape casts): eval only.
+add_library(sdfkit_query STATIC query/query.cpp)
+target_link_libraries(sdfkit_query PUBLIC sdfkit_eval PRIVATE TBB::tbb)
 # validate <- io. CGAL stays private: only validate/*.cpp see its headers (two of them).
 add_library(sdfkit_validate STATIC validate/validate.cpp validate/mesh_distance.cpp validate/topology.cpp)
 target_link_libraries(sdfkit_validate PUBLIC sdfkit_io PRIVATE CGAL::CGAL TBB::tbb)
 
 # The pipeline as library calls (scene -> level set -> mesh -> file, render, check); the
 # command line is a thin layer over it.
-add_library(sdfkit_pipeline STATIC pipeline/pipeline.cpp pipeline/report_json.cpp pipeline/render_job.cpp pipeline/check_job.cpp pipeline/resources.cpp)
-target_link_libraries(sdfkit_pipeline PUBLIC sdfkit_io sdfkit_render sdfkit_validate PRIVATE TBB::tbb nlohmann_json::nlohmann_json)
+add_library(sdfkit_pipeline STATIC pipeline/pipeline.cpp pipeline/report_json.cpp pipeline/render_job.cpp pipeline/check_job.cpp pipeline/resources.cpp pipeline/query_job.cpp)
+target_link_libraries(sdfkit_pipeline PUBLIC sdfkit_io sdfkit_render sdfkit_validate sdfkit_query PRIVATE TBB::tbb nlohmann_json::nlohmann_json)
 
 # sdfkit::sdfkit: every module. Per-module aliases sdfkit::<module>, the names the installed
 # package exports (cmake/package.cmake).
@@ -72,8 +76,8 @@ add_library(sdfkit_all INTERFACE)
 target_link_libraries(sdfkit_all INTERFACE sdfkit_pipeline)
 set_target_properties(sdfkit_all PROPERTIES EXPORT_NAME sdfkit)
 add_library(sdfkit::sdfkit ALIAS sdfkit_all)
-set(SDFKIT_MODULES core sdf eval grid mesh io render validate pipeline PARENT_SCOPE)
-foreach(m core sdf eval grid mesh io render validate pipeline)
+set(SDFKIT_MODULES core sdf eval grid mesh io render validate query pipeline PARENT_SCOPE)
+foreach(m core sdf eval grid mesh io render validate query pipeline)
   add_library(sdfkit::${m} ALIAS sdfkit_${m})
   set_target_properties(sdfkit_${m} PROPERTIES EXPORT_NAME ${m})
 endforeach()

@@ -9,6 +9,7 @@
 #include "commands.h"
 #include "render_command.h"
 #include "eval_command.h"
+#include "query_command.h"
 #include "core/error.h"
 
 namespace {
@@ -125,6 +126,31 @@ CLI::App* addEvalCommand(CLI::App& app, sdfkit::app::EvalArgs& evalArgs) {
   return evalCmd;
 }
 
+CLI::App* addQueryCommand(CLI::App& app, sdfkit::app::QueryArgs& q) {
+  auto* cmd = app.add_subcommand("query", "Collision queries: closest points, ray casts, sphere sweeps, shape casts (docs/queries.md)");
+  cmd->add_option("input", q.input, "Scene file (.json)")->required();
+  cmd->add_option("kind", q.kind, "closest | raycast | sweep | shape-cast")
+      ->required()->check(CLI::IsMember({"closest", "raycast", "sweep", "shape-cast"}));
+  cmd->add_option("other", q.other, "shape-cast: the moving shape's scene file (.json)");
+  cmd->add_option("--points", q.points, "closest: CSV file, columns x,y,z");
+  cmd->add_option("--rays", q.rays, "raycast: CSV file, columns ox,oy,oz,dx,dy,dz[,max_distance]");
+  cmd->add_option("--sweeps", q.sweeps, "sweep: CSV file, columns radius,fx,fy,fz,tx,ty,tz");
+  cmd->add_option("--paths", q.paths, "shape-cast: CSV file, columns x0,y0,z0,x1,y1,z1 (translations)");
+  cmd->add_option("--sphere", q.sphere, "sweep: radius of the moving sphere");
+  cmd->add_option("--from", q.from, "sweep: centre at time 0; shape-cast: translation at time 0 (x,y,z)");
+  cmd->add_option("--to", q.to, "sweep: centre at time 1; shape-cast: translation at time 1 (x,y,z)");
+  cmd->add_option("-o,--output", q.output, "Write the results to this file (atomically) instead of stdout");
+  cmd->add_flag("--json", q.json, "JSON instead of CSV");
+  cmd->add_option("--threads", q.threads, "Worker threads (default 0: all cores)");
+  cmd->add_option("--tolerance", q.tolerance, "Contact / on-surface tolerance in world units (default 1e-10)");
+  cmd->add_option("--max-steps", q.maxSteps, "raycast, sweep: steps before a query is reported unknown (default 100000)");
+  cmd->add_option("--time-tolerance", q.timeTolerance, "shape-cast: gap between the proven and the found contact time (default 1e-6)");
+  cmd->add_option("--max-cells", q.maxCells, "shape-cast: cells of the moving shape examined at most (default 2000000)");
+  cmd->add_flag("--no-local-bounds", q.noLocalBounds, "raycast, sweep: plain sphere tracing with the global Lipschitz bound");
+  cmd->add_flag("--stats", q.stats, "Print a summary (counts, seconds) on stderr");
+  return cmd;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -146,6 +172,8 @@ int main(int argc, char** argv) {
   CLI::App* render = addRenderCommand(app, renderArgs);
   CLI::App* check = addCheckCommand(app, checkArgs);
   CLI::App* evalCmd = addEvalCommand(app, evalArgs);
+  sdfkit::app::QueryArgs queryArgs;
+  CLI::App* queryCmd = addQueryCommand(app, queryArgs);
 
   try {
     app.parse(argc, argv);
@@ -177,6 +205,7 @@ int main(int argc, char** argv) {
     if (*render) return finish(sdfkit::app::runRender(renderArgs));
     if (*check) return finish(sdfkit::app::runCheck(checkArgs));
     if (*evalCmd) return sdfkit::app::runEval(evalArgs, std::cin, std::cout);
+    if (*queryCmd) return finish(sdfkit::app::runQuery(queryArgs));
   } catch (const sdfkit::Error& e) {
     std::cerr << "sdfkit: error: " << sdfkit::app::cliMessage(e) << "\n";
     return sdfkit::exitCodeFor(e.kind());

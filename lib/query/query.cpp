@@ -1,0 +1,464 @@
+// Closest points, ray casts, sphere sweeps and shape casts over a compiled SDF (query/query.h).
+//
+// One marcher serves rays and sweeps: the centre of a sphere of radius R moves along a segment,
+// and a step from s is safe as long as f stays above L R (then the distance from the centre to
+// the surface, at least f / L, stays above R). The global bound gives the sphere-tracing step
+// f / L - R; over a trial segment, the directional bound lambda of eval::LocalBounds gives
+// (f - L R) / lambda, and an interval whose low end is above L R clears the whole segment.
+// Shape casts refine the moving shape's surface into cells, each swept as its bounding sphere
+// by the same marcher (docs/queries.md).
+#include "query/query.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <queue>
+
+#include "core/error.h"
+#include "eval/interval.h"
+
+namespace sdfkit::query {
+
+const char* statusName(Status status) {
+  switch (status) {
+    case Status::Hit: return "hit";
+    case Status::Miss: return "miss";
+    case Status::Unknown: return "unknown";
+  }
+  return "?";
+}
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+/// A program with one task's scratch state. Not thread-safe: one per task.
+struct Field {
+  const eval::Program& program;
+  eval::Workspace ws;
+  eval::LocalBounds bounds;
+  double L;
+
+  explicit Field(const eval::Program& p)
+      : program(p), ws(p.workspace()), bounds(p), L(p.lipschitz() > 0 ? p.lipschitz() : 1.0) {}
+
+  double value(const Vec3& q) {
+    double f = 0;
+    program.eval(&q.x, &q.y, &q.z, 1, &f, ws);
+    return f;
+  }
+  double valueGradient(const Vec3& q, Vec3& g, int32_t* material = nullptr) {
+    double f = 0;
+    program.analyticGradients(&q, 1, &f, &g, ws, material);
+    return f;
+  }
+};
+
+Vec3 unit(const Vec3& v) {
+  double n = glm::length(v);
+  return n > 0 && std::isfinite(n) ? v / n : Vec3(0.0);
+}
+
+/// Clips the parameter range [s0, s1] of o + s u to a box; false when it misses the box.
+bool clipToBox(const Vec3& o, const Vec3& u, const Aabb& box, double& s0, double& s1) {
+  if (box.empty()) return false;
+  for (int a = 0; a < 3; ++a) {
+    if (u[a] == 0.0) {
+      if (o[a] < box.min[a] || o[a] > box.max[a]) return false;
+      continue;
+    }
+    double inv = 1.0 / u[a];
+    double ta = (box.min[a] - o[a]) * inv, tb = (box.max[a] - o[a]) * inv;
+    if (ta > tb) std::swap(ta, tb);
+    if (!std::isnan(ta)) s0 = std::max(s0, ta);
+    if (!std::isnan(tb)) s1 = std::min(s1, tb);
+    if (s0 > s1) return false;
+  }
+  return true;
+}
+
+struct March {
+  Status status = Status::Miss;
+  double s = 0;  ///< Hit: the contact parameter; Unknown: proven clear up to here
+  int steps = 0;
+  double f = 0;  ///< sign * f at s (Hit)
+};
+
+/// First s in [s0, len] at which sign * f(o + s u) <= L (radius + tol), u a unit vector, by
+/// steps that each keep sign * f > L radius (proof that nothing in between is within radius of
+/// the zero set). `len` may be infinite.
+March march(Field& F, const Vec3& o, const Vec3& u, double s0, double len, double radius, double sign,
+            const MarchOptions& mo) {
+  March m;
+  double s = s0, seg = std::isfinite(len) ? len - s0 : 1.0;
+  const double L = F.L, LR = L * radius;
+  while (true) {
+    if (m.steps >= mo.maxSteps || !std::isfinite(s)) {
+      m.status = Status::Unknown;
+      m.s = std::isfinite(s) ? s : s0;
+      return m;
+    }
+    const Vec3 p = o + s * u;
+    const double f = sign * F.value(p);
+    ++m.steps;
+    if (std::isnan(f)) {
+      m.status = Status::Unknown;
+      m.s = s;
+      return m;
+    }
+    const double clear = f / L - radius;
+    if (clear <= mo.tolerance) {
+      m.status = Status::Hit;
+      m.s = s;
+      m.f = f;
+      return m;
+    }
+    if (s >= len) return m;  // the end point itself is clear
+    double step = clear;
+    if (mo.localBounds && F.bounds.complete()) {
+      const double sl = std::min(std::max(seg, clear), len - s);
+      if (sl > 0 && std::isfinite(sl)) {
+        const eval::LocalBound b = F.bounds.segment(p, p + sl * u);
+        const double lo = sign > 0 ? b.lo : -b.hi;
+        if (lo > LR) {
+          step = sl;  // the interval clears the whole trial segment
+        } else {
+          const double lam = std::min(b.lipschitz, L);
+          if (lam > 0) step = std::max(step, std::min(sl, (f - LR) / lam));
+          else step = sl;
+        }
+      }
+    }
+    s += step;
+    seg = 2.0 * step;
+    if (s > len) return m;  // [s - step, len] is clear
+  }
+}
+
+/// Runs fn(field, i) for i in [0, n) in parallel, one Field per task.
+template <class Fn>
+void parallelQueries(const eval::Program& program, size_t n, size_t grain, Fn fn) {
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, n, grain), [&](const tbb::blocked_range<size_t>& r) {
+    Field F(program);
+    for (size_t i = r.begin(); i != r.end(); ++i) fn(F, i);
+  });
+}
+
+// ---------------------------------------------------------------------------------------------
+// Closest points
+
+struct Closest {
+  const ClosestOptions& o;
+  Field& F;
+
+  /// Newton projection onto the zero set along the gradient; false when it does not converge.
+  bool project(Vec3 q, Vec3& out, int iterations) {
+    for (int k = 0; k < iterations; ++k) {
+      Vec3 g;
+      const double f = F.valueGradient(q, g);
+      if (!std::isfinite(f)) return false;
+      if (std::abs(f) <= o.tolerance * F.L) {
+        out = q;
+        return true;
+      }
+      const double gg = glm::dot(g, g);
+      if (!(gg > 1e-30)) return false;
+      q -= (f / gg) * g;
+    }
+    return false;
+  }
+
+  /// From a surface point, slide along the surface towards a local minimum of |p - q|:
+  /// the tangential part of p - q, then back onto the surface (halving when it does not help).
+  Vec3 slide(const Vec3& p, Vec3 q) {
+    double best = glm::length(p - q);
+    for (int it = 0; it < o.maxIterations; ++it) {
+      Vec3 g;
+      F.valueGradient(q, g);
+      const Vec3 n = unit(g);
+      const Vec3 r = p - q;
+      const Vec3 rt = r - glm::dot(r, n) * n;
+      if (glm::length(rt) <= o.tolerance + 1e-13 * glm::length(r)) break;
+      bool improved = false;
+      for (double a = 1.0; a > 1e-4; a *= 0.5) {
+        Vec3 q2;
+        if (!project(q + a * rt, q2, 16)) continue;
+        const double d2 = glm::length(p - q2);
+        if (d2 < best) {
+          best = d2;
+          q = q2;
+          improved = true;
+          break;
+        }
+      }
+      if (!improved) break;
+    }
+    return q;
+  }
+
+  ClosestResult run(const Vec3& p) {
+    ClosestResult res;
+    Vec3 g0;
+    const double f0 = F.valueGradient(p, g0);
+    const double sign = f0 < 0 ? -1.0 : 1.0;
+    res.lowerBound = std::abs(f0) / F.L;
+    const double slack = 10.0 * o.tolerance + 1e-12 * (1.0 + std::abs(f0) + glm::length(p));
+    Vec3 best(0.0);
+    double bestD = kInf;
+    auto consider = [&](const Vec3& q) {
+      const double d = glm::length(p - q);
+      if (d < bestD) {
+        bestD = d;
+        best = q;
+      }
+    };
+    if (std::abs(f0) <= o.tolerance * F.L) {
+      consider(p);
+    } else {
+      Vec3 q;
+      if (project(p, q, o.maxIterations)) consider(q);
+    }
+    if (!(bestD <= res.lowerBound + slack)) {
+      // Local search: rays from p (through the field's sign) in many directions, each hit
+      // slid towards a local minimum of the distance; the nearest wins.
+      res.searched = true;
+      if (std::isfinite(bestD)) consider(slide(p, best));
+      MarchOptions mo;
+      mo.tolerance = o.tolerance;
+      mo.maxSteps = 2000;
+      const int n = std::max(o.searchDirections, 0);
+      const double golden = M_PI * (3.0 - std::sqrt(5.0));
+      for (int k = -2; k < n; ++k) {
+        Vec3 u;
+        if (k < 0) {
+          u = unit(g0) * (k == -2 ? -sign : sign);
+          if (glm::length(u) == 0) continue;
+        } else {
+          const double z = 1.0 - (2.0 * k + 1.0) / n, rad = std::sqrt(std::max(0.0, 1.0 - z * z));
+          u = Vec3(rad * std::cos(golden * k), rad * std::sin(golden * k), z);
+        }
+        const double len = std::isfinite(bestD) ? bestD : kInf;
+        const March m = march(F, p, u, 0.0, len, 0.0, sign, mo);
+        if (m.status != Status::Hit) continue;
+        Vec3 q;
+        if (!project(p + m.s * u, q, 16)) continue;
+        if (glm::length(p - q) >= bestD) continue;
+        consider(slide(p, q));
+      }
+    }
+    if (!std::isfinite(bestD)) {
+      res.found = false;
+      res.point = p;
+      res.distance = sign * kInf;
+      return res;
+    }
+    Vec3 g;
+    F.valueGradient(best, g, &res.material);
+    res.point = best;
+    res.distance = sign * bestD;
+    res.normal = unit(g);
+    res.certified = bestD <= res.lowerBound + slack;
+    return res;
+  }
+};
+
+// ---------------------------------------------------------------------------------------------
+// Rays and sweeps
+
+SweepHit sweepOne(Field& F, const SphereSweep& q, const MarchOptions& mo) {
+  SweepHit h;
+  const Vec3 d = q.to - q.from;
+  const double len = glm::length(d);
+  const Vec3 u = len > 0 ? d / len : Vec3(1.0, 0.0, 0.0);
+  double s0 = 0.0, s1 = len;
+  if (!clipToBox(q.from, u, F.program.bounds().expanded(q.radius + mo.tolerance), s0, s1)) {
+    h.time = 1.0;
+    h.centre = q.to;
+    return h;  // Miss: the sphere never reaches the box holding the surface
+  }
+  const March m = march(F, q.from, u, s0, s1, q.radius, 1.0, mo);
+  h.steps = m.steps;
+  h.status = m.status == Status::Miss ? Status::Miss : m.status;
+  if (m.status == Status::Miss) {
+    h.time = 1.0;
+    h.centre = q.to;
+    return h;
+  }
+  h.time = len > 0 ? std::min(1.0, m.s / len) : 0.0;
+  h.centre = q.from + m.s * u;
+  if (m.status == Status::Hit) {
+    Vec3 g;
+    const double f = F.valueGradient(h.centre, g, &h.material);
+    h.normal = unit(g);
+    h.contact = h.centre - (f / F.L) * h.normal;
+    h.initiallyOverlapping = m.s <= s0 && s0 == 0.0;
+  }
+  return h;
+}
+
+RayHit rayOne(Field& F, const QueryRay& ray, const MarchOptions& mo) {
+  RayHit h;
+  const Vec3 u = unit(ray.direction);
+  if (glm::length(u) == 0) throw Error(ErrorKind::InvalidInput, "ray direction must be nonzero and finite");
+  double s0 = 0.0, s1 = ray.maxDistance;
+  if (!clipToBox(ray.origin, u, F.program.bounds().expanded(mo.tolerance), s0, s1)) return h;
+  const March m = march(F, ray.origin, u, s0, s1, 0.0, 1.0, mo);
+  h.status = m.status;
+  h.steps = m.steps;
+  if (m.status == Status::Miss) return h;
+  h.distance = m.s;
+  h.point = ray.origin + m.s * u;
+  if (m.status == Status::Hit) {
+    Vec3 g;
+    const double f = F.valueGradient(h.point, g, &h.material);
+    h.normal = unit(g);
+    h.inside = m.s == 0.0 && f <= 0.0;
+  }
+  return h;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Shape casts
+
+struct Cell {
+  Vec3 centre;  ///< in the moving shape's frame
+  double half;
+  double tLo;
+  uint64_t id;  ///< creation order: a deterministic tie-break
+};
+struct LaterFirst {
+  bool operator()(const Cell& a, const Cell& b) const { return a.tLo != b.tLo ? a.tLo > b.tLo : a.id > b.id; }
+};
+
+ShapeCastHit castOne(Field& A, Field& B, const ShapeCastPath& path, const ShapeCastOptions& o) {
+  ShapeCastHit hit;
+  const Vec3 d = path.to - path.from;
+  const double len = glm::length(d);
+  const Vec3 u = len > 0 ? d / len : Vec3(1.0, 0.0, 0.0);
+  MarchOptions mo;
+  mo.tolerance = o.tolerance;
+  const Aabb& bb = B.program.bounds();
+  const Vec3 half = 0.5 * bb.size();
+  const double rootHalf = std::max({half.x, half.y, half.z}) * (1.0 + 1e-9) + 1e-300;
+
+  std::priority_queue<Cell, std::vector<Cell>, LaterFirst> queue;
+  uint64_t nextId = 0;
+  bool haveUpper = false;
+  double tUpper = 1.0;
+  Vec3 contact(0.0);
+
+  // A cell's sweep and, when a point of the moving shape lies in it, that point's ray.
+  auto process = [&](const Vec3& c, double h, double tStart) {
+    ++hit.cells;
+    const eval::LocalBound lb = B.bounds.box(Aabb{c - Vec3(h), c + Vec3(h)});
+    if (lb.lo > 0 || lb.hi < 0) return;  // no boundary of the moving shape in the cell
+    const double r = h * std::sqrt(3.0) * (1.0 + 1e-12);
+    const March m = march(A, path.from + c, u, tStart * len, len, r, 1.0, mo);
+    if (m.status == Status::Miss) return;
+    const double tLo = len > 0 ? std::min(1.0, m.s / len) : 0.0;
+    // A point of the moving shape in the cell: the centre or a few Newton steps from it.
+    Vec3 y = c, g;
+    bool inside = false;
+    for (int k = 0; k < 4; ++k) {
+      const double v = B.valueGradient(y, g);
+      if (v <= 0) {
+        inside = glm::all(glm::lessThanEqual(glm::abs(y - c), Vec3(h)));
+        break;
+      }
+      const double gg = glm::dot(g, g);
+      if (!(gg > 1e-30)) break;
+      y -= ((v + o.tolerance * B.L) / gg) * g;
+    }
+    if (inside) {
+      const March pm = march(A, path.from + y, u, tLo * len, len, 0.0, 1.0, mo);
+      if (pm.status == Status::Hit) {
+        const double t = len > 0 ? std::min(1.0, pm.s / len) : 0.0;
+        if (!haveUpper || t < tUpper) {
+          haveUpper = true;
+          tUpper = t;
+          contact = path.from + y + pm.s * u;
+        }
+      }
+    }
+    queue.push(Cell{c, h, tLo, nextId++});
+  };
+
+  auto finish = [&](Status status, double tLo, const Vec3& at) {
+    hit.status = status;
+    hit.time = tLo;
+    hit.timeUpper = haveUpper ? tUpper : tLo;
+    hit.contact = haveUpper ? contact : at;
+    Vec3 g;
+    A.valueGradient(hit.contact, g, &hit.material);
+    hit.normal = unit(g);
+    return hit;
+  };
+
+  process(bb.center(), rootHalf, 0.0);
+  while (!queue.empty()) {
+    const Cell cell = queue.top();
+    queue.pop();
+    const Vec3 at = path.from + cell.centre + cell.tLo * d;
+    if (haveUpper && cell.tLo >= tUpper - o.timeTolerance) return finish(Status::Hit, cell.tLo, at);
+    if (cell.half * std::sqrt(3.0) <= o.tolerance || cell.half <= 1e-12 * rootHalf)
+      return finish(Status::Hit, cell.tLo, at);  // a contact within the tolerance
+    if (hit.cells >= o.maxCells) return finish(haveUpper ? Status::Hit : Status::Unknown, cell.tLo, at);
+    const double h = 0.5 * cell.half;
+    for (int k = 0; k < 8; ++k) {
+      const Vec3 c = cell.centre + Vec3(k & 1 ? h : -h, k & 2 ? h : -h, k & 4 ? h : -h);
+      process(c, h, cell.tLo);
+    }
+  }
+  if (haveUpper) return finish(Status::Hit, tUpper, contact);  // not reached: the cell holding it stays
+  hit.status = Status::Miss;
+  hit.time = 1.0;
+  return hit;
+}
+
+}  // namespace
+
+std::vector<ClosestResult> closestPoints(const eval::Program& program, const std::vector<Vec3>& pointsWS,
+                                         const ClosestOptions& options) {
+  std::vector<ClosestResult> out(pointsWS.size());
+  parallelQueries(program, pointsWS.size(), 16, [&](Field& F, size_t i) {
+    Closest c{options, F};
+    out[i] = c.run(pointsWS[i]);
+  });
+  return out;
+}
+
+std::vector<RayHit> raycast(const eval::Program& program, const std::vector<QueryRay>& rays, const MarchOptions& options) {
+  for (size_t i = 0; i < rays.size(); ++i)
+    if (glm::length(unit(rays[i].direction)) == 0)
+      throw Error(ErrorKind::InvalidInput, "ray " + std::to_string(i) + ": the direction must be nonzero and finite");
+  std::vector<RayHit> out(rays.size());
+  parallelQueries(program, rays.size(), 64, [&](Field& F, size_t i) { out[i] = rayOne(F, rays[i], options); });
+  return out;
+}
+
+std::vector<SweepHit> sweepSpheres(const eval::Program& program, const std::vector<SphereSweep>& sweeps,
+                                   const MarchOptions& options) {
+  for (size_t i = 0; i < sweeps.size(); ++i)
+    if (!(sweeps[i].radius >= 0) || !std::isfinite(sweeps[i].radius))
+      throw Error(ErrorKind::InvalidInput, "sweep " + std::to_string(i) + ": the radius must be a finite number >= 0");
+  std::vector<SweepHit> out(sweeps.size());
+  parallelQueries(program, sweeps.size(), 16, [&](Field& F, size_t i) { out[i] = sweepOne(F, sweeps[i], options); });
+  return out;
+}
+
+std::vector<ShapeCastHit> shapeCast(const eval::Program& scene, const eval::Program& moving,
+                                    const std::vector<ShapeCastPath>& paths, const ShapeCastOptions& options) {
+  if (!moving.bounds().finite() || moving.bounds().empty())
+    throw Error(ErrorKind::InvalidInput, "the moving shape needs finite, nonempty bounds (add \"bounds\" to its scene)");
+  if (!(options.timeTolerance > 0)) throw Error(ErrorKind::InvalidInput, "time_tolerance", "expected a number > 0");
+  std::vector<ShapeCastHit> out(paths.size());
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, paths.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
+    Field A(scene), B(moving);
+    for (size_t i = r.begin(); i != r.end(); ++i) out[i] = castOne(A, B, paths[i], options);
+  });
+  return out;
+}
+
+}  // namespace sdfkit::query
