@@ -42,6 +42,11 @@ sdfkit_test(test_render SOURCES render/render_test.cpp LIBS sdfkit_render TBB::t
 sdfkit_test(test_render_cli SOURCES cli/render_cli_test.cpp LIBS sdfkit_core nlohmann_json::nlohmann_json)
 add_dependencies(test_render_cli sdfkit)
 sdfkit_test(test_validate SOURCES validate/validate_test.cpp LIBS sdfkit_validate TBB::tbb)
+# Collision queries: closed forms (query_test.cpp) and the meshed example scenes through CGAL's
+# ray shooting (query_mesh_test.cpp, the only CGAL translation unit of the tests).
+sdfkit_test(test_query SOURCES query/query_test.cpp query/query_mesh_test.cpp LIBS sdfkit_pipeline TBB::tbb CGAL::CGAL)
+sdfkit_test(test_query_cli SOURCES cli/query_cli_test.cpp LIBS sdfkit_core nlohmann_json::nlohmann_json)
+add_dependencies(test_query_cli sdfkit)
 sdfkit_test(test_check_cli SOURCES cli/check_cli_test.cpp LIBS sdfkit_io nlohmann_json::nlohmann_json)
 add_dependencies(test_check_cli sdfkit)
 

@@ -123,7 +123,7 @@ struct ShapeCastPath {
 
 struct ShapeCastOptions {
   /// Stop when the proven lower bound of the contact time is within this of a contact found.
-  double timeTolerance = 1e-6;
+  double timeTolerance = 1e-5;
   /// Distance tolerance of the per-cell sweeps and of contact (world units).
   double tolerance = 1e-10;
   /// Cells of the moving shape's surface examined at most (then Status::Unknown, or Hit with a gap).
