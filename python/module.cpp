@@ -25,6 +25,7 @@
 #include "pipeline/check_job.h"
 #include "pipeline/pipeline.h"
 #include "pipeline/render_job.h"
+#include "query/query.h"
 #include "sdf/custom.h"
 #include "sdf/node.h"
 #include "sdf/scene_write.h"
@@ -202,6 +203,43 @@ Points readPoints(const py::array& arr) {
   auto r = a.unchecked<2>();
   for (size_t i = 0; i < p.n; ++i) p.x[i] = r(i, 0), p.y[i] = r(i, 1), p.z[i] = r(i, 2);
   return p;
+}
+
+/// (N, 3) array -> points; a (3,) array broadcasts to n rows when n > 0.
+std::vector<Vec3> readVecs(const py::array& arr, const char* name, size_t n = 0) {
+  auto a = py::array_t<double, py::array::forcecast>::ensure(arr);
+  if (a && a.ndim() == 1 && a.shape(0) == 3 && n > 0) {
+    auto r = a.unchecked<1>();
+    return std::vector<Vec3>(n, Vec3(r(0), r(1), r(2)));
+  }
+  if (!a || a.ndim() != 2 || a.shape(1) != 3) throw py::value_error(std::string(name) + ": expected an (N, 3) array of numbers");
+  std::vector<Vec3> v(size_t(a.shape(0)));
+  auto r = a.unchecked<2>();
+  for (size_t i = 0; i < v.size(); ++i) v[i] = Vec3(r(i, 0), r(i, 1), r(i, 2));
+  return v;
+}
+/// (N,) array (or a scalar broadcast to n).
+std::vector<double> readScalars(const py::object& obj, const char* name, size_t n) {
+  auto a = py::array_t<double, py::array::forcecast>::ensure(obj);
+  if (a && a.ndim() == 0) return std::vector<double>(n, *a.data());
+  if (!a || a.ndim() != 1 || size_t(a.shape(0)) != n)
+    throw py::value_error(std::string(name) + ": expected a number or an (N,) array matching the other arguments");
+  return std::vector<double>(a.data(), a.data() + n);
+}
+py::array_t<double> vecArray(const std::vector<Vec3>& v) {
+  py::array_t<double> out({py::ssize_t(v.size()), py::ssize_t(3)});
+  if (!v.empty()) std::memcpy(out.mutable_data(), v.data(), v.size() * sizeof(Vec3));
+  return out;
+}
+template <class T> py::array_t<T> scalarArray(const std::vector<T>& v) {
+  py::array_t<T> out(py::ssize_t(v.size()));
+  if (!v.empty()) std::memcpy(out.mutable_data(), v.data(), v.size() * sizeof(T));
+  return out;
+}
+py::array statusArray(const std::vector<query::Status>& st) {
+  py::list names;
+  for (query::Status s : st) names.append(query::statusName(s));
+  return py::module_::import("numpy").attr("array")(names);
 }
 
 MeshOptions meshOptionsFrom(const py::dict& d) {
@@ -384,6 +422,132 @@ PYBIND11_MODULE(_sdfkit, m) {
              }
              return out;
            })
+      .def("closest",
+           [](const Compiled& c, const py::array& pts, double tolerance) {
+             std::vector<Vec3> p = readVecs(pts, "points");
+             query::ClosestOptions o;
+             o.tolerance = tolerance;
+             std::vector<query::ClosestResult> r;
+             {
+               py::gil_scoped_release release;
+               r = query::closestPoints(*c.program, p, o);
+             }
+             std::vector<Vec3> q(r.size()), n(r.size());
+             std::vector<double> d(r.size()), lb(r.size());
+             std::vector<uint8_t> cert(r.size());
+             std::vector<int32_t> m(r.size());
+             for (size_t i = 0; i < r.size(); ++i) {
+               q[i] = r[i].point, n[i] = r[i].normal, d[i] = r[i].distance, lb[i] = r[i].lowerBound;
+               cert[i] = r[i].certified, m[i] = r[i].material;
+             }
+             py::dict out;
+             out["point"] = vecArray(q);
+             out["distance"] = scalarArray(d);
+             out["normal"] = vecArray(n);
+             out["lower_bound"] = scalarArray(lb);
+             out["certified"] = scalarArray(cert).attr("astype")("bool");
+             out["material"] = scalarArray(m);
+             return out;
+           },
+           py::arg("points"), py::arg("tolerance") = query::ClosestOptions{}.tolerance)
+      .def("raycast",
+           [](const Compiled& c, const py::array& origins, const py::array& directions, const py::object& maxDistance,
+              double tolerance, int maxSteps) {
+             std::vector<Vec3> o = readVecs(origins, "origins");
+             std::vector<Vec3> d = readVecs(directions, "directions", o.size());
+             if (o.size() == 1 && d.size() > 1) o.assign(d.size(), o[0]);
+             if (d.size() != o.size()) throw py::value_error("directions: expected as many rows as origins");
+             std::vector<double> md = maxDistance.is_none() ? std::vector<double>(o.size(), INFINITY)
+                                                            : readScalars(maxDistance, "max_distance", o.size());
+             std::vector<query::QueryRay> rays(o.size());
+             for (size_t i = 0; i < o.size(); ++i) rays[i] = query::QueryRay{o[i], d[i], md[i]};
+             query::MarchOptions mo;
+             mo.tolerance = tolerance;
+             mo.maxSteps = maxSteps;
+             std::vector<query::RayHit> r;
+             {
+               py::gil_scoped_release release;
+               r = query::raycast(*c.program, rays, mo);
+             }
+             std::vector<query::Status> st(r.size());
+             std::vector<Vec3> p(r.size()), n(r.size());
+             std::vector<double> t(r.size());
+             std::vector<int32_t> m(r.size()), steps(r.size());
+             for (size_t i = 0; i < r.size(); ++i) {
+               st[i] = r[i].status, p[i] = r[i].point, n[i] = r[i].normal, m[i] = r[i].material, steps[i] = r[i].steps;
+               t[i] = r[i].status == query::Status::Miss ? INFINITY : r[i].distance;
+             }
+             py::dict out;
+             out["status"] = statusArray(st);
+             out["distance"] = scalarArray(t);
+             out["point"] = vecArray(p);
+             out["normal"] = vecArray(n);
+             out["material"] = scalarArray(m);
+             out["steps"] = scalarArray(steps);
+             return out;
+           },
+           py::arg("origins"), py::arg("directions"), py::arg("max_distance") = py::none(),
+           py::arg("tolerance") = query::MarchOptions{}.tolerance, py::arg("max_steps") = query::MarchOptions{}.maxSteps)
+      .def("sweep",
+           [](const Compiled& c, const py::object& radius, const py::array& from, const py::array& to, double tolerance) {
+             std::vector<Vec3> a = readVecs(from, "start"), b = readVecs(to, "end", a.size());
+             if (b.size() != a.size()) throw py::value_error("end: expected as many rows as start");
+             std::vector<double> rad = readScalars(radius, "radius", a.size());
+             std::vector<query::SphereSweep> sw(a.size());
+             for (size_t i = 0; i < a.size(); ++i) sw[i] = query::SphereSweep{rad[i], a[i], b[i]};
+             query::MarchOptions mo;
+             mo.tolerance = tolerance;
+             std::vector<query::SweepHit> r;
+             {
+               py::gil_scoped_release release;
+               r = query::sweepSpheres(*c.program, sw, mo);
+             }
+             std::vector<query::Status> st(r.size());
+             std::vector<Vec3> centre(r.size()), contact(r.size()), n(r.size());
+             std::vector<double> t(r.size());
+             for (size_t i = 0; i < r.size(); ++i) {
+               st[i] = r[i].status, centre[i] = r[i].centre, contact[i] = r[i].contact, n[i] = r[i].normal;
+               t[i] = r[i].status == query::Status::Miss ? INFINITY : r[i].time;
+             }
+             py::dict out;
+             out["status"] = statusArray(st);
+             out["time"] = scalarArray(t);
+             out["centre"] = vecArray(centre);
+             out["contact"] = vecArray(contact);
+             out["normal"] = vecArray(n);
+             return out;
+           },
+           py::arg("radius"), py::arg("start"), py::arg("end"), py::arg("tolerance") = query::MarchOptions{}.tolerance)
+      .def("shape_cast",
+           [](const Compiled& c, const Compiled& other, const py::array& from, const py::array& to, double timeTolerance) {
+             std::vector<Vec3> a = readVecs(from, "start"), b = readVecs(to, "end", a.size());
+             if (b.size() != a.size()) throw py::value_error("end: expected as many rows as start");
+             std::vector<query::ShapeCastPath> paths(a.size());
+             for (size_t i = 0; i < a.size(); ++i) paths[i] = query::ShapeCastPath{a[i], b[i]};
+             query::ShapeCastOptions o;
+             o.timeTolerance = timeTolerance;
+             std::vector<query::ShapeCastHit> r;
+             {
+               py::gil_scoped_release release;
+               r = query::shapeCast(*c.program, *other.program, paths, o);
+             }
+             std::vector<query::Status> st(r.size());
+             std::vector<Vec3> contact(r.size()), n(r.size());
+             std::vector<double> t(r.size()), tu(r.size());
+             for (size_t i = 0; i < r.size(); ++i) {
+               st[i] = r[i].status, contact[i] = r[i].contact, n[i] = r[i].normal;
+               t[i] = r[i].status == query::Status::Miss ? INFINITY : r[i].time;
+               tu[i] = r[i].status == query::Status::Hit ? r[i].timeUpper : INFINITY;
+             }
+             py::dict out;
+             out["status"] = statusArray(st);
+             out["time"] = scalarArray(t);
+             out["time_upper"] = scalarArray(tu);
+             out["contact"] = vecArray(contact);
+             out["normal"] = vecArray(n);
+             return out;
+           },
+           py::arg("other"), py::arg("start"), py::arg("end"), py::arg("time_tolerance") = query::ShapeCastOptions{}.timeTolerance)
       .def("material_names",
            [](const Compiled& c) {
              std::vector<std::string> names;

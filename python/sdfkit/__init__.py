@@ -155,6 +155,29 @@ class Node:
     def material_names(self):
         return self._core().material_names()
 
+    # --- collision queries (docs/queries.md) ------------------------------------------------
+    def closest(self, points, tolerance=1e-10):
+        """Closest surface points of (N, 3) points: a dict of arrays point (N, 3), distance
+        (negative inside), normal, lower_bound (|f| / L, proven), certified (distance within the
+        tolerance of the lower bound: a closest point), material (index)."""
+        return self._core().closest(_asarray(points), tolerance)
+
+    def raycast(self, origins, directions, max_distance=None, tolerance=1e-10, max_steps=100000):
+        """First hits of rays: a dict of arrays status ("hit", "miss", "unknown"), distance
+        (along the unit direction; inf for a miss), point, normal, material, steps. Never a hit
+        later than the true one; "miss" only where the ray is proven clear."""
+        return self._core().raycast(_asarray(origins), _asarray(directions), max_distance, tolerance, max_steps)
+
+    def sweep(self, radius, start, end, tolerance=1e-10):
+        """Time of impact (in [0, 1]) of spheres moving from start to end: a dict of arrays
+        status, time (inf for a miss), centre, contact, normal."""
+        return self._core().sweep(radius, _asarray(start), _asarray(end), tolerance)
+
+    def shape_cast(self, other, start, end, time_tolerance=1e-5):
+        """First contact of the node `other` translated from start to end (N, 3) against this
+        one: a dict of arrays status, time (a proven lower bound), time_upper, contact, normal."""
+        return self._core().shape_cast(other._core(), _asarray(start), _asarray(end), time_tolerance)
+
     # --- the pipeline -------------------------------------------------------------------
     def mesh(self, voxel_size=None, resolution=None, method="dc", **options):
         """Sample and mesh: a Mesh (vertices, triangles, normals, triangle_materials, report).

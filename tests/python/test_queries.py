@@ -1,0 +1,82 @@
+"""The collision queries from Python: closed forms (sphere, box), the same numbers as the command
+line, and bad arguments raising ValueError."""
+import os
+import subprocess
+import tempfile
+import unittest
+
+import numpy as np
+
+import sdfkit
+
+CLI = os.environ["SDFKIT_BINARY"]
+
+
+class Queries(unittest.TestCase):
+    def setUp(self):
+        self.rng = np.random.default_rng(5)
+
+    def test_closest_points_of_a_sphere(self):
+        s = sdfkit.sphere(0.8).translate(offset=(0.3, -0.2, 0.1))
+        c = np.array([0.3, -0.2, 0.1])
+        p = self.rng.normal(size=(500, 3)) * 2 + c
+        r = s.closest(p)
+        d = np.linalg.norm(p - c, axis=1)
+        np.testing.assert_allclose(r["distance"], d - 0.8, atol=1e-6)
+        q = c + 0.8 * (p - c) / d[:, None]
+        np.testing.assert_allclose(r["point"], q, atol=1e-6)
+        self.assertTrue(r["certified"].all())
+        self.assertTrue((r["lower_bound"] <= np.abs(r["distance"]) + 1e-12).all())
+
+    def test_ray_hits_of_a_box(self):
+        b = sdfkit.box(half_extents=(0.5, 0.3, 0.7))
+        o = np.tile([0.0, 0.0, -5.0], (200, 1))
+        o[:, 0] = np.linspace(-0.8, 0.8, 200)
+        r = b.raycast(o, [0, 0, 1])
+        inside = np.abs(o[:, 0]) < 0.5
+        self.assertTrue((r["status"][inside] == "hit").all())
+        self.assertTrue((r["status"][np.abs(o[:, 0]) > 0.5 + 1e-9] == "miss").all())
+        np.testing.assert_allclose(r["distance"][inside], 5.0 - 0.7, atol=1e-6)
+        np.testing.assert_allclose(r["normal"][inside], np.tile([0, 0, -1.0], (inside.sum(), 1)), atol=1e-9)
+
+    def test_sweep_and_shape_cast_times_of_impact(self):
+        s = sdfkit.sphere(1)
+        r = s.sweep([0.5, 0.25], [[-5, 0, 0], [0, -5, 0]], [[5, 0, 0], [0, 5, 0]])
+        np.testing.assert_allclose(r["time"], [0.35, 0.375], atol=1e-9)
+        c = s.shape_cast(sdfkit.sphere(0.5), [[-5, 0, 0], [-5, 3, 0]], [[5, 0, 0], [5, 3, 0]])
+        self.assertEqual(list(c["status"]), ["hit", "miss"])
+        self.assertLessEqual(c["time"][0], 0.35 + 1e-12)
+        self.assertAlmostEqual(c["time"][0], 0.35, delta=1e-5)
+
+    def test_same_numbers_as_the_command_line(self):
+        s = sdfkit.load(os.path.join(os.environ["SDFKIT_SOURCE_DIR"], "data/scenes/csg.json"))
+        o = self.rng.normal(size=(50, 3)) * 0.1 + [0, 0, -3]
+        d = [0, 0, 1] + self.rng.normal(size=(50, 3)) * 0.1
+        r = s.raycast(o, d)
+        with tempfile.TemporaryDirectory() as tmp:
+            path = os.path.join(tmp, "rays.csv")
+            with open(path, "w") as f:
+                for a, b in zip(o, d):
+                    f.write(",".join(repr(float(v)) for v in list(a) + list(b)) + "\n")
+            out = subprocess.run([CLI, "query", os.path.join(os.environ["SDFKIT_SOURCE_DIR"], "data/scenes/csg.json"),
+                                  "raycast", "--rays", path], check=True, capture_output=True, text=True).stdout
+        rows = [line.split(",") for line in out.splitlines()[1:]]
+        self.assertEqual([row[0] for row in rows], list(r["status"]))
+        for row, t in zip(rows, r["distance"]):
+            if row[0] == "hit":
+                self.assertEqual(float(row[1]), t)
+
+    def test_bad_arguments_raise(self):
+        s = sdfkit.sphere(1)
+        with self.assertRaises(ValueError):
+            s.closest(np.zeros((3, 2)))
+        with self.assertRaises(ValueError):
+            s.raycast([[0, 0, 0]], [[0, 0, 0]])
+        with self.assertRaises(ValueError):
+            s.sweep([1, 2, 3], [[0, 0, 0]], [[1, 1, 1]])
+        with self.assertRaises(ValueError):
+            s.shape_cast(sdfkit.plane(normal=(0, 1, 0)), [[0, 0, 0]], [[1, 0, 0]])
+
+
+if __name__ == "__main__":
+    unittest.main()
