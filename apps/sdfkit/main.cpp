@@ -146,7 +146,7 @@ CLI::App* addQueryCommand(CLI::App& app, sdfkit::app::QueryArgs& q) {
   cmd->add_option("--max-steps", q.maxSteps, "raycast, sweep: steps before a query is reported unknown (default 100000)");
   cmd->add_option("--time-tolerance", q.timeTolerance, "shape-cast: gap between the proven and the found contact time (default 1e-5; cost grows as its inverse)");
   cmd->add_option("--max-cells", q.maxCells, "shape-cast: cells of the moving shape examined at most (default 2000000)");
-  cmd->add_flag("--no-local-bounds", q.noLocalBounds, "raycast, sweep: plain sphere tracing with the global Lipschitz bound");
+  cmd->add_flag("--local-bounds", q.localBounds, "raycast, sweep: segment tracing with local Lipschitz bounds (fewer steps on grazing rays)");
   cmd->add_flag("--stats", q.stats, "Print a summary (counts, seconds) on stderr");
   return cmd;
 }

@@ -52,7 +52,7 @@ int runQuery(const QueryArgs& a) {
     s.cast.timeTolerance = *a.timeTolerance;
   }
   if (a.maxCells) s.cast.maxCells = *a.maxCells;
-  s.march.localBounds = !a.noLocalBounds;
+  s.march.localBounds = a.localBounds;
   refuse(!a.other.empty() && s.kind != QueryKind::ShapeCast, "a second scene is only read by shape-cast");
   switch (s.kind) {
     case QueryKind::Closest:

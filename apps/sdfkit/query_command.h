@@ -20,7 +20,7 @@ struct QueryArgs {
   std::optional<int> maxSteps;
   std::optional<double> timeTolerance;
   std::optional<size_t> maxCells;
-  bool noLocalBounds = false;
+  bool localBounds = false;
   bool stats = false;  ///< a summary line on stderr
 };
 

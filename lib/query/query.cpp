@@ -33,6 +33,8 @@ const char* statusName(Status status) {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+/// Steps of plain sphere tracing before a march uses eval::LocalBounds.
+constexpr int kPlainSteps = 8;
 
 /// A program with one task's scratch state. Not thread-safe: one per task.
 struct Field {
@@ -117,7 +119,9 @@ March march(Field& F, const Vec3& o, const Vec3& u, double s0, double len, doubl
     }
     if (s >= len) return m;  // the end point itself is clear
     double step = clear;
-    if (mo.localBounds && F.bounds.complete()) {
+    // Local bounds cost a walk over the program per step: only for marches that plain sphere
+    // tracing does not finish quickly (grazing rays, long clear stretches).
+    if (mo.localBounds && m.steps > kPlainSteps && F.bounds.complete()) {
       const double sl = std::min(std::max(seg, clear), len - s);
       if (sl > 0 && std::isfinite(sl)) {
         const eval::LocalBound b = F.bounds.segment(p, p + sl * u);

@@ -75,9 +75,11 @@ struct MarchOptions {
   /// Contact when f / L <= radius + tolerance (world units).
   double tolerance = 1e-10;
   int maxSteps = 100000;
-  /// Use the directional local Lipschitz bounds of eval::LocalBounds (segment tracing); off:
-  /// plain sphere tracing with the global bound (same guarantees, more steps).
-  bool localBounds = true;
+  /// After a few plain steps, use the directional local Lipschitz bounds and intervals of
+  /// eval::LocalBounds (segment tracing): fewer steps on grazing rays, but each costs a walk over
+  /// the program; off (the default, faster on the example scenes, docs/benchmarks.md): plain
+  /// sphere tracing with the global bound. The guarantees are the same.
+  bool localBounds = false;
 };
 
 struct RayHit {

@@ -306,10 +306,10 @@ TEST(QueryRaycast, MaxDistanceAndInside) {
   ASSERT_EQ(r[2].status, query::Status::Hit);
   EXPECT_TRUE(r[2].inside);
   EXPECT_EQ(r[2].distance, 0.0);
-  // the same without the local bounds: same answers (sphere tracing)
-  query::MarchOptions plain;
-  plain.localBounds = false;
-  const auto s = query::raycast(p, rays, plain);
+  // the same with the local bounds: same answers (segment tracing)
+  query::MarchOptions local;
+  local.localBounds = true;
+  const auto s = query::raycast(p, rays, local);
   for (size_t i = 0; i < rays.size(); ++i) {
     EXPECT_EQ(s[i].status, r[i].status);
     EXPECT_NEAR(s[i].distance, r[i].distance, 1e-9);
