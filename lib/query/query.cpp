@@ -258,6 +258,13 @@ struct Closest {
       res.distance = sign * kInf;
       return res;
     }
+    if (res.searched && F.bounds.complete()) {
+      // A local Lipschitz bound over the cube of half size bestD around p (which holds the
+      // nearest surface point): no zero of f is nearer than |f(p)| / lambda.
+      const eval::LocalBound lb = F.bounds.box(Aabb{p - Vec3(bestD), p + Vec3(bestD)});
+      const double lam = std::min(lb.lipschitz, F.L);
+      if (lam > 0) res.lowerBound = std::max(res.lowerBound, std::min(bestD, std::abs(f0) / lam));
+    }
     Vec3 g;
     F.valueGradient(best, g, &res.material);
     res.point = best;
@@ -357,7 +364,22 @@ ShapeCastHit castOne(Field& A, Field& B, const ShapeCastPath& path, const ShapeC
   auto process = [&](const Vec3& c, double h, double tStart) {
     ++hit.cells;
     const eval::LocalBound lb = B.bounds.box(Aabb{c - Vec3(h), c + Vec3(h)});
-    if (lb.lo > 0 || lb.hi < 0) return;  // no boundary of the moving shape in the cell
+    if (lb.lo > 0) return;  // no point of the moving shape in the cell
+    if (lb.hi < 0) {
+      // Inside the moving shape: a contact starts on its boundary (the boundary point ahead of
+      // an interior point along the path gets there first), except at time 0, when the scene
+      // may lie inside the moving shape. Such cells matter only at time 0.
+      if (tStart > 0) return;
+      const Vec3 at = path.from + c;
+      if (A.bounds.box(Aabb{at - Vec3(h), at + Vec3(h)}).lo > 0) return;
+      if (A.value(at) <= o.tolerance * A.L) {  // the centre is a point of both at time 0
+        haveUpper = true;
+        tUpper = 0.0;
+        contact = at;
+      }
+      queue.push(Cell{c, h, 0.0, nextId++});
+      return;
+    }
     const double r = h * std::sqrt(3.0) * (1.0 + 1e-12);
     const March m = march(A, path.from + c, u, tStart * len, len, r, 1.0, mo);
     if (m.status == Status::Miss) return;

@@ -13,7 +13,8 @@
 //    every step is covered by a Lipschitz or interval bound, so nothing before the reported
 //    time touches the surface; they report Status::Miss only when the whole segment is proven
 //    clear that way, and Status::Unknown when the step budget ran out first;
-//  - closest points: `lowerBound` = |f(p)| / L is proven; `point` is on the surface (|f| <= the
+//  - closest points: `lowerBound` (|f(p)| / L, or |f(p)| / lambda with lambda a local Lipschitz
+//    bound around p after a search) is proven; `point` is on the surface (|f| <= the
 //    tolerance) and `distance` is |p - point|, an upper bound of the true distance;
 //    `certified` says the two agree within the tolerance (then `point` is a closest point).
 //
@@ -51,7 +52,10 @@ struct ClosestOptions {
 struct ClosestResult {
   Vec3 point{0.0};     ///< a surface point (|f| <= tolerance)
   double distance = 0; ///< |p - point|, negative inside (f(p) < 0)
-  double lowerBound = 0;  ///< |f(p)| / L: no surface point is nearer (proven)
+  /// No surface point is nearer (proven): |f(p)| / L, and after a search at least
+  /// min(|distance|, |f(p)| / lambda), lambda the local Lipschitz bound of eval::LocalBounds over
+  /// the cube of half size |distance| around p.
+  double lowerBound = 0;
   Vec3 normal{0.0};    ///< unit gradient at `point`
   int32_t material = 0;
   bool certified = false;  ///< |distance| <= lowerBound + tolerance-scaled slack: a closest point

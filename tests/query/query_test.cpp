@@ -225,6 +225,7 @@ TEST(QueryClosest, EllipsoidBoundFieldSearch) {
     EXPECT_LE(ours, best + 1e-9) << i;          // a true surface point, at least as near as the sampling
     EXPECT_GE(ours, best - 2e-3) << i;          // the sampling's spacing
     EXPECT_LE(r[i].lowerBound, ours + 1e-12) << i;
+    EXPECT_LE(r[i].lowerBound, best + 1e-12) << i;  // proven: below the true distance
     // the point is on the surface: x^2/a^2 + ... = 1
     const Vec3 q = r[i].point / radii;
     EXPECT_NEAR(glm::dot(q, q), 1.0, 1e-6) << i;
@@ -429,6 +430,17 @@ TEST(QueryShapeCast, BoxAgainstSphere) {
     EXPECT_LE(r[i].time, s / len + 1e-12);
     EXPECT_NEAR(r[i].time, s / len, 1e-5);
   }
+}
+
+// The scene lies inside the moving shape at time 0: the contact is at time 0, although the
+// moving shape's boundary reaches the scene only later.
+TEST(QueryShapeCast, SceneInsideTheMovingShapeAtTimeZero) {
+  const eval::Program tiny = compileJson("{\"type\": \"sphere\", \"radius\": 0.1}");
+  const eval::Program big = compileJson("{\"type\": \"sphere\", \"radius\": 1.0}");
+  const auto r = query::shapeCast(tiny, big, {{Vec3(0.05, 0, 0), Vec3(5, 0, 0)}, {Vec3(3, 0, 0), Vec3(8, 0, 0)}});
+  ASSERT_EQ(r[0].status, query::Status::Hit);
+  EXPECT_EQ(r[0].time, 0.0);
+  EXPECT_EQ(r[1].status, query::Status::Miss);
 }
 
 TEST(QueryShapeCast, NeedsFiniteBounds) {
