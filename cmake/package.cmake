@@ -1,6 +1,6 @@
 # `cmake --install build --prefix DIR` installs the static libraries, the public headers under
 # include/sdfkit/, the sdfkit command and lib/cmake/sdfkit/sdfkitConfig.cmake (+ version file)
-# exporting sdfkit::sdfkit and one target per module (sdfkit::core ... sdfkit::pipeline).
+# exporting sdfkit::sdfkit and one target per module (sdfkit::core ... sdfkit::query, sdfkit::pipeline).
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
