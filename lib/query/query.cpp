@@ -94,14 +94,15 @@ struct March {
 March march(Field& F, const Vec3& o, const Vec3& u, double s0, double len, double radius, double sign,
             const MarchOptions& mo) {
   March m;
-  double s = s0, seg = std::isfinite(len) ? len - s0 : 1.0;
+  double s = s0, seg = std::isfinite(len) ? len - s0 : 1.0, lastFinite = s0;
   const double L = F.L, LR = L * radius;
   while (true) {
     if (m.steps >= mo.maxSteps || !std::isfinite(s)) {
       m.status = Status::Unknown;
-      m.s = std::isfinite(s) ? s : s0;
+      m.s = std::isfinite(s) ? s : lastFinite;  // proven clear up to here
       return m;
     }
+    lastFinite = s;
     const Vec3 p = o + s * u;
     const double f = sign * F.value(p);
     ++m.steps;

@@ -88,6 +88,18 @@ TEST(QueryCli, RaycastSweepAndShapeCast) {
   EXPECT_NEAR(j[0]["time"].get<double>(), 0.35, 2e-5);
 }
 
+TEST(QueryCli, RaycastReportsMaterials) {
+  // csg.json: the outer face of the body at x = -0.75, and the walls of the bores from inside
+  const std::string rays = writeTmp("q_material_rays.csv", "-3,0.6,0,1,0,0\n0,0,0,1,1,0\n");
+  Result r = run("query " + test::scenePath("csg.json") + " raycast --rays " + rays + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  auto j = nlohmann::json::parse(r.out)["results"];
+  EXPECT_EQ(j[0]["material"], "body");
+  EXPECT_NEAR(j[0]["distance"].get<double>(), 2.25, 1e-9);
+  EXPECT_EQ(j[1]["material"], "bore");
+  EXPECT_NEAR(j[1]["distance"].get<double>(), std::sqrt(0.5), 1e-9);
+}
+
 TEST(QueryCli, SameBytesForAnyThreadCountAndAtomicOutput) {
   const std::string rays = writeTmp("q_rays_many.csv", [] {
     std::string s = "ox,oy,oz,dx,dy,dz\n";
