@@ -519,11 +519,15 @@ PYBIND11_MODULE(_sdfkit, m) {
            },
            py::arg("radius"), py::arg("start"), py::arg("end"), py::arg("tolerance") = query::MarchOptions{}.tolerance)
       .def("shape_cast",
-           [](const Compiled& c, const Compiled& other, const py::array& from, const py::array& to, double timeTolerance) {
+           [](const Compiled& c, const Compiled& other, const py::array& from, const py::array& to, double timeTolerance,
+              const py::array& axis, const py::object& degrees) {
              std::vector<Vec3> a = readVecs(from, "start"), b = readVecs(to, "end", a.size());
              if (b.size() != a.size()) throw py::value_error("end: expected as many rows as start");
+             std::vector<Vec3> ax = readVecs(axis, "axis", a.size());
+             if (ax.size() != a.size()) throw py::value_error("axis: expected as many rows as start");
+             std::vector<double> deg = readScalars(degrees, "degrees", a.size());
              std::vector<query::ShapeCastPath> paths(a.size());
-             for (size_t i = 0; i < a.size(); ++i) paths[i] = query::ShapeCastPath{a[i], b[i]};
+             for (size_t i = 0; i < a.size(); ++i) paths[i] = query::ShapeCastPath{a[i], b[i], ax[i], deg[i]};
              query::ShapeCastOptions o;
              o.timeTolerance = timeTolerance;
              std::vector<query::ShapeCastHit> r;
@@ -547,7 +551,8 @@ PYBIND11_MODULE(_sdfkit, m) {
              out["normal"] = vecArray(n);
              return out;
            },
-           py::arg("other"), py::arg("start"), py::arg("end"), py::arg("time_tolerance") = query::ShapeCastOptions{}.timeTolerance)
+           py::arg("other"), py::arg("start"), py::arg("end"), py::arg("time_tolerance") = query::ShapeCastOptions{}.timeTolerance,
+           py::arg("axis"), py::arg("degrees"))
       .def("material_names",
            [](const Compiled& c) {
              std::vector<std::string> names;

@@ -135,10 +135,11 @@ CLI::App* addQueryCommand(CLI::App& app, sdfkit::app::QueryArgs& q) {
   cmd->add_option("--points", q.points, "closest: CSV file, columns x,y,z");
   cmd->add_option("--rays", q.rays, "raycast: CSV file, columns ox,oy,oz,dx,dy,dz[,max_distance]");
   cmd->add_option("--sweeps", q.sweeps, "sweep: CSV file, columns radius,fx,fy,fz,tx,ty,tz");
-  cmd->add_option("--paths", q.paths, "shape-cast: CSV file, columns x0,y0,z0,x1,y1,z1 (translations)");
+  cmd->add_option("--paths", q.paths, "shape-cast: CSV file, columns x0,y0,z0,x1,y1,z1[,ax,ay,az,degrees]");
   cmd->add_option("--sphere", q.sphere, "sweep: radius of the moving sphere");
   cmd->add_option("--from", q.from, "sweep: centre at time 0; shape-cast: translation at time 0 (x,y,z)");
   cmd->add_option("--to", q.to, "sweep: centre at time 1; shape-cast: translation at time 1 (x,y,z)");
+  cmd->add_option("--rotation", q.rotation, "shape-cast: ax,ay,az,degrees: the moving shape's rotation about its origin at time 1 (none at time 0)");
   cmd->add_option("-o,--output", q.output, "Write the results to this file (atomically) instead of stdout");
   cmd->add_flag("--json", q.json, "JSON instead of CSV");
   cmd->add_option("--threads", q.threads, "Worker threads (default 0: all cores)");

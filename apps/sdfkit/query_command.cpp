@@ -54,6 +54,7 @@ int runQuery(const QueryArgs& a) {
   if (a.maxCells) s.cast.maxCells = *a.maxCells;
   s.march.localBounds = a.localBounds;
   refuse(!a.other.empty() && s.kind != QueryKind::ShapeCast, "a second scene is only read by shape-cast");
+  refuse(!a.rotation.empty() && s.kind != QueryKind::ShapeCast, "--rotation is only read by shape-cast");
   switch (s.kind) {
     case QueryKind::Closest:
       refuse(a.points.empty(), "closest needs --points FILE (columns x,y,z)");
@@ -77,11 +78,22 @@ int runQuery(const QueryArgs& a) {
       refuse(a.other.empty(), "shape-cast needs the moving shape's scene: sdfkit query SCENE shape-cast OTHER.json");
       s.other = a.other;
       if (!a.paths.empty()) {
-        refuse(!a.from.empty() || !a.to.empty(), "give either --paths FILE or --from T0 --to T1");
+        refuse(!a.from.empty() || !a.to.empty() || !a.rotation.empty(), "give either --paths FILE or --from T0 --to T1 [--rotation]");
         s.paths = readQueryPaths(a.paths);
       } else {
         refuse(a.from.empty() || a.to.empty(), "shape-cast needs --from x,y,z --to x,y,z (or --paths FILE)");
-        s.paths.push_back(query::ShapeCastPath{parseVec(a.from, "--from"), parseVec(a.to, "--to")});
+        query::ShapeCastPath p{parseVec(a.from, "--from"), parseVec(a.to, "--to")};
+        if (!a.rotation.empty()) {
+          const size_t last = a.rotation.rfind(',');
+          refuse(last == std::string::npos, "--rotation: expected \"ax,ay,az,degrees\", got \"" + a.rotation + "\"");
+          p.axis = parseVec(a.rotation.substr(0, last), "--rotation");
+          char* end = nullptr;
+          const std::string deg = a.rotation.substr(last + 1);
+          p.degrees = std::strtod(deg.c_str(), &end);
+          refuse(deg.empty() || *end != '\0' || !std::isfinite(p.degrees), "--rotation: expected \"ax,ay,az,degrees\", got \"" + a.rotation + "\"");
+          refuse(p.degrees != 0 && !(glm::length(p.axis) > 0), "--rotation: the axis must be nonzero");
+        }
+        s.paths.push_back(p);
       }
       break;
   }

@@ -13,6 +13,7 @@ struct QueryArgs {
   std::string points, rays, sweeps, paths;  ///< query files (CSV)
   std::optional<double> sphere;             ///< sweep: radius (with from, to)
   std::string from, to;                     ///< "x,y,z"
+  std::string rotation;                     ///< shape-cast: "ax,ay,az,degrees" at time 1
   std::string output;  ///< empty: stdout; else written atomically
   bool json = false;
   int threads = 0;

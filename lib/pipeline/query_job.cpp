@@ -158,8 +158,21 @@ std::vector<query::SphereSweep> readQuerySweeps(const std::string& path) {
 
 std::vector<query::ShapeCastPath> readQueryPaths(const std::string& path) {
   std::vector<query::ShapeCastPath> out;
-  for (const auto& r : readRows(path, 6, 6, "x0,y0,z0,x1,y1,z1"))
-    out.push_back(query::ShapeCastPath{Vec3(r[0], r[1], r[2]), Vec3(r[3], r[4], r[5])});
+  size_t index = 0;
+  for (const auto& r : readRows(path, 6, 10, "x0,y0,z0,x1,y1,z1[,ax,ay,az,degrees]")) {
+    ++index;
+    if (r.size() != 6 && r.size() != 10)
+      throw Error(ErrorKind::InvalidInput, path + ": path " + std::to_string(index) + ": expected 6 or 10 numbers, got " +
+                                               std::to_string(r.size()));
+    query::ShapeCastPath p{Vec3(r[0], r[1], r[2]), Vec3(r[3], r[4], r[5])};
+    if (r.size() == 10) {
+      p.axis = Vec3(r[6], r[7], r[8]);
+      p.degrees = r[9];
+      if (p.degrees != 0 && !(glm::length(p.axis) > 0))
+        throw Error(ErrorKind::InvalidInput, path + ": path " + std::to_string(index) + ": the rotation axis must be nonzero");
+    }
+    out.push_back(p);
+  }
   return out;
 }
 

@@ -25,7 +25,8 @@ std::vector<Vec3> readQueryPoints(const std::string& path);
 std::vector<query::QueryRay> readQueryRays(const std::string& path);
 /// Columns radius,fx,fy,fz,tx,ty,tz (from, to: the sphere's centre at times 0 and 1).
 std::vector<query::SphereSweep> readQuerySweeps(const std::string& path);
-/// Columns x0,y0,z0,x1,y1,z1 (the moving shape's translation at times 0 and 1).
+/// Columns x0,y0,z0,x1,y1,z1[,ax,ay,az,degrees] (the moving shape's translation at times 0 and 1;
+/// its rotation about its origin at time 1, none at time 0).
 std::vector<query::ShapeCastPath> readQueryPaths(const std::string& path);
 
 struct QuerySettings {

@@ -9,6 +9,7 @@
 // by the same marcher (docs/queries.md).
 #include "query/query.h"
 
+#include <glm/gtc/quaternion.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -344,13 +345,75 @@ struct LaterFirst {
   bool operator()(const Cell& a, const Cell& b) const { return a.tLo != b.tLo ? a.tLo > b.tLo : a.id > b.id; }
 };
 
+/// A rigid motion of the moving frame over t in [0, 1] (ShapeCastPath).
+struct Motion {
+  Vec3 from, d;
+  double len;
+  Vec3 u;
+  bool rotates;
+  Vec3 axis;
+  double radians;
+
+  explicit Motion(const ShapeCastPath& p)
+      : from(p.from), d(p.to - p.from), len(glm::length(d)), u(len > 0 ? d / len : Vec3(1.0, 0.0, 0.0)),
+        rotates(p.degrees != 0.0), axis(unit(p.axis)), radians(p.degrees * M_PI / 180.0) {}
+  Vec3 at(const Vec3& y, double t) const {
+    const Vec3 r = rotates ? glm::angleAxis(radians * t, axis) * y : y;
+    return from + t * d + r;
+  }
+};
+
+/// Conservative advancement of a ball (centre y, radius r in the moving frame) along a rotating
+/// motion: its centre moves at most at speed |d| + |omega| |y| per unit of time, so from a time
+/// where f / L - r = c > 0 no contact happens for a time c / speed.
+March marchMotion(Field& F, const Motion& m, const Vec3& y, double r, double t0, const MarchOptions& mo) {
+  March out;
+  const double speed = m.len + std::abs(m.radians) * glm::length(y);
+  double t = t0;
+  while (true) {
+    if (out.steps >= mo.maxSteps) {
+      out.status = Status::Unknown;
+      out.s = t;
+      return out;
+    }
+    const double f = F.value(m.at(y, t));
+    ++out.steps;
+    if (std::isnan(f)) {
+      out.status = Status::Unknown;
+      out.s = t;
+      return out;
+    }
+    const double clear = f / F.L - r;
+    if (clear <= mo.tolerance) {
+      out.status = Status::Hit;
+      out.s = t;
+      out.f = f;
+      return out;
+    }
+    if (t >= 1.0 || !(speed > 0)) return out;  // clear at the end (or not moving at all)
+    t += clear / speed;
+    if (t > 1.0) return out;
+  }
+}
+
 ShapeCastHit castOne(Field& A, Field& B, const ShapeCastPath& path, const ShapeCastOptions& o) {
   ShapeCastHit hit;
-  const Vec3 d = path.to - path.from;
-  const double len = glm::length(d);
-  const Vec3 u = len > 0 ? d / len : Vec3(1.0, 0.0, 0.0);
+  const Motion motion(path);
+  const double len = motion.len;
+  const Vec3 u = motion.u;
   MarchOptions mo;
   mo.tolerance = o.tolerance;
+  // A ball of the moving frame swept from time t0: its time of contact (Hit), or Miss / Unknown.
+  auto sweepBall = [&](const Vec3& y, double r, double t0, double& tHit) {
+    if (motion.rotates) {
+      const March m = marchMotion(A, motion, y, r, t0, mo);
+      tHit = std::min(1.0, m.s);
+      return m.status;
+    }
+    const March m = march(A, path.from + y, u, t0 * len, len, r, 1.0, mo);
+    tHit = len > 0 ? std::min(1.0, m.s / len) : 0.0;
+    return m.status;
+  };
   const Aabb& bb = B.program.bounds();
   const Vec3 half = 0.5 * bb.size();
   const double rootHalf = std::max({half.x, half.y, half.z}) * (1.0 + 1e-9) + 1e-300;
@@ -382,9 +445,8 @@ ShapeCastHit castOne(Field& A, Field& B, const ShapeCastPath& path, const ShapeC
       return;
     }
     const double r = h * std::sqrt(3.0) * (1.0 + 1e-12);
-    const March m = march(A, path.from + c, u, tStart * len, len, r, 1.0, mo);
-    if (m.status == Status::Miss) return;
-    const double tLo = len > 0 ? std::min(1.0, m.s / len) : 0.0;
+    double tLo = 0.0;
+    if (sweepBall(c, r, tStart, tLo) == Status::Miss) return;
     // A point of the moving shape in the cell: the centre or a few Newton steps from it.
     Vec3 y = c, g;
     bool inside = false;
@@ -399,14 +461,11 @@ ShapeCastHit castOne(Field& A, Field& B, const ShapeCastPath& path, const ShapeC
       y -= ((v + o.tolerance * B.L) / gg) * g;
     }
     if (inside) {
-      const March pm = march(A, path.from + y, u, tLo * len, len, 0.0, 1.0, mo);
-      if (pm.status == Status::Hit) {
-        const double t = len > 0 ? std::min(1.0, pm.s / len) : 0.0;
-        if (!haveUpper || t < tUpper) {
-          haveUpper = true;
-          tUpper = t;
-          contact = path.from + y + pm.s * u;
-        }
+      double t = 0.0;
+      if (sweepBall(y, 0.0, tLo, t) == Status::Hit && (!haveUpper || t < tUpper)) {
+        haveUpper = true;
+        tUpper = t;
+        contact = motion.at(y, t);
       }
     }
     queue.push(Cell{c, h, tLo, nextId++});
@@ -427,7 +486,7 @@ ShapeCastHit castOne(Field& A, Field& B, const ShapeCastPath& path, const ShapeC
   while (!queue.empty()) {
     const Cell cell = queue.top();
     queue.pop();
-    const Vec3 at = path.from + cell.centre + cell.tLo * d;
+    const Vec3 at = motion.at(cell.centre, cell.tLo);
     if (haveUpper && cell.tLo >= tUpper - o.timeTolerance) return finish(Status::Hit, cell.tLo, at);
     if (cell.half * std::sqrt(3.0) <= o.tolerance || cell.half <= 1e-12 * rootHalf)
       return finish(Status::Hit, cell.tLo, at);  // a contact within the tolerance
@@ -480,6 +539,9 @@ std::vector<ShapeCastHit> shapeCast(const eval::Program& scene, const eval::Prog
   if (!moving.bounds().finite() || moving.bounds().empty())
     throw Error(ErrorKind::InvalidInput, "the moving shape needs finite, nonempty bounds (add \"bounds\" to its scene)");
   if (!(options.timeTolerance > 0)) throw Error(ErrorKind::InvalidInput, "time_tolerance", "expected a number > 0");
+  for (size_t i = 0; i < paths.size(); ++i)
+    if (paths[i].degrees != 0.0 && (glm::length(unit(paths[i].axis)) == 0 || !std::isfinite(paths[i].degrees)))
+      throw Error(ErrorKind::InvalidInput, "path " + std::to_string(i) + ": a rotation needs a nonzero axis and finite degrees");
   std::vector<ShapeCastHit> out(paths.size());
   tbb::parallel_for(tbb::blocked_range<size_t>(0, paths.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
     Field A(scene), B(moving);

@@ -1,7 +1,7 @@
 #pragma once
 // Collision and physics queries on a compiled SDF (docs/queries.md): closest surface points,
 // ray casts, sphere sweeps (time of impact of a moving sphere) and shape casts (first contact of
-// a second SDF moving along a straight translation).
+// a second SDF in rigid motion: a linear translation and a rotation about its origin).
 //
 // Every query relies only on what the program states about itself: its values, its analytic
 // gradients, its global Lipschitz bound L (|f(a) - f(b)| <= L |a - b|, so the surface is at
@@ -120,11 +120,14 @@ std::vector<SweepHit> sweepSpheres(const eval::Program& program, const std::vect
 
 // ---------------------------------------------------------------------------------------------
 // Shape casts: a second SDF (`moving`, given in its own frame, with finite bounds) placed by a
-// translation that moves linearly from `from` (time 0) to `to` (time 1). Only translations are
-// supported (no rotation along the path).
+// rigid motion: a rotation about its own origin growing linearly from none (time 0) to `degrees`
+// about `axis` (time 1), then a translation moving linearly from `from` to `to`. A point y of
+// the moving frame is at from + t (to - from) + R(t) y at time t.
 
 struct ShapeCastPath {
   Vec3 from{0.0}, to{0.0};
+  Vec3 axis{0.0, 1.0, 0.0};  ///< rotation axis (any length > 0 when degrees != 0)
+  double degrees = 0.0;      ///< rotation at time 1, right-handed about `axis` (as the rotate node)
 };
 
 struct ShapeCastOptions {

@@ -173,10 +173,13 @@ class Node:
         status, time (inf for a miss), centre, contact, normal."""
         return self._core().sweep(radius, _asarray(start), _asarray(end), tolerance)
 
-    def shape_cast(self, other, start, end, time_tolerance=1e-5):
-        """First contact of the node `other` translated from start to end (N, 3) against this
-        one: a dict of arrays status, time (a proven lower bound), time_upper, contact, normal."""
-        return self._core().shape_cast(other._core(), _asarray(start), _asarray(end), time_tolerance)
+    def shape_cast(self, other, start, end, axis=(0.0, 1.0, 0.0), degrees=0.0, time_tolerance=1e-5):
+        """First contact of the node `other` moving against this one: translated from start to
+        end (N, 3) while it turns about its own origin by `degrees` (0 at the start) about
+        `axis` (right-handed, as rotate). A dict of arrays status, time (a proven lower bound:
+        never later than the contact), time_upper, contact, normal."""
+        return self._core().shape_cast(other._core(), _asarray(start), _asarray(end), time_tolerance,
+                                       _asarray(axis), degrees)
 
     # --- the pipeline -------------------------------------------------------------------
     def mesh(self, voxel_size=None, resolution=None, method="dc", **options):

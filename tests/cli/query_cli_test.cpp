@@ -100,6 +100,32 @@ TEST(QueryCli, RaycastReportsMaterials) {
   EXPECT_NEAR(j[1]["distance"].get<double>(), std::sqrt(0.5), 1e-9);
 }
 
+TEST(QueryCli, ShapeCastWithRotation) {
+  // a ball on an arm of length 1 swinging about y meets a ball at (0, 0, -1): the flag and the
+  // 10-column paths file give the same contact
+  const std::string arm = writeTmp("q_arm.json", R"({"sdf": {"type": "translate", "offset": [1, 0, 0], "child": {"type": "sphere", "radius": 0.2}}})");
+  const std::string target = writeTmp("q_target.json", R"({"sdf": {"type": "translate", "offset": [0, 0, -1], "child": {"type": "sphere", "radius": 0.3}}})");
+  const std::string paths = writeTmp("q_paths.csv", "x0,y0,z0,x1,y1,z1,ax,ay,az,degrees\n0,0,0,0,0,0,0,1,0,180\n0,0,0,0,0,0\n");
+  const double t = std::asin(1.0 - 0.25 / 2.0) / M_PI;
+  Result r = run("query " + target + " shape-cast " + arm + " --from 0,0,0 --to 0,0,0 --rotation 0,1,0,180 --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  auto j = nlohmann::json::parse(r.out)["results"];
+  EXPECT_EQ(j[0]["status"], "hit");
+  EXPECT_NEAR(j[0]["time"].get<double>(), t, 2e-5);
+  r = run("query " + target + " shape-cast " + arm + " --paths " + paths + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  auto k = nlohmann::json::parse(r.out)["results"];
+  EXPECT_EQ(k[0]["time"], j[0]["time"]);
+  EXPECT_EQ(k[1]["status"], "miss");
+  const std::string bad = writeTmp("q_bad_paths.csv", "0,0,0,1,1,1,0,1\n");
+  r = run("query " + target + " shape-cast " + arm + " --paths " + bad);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("q_bad_paths.csv: path 1: expected 6 or 10 numbers"), std::string::npos) << r.err;
+  r = run("query " + target + " shape-cast " + arm + " --from 0,0,0 --to 0,0,0 --rotation 0,0,0,90");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--rotation"), std::string::npos) << r.err;
+}
+
 TEST(QueryCli, SameBytesForAnyThreadCountAndAtomicOutput) {
   const std::string rays = writeTmp("q_rays_many.csv", [] {
     std::string s = "ox,oy,oz,dx,dy,dz\n";

@@ -1,5 +1,6 @@
 """The collision queries from Python: closed forms (sphere, box), the same numbers as the command
 line, and bad arguments raising ValueError."""
+import math
 import os
 import subprocess
 import tempfile
@@ -47,6 +48,16 @@ class Queries(unittest.TestCase):
         self.assertEqual(list(c["status"]), ["hit", "miss"])
         self.assertLessEqual(c["time"][0], 0.35 + 1e-12)
         self.assertAlmostEqual(c["time"][0], 0.35, delta=1e-5)
+
+    def test_rotating_shape_cast(self):
+        # a ball on an arm of length 1 swinging about y meets a ball at (0, 0, -1)
+        arm = sdfkit.sphere(0.2).translate(offset=(1, 0, 0))
+        target = sdfkit.sphere(0.3).translate(offset=(0, 0, -1))
+        c = target.shape_cast(arm, [[0, 0, 0]], [[0, 0, 0]], axis=(0, 1, 0), degrees=180.0, time_tolerance=3e-6)
+        t = math.asin(1 - 0.25 / 2) / math.pi
+        self.assertEqual(c["status"][0], "hit")
+        self.assertLessEqual(c["time"][0], t + 1e-12)
+        self.assertAlmostEqual(c["time"][0], t, delta=1e-5)
 
     def test_same_numbers_as_the_command_line(self):
         s = sdfkit.load(os.path.join(os.environ["SDFKIT_SOURCE_DIR"], "data/scenes/csg.json"))

@@ -443,6 +443,54 @@ TEST(QueryShapeCast, SceneInsideTheMovingShapeAtTimeZero) {
   EXPECT_EQ(r[1].status, query::Status::Miss);
 }
 
+// Rotations: a ball on an arm of length 1 swinging about y (right-handed, as the rotate node:
+// x turns towards -z) meets a ball at (0, 0, -1) when 2 - 2 sin(theta) = (0.2 + 0.3)^2.
+TEST(QueryShapeCast, RotatingArmClosedForm) {
+  const eval::Program arm =
+      compileJson("{\"type\": \"translate\", \"offset\": [1, 0, 0], \"child\": {\"type\": \"sphere\", \"radius\": 0.2}}");
+  const eval::Program target =
+      compileJson("{\"type\": \"translate\", \"offset\": [0, 0, -1], \"child\": {\"type\": \"sphere\", \"radius\": 0.3}}");
+  query::ShapeCastPath spin{Vec3(0.0), Vec3(0.0), Vec3(0, 2, 0), 180.0};
+  query::ShapeCastPath backwards{Vec3(0.0), Vec3(0.0), Vec3(0, 1, 0), -90.0};  // turns towards +z: clear
+  query::ShapeCastOptions o;
+  o.timeTolerance = 3e-6;
+  const auto r = query::shapeCast(target, arm, {spin, backwards}, o);
+  const double t = std::asin(1.0 - 0.25 / 2.0) / M_PI;
+  ASSERT_EQ(r[0].status, query::Status::Hit);
+  EXPECT_LE(r[0].time, t + 1e-12);
+  EXPECT_NEAR(r[0].time, t, 1e-5);
+  EXPECT_EQ(r[1].status, query::Status::Miss);
+}
+
+// A bar (the box) turning 90 degrees about z sweeps into a small ball at (0, 0.45, 0): in the
+// bar's frame the ball's centre is at 0.45 (sin theta, cos theta, 0); contact when the closed-form
+// box distance there reaches the ball's radius.
+TEST(QueryShapeCast, TurningBarClosedForm) {
+  const eval::Program bar = compileJson("{\"type\": \"box\", \"half_extents\": [0.5, 0.1, 0.1]}");
+  const eval::Program ball =
+      compileJson("{\"type\": \"translate\", \"offset\": [0, 0.45, 0], \"child\": {\"type\": \"sphere\", \"radius\": 0.05}}");
+  auto gap = [](double t) {
+    const double th = t * M_PI / 2;
+    const Vec3 p(0.45 * std::sin(th), 0.45 * std::cos(th), 0.0), h(0.5, 0.1, 0.1);
+    const Vec3 q = glm::abs(p) - h;
+    return glm::length(glm::max(q, Vec3(0.0))) + std::min(std::max({q.x, q.y, q.z}), 0.0) - 0.05;
+  };
+  double lo = 0, hi = 0;
+  for (int k = 1; k <= 100000; ++k)
+    if (gap(k * 1e-5) <= 0) {
+      lo = (k - 1) * 1e-5, hi = k * 1e-5;
+      break;
+    }
+  ASSERT_GT(hi, 0.0);
+  for (int it = 0; it < 100; ++it) (gap(0.5 * (lo + hi)) > 0 ? lo : hi) = 0.5 * (lo + hi);
+  query::ShapeCastOptions o;
+  o.timeTolerance = 3e-6;
+  const auto r = query::shapeCast(ball, bar, {{Vec3(0.0), Vec3(0.0), Vec3(0, 0, 1), 90.0}}, o);
+  ASSERT_EQ(r[0].status, query::Status::Hit);
+  EXPECT_LE(r[0].time, hi + 1e-12);
+  EXPECT_NEAR(r[0].time, hi, 1e-5);
+}
+
 TEST(QueryShapeCast, NeedsFiniteBounds) {
   const eval::Program plane = compileJson("{\"type\": \"plane\", \"normal\": [0, 1, 0], \"offset\": 0}");
   EXPECT_THROW(query::shapeCast(sphereProgram(), plane, {{Vec3(0.0), Vec3(1.0)}}), Error);
