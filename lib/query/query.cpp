@@ -143,6 +143,17 @@ March march(Field& F, const Vec3& o, const Vec3& u, double s0, double len, doubl
   }
 }
 
+/// Runs fn(field, begin, end) over blocks of [0, n) in parallel, one Field per block. Blocks
+/// hold at most `grain` queries, so that results never depend on how TBB splits the range.
+template <class Fn>
+void parallelRanges(const eval::Program& program, size_t n, size_t grain, Fn fn) {
+  const size_t blocks = (n + grain - 1) / grain;
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, blocks, 1), [&](const tbb::blocked_range<size_t>& r) {
+    Field F(program);
+    for (size_t k = r.begin(); k != r.end(); ++k) fn(F, k * grain, std::min(n, (k + 1) * grain));
+  });
+}
+
 /// Runs fn(field, i) for i in [0, n) in parallel, one Field per task.
 template <class Fn>
 void parallelQueries(const eval::Program& program, size_t n, size_t grain, Fn fn) {
@@ -280,49 +291,131 @@ struct Closest {
 // ---------------------------------------------------------------------------------------------
 // Rays and sweeps
 
-SweepHit sweepOne(Field& F, const SphereSweep& q, const MarchOptions& mo) {
-  SweepHit h;
+/// One ray or sweep: the march's input (the segment clipped to the bounds) and its result.
+struct Lane {
+  Vec3 o{0.0}, u{1.0, 0.0, 0.0};
+  double s0 = 0, len = 0, radius = 0;
+  bool reaches = false;  ///< the segment meets the box holding the surface (else: a miss, no march)
+  March m;
+};
+
+/// Marches every lane. Plain sphere tracing runs the lanes together, one batch evaluation of
+/// the live lanes' points per step (the same steps and values as march(), which the local
+/// bounds use lane by lane).
+void marchLanes(Field& F, std::vector<Lane>& lanes, const MarchOptions& mo) {
+  if (mo.localBounds) {
+    for (Lane& l : lanes)
+      if (l.reaches) l.m = march(F, l.o, l.u, l.s0, l.len, l.radius, 1.0, mo);
+    return;
+  }
+  std::vector<size_t> live, next;
+  std::vector<double> s(lanes.size()), lastFinite(lanes.size());
+  for (size_t i = 0; i < lanes.size(); ++i)
+    if (lanes[i].reaches) {
+      live.push_back(i);
+      s[i] = lastFinite[i] = lanes[i].s0;
+    }
+  std::vector<double> x, y, z, f;
+  const double L = F.L;
+  while (!live.empty()) {
+    next.clear();
+    x.clear(), y.clear(), z.clear();
+    for (size_t i : live) {
+      March& m = lanes[i].m;
+      if (m.steps >= mo.maxSteps || !std::isfinite(s[i])) {
+        m.status = Status::Unknown;
+        m.s = std::isfinite(s[i]) ? s[i] : lastFinite[i];
+        continue;
+      }
+      lastFinite[i] = s[i];
+      const Vec3 p = lanes[i].o + s[i] * lanes[i].u;
+      x.push_back(p.x), y.push_back(p.y), z.push_back(p.z);
+      next.push_back(i);
+    }
+    f.resize(next.size());
+    if (!next.empty()) F.program.eval(x.data(), y.data(), z.data(), next.size(), f.data(), F.ws);
+    live.clear();
+    for (size_t k = 0; k < next.size(); ++k) {
+      const size_t i = next[k];
+      Lane& l = lanes[i];
+      ++l.m.steps;
+      if (std::isnan(f[k])) {
+        l.m.status = Status::Unknown;
+        l.m.s = s[i];
+        continue;
+      }
+      const double clear = f[k] / L - l.radius;
+      if (clear <= mo.tolerance) {
+        l.m.status = Status::Hit;
+        l.m.s = s[i];
+        l.m.f = f[k];
+        continue;
+      }
+      if (s[i] >= l.len) continue;  // Miss: the end point itself is clear
+      s[i] += clear;
+      if (s[i] > l.len) continue;   // Miss: [s - step, len] is clear
+      live.push_back(i);
+    }
+  }
+}
+
+Lane sweepLane(const eval::Program& program, const SphereSweep& q, const MarchOptions& mo) {
+  Lane l;
   const Vec3 d = q.to - q.from;
   const double len = glm::length(d);
-  const Vec3 u = len > 0 ? d / len : Vec3(1.0, 0.0, 0.0);
+  l.o = q.from;
+  l.u = len > 0 ? d / len : Vec3(1.0, 0.0, 0.0);
+  l.radius = q.radius;
   double s0 = 0.0, s1 = len;
-  if (!clipToBox(q.from, u, F.program.bounds().expanded(q.radius + mo.tolerance), s0, s1)) {
-    h.time = 1.0;
-    h.centre = q.to;
-    return h;  // Miss: the sphere never reaches the box holding the surface
-  }
-  const March m = march(F, q.from, u, s0, s1, q.radius, 1.0, mo);
+  l.reaches = clipToBox(q.from, l.u, program.bounds().expanded(q.radius + mo.tolerance), s0, s1);
+  l.s0 = s0;
+  l.len = s1;
+  return l;
+}
+
+SweepHit sweepResult(Field& F, const SphereSweep& q, const Lane& l) {
+  SweepHit h;
+  const March& m = l.m;
+  const double len = glm::length(q.to - q.from);
   h.steps = m.steps;
-  h.status = m.status == Status::Miss ? Status::Miss : m.status;
-  if (m.status == Status::Miss) {
+  h.status = l.reaches ? m.status : Status::Miss;
+  if (h.status == Status::Miss) {  // the sphere never reaches the surface
     h.time = 1.0;
     h.centre = q.to;
     return h;
   }
   h.time = len > 0 ? std::min(1.0, m.s / len) : 0.0;
-  h.centre = q.from + m.s * u;
+  h.centre = q.from + m.s * l.u;
   if (m.status == Status::Hit) {
     Vec3 g;
     const double f = F.valueGradient(h.centre, g, &h.material);
     h.normal = unit(g);
     h.contact = h.centre - (f / F.L) * h.normal;
-    h.initiallyOverlapping = m.s <= s0 && s0 == 0.0;
+    h.initiallyOverlapping = m.s <= l.s0 && l.s0 == 0.0;
   }
   return h;
 }
 
-RayHit rayOne(Field& F, const QueryRay& ray, const MarchOptions& mo) {
-  RayHit h;
-  const Vec3 u = unit(ray.direction);
-  if (glm::length(u) == 0) throw Error(ErrorKind::InvalidInput, "ray direction must be nonzero and finite");
+Lane rayLane(const eval::Program& program, const QueryRay& ray, const MarchOptions& mo) {
+  Lane l;
+  l.o = ray.origin;
+  l.u = unit(ray.direction);
   double s0 = 0.0, s1 = ray.maxDistance;
-  if (!clipToBox(ray.origin, u, F.program.bounds().expanded(mo.tolerance), s0, s1)) return h;
-  const March m = march(F, ray.origin, u, s0, s1, 0.0, 1.0, mo);
+  l.reaches = clipToBox(ray.origin, l.u, program.bounds().expanded(mo.tolerance), s0, s1);
+  l.s0 = s0;
+  l.len = s1;
+  return l;
+}
+
+RayHit rayResult(Field& F, const QueryRay& ray, const Lane& l) {
+  RayHit h;
+  const March& m = l.m;
+  if (!l.reaches) return h;
   h.status = m.status;
   h.steps = m.steps;
   if (m.status == Status::Miss) return h;
   h.distance = m.s;
-  h.point = ray.origin + m.s * u;
+  h.point = ray.origin + m.s * l.u;
   if (m.status == Status::Hit) {
     Vec3 g;
     const double f = F.valueGradient(h.point, g, &h.material);
@@ -520,7 +613,12 @@ std::vector<RayHit> raycast(const eval::Program& program, const std::vector<Quer
     if (glm::length(unit(rays[i].direction)) == 0)
       throw Error(ErrorKind::InvalidInput, "ray " + std::to_string(i) + ": the direction must be nonzero and finite");
   std::vector<RayHit> out(rays.size());
-  parallelQueries(program, rays.size(), 64, [&](Field& F, size_t i) { out[i] = rayOne(F, rays[i], options); });
+  parallelRanges(program, rays.size(), 64, [&](Field& F, size_t b, size_t e) {
+    std::vector<Lane> lanes;
+    for (size_t i = b; i < e; ++i) lanes.push_back(rayLane(program, rays[i], options));
+    marchLanes(F, lanes, options);
+    for (size_t i = b; i < e; ++i) out[i] = rayResult(F, rays[i], lanes[i - b]);
+  });
   return out;
 }
 
@@ -530,7 +628,12 @@ std::vector<SweepHit> sweepSpheres(const eval::Program& program, const std::vect
     if (!(sweeps[i].radius >= 0) || !std::isfinite(sweeps[i].radius))
       throw Error(ErrorKind::InvalidInput, "sweep " + std::to_string(i) + ": the radius must be a finite number >= 0");
   std::vector<SweepHit> out(sweeps.size());
-  parallelQueries(program, sweeps.size(), 16, [&](Field& F, size_t i) { out[i] = sweepOne(F, sweeps[i], options); });
+  parallelRanges(program, sweeps.size(), 64, [&](Field& F, size_t b, size_t e) {
+    std::vector<Lane> lanes;
+    for (size_t i = b; i < e; ++i) lanes.push_back(sweepLane(program, sweeps[i], options));
+    marchLanes(F, lanes, options);
+    for (size_t i = b; i < e; ++i) out[i] = sweepResult(F, sweeps[i], lanes[i - b]);
+  });
   return out;
 }
 

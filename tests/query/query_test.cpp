@@ -532,6 +532,17 @@ TEST(QueryDeterminism, SameResultsForAnyThreadCount) {
     EXPECT_EQ(s1[i].status, s2[i].status);
     EXPECT_EQ(s1[i].time, s2[i].time);
   }
+  // Rays are marched together in blocks (one batch evaluation per step): one ray alone gives
+  // the same bits as in a block.
+  for (size_t i = 0; i < 300; ++i) {
+    const auto alone = query::raycast(p, {rays[i]});
+    EXPECT_EQ(alone[0].status, r2[i].status) << i;
+    EXPECT_EQ(alone[0].distance, r2[i].distance) << i;
+    EXPECT_EQ(alone[0].steps, r2[i].steps) << i;
+    EXPECT_EQ(alone[0].normal, r2[i].normal) << i;
+    const auto one = query::sweepSpheres(p, {sweeps[i]});
+    EXPECT_EQ(one[0].time, s2[i].time) << i;
+  }
 }
 
 }  // namespace
