@@ -143,6 +143,76 @@ March march(Field& F, const Vec3& o, const Vec3& u, double s0, double len, doubl
   }
 }
 
+/// One ray or sweep: the march's input (the segment clipped to the bounds) and its result.
+struct Lane {
+  Vec3 o{0.0}, u{1.0, 0.0, 0.0};
+  double s0 = 0, len = 0, radius = 0;
+  double sign = 1.0;     ///< march on sign * f (-1: from inside, towards the outside)
+  bool reaches = false;  ///< the segment meets the box holding the surface (else: a miss, no march)
+  March m;
+};
+
+/// Marches every lane. Plain sphere tracing runs the lanes together, one batch evaluation of
+/// the live lanes' points per step (the same steps and values as march(), which the local
+/// bounds use lane by lane).
+void marchLanes(Field& F, std::vector<Lane>& lanes, const MarchOptions& mo) {
+  if (mo.localBounds) {
+    for (Lane& l : lanes)
+      if (l.reaches) l.m = march(F, l.o, l.u, l.s0, l.len, l.radius, l.sign, mo);
+    return;
+  }
+  std::vector<size_t> live, next;
+  std::vector<double> s(lanes.size()), lastFinite(lanes.size());
+  for (size_t i = 0; i < lanes.size(); ++i)
+    if (lanes[i].reaches) {
+      live.push_back(i);
+      s[i] = lastFinite[i] = lanes[i].s0;
+    }
+  std::vector<double> x, y, z, f;
+  const double L = F.L;
+  while (!live.empty()) {
+    next.clear();
+    x.clear(), y.clear(), z.clear();
+    for (size_t i : live) {
+      March& m = lanes[i].m;
+      if (m.steps >= mo.maxSteps || !std::isfinite(s[i])) {
+        m.status = Status::Unknown;
+        m.s = std::isfinite(s[i]) ? s[i] : lastFinite[i];
+        continue;
+      }
+      lastFinite[i] = s[i];
+      const Vec3 p = lanes[i].o + s[i] * lanes[i].u;
+      x.push_back(p.x), y.push_back(p.y), z.push_back(p.z);
+      next.push_back(i);
+    }
+    f.resize(next.size());
+    if (!next.empty()) F.program.eval(x.data(), y.data(), z.data(), next.size(), f.data(), F.ws);
+    live.clear();
+    for (size_t k = 0; k < next.size(); ++k) {
+      const size_t i = next[k];
+      Lane& l = lanes[i];
+      ++l.m.steps;
+      f[k] *= l.sign;
+      if (std::isnan(f[k])) {
+        l.m.status = Status::Unknown;
+        l.m.s = s[i];
+        continue;
+      }
+      const double clear = f[k] / L - l.radius;
+      if (clear <= mo.tolerance) {
+        l.m.status = Status::Hit;
+        l.m.s = s[i];
+        l.m.f = f[k];
+        continue;
+      }
+      if (s[i] >= l.len) continue;  // Miss: the end point itself is clear
+      s[i] += clear;
+      if (s[i] > l.len) continue;   // Miss: [s - step, len] is clear
+      live.push_back(i);
+    }
+  }
+}
+
 /// Runs fn(field, begin, end) over blocks of [0, n) in parallel, one Field per block. Blocks
 /// hold at most `grain` queries, so that results never depend on how TBB splits the range.
 template <class Fn>
@@ -247,20 +317,29 @@ struct Closest {
       mo.maxSteps = 2000;
       const int n = std::max(o.searchDirections, 0);
       const double golden = M_PI * (3.0 - std::sqrt(5.0));
+      std::vector<Lane> lanes;
       for (int k = -2; k < n; ++k) {
-        Vec3 u;
+        Lane l;
         if (k < 0) {
-          u = unit(g0) * (k == -2 ? -sign : sign);
-          if (glm::length(u) == 0) continue;
+          l.u = unit(g0) * (k == -2 ? -sign : sign);
+          if (glm::length(l.u) == 0) continue;
         } else {
           const double z = 1.0 - (2.0 * k + 1.0) / n, rad = std::sqrt(std::max(0.0, 1.0 - z * z));
-          u = Vec3(rad * std::cos(golden * k), rad * std::sin(golden * k), z);
+          l.u = Vec3(rad * std::cos(golden * k), rad * std::sin(golden * k), z);
         }
-        const double len = std::isfinite(bestD) ? bestD : kInf;
-        const March m = march(F, p, u, 0.0, len, 0.0, sign, mo);
-        if (m.status != Status::Hit) continue;
+        l.o = p;
+        l.sign = sign;
+        double s0 = 0.0, s1 = std::isfinite(bestD) ? bestD : kInf;
+        l.reaches = clipToBox(p, l.u, F.program.bounds().expanded(o.tolerance), s0, s1);
+        l.s0 = s0;
+        l.len = s1;
+        lanes.push_back(l);
+      }
+      marchLanes(F, lanes, mo);  // all directions together
+      for (const Lane& l : lanes) {
+        if (!l.reaches || l.m.status != Status::Hit) continue;
         Vec3 q;
-        if (!project(p + m.s * u, q, 16)) continue;
+        if (!project(p + l.m.s * l.u, q, 16)) continue;
         if (glm::length(p - q) >= bestD) continue;
         consider(slide(p, q));
       }
@@ -290,74 +369,6 @@ struct Closest {
 
 // ---------------------------------------------------------------------------------------------
 // Rays and sweeps
-
-/// One ray or sweep: the march's input (the segment clipped to the bounds) and its result.
-struct Lane {
-  Vec3 o{0.0}, u{1.0, 0.0, 0.0};
-  double s0 = 0, len = 0, radius = 0;
-  bool reaches = false;  ///< the segment meets the box holding the surface (else: a miss, no march)
-  March m;
-};
-
-/// Marches every lane. Plain sphere tracing runs the lanes together, one batch evaluation of
-/// the live lanes' points per step (the same steps and values as march(), which the local
-/// bounds use lane by lane).
-void marchLanes(Field& F, std::vector<Lane>& lanes, const MarchOptions& mo) {
-  if (mo.localBounds) {
-    for (Lane& l : lanes)
-      if (l.reaches) l.m = march(F, l.o, l.u, l.s0, l.len, l.radius, 1.0, mo);
-    return;
-  }
-  std::vector<size_t> live, next;
-  std::vector<double> s(lanes.size()), lastFinite(lanes.size());
-  for (size_t i = 0; i < lanes.size(); ++i)
-    if (lanes[i].reaches) {
-      live.push_back(i);
-      s[i] = lastFinite[i] = lanes[i].s0;
-    }
-  std::vector<double> x, y, z, f;
-  const double L = F.L;
-  while (!live.empty()) {
-    next.clear();
-    x.clear(), y.clear(), z.clear();
-    for (size_t i : live) {
-      March& m = lanes[i].m;
-      if (m.steps >= mo.maxSteps || !std::isfinite(s[i])) {
-        m.status = Status::Unknown;
-        m.s = std::isfinite(s[i]) ? s[i] : lastFinite[i];
-        continue;
-      }
-      lastFinite[i] = s[i];
-      const Vec3 p = lanes[i].o + s[i] * lanes[i].u;
-      x.push_back(p.x), y.push_back(p.y), z.push_back(p.z);
-      next.push_back(i);
-    }
-    f.resize(next.size());
-    if (!next.empty()) F.program.eval(x.data(), y.data(), z.data(), next.size(), f.data(), F.ws);
-    live.clear();
-    for (size_t k = 0; k < next.size(); ++k) {
-      const size_t i = next[k];
-      Lane& l = lanes[i];
-      ++l.m.steps;
-      if (std::isnan(f[k])) {
-        l.m.status = Status::Unknown;
-        l.m.s = s[i];
-        continue;
-      }
-      const double clear = f[k] / L - l.radius;
-      if (clear <= mo.tolerance) {
-        l.m.status = Status::Hit;
-        l.m.s = s[i];
-        l.m.f = f[k];
-        continue;
-      }
-      if (s[i] >= l.len) continue;  // Miss: the end point itself is clear
-      s[i] += clear;
-      if (s[i] > l.len) continue;   // Miss: [s - step, len] is clear
-      live.push_back(i);
-    }
-  }
-}
 
 Lane sweepLane(const eval::Program& program, const SphereSweep& q, const MarchOptions& mo) {
   Lane l;
