@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "pipeline/pipeline.h"
@@ -115,6 +116,9 @@ void compareWithMesh(const std::string& name) {
     if (std::abs(std::abs(cl[i].distance) - dm) > voxel) ++closeFar;
   }
   EXPECT_LE(closeFar, 10) << name;  // 99% within a voxel
+  std::printf("%s: voxel %.5f, %d rays hit both, %d hit/miss disagreements, %d hits beyond a voxel, "
+              "%d of %zu closest distances beyond a voxel\n",
+              name.c_str(), voxel, both, disagree, far, closeFar, pts.size());
 }
 
 TEST(QueryMesh, CsgAgreesWithCgalRayShooting) { compareWithMesh("csg.json"); }
