@@ -42,6 +42,11 @@ sdfkit_test(test_render SOURCES render/render_test.cpp LIBS sdfkit_render TBB::t
 sdfkit_test(test_render_cli SOURCES cli/render_cli_test.cpp LIBS sdfkit_core nlohmann_json::nlohmann_json)
 add_dependencies(test_render_cli sdfkit)
 sdfkit_test(test_validate SOURCES validate/validate_test.cpp LIBS sdfkit_validate TBB::tbb)
+# Collision queries: closed forms (query_test.cpp) and the meshed example scenes through CGAL's
+# ray shooting (query_mesh_test.cpp, the only CGAL translation unit of the tests).
+sdfkit_test(test_query SOURCES query/query_test.cpp query/query_mesh_test.cpp LIBS sdfkit_pipeline TBB::tbb CGAL::CGAL)
+sdfkit_test(test_query_cli SOURCES cli/query_cli_test.cpp LIBS sdfkit_core nlohmann_json::nlohmann_json)
+add_dependencies(test_query_cli sdfkit)
 sdfkit_test(test_check_cli SOURCES cli/check_cli_test.cpp LIBS sdfkit_io nlohmann_json::nlohmann_json)
 add_dependencies(test_check_cli sdfkit)
 
@@ -116,7 +121,7 @@ endforeach()
 
 # The Python module (python/): its own tests, and the docs' defaults against the node table.
 if(SDFKIT_WITH_PYTHON)
-  foreach(t test_module test_custom test_mesh_nodes test_docs_defaults test_docs_examples)
+  foreach(t test_module test_custom test_mesh_nodes test_docs_defaults test_docs_examples test_queries)
     add_test(NAME python_${t} COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/${t}.py)
     set_tests_properties(python_${t} PROPERTIES TIMEOUT 600 ENVIRONMENT
       "PYTHONPATH=${PROJECT_BINARY_DIR}/python;SDFKIT_SOURCE_DIR=${PROJECT_SOURCE_DIR};SDFKIT_BINARY=$<TARGET_FILE:sdfkit>;PYTHONDONTWRITEBYTECODE=1")
