@@ -54,7 +54,8 @@ find_library(STB_LIBRARY stb REQUIRED)
 add_library(sdfkit::stb UNKNOWN IMPORTED)
 set_target_properties(sdfkit::stb PROPERTIES IMPORTED_LOCATION ${STB_LIBRARY})
 add_library(sdfkit_render STATIC
-  render/camera.cpp render/image.cpp render/sdf_tracer.cpp render/shade.cpp render/vdb_tracer.cpp)
+  render/camera.cpp render/camera_path.cpp render/image.cpp render/reproject.cpp render/sdf_tracer.cpp render/shade.cpp
+  render/vdb_tracer.cpp)
 target_include_directories(sdfkit_render PRIVATE ${STB_INCLUDE_DIR})
 target_link_libraries(sdfkit_render PUBLIC sdfkit_grid PRIVATE OpenVDB::openvdb TBB::tbb sdfkit::stb)
 # validate <- io. CGAL stays private: only validate/*.cpp see its headers (two of them).
@@ -63,7 +64,7 @@ target_link_libraries(sdfkit_validate PUBLIC sdfkit_io PRIVATE CGAL::CGAL TBB::t
 
 # The pipeline as library calls (scene -> level set -> mesh -> file, render, check); the
 # command line is a thin layer over it.
-add_library(sdfkit_pipeline STATIC pipeline/pipeline.cpp pipeline/report_json.cpp pipeline/render_job.cpp pipeline/check_job.cpp pipeline/resources.cpp)
+add_library(sdfkit_pipeline STATIC pipeline/pipeline.cpp pipeline/report_json.cpp pipeline/render_job.cpp pipeline/render_sequence.cpp pipeline/check_job.cpp pipeline/resources.cpp)
 target_link_libraries(sdfkit_pipeline PUBLIC sdfkit_io sdfkit_render sdfkit_validate PRIVATE TBB::tbb nlohmann_json::nlohmann_json)
 
 # sdfkit::sdfkit: every module. Per-module aliases sdfkit::<module>, the names the installed

@@ -88,6 +88,17 @@ CLI::App* addRenderCommand(CLI::App& app, sdfkit::app::RenderArgs& renderArgs) {
   render->add_flag("--no-prune", renderArgs.noPrune, "Evaluate the whole program everywhere (baseline for region pruning)");
   render->add_option("--heatmap", renderArgs.heatmap, "Also write the per-pixel step count as a colour-mapped PNG");
   render->add_option("--heatmap-max", renderArgs.heatmapMax, "Top of the heatmap scale in steps (default: the maximum)");
+  render->add_option("--frames", renderArgs.frames,
+                     "Render N frames along a camera path (--orbit or --path); -o is then a pattern with %d, e.g. frames/%04d.png");
+  auto* orbit = render->add_option("--orbit", renderArgs.orbit,
+                                   "Camera path: orbit about the bounds' centre (vertical axis), DEG degrees per frame");
+  auto* path = render->add_option("--path", renderArgs.path,
+                                  "Camera path: JSON list of cameras {eye, target, up, fov}, linearly interpolated over the frames");
+  orbit->excludes(path);
+  render->add_flag("--reuse,!--no-reuse", renderArgs.reuse,
+                   "Sequences: start rays at the previous frame's reprojected depth where certified (default on)");
+  render->add_flag("--compare", renderArgs.compare,
+                   "Sequences: also render every frame without reuse and report the differences (--json)");
   addResolution(render, renderArgs.res);
   render->add_option("--threads", renderArgs.threads, "Worker threads (default 0: all cores)");
   render->add_flag("--json", renderArgs.json, "Print one JSON report on stdout");

@@ -32,6 +32,29 @@ int runRender(const RenderArgs& a) {
   s.heatmap = a.heatmap;
   s.heatmapMax = a.heatmapMax;
   s.threads = a.threads;
+  if (a.frames != 1 || a.orbit || a.path || a.compare) {
+    SequenceSettings q;
+    q.render = s;
+    q.frames = a.frames;
+    q.orbitDegrees = a.orbit;
+    if (a.path) q.path = readCameraPath(*a.path);
+    q.reuse = a.reuse;
+    q.compare = a.compare;
+    validateSequenceSettings(q);
+    SequenceReport r = renderSequenceToFiles(a.input, a.output, q);
+    if (a.json) {
+      std::cout << toJson(r) << "\n";
+      return 0;
+    }
+    uint64_t evals = 0, reused = 0, rays = 0;
+    for (const FrameReport& f : r.frames) evals += f.stats.traceEvaluations, reused += f.stats.reusedRays, rays += f.stats.rays;
+    std::printf("wrote %zu frames (%s ... %s): %dx%d, %s tracer, reuse %s, %.1f%% of rays reused, %llu trace evaluations, %.3f s\n",
+                r.frames.size(), r.frames.front().output.c_str(), r.frames.back().output.c_str(), a.width, a.height,
+                render::tracerName(r.options.tracer), r.reuse ? "on" : "off", rays ? 100.0 * double(reused) / double(rays) : 0.0,
+                (unsigned long long)evals, r.totalSeconds);
+    if (!r.reuseNote.empty()) std::printf("note: %s\n", r.reuseNote.c_str());
+    return 0;
+  }
   RenderReport r = renderToFile(a.input, a.output, s);
   if (a.json) {
     std::cout << toJson(r) << "\n";

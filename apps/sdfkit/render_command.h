@@ -28,6 +28,11 @@ struct RenderArgs {
   ResolutionArgs res;        ///< --tracer vdb on a scene: how to sample it
   int threads = 0;
   bool json = false;
+  int frames = 1;                     ///< sequences: number of frames
+  std::optional<double> orbit;        ///< degrees per frame about the bounds' centre
+  std::optional<std::string> path;    ///< cameras JSON
+  bool reuse = true;                  ///< temporal reuse (--no-reuse: the baseline)
+  bool compare = false;               ///< also render without reuse and report the differences
 };
 
 int runRender(const RenderArgs& args);

@@ -14,6 +14,7 @@ namespace sdfkit::render::detail {
 /// Per-tile counters, summed over tiles in tile order.
 struct Counters {
   uint64_t steps = 0, maxSteps = 0, hits = 0, traceEvaluations = 0, shadingEvaluations = 0, lipschitzQueries = 0;
+  uint64_t reusedRays = 0, certifiedMisses = 0, reuseQueries = 0;
 };
 
 struct Primary {
@@ -48,13 +49,37 @@ class TileTracer {
   virtual double surfaceOffset() const { return 0.0; }
   /// 1 / Lipschitz bound of the field.
   virtual double invLipschitz() const { return 1.0; }
+  /// Temporal reuse: true when the part [t0, t1] of the ray provably holds no hit of this tracer
+  /// (SDF tracers: f / L >= the hit threshold everywhere on it; level sets: no sign change of the
+  /// trilinear field). Counts its queries in c.reuseQueries. Default: nothing is certified.
+  /// *advance receives a distance the march may skip beyond t1 as well (the radius of an empty
+  /// ball about the point at t1; 0 when the tracer cannot use one).
+  virtual bool certifyClear(const Ray& /*ray*/, double /*t0*/, double /*t1*/, Counters& /*c*/, double* advance) {
+    *advance = 0.0;
+    return false;
+  }
+  /// The distance from the surface, in world units, below which certifyClear cannot succeed at
+  /// distance t along the ray (the hit threshold; a level set's voxel margin).
+  virtual double clearance(const Ray& /*ray*/, double /*t*/) const { return 0.0; }
 };
+
+/// Temporal reuse, per ray of the sample grid: what the previous frame suggests.
+struct RayHint {
+  enum Kind : uint8_t { None, Start, Miss } kind = None;
+  double t = 0.0;          ///< Start: the reprojected surface's distance along the ray (its tangent plane)
+  double invCosine = 1.0;  ///< Start: 1 / |n . d| of the reprojected surface
+};
+
+/// Reprojects the previous frame's surfaces into the camera of `options` (forward splatting of
+/// interior hits, nearest wins) and classifies every ray of the sample grid.
+std::vector<RayHint> reprojectHints(const SurfaceBuffer& previous, const RenderOptions& options);
 
 struct DriverSetup {
   Aabb clipBounds;      ///< rays are clipped to these (infinite: no clip)
   Aabb sceneBounds;     ///< finite box of the model: floor height, shading scales
   double maxDistance = 1e4;
   bool clipRays = true;  ///< clip primary rays to clipBounds before trace()
+  const FrameReuse* reuse = nullptr;  ///< temporal reuse (null: none)
 };
 
 RenderResult renderTiles(const RenderOptions& options, const DriverSetup& setup,

@@ -361,6 +361,25 @@ class SdfTileTracer : public detail::TileTracer {
   void field(const double* x, const double* y, const double* z, size_t n, double* d) override { evalField(x, y, z, n, d); }
   double invLipschitz() const override { return 1.0 / (prog_.lipschitz() > 0 ? prog_.lipschitz() : 1.0); }
 
+  // No point of [t0, t1] can be a hit: f / L stays at or above the hit threshold, which grows
+  // with t, so the threshold at t1 bounds it on the whole segment.
+  // The ball of radius lo / L about the point at t1 is empty too, so the march may start at its
+  // far side (*advance).
+  bool certifyClear(const Ray& r, double t0, double t1, detail::Counters& c, double* advance) override {
+    *advance = 0.0;
+    if (!cert_) cert_ = std::make_unique<eval::LocalBounds>(prog_);
+    if (!cert_->complete()) return false;
+    const double L = prog_.lipschitz() > 0 ? prog_.lipschitz() : 1.0;
+    ++c.reuseQueries;
+    const eval::LocalBound b = cert_->segment(r.origin + t0 * r.direction, r.origin + t1 * r.direction);
+    if (!(b.lo > L * clearance(r, t1) * (1.0 + 1e-6))) return false;
+    *advance = b.lo / L;
+    return true;
+  }
+  double clearance(const Ray& r, double t) const override {
+    return std::max(opt_.march.epsilon * r.footprint * t, opt_.march.minEpsilon);
+  }
+
  private:
   // Calls f(program, x, y, z, m, idx) for the points of each region (idx: their positions in
   // the input), or once for all points without regions.
@@ -407,6 +426,7 @@ class SdfTileTracer : public detail::TileTracer {
   std::vector<Vec3> rp_, rn_, rg_;  // points, normals and gradients of one region
   std::vector<eval::MaterialSample> rm_;
   std::unique_ptr<eval::LocalBounds> bounds_;
+  std::unique_ptr<eval::LocalBounds> cert_;  // temporal reuse certificates (own query count)
   std::vector<Marcher> marchers_;
   std::vector<uint32_t> active_;
   std::vector<double> xs_, ys_, zs_, ds_;
@@ -435,6 +455,11 @@ Vec3 programNormal(const eval::Program& program, const Vec3& p, double h, eval::
 }
 
 RenderResult renderProgram(const eval::Program& program, const SceneFrame& frame, const RenderOptions& options) {
+  return renderProgram(program, frame, options, FrameReuse{});
+}
+
+RenderResult renderProgram(const eval::Program& program, const SceneFrame& frame, const RenderOptions& options,
+                           const FrameReuse& reuse) {
   if (options.tracer == TracerKind::Vdb)
     throw Error(ErrorKind::InvalidInput, "renderProgram: the vdb tracer renders level sets (sample the scene first)");
   detail::DriverSetup setup;
@@ -444,6 +469,7 @@ RenderResult renderProgram(const eval::Program& program, const SceneFrame& frame
   setup.sceneBounds = b;
   setup.maxDistance = frame.maxDistance;
   setup.clipRays = true;
+  setup.reuse = &reuse;
   // Region pruning for long programs (not for the segment tracer, whose local bounds walk the
   // whole program along each segment, nor for programs with custom functions: they have no local
   // bounds, and cells would split each batch into one call per cell).

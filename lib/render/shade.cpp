@@ -51,7 +51,23 @@ Vec3 skyColor(const Vec3& dir) {
 
 namespace detail {
 
+/// Temporal reuse: how far in front of the reprojected surface a ray starts, in clearances
+/// (TileTracer::clearance over the cosine), tried in turn until a certificate holds.
+constexpr double kReuseBackoffs[] = {2.0, 6.0, 24.0, 96.0};
+/// Whole-ray miss certificates: a failed segment is split in two halves once.
+constexpr int kMissSplits = 1;
+
 namespace {
+
+/// True when every piece of [a, b] is certified clear, splitting a failed piece in two up to
+/// `splits` times.
+bool certifyPieces(TileTracer& tr, const Ray& r, double a, double b, int splits, Counters& c) {
+  double advance = 0.0;
+  if (tr.certifyClear(r, a, b, c, &advance)) return true;
+  if (splits <= 0) return false;
+  const double m = 0.5 * (a + b);
+  return certifyPieces(tr, r, a, m, splits - 1, c) && certifyPieces(tr, r, m, b, splits - 1, c);
+}
 
 struct Lighting {
   Vec3 toLight;  ///< unit, towards the sun
@@ -206,6 +222,21 @@ RenderResult renderTiles(const RenderOptions& opt, const DriverSetup& setup,
 
   const int tilesX = (W + T - 1) / T, tilesY = (H + T - 1) / T, nTiles = tilesX * tilesY;
   std::vector<Counters> counters(static_cast<size_t>(nTiles));
+  // temporal reuse: hints from the previous frame, and this frame's surfaces for the next
+  const FrameReuse* reuse = setup.reuse;
+  std::vector<RayHint> hints;
+  if (reuse && reuse->previous && !reuse->previous->empty()) hints = reprojectHints(*reuse->previous, opt);
+  SurfaceBuffer* keep = reuse ? reuse->keep : nullptr;
+  const int GW = W * S;
+  if (keep) {
+    keep->camera = opt.camera;
+    keep->width = GW;
+    keep->height = H * S;
+    keep->hit.assign(size_t(GW) * size_t(H * S), 0);
+    keep->point.assign(keep->hit.size(), Vec3(0.0));
+    keep->normal.assign(keep->hit.size(), Vec3(0.0));
+    keep->color.assign(keep->hit.size(), Vec3(0.0));
+  }
   RenderResult res;
   res.image = Image(W, H);
   res.steps.assign(size_t(W) * size_t(H), 0.0f);
@@ -235,6 +266,40 @@ RenderResult renderTiles(const RenderOptions& opt, const DriverSetup& setup,
             }
             rays.push_back(r);
           }
+    // the sample-grid index of each ray (rays are ordered pixel by pixel, samples inside)
+    std::vector<size_t> grid;
+    if (!hints.empty() || keep) {
+      grid.reserve(rays.size());
+      for (int py = y0; py < y1; ++py)
+        for (int px = x0; px < x1; ++px)
+          for (int sy = 0; sy < S; ++sy)
+            for (int sx = 0; sx < S; ++sx) grid.push_back(size_t(py * S + sy) * size_t(GW) + size_t(px * S + sx));
+    }
+    if (!hints.empty())
+      for (size_t i = 0; i < rays.size(); ++i) {
+        Ray& r = rays[i];
+        const RayHint& h = hints[grid[i]];
+        if (!(r.tMin <= r.tMax) || h.kind == RayHint::None) continue;
+        if (h.kind == RayHint::Miss) {
+          if (certifyPieces(*tr, r, r.tMin, r.tMax, kMissSplits, c)) {
+            r.tMin = 1.0, r.tMax = 0.0;  // certified: no hit anywhere on the ray
+            ++c.certifiedMisses;
+          }
+          continue;
+        }
+        double advance = 0.0;
+        // start just in front of the reprojected surface, backing off farther when that fails
+        const double margin = tr->clearance(r, h.t) * h.invCosine;
+        for (double k : kReuseBackoffs) {
+          const double ts = std::min(h.t - k * margin, r.tMax);
+          if (!(ts > r.tMin)) break;  // nothing left to skip
+          if (tr->certifyClear(r, r.tMin, ts, c, &advance)) {
+            r.tMin = std::min(ts + advance, r.tMax);
+            ++c.reusedRays;
+            break;
+          }
+        }
+      }
     std::vector<Primary> prim;
     tr->trace(rays, prim, c);
 
@@ -261,6 +326,12 @@ RenderResult renderTiles(const RenderOptions& opt, const DriverSetup& setup,
     for (size_t j = 0; j < hitIdx.size(); ++j) {
       if (hprim[j].atEntry) surf[j].normal = boxFaceNormal(setup.clipBounds, hp[j]);
       if (glm::dot(surf[j].normal, hd[j]) > 0 && hprim[j].atEntry) surf[j].normal = -surf[j].normal;
+      if (keep) {
+        const size_t g = grid[hitIdx[j]];
+        keep->hit[g] = 1;
+        keep->point[g] = hp[j];
+        keep->normal[g] = surf[j].normal;
+      }
     }
     // shading points: model hits, then floor hits
     std::vector<Vec3> sp, sn;
@@ -304,6 +375,8 @@ RenderResult renderTiles(const RenderOptions& opt, const DriverSetup& setup,
       uint32_t i = hitIdx[j];
       color[i] = aces(shadeSurface(surf[j], surf[j].normal, -hd[j], li, shadow[j], ao[j]));
       alpha[i] = 1.0;
+      if (keep)
+        keep->color[grid[i]] = Vec3(linearToSrgb8(color[i].x), linearToSrgb8(color[i].y), linearToSrgb8(color[i].z));
     }
     for (size_t k = 0; k < floorIdx.size(); ++k) {
       uint32_t i = floorIdx[k];
@@ -352,6 +425,9 @@ RenderResult renderTiles(const RenderOptions& opt, const DriverSetup& setup,
     st.traceEvaluations += c.traceEvaluations;
     st.shadingEvaluations += c.shadingEvaluations;
     st.lipschitzQueries += c.lipschitzQueries;
+    st.reusedRays += c.reusedRays;
+    st.certifiedMisses += c.certifiedMisses;
+    st.reuseQueries += c.reuseQueries;
   }
   st.seconds = clock.seconds();
   return res;

@@ -88,6 +88,9 @@ struct TraceStats {
   uint64_t shadingEvaluations = 0;  ///< normals, materials, shadows, AO (field evaluations)
   uint64_t lipschitzQueries = 0;    ///< segment tracer: local-bound queries
   double regionInstructions = 0.0;  ///< region pruning: mean instructions of the regions' programs (0: off)
+  uint64_t reusedRays = 0;          ///< temporal reuse: rays started at the reprojected depth (certified)
+  uint64_t certifiedMisses = 0;     ///< temporal reuse: rays certified to miss (no evaluation)
+  uint64_t reuseQueries = 0;        ///< temporal reuse: local-bound queries of the certificates
   double seconds = 0.0;
   double meanSteps() const { return rays ? double(steps) / double(rays) : 0.0; }
   uint64_t sdfEvaluations() const { return traceEvaluations + shadingEvaluations; }
@@ -106,8 +109,40 @@ struct SceneFrame {
   double maxDistance = 1e4;
 };
 
+/// What a frame leaves for the next one (temporal reuse): per primary ray, on the sample grid
+/// of (width * samples) x (height * samples) rays, row-major from the top row.
+struct SurfaceBuffer {
+  Camera camera;
+  int width = 0, height = 0;   ///< the sample grid
+  std::vector<uint8_t> hit;    ///< 1 where the ray hit the model
+  std::vector<Vec3> point;     ///< world hit point (where hit)
+  std::vector<Vec3> normal;    ///< shading normal (where hit)
+  std::vector<Vec3> color;     ///< the ray's shaded colour, sRGB in [0, 255] (where hit)
+  bool empty() const { return hit.empty(); }
+};
+
+/// Temporal reuse (docs/rendering.md, "Sequences"): every ray of the frame whose pixel neighbourhood
+/// reprojects from `previous` onto one smooth surface (3 x 3 reprojected hits, depth and normal
+/// deltas within bounds, not grazing) starts its march just before the reprojected depth, once
+/// eval::LocalBounds has certified that the skipped part of the ray holds no surface (no point of
+/// it within the hit threshold; for vdb, no sign change of the trilinear field); rays that
+/// reproject onto nothing are certified misses when the bounds prove their whole segment clear.
+/// Every other ray is marched from the start, so a skipped surface is impossible whatever the
+/// reprojection says: the certificate, not the heuristic, carries the guarantee.
+struct FrameReuse {
+  const SurfaceBuffer* previous = nullptr;  ///< the previous frame (null or empty: march every ray)
+  SurfaceBuffer* keep = nullptr;            ///< filled with this frame's surfaces (null: not kept)
+  /// The program whose local bounds certify skipped segments (the level-set renderer's scene
+  /// program; the SDF renderer uses its own). Without it, nothing is reused.
+  const eval::Program* certifier = nullptr;
+  double voxelSize = 0.0;                   ///< level sets: the grid's voxel (certificate margin)
+};
+
 /// Renders an SDF program with the sphere, enhanced or segment tracer.
 RenderResult renderProgram(const eval::Program& program, const SceneFrame& frame, const RenderOptions& options);
+/// The same, reusing the previous frame (FrameReuse) and/or keeping this one's surfaces.
+RenderResult renderProgram(const eval::Program& program, const SceneFrame& frame, const RenderOptions& options,
+                           const FrameReuse& reuse);
 
 /// Renders a level set with OpenVDB's ray intersector. Colours come from `materials` when
 /// given (the scene the level set was sampled from), else the default material.
@@ -115,6 +150,10 @@ RenderResult renderProgram(const eval::Program& program, const SceneFrame& frame
 /// bounds are used when it is empty).
 RenderResult renderLevelSet(const grid::LevelSet& levelSet, const SceneFrame& frame, const RenderOptions& options,
                             const eval::Program* materials = nullptr);
+/// The same with temporal reuse: `reuse.certifier` (the program the level set was sampled from,
+/// unclamped values, voxel size `reuse.voxelSize`) certifies the skipped segments.
+RenderResult renderLevelSet(const grid::LevelSet& levelSet, const SceneFrame& frame, const RenderOptions& options,
+                            const eval::Program* materials, const FrameReuse& reuse);
 
 /// The background colour (linear RGB) seen along a world direction.
 Vec3 skyColor(const Vec3& direction);

@@ -133,11 +133,14 @@ std::unique_ptr<Intersector> makeIntersector(const grid::LevelSet& ls) {
 
 class VdbTileTracer : public detail::TileTracer {
  public:
-  VdbTileTracer(const grid::LevelSet& ls, const Intersector* master, const eval::Program* materials)
+  VdbTileTracer(const grid::LevelSet& ls, const Intersector* master, const eval::Program* materials,
+                const FrameReuse* reuse = nullptr, const Aabb& bounds = Aabb{})
       : grid_(grid::vdbGrid(ls)),
         acc_(grid_->getConstAccessor()),
         sampler_(acc_, grid_->transform()),
-        materials_(materials) {
+        materials_(materials),
+        reuse_(reuse),
+        bounds_(bounds) {
     if (master) isect_ = std::make_unique<Intersector>(*master);  // per-tile copy: own accessors
     if (materials_) ws_ = std::make_unique<eval::Workspace>(materials_->workspace());
     far_ = 0.999 * double(grid_->background());
@@ -196,6 +199,30 @@ class VdbTileTracer : public detail::TileTracer {
   double farValue() const override { return far_; }
   double surfaceOffset() const override { return grid_->voxelSize()[0]; }
 
+  // No sign change of the trilinear field on [t0, t1]: every cell the segment touches has its
+  // corners within sqrt(3) voxels of a segment point, where the sampled program is positive when
+  // its lower bound on the segment exceeds L sqrt(3) voxels (the grid holds the program's values,
+  // the background of their sign beyond the band). Outside the bounds grown by two voxels the
+  // field has no crossing, so the segment is clipped to them first.
+  bool certifyClear(const Ray& r, double t0, double t1, detail::Counters& c, double* advance) override {
+    *advance = 0.0;
+    if (!reuse_ || !reuse_->certifier || !(reuse_->voxelSize > 0) || bounds_.empty() || !bounds_.finite()) return false;
+    if (!cert_) cert_ = std::make_unique<eval::LocalBounds>(*reuse_->certifier);
+    if (!cert_->complete()) return false;
+    Ray clipped = r;
+    clipped.tMin = t0;
+    clipped.tMax = t1;
+    if (!clipRay(clipped, bounds_.expanded(2.0 * reuse_->voxelSize))) return true;  // never near the model
+    const double L = reuse_->certifier->lipschitz() > 0 ? reuse_->certifier->lipschitz() : 1.0;
+    ++c.reuseQueries;
+    const eval::LocalBound b =
+        cert_->segment(r.origin + clipped.tMin * r.direction, r.origin + clipped.tMax * r.direction);
+    return b.lo > L * clearance(r, t1);
+  }
+  double clearance(const Ray&, double) const override {
+    return reuse_ && reuse_->voxelSize > 0 ? std::sqrt(3.0) * reuse_->voxelSize * 1.01 : 0.0;
+  }
+
  private:
   openvdb::FloatGrid::ConstPtr grid_;
   openvdb::FloatGrid::ConstAccessor acc_;
@@ -203,6 +230,9 @@ class VdbTileTracer : public detail::TileTracer {
   const eval::Program* materials_;
   std::unique_ptr<eval::Workspace> ws_;
   std::unique_ptr<Intersector> isect_;
+  const FrameReuse* reuse_ = nullptr;
+  Aabb bounds_;
+  std::unique_ptr<eval::LocalBounds> cert_;
   std::vector<Vec3> normals_;
   double far_ = 0;
 };
@@ -221,6 +251,11 @@ RayHit traceLevelSet(const grid::LevelSet& levelSet, const Ray& ray) {
 
 RenderResult renderLevelSet(const grid::LevelSet& levelSet, const SceneFrame& frame, const RenderOptions& options,
                             const eval::Program* materials) {
+  return renderLevelSet(levelSet, frame, options, materials, FrameReuse{});
+}
+
+RenderResult renderLevelSet(const grid::LevelSet& levelSet, const SceneFrame& frame, const RenderOptions& options,
+                            const eval::Program* materials, const FrameReuse& reuse) {
   if (!grid::vdbGrid(levelSet)) throw Error(ErrorKind::InvalidInput, "renderLevelSet: empty level set");
   std::unique_ptr<Intersector> master = makeIntersector(levelSet);
   detail::DriverSetup setup;
@@ -239,9 +274,10 @@ RenderResult renderLevelSet(const grid::LevelSet& levelSet, const SceneFrame& fr
   setup.sceneBounds = b;
   setup.maxDistance = frame.maxDistance;
   setup.clipRays = false;
+  setup.reuse = &reuse;
   const Intersector* m = master.get();
   return detail::renderTiles(options, setup,
-                             [&] { return std::make_unique<VdbTileTracer>(levelSet, m, materials); });
+                             [&] { return std::make_unique<VdbTileTracer>(levelSet, m, materials, &reuse, b); });
 }
 
 }  // namespace sdfkit::render
