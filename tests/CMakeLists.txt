@@ -49,6 +49,8 @@ if(SDFKIT_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
 sdfkit_test(test_pipeline SOURCES pipeline/pipeline_test.cpp pipeline/custom_test.cpp pipeline/resources_test.cpp LIBS sdfkit_pipeline nlohmann_json::nlohmann_json)
+# Sequences with temporal reuse (36-frame orbits against the no-reuse frames).
+sdfkit_test(test_render_sequence SOURCES pipeline/sequence_test.cpp LIBS sdfkit_pipeline)
 add_dependencies(test_pipeline sdfkit)
 
 # Fuzz regressions (tests/fuzz/regressions/<target>/): every saved input replayed through the

@@ -59,6 +59,14 @@ bool clipRay(Ray& ray, const Aabb& box) {
 
 namespace {
 
+// Adaptive over-relaxation of the enhanced tracer (Balint and Valasek 2018): each ray's cap
+// starts at MarchOptions::omega, moves a fraction kOmegaGrow of the way to kOmegaMax after every
+// step whose unbounding spheres overlapped, and falls a fraction kOmegaShrink of the way back
+// to 1 after a rollback.
+constexpr double kOmegaMax = 1.95;
+constexpr double kOmegaGrow = 0.5;
+constexpr double kOmegaShrink = 0.5;
+
 /// One ray's march. point() is where the next evaluation goes; advance(f) consumes it.
 struct Marcher {
   TracerKind kind = TracerKind::Sphere;
@@ -69,7 +77,8 @@ struct Marcher {
   bool clipped = false;  // tMin > 0: the march starts on the bounds
   int steps = 0;
   bool done = false, hit = false, atEntry = false;
-  // enhanced
+  // enhanced: omega is this ray's cap on the relaxation, grown after every step whose spheres
+  // overlapped and shrunk after a rollback
   double omega = 1.0, prevT = 0.0, prevR = 0.0, stepLen = 0.0;
   bool fellBack = false;
   double failT = 0.0, failR = 0.0;
@@ -121,8 +130,10 @@ struct Marcher {
           t = prevT + prevR;  // the plain sphere-tracing step from the previous point
           stepLen = prevR;
           fellBack = true;
+          omega = 1.0 + kOmegaShrink * (omega - 1.0);
           break;
         }
+        if (steps > 1 && !fellBack) omega += kOmegaGrow * (kOmegaMax - omega);  // the spheres overlapped
         if (absR < thr) {
           hit = done = true;
           return;
