@@ -427,7 +427,36 @@ PYBIND11_MODULE(_sdfkit, m) {
              return renderToPython(s, path, [&](const RenderSettings& rs, RenderReport* r) { return renderScene(c.scene, rs, r); });
            },
            py::arg("width") = 640, py::arg("height") = 360, py::arg("tracer") = "sphere", py::arg("shadows") = false,
-           py::arg("ao") = false, py::arg("camera") = py::none(), py::arg("path") = py::none());
+           py::arg("ao") = false, py::arg("camera") = py::none(), py::arg("path") = py::none())
+      .def("render_sequence",
+           [](const Compiled& c, int width, int height, const std::string& tracer, int frames, std::optional<double> orbit,
+              std::optional<std::string> cameras, bool reuse, bool compare, std::optional<std::string> camera) {
+             SequenceSettings q;
+             q.render = renderSettings(width, height, false, false, camera);
+             q.render.tracer = render::parseTracer(tracer);
+             q.frames = frames;
+             q.orbitDegrees = orbit;
+             if (cameras) q.path = parseCameraPath(*cameras, "cameras");
+             q.reuse = reuse;
+             q.compare = compare;
+             std::vector<render::Image> images;
+             SequenceReport r;
+             prepareMemory();
+             {
+               py::gil_scoped_release release;
+               r = renderSequence(c.scene, q, [&](int, const render::RenderResult& f) { images.push_back(f.image); });
+             }
+             py::list out;
+             for (const render::Image& img : images) {
+               py::array_t<uint8_t> pixels({py::ssize_t(img.height), py::ssize_t(img.width), py::ssize_t(4)});
+               std::memcpy(pixels.mutable_data(), img.rgba.data(), img.rgba.size());
+               out.append(pixels);
+             }
+             return py::make_tuple(out, toJson(r));
+           },
+           py::arg("width") = 640, py::arg("height") = 360, py::arg("tracer") = "sphere", py::arg("frames") = 1,
+           py::arg("orbit") = py::none(), py::arg("cameras") = py::none(), py::arg("reuse") = true,
+           py::arg("compare") = false, py::arg("camera") = py::none());
 
   py::class_<PyMesh>(m, "Mesh")
       .def_property_readonly("vertices", [](const PyMesh& p) { return vec3Array(p.mesh.positions); })

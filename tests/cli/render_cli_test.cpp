@@ -90,3 +90,57 @@ TEST(RenderCli, SameBytesWithOneOrTwoThreads) {
   ASSERT_EQ(run("render " + test::scenePath("materials.json") + " -o " + b + common + " --threads 2").code, 0);
   EXPECT_EQ(test::readFile(a), test::readFile(b));
 }
+
+TEST(RenderCli, SequencesWriteEveryFrameAndReportReuse) {
+  const std::string dir = test::tmpPath("cli_frames");
+  fs::create_directories(dir);
+  Result r = run("render " + test::scenePath("csg.json") + " -o " + dir + "/%03d.png --frames 4 --orbit 10 --width 48" +
+                 " --height 48 --compare --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["frames"], 4);
+  EXPECT_EQ(j["reuse"], true);
+  ASSERT_EQ(j["per_frame"].size(), 4u);
+  for (int i = 0; i < 4; ++i) {
+    char name[16];
+    std::snprintf(name, sizeof name, "/%03d.png", i);
+    EXPECT_TRUE(isPng(dir + name)) << name;
+    EXPECT_EQ(j["per_frame"][size_t(i)]["output"], dir + name);
+    EXPECT_TRUE(j["per_frame"][size_t(i)].contains("no_reuse"));
+  }
+  EXPECT_EQ(j["hit_mismatches"], 0);
+  EXPECT_LT(j["trace_evaluations"].get<long long>(), j["no_reuse_trace_evaluations"].get<long long>());
+  // a camera path file, linear between its keys, every tracer (vdb samples the scene once)
+  const std::string path = test::tmpPath("cli_path.json");
+  test::writeFile(path, R"([{"eye": [2.2, 1.8, 2.6], "target": [0, 0, 0]}, {"eye": [-2.2, 1.8, 2.6], "target": [0, 0, 0]}])");
+  r = run("render " + test::scenePath("csg.json") + " -o " + dir + "/path_%d.png --frames 3 --path " + path +
+          " --width 32 --height 32 --tracer vdb --resolution 48 --no-reuse --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["reuse"], false);
+  EXPECT_TRUE(isPng(dir + "/path_2.png"));
+}
+
+TEST(RenderCli, BadSequencesExitTwoAndWriteNothing) {
+  const std::string dir = test::tmpPath("cli_bad_frames");
+  fs::create_directories(dir);
+  const std::string scene = test::scenePath("csg.json");
+  const std::string badPath = test::tmpPath("cli_bad_path.json");
+  test::writeFile(badPath, R"([{"eye": [1, 2], "target": [0, 0, 0]}])");
+  struct Case {
+    std::string args, message;
+  } cases[] = {
+      {"-o " + dir + "/frame.png --frames 3 --orbit 10", "expected a frame pattern with %d (e.g. frames/%04d.png) for 3 frames"},
+      {"-o " + dir + "/%s.png --frames 3 --orbit 10", "expected one frame number conversion"},
+      {"-o " + dir + "/%d.png --frames 3", "3 frames need a camera path"},
+      {"-o " + dir + "/%d.png --frames 0 --orbit 5", "--frames: expected an integer in [1, 100000]"},
+      {"-o " + dir + "/%d.png --frames 2 --path " + badPath, "[0].eye: expected three numbers"},
+      {"-o " + dir + "/%d.png --frames 2 --orbit 5 --heatmap " + dir + "/h.png", "is written for single frames only"},
+  };
+  for (const Case& c : cases) {
+    Result r = run("render " + scene + " " + c.args + " --width 16 --height 16");
+    EXPECT_EQ(r.code, 2) << c.args;
+    EXPECT_NE(r.err.find(c.message), std::string::npos) << r.err;
+    EXPECT_TRUE(fs::is_empty(dir)) << c.args;
+  }
+  EXPECT_NE(run("render " + scene + " -o " + dir + "/%d.png --frames 2 --orbit 5 --path " + badPath).code, 0);
+}

@@ -184,6 +184,23 @@ class Pipeline(unittest.TestCase):
         with open(self.path("s.png"), "rb") as fh:
             self.assertEqual(fh.read(8), b"\x89PNG\r\n\x1a\n")
 
+    def test_render_sequence_orbits_with_reuse(self):
+        shape = sdfkit.smooth_union(sdfkit.sphere(0.6), sdfkit.box((0.4, 0.4, 0.4)).translate((0.5, 0, 0)), k=0.2)
+        frames = shape.render_sequence(4, orbit=10.0, width=48, height=48, compare=True)
+        self.assertEqual(len(frames), 4)
+        self.assertEqual(frames[0].shape, (48, 48, 4))
+        r = sdfkit.last_render_report
+        self.assertEqual(r["frames"], 4)
+        self.assertTrue(r["reuse"])
+        self.assertEqual(r["hit_mismatches"], 0)
+        self.assertLessEqual(r["trace_evaluations"], r["no_reuse_trace_evaluations"])
+        # the orbit turns the camera: the frames differ
+        self.assertFalse(np.array_equal(frames[0], frames[3]))
+        keys = [{"eye": [0, 0, 3], "target": [0, 0, 0]}, {"eye": [3, 0, 0], "target": [0, 0, 0]}]
+        path = shape.render_sequence(3, path=keys, width=32, height=32, reuse=False)
+        self.assertEqual(len(path), 3)
+        self.assertFalse(sdfkit.last_render_report["reuse"])
+
     def test_check_a_mesh_against_its_node(self):
         f = sdfkit.sphere(0.8)
         m = f.mesh(resolution=64)
