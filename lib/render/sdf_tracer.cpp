@@ -183,6 +183,13 @@ struct Marcher {
         t += r;
         break;
     }
+    // A relaxed step past the end of the ray is only a miss when the last point's sphere reaches
+    // the end; else the part between is unchecked: evaluate at the end (its sphere must overlap the
+    // last one, or the step is rolled back as any other).
+    if (kind == TracerKind::Enhanced && t > tEnd && prevT + prevR < tEnd) {
+      t = tEnd;
+      stepLen = tEnd - prevT;
+    }
     if (t > tEnd || steps >= mo->maxSteps) done = true;
   }
 };
