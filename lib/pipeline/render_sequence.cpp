@@ -293,6 +293,14 @@ SequenceReport renderSequenceToFiles(const std::string& inputPath, const std::st
   const std::string first = framePath(pattern, 0, s.frames);  // checks the pattern
   if (!hasExtension(first, ".png")) throw Error(ErrorKind::InvalidInput, pattern + ": expected an output path ending in .png");
   checkWritableTarget(first);
+  {  // every folder the frames go to, before any work
+    std::string lastFolder = first.substr(0, first.find_last_of('/') + 1);
+    for (int i = 1; i < s.frames; ++i) {
+      const std::string f = framePath(pattern, i, s.frames);
+      const std::string folder = f.substr(0, f.find_last_of('/') + 1);
+      if (folder != lastFolder) checkWritableTarget(f), lastFolder = folder;
+    }
+  }
   if (isLevelSetPath(inputPath) && s.render.tracer && *s.render.tracer != render::TracerKind::Vdb)
     throwOptionError("tracer", std::string(render::tracerName(*s.render.tracer)) + ": a level set is rendered with the vdb tracer");
   const char* sampling = s.render.sampling.voxelSize ? "voxel_size" : s.render.sampling.resolution ? "resolution" : nullptr;
