@@ -8,7 +8,8 @@
 //    projection, nearest point first), keeping point, normal and distance.
 // 3. A ray whose cell and its four neighbours hold splats of one smooth surface (depth and
 //    normal deltas again) gets a Start hint: the distance of the centre splat's tangent plane
-//    along the ray. Every other ray gets a Miss hint (its whole segment is tried for a miss).
+//    along the ray. Every other ray gets a Miss hint (its whole segment is tried for a miss),
+//    unless a previous hit projects into its cell.
 // The hints are only suggestions: the driver asks the tracer to certify every part of a ray it
 // skips (TileTracer::certifyClear) and marches the ray from its start otherwise. Serial and in a
 // fixed order, so the hints do not depend on the thread count.
@@ -71,8 +72,9 @@ std::vector<RayHint> reprojectHints(const SurfaceBuffer& prev, const RenderOptio
   const double inf = std::numeric_limits<double>::infinity();
   std::vector<double> depth(hints.size(), inf);
   std::vector<Vec3> normal(hints.size(), Vec3(0.0)), point(hints.size(), Vec3(0.0));
+  std::vector<uint8_t> anyHit(hints.size(), 0);  // cells that a previous hit of any kind projects to
   for (size_t i = 0; i < interior.size(); ++i) {
-    if (!interior[i]) continue;
+    if (!prev.hit[i]) continue;
     const Vec3 v = prev.point[i] - eye;
     const double cz = -glm::dot(v, back);
     if (!(cz > 0)) continue;
@@ -80,6 +82,8 @@ std::vector<RayHint> reprojectHints(const SurfaceBuffer& prev, const RenderOptio
     const double gx = (cx / (aspect * th) + 1.0) * 0.5 * GW, gy = (1.0 - cy / th) * 0.5 * GH;
     if (!(gx >= -1 && gx < GW + 1 && gy >= -1 && gy < GH + 1)) continue;
     const int x0 = int(std::floor(gx - 0.5)), y0 = int(std::floor(gy - 0.5));
+    if (gx >= 0 && gx < GW && gy >= 0 && gy < GH) anyHit[size_t(int(gy)) * size_t(GW) + size_t(int(gx))] = 1;
+    if (!interior[i]) continue;
     const double d = glm::length(v);
     for (int yy = y0; yy <= y0 + 1; ++yy)
       for (int xx = x0; xx <= x0 + 1; ++xx) {
@@ -95,7 +99,9 @@ std::vector<RayHint> reprojectHints(const SurfaceBuffer& prev, const RenderOptio
     for (int x = 0; x < GW; ++x) {
       const size_t ci = size_t(y) * size_t(GW) + size_t(x);
       RayHint& h = hints[ci];
-      h.kind = RayHint::Miss;  // unless it qualifies below
+      // a miss unless it qualifies below; a cell that a hit projects to is probably a hit, whose
+      // miss certificate would only fail
+      h.kind = anyHit[ci] ? RayHint::None : RayHint::Miss;
       if (depth[ci] == inf || x == 0 || y == 0 || x + 1 == GW || y + 1 == GH) continue;
       const size_t nb[4] = {ci - 1, ci + 1, ci - size_t(GW), ci + size_t(GW)};
       double dmin = depth[ci], dmax = depth[ci];

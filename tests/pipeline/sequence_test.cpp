@@ -151,7 +151,7 @@ TEST(Sequence, ReuseMatchesTheNoReuseFramesOnOrbits) {
     ASSERT_EQ(r.frames.size(), 36u);
     EXPECT_TRUE(r.reuse);
     const double worst = checkAgainstBaseline(r, name);
-    // The issue asks for 2x; measured 1.68x (csg) and 1.74x (showcase) at the worst frame
+    // The issue asks for 2x; measured 1.65x (csg) and 1.72x (showcase) at the worst frame
     // (docs/rendering.md): assert what holds.
     EXPECT_GE(worst, 1.5) << name;
   }
