@@ -79,7 +79,7 @@ CLI::App* addRenderCommand(CLI::App& app, sdfkit::app::RenderArgs& renderArgs) {
   render->add_option("--tracer", renderArgs.tracer, "sphere | enhanced | segment | vdb (default sphere; vdb for .vdb)");
   render->add_option("--max-steps", renderArgs.maxSteps, "Marching steps before a ray counts as a miss (default 256)");
   render->add_option("--epsilon", renderArgs.epsilon, "Hit threshold in pixel widths at the hit distance (default 0.25)");
-  render->add_option("--omega", renderArgs.omega, "Over-relaxation of the enhanced tracer, in [1, 2) (default 1.6)");
+  render->add_option("--omega", renderArgs.omega, "Enhanced tracer: starting cap of its per-ray adaptive over-relaxation, in [1, 2) (default 1.6)");
   render->add_option("--samples", renderArgs.samples, "Supersampling: N x N rays per pixel (default 1)");
   render->add_flag("--shadows", renderArgs.shadows, "Soft shadows from the key light");
   render->add_flag("--ao", renderArgs.ao, "Ambient occlusion");

@@ -4,9 +4,11 @@
 // Tracers:
 //  - sphere:   Hart 1996. Step = f / L (L the program's Lipschitz bound); a ray is clipped
 //              to the scene bounds first and hits when f / L < epsilon * footprint * t.
-//  - enhanced: Keinert et al. 2014 over-relaxation: step = omega f / L; when the unbounding
-//              spheres of two consecutive points do not overlap the step is taken back to a
-//              plain sphere-tracing step and omega falls to 1 for the rest of the ray.
+//  - enhanced: Keinert et al. 2014 over-relaxation: step = w f / L, w from the slope of the
+//              last two distances, capped per ray by an omega that grows while the unbounding
+//              spheres keep overlapping and shrinks after a rollback (Balint and Valasek 2018);
+//              when two consecutive spheres do not overlap the step is taken back to a plain
+//              sphere-tracing step; a relaxed step past the end of the ray is checked there.
 //  - segment:  Galin et al. 2020: step = min(s, f / lambda) with lambda the local
 //              directional Lipschitz bound of the tree over the candidate segment [t, t + s]
 //              (eval::LocalBounds); the next candidate is s = kappa * step.
@@ -40,7 +42,7 @@ struct MarchOptions {
   int maxSteps = 256;       ///< a ray that has not hit after this many steps is a miss
   double epsilon = 0.25;    ///< hit threshold in pixel widths: f / L < epsilon * footprint * t
   double minEpsilon = 1e-7; ///< absolute floor of the hit threshold (world units)
-  double omega = 1.6;       ///< enhanced: over-relaxation factor in [1, 2)
+  double omega = 1.6;       ///< enhanced: starting cap of the per-ray adaptive over-relaxation, in [1, 2)
   double kappa = 2.0;       ///< segment: growth of the candidate segment after each step
 };
 
