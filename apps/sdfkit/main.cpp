@@ -83,7 +83,7 @@ CLI::App* addRenderCommand(CLI::App& app, sdfkit::app::RenderArgs& renderArgs) {
   render->add_option("--tracer", renderArgs.tracer, "sphere | enhanced | segment | vdb (default sphere; vdb for .vdb)");
   render->add_option("--max-steps", renderArgs.maxSteps, "Marching steps before a ray counts as a miss (default 256)");
   render->add_option("--epsilon", renderArgs.epsilon, "Hit threshold in pixel widths at the hit distance (default 0.25)");
-  render->add_option("--omega", renderArgs.omega, "Over-relaxation of the enhanced tracer, in [1, 2) (default 1.6)");
+  render->add_option("--omega", renderArgs.omega, "Enhanced tracer: starting cap of its per-ray adaptive over-relaxation, in [1, 2) (default 1.6)");
   render->add_option("--samples", renderArgs.samples, "Supersampling: N x N rays per pixel (default 1)");
   render->add_flag("--shadows", renderArgs.shadows, "Soft shadows from the key light");
   render->add_flag("--ao", renderArgs.ao, "Ambient occlusion");
@@ -92,6 +92,17 @@ CLI::App* addRenderCommand(CLI::App& app, sdfkit::app::RenderArgs& renderArgs) {
   render->add_flag("--no-prune", renderArgs.noPrune, "Evaluate the whole program everywhere (baseline for region pruning)");
   render->add_option("--heatmap", renderArgs.heatmap, "Also write the per-pixel step count as a colour-mapped PNG");
   render->add_option("--heatmap-max", renderArgs.heatmapMax, "Top of the heatmap scale in steps (default: the maximum)");
+  render->add_option("--frames", renderArgs.frames,
+                     "Render N frames along a camera path (--orbit or --path); -o is then a pattern with %d, e.g. frames/%04d.png");
+  auto* orbit = render->add_option("--orbit", renderArgs.orbit,
+                                   "Camera path: orbit about the bounds' centre (vertical axis), DEG degrees per frame");
+  auto* path = render->add_option("--path", renderArgs.path,
+                                  "Camera path: JSON list of cameras {eye, target, up, fov}, linearly interpolated over the frames");
+  orbit->excludes(path);
+  render->add_flag("--reuse,!--no-reuse", renderArgs.reuse,
+                   "Sequences: start rays at the previous frame's reprojected depth where certified (default on)");
+  render->add_flag("--compare", renderArgs.compare,
+                   "Sequences: also render every frame without reuse and report the differences (--json)");
   addResolution(render, renderArgs.res);
   render->add_option("--threads", renderArgs.threads, "Worker threads (default 0: all cores)");
   render->add_flag("--json", renderArgs.json, "Print one JSON report on stdout");

@@ -59,6 +59,14 @@ bool clipRay(Ray& ray, const Aabb& box) {
 
 namespace {
 
+// Adaptive over-relaxation of the enhanced tracer (Balint and Valasek 2018): each ray's cap
+// starts at MarchOptions::omega, moves a fraction kOmegaGrow of the way to kOmegaMax after every
+// step whose unbounding spheres overlapped, and falls a fraction kOmegaShrink of the way back
+// to 1 after a rollback.
+constexpr double kOmegaMax = 1.95;
+constexpr double kOmegaGrow = 0.5;
+constexpr double kOmegaShrink = 0.5;
+
 /// One ray's march. point() is where the next evaluation goes; advance(f) consumes it.
 struct Marcher {
   TracerKind kind = TracerKind::Sphere;
@@ -69,7 +77,8 @@ struct Marcher {
   bool clipped = false;  // tMin > 0: the march starts on the bounds
   int steps = 0;
   bool done = false, hit = false, atEntry = false;
-  // enhanced
+  // enhanced: omega is this ray's cap on the relaxation, grown after every step whose spheres
+  // overlapped and shrunk after a rollback
   double omega = 1.0, prevT = 0.0, prevR = 0.0, stepLen = 0.0;
   bool fellBack = false;
   double failT = 0.0, failR = 0.0;
@@ -121,8 +130,10 @@ struct Marcher {
           t = prevT + prevR;  // the plain sphere-tracing step from the previous point
           stepLen = prevR;
           fellBack = true;
+          omega = 1.0 + kOmegaShrink * (omega - 1.0);
           break;
         }
+        if (steps > 1 && !fellBack) omega += kOmegaGrow * (kOmegaMax - omega);  // the spheres overlapped
         if (absR < thr) {
           hit = done = true;
           return;
@@ -171,6 +182,13 @@ struct Marcher {
         }
         t += r;
         break;
+    }
+    // A relaxed step past the end of the ray is only a miss when the last point's sphere reaches
+    // the end; else the part between is unchecked: evaluate at the end (its sphere must overlap the
+    // last one, or the step is rolled back as any other).
+    if (kind == TracerKind::Enhanced && t > tEnd && prevT + prevR < tEnd) {
+      t = tEnd;
+      stepLen = tEnd - prevT;
     }
     if (t > tEnd || steps >= mo->maxSteps) done = true;
   }
@@ -361,6 +379,25 @@ class SdfTileTracer : public detail::TileTracer {
   void field(const double* x, const double* y, const double* z, size_t n, double* d) override { evalField(x, y, z, n, d); }
   double invLipschitz() const override { return 1.0 / (prog_.lipschitz() > 0 ? prog_.lipschitz() : 1.0); }
 
+  // No point of [t0, t1] can be a hit: f / L stays at or above the hit threshold, which grows
+  // with t, so the threshold at t1 bounds it on the whole segment.
+  // The ball of radius lo / L about the point at t1 is empty too, so the march may start at its
+  // far side (*advance).
+  bool certifyClear(const Ray& r, double t0, double t1, detail::Counters& c, double* advance) override {
+    *advance = 0.0;
+    if (!cert_) cert_ = std::make_unique<eval::LocalBounds>(prog_);
+    if (!cert_->complete()) return false;
+    const double L = prog_.lipschitz() > 0 ? prog_.lipschitz() : 1.0;
+    ++c.reuseQueries;
+    const eval::LocalBound b = cert_->segment(r.origin + t0 * r.direction, r.origin + t1 * r.direction);
+    if (!(b.lo > L * clearance(r, t1) * (1.0 + 1e-6))) return false;
+    *advance = b.lo / L;
+    return true;
+  }
+  double clearance(const Ray& r, double t) const override {
+    return std::max(opt_.march.epsilon * r.footprint * t, opt_.march.minEpsilon);
+  }
+
  private:
   // Calls f(program, x, y, z, m, idx) for the points of each region (idx: their positions in
   // the input), or once for all points without regions.
@@ -407,6 +444,7 @@ class SdfTileTracer : public detail::TileTracer {
   std::vector<Vec3> rp_, rn_, rg_;  // points, normals and gradients of one region
   std::vector<eval::MaterialSample> rm_;
   std::unique_ptr<eval::LocalBounds> bounds_;
+  std::unique_ptr<eval::LocalBounds> cert_;  // temporal reuse certificates (own query count)
   std::vector<Marcher> marchers_;
   std::vector<uint32_t> active_;
   std::vector<double> xs_, ys_, zs_, ds_;
@@ -435,6 +473,11 @@ Vec3 programNormal(const eval::Program& program, const Vec3& p, double h, eval::
 }
 
 RenderResult renderProgram(const eval::Program& program, const SceneFrame& frame, const RenderOptions& options) {
+  return renderProgram(program, frame, options, FrameReuse{});
+}
+
+RenderResult renderProgram(const eval::Program& program, const SceneFrame& frame, const RenderOptions& options,
+                           const FrameReuse& reuse) {
   if (options.tracer == TracerKind::Vdb)
     throw Error(ErrorKind::InvalidInput, "renderProgram: the vdb tracer renders level sets (sample the scene first)");
   detail::DriverSetup setup;
@@ -444,6 +487,7 @@ RenderResult renderProgram(const eval::Program& program, const SceneFrame& frame
   setup.sceneBounds = b;
   setup.maxDistance = frame.maxDistance;
   setup.clipRays = true;
+  setup.reuse = &reuse;
   // Region pruning for long programs (not for the segment tracer, whose local bounds walk the
   // whole program along each segment, nor for programs with custom functions: they have no local
   // bounds, and cells would split each batch into one call per cell).
