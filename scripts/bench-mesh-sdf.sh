@@ -1,7 +1,8 @@
 #!/bin/sh
 # Sampling a mesh into a level set: `sdfkit sample MESH` next to OpenVDB's own
 # `vdb_tool -mesh2ls` (libopenvdb-tools) at the same voxel size, in one run, wall time and peak RSS
-# by /usr/bin/time -v (docs/benchmarks.md#meshes-as-sdfs-issue-15).
+# by /usr/bin/time -v (docs/benchmarks.md#meshes-as-sdfs-issue-15). vdb_tool gets sdfkit's voxel size
+# (voxel=H); both use a band of 3 voxels.
 #   scripts/bench-mesh-sdf.sh build/apps/sdfkit      (RES="256 512", MESH=armadillo, RUNS=3)
 set -eu
 SDFKIT=${1:-build/apps/sdfkit}
@@ -26,7 +27,8 @@ measure() {  # label, command...: prints "label wall_s peak_MB" (median of RUNS 
 }
 for r in $RES; do
   measure "sdfkit sample --resolution $r" "$SDFKIT" sample "$OFF" -o "$T/s.vdb" --resolution "$r"
-  measure "vdb_tool -mesh2ls d=$r" vdb_tool -read "$T/$MESH.ply" -mesh2ls d="$r" -write "$T/v.vdb"
+  h=$("$SDFKIT" sample "$OFF" -o "$T/s.vdb" --resolution "$r" --json | sed -n 's/.*"voxel_size": *\([0-9.e+-]*\).*/\1/p')
+  measure "vdb_tool -mesh2ls voxel=$h" vdb_tool -read "$T/$MESH.ply" -mesh2ls voxel="$h" -write "$T/v.vdb"
   printf "  voxel sizes: sdfkit %s, vdb_tool %s; active voxels: sdfkit %s, vdb_tool %s\n" \
     "$(vdb_print -l "$T/s.vdb" | grep -i 'voxel size' | head -1 | awk '{print $NF}')" \
     "$(vdb_print -l "$T/v.vdb" | grep -i 'voxel size' | head -1 | awk '{print $NF}')" \
