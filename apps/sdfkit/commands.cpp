@@ -191,7 +191,7 @@ int runSample(const SampleArgs& a) {
   if (!s.report.meshSign.empty()) {
     std::printf("wrote %s: %s active voxels in %s leaves (voxel %.6g), sign by %s, %.3f s, peak %.0f MB\n", a.output.c_str(),
                 withCommas(st.activeVoxels).c_str(), withCommas(st.leafNodes).c_str(), s.report.voxelSize,
-                s.report.meshSign == "pseudonormal" ? "OpenVDB's meshToLevelSet (watertight mesh)" : "winding number",
+                s.report.meshSign == "pseudonormal" ? "pseudonormals (watertight mesh)" : "winding number",
                 total.seconds(), peakRssMb());
     return 0;
   }

@@ -133,7 +133,7 @@ sdf::FileResolver fileResolver() {
         auto f = std::make_shared<sdf::FileField>(*levelSetField(std::move(ls), stem));
         f->warnings = rep.warnings;
         f->description = "mesh " + stem + " sampled at voxel " + std::to_string(m->voxelSize) + ", sign by " +
-                         (rep.sign == sdf::MeshSign::Pseudonormal ? "OpenVDB's meshToLevelSet" : "winding number");
+                         (rep.sign == sdf::MeshSign::Pseudonormal ? "pseudonormals" : "winding number");
         field = f;
       } else {
         std::shared_ptr<const MeshSdf> sdf;

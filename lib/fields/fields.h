@@ -7,10 +7,11 @@
 //    AABB tree); its sign is exact for closed, 2-manifold, consistently oriented meshes without
 //    self-intersections (angle-weighted pseudonormals, Baerentzen & Aanaes 2005), and otherwise
 //    follows the generalised winding number w >= 1/2 (Jacobson et al. 2013), evaluated by the
-//    fast dipole approximation of Barill et al. 2018 (exact solid angles near the query point).
-//  - meshToLevelSet: a watertight mesh goes through OpenVDB's meshToLevelSet; any other mesh gets
-//    OpenVDB's unsigned distances in the band with the sign of the winding number at each voxel,
-//    so a hole never lets the outside sign flood into the inside.
+//    fast approximation of Barill et al. 2018 (two multipole terms far away, exact solid angles
+//    near the query point; within 0.01 of the direct sum on the test meshes).
+//  - meshToLevelSet: OpenVDB's exact unsigned distances in the band, each band voxel signed by the
+//    mesh (pseudonormals or winding number, as MeshSdf), then OpenVDB's signedFloodFill beyond the
+//    band; a hole never lets the outside sign flood into the inside.
 //  - Every call is deterministic (same mesh, same options: same values, any thread count).
 // Third-party types (CGAL, OpenVDB) stay in the .cpp files.
 #include <cstdint>
@@ -79,7 +80,7 @@ struct MeshToLevelSetOptions {
 };
 
 struct MeshToLevelSetReport {
-  sdf::MeshSign sign = sdf::MeshSign::Auto;  ///< the method used (Pseudonormal: OpenVDB's meshToLevelSet)
+  sdf::MeshSign sign = sdf::MeshSign::Auto;  ///< the method used (Auto resolved: Pseudonormal or Winding)
   MeshDiagnosis diagnosis;
   std::vector<std::string> warnings;
   uint64_t activeVoxels = 0;

@@ -109,7 +109,7 @@ struct SampleReport {
   double voxelSize = 0.0;
   Aabb boundsWS;             ///< sampled world-space box
   double seconds = 0.0;
-  /// sampleMesh(): the sign method used ("pseudonormal": OpenVDB's meshToLevelSet, "winding");
+  /// sampleMesh(): the sign method used ("pseudonormal" or "winding", docs/mesh-nodes.md);
   /// empty for scenes.
   std::string meshSign;
   std::vector<std::string> warnings;  ///< the scene's (Scene::warnings) and the mesh's
