@@ -49,6 +49,8 @@ sdfkit_test(test_query_cli SOURCES cli/query_cli_test.cpp LIBS sdfkit_core nlohm
 add_dependencies(test_query_cli sdfkit)
 sdfkit_test(test_check_cli SOURCES cli/check_cli_test.cpp LIBS sdfkit_io nlohmann_json::nlohmann_json)
 add_dependencies(test_check_cli sdfkit)
+sdfkit_test(test_delivery_cli SOURCES cli/delivery_cli_test.cpp LIBS sdfkit_core nlohmann_json::nlohmann_json)
+add_dependencies(test_delivery_cli sdfkit)
 
 if(SDFKIT_BUILD_BENCH)
   add_subdirectory(bench)

@@ -181,7 +181,7 @@ int runSample(const SampleArgs& a) {
   Sampled s = isMeshPath(a.input) ? sampleMeshFile(a.input, o) : sample(loadScene(a.input), o);
   printWarnings(s.report.warnings);
   Stopwatch clock;
-  saveLevelSet(s.levelSet, a.output);
+  saveLevelSet(s.levelSet, a.output, a.input);
   const double tWrite = clock.seconds();
   if (a.json) {
     std::cout << toJson(s.report, s.levelSet, a.output, tWrite, total.seconds()) << "\n";

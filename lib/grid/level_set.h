@@ -88,8 +88,11 @@ Aabb samplingBounds(const eval::Program& program, const std::optional<Aabb>& sce
 SampleOptions sampleOptionsFor(const eval::Program& program, const std::optional<Aabb>& sceneBounds,
                                std::optional<double> voxelSize, std::optional<int> resolution, double halfWidth = 3.0);
 
-/// Writes the level set as a .vdb file (atomically). Calls openvdb::initialize().
-void writeVdb(const LevelSet& levelSet, const std::string& path);
+/// Writes the level set as a .vdb file (atomically). Calls openvdb::initialize(). The grid
+/// carries metadata (what `vdb_print -l` lists): sdfkit_version, sdfkit_voxel_size and, when
+/// `source` is not empty, sdfkit_source (the scene or mesh file name, without its folder, so
+/// that the bytes do not depend on where the input lies). No time stamps: same grid, same bytes.
+void writeVdb(const LevelSet& levelSet, const std::string& path, const std::string& source = "");
 /// Reads the first FloatGrid level set of a .vdb file. Throws Error on failure.
 LevelSet readVdb(const std::string& path);
 

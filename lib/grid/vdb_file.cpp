@@ -93,13 +93,19 @@ void LevelSet::sampleWS(const Vec3* p, size_t n, double* out) const {
   for (size_t i = 0; i < n; ++i) out[i] = sampler.wsSample(openvdb::Vec3d(p[i].x, p[i].y, p[i].z));
 }
 
-void writeVdb(const LevelSet& ls, const std::string& path) {
+void writeVdb(const LevelSet& ls, const std::string& path, const std::string& source) {
   initOpenVdb();
   if (!ls.impl()->grid) throw Error(ErrorKind::Internal, "writeVdb: empty level set");
+  // A copy with its own metadata and the same (shared) tree: the level set is left as it is.
+  openvdb::FloatGrid::Ptr out = ls.impl()->grid->copy();
+  out->insertMeta("sdfkit_version", openvdb::StringMetadata(SDFKIT_VERSION));
+  out->insertMeta("sdfkit_voxel_size", openvdb::DoubleMetadata(ls.voxelSize()));
+  if (!source.empty())
+    out->insertMeta("sdfkit_source", openvdb::StringMetadata(std::filesystem::path(source).filename().string()));
   writeFileAtomically(path, [&](const std::string& tmp) {
     try {
       openvdb::io::File file(tmp);
-      openvdb::GridPtrVec grids{ls.impl()->grid};
+      openvdb::GridPtrVec grids{out};
       file.write(grids);
       file.close();
     } catch (const openvdb::Exception& e) {

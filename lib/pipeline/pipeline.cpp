@@ -176,9 +176,9 @@ Sampled sample(const Scene& scene, const SampleOptions& options) {
   return sample(scene, program, options);
 }
 
-void saveLevelSet(const grid::LevelSet& levelSet, const std::string& path) {
+void saveLevelSet(const grid::LevelSet& levelSet, const std::string& path, const std::string& source) {
   if (!isLevelSetPath(path)) throw Error(ErrorKind::InvalidInput, path + ": expected an output path ending in .vdb");
-  grid::writeVdb(levelSet, path);
+  grid::writeVdb(levelSet, path, source);
 }
 
 grid::LevelSet loadLevelSet(const std::string& path) { return grid::readVdb(path); }

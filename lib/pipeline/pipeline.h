@@ -129,8 +129,10 @@ Sampled sample(const Scene& scene, const SampleOptions& options = {});
 Sampled sampleMesh(const mesh::Mesh& mesh, const SampleOptions& options = {}, const std::string& name = "mesh");
 /// Reads a mesh file and samples it; errors name the file.
 Sampled sampleMeshFile(const std::string& path, const SampleOptions& options = {});
-/// Writes a level set as .vdb (atomically). Throws Error when the path does not end in .vdb.
-void saveLevelSet(const grid::LevelSet& levelSet, const std::string& path);
+/// Writes a level set as .vdb (atomically), with sdfkit's metadata (grid::writeVdb; `source`:
+/// the scene or mesh it was sampled from, stored as its file name). Throws Error when the path
+/// does not end in .vdb.
+void saveLevelSet(const grid::LevelSet& levelSet, const std::string& path, const std::string& source = "");
 /// Reads a .vdb level set.
 grid::LevelSet loadLevelSet(const std::string& path);
 

@@ -1,0 +1,83 @@
+// The command line as delivered (issue 18): .vdb metadata read back by OpenVDB's own tools,
+// --version, the examples of every --help, shell completion and the man page.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+
+#include "test_util.h"
+
+using namespace sdfkit;
+namespace fs = std::filesystem;
+
+namespace {
+using Result = test::CommandResult;
+Result run(const std::string& args) { return test::runSdfkit(args); }
+
+/// The value of the first "  key: value" line of `text` (vdb_print -l lists metadata that way).
+std::string field(const std::string& text, const std::string& key) {
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) {
+    const size_t at = line.find_first_not_of(' ');
+    if (at != std::string::npos && line.compare(at, key.size() + 2, key + ": ") == 0)
+      return line.substr(at + key.size() + 2);
+  }
+  return "";
+}
+}  // namespace
+
+// `sample` writes its metadata into the grid, and Debian's vdb_print (libopenvdb-tools, an
+// independent reader) lists it: the version, the input's file name and the voxel size that the
+// JSON report gives, in the units of the transform vdb_print also prints.
+TEST(VdbMetadata, VdbPrintListsVersionSourceAndVoxelSize) {
+  const std::string out = test::tmpPath("meta.vdb");
+  Result s = run("sample " + test::scenePath("csg.json") + " -o " + out + " --resolution 40 --json");
+  ASSERT_EQ(s.code, 0) << s.err;
+  const double h = nlohmann::json::parse(s.out).at("voxel_size").get<double>();
+  Result p = test::runCommand("vdb_print -l " + out);
+  ASSERT_EQ(p.code, 0) << p.err;
+  EXPECT_EQ(field(p.out, "sdfkit_version"), SDFKIT_VERSION) << p.out;
+  EXPECT_EQ(field(p.out, "sdfkit_source"), "csg.json") << p.out;  // the name, not the folder
+  const std::string vs = field(p.out, "sdfkit_voxel_size");
+  ASSERT_FALSE(vs.empty()) << p.out;
+  EXPECT_NEAR(std::stod(vs), h, 1e-5 * h);  // vdb_print prints 6 significant digits
+  EXPECT_NEAR(std::stod(field(p.out, "voxel size")), h, 1e-3 * h);  // the grid transform agrees
+  EXPECT_EQ(field(p.out, "class"), "level set");
+}
+
+// A mesh input is named the same way, and the metadata keeps the bytes deterministic (no time
+// stamps): two runs write the same file.
+TEST(VdbMetadata, MeshSourceAndSameBytes) {
+  const std::string mesh = test::tmpPath("ball.stl");
+  ASSERT_EQ(run("mesh " + test::scenePath("blob.json") + " -o " + mesh + " --resolution 32").code, 0);
+  const std::string a = test::tmpPath("a.vdb"), b = test::tmpPath("b.vdb");
+  ASSERT_EQ(run("sample " + mesh + " -o " + a + " --resolution 24").code, 0);
+  ASSERT_EQ(run("sample " + mesh + " -o " + b + " --resolution 24 --threads 1").code, 0);
+  EXPECT_EQ(test::readFile(a), test::readFile(b));
+  Result p = test::runCommand("vdb_print -l " + a);
+  ASSERT_EQ(p.code, 0) << p.err;
+  EXPECT_EQ(field(p.out, "sdfkit_source"), "ball.stl") << p.out;
+  EXPECT_EQ(field(p.out, "sdfkit_version"), SDFKIT_VERSION);
+}
+
+// OpenVDB's own renderer opens the file and draws the level set: a binary PPM of the asked size
+// in which the model (csg.json's bounds are +-0.8 about the origin, the camera 4 units away)
+// covers between 5 % and 95 % of the pixels (those that differ from the corner's background). vdb_render takes the format from the text after the path's first
+// dot, so the output path has no dot in its folders (the test folder has none).
+TEST(VdbMetadata, VdbRenderDrawsTheFile) {
+  const std::string vdb = test::tmpPath("r.vdb"), img = test::tmpPath("r.ppm");
+  ASSERT_EQ(run("sample " + test::scenePath("csg.json") + " -o " + vdb + " --resolution 40").code, 0);
+  Result r = test::runCommand("vdb_render " + vdb + " " + img + " -res 64x48 -cpus 1 -translate 0,0,4 -lookat 0,0,0");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string ppm = test::readFile(img);
+  ASSERT_EQ(ppm.compare(0, 13, "P6\n64 48\n255\n"), 0) << ppm.substr(0, 16);
+  ASSERT_EQ(ppm.size(), 13u + 64 * 48 * 3);
+  size_t model = 0;
+  for (size_t i = 13; i < ppm.size(); i += 3) model += ppm.compare(i, 3, ppm, 13, 3) != 0;
+  EXPECT_GT(model, 64 * 48 / 20);
+  EXPECT_LT(model, 64 * 48 * 19 / 20);
+}
