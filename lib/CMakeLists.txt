@@ -7,7 +7,7 @@
 # mesh/self_intersections.cpp (kernel predicates).
 
 add_library(sdfkit_core STATIC
-  core/atomic_file.cpp core/error.cpp core/process.cpp)
+  core/atomic_file.cpp core/error.cpp core/process.cpp core/versions.cpp)
 target_include_directories(sdfkit_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
   $<INSTALL_INTERFACE:include> $<INSTALL_INTERFACE:include/sdfkit>)
 target_link_libraries(sdfkit_core PUBLIC glm::glm)
@@ -46,6 +46,8 @@ target_link_libraries(sdfkit_mesh PUBLIC sdfkit_grid PRIVATE OpenVDB::openvdb TB
 add_library(sdfkit_io STATIC io/mesh_file.cpp io/gltf.cpp io/plain_io.cpp io/plain_writers.cpp io/plain_readers.cpp)
 target_link_libraries(sdfkit_io PUBLIC sdfkit_mesh
   PRIVATE TinyGLTF::TinyGLTF TBB::tbb nlohmann_json::nlohmann_json)
+# tiny_gltf.h has no version macro; its CMake package (Debian's libtinygltf-dev) has the version.
+set_source_files_properties(io/gltf.cpp PROPERTIES COMPILE_DEFINITIONS SDFKIT_TINYGLTF_VERSION="${TinyGLTF_VERSION}")
 
 # Ray marching and level-set ray tracing; OpenVDB only in render/vdb_tracer.cpp.
 # stb (Debian's libstb-dev) provides stb_image_write and stb_easy_font.

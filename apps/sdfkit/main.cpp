@@ -177,7 +177,12 @@ CLI::App* addQueryCommand(CLI::App& app, sdfkit::app::QueryArgs& q) {
 
 int main(int argc, char** argv) {
   CLI::App app{"sdfkit: signed distance functions to sparse level sets, meshes and images"};
-  app.set_version_flag("--version", std::string("sdfkit ") + SDFKIT_VERSION);
+  // "sdfkit X.Y.Z", then one "LIBRARY VERSION" line per library it is built with.
+  app.set_version_flag("--version", [] {
+    std::string text = std::string("sdfkit ") + SDFKIT_VERSION;
+    for (const sdfkit::LibraryVersion& v : sdfkit::libraryVersions()) text += "\n" + v.name + " " + v.version;
+    return text;
+  });
   app.require_subcommand(1);
   app.footer("Exit codes: 0 ok, 1 check failed (check --max-error), 2 bad input (file, option; nothing written), "
              "3 refused for resources (the job's estimated memory exceeds --max-memory), 4 internal error.");

@@ -16,6 +16,7 @@
 #include <string>
 
 #include "core/math.h"
+#include "core/versions.h"
 #include "eval/program.h"
 
 namespace sdfkit::grid {
@@ -93,6 +94,8 @@ SampleOptions sampleOptionsFor(const eval::Program& program, const std::optional
 /// `source` is not empty, sdfkit_source (the scene or mesh file name, without its folder, so
 /// that the bytes do not depend on where the input lies). No time stamps: same grid, same bytes.
 void writeVdb(const LevelSet& levelSet, const std::string& path, const std::string& source = "");
+/// OpenVDB and TBB, as this module was compiled with them.
+std::vector<LibraryVersion> libraryVersions();
 /// Reads the first FloatGrid level set of a .vdb file. Throws Error on failure.
 LevelSet readVdb(const std::string& path);
 

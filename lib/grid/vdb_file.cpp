@@ -3,6 +3,7 @@
 #include <openvdb/io/Stream.h>
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/Interpolation.h>
+#include <tbb/version.h>
 
 #include <cctype>
 #include <cstdio>
@@ -113,6 +114,10 @@ void writeVdb(const LevelSet& ls, const std::string& path, const std::string& so
     }
     makeUuidDeterministic(tmp, path);
   });
+}
+
+std::vector<LibraryVersion> libraryVersions() {
+  return {{"OpenVDB", OPENVDB_LIBRARY_VERSION_STRING}, {"TBB", TBB_VERSION_STRING}};
 }
 
 LevelSet readVdb(const std::string& path) {

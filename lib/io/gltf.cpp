@@ -388,4 +388,6 @@ mesh::Mesh readGltf(const std::string& path) {
   return out;
 }
 
+std::vector<LibraryVersion> libraryVersions() { return {{"tinygltf", SDFKIT_TINYGLTF_VERSION}}; }
+
 }  // namespace sdfkit::io

@@ -4,6 +4,7 @@
 // is atomic (core/atomic_file.h). Readers return the same flat Mesh.
 #include <string>
 
+#include "core/versions.h"
 #include "mesh/mesh.h"
 
 namespace sdfkit::io {
@@ -39,5 +40,8 @@ mesh::Mesh readGltf(const std::string& path);
 /// .stl, .ply, .obj, .off (format must be one of them).
 void writePlainMesh(const mesh::Mesh& mesh, const std::string& path, MeshFormat format, const WriteOptions& options);
 mesh::Mesh readPlainMesh(const std::string& path, MeshFormat format);
+
+/// tinygltf, as this module was built with it.
+std::vector<LibraryVersion> libraryVersions();
 
 }  // namespace sdfkit::io

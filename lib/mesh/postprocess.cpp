@@ -17,6 +17,7 @@
 
 #include "core/error.h"
 #include "core/process.h"
+#include "core/versions.h"
 #include "mesh/self_intersections.h"
 #include "mesh/vdb_mesher.h"
 
@@ -494,5 +495,9 @@ void decimateOnce(Mesh& mesh, const DecimateOptions& opt, const std::vector<uint
 }
 
 }  // namespace
+
+std::vector<LibraryVersion> libraryVersions() {
+  return {{"OpenMesh", std::to_string(OM_GET_VER) + "." + std::to_string(OM_GET_MAJ) + "." + std::to_string(OM_GET_MIN)}};
+}
 
 }  // namespace sdfkit::mesh

@@ -4,6 +4,7 @@
 // 2-manifold (OpenMesh's collapse checks refuse topology-changing collapses).
 #include <cstdint>
 
+#include "core/versions.h"
 #include "eval/program.h"
 #include "mesh/mesh.h"
 
@@ -40,5 +41,8 @@ void weldAndClean(Mesh& mesh, bool weld, PostStats* stats = nullptr);
 /// with the vertices around remaining pairs locked all failed). Normals are recomputed from `program` when given, else from the faces.
 /// Throws Error(InvalidInput) if neither bound is set.
 void decimate(Mesh& mesh, const DecimateOptions& options, const eval::Program* program, PostStats* stats = nullptr);
+
+/// OpenMesh, as this module was compiled with it.
+std::vector<LibraryVersion> libraryVersions();
 
 }  // namespace sdfkit::mesh

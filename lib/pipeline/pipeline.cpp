@@ -183,6 +183,16 @@ void saveLevelSet(const grid::LevelSet& levelSet, const std::string& path, const
 
 grid::LevelSet loadLevelSet(const std::string& path) { return grid::readVdb(path); }
 
+std::vector<LibraryVersion> libraryVersions() {
+  std::vector<LibraryVersion> all;
+  for (auto module : {grid::libraryVersions, validate::libraryVersions, mesh::libraryVersions, io::libraryVersions,
+                      coreLibraryVersions})
+    for (LibraryVersion& v : module()) all.push_back(std::move(v));
+  // OpenVDB, CGAL, OpenMesh, tinygltf, TBB, GLM: TBB comes with OpenVDB (grid), after the others.
+  std::stable_partition(all.begin(), all.end(), [](const LibraryVersion& v) { return v.name != "TBB" && v.name != "GLM"; });
+  return all;
+}
+
 void validateSamplingOptions(std::optional<double> voxelSize, std::optional<int> resolution,
                              std::optional<double> halfWidth) {
   if (voxelSize && resolution) throwOptionError("voxel_size", "exclusive with resolution: give one of them");

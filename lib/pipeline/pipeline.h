@@ -136,6 +136,10 @@ void saveLevelSet(const grid::LevelSet& levelSet, const std::string& path, const
 /// Reads a .vdb level set.
 grid::LevelSet loadLevelSet(const std::string& path);
 
+/// The libraries sdfkit is built with and their versions (from their version macros, gathered
+/// by each module): OpenVDB, CGAL, OpenMesh, tinygltf, TBB, GLM, in this order.
+std::vector<LibraryVersion> libraryVersions();
+
 // ---------------------------------------------------------------------------------------------
 // Meshing
 

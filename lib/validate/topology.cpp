@@ -15,6 +15,7 @@
 
 #include "validate/cgal_mesh.h"
 #include "validate/validate.h"
+#include "core/versions.h"
 
 namespace PMP = CGAL::Polygon_mesh_processing;
 
@@ -161,5 +162,9 @@ TopologyReport analyzeTopology(const mesh::Mesh& m, const TopologyOptions& optio
   }
   return r;
 }
+
+#define SDFKIT_STRINGIZE2(x) #x
+#define SDFKIT_STRINGIZE(x) SDFKIT_STRINGIZE2(x)
+std::vector<LibraryVersion> libraryVersions() { return {{"CGAL", SDFKIT_STRINGIZE(CGAL_VERSION)}}; }
 
 }  // namespace sdfkit::validate

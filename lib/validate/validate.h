@@ -22,6 +22,8 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+
+#include "core/versions.h"
 #include <string>
 #include <vector>
 
@@ -264,5 +266,8 @@ Comparison compare(const Field& a, const Field& b, const CompareOptions& options
 
 /// Distances expressed in voxels: value / voxelSize.
 DistanceStats inVoxels(const DistanceStats& stats, double voxelSize);
+
+/// CGAL, as this module was compiled with it.
+std::vector<LibraryVersion> libraryVersions();
 
 }  // namespace sdfkit::validate

@@ -26,7 +26,8 @@ Result run(const std::string& args) { return test::runSdfkit(args); }
 }  // namespace
 
 TEST(Cli, VersionAndHelp) {
-  EXPECT_EQ(run("--version").out, std::string("sdfkit ") + SDFKIT_VERSION + "\n");
+  const std::string v = run("--version").out;  // the library lines: Version.* in delivery_cli_test.cpp
+  EXPECT_EQ(v.substr(0, v.find('\n') + 1), std::string("sdfkit ") + SDFKIT_VERSION + "\n");
   Result h = run("--help");
   EXPECT_EQ(h.code, 0);
   EXPECT_NE(h.out.find("mesh"), std::string::npos);

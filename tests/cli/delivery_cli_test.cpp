@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "test_util.h"
 
@@ -28,7 +29,52 @@ std::string field(const std::string& text, const std::string& key) {
   }
   return "";
 }
+
+std::vector<std::string> lines(const std::string& text) {
+  std::vector<std::string> out;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) out.push_back(line);
+  return out;
+}
+
+/// "10.0.1", "2.7.0+dfsg-2", "1:9.0-4+b1" -> {10, 0, 1}, {2, 7, 0}, {9, 0}: the upstream numbers.
+std::vector<long> versionNumbers(std::string v) {
+  if (size_t colon = v.find(':'); colon != std::string::npos) v = v.substr(colon + 1);  // epoch
+  v = v.substr(0, v.find_first_not_of("0123456789."));
+  std::vector<long> out;
+  std::istringstream in(v);
+  for (std::string part; std::getline(in, part, '.');)
+    if (!part.empty()) out.push_back(std::stol(part));
+  return out;
+}
+bool sameVersion(std::vector<long> a, std::vector<long> b) {  // 9.0 == 9.0.0
+  while (a.size() < b.size()) a.push_back(0);
+  while (b.size() < a.size()) b.push_back(0);
+  return !a.empty() && a == b;
+}
 }  // namespace
+
+// `--version`: "sdfkit X.Y.Z", then one "NAME VERSION" line per library, taken from the
+// libraries' version macros at build time; each agrees with the version of the Debian package
+// that installed the headers (dpkg, an independent source).
+TEST(Version, PrintsTheLibraryVersionsAsDebianInstalledThem) {
+  Result r = run("--version");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::vector<std::string> l = lines(r.out);
+  const std::vector<std::pair<std::string, std::string>> libs = {
+      {"OpenVDB", "libopenvdb-dev"}, {"CGAL", "libcgal-dev"}, {"OpenMesh", "libopenmesh-dev"},
+      {"tinygltf", "libtinygltf-dev"}, {"TBB", "libtbb-dev"},    {"GLM", "libglm-dev"}};
+  ASSERT_EQ(l.size(), 1 + libs.size()) << r.out;
+  EXPECT_EQ(l[0], std::string("sdfkit ") + SDFKIT_VERSION);
+  for (size_t i = 0; i < libs.size(); ++i) {
+    SCOPED_TRACE(libs[i].first);
+    ASSERT_EQ(l[i + 1].compare(0, libs[i].first.size() + 1, libs[i].first + " "), 0) << l[i + 1];
+    const std::string ours = l[i + 1].substr(libs[i].first.size() + 1);
+    Result d = test::runCommand("dpkg-query -W -f='${Version}' " + libs[i].second);
+    ASSERT_EQ(d.code, 0) << d.err;
+    EXPECT_TRUE(sameVersion(versionNumbers(ours), versionNumbers(d.out))) << ours << " vs Debian's " << d.out;
+  }
+}
 
 // `sample` writes its metadata into the grid, and Debian's vdb_print (libopenvdb-tools, an
 // independent reader) lists it: the version, the input's file name and the voxel size that the
