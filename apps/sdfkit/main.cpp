@@ -14,6 +14,18 @@
 
 namespace {
 
+const char* const kExitCodes =
+    "Exit codes: 0 ok, 1 check failed (check --max-error), 2 bad input (file, option; nothing written), "
+    "3 refused for resources (the job's estimated memory exceeds --max-memory), 4 internal error.";
+
+/// The end of a command's --help: examples (run from the source folder; they write into the
+/// current folder; tests/cli/delivery_cli_test.cpp runs every one), then the exit codes.
+void setExamples(CLI::App* cmd, std::initializer_list<const char*> examples) {
+  std::string text = "Examples (from the sdfkit source folder):\n";
+  for (const char* e : examples) text += std::string("  ") + e + "\n";
+  cmd->footer(text + "\n" + kExitCodes);
+}
+
 void addResolution(CLI::App* cmd, sdfkit::app::ResolutionArgs& r) {
   auto* vs = cmd->add_option("--voxel-size", r.voxelSize, "Voxel edge length in world units");
   auto* rs = cmd->add_option("--resolution", r.resolution,
@@ -46,6 +58,10 @@ CLI::App* addMeshCommand(CLI::App& app, sdfkit::app::MeshArgs& meshArgs) {
   mesh->add_flag("--weld", meshArgs.weld, "Merge vertices with identical positions before cleaning");
   mesh->add_option("--max-memory", meshArgs.maxMemory,
                    "Refuse (exit 3) a job whose estimated peak memory exceeds SIZE, e.g. 4G or 512M (default: 75% of physical memory)");
+  setExamples(mesh, {"sdfkit mesh data/scenes/csg.json -o csg.glb",
+                     "sdfkit mesh data/scenes/showcase.json -o showcase.stl --resolution 128 --ascii",
+                     "sdfkit mesh data/meshes/bracket.off -o bracket.ply --resolution 96 --json",
+                     "sdfkit sample data/scenes/blob.json -o blob.vdb && sdfkit mesh blob.vdb -o blob.obj --method mc"});
   return mesh;
 }
 
@@ -62,6 +78,9 @@ CLI::App* addSampleCommand(CLI::App& app, sdfkit::app::SampleArgs& sampleArgs) {
   sample->add_flag("--dense", sampleArgs.dense, "Evaluate every voxel of the bounds (baseline for comparisons)");
   sample->add_option("--max-memory", sampleArgs.maxMemory,
                      "Refuse (exit 3) a job whose estimated peak memory exceeds SIZE, e.g. 4G or 512M (default: 75% of physical memory)");
+  setExamples(sample, {"sdfkit sample data/scenes/csg.json -o csg.vdb --resolution 128",
+                       "sdfkit sample data/meshes/pebble.off -o pebble.vdb --resolution 48 --sign winding --json",
+                       "sdfkit sample data/scenes/gyroid.json -o gyroid.vdb --voxel-size 0.05 --half-width 2"});
   return sample;
 }
 
@@ -69,6 +88,7 @@ CLI::App* addInfoCommand(CLI::App& app, sdfkit::app::InfoArgs& infoArgs) {
   auto* info = app.add_subcommand("info", "Describe a scene: nodes, bounds, Lipschitz bound, materials");
   info->add_option("input", infoArgs.input, "Scene file (.json)")->required();
   info->add_flag("--json", infoArgs.json, "Print one JSON object on stdout");
+  setExamples(info, {"sdfkit info data/scenes/showcase.json", "sdfkit info data/scenes/csg.json --json"});
   return info;
 }
 
@@ -106,6 +126,10 @@ CLI::App* addRenderCommand(CLI::App& app, sdfkit::app::RenderArgs& renderArgs) {
   addResolution(render, renderArgs.res);
   render->add_option("--threads", renderArgs.threads, "Worker threads (default 0: all cores)");
   render->add_flag("--json", renderArgs.json, "Print one JSON report on stdout");
+  setExamples(render, {"sdfkit render data/scenes/csg.json -o csg.png --shadows --ao",
+                       "sdfkit render data/scenes/showcase.json -o showcase.png --tracer enhanced --width 320 --height 180",
+                       "sdfkit render data/scenes/blob.json -o orbit-%03d.png --frames 4 --orbit 90",
+                       "sdfkit sample data/scenes/csg.json -o csg.vdb && sdfkit render csg.vdb -o csg-vdb.png"});
   return render;
 }
 
@@ -123,6 +147,9 @@ CLI::App* addCheckCommand(CLI::App& app, sdfkit::app::CheckArgs& checkArgs) {
   check->add_flag("!--no-self-intersections", checkArgs.selfIntersections, "Skip the self-intersection test");
   check->add_option("--threads", checkArgs.threads, "Worker threads (default 0: all cores)");
   check->add_flag("--json", checkArgs.json, "Print one JSON report on stdout (schema: docs/validation.md)");
+  setExamples(check, {"sdfkit mesh data/scenes/blob.json -o blob.glb --resolution 128",
+                      "sdfkit check data/scenes/blob.json blob.glb --resolution 128 --max-error 0.5vox",
+                      "sdfkit check blob.glb --json"});
   return check;
 }
 
@@ -144,6 +171,9 @@ CLI::App* addEvalCommand(CLI::App& app, sdfkit::app::EvalArgs& evalArgs) {
       ->check(CLI::Range(0.0, 1.0));
   evalCmd->add_option("-o,--output", evalArgs.output,
                       "With --random: write the training set x,y,z,distance,gx,gy,gz to FILE (.csv or .npy) instead of stdout");
+  setExamples(evalCmd, {"sdfkit eval data/scenes/csg.json --random 5 --gradient --material",
+                        "sdfkit eval data/scenes/csg.json --random 100000 --near-surface 0.02 -o train.npy",
+                        "echo '0 0 0' | sdfkit eval data/scenes/showcase.json --points - --format json"});
   return evalCmd;
 }
 
@@ -170,6 +200,8 @@ CLI::App* addQueryCommand(CLI::App& app, sdfkit::app::QueryArgs& q) {
   cmd->add_option("--max-cells", q.maxCells, "shape-cast: cells of the moving shape examined at most (default 2000000)");
   cmd->add_flag("--local-bounds", q.localBounds, "raycast, sweep: segment tracing with local Lipschitz bounds (fewer steps on grazing rays)");
   cmd->add_flag("--stats", q.stats, "Print a summary (counts, seconds) on stderr");
+  setExamples(cmd, {"sdfkit query data/scenes/csg.json sweep --sphere 0.1 --from -3,0.6,0.6 --to 3,0.6,0.6",
+                    "sdfkit query data/scenes/csg.json shape-cast data/scenes/blob.json --from -3,0.6,0.6 --to 3,0.6,0.6 --json"});
   return cmd;
 }
 
@@ -184,8 +216,8 @@ int main(int argc, char** argv) {
     return text;
   });
   app.require_subcommand(1);
-  app.footer("Exit codes: 0 ok, 1 check failed (check --max-error), 2 bad input (file, option; nothing written), "
-             "3 refused for resources (the job's estimated memory exceeds --max-memory), 4 internal error.");
+  setExamples(&app, {"sdfkit mesh data/scenes/csg.json -o csg.glb", "sdfkit render data/scenes/csg.json -o csg.png",
+                     "sdfkit mesh --help"});
 
   sdfkit::app::MeshArgs meshArgs;
   sdfkit::app::SampleArgs sampleArgs;

@@ -2,6 +2,7 @@
 // --version, the examples of every --help, shell completion and the man page.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -52,7 +53,83 @@ bool sameVersion(std::vector<long> a, std::vector<long> b) {  // 9.0 == 9.0.0
   while (b.size() < a.size()) b.push_back(0);
   return !a.empty() && a == b;
 }
+/// The commands listed under "Subcommands:" in `sdfkit --help` (so a new command is covered).
+std::vector<std::string> subcommands() {
+  std::vector<std::string> out;
+  bool in = false;
+  for (const std::string& line : lines(run("--help").out)) {
+    if (line.rfind("Subcommands:", 0) == 0) { in = true; continue; }
+    if (!in) continue;
+    if (line.empty() || line[0] != ' ') break;
+    std::istringstream words(line);
+    std::string name;
+    words >> name;
+    out.push_back(name);
+  }
+  return out;
+}
+
+/// The lines of the "Examples" section of a help text, without their indentation.
+std::vector<std::string> examples(const std::string& help) {
+  std::vector<std::string> out;
+  bool in = false;
+  for (const std::string& line : lines(help)) {
+    if (line.rfind("Examples", 0) == 0) { in = true; continue; }
+    if (!in) continue;
+    if (line.empty()) break;
+    out.push_back(line.substr(line.find_first_not_of(' ')));
+  }
+  return out;
+}
+
+/// A fresh folder with `data` (the source's data/) and `bin/sdfkit` (the built executable), in
+/// which an example runs as written: inputs from data/, outputs into the folder.
+std::string exampleFolder(const std::string& name) {
+  const std::string dir = test::tmpPath("examples-" + name);
+  fs::remove_all(dir);
+  fs::create_directories(dir + "/bin");
+  fs::create_directory_symlink(std::string(SDFKIT_SOURCE_DIR) + "/data", dir + "/data");
+  fs::create_symlink(SDFKIT_BINARY, dir + "/bin/sdfkit");
+  return dir;
+}
+
+/// Single quotes for sh.
+std::string quoted(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
 }  // namespace
+
+// Every command's --help ends with examples and the exit codes, and every example runs (exit 0)
+// as written, from a folder laid out as the source folder, with its outputs written there.
+TEST(Help, EveryCommandEndsWithExamplesThatRunAndTheExitCodes) {
+  const std::vector<std::string> commands = subcommands();
+  ASSERT_GE(commands.size(), 7u);  // mesh sample info render check eval query at least
+  for (const std::string& c : commands) {
+    SCOPED_TRACE(c);
+    Result h = run(c + " --help");
+    ASSERT_EQ(h.code, 0) << h.err;
+    const std::vector<std::string> ex = examples(h.out);
+    EXPECT_GE(ex.size(), 2u) << h.out;
+    EXPECT_TRUE(std::any_of(ex.begin(), ex.end(), [&](const std::string& e) {
+      return e.find("sdfkit " + c + " ") != std::string::npos;  // examples of this command
+    })) << h.out;
+    const size_t exitAt = h.out.find("Exit codes: 0 ok, 1 check failed");
+    EXPECT_NE(exitAt, std::string::npos) << h.out;
+    EXPECT_GT(exitAt, h.out.find("Examples"));  // the help ends with them
+    EXPECT_NE(h.out.find("2 bad input", exitAt), std::string::npos);
+    EXPECT_NE(h.out.find("4 internal error", exitAt), std::string::npos);
+    const std::string dir = exampleFolder(c);
+    for (const std::string& e : ex) {
+      SCOPED_TRACE(e);
+      EXPECT_NE(e.find("sdfkit "), std::string::npos);
+      Result r = test::runCommand("cd " + quoted(dir) + " && PATH=" + quoted(dir + "/bin") + ":\"$PATH\" sh -c " +
+                                  quoted(e) + " >/dev/null");
+      EXPECT_EQ(r.code, 0) << r.err;
+    }
+  }
+}
 
 // `--version`: "sdfkit X.Y.Z", then one "NAME VERSION" line per library, taken from the
 // libraries' version macros at build time; each agrees with the version of the Debian package
