@@ -6,6 +6,7 @@
 #include <iostream>
 
 #include "check_command.h"
+#include "cli_docs.h"
 #include "commands.h"
 #include "render_command.h"
 #include "eval_command.h"
@@ -233,6 +234,11 @@ int main(int argc, char** argv) {
   CLI::App* evalCmd = addEvalCommand(app, evalArgs);
   sdfkit::app::QueryArgs queryArgs;
   CLI::App* queryCmd = addQueryCommand(app, queryArgs);
+  std::string shell;
+  CLI::App* completion = app.add_subcommand("completion", "Print a shell completion script (bash or zsh) for sdfkit");
+  completion->add_option("shell", shell, "bash | zsh")->required()->check(CLI::IsMember({"bash", "zsh"}));
+  setExamples(completion, {"sdfkit completion bash > sdfkit.bash && . ./sdfkit.bash",
+                           "sdfkit completion zsh > _sdfkit"});
 
   try {
     app.parse(argc, argv);
@@ -265,6 +271,10 @@ int main(int argc, char** argv) {
     if (*check) return finish(sdfkit::app::runCheck(checkArgs));
     if (*evalCmd) return sdfkit::app::runEval(evalArgs, std::cin, std::cout);
     if (*queryCmd) return finish(sdfkit::app::runQuery(queryArgs));
+    if (*completion) {
+      std::cout << (shell == "bash" ? sdfkit::app::bashCompletion(app) : sdfkit::app::zshCompletion(app));
+      return 0;
+    }
   } catch (const sdfkit::Error& e) {
     std::cerr << "sdfkit: error: " << sdfkit::app::cliMessage(e) << "\n";
     return sdfkit::exitCodeFor(e.kind());

@@ -131,6 +131,119 @@ TEST(Help, EveryCommandEndsWithExamplesThatRunAndTheExitCodes) {
   }
 }
 
+namespace {
+
+/// The option names of a --help text: the first word of each line of its "Options:" section,
+/// split at commas, without CLI11's "{false}" default markers ("--reuse,--no-reuse{false}").
+std::vector<std::string> helpOptions(const std::string& help) {
+  std::vector<std::string> out;
+  bool in = false;
+  for (const std::string& line : lines(help)) {
+    if (line == "Options:") { in = true; continue; }
+    if (!in) continue;
+    if (line.empty() || line[0] != ' ') break;
+    std::istringstream words(line);
+    std::string first;
+    words >> first;
+    if (first.empty() || first[0] != '-') continue;  // a wrapped description
+    std::istringstream names(first);
+    for (std::string n; std::getline(names, n, ',');) out.push_back(n.substr(0, n.find('{')));
+  }
+  return out;
+}
+
+/// The words bash's completion offers for the command line `words` (the last one is being
+/// completed), with `sdfkit completion bash` sourced, in the folder `dir`.
+std::vector<std::string> bashCompletes(const std::vector<std::string>& words, const std::string& dir) {
+  std::string array;
+  for (const std::string& w : words) array += " " + quoted(w);
+  const std::string script = "cd " + quoted(dir) + " && source <(" + std::string(SDFKIT_BINARY) +
+                             " completion bash) && COMP_WORDS=(" + array + ") && COMP_CWORD=" +
+                             std::to_string(words.size() - 1) + " && _sdfkit && printf '%s\\n' \"${COMPREPLY[@]}\"";
+  Result r = test::runCommand("bash -c " + quoted(script));
+  EXPECT_EQ(r.code, 0) << r.err;
+  std::vector<std::string> out;
+  for (const std::string& l : lines(r.out))
+    if (!l.empty()) out.push_back(l);
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+std::vector<std::string> sorted(std::vector<std::string> v) {
+  std::sort(v.begin(), v.end());
+  return v;
+}
+}  // namespace
+
+// The bash script registers itself for sdfkit, and completes what --help lists: the commands,
+// each command's options, the values of an option with a fixed set, file names for inputs and
+// text values, nothing for numbers.
+TEST(Completion, BashCompletesCommandsOptionsValuesAndFiles) {
+  Result reg = test::runCommand("bash -c " + quoted("source <(" + std::string(SDFKIT_BINARY) +
+                                                    " completion bash) && complete -p sdfkit"));
+  ASSERT_EQ(reg.code, 0) << reg.err;
+  EXPECT_NE(reg.out.find("-F _sdfkit sdfkit"), std::string::npos) << reg.out;
+
+  const std::string dir = test::tmpPath("completion");
+  fs::create_directories(dir);
+  test::writeFile(dir + "/scene.json", "{}");
+  test::writeFile(dir + "/scout.glb", "");
+  test::writeFile(dir + "/other.txt", "");
+
+  EXPECT_EQ(bashCompletes({"sdfkit", "me"}, dir), std::vector<std::string>{"mesh"});
+  EXPECT_EQ(bashCompletes({"sdfkit", "qu"}, dir), std::vector<std::string>{"query"});
+  std::vector<std::string> all = bashCompletes({"sdfkit", ""}, dir);
+  for (const std::string& c : subcommands()) EXPECT_TRUE(std::binary_search(all.begin(), all.end(), c)) << c;
+  for (const std::string& c : subcommands()) {
+    SCOPED_TRACE(c);
+    const std::vector<std::string> offered = bashCompletes({"sdfkit", c, "-"}, dir);
+    const std::vector<std::string> listed = helpOptions(run(c + " --help").out);
+    EXPECT_FALSE(listed.empty());
+    EXPECT_EQ(offered, sorted(listed));
+  }
+  EXPECT_EQ(bashCompletes({"sdfkit", "mesh", "x.json", "--meth"}, dir), std::vector<std::string>{"--method"});
+  // The choices that --help prints as TEXT:{vdb,mc,dc}.
+  EXPECT_EQ(bashCompletes({"sdfkit", "mesh", "x.json", "--method", ""}, dir), sorted({"vdb", "mc", "dc"}));
+  EXPECT_EQ(bashCompletes({"sdfkit", "mesh", "x.json", "--method", "d"}, dir), std::vector<std::string>{"dc"});
+  EXPECT_EQ(bashCompletes({"sdfkit", "eval", "x.json", "--format", ""}, dir), sorted({"csv", "json"}));
+  // Inputs and text values: file names.
+  EXPECT_EQ(bashCompletes({"sdfkit", "mesh", "sc"}, dir), sorted({"scene.json", "scout.glb"}));
+  EXPECT_EQ(bashCompletes({"sdfkit", "render", "scene.json", "-o", "ot"}, dir), std::vector<std::string>{"other.txt"});
+  // Numbers: nothing.
+  EXPECT_TRUE(bashCompletes({"sdfkit", "mesh", "scene.json", "--resolution", ""}, dir).empty());
+  // A positional with a fixed set (query's kind) offers it besides file names.
+  EXPECT_EQ(bashCompletes({"sdfkit", "query", "scene.json", "sh"}, dir), std::vector<std::string>{"shape-cast"});
+  EXPECT_EQ(bashCompletes({"sdfkit", "completion", "z"}, dir), std::vector<std::string>{"zsh"});
+}
+
+// The zsh script parses (zsh -n), and sourced after compinit it registers _sdfkit for sdfkit.
+// It lists every command and, for each, every option of its --help.
+TEST(Completion, ZshScriptParsesAndRegisters) {
+  const std::string script = test::tmpPath("_sdfkit");
+  Result gen = run("completion zsh > " + script);
+  ASSERT_EQ(gen.code, 0) << gen.err;
+  if (test::runCommand("command -v zsh").code != 0) GTEST_SKIP() << "zsh is not installed (scripts/install-deps.sh installs it)";
+  Result syntax = test::runCommand("zsh -n " + script);
+  EXPECT_EQ(syntax.code, 0) << syntax.err;
+  const std::string dump = test::tmpPath("zcompdump");
+  Result reg = test::runCommand("zsh -fc " + quoted("autoload -U compinit && compinit -u -d " + dump + " && source " +
+                                                    script + " && whence -w _sdfkit && print -r -- $_comps[sdfkit]"));
+  ASSERT_EQ(reg.code, 0) << reg.err;
+  EXPECT_EQ(reg.out, "_sdfkit: function\n_sdfkit\n");
+  const std::string text = test::readFile(script);
+  for (const std::string& c : subcommands()) {
+    SCOPED_TRACE(c);
+    EXPECT_NE(text.find("    '" + c + ":"), std::string::npos);
+    const size_t at = text.find("    " + c + ")\n");
+    ASSERT_NE(at, std::string::npos);
+    const std::string block = text.substr(at, text.find(";;", at) - at);
+    for (const std::string& o : helpOptions(run(c + " --help").out))
+      EXPECT_TRUE(block.find("'" + o + "[") != std::string::npos || block.find("," + o + "}") != std::string::npos ||
+                  block.find("{" + o + ",") != std::string::npos)
+          << o;
+  }
+}
+
 // `--version`: "sdfkit X.Y.Z", then one "NAME VERSION" line per library, taken from the
 // libraries' version macros at build time; each agrees with the version of the Debian package
 // that installed the headers (dpkg, an independent source).
