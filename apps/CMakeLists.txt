@@ -8,3 +8,15 @@ if(NOT SDFKIT_SANITIZE)
   target_link_options(sdfkit PRIVATE -static)
 endif()
 add_dependencies(sdfkit sdfkit-core)
+
+# Generated from the command line's definition at build time (sdfkit man / completion): the man
+# page and the completion scripts, installed with the package (cmake/package.cmake).
+set(SDFKIT_GENERATED_DOCS ${CMAKE_CURRENT_BINARY_DIR}/sdfkit.1 ${CMAKE_CURRENT_BINARY_DIR}/sdfkit.bash
+  ${CMAKE_CURRENT_BINARY_DIR}/_sdfkit)
+add_custom_command(OUTPUT ${SDFKIT_GENERATED_DOCS}
+  COMMAND sh -c "\"$1\" man > sdfkit.1 && \"$1\" completion bash > sdfkit.bash && \"$1\" completion zsh > _sdfkit"
+          sh $<TARGET_FILE:sdfkit-core>
+  WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
+  DEPENDS sdfkit-core
+  COMMENT "Generating the sdfkit man page and completion scripts" VERBATIM)
+add_custom_target(sdfkit-docs ALL DEPENDS ${SDFKIT_GENERATED_DOCS})

@@ -1,5 +1,5 @@
 # `cmake --install build --prefix DIR` installs the static libraries, the public headers under
-# include/sdfkit/, the sdfkit command and lib/cmake/sdfkit/sdfkitConfig.cmake (+ version file)
+# include/sdfkit/, the sdfkit command, its man page (share/man/man1/sdfkit.1) and completion scripts, and lib/cmake/sdfkit/sdfkitConfig.cmake (+ version file)
 # exporting sdfkit::sdfkit and one target per module (sdfkit::core ... sdfkit::query, sdfkit::pipeline).
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
@@ -14,6 +14,11 @@ install(TARGETS ${_sdfkit_targets} EXPORT sdfkitTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} ${CMAKE_INSTALL_INCLUDEDIR}/sdfkit)
 install(TARGETS sdfkit sdfkit-core RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# The man page and the completion scripts, generated at build time (apps/CMakeLists.txt).
+install(FILES ${PROJECT_BINARY_DIR}/apps/sdfkit.1 DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)
+install(FILES ${PROJECT_BINARY_DIR}/apps/sdfkit.bash DESTINATION ${CMAKE_INSTALL_DATADIR}/bash-completion/completions
+  RENAME sdfkit)
+install(FILES ${PROJECT_BINARY_DIR}/apps/_sdfkit DESTINATION ${CMAKE_INSTALL_DATADIR}/zsh/vendor-completions)
 # Public headers. The two that include OpenVDB's and CGAL's headers are internal to their TUs.
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/lib/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/sdfkit
   FILES_MATCHING PATTERN "*.h"

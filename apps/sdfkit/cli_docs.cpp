@@ -18,6 +18,8 @@ struct OptionInfo {
   bool numeric = false;              ///< INT, FLOAT...: nothing to complete (TEXT: a file name)
   bool positional = false;
   std::string positionalName;
+  std::string type;  ///< CLI11's type name: FLOAT, TEXT:{a,b}, ...
+  bool required = false;
 };
 
 struct CommandInfo {
@@ -42,6 +44,8 @@ OptionInfo infoOf(const CLI::Option& o) {
   i.choices = choicesOf(o.get_type_name());
   i.takesValue = o.get_items_expected_max() > 0;  // flags expect none
   const std::string type = o.get_type_name();
+  i.type = type;
+  i.required = o.get_required();
   i.numeric = i.choices.empty() && type.rfind("TEXT", 0) != 0 && !type.empty();
   i.positional = o.get_positional() && i.names.empty();
   if (i.positional) i.positionalName = o.get_name(true);
@@ -217,6 +221,84 @@ std::string zshCompletion(const CLI::App& app) {
   return z.str();
 }
 
-std::string manPage(const CLI::App&) { return ""; }
+namespace {
+/// Text for roff: backslashes escaped, a line never starting with a control character.
+std::string roff(const std::string& t) {
+  std::string out;
+  bool lineStart = true;
+  for (char c : t) {
+    if (lineStart && (c == '.' || c == '\'')) out += "\\&";
+    if (c == '\\') out += "\\e";
+    else if (c == '-') out += "\\-";
+    else out += c;
+    lineStart = c == '\n';
+  }
+  return out;
+}
+
+/// A command's footer (setExamples in main.cpp): its example lines, without the exit codes.
+std::vector<std::string> exampleLines(const std::string& footer) {
+  std::vector<std::string> out;
+  std::istringstream in(footer);
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("  ", 0) == 0) out.push_back(line.substr(2));
+  return out;
+}
+
+void manOptions(std::ostringstream& m, const CommandInfo& c) {
+  for (const OptionInfo& o : c.options) {
+    m << ".TP\n";
+    if (o.positional) {
+      m << "\\fI" << roff(o.positionalName) << "\\fR" << (o.required ? "" : " (optional)") << "\n";
+    } else {
+      for (size_t i = 0; i < o.names.size(); ++i) m << (i ? ", " : "") << "\\fB" << roff(o.names[i]) << "\\fR";
+      if (o.takesValue) m << " \\fI" << roff(o.type) << "\\fR";
+      m << "\n";
+    }
+    m << roff(o.description) << "\n";
+  }
+}
+}  // namespace
+
+std::string manPage(const CLI::App& app) {
+  const std::vector<CommandInfo> commands = commandsOf(app);
+  const CommandInfo top = commandOf(app);
+  std::ostringstream m;
+  // No date: the page is generated at build time and must not depend on when.
+  m << ".TH SDFKIT 1 \"\" \"sdfkit " << SDFKIT_VERSION << "\" \"User Commands\"\n.nh\n"
+    << ".SH NAME\nsdfkit \\- " << roff(top.description.substr(top.description.find(": ") + 2)) << "\n"
+    << ".SH SYNOPSIS\n";
+  for (const CommandInfo& c : commands) {
+    m << ".B sdfkit " << roff(c.name) << "\n[\\fIoptions\\fR]";
+    for (const OptionInfo& o : c.options)
+      if (o.positional) m << (o.required ? " \\fI" : " [\\fI") << roff(o.positionalName) << (o.required ? "\\fR" : "\\fR]");
+    m << "\n.br\n";
+  }
+  m << ".B sdfkit \\-\\-version\n.br\n.B sdfkit \\-\\-help\n"
+    << ".SH DESCRIPTION\n" << roff(top.description.substr(top.description.find(": ") + 2)) << ".\n"
+    << ".PP\nEach command's \\fB\\-\\-help\\fR prints the options below, with examples; "
+       "the documentation is in the docs/ folder of the sources.\n"
+    << ".SH OPTIONS\n";
+  manOptions(m, top);
+  m << ".SH COMMANDS\n";
+  for (const CommandInfo& c : commands) {
+    m << ".SS " << roff(c.name) << "\n" << roff(c.description) << "\n";
+    manOptions(m, c);
+    const std::vector<std::string> ex = exampleLines(c.footer);
+    if (!ex.empty()) {
+      m << ".PP\nExamples (from the sdfkit source folder):\n.PP\n.RS\n.nf\n";
+      for (const std::string& e : ex) m << roff(e) << "\n";
+      m << ".fi\n.RE\n";
+    }
+  }
+  m << ".SH EXIT STATUS\n"
+    << ".TP\n.B 0\nSuccess.\n"
+    << ".TP\n.B 1\nA check failed (\\fBcheck \\-\\-max\\-error\\fR).\n"
+    << ".TP\n.B 2\nBad input: a file, JSON path or option; nothing is written.\n"
+    << ".TP\n.B 3\nRefused for resources: the job's estimated memory exceeds \\fB\\-\\-max\\-memory\\fR.\n"
+    << ".TP\n.B 4\nInternal error.\n"
+    << ".SH SEE ALSO\n.BR vdb_print (1),\n.BR vdb_render (1)\n";
+  return m.str();
+}
 
 }  // namespace sdfkit::app

@@ -237,7 +237,9 @@ int main(int argc, char** argv) {
   std::string shell;
   CLI::App* completion = app.add_subcommand("completion", "Print a shell completion script (bash or zsh) for sdfkit");
   completion->add_option("shell", shell, "bash | zsh")->required()->check(CLI::IsMember({"bash", "zsh"}));
-  setExamples(completion, {"sdfkit completion bash > sdfkit.bash && . ./sdfkit.bash",
+  CLI::App* man = app.add_subcommand("man", "Print the man page (roff), generated from this help");
+  setExamples(man, {"sdfkit man > sdfkit.1 && man -l sdfkit.1 | cat", "sdfkit man | groff -man -Tutf8 | cat"});
+  setExamples(completion, {"sdfkit completion bash > sdfkit.bash",
                            "sdfkit completion zsh > _sdfkit"});
 
   try {
@@ -271,6 +273,10 @@ int main(int argc, char** argv) {
     if (*check) return finish(sdfkit::app::runCheck(checkArgs));
     if (*evalCmd) return sdfkit::app::runEval(evalArgs, std::cin, std::cout);
     if (*queryCmd) return finish(sdfkit::app::runQuery(queryArgs));
+    if (*man) {
+      std::cout << sdfkit::app::manPage(app);
+      return 0;
+    }
     if (*completion) {
       std::cout << (shell == "bash" ? sdfkit::app::bashCompletion(app) : sdfkit::app::zshCompletion(app));
       return 0;

@@ -244,6 +244,40 @@ TEST(Completion, ZshScriptParsesAndRegisters) {
   }
 }
 
+// The man page (`sdfkit man`, installed as share/man/man1/sdfkit.1) renders through groff with
+// every warning on (-ww) and through man -l without a message, and the rendered page documents
+// every command and every option that the commands' --help lists, and the exit codes.
+TEST(Man, RendersWithoutWarningsAndCoversTheHelp) {
+  const std::string page = test::tmpPath("sdfkit.1");
+  Result gen = run("man > " + page);
+  ASSERT_EQ(gen.code, 0) << gen.err;
+  Result g = test::runCommand("groff -man -Tutf8 -ww -z " + page);
+  EXPECT_EQ(g.code, 0);
+  EXPECT_EQ(g.err, "");
+  Result m = test::runCommand("MANWIDTH=200 man -l " + page);
+  ASSERT_EQ(m.code, 0) << m.err;
+  EXPECT_EQ(m.err, "");
+  EXPECT_NE(m.out.find("SDFKIT(1)"), std::string::npos);
+  for (const char* section : {"NAME", "SYNOPSIS", "DESCRIPTION", "COMMANDS", "EXIT STATUS"})
+    EXPECT_NE(m.out.find(std::string("\n") + section + "\n"), std::string::npos) << section;
+  const std::vector<std::string> text = lines(m.out);
+  for (const std::string& c : subcommands()) {
+    SCOPED_TRACE(c);
+    const auto at = std::find(text.begin(), text.end(), "   " + c);  // the command's subsection
+    ASSERT_NE(at, text.end());
+    const auto next = std::find_if(at + 1, text.end(), [](const std::string& l) {
+      return l.size() > 3 && l.compare(0, 3, "   ") == 0 && l[3] != ' ';  // the next subsection
+    });
+    std::string section;
+    for (auto l = at; l != next; ++l) section += *l + "\n";
+    for (const std::string& o : helpOptions(run(c + " --help").out))
+      EXPECT_NE(section.find(o), std::string::npos) << o;
+    EXPECT_NE(section.find("Examples"), std::string::npos);
+  }
+  for (const char* code : {"0", "1", "2", "3", "4"})
+    EXPECT_NE(m.out.find(std::string("\n       ") + code + "      "), std::string::npos) << "exit code " << code;
+}
+
 // `--version`: "sdfkit X.Y.Z", then one "NAME VERSION" line per library, taken from the
 // libraries' version macros at build time; each agrees with the version of the Debian package
 // that installed the headers (dpkg, an independent source).

@@ -13,6 +13,10 @@ test -f "$T/prefix/lib/cmake/sdfkit/sdfkitConfig.cmake"
 test -f "$T/prefix/lib/cmake/sdfkit/sdfkitConfigVersion.cmake"
 test -f "$T/prefix/include/sdfkit/sdfkit.h"
 test -x "$T/prefix/bin/sdfkit"
+# the man page and completion scripts, as the installed sdfkit generates them
+"$T/prefix/bin/sdfkit" man | cmp - "$T/prefix/share/man/man1/sdfkit.1"
+"$T/prefix/bin/sdfkit" completion bash | cmp - "$T/prefix/share/bash-completion/completions/sdfkit"
+"$T/prefix/bin/sdfkit" completion zsh | cmp - "$T/prefix/share/zsh/vendor-completions/_sdfkit"
 cmake -S "$SRC/examples/consumer" -B "$T/build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH="$T/prefix" >/dev/null
 cmake --build "$T/build" >/dev/null
 "$T/build/consumer" "$T/out.glb"
