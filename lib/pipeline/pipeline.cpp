@@ -176,12 +176,22 @@ Sampled sample(const Scene& scene, const SampleOptions& options) {
   return sample(scene, program, options);
 }
 
-void saveLevelSet(const grid::LevelSet& levelSet, const std::string& path) {
+void saveLevelSet(const grid::LevelSet& levelSet, const std::string& path, const std::string& source) {
   if (!isLevelSetPath(path)) throw Error(ErrorKind::InvalidInput, path + ": expected an output path ending in .vdb");
-  grid::writeVdb(levelSet, path);
+  grid::writeVdb(levelSet, path, source);
 }
 
 grid::LevelSet loadLevelSet(const std::string& path) { return grid::readVdb(path); }
+
+std::vector<LibraryVersion> libraryVersions() {
+  std::vector<LibraryVersion> all;
+  for (auto module : {grid::libraryVersions, validate::libraryVersions, mesh::libraryVersions, io::libraryVersions,
+                      coreLibraryVersions})
+    for (LibraryVersion& v : module()) all.push_back(std::move(v));
+  // OpenVDB, CGAL, OpenMesh, tinygltf, TBB, GLM: TBB comes with OpenVDB (grid), after the others.
+  std::stable_partition(all.begin(), all.end(), [](const LibraryVersion& v) { return v.name != "TBB" && v.name != "GLM"; });
+  return all;
+}
 
 void validateSamplingOptions(std::optional<double> voxelSize, std::optional<int> resolution,
                              std::optional<double> halfWidth) {
