@@ -722,10 +722,7 @@ PYBIND11_MODULE(_sdfkit, m) {
         o.voxelSize = voxelSize;
         o.resolution = resolution;
         o.halfWidth = halfWidth;
-        if (sign == "auto") o.meshSign = sdf::MeshSign::Auto;
-        else if (sign == "pseudonormal") o.meshSign = sdf::MeshSign::Pseudonormal;
-        else if (sign == "winding") o.meshSign = sdf::MeshSign::Winding;
-        else throw Error(ErrorKind::InvalidInput, "sign", "expected \"auto\", \"pseudonormal\" or \"winding\", got \"" + sign + "\"");
+        o.meshSign = parseMeshSign(sign);
         auto out = std::make_unique<PyLevelSet>();
         std::vector<std::string> warnings;
         {

@@ -167,10 +167,7 @@ int runSample(const SampleArgs& a) {
   if (isLevelSetPath(a.input))
     throw Error(ErrorKind::InvalidInput, a.input + ": this is a level set; sample reads a scene (.json) or a mesh");
   SampleOptions o;
-  if (a.sign == "auto") o.meshSign = sdf::MeshSign::Auto;
-  else if (a.sign == "pseudonormal") o.meshSign = sdf::MeshSign::Pseudonormal;
-  else if (a.sign == "winding") o.meshSign = sdf::MeshSign::Winding;
-  else throw Error(ErrorKind::InvalidInput, "--sign: expected auto, pseudonormal or winding, got " + a.sign);
+  o.meshSign = parseMeshSign(a.sign);
   o.voxelSize = a.res.voxelSize;
   o.resolution = a.res.resolution;
   o.halfWidth = a.res.halfWidthOr(3.0);

@@ -82,13 +82,7 @@ int runEval(const EvalArgs& a, std::istream& stdinStream, std::ostream& out) {
     to.seed = a.seed;
     to.nearSurface = a.nearSurface;
     to.nearFraction = a.nearFraction;
-    TrainingSet ts;
-    try {
-      ts = trainingSet(scene, to);
-    } catch (const Error& e) {
-      if (e.option() == "near_surface") throw Error(ErrorKind::InvalidInput, std::string("--near-surface: ") + e.what());
-      throw;
-    }
+    TrainingSet ts = trainingSet(scene, to);
     if (!a.output.empty()) {
       saveTrainingSet(ts, a.output);
       out << "wrote " << a.output << ": " << ts.pointsWS.size() << " points (" << ts.uniformPoints << " uniform in the box, "

@@ -112,8 +112,7 @@ sdf::FileResolver fileResolver() {
       if (auto it = cache->fields.find(key); it != cache->fields.end()) return it->second;
     }
     std::shared_ptr<const sdf::FileField> field;
-    if (const auto* g = std::get_if<sdf::GridFile>(&params)) {
-      (void)g;
+    if (std::holds_alternative<sdf::GridFile>(params)) {
       field = levelSetField(grid::readVdb(path), stem);
     } else if (const auto* m = std::get_if<sdf::MeshFile>(&params)) {
       const mesh::Mesh mesh = io::readMesh(path);

@@ -197,11 +197,7 @@ struct MeshSdf::Impl {
       } else n = faceNormals[t];
       inside = glm::dot(d, n) < 0.0;
     }
-    if (gradient) {
-      const Vec3 g = dist > 0.0 ? d / dist : faceNormals[t];
-      *gradient = inside ? -g : g;
-      if (dist == 0.0) *gradient = faceNormals[t];
-    }
+    if (gradient) *gradient = dist > 0.0 ? (inside ? -d : d) / dist : faceNormals[t];  // on the surface: outward
     return inside ? -dist : dist;
   }
 };

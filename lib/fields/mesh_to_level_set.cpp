@@ -49,9 +49,8 @@ grid::LevelSet meshToLevelSet(const mesh::Mesh& m, const MeshToLevelSetOptions& 
   const openvdb::math::Transform::Ptr xform = openvdb::math::Transform::createLinearTransform(o.voxelSize);
   const float halfWidth = float(o.halfWidth);
   openvdb::FloatGrid::Ptr g;
-  // OpenVDB's unsigned distances are exact in the whole band (its signed meshToLevelSet left band
-  // voxels up to 1.4 voxels off the exact distance on armadillo at 128: voxels the band's dilation
-  // did not reach keep the background). The sign of each band voxel comes from the mesh: the
+  // OpenVDB's unsigned distances agree with CGAL's in the band (its signed meshToLevelSet left band
+  // voxels up to 0.97 voxel off the exact distance on armadillo at 128). The sign of each band voxel comes from the mesh: the
   // pseudonormal at the closest point (watertight meshes) or the winding number.
   const std::vector<openvdb::Vec4I> quads;
   g = openvdb::tools::meshToUnsignedDistanceField<openvdb::FloatGrid>(*xform, points, triangles, quads, halfWidth);

@@ -38,6 +38,12 @@ ThreadLimit::~ThreadLimit() = default;
 
 sdf::FileResolver fileResolver() { return fields::fileResolver(); }
 
+sdf::MeshSign parseMeshSign(const std::string& name) {
+  for (int i = 0; i < 3; ++i)
+    if (name == sdf::kMeshSignNames[i]) return static_cast<sdf::MeshSign>(i);
+  throwOptionError("sign", "expected auto, pseudonormal or winding, got \"" + name + "\"");
+}
+
 bool isMeshPath(const std::string& path) {
   for (const char* e : {".glb", ".gltf", ".obj", ".ply", ".stl", ".off"})
     if (hasExtension(path, e)) return true;

@@ -45,6 +45,9 @@ Scene parseScene(const std::string& jsonText, const std::string& sourceName, con
 /// Reads mesh and grid nodes' files (fields/fields.h: exact mesh distances through CGAL, .vdb
 /// grids); loadScene and parseScene use it. A resolver reads each file once.
 sdf::FileResolver fileResolver();
+/// Parses "auto" | "pseudonormal" | "winding" (sdf::kMeshSignNames); throws Error about option
+/// "sign" otherwise.
+sdf::MeshSign parseMeshSign(const std::string& name);
 /// True for the mesh formats io::readMesh reads (.glb .gltf .obj .ply .stl .off).
 bool isMeshPath(const std::string& path);
 /// A mesh file as a scene: one mesh node (exact distances, sign by `sign`), bounds unset (the

@@ -12,14 +12,10 @@
 
 namespace sdfkit {
 
-namespace {
-[[noreturn]] void optionError(const char* option, const std::string& what) { throw Error(ErrorKind::InvalidInput, option, what); }
-}  // namespace
-
 TrainingSet trainingSet(const Scene& scene, const TrainingSetOptions& o) {
-  if (o.points == 0 || o.points > (size_t(1) << 32)) optionError("points", "expected a number of points in [1, 2^32]");
-  if (!(o.nearSurface >= 0.0) || !std::isfinite(o.nearSurface)) optionError("near_surface", "expected a number >= 0");
-  if (!(o.nearFraction >= 0.0 && o.nearFraction <= 1.0)) optionError("near_fraction", "expected a number in [0, 1]");
+  if (o.points == 0 || o.points > (size_t(1) << 32)) throwOptionError("points", "expected a number of points in [1, 2^32]");
+  if (!(o.nearSurface >= 0.0) || !std::isfinite(o.nearSurface)) throwOptionError("near_surface", "expected a number >= 0");
+  if (!(o.nearFraction >= 0.0 && o.nearFraction <= 1.0)) throwOptionError("near_fraction", "expected a number in [0, 1]");
   ThreadLimit limit(o.threads);
   const eval::Program program = eval::compile(scene);
   const Aabb box = o.boxWS ? *o.boxWS : (scene.bounds ? *scene.bounds : program.bounds());

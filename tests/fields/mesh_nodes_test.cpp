@@ -272,6 +272,7 @@ TEST(MeshNode, ExactWithAnalyticGradients) {
   EXPECT_EQ(program.lipschitz(), 1.0);
   const Aabb box = program.bounds();
   auto ws = program.workspace();
+  size_t compared = 0;
   for (const Vec3& p : randomPoints(box.expanded(0.1), 300, 4)) {
     Vec3 g;
     double d;
@@ -281,8 +282,12 @@ TEST(MeshNode, ExactWithAnalyticGradients) {
     if (std::abs(d) < 1e-3) continue;
     const Vec3 fd = program.gradient(p, 1e-7);
     // away from the medial axis, where the closest point jumps, the two agree
-    if (glm::length(fd) > 0.999 && glm::length(fd) < 1.001) EXPECT_LT(glm::length(fd - g), 1e-3);
+    if (glm::length(fd) > 0.999 && glm::length(fd) < 1.001) {
+      ++compared;
+      EXPECT_LT(glm::length(fd - g), 1e-3);
+    }
   }
+  EXPECT_GT(compared, 250u) << "most points are away from the medial axis";
 }
 
 // A grid node interpolates inside its band (within half a voxel of the exact distance) and gives
@@ -405,11 +410,15 @@ TEST(TrainingSet, NpyHoldsExactDistancesAndUnitGradients) {
   std::string line;
   std::getline(in, line);
   EXPECT_EQ(line, "x,y,z,distance,gx,gy,gz");
-  for (size_t i = 0; i < 4000 && std::getline(in, line); ++i) {
+  size_t rows = 0;
+  for (size_t i = 0; i < 4000 && std::getline(in, line); ++i, ++rows) {
     std::istringstream row(line);
     std::string cell;
-    for (int k = 0; k < 7 && std::getline(row, cell, ','); ++k) ASSERT_EQ(std::stod(cell), v[7 * i + size_t(k)]);
+    int cells = 0;
+    for (int k = 0; k < 7 && std::getline(row, cell, ','); ++k, ++cells) ASSERT_EQ(std::stod(cell), v[7 * i + size_t(k)]);
+    ASSERT_EQ(cells, 7) << line;
   }
+  EXPECT_EQ(rows, 4000u);
 }
 
 }  // namespace
