@@ -1,6 +1,18 @@
 add_executable(sdfkit-core sdfkit/main.cpp sdfkit/commands.cpp sdfkit/render_command.cpp sdfkit/check_command.cpp sdfkit/eval_command.cpp sdfkit/query_command.cpp
-  sdfkit/output_path.cpp sdfkit/cli_docs.cpp)
+  sdfkit/output_path.cpp sdfkit/cli_docs.cpp sdfkit/mpi_run.cpp)
 target_link_libraries(sdfkit-core PRIVATE sdfkit_pipeline CLI11::CLI11)
+# MPI (docs/scale-out.md): `mpirun -np R sdfkit mesh ... --tiles ...` when Debian's libopenmpi-dev
+# is installed (scripts/install-deps.sh installs it); -DSDFKIT_WITH_MPI=OFF builds without.
+option(SDFKIT_WITH_MPI "Build sdfkit mesh --tiles with MPI ranks" ON)
+if(SDFKIT_WITH_MPI)
+  find_package(MPI COMPONENTS C)
+  if(MPI_C_FOUND)
+    target_compile_definitions(sdfkit-core PRIVATE SDFKIT_HAVE_MPI=1)
+    target_link_libraries(sdfkit-core PRIVATE MPI::MPI_C nlohmann_json::nlohmann_json)
+  else()
+    message(WARNING "SDFKIT_WITH_MPI: no MPI found (apt-get install libopenmpi-dev); building without MPI")
+  endif()
+endif()
 # `sdfkit` is a static launcher that sets malloc's huge-page tunables and execs sdfkit-core.
 add_executable(sdfkit sdfkit/launcher.cpp)
 # The sanitizer runtimes cannot be linked statically: sanitizer builds link it dynamically.

@@ -22,7 +22,7 @@ install(FILES ${PROJECT_BINARY_DIR}/apps/_sdfkit DESTINATION ${CMAKE_INSTALL_DAT
 # Public headers. The two that include OpenVDB's and CGAL's headers are internal to their TUs.
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/lib/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/sdfkit
   FILES_MATCHING PATTERN "*.h"
-  PATTERN "vdb_access.h" EXCLUDE PATTERN "cgal_mesh.h" EXCLUDE)
+  PATTERN "vdb_access.h" EXCLUDE PATTERN "cgal_mesh.h" EXCLUDE PATTERN "mesh_steps.h" EXCLUDE)
 install(EXPORT sdfkitTargets NAMESPACE sdfkit:: DESTINATION ${SDFKIT_CMAKE_DIR})
 
 # Where this build found OpenVDB's find module (Debian ships only FindOpenVDB.cmake); the

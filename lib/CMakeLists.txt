@@ -73,7 +73,7 @@ target_link_libraries(sdfkit_validate PUBLIC sdfkit_io PRIVATE CGAL::CGAL TBB::t
 add_library(sdfkit_fields STATIC fields/fields.cpp fields/mesh_sdf.cpp fields/mesh_to_level_set.cpp)
 target_link_libraries(sdfkit_fields PUBLIC sdfkit_io PRIVATE OpenVDB::openvdb CGAL::CGAL TBB::tbb)
 
-add_library(sdfkit_pipeline STATIC pipeline/pipeline.cpp pipeline/training_set.cpp pipeline/report_json.cpp pipeline/render_job.cpp pipeline/render_sequence.cpp pipeline/check_job.cpp pipeline/resources.cpp pipeline/query_job.cpp)
+add_library(sdfkit_pipeline STATIC pipeline/pipeline.cpp pipeline/tiles.cpp pipeline/training_set.cpp pipeline/report_json.cpp pipeline/render_job.cpp pipeline/render_sequence.cpp pipeline/check_job.cpp pipeline/resources.cpp pipeline/query_job.cpp)
 target_link_libraries(sdfkit_pipeline PUBLIC sdfkit_io sdfkit_render sdfkit_validate sdfkit_fields sdfkit_query PRIVATE TBB::tbb nlohmann_json::nlohmann_json)
 
 # sdfkit::sdfkit: every module. Per-module aliases sdfkit::<module>, the names the installed

@@ -8,5 +8,6 @@
 #include "pipeline/query_job.h"
 #include "pipeline/render_job.h"
 #include "pipeline/resources.h"
+#include "pipeline/tiles.h"
 #include "sdf/builder.h"
 #include "sdf/scene_write.h"

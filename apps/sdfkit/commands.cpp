@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <sstream>
+#include <array>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
@@ -13,8 +15,6 @@
 #include "pipeline/pipeline.h"
 
 namespace sdfkit::app {
-
-namespace {
 
 std::string withCommas(uint64_t v) {
   std::string s = std::to_string(v);
@@ -25,8 +25,6 @@ std::string withCommas(uint64_t v) {
 void printWarnings(const std::vector<std::string>& warnings) {
   for (const std::string& w : warnings) std::cerr << "sdfkit: warning: " << cliText(w) << "\n";
 }
-
-}  // namespace
 
 std::string cliText(const std::string& text) {
   // Library texts name options in snake_case ("voxel_size"); the command line spells them as
@@ -115,12 +113,9 @@ uint64_t parseSizeText(const std::string& text, const std::string& option) {
   return uint64_t(v * unit);
 }
 
-int runMesh(const MeshArgs& a) {
-  if (a.asciiOutput && !hasExtension(a.output, ".ply") && !hasExtension(a.output, ".stl"))
-    throw Error(ErrorKind::InvalidInput, "--ascii: applies to .ply and .stl outputs only, not to " + a.output);
-  if (a.maxTriangles && *a.maxTriangles == 0)
-    throw Error(ErrorKind::InvalidInput, "--max-triangles: expected a positive number of triangles, got 0 (omit it for no limit)");
-  refuseOutputOverInput({a.output}, {a.input});
+namespace {
+
+MeshOptions meshOptionsOf(const MeshArgs& a) {
   MeshOptions o;
   o.method = parseMeshMethod(a.method);
   o.voxelSize = a.res.voxelSize;
@@ -135,6 +130,79 @@ int runMesh(const MeshArgs& a) {
   o.topology = a.topology;
   o.selfIntersections = a.selfIntersections;
   o.threads = a.threads;
+  return o;
+}
+
+std::array<int, 3> parseTileCounts(const std::string& text) {
+  std::array<int, 3> n{};
+  std::stringstream in(text);
+  std::string item;
+  size_t k = 0;
+  while (std::getline(in, item, ',')) {
+    size_t used = 0;
+    int v = 0;
+    try {
+      v = std::stoi(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (k >= 3 || used == 0 || used != item.size())
+      throw Error(ErrorKind::InvalidInput, "--tiles: expected three tile counts NX,NY,NZ such as 2,2,2, got '" + text + "'");
+    n[k++] = v;
+  }
+  if (k != 3) throw Error(ErrorKind::InvalidInput, "--tiles: expected three tile counts NX,NY,NZ such as 2,2,2, got '" + text + "'");
+  return n;
+}
+
+void printTiled(const MeshArgs& a, const TiledReport& r) {
+  if (a.json) {
+    std::cout << toJson(r) << "\n";
+    return;
+  }
+  std::printf("wrote %s: %zu tiles (%d x %d x %d), %s triangles, %s vertices, %.3f s, peak %.0f MB\n", r.output.c_str(),
+              r.parts.size(), r.counts[0], r.counts[1], r.counts[2], withCommas(r.triangles).c_str(),
+              withCommas(r.vertices).c_str(), r.totalSeconds, r.peakRssMb);
+  if (r.folder) std::printf(r.indexWritten ? "index: %s/index.gltf, manifest: %s/manifest.json\n"
+                                           : "parts only (no index yet: run the other tiles, then `sdfkit merge %s`)\n",
+                            r.output.c_str(), r.output.c_str());
+  if (r.topology)
+    std::printf("topology: closed=%s manifold=%s oriented=%s components=%d\n", r.topology->closed() ? "yes" : "no",
+                r.topology->manifold() ? "yes" : "no", r.topology->oriented() ? "yes" : "no", int(r.topology->components));
+  if (r.selfIntersections) std::printf("self-intersecting triangle pairs: %zu\n", *r.selfIntersections);
+}
+
+}  // namespace
+
+void tiledOptions(const MeshArgs& a, MeshOptions& o, TileOptions& t, SaveOptions& save) {
+  o = meshOptionsOf(a);
+  if (!a.tiles.empty()) t.tiles = parseTileCounts(a.tiles);
+  t.tileSize = a.tileSize;
+  t.marginVoxels = a.margin;
+  save.binary = !a.asciiOutput;
+  validateMeshOptions(o, MeshInput::Scene);
+  validateTileOptions(t, o);
+}
+
+int runMesh(const MeshArgs& a) {
+  if (a.tile && !a.tiled()) throw Error(ErrorKind::InvalidInput, "--tile: needs --tiles or --tile-size (the plan it is a tile of)");
+  if (a.asciiOutput && !hasExtension(a.output, ".ply") && !hasExtension(a.output, ".stl"))
+    throw Error(ErrorKind::InvalidInput, "--ascii: applies to .ply and .stl outputs only, not to " + a.output);
+  if (a.maxTriangles && *a.maxTriangles == 0)
+    throw Error(ErrorKind::InvalidInput, "--max-triangles: expected a positive number of triangles, got 0 (omit it for no limit)");
+  refuseOutputOverInput({a.output}, {a.input});
+  if (a.tiled()) {
+    if (underMpi()) return runMeshMpi(a);
+    MeshOptions o;
+    TileOptions t;
+    TiledRunOptions run;
+    tiledOptions(a, o, t, run.save);
+    if (a.tile) run.only = {*a.tile};
+    TiledReport r = meshTiled(a.input, a.output, o, t, run);
+    printWarnings(r.warnings);
+    printTiled(a, r);
+    return 0;
+  }
+  MeshOptions o = meshOptionsOf(a);
   SaveOptions save;
   save.binary = !a.asciiOutput;
   ConvertReport r = convert(a.input, a.output, o, save);
@@ -155,6 +223,22 @@ int runMesh(const MeshArgs& a) {
                 t.euler, t.signedVolume, t.area);
   }
   if (m.selfIntersections) std::printf("self-intersecting triangle pairs: %zu\n", *m.selfIntersections);
+  return 0;
+}
+
+int runMerge(const MergeArgs& a) {
+  if (a.asciiOutput && !hasExtension(a.output, ".ply") && !hasExtension(a.output, ".stl"))
+    throw Error(ErrorKind::InvalidInput, "--ascii: applies to .ply and .stl outputs only");
+  SaveOptions save;
+  save.binary = !a.asciiOutput;
+  TiledReport r = mergeParts(a.folder, a.output, save);
+  if (a.json) {
+    std::cout << toJson(r) << "\n";
+    return 0;
+  }
+  std::printf("merged %zu parts of %s: %s triangles%s%s; wrote %s/index.gltf and %s/manifest.json, %.3f s\n", r.parts.size(),
+              a.folder.c_str(), withCommas(r.triangles).c_str(), a.output.empty() ? "" : " into ", a.output.c_str(),
+              a.folder.c_str(), a.folder.c_str(), r.totalSeconds);
   return 0;
 }
 

@@ -2,9 +2,11 @@
 // The subcommands, free of CLI parsing (main.cpp owns CLI11). Each returns the exit code.
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "core/error.h"
 #include "pipeline/pipeline.h"
+#include "pipeline/tiles.h"
 
 namespace sdfkit::app {
 
@@ -31,6 +33,18 @@ struct MeshArgs {
   std::string maxMemory;     ///< e.g. "4G"; empty = the library's default (a share of physical memory)
   bool clean = true;         ///< remove zero-area triangles (edge collapses)
   bool weld = false;         ///< merge vertices with identical positions first
+  std::string tiles;         ///< "NX,NY,NZ" (docs/scale-out.md); empty = untiled
+  std::optional<int> tileSize;   ///< cells per tile side
+  std::optional<size_t> tile;    ///< run this tile alone (job arrays)
+  int margin = 16;               ///< voxels sampled beyond a tile's cells
+  bool tiled() const { return !tiles.empty() || tileSize.has_value(); }
+};
+
+struct MergeArgs {
+  std::string folder;   ///< a folder of tile parts
+  std::string output;   ///< optional: the merged mesh file
+  bool json = false;
+  bool asciiOutput = false;
 };
 
 /// Parses a length given in world units ("0.01") or voxels ("0.5vox"). Throws Error naming
@@ -63,7 +77,19 @@ struct InfoArgs {
   bool json = false;
 };
 
+/// 1234567 -> "1,234,567".
+std::string withCommas(uint64_t v);
+/// "sdfkit: warning: ..." on stderr, one line each (option names as flags).
+void printWarnings(const std::vector<std::string>& warnings);
+
 int runMesh(const MeshArgs& args);
+int runMerge(const MergeArgs& args);
+/// The tiled mesh job of `sdfkit mesh --tiles/--tile-size`, as options (commands.cpp).
+void tiledOptions(const MeshArgs& a, MeshOptions& mesh, TileOptions& tiles, SaveOptions& save);
+/// True when this process was started by mpirun (and sdfkit is built with MPI).
+bool underMpi();
+/// The tiled job over MPI ranks (mpi_run.cpp); only when underMpi().
+int runMeshMpi(const MeshArgs& args);
 int runSample(const SampleArgs& args);
 int runInfo(const InfoArgs& args);
 

@@ -57,9 +57,16 @@ CLI::App* addMeshCommand(CLI::App& app, sdfkit::app::MeshArgs& meshArgs) {
   mesh->add_option("--max-triangles", meshArgs.maxTriangles, "Decimate down to at most N triangles");
   mesh->add_flag("!--no-clean", meshArgs.clean, "Keep zero-area triangles (by default they are collapsed away)");
   mesh->add_flag("--weld", meshArgs.weld, "Merge vertices with identical positions before cleaning");
+  mesh->add_option("--tiles", meshArgs.tiles,
+                   "Mesh in NX,NY,NZ tiles on the voxel lattice (docs/scale-out.md); -o a mesh file: merged and welded, "
+                   "or a folder: one part per tile, index.gltf and manifest.json");
+  mesh->add_option("--tile-size", meshArgs.tileSize, "Tiles of N cells per side (instead of --tiles)");
+  mesh->add_option("--tile", meshArgs.tile, "Run only tile I of the plan into the folder -o (job arrays; then sdfkit merge)");
+  mesh->add_option("--margin", meshArgs.margin, "Voxels a tile samples beyond its cells (default 16)");
   mesh->add_option("--max-memory", meshArgs.maxMemory,
                    "Refuse (exit 3) a job whose estimated peak memory exceeds SIZE, e.g. 4G or 512M (default: 75% of physical memory)");
   setExamples(mesh, {"sdfkit mesh data/scenes/csg.json -o csg.glb",
+                     "sdfkit mesh data/scenes/csg.json -o csg-tiles/ --tiles 2,2,2 --resolution 128",
                      "sdfkit mesh data/scenes/showcase.json -o showcase.stl --resolution 128 --ascii",
                      "sdfkit mesh data/meshes/bracket.off -o bracket.ply --resolution 96 --json",
                      "sdfkit sample data/scenes/blob.json -o blob.vdb && sdfkit mesh blob.vdb -o blob.obj --method mc"});
@@ -234,6 +241,14 @@ int main(int argc, char** argv) {
   CLI::App* evalCmd = addEvalCommand(app, evalArgs);
   sdfkit::app::QueryArgs queryArgs;
   CLI::App* queryCmd = addQueryCommand(app, queryArgs);
+  sdfkit::app::MergeArgs mergeArgs;
+  CLI::App* merge = app.add_subcommand("merge", "Check a folder of tile parts, write its index (index.gltf, manifest.json) and optionally one merged mesh");
+  merge->add_option("folder", mergeArgs.folder, "Folder written by sdfkit mesh --tiles/--tile")->required();
+  merge->add_option("-o,--output", mergeArgs.output, "Also write the welded mesh: .glb .gltf .obj .ply .stl .off");
+  merge->add_flag("--ascii", mergeArgs.asciiOutput, "Write .ply and .stl as text");
+  merge->add_flag("--json", mergeArgs.json, "Print one JSON report on stdout");
+  setExamples(merge, {"for i in 0 1 2 3; do sdfkit mesh data/scenes/csg.json -o parts/ --tiles 2,2,1 --tile $i --resolution 96; done",
+                      "sdfkit merge parts/ -o csg.glb"});
   std::string shell;
   CLI::App* completion = app.add_subcommand("completion", "Print a shell completion script (bash or zsh) for sdfkit");
   completion->add_option("shell", shell, "bash | zsh")->required()->check(CLI::IsMember({"bash", "zsh"}));
@@ -273,6 +288,7 @@ int main(int argc, char** argv) {
     if (*check) return finish(sdfkit::app::runCheck(checkArgs));
     if (*evalCmd) return sdfkit::app::runEval(evalArgs, std::cin, std::cout);
     if (*queryCmd) return finish(sdfkit::app::runQuery(queryArgs));
+    if (*merge) return finish(sdfkit::app::runMerge(mergeArgs));
     if (*man) {
       std::cout << sdfkit::app::manPage(app);
       return 0;

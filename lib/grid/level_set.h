@@ -10,6 +10,7 @@
 //  - the field is clipped to the sampling bounds (max(d, box(bounds))), so the zero
 //    surface is always closed, even for scenes that reach beyond the bounds;
 //  - the result does not depend on the number of threads.
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -21,6 +22,11 @@
 
 namespace sdfkit::grid {
 
+/// A box of voxel indices, both ends included; voxel (i, j, k) has its centre at (i, j, k) * voxel size.
+struct IndexBox {
+  std::array<int, 3> min{}, max{};
+};
+
 struct SampleOptions {
   double voxelSize = 0.0;   ///< world units; > 0
   double halfWidth = 3.0;   ///< narrow-band half width in voxels
@@ -28,6 +34,11 @@ struct SampleOptions {
   bool dense = false;       ///< baseline mode: evaluate every voxel of the bounds (benchmarks, tests)
   bool prune = true;        ///< specialise large programs per 128^3 block and per leaf (eval/prune.h)
   std::string gridName = "sdf";
+  /// Tiles: sample only the nodes that overlap this index box (the grid of the whole bounds,
+  /// restricted). Leaves stay whole, so the grid covers the box rounded out to leaves, and every
+  /// leaf it has holds the same values as in the unrestricted grid (all decisions use global
+  /// voxel coordinates and the whole bounds' clip). Unset: the whole bounds.
+  std::optional<IndexBox> restrictIndex;
 };
 
 struct SampleStats {
@@ -88,6 +99,9 @@ Aabb samplingBounds(const eval::Program& program, const std::optional<Aabb>& sce
 /// Throws Error(InvalidInput) naming the option.
 SampleOptions sampleOptionsFor(const eval::Program& program, const std::optional<Aabb>& sceneBounds,
                                std::optional<double> voxelSize, std::optional<int> resolution, double halfWidth = 3.0);
+
+/// The index box of the voxels sample() covers for these bounds (floor of min / h to ceil of max / h).
+IndexBox indexBoxOf(const Aabb& boundsWS, double voxelSize);
 
 /// Writes the level set as a .vdb file (atomically). Calls openvdb::initialize(). The grid
 /// carries metadata (what `vdb_print -l` lists): sdfkit_version, sdfkit_voxel_size and, when

@@ -502,6 +502,13 @@ void assemble(const Sampling& S, openvdb::FloatTree& tree, const std::vector<Coo
 
 }  // namespace
 
+IndexBox indexBoxOf(const Aabb& boundsWS, double h) {
+  const Vec3 loW = boundsWS.min / h, hiW = boundsWS.max / h;
+  IndexBox b;
+  for (int a = 0; a < 3; ++a) b.min[size_t(a)] = int(std::floor(loW[a])), b.max[size_t(a)] = int(std::ceil(hiW[a]));
+  return b;
+}
+
 LevelSet sample(const eval::Program& program, const SampleOptions& opt, SampleStats* statsOut) {
   Stopwatch clock;
   if (!(opt.voxelSize > 0.0)) throw Error(ErrorKind::InvalidInput, "voxel size must be positive");
@@ -513,14 +520,20 @@ LevelSet sample(const eval::Program& program, const SampleOptions& opt, SampleSt
   for (int a = 0; a < 3; ++a)
     if (std::abs(loW[a]) > 1e9 || std::abs(hiW[a]) > 1e9)
       throw Error(ErrorKind::InvalidInput, "voxel size too small for the bounds (index range overflows)");
-  const Coord lo(int(std::floor(loW.x)), int(std::floor(loW.y)), int(std::floor(loW.z)));
-  const Coord hi(int(std::ceil(hiW.x)), int(std::ceil(hiW.y)), int(std::ceil(hiW.z)));
+  const IndexBox box = indexBoxOf(opt.boundsWS, h);
+  const Coord lo(box.min[0], box.min[1], box.min[2]), hi(box.max[0], box.max[1], box.max[2]);
+  // The nodes visited: those overlapping the restriction (tiles); their values do not depend on it.
+  Coord visitLo = lo, visitHi = hi;
+  if (opt.restrictIndex) {
+    visitLo = Coord::maxComponent(lo, Coord(opt.restrictIndex->min[0], opt.restrictIndex->min[1], opt.restrictIndex->min[2]));
+    visitHi = Coord::minComponent(hi, Coord(opt.restrictIndex->max[0], opt.restrictIndex->max[1], opt.restrictIndex->max[2]));
+  }
   const uint64_t evalStart = program.evaluationCount();
 
   SampleStats stats;
   stats.denseVoxels = uint64_t(hi.x() - lo.x() + 1) * uint64_t(hi.y() - lo.y() + 1) * uint64_t(hi.z() - lo.z() + 1);
   tbb::enumerable_thread_specific<eval::Workspace> workspaces([&] { return program.workspace(); });
-  const Sampling S{program, opt, h, lo, hi, float(opt.halfWidth * h), std::max(1.0, program.lipschitz()), workspaces, stats};
+  const Sampling S{program, opt, h, visitLo, visitHi, float(opt.halfWidth * h), std::max(1.0, program.lipschitz()), workspaces, stats};
 
   auto grid = openvdb::FloatGrid::create(S.bg);
   grid->setTransform(openvdb::math::Transform::createLinearTransform(h));
@@ -529,7 +542,8 @@ LevelSet sample(const eval::Program& program, const SampleOptions& opt, SampleSt
   openvdb::FloatTree& tree = grid->tree();
 
   std::vector<Coord> leafLevelInside;
-  const std::vector<Coord> leafOrigins = descend(S, tree, leafLevelInside);
+  const bool nothing = visitLo.x() > visitHi.x() || visitLo.y() > visitHi.y() || visitLo.z() > visitHi.z();
+  const std::vector<Coord> leafOrigins = nothing ? std::vector<Coord>() : descend(S, tree, leafLevelInside);
   std::vector<uint8_t> leafInside;
   const std::vector<LeafT*> leaves = fillLeaves(S, leafOrigins, leafInside);
   assemble(S, tree, leafOrigins, leaves, leafInside, leafLevelInside);

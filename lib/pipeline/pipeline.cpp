@@ -13,17 +13,12 @@
 #include "core/error.h"
 #include "core/process.h"
 #include "fields/fields.h"
+#include "pipeline/mesh_steps.h"
 #include "pipeline/resources.h"
 #include "sdf/scene_write.h"
 #include "validate/validate.h"
 
 namespace sdfkit {
-
-namespace detail {
-void checkSceneJob(const Scene& scene, const eval::Program& program, std::optional<double> voxelSize,
-                   std::optional<int> resolution, double halfWidth, bool mesh, bool vdbMesher,
-                   std::optional<uint64_t> maxMemory);  // resources.cpp
-}  // namespace detail
 
 struct ThreadLimit::Impl {
   tbb::global_control control;
@@ -258,7 +253,10 @@ namespace {
 
 void checkMeshOptions(const MeshOptions& o) { validateMeshOptions(o, MeshInput::Any); }
 
-/// Runs the chosen mesher; fills the mesher's part of the report.
+}  // namespace
+
+namespace detail {
+
 mesh::Mesh runMesher(grid::LevelSet levelSet, const eval::Program* program, const std::vector<Material>& materials,
                      const MeshOptions& o, MeshReport& r) {
   if (o.method == MeshMethod::Vdb) {
@@ -313,7 +311,10 @@ void postProcess(mesh::Mesh& m, const eval::Program* program, const MeshOptions&
   if (o.selfIntersections || o.topology) r.selfIntersections = validate::analyzeTopology(m).selfIntersections;
 }
 
-}  // namespace
+}  // namespace detail
+
+using detail::postProcess;
+using detail::runMesher;
 
 MeshResult meshScene(const Scene& scene, const eval::Program& program, const MeshOptions& o) {
   checkMeshOptions(o);

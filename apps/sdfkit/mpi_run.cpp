@@ -1,0 +1,169 @@
+// `mpirun -np R sdfkit mesh SCENE -o OUT --tiles ...`: the tiles of one plan over MPI ranks
+// (docs/scale-out.md). Every rank makes the same plan and the same balanced assignment (by
+// estimated surface, pipeline/tiles.h), so no work is sent around: each rank meshes its tiles and
+// writes their parts, the reports are gathered, and rank 0 checks the parts and writes the index
+// (and the merged file). A rank that fails reports its error; a rank that dies ends the job
+// (mpirun's default), before any index is written.
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "commands.h"
+#include "core/error.h"
+#include "core/process.h"
+#include "eval/program.h"
+
+#ifdef SDFKIT_HAVE_MPI
+#include <mpi.h>
+#include <nlohmann/json.hpp>
+#endif
+
+namespace sdfkit::app {
+
+bool underMpi() {
+#ifdef SDFKIT_HAVE_MPI
+  return std::getenv("OMPI_COMM_WORLD_SIZE") || std::getenv("PMIX_RANK") || std::getenv("PMI_SIZE");
+#else
+  return false;
+#endif
+}
+
+#ifndef SDFKIT_HAVE_MPI
+
+int runMeshMpi(const MeshArgs&) {
+  throw Error(ErrorKind::InvalidInput, "this sdfkit is built without MPI (SDFKIT_WITH_MPI): run the tiles with --tile I");
+}
+
+#else
+
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::ordered_json;
+
+/// Gathers one string per rank on rank 0 (empty elsewhere).
+std::vector<std::string> gatherStrings(const std::string& mine, int rank, int ranks) {
+  int len = int(mine.size());
+  std::vector<int> lens(size_t(ranks), 0), offsets(size_t(ranks), 0);
+  MPI_Gather(&len, 1, MPI_INT, lens.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
+  std::string all;
+  if (rank == 0) {
+    int total = 0;
+    for (int r = 0; r < ranks; ++r) offsets[size_t(r)] = total, total += lens[size_t(r)];
+    all.resize(size_t(total));
+  }
+  MPI_Gatherv(mine.data(), len, MPI_CHAR, all.data(), lens.data(), offsets.data(), MPI_CHAR, 0, MPI_COMM_WORLD);
+  std::vector<std::string> out;
+  if (rank == 0)
+    for (int r = 0; r < ranks; ++r) out.push_back(all.substr(size_t(offsets[size_t(r)]), size_t(lens[size_t(r)])));
+  return out;
+}
+
+struct MpiSession {
+  MpiSession() { MPI_Init(nullptr, nullptr); }
+  ~MpiSession() { MPI_Finalize(); }
+};
+
+}  // namespace
+
+int runMeshMpi(const MeshArgs& a) {
+  MpiSession session;
+  int rank = 0, ranks = 1;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &ranks);
+  Stopwatch clock;
+  // Each rank's outcome: its report, or its error (kind and message).
+  json mine;
+  const bool folder = isPartsFolder(a.output);
+  // One merged file: the parts go to a folder next to it, removed after the merge.
+  const std::string partsFolder = folder ? a.output : a.output + ".parts/";
+  try {
+    if (a.tile) throw Error(ErrorKind::InvalidInput, "--tile: under mpirun the ranks share the tiles; omit --tile");
+    MeshOptions o;
+    TileOptions t;
+    TiledRunOptions run;
+    tiledOptions(a, o, t, run.save);
+    if (!folder) {
+      io::meshFormatFromPath(a.output);
+      checkWritableTarget(a.output);
+    }
+    const Scene scene = loadScene(a.input);
+    const eval::Program program = eval::compile(scene);
+    const TilePlan plan = planTiles(scene, program, o, t);
+    const std::vector<std::vector<size_t>> assigned = assignTiles(program, plan, ranks);
+    if (rank == 0) {
+      std::error_code ec;
+      fs::create_directories(partsFolder, ec);
+      fs::remove(fs::path(partsFolder) / "index.gltf", ec);
+      fs::remove(fs::path(partsFolder) / "manifest.json", ec);
+    }
+    MPI_Barrier(MPI_COMM_WORLD);
+    run.only = assigned[size_t(rank)];
+    run.writeIndex = false;
+    run.worker = rank;
+    TiledReport r;
+    if (!run.only.empty()) r = meshTiled(a.input, partsFolder, o, t, run);
+    mine = {{"rank", rank},
+            {"ok", true},
+            {"tiles", run.only},
+            {"triangles", r.triangles},
+            {"seconds", clock.seconds()},
+            {"peak_rss_mb", peakRssMb()},
+            {"warnings", r.warnings}};
+  } catch (const Error& e) {
+    mine = {{"rank", rank}, {"ok", false}, {"kind", int(e.kind())}, {"message", cliMessage(e)}};
+  }
+  const std::vector<std::string> reports = gatherStrings(mine.dump(), rank, ranks);
+  int code = 0;
+  if (rank == 0) {
+    json ranksJson = json::array();
+    std::vector<std::string> warnings;
+    for (const std::string& s : reports) {
+      json j = json::parse(s);
+      if (!j.at("ok").get<bool>()) {
+        std::cerr << "sdfkit: error: rank " << j.at("rank").get<int>() << ": " << j.at("message").get<std::string>() << "\n";
+        if (code == 0) code = exitCodeFor(ErrorKind(j.at("kind").get<int>()));
+      } else {
+        for (const auto& w : j.at("warnings"))
+          if (std::find(warnings.begin(), warnings.end(), w.get<std::string>()) == warnings.end())
+            warnings.push_back(w.get<std::string>());
+      }
+      ranksJson.push_back(j);
+    }
+    if (code == 0) {
+      try {
+        SaveOptions save;
+        save.binary = !a.asciiOutput;
+        TiledReport merged = mergeParts(partsFolder, folder ? "" : a.output, save);
+        if (!folder) {
+          std::error_code ec;
+          fs::remove_all(partsFolder, ec);
+          merged.output = a.output;
+          merged.folder = false;
+        }
+        merged.totalSeconds = clock.seconds();
+        printWarnings(warnings);
+        json out = json::parse(toJson(merged));
+        out["ranks"] = ranksJson;
+        out["rank_count"] = ranks;
+        if (a.json) std::cout << out.dump(1) << "\n";
+        else
+          std::printf("wrote %s: %zu tiles over %d ranks, %s triangles, %.3f s\n", a.output.c_str(), merged.parts.size(), ranks,
+                      withCommas(merged.triangles).c_str(), merged.totalSeconds);
+      } catch (const Error& e) {
+        std::cerr << "sdfkit: error: " << cliMessage(e) << "\n";
+        code = exitCodeFor(e.kind());
+      }
+    }
+  }
+  MPI_Bcast(&code, 1, MPI_INT, 0, MPI_COMM_WORLD);
+  std::cout.flush();
+  return code;
+}
+
+#endif
+
+}  // namespace sdfkit::app
