@@ -4,6 +4,7 @@
 // writes their parts, the reports are gathered, and rank 0 checks the parts and writes the index
 // (and the merged file). A rank that fails reports its error; a rank that dies ends the job
 // (mpirun's default), before any index is written.
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -12,6 +13,7 @@
 #include <vector>
 
 #include "commands.h"
+#include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/process.h"
 #include "eval/program.h"
@@ -106,12 +108,14 @@ int runMeshMpi(const MeshArgs& a) {
     run.worker = rank;
     TiledReport r;
     if (!run.only.empty()) r = meshTiled(a.input, partsFolder, o, t, run);
+    if (r.thinDetected > 0 && !r.warnings.empty()) r.warnings.pop_back();  // the thin-feature line: summed below
     mine = {{"rank", rank},
             {"ok", true},
             {"tiles", run.only},
             {"triangles", r.triangles},
             {"seconds", clock.seconds()},
             {"peak_rss_mb", peakRssMb()},
+            {"thin_features_detected", r.thinDetected},
             {"warnings", r.warnings}};
   } catch (const Error& e) {
     mine = {{"rank", rank}, {"ok", false}, {"kind", int(e.kind())}, {"message", cliMessage(e)}};
@@ -121,18 +125,24 @@ int runMeshMpi(const MeshArgs& a) {
   if (rank == 0) {
     json ranksJson = json::array();
     std::vector<std::string> warnings;
+    uint64_t thin = 0;
     for (const std::string& s : reports) {
       json j = json::parse(s);
       if (!j.at("ok").get<bool>()) {
         std::cerr << "sdfkit: error: rank " << j.at("rank").get<int>() << ": " << j.at("message").get<std::string>() << "\n";
         if (code == 0) code = exitCodeFor(ErrorKind(j.at("kind").get<int>()));
       } else {
+        thin += j.at("thin_features_detected").get<uint64_t>();
         for (const auto& w : j.at("warnings"))
           if (std::find(warnings.begin(), warnings.end(), w.get<std::string>()) == warnings.end())
             warnings.push_back(w.get<std::string>());
       }
       ranksJson.push_back(j);
     }
+    if (thin > 0)
+      warnings.push_back(std::to_string(thin) +
+                         " cell edges have a sign change between their samples that the grid missed (features thinner "
+                         "than a voxel; counted per tile, margins included); try a finer voxel size (e.g. half the current one)");
     if (code == 0) {
       try {
         SaveOptions save;

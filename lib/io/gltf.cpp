@@ -306,6 +306,7 @@ mesh::Mesh readGltf(const std::string& path) {
     const auto& node = model.nodes[size_t(ni)];
     glm::dmat4 world = parent * localMatrix(node);
     glm::dmat3 normalMat = glm::transpose(glm::inverse(glm::dmat3(world)));
+    const bool identity = normalMat == glm::dmat3(1.0);
     if (node.mesh >= 0) {
       if (size_t(node.mesh) >= model.meshes.size())
         throw Error(ErrorKind::InvalidInput, path + ": /nodes/" + std::to_string(ni) + "/mesh: invalid mesh index");
@@ -336,9 +337,13 @@ mesh::Mesh readGltf(const std::string& path) {
             if (nacc.count != pacc.count)
               throw Error(ErrorKind::InvalidInput, path + ": " + where + ": NORMAL and POSITION counts differ");
             for (size_t i = 0; i < nacc.count; ++i) {
-              Vec3 n = normalMat * Vec3(nv.get(i, 0), nv.get(i, 1), nv.get(i, 2));
+              const Vec3 stored(nv.get(i, 0), nv.get(i, 1), nv.get(i, 2));
+              Vec3 n = normalMat * stored;
               double l = glm::length(n);
-              normals.push_back(l > 0 ? Vec3f(n / l) : Vec3f(0, 1, 0));
+              // Unit normals under an identity transform are kept bit for bit (tile parts merge
+              // into the bytes of the in-memory merge); others are renormalised.
+              if (identity && std::abs(l - 1.0) < 1e-6) normals.push_back(Vec3f(stored));
+              else normals.push_back(l > 0 ? Vec3f(n / l) : Vec3f(0, 1, 0));
             }
           } else {
             hasNormals = false;

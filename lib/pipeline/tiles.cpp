@@ -358,7 +358,22 @@ TileMerger::~TileMerger() = default;
 void TileMerger::add(const mesh::Mesh& t) {
   Impl& s = *impl_;
   mesh::Mesh& m = s.merged;
-  if (s.first) m.materials = t.materials, s.first = false;
+  if (s.first) m.materials = {Material{"default"}}, s.first = false;
+  // Materials by value, in the order the triangles first use them (the same whether the tiles
+  // come from memory or from their part files, which keep only the materials they use).
+  auto same = [](const Material& a, const Material& b) {
+    return a.name == b.name && a.baseColor == b.baseColor && a.metallic == b.metallic && a.roughness == b.roughness;
+  };
+  std::vector<int32_t> materialOf(t.materials.size() + 1, -1);
+  auto mapMaterial = [&](int32_t tm) {
+    const size_t i = tm >= 0 && size_t(tm) < t.materials.size() ? size_t(tm) : 0;
+    if (materialOf[i] >= 0) return materialOf[i];
+    const Material src = t.materials.empty() ? Material{"default"} : t.materials[i];
+    size_t k = 0;
+    while (k < m.materials.size() && !same(m.materials[k], src)) ++k;
+    if (k == m.materials.size()) m.materials.push_back(src);
+    return materialOf[i] = int32_t(k);
+  };
   const bool normals = t.normals.size() == t.positions.size() && (m.positions.empty() || m.normals.size() == m.positions.size());
   if (!normals) m.normals.clear();
   std::vector<uint32_t> remap(t.positions.size());
@@ -387,8 +402,8 @@ void TileMerger::add(const mesh::Mesh& t) {
     if (normals) m.normals.push_back(t.normals[v]);
   }
   for (uint32_t i : t.indices) m.indices.push_back(remap[i]);
-  if (t.triangleMaterial.size() == t.triangleCount()) m.triangleMaterial.insert(m.triangleMaterial.end(), t.triangleMaterial.begin(), t.triangleMaterial.end());
-  else m.triangleMaterial.insert(m.triangleMaterial.end(), t.triangleCount(), kDefaultMaterial);
+  const bool mats = t.triangleMaterial.size() == t.triangleCount();
+  for (size_t f = 0; f < t.triangleCount(); ++f) m.triangleMaterial.push_back(mapMaterial(mats ? t.triangleMaterial[f] : 0));
   ++s.parts;
 }
 
@@ -521,12 +536,18 @@ void writeIndex(const fs::path& folder, const std::vector<TilePart>& parts) {
   json doc{{"asset", {{"version", "2.0"}, {"generator", std::string("sdfkit ") + SDFKIT_VERSION}}}};
   json buffers = json::array(), views = json::array(), accessors = json::array(), meshes = json::array(),
        nodes = json::array(), materials = json::array(), sceneNodes = json::array();
-  bool haveMaterials = false;
   for (const TilePart& p : parts) {
     if (p.file.empty()) continue;
     const json t = parseJsonFile((folder / p.file).string());
     const size_t b0 = buffers.size(), v0 = views.size(), a0 = accessors.size();
-    if (!haveMaterials && t.contains("materials")) materials = t["materials"], haveMaterials = true;
+    std::vector<size_t> materialOf;
+    if (t.contains("materials"))
+      for (const json& mat : t["materials"]) {
+        size_t k = 0;
+        while (k < materials.size() && materials[k] != mat) ++k;
+        if (k == materials.size()) materials.push_back(mat);
+        materialOf.push_back(k);
+      }
     for (json b : t.at("buffers")) buffers.push_back(b);
     for (json v : t.at("bufferViews")) {
       v["buffer"] = v["buffer"].get<size_t>() + b0;
@@ -540,6 +561,7 @@ void writeIndex(const fs::path& folder, const std::vector<TilePart>& parts) {
       for (json& prim : m["primitives"]) {
         for (auto& [name, acc] : prim["attributes"].items()) acc = acc.get<size_t>() + a0;
         if (prim.contains("indices")) prim["indices"] = prim["indices"].get<size_t>() + a0;
+        if (prim.contains("material")) prim["material"] = materialOf.at(prim["material"].get<size_t>());
       }
       m["name"] = partStem(p.index);
       nodes.push_back(json{{"name", partStem(p.index)}, {"mesh", meshes.size()}});
@@ -678,6 +700,7 @@ TiledReport meshTiled(const std::string& inputPath, const std::string& output, c
   }
   uint64_t thin = 0;
   for (const TilePart& p : r.parts) thin += p.thinDetected;
+  r.thinDetected = thin;
   if (thin > 0)
     r.warnings.push_back(std::to_string(thin) +
                          " cell edges have a sign change between their samples that the grid missed (features thinner "

@@ -145,6 +145,7 @@ struct TiledReport {
   MeshMethod method = MeshMethod::DualContouring;
   std::vector<TilePart> parts;       ///< the tiles this process (or the whole job, after a merge) has
   size_t triangles = 0, vertices = 0, weldedVertices = 0;
+  uint64_t thinDetected = 0;         ///< summed over the tiles (their margins included)
   double totalSeconds = 0.0, peakRssMb = 0.0;
   bool indexWritten = false;
   std::optional<mesh::Topology> topology;   ///< merged single-file output with MeshOptions::topology
