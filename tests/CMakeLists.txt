@@ -57,6 +57,15 @@ if(SDFKIT_BUILD_BENCH)
 endif()
 sdfkit_test(test_fields SOURCES fields/mesh_nodes_test.cpp LIBS sdfkit_pipeline nlohmann_json::nlohmann_json)
 add_dependencies(test_fields sdfkit)
+# Tiled meshing (issue 16): tilings against the untiled mesh, plans, the welder.
+sdfkit_test(test_tiles SOURCES pipeline/tiles_test.cpp LIBS sdfkit_pipeline)
+sdfkit_test(test_tiles_cli SOURCES cli/tiles_cli_test.cpp LIBS sdfkit_core nlohmann_json::nlohmann_json)
+add_dependencies(test_tiles_cli sdfkit)
+# The same job over MPI ranks (mpirun on loopback): one process, 2 and 4 ranks give the same
+# bytes; a killed rank fails the job and leaves no index.
+add_test(NAME mpi_tiles COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/mpi_tiles_test.sh $<TARGET_FILE:sdfkit> ${PROJECT_SOURCE_DIR}
+  ${CMAKE_CURRENT_BINARY_DIR}/tmp/mpi_tiles)
+set_tests_properties(mpi_tiles PROPERTIES TIMEOUT 600)
 sdfkit_test(test_pipeline SOURCES pipeline/pipeline_test.cpp pipeline/custom_test.cpp pipeline/resources_test.cpp LIBS sdfkit_pipeline nlohmann_json::nlohmann_json)
 # Sequences with temporal reuse (36-frame orbits against the no-reuse frames).
 sdfkit_test(test_render_sequence SOURCES pipeline/sequence_test.cpp LIBS sdfkit_pipeline)
