@@ -25,6 +25,7 @@
 #include "pipeline/check_job.h"
 #include "pipeline/pipeline.h"
 #include "pipeline/render_job.h"
+#include "pipeline/tiles.h"
 #include "query/query.h"
 #include "sdf/custom.h"
 #include "sdf/node.h"
@@ -572,6 +573,26 @@ PYBIND11_MODULE(_sdfkit, m) {
              }
              return out;
            })
+      .def("mesh_tiles",
+           [](const Compiled& c, const std::string& output, const py::dict& options, std::optional<std::array<int, 3>> tiles,
+              std::optional<int> tileSize, int margin, std::optional<size_t> tile) {
+             MeshOptions o = meshOptionsFrom(options);
+             TileOptions t;
+             t.tiles = tiles;
+             t.tileSize = tileSize;
+             t.marginVoxels = margin;
+             TiledRunOptions run;
+             if (tile) run.only = {*tile};
+             prepareMemory();
+             std::string report;
+             {
+               py::gil_scoped_release release;
+               report = toJson(meshTiled(c.scene, *c.program, output, o, t, run));
+             }
+             return report;
+           },
+           py::arg("output"), py::arg("options"), py::arg("tiles") = py::none(), py::arg("tile_size") = py::none(),
+           py::arg("margin") = 16, py::arg("tile") = py::none())
       .def("sample",
            [](const Compiled& c, std::optional<double> voxelSize, std::optional<int> resolution, double halfWidth) {
              SampleOptions o;
@@ -692,6 +713,12 @@ PYBIND11_MODULE(_sdfkit, m) {
         return out;
       });
 
+  m.def("merge",
+        [](const std::string& folder, const std::string& output) {
+          py::gil_scoped_release release;
+          return toJson(mergeParts(folder, output));
+        },
+        py::arg("folder"), py::arg("output") = "");
   m.def("check",
         [](const std::string& a, const std::string& b, size_t samples, uint64_t seed, std::optional<double> voxelSize,
            std::optional<double> maxErrorVoxels, bool selfIntersections, const py::object& functions) {

@@ -134,7 +134,7 @@ endforeach()
 
 # The Python module (python/): its own tests, and the docs' defaults against the node table.
 if(SDFKIT_WITH_PYTHON)
-  foreach(t test_module test_custom test_mesh_nodes test_docs_defaults test_docs_examples test_queries)
+  foreach(t test_module test_custom test_mesh_nodes test_docs_defaults test_docs_examples test_queries test_tiles)
     add_test(NAME python_${t} COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/${t}.py)
     set_tests_properties(python_${t} PROPERTIES TIMEOUT 600 ENVIRONMENT
       "PYTHONPATH=${PROJECT_BINARY_DIR}/python;SDFKIT_SOURCE_DIR=${PROJECT_SOURCE_DIR};SDFKIT_BINARY=$<TARGET_FILE:sdfkit>;PYTHONDONTWRITEBYTECODE=1")

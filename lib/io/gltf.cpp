@@ -176,7 +176,12 @@ void writeGltf(const mesh::Mesh& mesh, const std::string& path, bool binary, con
     std::string json = documentWithoutBufferBytes(model, byteLength, "", path).dump();
     while (json.size() % 4) json.push_back(' ');
     const size_t binPadded = (byteLength + 3) / 4 * 4;
-    const uint32_t total = uint32_t(12 + 8 + json.size() + (byteLength ? 8 + binPadded : 0));
+    const uint64_t total64 = 12 + 8 + uint64_t(json.size()) + (byteLength ? 8 + uint64_t(binPadded) : 0);
+    if (total64 > 0xFFFFFFFFull)
+      throw Error(ErrorKind::InvalidInput,
+                  path + ": the mesh needs " + std::to_string(total64 >> 20) + " MiB, more than a .glb holds (its lengths are 32-bit, " +
+                      "4 GiB at most): write .gltf (+ .bin), .ply or .stl, or tiles into a folder of parts (docs/scale-out.md)");
+    const uint32_t total = uint32_t(total64);
     writeFileAtomically(path, [&](const std::string& tmp) {
       writeWithStdio(tmp, path, [&](std::FILE* f) {
         const uint32_t header[3] = {0x46546C67u, 2u, total};

@@ -611,15 +611,7 @@ TiledReport reportOf(const TilePlan& plan, const std::string& output, bool folde
   return r;
 }
 
-}  // namespace
-
-TiledReport meshTiled(const std::string& inputPath, const std::string& output, const MeshOptions& o,
-                      const TileOptions& t, const TiledRunOptions& run) {
-  Stopwatch total;
-  validateMeshOptions(o, MeshInput::Scene);
-  validateTileOptions(t, o);
-  if (isLevelSetPath(inputPath))
-    throw Error(ErrorKind::InvalidInput, inputPath + ": tiles mesh scenes; a .vdb level set is meshed whole");
+void checkTiledOutput(const std::string& output, const MeshOptions& o, const TiledRunOptions& run) {
   const bool folder = isPartsFolder(output);
   if (!folder && !run.only.empty())
     throwOptionError("tile", "one tile writes a part: give a folder as the output, not the mesh file " + output);
@@ -630,8 +622,29 @@ TiledReport meshTiled(const std::string& inputPath, const std::string& output, c
     io::meshFormatFromPath(output);
     checkWritableTarget(output);
   }
+}
+
+}  // namespace
+
+TiledReport meshTiled(const std::string& inputPath, const std::string& output, const MeshOptions& o,
+                      const TileOptions& t, const TiledRunOptions& run) {
+  validateMeshOptions(o, MeshInput::Scene);
+  validateTileOptions(t, o);
+  if (isLevelSetPath(inputPath))
+    throw Error(ErrorKind::InvalidInput, inputPath + ": tiles mesh scenes; a .vdb level set is meshed whole");
+  checkTiledOutput(output, o, run);
   const Scene scene = loadScene(inputPath);
   const eval::Program program = eval::compile(scene);
+  return meshTiled(scene, program, output, o, t, run);
+}
+
+TiledReport meshTiled(const Scene& scene, const eval::Program& program, const std::string& output, const MeshOptions& o,
+                      const TileOptions& t, const TiledRunOptions& run) {
+  Stopwatch total;
+  validateMeshOptions(o, MeshInput::Scene);
+  validateTileOptions(t, o);
+  checkTiledOutput(output, o, run);
+  const bool folder = isPartsFolder(output);
   const TilePlan plan = planTiles(scene, program, o, t);
   std::vector<size_t> tiles = run.only;
   if (tiles.empty())

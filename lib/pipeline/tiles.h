@@ -160,6 +160,10 @@ struct TiledReport {
 TiledReport meshTiled(const std::string& inputPath, const std::string& output, const MeshOptions& mesh,
                       const TileOptions& tiles, const TiledRunOptions& run = {});
 
+/// The same for a scene in memory (compiled as `program`).
+TiledReport meshTiled(const Scene& scene, const eval::Program& program, const std::string& output, const MeshOptions& mesh,
+                      const TileOptions& tiles, const TiledRunOptions& run = {});
+
 /// True when `output` names a folder of parts rather than one mesh file.
 bool isPartsFolder(const std::string& output);
 

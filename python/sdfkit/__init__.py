@@ -191,6 +191,15 @@ class Node:
         opts = dict(options, voxel_size=voxel_size, resolution=resolution, method=method)
         return Mesh(self._core().mesh(opts))
 
+    def mesh_tiles(self, output, tiles=None, tile_size=None, margin=16, tile=None, **options):
+        """Mesh in tiles (docs/scale-out.md): `tiles` = (nx, ny, nz) or `tile_size` cells per
+        side. `output` is a mesh file (the welded mesh, equal to the untiled one) or a folder
+        (ends in '/'; a part per tile, index.gltf and manifest.json); `tile` runs one tile only
+        (into a folder; then sdfkit.merge). Mesh options as mesh(). Returns the report (a dict)."""
+        report = self._core().mesh_tiles(str(output), dict(options), None if tiles is None else tuple(tiles),
+                                         tile_size, margin, tile)
+        return _json.loads(report)
+
     def save(self, path, **mesh_options):
         """Mesh and write to path (.glb .gltf .obj .ply .stl .off); returns the Mesh."""
         binary = mesh_options.pop("binary", True)
@@ -343,6 +352,12 @@ def _as_path(x, tmpdir, name):
         x.save(p)
         return p
     raise TypeError(f"check(): expected a path, Node, Mesh or LevelSet, got {type(x).__name__}")
+
+
+def merge(folder, output=None):
+    """Checks a folder of tile parts (one plan, complete, checksums), writes its index.gltf and
+    manifest.json and, with `output`, the welded mesh. Returns the report (a dict)."""
+    return _json.loads(_sdfkit.merge(str(folder), "" if output is None else str(output)))
 
 
 def check(a, b=None, samples=100000, seed=1, voxel_size=None, max_error_voxels=None, self_intersections=True):
