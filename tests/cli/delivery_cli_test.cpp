@@ -190,7 +190,7 @@ TEST(Completion, BashCompletesCommandsOptionsValuesAndFiles) {
   test::writeFile(dir + "/scout.glb", "");
   test::writeFile(dir + "/other.txt", "");
 
-  EXPECT_EQ(bashCompletes({"sdfkit", "me"}, dir), std::vector<std::string>{"mesh"});
+  EXPECT_EQ(bashCompletes({"sdfkit", "me"}, dir), (std::vector<std::string>{"merge", "mesh"}));
   EXPECT_EQ(bashCompletes({"sdfkit", "qu"}, dir), std::vector<std::string>{"query"});
   std::vector<std::string> all = bashCompletes({"sdfkit", ""}, dir);
   for (const std::string& c : subcommands()) EXPECT_TRUE(std::binary_search(all.begin(), all.end(), c)) << c;
