@@ -162,6 +162,7 @@ void printTiled(const MeshArgs& a, const TiledReport& r) {
   std::printf("wrote %s: %zu tiles (%d x %d x %d), %s triangles, %s vertices, %.3f s, peak %.0f MB\n", r.output.c_str(),
               r.parts.size(), r.counts[0], r.counts[1], r.counts[2], withCommas(r.triangles).c_str(),
               withCommas(r.vertices).c_str(), r.totalSeconds, r.peakRssMb);
+  if (r.resumedTiles) std::printf("kept %zu parts of an earlier run (--resume)\n", r.resumedTiles);
   if (r.folder) std::printf(r.indexWritten ? "index: %s/index.gltf, manifest: %s/manifest.json\n"
                                            : "parts only (no index yet: run the other tiles, then `sdfkit merge %s`)\n",
                             r.output.c_str(), r.output.c_str());
@@ -197,6 +198,9 @@ int runMesh(const MeshArgs& a) {
     TiledRunOptions run;
     tiledOptions(a, o, t, run.save);
     if (a.tile) run.only = {*a.tile};
+    run.resume = a.resume;
+    if (a.resume && !isPartsFolder(a.output))
+      throw Error(ErrorKind::InvalidInput, "--resume: keeps the parts of a folder output; " + a.output + " is a mesh file");
     TiledReport r = meshTiled(a.input, a.output, o, t, run);
     printWarnings(r.warnings);
     printTiled(a, r);

@@ -37,6 +37,7 @@ struct MeshArgs {
   std::optional<int> tileSize;   ///< cells per tile side
   std::optional<size_t> tile;    ///< run this tile alone (job arrays)
   int margin = 16;               ///< voxels sampled beyond a tile's cells
+  bool resume = false;           ///< keep the parts of this plan already in the folder
   bool tiled() const { return !tiles.empty() || tileSize.has_value(); }
 };
 

@@ -63,6 +63,7 @@ CLI::App* addMeshCommand(CLI::App& app, sdfkit::app::MeshArgs& meshArgs) {
   mesh->add_option("--tile-size", meshArgs.tileSize, "Tiles of N cells per side (instead of --tiles)");
   mesh->add_option("--tile", meshArgs.tile, "Run only tile I of the plan into the folder -o (job arrays; then sdfkit merge)");
   mesh->add_option("--margin", meshArgs.margin, "Voxels a tile samples beyond its cells (default 16)");
+  mesh->add_flag("--resume", meshArgs.resume, "Keep the parts of the same plan already in the folder -o (checksums verified); make the others");
   mesh->add_option("--max-memory", meshArgs.maxMemory,
                    "Refuse (exit 3) a job whose estimated peak memory exceeds SIZE, e.g. 4G or 512M (default: 75% of physical memory)");
   setExamples(mesh, {"sdfkit mesh data/scenes/csg.json -o csg.glb",

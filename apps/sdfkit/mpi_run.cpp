@@ -106,6 +106,7 @@ int runMeshMpi(const MeshArgs& a) {
     run.only = assigned[size_t(rank)];
     run.writeIndex = false;
     run.worker = rank;
+    run.resume = a.resume;
     TiledReport r;
     if (!run.only.empty()) r = meshTiled(a.input, partsFolder, o, t, run);
     if (r.thinDetected > 0 && !r.warnings.empty()) r.warnings.pop_back();  // the thin-feature line: summed below

@@ -611,6 +611,45 @@ TiledReport reportOf(const TilePlan& plan, const std::string& output, bool folde
   return r;
 }
 
+/// The part of tile `index` already in the folder, when it is of this plan and its .bin matches
+/// its checksum (--resume); otherwise none.
+std::optional<TilePart> existingPart(const fs::path& dir, const std::string& key, size_t index) {
+  const fs::path entry = dir / (partStem(index) + ".json");
+  if (!fs::exists(entry)) return std::nullopt;
+  try {
+    const json j = json::parse(readText(entry.string()));
+    if (planFromJson(j.at("plan")).key() != key) return std::nullopt;
+    TilePart p = partFromJson(j);
+    if (p.index != index) return std::nullopt;
+    if (!p.bin.empty() && (!fs::exists(dir / p.file) || !fs::exists(dir / p.bin) || fnv1aFile((dir / p.bin).string()) != p.checksum))
+      return std::nullopt;
+    return p;
+  } catch (const std::exception&) {
+    return std::nullopt;  // unreadable: made again
+  }
+}
+
+/// Removes the tile_NNNNNN.{json,gltf,bin} files that are not parts of this plan (a folder reused
+/// for another job), so that a later merge sees one plan only.
+void removeOtherPlansParts(const fs::path& dir, const std::string& key, size_t tiles) {
+  std::vector<fs::path> stale;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    if (name.size() < 11 || name.rfind("tile_", 0) != 0 || e.path().extension() != ".json") continue;
+    bool ours = false;
+    try {
+      const json j = json::parse(readText(e.path().string()));
+      ours = planFromJson(j.at("plan")).key() == key && j.at("index").get<size_t>() < tiles;
+    } catch (const std::exception&) {
+    }
+    if (!ours) stale.push_back(e.path());
+  }
+  for (const fs::path& p : stale) {
+    std::error_code ec;
+    for (const char* ext : {".json", ".gltf", ".bin"}) fs::remove(fs::path(p).replace_extension(ext), ec);
+  }
+}
+
 void checkTiledOutput(const std::string& output, const MeshOptions& o, const TiledRunOptions& run) {
   const bool folder = isPartsFolder(output);
   if (!folder && !run.only.empty())
@@ -662,7 +701,18 @@ TiledReport meshTiled(const Scene& scene, const eval::Program& program, const st
     checkWritableTarget((dir / kManifestName).string());
     // A new run invalidates an old index first, so that no index ever lists parts of two runs.
     if (run.writeIndex) removeIndex(dir);
+    const std::string key = plan.key();
+    if (run.only.empty()) removeOtherPlansParts(dir, key, plan.size());
     for (size_t i : tiles) {
+      if (run.resume) {
+        if (std::optional<TilePart> done = existingPart(dir, key, i)) {
+          ++r.resumedTiles;
+          r.triangles += done->triangles;
+          r.vertices += done->vertices;
+          r.parts.push_back(std::move(*done));
+          continue;
+        }
+      }
       if (killTile && std::to_string(i) == killTile) std::raise(SIGKILL);
       TilePart part = writePart(scene, program, plan, i, o, dir, run.worker);
       if (run.afterTile) run.afterTile(part);
@@ -818,6 +868,7 @@ std::string toJson(const TiledReport& r) {
          {"triangles", r.triangles},
          {"vertices", r.vertices},
          {"welded_vertices", r.weldedVertices},
+         {"resumed_tiles", r.resumedTiles},
          {"index_written", r.indexWritten},
          {"parts", tiles},
          {"seconds", {{"total", r.totalSeconds}}},

@@ -129,6 +129,9 @@ struct TiledRunOptions {
   /// of a job array or an MPI rank other than 0; `mergeParts` writes it later.
   bool writeIndex = true;
   int worker = 0;
+  /// Keep the parts already in the folder that belong to this plan and match their checksums
+  /// (a run that was killed, or a job array task that ran twice); make only the others.
+  bool resume = false;
   /// Called after each tile (progress, fault injection in tests).
   std::function<void(const TilePart&)> afterTile;
   SaveOptions save;  ///< for a merged single-file output
@@ -145,6 +148,7 @@ struct TiledReport {
   MeshMethod method = MeshMethod::DualContouring;
   std::vector<TilePart> parts;       ///< the tiles this process (or the whole job, after a merge) has
   size_t triangles = 0, vertices = 0, weldedVertices = 0;
+  size_t resumedTiles = 0;           ///< parts kept from an earlier run (TiledRunOptions::resume)
   uint64_t thinDetected = 0;         ///< summed over the tiles (their margins included)
   double totalSeconds = 0.0, peakRssMb = 0.0;
   bool indexWritten = false;
@@ -157,6 +161,7 @@ struct TiledReport {
 /// the plan runs here) or a folder (ends in '/' or has no mesh extension): one .gltf + .bin and
 /// one .json per tile, and, with writeIndex, index.gltf (one scene whose nodes are the tiles)
 /// and manifest.json. Parts are written atomically; the index only after every part is there.
+/// A run of every tile removes the folder's tile_* files of other plans first.
 TiledReport meshTiled(const std::string& inputPath, const std::string& output, const MeshOptions& mesh,
                       const TileOptions& tiles, const TiledRunOptions& run = {});
 

@@ -146,3 +146,39 @@ TEST(TilesCli, BadTileOptionsGetExitCode2AndAMessage) {
   EXPECT_EQ(r.code, 2);
   EXPECT_EQ(r.err, "sdfkit: error: --tile: expected a tile index in [0, 7], got 8\n");
 }
+
+// --resume after a killed run keeps the complete parts (same plan, checksums verified), makes the
+// rest, and gives the bytes of an uninterrupted run; a damaged part is made again.
+TEST(TilesCli, ResumeAfterAKilledRunKeepsTheGoodPartsAndEqualsOneRun) {
+  const std::string dir = test::tmpPath("resume-parts"), clean = test::tmpPath("clean-parts");
+  const std::string job = "mesh " + scene("gyroid.json") + " --tiles 2,2,1 --resolution 64";
+  ASSERT_EQ(test::runSdfkit(job + " -o " + clean + "/").code, 0);
+  test::CommandResult killed = test::runCommand("SDFKIT_TEST_KILL_TILE=2 " + std::string(SDFKIT_BINARY) + " " + job + " -o " + dir + "/");
+  EXPECT_NE(killed.code, 0);
+  ASSERT_TRUE(fs::exists(dir + "/tile_000001.bin"));
+  std::string bin = test::readFile(dir + "/tile_000000.bin");
+  bin[10] ^= 1;  // damaged: made again
+  test::writeFile(dir + "/tile_000000.bin", bin);
+  test::CommandResult r = test::runSdfkit(job + " -o " + dir + "/ --resume --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(json::parse(r.out)["resumed_tiles"], 1);  // tile 1 kept; 0 damaged, 2 and 3 never written
+  for (int i = 0; i < 4; ++i) {
+    const std::string b = "/tile_00000" + std::to_string(i) + ".bin";
+    EXPECT_TRUE(test::readFile(dir + b) == test::readFile(clean + b)) << b;
+  }
+  EXPECT_TRUE(test::readFile(dir + "/index.gltf") == test::readFile(clean + "/index.gltf"));
+}
+
+// A folder reused for another job: the run of every tile removes the other plan's parts, so merge
+// sees one plan.
+TEST(TilesCli, AFullRunRemovesPartsOfAnotherPlan) {
+  const std::string dir = test::tmpPath("reused-parts");
+  ASSERT_EQ(test::runSdfkit("mesh " + scene("csg.json") + " -o " + dir + "/ --tiles 3,3,1 --resolution 64").code, 0);
+  ASSERT_TRUE(fs::exists(dir + "/tile_000008.json"));
+  ASSERT_EQ(test::runSdfkit("mesh " + scene("csg.json") + " -o " + dir + "/ --tiles 2,1,1 --resolution 64").code, 0);
+  EXPECT_FALSE(fs::exists(dir + "/tile_000008.json"));
+  EXPECT_FALSE(fs::exists(dir + "/tile_000008.bin"));
+  test::CommandResult m = test::runSdfkit("merge " + dir + " --json");
+  ASSERT_EQ(m.code, 0) << m.err;
+  EXPECT_EQ(json::parse(m.out)["parts"].size(), 2u);
+}
