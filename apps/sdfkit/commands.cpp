@@ -163,9 +163,11 @@ void printTiled(const MeshArgs& a, const TiledReport& r) {
               r.parts.size(), r.counts[0], r.counts[1], r.counts[2], withCommas(r.triangles).c_str(),
               withCommas(r.vertices).c_str(), r.totalSeconds, r.peakRssMb);
   if (r.resumedTiles) std::printf("kept %zu parts of an earlier run (--resume)\n", r.resumedTiles);
+  std::string dir = r.output;
+  while (dir.size() > 1 && dir.back() == '/') dir.pop_back();
   if (r.folder) std::printf(r.indexWritten ? "index: %s/index.gltf, manifest: %s/manifest.json\n"
                                            : "parts only (no index yet: run the other tiles, then `sdfkit merge %s`)\n",
-                            r.output.c_str(), r.output.c_str());
+                            dir.c_str(), dir.c_str());
   if (r.topology)
     std::printf("topology: closed=%s manifold=%s oriented=%s components=%d\n", r.topology->closed() ? "yes" : "no",
                 r.topology->manifold() ? "yes" : "no", r.topology->oriented() ? "yes" : "no", int(r.topology->components));

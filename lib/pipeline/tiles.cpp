@@ -574,7 +574,9 @@ void writeIndex(const fs::path& folder, const std::vector<TilePart>& parts) {
     doc["buffers"] = buffers, doc["bufferViews"] = views, doc["accessors"] = accessors, doc["meshes"] = meshes;
     doc["nodes"] = nodes;
   }
-  doc["scenes"] = json::array({json{{"name", "sdfkit tiles"}, {"nodes", sceneNodes}}});
+  json sceneJson{{"name", "sdfkit tiles"}};
+  if (!sceneNodes.empty()) sceneJson["nodes"] = sceneNodes;  // (the spec forbids an empty list)
+  doc["scenes"] = json::array({sceneJson});
   doc["scene"] = 0;
   writeBytesAtomically((folder / kIndexName).string(), doc.dump(1) + "\n");
 }
@@ -764,6 +766,8 @@ TiledReport meshTiled(const Scene& scene, const eval::Program& program, const st
   uint64_t thin = 0;
   for (const TilePart& p : r.parts) thin += p.thinDetected;
   r.thinDetected = thin;
+  if (r.triangles == 0 && tiles.size() == plan.size())
+    r.warnings.push_back("the surface is empty inside the bounds; writing an empty mesh");
   if (thin > 0)
     r.warnings.push_back(std::to_string(thin) +
                          " cell edges have a sign change between their samples that the grid missed (features thinner "

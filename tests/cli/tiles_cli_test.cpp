@@ -182,3 +182,16 @@ TEST(TilesCli, AFullRunRemovesPartsOfAnotherPlan) {
   ASSERT_EQ(m.code, 0) << m.err;
   EXPECT_EQ(json::parse(m.out)["parts"].size(), 2u);
 }
+
+// A job with no surface: every tile empty, the index still valid glTF, the warning given.
+TEST(TilesCli, AnEmptySurfaceGivesAValidEmptyIndexAndAWarning) {
+  const std::string dir = test::tmpPath("empty-parts"), sc = test::tmpPath("far.json");
+  test::writeFile(sc, R"({"sdf": {"type": "sphere", "radius": 0.5}, "bounds": {"min": [1, 1, 1], "max": [2, 2, 2]}})");
+  test::CommandResult r = test::runSdfkit("mesh " + sc + " -o " + dir + "/ --tiles 2,2,2 --resolution 32");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("the surface is empty inside the bounds"), std::string::npos) << r.err;
+  test::CommandResult v = test::runCommand("node " + test::sourcePath("scripts/validate-gltf.js") + " " + dir + "/index.gltf");
+  ASSERT_EQ(v.code, 0) << v.out << v.err;
+  EXPECT_EQ(json::parse(v.out)["errors"], 0) << v.out;
+  EXPECT_EQ(json::parse(v.out)["warnings"], 0) << v.out;
+}
