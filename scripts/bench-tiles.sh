@@ -3,6 +3,8 @@
 # [-0.8, 0.8]^3) in tiles of 1024 cells into a parts folder, and strong scaling of one fixed job
 # (csg at 1024^3, 4 x 4 x 4 tiles) over 1, 2 and 4 MPI ranks on this machine. Wall time and peak RSS
 # by /usr/bin/time -v (for MPI: mpirun's children, the largest rank; the JSON report has each rank's).
+# Ranks are not bound to cores (--bind-to none): Open MPI binds each of up to 2 ranks to one core by default,
+# which leaves a single rank one core for all its threads.
 #   scripts/bench-tiles.sh build/apps/sdfkit [OUT_DIR]      (SIZES="4096", SCALING=1)
 set -eu
 SDFKIT=${1:-build/apps/sdfkit}
@@ -29,7 +31,7 @@ if [ "$SCALING" = 1 ]; then
   for np in 1 2 4; do
     for threads in 0 1; do
       rm -rf "$OUT/scale"
-      /usr/bin/time -v mpirun --oversubscribe -np $np "$SDFKIT" mesh "$SCENE" -o "$OUT/scale/" --voxel-size 0.0015625 \
+      /usr/bin/time -v mpirun --oversubscribe --bind-to none -np $np "$SDFKIT" mesh "$SCENE" -o "$OUT/scale/" --voxel-size 0.0015625 \
         --tiles 4,4,4 --threads $threads --json >"$OUT/scale-$np-$threads.json" 2>"$OUT/scale-$np-$threads.time"
       rankpeak=$(python3 -c "import json; r=json.load(open('$OUT/scale-$np-$threads.json')); print(round(max(x['peak_rss_mb'] for x in r['ranks'])))")
       echo "csg 1024^3, 64 tiles, $np ranks, --threads $threads: wall $(wall "$OUT/scale-$np-$threads.time"), largest rank peak $rankpeak MB"
