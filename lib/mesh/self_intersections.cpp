@@ -8,10 +8,16 @@
 #include <tbb/combinable.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_sort.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <glm/gtc/constants.hpp>
 #include <cmath>
+#include <type_traits>
+#include <cstdio>
+#include <cstdlib>
+#include "core/process.h"
+#include <sys/resource.h>
 
 namespace sdfkit::mesh {
 
@@ -437,141 +443,296 @@ namespace sdfkit::mesh {
 
 namespace {
 
-/// Vertex -> incident triangles (CSR), each with the vertex that follows this one in it.
+/// Vertex -> its corners (3 t + k: corner k of triangle t), in triangle order (CSR). Built by
+/// vertex ranges in parallel: each range scans every corner and keeps its own vertices, so the
+/// lists are the same for every thread count, without atomics.
 struct Incident {
-  std::vector<uint32_t> start, list, next;
+  std::vector<uint32_t> start, corner;
   explicit Incident(const Mesh& m) {
-    const size_t nv = m.positions.size(), nt = m.triangleCount();
+    const size_t nv = m.positions.size(), nc = m.indices.size();
     start.assign(nv + 1, 0);
-    list.resize(3 * nt);
-    next.resize(3 * nt);
-    for (uint32_t v : m.indices) start[v + 1]++;
-    for (size_t v = 0; v < nv; ++v) start[v + 1] += start[v];
-    std::vector<uint32_t> at(start.begin(), start.end() - 1);
-    for (size_t t = 0; t < nt; ++t)
-      for (int k = 0; k < 3; ++k) {
-        const uint32_t i = at[m.indices[3 * t + size_t(k)]]++;
-        list[i] = uint32_t(t), next[i] = m.indices[3 * t + size_t((k + 1) % 3)];
+    corner.resize(nc);
+    const size_t parts = size_t(std::clamp(tbb::this_task_arena::max_concurrency(), 1, 16));
+    auto cut = [&](size_t p) { return uint32_t(nv * p / parts); };
+    tbb::parallel_for(size_t(0), parts, [&](size_t p) {
+      const uint32_t lo = cut(p), hi = cut(p + 1);
+      for (size_t c = 0; c < nc; ++c) {
+        const uint32_t v = m.indices[c];
+        if (v >= lo && v < hi) start[v + 1]++;
       }
+    });
+    for (size_t v = 0; v < nv; ++v) start[v + 1] += start[v];
+    tbb::parallel_for(size_t(0), parts, [&](size_t p) {  // start[v] is v's cursor, then its end
+      const uint32_t lo = cut(p), hi = cut(p + 1);
+      for (size_t c = 0; c < nc; ++c) {
+        const uint32_t v = m.indices[c];
+        if (v >= lo && v < hi) corner[start[v]++] = uint32_t(c);
+      }
+    });
+    for (size_t v = nv; v > 0; --v) start[v] = start[v - 1];
+    start[0] = 0;
   }
 };
 
-/// The only triangle holding the directed edge u -> w (searched among u's triangles), or -1 when
-/// there is none or more than one.
-inline int64_t uniqueWithEdge(const Mesh&, const Incident& inc, uint32_t u, uint32_t w) {
-  int64_t found = -1;
-  for (uint32_t i = inc.start[u]; i < inc.start[u + 1]; ++i) {
-    if (inc.next[i] != w) continue;
-    if (found >= 0) return -1;
-    found = inc.list[i];
+/// The triangle across the link edge a -> b of fan triangle o = (x, a, b) (x its corner k) that
+/// the certificate uses: o + 1, or else o - 1, when it holds the directed edge b -> a and its
+/// third corner w is none of x, a, b. In dc that is the other half of the quad split along a-b,
+/// which the polygon pass writes next to it. Returns +1 / -1 (which neighbour), 0 for none.
+inline int acrossOf(const Mesh& m, uint32_t o, int k, uint32_t& w) {
+  const size_t nt = m.triangleCount();
+  const uint32_t* v = &m.indices[3 * size_t(o)];
+  const uint32_t x = v[k], a = v[(k + 1) % 3], b = v[(k + 2) % 3];
+  for (int d : {1, -1}) {
+    const int64_t s = int64_t(o) + d;
+    if (s < 0 || size_t(s) >= nt) continue;
+    const uint32_t* q = &m.indices[3 * size_t(s)];
+    for (int j = 0; j < 3; ++j)
+      if (q[j] == b && q[(j + 1) % 3] == a) {
+        w = q[(j + 2) % 3];
+        if (w != x && w != a && w != b) return d;
+        break;
+      }
   }
-  return found;
+  return 0;
 }
 
-inline uint32_t thirdOf(const Mesh& m, uint32_t s, uint32_t u, uint32_t w) {
-  const uint32_t* v = &m.indices[3 * size_t(s)];
-  return v[0] != u && v[0] != w ? v[0] : v[1] != u && v[1] != w ? v[1] : v[2];
-}
+constexpr uint8_t kOk = 1, kExclusive = 2, kFan = 4, kGood = kOk | kExclusive | kFan;
 
-/// Per vertex: its fan is embedded (as embeddedFans: projected along the fan's mean normal, it
-/// winds once with positive triangles). Per triangle corner (3 t + k, vertex x = corner k of fan
-/// triangle t = (x, a, b)): the one triangle (b, a, w) across the link edge a -> b belongs to x's
-/// extended star: it is positive in the same projection and w lies strictly inside the open
-/// sector of (x, a, b).
-void starCertificates(const Mesh& m, const Incident& inc, std::vector<uint8_t>& fanOk, std::vector<uint8_t>& cornerOk) {
-  const size_t nv = m.positions.size();
-  fanOk.assign(nv, 0);
-  cornerOk.assign(3 * m.triangleCount(), 0);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 4096), [&](const tbb::blocked_range<size_t>& r) {
-    std::vector<uint32_t> as, bs;
-    for (size_t v = r.begin(); v < r.end(); ++v) {
-      const uint32_t b0 = inc.start[v], b1 = inc.start[v + 1];
-      if (b1 - b0 < 3) continue;
-      const Vec3 c(m.positions[v]);
-      Vec3 nsum(0.0);
-      as.clear(), bs.clear();
-      for (uint32_t i = b0; i < b1; ++i) {
-        const uint32_t* tv = &m.indices[3 * size_t(inc.list[i])];
-        const int k = tv[0] == v ? 0 : tv[1] == v ? 1 : 2;
-        const uint32_t a = tv[(k + 1) % 3], b = tv[(k + 2) % 3];
-        as.push_back(a), bs.push_back(b);
-        nsum += glm::cross(Vec3(m.positions[a]) - c, Vec3(m.positions[b]) - c);
-      }
-      std::sort(as.begin(), as.end()), std::sort(bs.begin(), bs.end());
-      if (as != bs || std::adjacent_find(as.begin(), as.end()) != as.end()) continue;
-      const double ln = glm::length(nsum);
-      if (!(ln > 0.0)) continue;
-      const Vec3 d = nsum / ln;
-      const Vec3 e1 = glm::normalize(std::abs(d.x) < 0.6 ? glm::cross(d, Vec3(1, 0, 0)) : glm::cross(d, Vec3(0, 1, 0)));
-      const Vec3 e2 = glm::cross(d, e1);
-      auto proj = [&](uint32_t u, double& x, double& y) {
-        const Vec3 q = Vec3(m.positions[u]) - c;
-        x = glm::dot(q, e1), y = glm::dot(q, e2);
-      };
-      auto positive = [](double ax, double ay, double bx, double by) {  // cross(a, b) certainly > 0
-        return ax * by - ay * bx > 1e-9 * (std::abs(ax) + std::abs(ay)) * (std::abs(bx) + std::abs(by));
-      };
-      int winding = 0;
-      bool fan = true;
-      for (uint32_t i = b0; i < b1 && fan; ++i) {
-        const uint32_t* tv = &m.indices[3 * size_t(inc.list[i])];
-        const int k = tv[0] == v ? 0 : tv[1] == v ? 1 : 2;
-        double ax, ay, bx, by;
-        proj(tv[(k + 1) % 3], ax, ay), proj(tv[(k + 2) % 3], bx, by);
-        fan = positive(ax, ay, bx, by);
-        if (ay <= 0.0 && by > 0.0) ++winding;
-      }
-      if (!fan || winding != 1) continue;
-      fanOk[v] = 1;
-      for (uint32_t i = b0; i < b1; ++i) {
-        const uint32_t t = inc.list[i];
-        const uint32_t* tv = &m.indices[3 * size_t(t)];
-        const int k = tv[0] == v ? 0 : tv[1] == v ? 1 : 2;
-        const uint32_t a = tv[(k + 1) % 3], b = tv[(k + 2) % 3];
-        // The triangle across the link edge a -> b: the only one holding b -> a.
-        const int64_t o = uniqueWithEdge(m, inc, b, a);
-        if (o < 0) continue;
-        const uint32_t w = thirdOf(m, uint32_t(o), a, b);
-        if (w == v) continue;
-        double ax, ay, bx, by, wx, wy;
-        proj(a, ax, ay), proj(b, bx, by), proj(w, wx, wy);
-        cornerOk[3 * size_t(t) + size_t(k)] = positive(ax, ay, wx, wy) && positive(wx, wy, bx, by) &&  // inside the sector
-                                              positive(ax - bx, ay - by, wx - bx, wy - by);           // (b, a, w) positive
-      }
-    }
-  });
-}
+/// Per vertex: the closed cells holding it, on each axis [lo, lo + span] (span 0 or 1; a point
+/// within rounding of a plane counts in both cells, so the range holds every closed cell holding
+/// it), and its flags: kOk (in the lattice's range), kExclusive (no other vertex shares a cell
+/// with it), kFan (its fan is embedded).
+struct VCell {
+  int32_t lo[3];
+  uint8_t span[3];
+  uint8_t flags;
+  bool good() const { return (flags & kGood) == kGood; }
+  bool holds(int64_t x, int64_t y, int64_t z) const {
+    return x >= lo[0] && x <= lo[0] + span[0] && y >= lo[1] && y <= lo[1] + span[1] && z >= lo[2] &&
+           z <= lo[2] + span[2];
+  }
+};
 
 constexpr int64_t kCellBias = int64_t(1) << 20;  // cell coordinates in [-2^20, 2^20)
 
-inline uint64_t cellKey(int64_t x, int64_t y, int64_t z) {
-  return (uint64_t(x + kCellBias) << 42) | (uint64_t(y + kCellBias) << 21) | uint64_t(z + kCellBias);
-}
-
-/// The closed cells holding a point, on one axis: [lo, lo + span] (span 0 or 1; a point within
-/// rounding of a plane counts in both cells, so the range holds every closed cell holding it).
-struct CellRange {
-  int32_t lo[3];
-  uint8_t span[3];
-  bool ok;
-};
-
-inline CellRange rangeOf(const Vec3f& p, double h) {
-  CellRange r{};
-  r.ok = true;
+inline VCell cellOf(const Vec3f& p, double invH) {
+  VCell r{};
+  r.flags = kOk;
   for (int a = 0; a < 3; ++a) {
-    const double u = double(p[a]) / h;
+    const double u = double(p[a]) * invH;  // (rounding: far below the tolerance)
     const double lo = std::floor(u - 1e-6), hi = std::floor(u + 1e-6);
-    if (!(lo > -double(kCellBias) + 4 && hi < double(kCellBias) - 4)) { r.ok = false; return r; }
+    if (!(lo > -double(kCellBias) + 4 && hi < double(kCellBias) - 4)) {
+      r.flags = 0;
+      return r;
+    }
     r.lo[a] = int32_t(lo);
     r.span[a] = uint8_t(hi - lo);
   }
   return r;
 }
 
-inline bool rangeHolds(const CellRange& r, int64_t x, int64_t y, int64_t z) {
-  return x >= r.lo[0] && x <= r.lo[0] + r.span[0] && y >= r.lo[1] && y <= r.lo[1] + r.span[1] && z >= r.lo[2] &&
-         z <= r.lo[2] + r.span[2];
+/// Which vertices occupy which cells: one entry per (cell, vertex), sorted. Cells are numbered
+/// densely over the box of the occupied cells; entries pack (cell << 32 | vertex) into 64 bits
+/// when that box has fewer than 2^32 - 1 cells, else (cell, vertex) pairs.
+class Occupancy {
+ public:
+  Occupancy(std::vector<VCell>& vc) {
+    const size_t nv = vc.size();
+    struct Lim {
+      int64_t lo[3] = {INT64_MAX, INT64_MAX, INT64_MAX}, hi[3] = {INT64_MIN, INT64_MIN, INT64_MIN};
+    };
+    tbb::combinable<Lim> lims;
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 16384), [&](const tbb::blocked_range<size_t>& r) {
+      Lim& l = lims.local();
+      for (size_t v = r.begin(); v < r.end(); ++v) {
+        if (!(vc[v].flags & kOk)) continue;
+        for (int a = 0; a < 3; ++a)
+          l.lo[a] = std::min<int64_t>(l.lo[a], vc[v].lo[a]), l.hi[a] = std::max<int64_t>(l.hi[a], vc[v].lo[a] + vc[v].span[a]);
+      }
+    });
+    Lim all;
+    lims.combine_each([&](const Lim& l) {
+      for (int a = 0; a < 3; ++a) all.lo[a] = std::min(all.lo[a], l.lo[a]), all.hi[a] = std::max(all.hi[a], l.hi[a]);
+    });
+    if (all.lo[0] > all.hi[0]) return;  // nothing in range
+    for (int a = 0; a < 3; ++a) lo_[a] = all.lo[a], n_[a] = uint64_t(all.hi[a] - all.lo[a] + 1);
+    packed_ = double(n_[0]) * double(n_[1]) * double(n_[2]) < double(UINT32_MAX);
+    if (packed_) build(vc, narrow_, [](uint64_t key, uint32_t v) { return (key << 32) | v; }, [](uint64_t e) { return e >> 32; },
+                       [](uint64_t e) { return uint32_t(e); });
+    else
+      build(vc, wide_, [](uint64_t key, uint32_t v) { return std::make_pair(key, v); },
+            [](const std::pair<uint64_t, uint32_t>& e) { return e.first; }, [](const std::pair<uint64_t, uint32_t>& e) { return e.second; });
+  }
+  /// The dense number of cell (x, y, z), or UINT64_MAX outside the occupied box.
+  uint64_t key(int64_t x, int64_t y, int64_t z) const {
+    const int64_t c[3] = {x - lo_[0], y - lo_[1], z - lo_[2]};
+    for (int a = 0; a < 3; ++a)
+      if (c[a] < 0 || uint64_t(c[a]) >= n_[a]) return UINT64_MAX;
+    return (uint64_t(c[0]) * n_[1] + uint64_t(c[1])) * n_[2] + uint64_t(c[2]);
+  }
+  /// The cell's only occupant, if it has exactly one.
+  bool only(int64_t x, int64_t y, int64_t z, uint32_t& v) const {
+    const uint64_t k = key(x, y, z);
+    if (k == UINT64_MAX) return false;
+    if (packed_) return onlyIn(narrow_, k << 32, k, [](uint64_t e) { return e >> 32; }, [](uint64_t e) { return uint32_t(e); }, v);
+    return onlyIn(wide_, std::make_pair(k, uint32_t(0)), k, [](const std::pair<uint64_t, uint32_t>& e) { return e.first; },
+                  [](const std::pair<uint64_t, uint32_t>& e) { return e.second; }, v);
+  }
+
+ private:
+  template <class E, class Make, class KeyOf, class VertOf>
+  void build(std::vector<VCell>& vc, std::vector<E>& entries, Make make, KeyOf keyOf, VertOf vertOf) {
+    const size_t nv = vc.size();
+    // Vertices in one cell have their entry at their own index; the others (on a cell face, rare)
+    // a sentinel there and their entries appended.
+    const E sentinel = make(UINT64_MAX, UINT32_MAX);
+    entries.resize(nv);
+    tbb::combinable<std::vector<E>> extras;
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 16384), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t v = r.begin(); v < r.end(); ++v) {
+        VCell& c = vc[v];
+        if (!(c.flags & kOk)) {
+          entries[v] = sentinel;
+          continue;
+        }
+        c.flags |= kExclusive;
+        if ((c.span[0] | c.span[1] | c.span[2]) == 0) {
+          entries[v] = make(key(c.lo[0], c.lo[1], c.lo[2]), uint32_t(v));
+          continue;
+        }
+        entries[v] = sentinel;
+        std::vector<E>& x = extras.local();
+        for (int dx = 0; dx <= c.span[0]; ++dx)
+          for (int dy = 0; dy <= c.span[1]; ++dy)
+            for (int dz = 0; dz <= c.span[2]; ++dz) x.push_back(make(key(c.lo[0] + dx, c.lo[1] + dy, c.lo[2] + dz), uint32_t(v)));
+      }
+    });
+    extras.combine_each([&](const std::vector<E>& x) { entries.insert(entries.end(), x.begin(), x.end()); });
+    if constexpr (std::is_same_v<E, uint64_t>) radixSortByKey(entries);
+    else tbb::parallel_sort(entries.begin(), entries.end());
+    while (!entries.empty() && keyOf(entries.back()) == keyOf(sentinel)) entries.pop_back();
+    // A vertex sharing a cell is not exclusive. Vertices in one cell have one entry (one writer);
+    // the others are collected and cleared afterwards.
+    const size_t n = entries.size();
+    tbb::combinable<std::vector<uint32_t>> shared;
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 16384), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t i = r.begin(); i < r.end(); ++i) {
+        const uint64_t k = keyOf(entries[i]);
+        if (!((i > 0 && keyOf(entries[i - 1]) == k) || (i + 1 < n && keyOf(entries[i + 1]) == k))) continue;
+        const uint32_t v = vertOf(entries[i]);
+        const VCell& c = vc[v];
+        if ((c.span[0] | c.span[1] | c.span[2]) == 0) vc[v].flags &= uint8_t(~kExclusive);
+        else shared.local().push_back(v);
+      }
+    });
+    shared.combine_each([&](const std::vector<uint32_t>& s) {
+      for (uint32_t v : s) vc[v].flags &= uint8_t(~kExclusive);
+    });
+  }
+  /// Sorts packed entries by their cell (the upper 32 bits; stable: least significant digit
+  /// first, 11 bits per pass). Entries of one cell keep their order, which nothing depends on.
+  static void radixSortByKey(std::vector<uint64_t>& e) {
+    std::vector<uint64_t> tmp(e.size());
+    for (int shift = 32; shift < 64; shift += 11) {
+      std::vector<size_t> count(2049, 0);
+      for (uint64_t x : e) count[((x >> shift) & 2047) + 1]++;
+      if (count[((e.empty() ? 0 : e[0] >> shift) & 2047) + 1] == e.size()) continue;  // one digit: nothing to do
+      for (size_t i = 0; i < 2048; ++i) count[i + 1] += count[i];
+      for (uint64_t x : e) tmp[count[(x >> shift) & 2047]++] = x;
+      e.swap(tmp);
+    }
+  }
+  template <class E, class KeyOf, class VertOf>
+  static bool onlyIn(const std::vector<E>& entries, const E& first, uint64_t k, KeyOf keyOf, VertOf vertOf, uint32_t& v) {
+    auto it = std::lower_bound(entries.begin(), entries.end(), first);
+    if (it == entries.end() || keyOf(*it) != k) return false;
+    if (it + 1 != entries.end() && keyOf(*(it + 1)) == k) return false;
+    v = vertOf(*it);
+    return true;
+  }
+  int64_t lo_[3] = {0, 0, 0};
+  uint64_t n_[3] = {0, 0, 0};
+  bool packed_ = true;
+  std::vector<uint64_t> narrow_;
+  std::vector<std::pair<uint64_t, uint32_t>> wide_;
+};
+
+constexpr uint32_t kMaxFan = 32;  // larger fans are not certified (tested pair by pair)
+
+/// Per vertex: kFan when its fan is embedded (as embeddedFans: one closed fan that, projected
+/// along its mean normal, winds once with positive triangles). Per corner (3 o + k, vertex x
+/// = corner k of fan triangle o = (x, a, b)), `across`: which neighbour of o (acrossOf: +1 -> 1,
+/// -1 -> 2) is in x's extended star, 0 for none: the triangle (b, a, w) across the link edge is
+/// positive in the same projection and w lies strictly inside the open sector of (x, a, b).
+void starCertificates(const Mesh& m, const Incident& inc, std::vector<VCell>& vc, std::vector<uint8_t>& across) {
+  const size_t nv = m.positions.size();
+  across.assign(m.indices.size(), 0);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 4096), [&](const tbb::blocked_range<size_t>& r) {
+    uint32_t A[kMaxFan], next[kMaxFan];
+    Vec3 D[kMaxFan];
+    double px[kMaxFan], py[kMaxFan];
+    for (size_t v = r.begin(); v < r.end(); ++v) {
+      const uint32_t b0 = inc.start[v], n = inc.start[v + 1] - b0;
+      if (n < 3 || n > kMaxFan) continue;
+      const Vec3 c(m.positions[v]);
+      uint32_t B[kMaxFan];
+      for (uint32_t i = 0; i < n; ++i) {
+        const uint32_t cr = inc.corner[b0 + i], t = cr / 3, k = cr % 3;
+        A[i] = m.indices[3 * t + (k + 1) % 3], B[i] = m.indices[3 * t + (k + 2) % 3];
+      }
+      // One closed fan: the a's are distinct and each is the b of exactly one triangle; next[i]:
+      // the fan triangle whose a is triangle i's b.
+      bool closed = true;
+      for (uint32_t i = 0; i < n && closed; ++i) {
+        int inB = 0;
+        for (uint32_t j = 0; j < n; ++j) {
+          if (A[j] == B[i]) next[i] = j, ++inB;
+          closed = closed && (j == i || A[j] != A[i]);
+        }
+        closed = closed && inB == 1;
+      }
+      if (!closed) continue;
+      Vec3 nsum(0.0);
+      for (uint32_t i = 0; i < n; ++i) D[i] = Vec3(m.positions[A[i]]) - c;
+      for (uint32_t i = 0; i < n; ++i) nsum += glm::cross(D[i], D[next[i]]);
+      const double ln = glm::length(nsum);
+      if (!(ln > 0.0)) continue;
+      const Vec3 d = nsum / ln;
+      const Vec3 e1 = glm::normalize(std::abs(d.x) < 0.6 ? glm::cross(d, Vec3(1, 0, 0)) : glm::cross(d, Vec3(0, 1, 0)));
+      const Vec3 e2 = glm::cross(d, e1);
+      auto positive = [](double ax, double ay, double bx, double by) {  // cross(a, b) certainly > 0
+        return ax * by - ay * bx > 1e-9 * (std::abs(ax) + std::abs(ay)) * (std::abs(bx) + std::abs(by));
+      };
+      for (uint32_t i = 0; i < n; ++i) px[i] = glm::dot(D[i], e1), py[i] = glm::dot(D[i], e2);
+      int winding = 0;
+      bool fan = true;
+      for (uint32_t i = 0; i < n && fan; ++i) {
+        const uint32_t j = next[i];
+        fan = positive(px[i], py[i], px[j], py[j]);
+        if (py[i] <= 0.0 && py[j] > 0.0) ++winding;
+      }
+      if (!fan || winding != 1) continue;
+      vc[v].flags |= kFan;
+      for (uint32_t i = 0; i < n; ++i) {
+        const uint32_t cr = inc.corner[b0 + i];
+        uint32_t w;
+        const int dir = acrossOf(m, cr / 3, int(cr % 3), w);
+        if (dir == 0) continue;
+        const Vec3 q = Vec3(m.positions[w]) - c;
+        const double wx = glm::dot(q, e1), wy = glm::dot(q, e2);
+        const double ax = px[i], ay = py[i], bx = px[next[i]], by = py[next[i]];
+        if (positive(ax, ay, wx, wy) && positive(wx, wy, bx, by) &&  // inside the sector
+            positive(ax - bx, ay - by, wx - bx, wy - by))            // (b, a, w) positive
+          across[cr] = uint8_t(dir > 0 ? 1 : 2);
+      }
+    }
+  });
+}
+
+inline Box boxOf3(const Mesh& m, uint32_t t) {
+  const uint32_t* v = &m.indices[3 * size_t(t)];
+  const Vec3f &p0 = m.positions[v[0]], &p1 = m.positions[v[1]], &p2 = m.positions[v[2]];
+  return Box{glm::min(p0, glm::min(p1, p2)), glm::max(p0, glm::max(p1, p2))};
 }
 
 }  // namespace
@@ -579,99 +740,82 @@ inline bool rangeHolds(const CellRange& r, int64_t x, int64_t y, int64_t z) {
 std::vector<TrianglePair> selfIntersectingPairsOnLattice(const Mesh& m, double h, LatticeCheckStats* stats) {
   const size_t nv = m.positions.size(), nt = m.triangleCount();
   if (nt == 0) return {};
-  // 1. Per vertex, the closed cells holding it; per cell, its occupants (sorted by key).
-  std::vector<CellRange> range(nv);
-  std::vector<uint32_t> entryStart(nv + 1, 0);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 8192), [&](const tbb::blocked_range<size_t>& r) {
-    for (size_t v = r.begin(); v < r.end(); ++v) {
-      range[v] = rangeOf(m.positions[v], h);
-      const CellRange& c = range[v];
-      entryStart[v + 1] = c.ok ? uint32_t((c.span[0] + 1) * (c.span[1] + 1) * (c.span[2] + 1)) : 0;
-    }
+  Stopwatch dbgClock;
+  const bool dbg = std::getenv("SDFKIT_LATTICE_TIMES") != nullptr;
+  auto cpu = [] { rusage u; getrusage(RUSAGE_SELF, &u); return u.ru_utime.tv_sec + u.ru_stime.tv_sec + 1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec); };
+  double cpu0 = cpu();
+  auto lap = [&](const char* what) { if (dbg) { const double c = cpu(); std::fprintf(stderr, "%s %.3f/%.3f  ", what, dbgClock.seconds(), c - cpu0); cpu0 = c; } dbgClock.reset(); };
+  // 1. Per vertex, the closed cells holding it; which cells have one occupant.
+  std::vector<VCell> vc(nv);
+  const double invH = 1.0 / h;
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 16384), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t v = r.begin(); v < r.end(); ++v) vc[v] = cellOf(m.positions[v], invH);
   });
-  for (size_t v = 0; v < nv; ++v) entryStart[v + 1] += entryStart[v];
-  std::vector<std::pair<uint64_t, uint32_t>> occ(entryStart[nv]);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 8192), [&](const tbb::blocked_range<size_t>& r) {
-    for (size_t v = r.begin(); v < r.end(); ++v) {
-      const CellRange& c = range[v];
-      if (!c.ok) continue;
-      uint32_t at = entryStart[v];
-      for (int dx = 0; dx <= c.span[0]; ++dx)
-        for (int dy = 0; dy <= c.span[1]; ++dy)
-          for (int dz = 0; dz <= c.span[2]; ++dz)
-            occ[at++] = {cellKey(c.lo[0] + dx, c.lo[1] + dy, c.lo[2] + dz), uint32_t(v)};
-    }
-  });
-  entryStart = std::vector<uint32_t>();
-  tbb::parallel_sort(occ.begin(), occ.end());
-  // A vertex is exclusive when it is the only occupant of every cell it is in.
-  std::vector<uint8_t> exclusive(nv, 0);
-  for (size_t v = 0; v < nv; ++v) exclusive[v] = range[v].ok;
-  for (size_t i = 0; i < occ.size();) {
-    size_t j = i + 1;
-    while (j < occ.size() && occ[j].first == occ[i].first) ++j;
-    if (j - i > 1)
-      for (size_t k = i; k < j; ++k) exclusive[occ[k].second] = 0;
-    i = j;
-  }
+  lap("cells");
+  const Occupancy occ(vc);
+  lap("occupancy");
   // 2. Star certificates.
   const Incident inc(m);
-  std::vector<uint8_t> cert, cornerOk;
-  starCertificates(m, inc, cert, cornerOk);
-  std::vector<uint8_t> goodV(nv);
-  for (size_t v = 0; v < nv; ++v) goodV[v] = exclusive[v] && cert[v];
-  auto good = [&](uint32_t y) { return goodV[y] != 0; };
-  // The corner of y in fan triangle o.
-  auto cornerIn = [&](uint32_t o, uint32_t y) {
+  lap("incident");
+  std::vector<uint8_t> across;
+  starCertificates(m, inc, vc, across);
+  lap("stars");
+  // t is in the extended star of q (the third corner of t's neighbour o across one of t's edges)
+  // when across of q's corner in o names t.
+  auto inStarAcross = [&](uint32_t t, uint32_t o, uint32_t q) {
     const uint32_t* v = &m.indices[3 * size_t(o)];
-    return 3 * size_t(o) + size_t(v[0] == y ? 0 : v[1] == y ? 1 : 2);
+    const uint8_t a = across[3 * size_t(o) + size_t(v[0] == q ? 0 : v[1] == q ? 1 : 2)];
+    return a != 0 && int64_t(o) + (a == 1 ? 1 : -1) == int64_t(t);
   };
   // 3. Per triangle: certified when every cell of its cell box is held by a good vertex of its
   // extended star (its corners, or the third corner of a neighbour across one of its edges).
   std::vector<uint8_t> certified(nt, 0);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 4096), [&](const tbb::blocked_range<size_t>& r) {
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 8192), [&](const tbb::blocked_range<size_t>& r) {
     for (size_t t = r.begin(); t < r.end(); ++t) {
       const uint32_t* tv = &m.indices[3 * t];
       if (tv[0] == tv[1] || tv[1] == tv[2] || tv[0] == tv[2]) continue;
+      const VCell* c[3] = {&vc[tv[0]], &vc[tv[1]], &vc[tv[2]]};
+      if (!(c[0]->flags & c[1]->flags & c[2]->flags & kOk)) continue;
       int64_t lo[3], hi[3];
       bool ok = true;
-      for (int k = 0; k < 3 && ok; ++k) ok = range[tv[k]].ok;
-      if (!ok) continue;
       for (int a = 0; a < 3; ++a) {
-        lo[a] = hi[a] = range[tv[0]].lo[a];
-        for (int k = 0; k < 3; ++k) {
-          const CellRange& c = range[tv[k]];
-          lo[a] = std::min<int64_t>(lo[a], c.lo[a]);
-          hi[a] = std::max<int64_t>(hi[a], c.lo[a] + c.span[a]);
-        }
+        lo[a] = std::min({c[0]->lo[a], c[1]->lo[a], c[2]->lo[a]});
+        hi[a] = std::max({c[0]->lo[a] + c[0]->span[a], c[1]->lo[a] + c[1]->span[a], c[2]->lo[a] + c[2]->span[a]});
         ok = ok && hi[a] - lo[a] <= 2;
       }
       if (!ok) continue;
-      uint32_t star[6];
-      int ns = 0, oppDone = 0;
+      const VCell* star[9];  // corners, and up to two neighbours per edge
+      int ns = 0, edgeDone = 0;
       for (int k = 0; k < 3; ++k)
-        if (good(tv[k])) star[ns++] = tv[k];
+        if (c[k]->good()) star[ns++] = c[k];
       for (int64_t x = lo[0]; x <= hi[0] && ok; ++x)
         for (int64_t y = lo[1]; y <= hi[1] && ok; ++y)
           for (int64_t z = lo[2]; z <= hi[2] && ok; ++z) {
             bool covered = false;
-            for (int i = 0; i < ns && !covered; ++i) covered = rangeHolds(range[star[i]], x, y, z);
-            while (!covered && oppDone < 3) {
-              // The neighbour across edge tv[k] -> tv[k+1] holds tv[k+1] -> tv[k].
-              const int k = oppDone++;
+            for (int i = 0; i < ns && !covered; ++i) covered = star[i]->holds(x, y, z);
+            while (!covered && edgeDone < 3) {
+              // The neighbour across edge tv[k] -> tv[k+1] holds tv[k+1] -> tv[k]: t + 1 or t - 1.
+              const int k = edgeDone++;
               const uint32_t u = tv[k], w = tv[(k + 1) % 3];
-              const int64_t o = uniqueWithEdge(m, inc, w, u);
-              if (o < 0) continue;
-              const uint32_t q = thirdOf(m, uint32_t(o), u, w);
-              if (!good(q) || !cornerOk[cornerIn(uint32_t(o), q)]) continue;  // t in q's extended star
-              star[ns++] = q;
-              covered = rangeHolds(range[q], x, y, z);
+              for (int d : {1, -1}) {
+                const int64_t o = int64_t(t) + d;
+                if (o < 0 || size_t(o) >= nt) continue;
+                const uint32_t* ov = &m.indices[3 * size_t(o)];
+                int j = 0;
+                while (j < 3 && !(ov[j] == w && ov[(j + 1) % 3] == u)) ++j;
+                if (j == 3) continue;
+                const uint32_t q = ov[(j + 2) % 3];
+                if (!vc[q].good() || !inStarAcross(uint32_t(t), uint32_t(o), q)) continue;
+                star[ns++] = &vc[q];
+                covered = covered || vc[q].holds(x, y, z);
+              }
             }
             ok = covered;
           }
       certified[t] = ok;
     }
   });
+  lap("certify");
   std::vector<uint32_t> open;
   for (size_t t = 0; t < nt; ++t)
     if (!certified[t]) open.push_back(uint32_t(t));
@@ -684,24 +828,13 @@ std::vector<TrianglePair> selfIntersectingPairsOnLattice(const Mesh& m, double h
   // 4. Uncertified against certified: a certified triangle meeting uncertified s does so in a
   // closed cell X that s's box reaches and whose only occupant y is good, with the triangle in
   // y's extended star: y's fan and the triangles across its link edges.
-  auto lookup = [&](uint64_t key, uint32_t& y) {
-    auto it = std::lower_bound(occ.begin(), occ.end(), std::make_pair(key, uint32_t(0)));
-    if (it == occ.end() || it->first != key) return false;
-    if (it + 1 != occ.end() && (it + 1)->first == key) return false;
-    y = it->second;
-    return true;
-  };
   tbb::combinable<std::vector<TrianglePair>> found;
   tbb::parallel_for(tbb::blocked_range<size_t>(0, open.size(), 64), [&](const tbb::blocked_range<size_t>& r) {
     std::vector<TrianglePair>& f = found.local();
     std::vector<uint32_t> cand;
     for (size_t i = r.begin(); i < r.end(); ++i) {
       const uint32_t s = open[i];
-      const Box bs = [&] {
-        const uint32_t* v = &m.indices[3 * size_t(s)];
-        const Vec3f &p0 = m.positions[v[0]], &p1 = m.positions[v[1]], &p2 = m.positions[v[2]];
-        return Box{glm::min(p0, glm::min(p1, p2)), glm::max(p0, glm::max(p1, p2))};
-      }();
+      const Box bs = boxOf3(m, s);
       int64_t lo[3], hi[3];
       for (int a = 0; a < 3; ++a) {
         lo[a] = int64_t(std::floor(double(bs.lo[a]) / h - 1e-6));
@@ -712,17 +845,11 @@ std::vector<TrianglePair> selfIntersectingPairsOnLattice(const Mesh& m, double h
         for (int64_t y = lo[1]; y <= hi[1]; ++y)
           for (int64_t z = lo[2]; z <= hi[2]; ++z) {
             uint32_t occupant;
-            if (std::abs(x) >= kCellBias - 4 || std::abs(y) >= kCellBias - 4 || std::abs(z) >= kCellBias - 4) continue;
-            if (!lookup(cellKey(x, y, z), occupant) || !good(occupant)) continue;
+            if (!occ.only(x, y, z, occupant) || !vc[occupant].good()) continue;
             for (uint32_t j = inc.start[occupant]; j < inc.start[occupant + 1]; ++j) {
-              const uint32_t ft = inc.list[j];
+              const uint32_t cr = inc.corner[j], ft = cr / 3;
               cand.push_back(ft);
-              const uint32_t* tv = &m.indices[3 * size_t(ft)];
-              const int k = tv[0] == occupant ? 0 : tv[1] == occupant ? 1 : 2;
-              if (!cornerOk[3 * size_t(ft) + size_t(k)]) continue;
-              const uint32_t a = tv[(k + 1) % 3], b = tv[(k + 2) % 3];
-              const int64_t o = uniqueWithEdge(m, inc, b, a);
-              if (o >= 0) cand.push_back(uint32_t(o));
+              if (across[cr]) cand.push_back(across[cr] == 1 ? ft + 1 : ft - 1);
             }
           }
       std::sort(cand.begin(), cand.end());
@@ -730,28 +857,38 @@ std::vector<TrianglePair> selfIntersectingPairsOnLattice(const Mesh& m, double h
       const uint32_t* vs = &m.indices[3 * size_t(s)];
       for (uint32_t t : cand) {
         if (t == s || !certified[t]) continue;  // uncertified pairs: below
+        if (!overlap(bs, boxOf3(m, t))) continue;
         const uint32_t* vt = &m.indices[3 * size_t(t)];
-        const Box bt{glm::min(m.positions[vt[0]], glm::min(m.positions[vt[1]], m.positions[vt[2]])),
-                     glm::max(m.positions[vt[0]], glm::max(m.positions[vt[1]], m.positions[vt[2]]))};
-        if (!overlap(bs, bt)) continue;
         bool skip = false;  // a shared vertex with an embedded fan
         for (int k = 0; k < 3 && !skip; ++k)
-          skip = (cert[vs[k]] & 1) && (vs[k] == vt[0] || vs[k] == vt[1] || vs[k] == vt[2]);
+          skip = (vc[vs[k]].flags & kFan) && (vs[k] == vt[0] || vs[k] == vt[1] || vs[k] == vt[2]);
         if (!skip && trianglesIntersect(m, s, t)) f.push_back({std::min(s, t), std::max(s, t)});
       }
     }
   });
   found.combine_each([&](const std::vector<TrianglePair>& f) { out.insert(out.end(), f.begin(), f.end()); });
-  // 5. Uncertified against uncertified: the general index over those triangles only (with the
-  // same vertex ids, so shared corners count as shared), and degenerate triangles.
+  lap("open-vs-certified");
+  // 5. Uncertified against uncertified: the general index over those triangles only (their
+  // vertices renumbered in order, so shared corners stay shared), and degenerate triangles.
   if (!open.empty()) {
+    std::vector<uint32_t> used;
+    used.reserve(3 * open.size());
+    for (uint32_t t : open)
+      for (int k = 0; k < 3; ++k) used.push_back(m.indices[3 * size_t(t) + size_t(k)]);
+    std::sort(used.begin(), used.end());
+    used.erase(std::unique(used.begin(), used.end()), used.end());
     Mesh sub;
-    sub.positions = m.positions;
+    sub.positions.resize(used.size());
+    for (size_t i = 0; i < used.size(); ++i) sub.positions[i] = m.positions[used[i]];
     sub.indices.resize(3 * open.size());
     for (size_t i = 0; i < open.size(); ++i)
-      for (int k = 0; k < 3; ++k) sub.indices[3 * i + size_t(k)] = m.indices[3 * size_t(open[i]) + size_t(k)];
+      for (int k = 0; k < 3; ++k) {
+        const uint32_t v = m.indices[3 * size_t(open[i]) + size_t(k)];
+        sub.indices[3 * i + size_t(k)] = uint32_t(std::lower_bound(used.begin(), used.end(), v) - used.begin());
+      }
     for (const TrianglePair& p : selfIntersectingPairs(sub)) out.push_back({open[p.a], open[p.b]});
   }
+  lap("open-vs-open");
   sortPairs(out);
   return out;
 }
