@@ -5,6 +5,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 #include <cmath>
 #include <optional>
 
@@ -33,9 +34,17 @@ struct Incidence {
     tris.list.resize(3 * nt);
     for (uint32_t v : m.indices) tris.start[v + 1]++;
     for (size_t v = 0; v < nv; ++v) tris.start[v + 1] += tris.start[v];
+    // Filled by vertex ranges in parallel: each range scans every corner and keeps its own
+    // vertices (lists in triangle order, the same for every thread count).
     std::vector<uint32_t> at(tris.start.begin(), tris.start.end() - 1);
-    for (size_t t = 0; t < nt; ++t)
-      for (int k = 0; k < 3; ++k) tris.list[at[m.indices[3 * t + size_t(k)]]++] = uint32_t(t);
+    const size_t parts = size_t(std::clamp(tbb::this_task_arena::max_concurrency(), 1, 16));
+    tbb::parallel_for(size_t(0), parts, [&](size_t p) {
+      const uint32_t lo = uint32_t(nv * p / parts), hi = uint32_t(nv * (p + 1) / parts);
+      for (size_t c = 0; c < 3 * nt; ++c) {
+        const uint32_t v = m.indices[c];
+        if (v >= lo && v < hi) tris.list[at[v]++] = uint32_t(c / 3);
+      }
+    });
   }
   void remove(uint32_t v, uint32_t t) {
     auto& l = tris[v];
@@ -62,9 +71,13 @@ bool edgeExists(const Mesh& m, const Incidence& inc, uint32_t u, uint32_t w) {
   return false;
 }
 
+/// The triangles' corners before the flips (triangle, corners), in flip order: undoing them in
+/// reverse restores the input's connectivity without a copy of all of it.
+using FlipJournal = std::vector<std::pair<uint32_t, std::array<uint32_t, 3>>>;
+
 /// Flips one edge of triangle t (longest first) whose flip keeps the mesh 2-manifold; returns the
 /// other triangle changed, or -1.
-int64_t flipEdgeOf(Mesh& m, Incidence& inc, uint32_t t) {
+int64_t flipEdgeOf(Mesh& m, Incidence& inc, uint32_t t, FlipJournal& journal) {
   uint32_t* v = &m.indices[3 * size_t(t)];
   std::array<int, 3> order{0, 1, 2};
   auto len = [&](int k) {
@@ -80,6 +93,8 @@ int64_t flipEdgeOf(Mesh& m, Incidence& inc, uint32_t t) {
     uint32_t y = v2[0] + v2[1] + v2[2] - u - w;
     if (y == x || edgeExists(m, inc, x, y)) continue;
     // (u, w, x) and (w, u, y) -> (x, u, y) and (y, w, x): the same oriented boundary.
+    journal.push_back({t, {v[0], v[1], v[2]}});
+    journal.push_back({uint32_t(t2), {v2[0], v2[1], v2[2]}});
     v[0] = x, v[1] = u, v[2] = y;
     v2[0] = y, v2[1] = w, v2[2] = x;
     inc.remove(w, t), inc.remove(u, uint32_t(t2));
@@ -94,7 +109,7 @@ int64_t flipEdgeOf(Mesh& m, Incidence& inc, uint32_t t) {
 namespace {
 void repairRounds(Mesh& m, const TriangleIndex& index, std::vector<TrianglePair> pairs, const std::vector<Vec3f>& original,
                   const std::vector<Vec3f>& fallback, const std::vector<uint8_t>& feature, const Projector& project,
-                  int maxRounds, RepairStats& st);
+                  int maxRounds, RepairStats& st, FlipJournal& journal);
 }  // namespace
 
 RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback, const std::vector<uint8_t>& feature,
@@ -115,7 +130,13 @@ RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback,
   st.initialPairs = found.size();
   if (found.empty()) return st;
   const std::vector<Vec3f> original = m.positions;
-  const std::vector<uint32_t> originalIndices = m.indices;
+  FlipJournal journal;
+  auto restore = [&] {
+    m.positions = original;
+    for (size_t i = journal.size(); i-- > 0;)
+      std::copy(journal[i].second.begin(), journal[i].second.end(), m.indices.begin() + std::ptrdiff_t(3 * size_t(journal[i].first)));
+    journal.clear();
+  };
   if (!built) {
     // With the lattice check: an index of the triangles near the pairs only, much cheaper than
     // one of the whole mesh. The region: the cubes (16 voxels) that the pairs' triangle boxes,
@@ -123,6 +144,7 @@ RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback,
     // stays in the region then finds what a full index finds; one that leaves it marks the index
     // incomplete, and the repair runs again from the input with a full index.
     const double reach = 8.0 * latticeH, coarse = 16.0 * latticeH;
+    const auto cube = [inv = 1.0 / coarse](double x) { return TriangleIndex::regionCoord(x, inv); };
     std::vector<uint64_t> region;
     for (const TrianglePair& p : found)
       for (uint32_t t : {p.a, p.b}) {
@@ -130,13 +152,41 @@ RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback,
         Vec3 lo(m.positions[v[0]]), hi = lo;
         for (int k = 1; k < 3; ++k) lo = glm::min(lo, Vec3(m.positions[v[k]])), hi = glm::max(hi, Vec3(m.positions[v[k]]));
         lo -= Vec3(reach), hi += Vec3(reach);
-        for (int64_t x = int64_t(std::floor(lo.x / coarse)); x <= int64_t(std::floor(hi.x / coarse)); ++x)
-          for (int64_t y = int64_t(std::floor(lo.y / coarse)); y <= int64_t(std::floor(hi.y / coarse)); ++y)
-            for (int64_t z = int64_t(std::floor(lo.z / coarse)); z <= int64_t(std::floor(hi.z / coarse)); ++z)
+        const int64_t cl[3] = {cube(lo.x), cube(lo.y), cube(lo.z)}, ch[3] = {cube(hi.x), cube(hi.y), cube(hi.z)};
+        for (int64_t x = cl[0]; x <= ch[0]; ++x)
+          for (int64_t y = cl[1]; y <= ch[1]; ++y)
+            for (int64_t z = cl[2]; z <= ch[2]; ++z)
               region.push_back(TriangleIndex::regionKey(x, y, z));
       }
     std::sort(region.begin(), region.end());
     region.erase(std::unique(region.begin(), region.end()), region.end());
+    // The region's cubes as a dense box of flags (when not too large) for the test of every
+    // triangle below; else binary searches.
+    int64_t rlo[3] = {INT64_MAX, INT64_MAX, INT64_MAX}, rhi[3] = {INT64_MIN, INT64_MIN, INT64_MIN};
+    const int64_t bias = int64_t(1) << 20;
+    auto coordsOf = [&](uint64_t k, int64_t c[3]) {
+      c[0] = int64_t(k >> 42) - bias, c[1] = int64_t((k >> 21) & 0x1fffff) - bias, c[2] = int64_t(k & 0x1fffff) - bias;
+    };
+    for (uint64_t k : region) {
+      int64_t c[3];
+      coordsOf(k, c);
+      for (int a = 0; a < 3; ++a) rlo[a] = std::min(rlo[a], c[a]), rhi[a] = std::max(rhi[a], c[a]);
+    }
+    const int64_t rn[3] = {rhi[0] - rlo[0] + 1, rhi[1] - rlo[1] + 1, rhi[2] - rlo[2] + 1};
+    std::vector<uint8_t> dense;
+    if (double(rn[0]) * double(rn[1]) * double(rn[2]) <= double(1 << 26)) {
+      dense.assign(size_t(rn[0] * rn[1] * rn[2]), 0);
+      for (uint64_t k : region) {
+        int64_t c[3];
+        coordsOf(k, c);
+        dense[size_t(((c[0] - rlo[0]) * rn[1] + (c[1] - rlo[1])) * rn[2] + (c[2] - rlo[2]))] = 1;
+      }
+    }
+    auto inRegionCube = [&](int64_t x, int64_t y, int64_t z) {
+      if (dense.empty()) return std::binary_search(region.begin(), region.end(), TriangleIndex::regionKey(x, y, z));
+      if (x < rlo[0] || x > rhi[0] || y < rlo[1] || y > rhi[1] || z < rlo[2] || z > rhi[2]) return false;
+      return dense[size_t(((x - rlo[0]) * rn[1] + (y - rlo[1])) * rn[2] + (z - rlo[2]))] != 0;
+    };
     std::vector<uint8_t> inRegion(m.triangleCount(), 0);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, m.triangleCount(), 8192), [&](const tbb::blocked_range<size_t>& r) {
       for (size_t t = r.begin(); t < r.end(); ++t) {
@@ -144,10 +194,11 @@ RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback,
         Vec3 lo(m.positions[v[0]]), hi = lo;
         for (int k = 1; k < 3; ++k) lo = glm::min(lo, Vec3(m.positions[v[k]])), hi = glm::max(hi, Vec3(m.positions[v[k]]));
         bool in = false;
-        for (int64_t x = int64_t(std::floor(lo.x / coarse)); x <= int64_t(std::floor(hi.x / coarse)) && !in; ++x)
-          for (int64_t y = int64_t(std::floor(lo.y / coarse)); y <= int64_t(std::floor(hi.y / coarse)) && !in; ++y)
-            for (int64_t z = int64_t(std::floor(lo.z / coarse)); z <= int64_t(std::floor(hi.z / coarse)) && !in; ++z)
-              in = std::binary_search(region.begin(), region.end(), TriangleIndex::regionKey(x, y, z));
+        const int64_t cl[3] = {cube(lo.x), cube(lo.y), cube(lo.z)}, ch[3] = {cube(hi.x), cube(hi.y), cube(hi.z)};
+        for (int64_t x = cl[0]; x <= ch[0] && !in; ++x)
+          for (int64_t y = cl[1]; y <= ch[1] && !in; ++y)
+            for (int64_t z = cl[2]; z <= ch[2] && !in; ++z)
+              in = inRegionCube(x, y, z);
         inRegion[t] = in;
       }
     });
@@ -167,14 +218,14 @@ RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback,
     if (attempt == 1 && !project) continue;
     if (st.rounds > 0) {
       if (st.remainingPairs == 0) break;
-      m.positions = original, m.indices = originalIndices;
+      restore();
     }
     const std::vector<Vec3f>& fb = attempt == 0 ? *retry : fallback;
-    repairRounds(m, index, found, original, fb, feature, attempt < 2 ? project : none, maxRounds, st);
+    repairRounds(m, index, found, original, fb, feature, attempt < 2 ? project : none, maxRounds, st, journal);
   }
   if (index.incomplete()) {
     // A query left the local index's region: everything again with the full index.
-    m.positions = original, m.indices = originalIndices;
+    restore();
     RepairStats full = repairSelfIntersections(m, fallback, feature, project, retry, maxRounds, 0.0);
     full.uncertifiedTriangles = st.uncertifiedTriangles;
     return full;
@@ -186,7 +237,7 @@ namespace {
 
 void repairRounds(Mesh& m, const TriangleIndex& index, std::vector<TrianglePair> pairs, const std::vector<Vec3f>& original,
                   const std::vector<Vec3f>& fallback, const std::vector<uint8_t>& feature, const Projector& project,
-                  int maxRounds, RepairStats& st) {
+                  int maxRounds, RepairStats& st, FlipJournal& journal) {
   // Queries pass the largest distance a vertex has moved so far (maxMoved), so they stay exact.
   double maxMoved = 0.0;
   const size_t nv = m.positions.size(), nt = m.triangleCount();
@@ -236,7 +287,7 @@ void repairRounds(Mesh& m, const TriangleIndex& index, std::vector<TrianglePair>
       }
       if (atFallback && !flipped[t]) {
         flipped[t] = 1;
-        const int64_t t2 = flipEdgeOf(m, inc, t);
+        const int64_t t2 = flipEdgeOf(m, inc, t, journal);
         if (t2 >= 0) {
           flipped[size_t(t2)] = 1;
           flippedList.push_back(t), flippedList.push_back(uint32_t(t2));

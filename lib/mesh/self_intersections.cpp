@@ -14,10 +14,6 @@
 #include <glm/gtc/constants.hpp>
 #include <cmath>
 #include <type_traits>
-#include <cstdio>
-#include <cstdlib>
-#include "core/process.h"
-#include <sys/resource.h>
 
 namespace sdfkit::mesh {
 
@@ -319,8 +315,8 @@ void TriangleIndex::candidates(const Box& q, double margin, std::vector<uint32_t
     // The query box grown by the margin must lie in the region, where every triangle is filed.
     int64_t rl[3], rh[3];
     for (int a = 0; a < 3; ++a) {
-      rl[a] = int64_t(std::floor((double(q.lo[a]) - margin) / coarse_));
-      rh[a] = int64_t(std::floor((double(q.hi[a]) + margin) / coarse_));
+      rl[a] = regionCoord(double(q.lo[a]) - margin, 1.0 / coarse_);
+      rh[a] = regionCoord(double(q.hi[a]) + margin, 1.0 / coarse_);
     }
     for (int64_t x = rl[0]; x <= rh[0] && !incomplete_; ++x)
       for (int64_t y = rl[1]; y <= rh[1] && !incomplete_; ++y)
@@ -659,7 +655,7 @@ class Occupancy {
 
 constexpr uint32_t kMaxFan = 32;  // larger fans are not certified (tested pair by pair)
 
-/// Per vertex: kFan when its fan is embedded (as embeddedFans: one closed fan that, projected
+/// Per exclusive vertex: kFan when its fan is embedded (as embeddedFans: one closed fan that, projected
 /// along its mean normal, winds once with positive triangles). Per corner (3 o + k, vertex x
 /// = corner k of fan triangle o = (x, a, b)), `across`: which neighbour of o (acrossOf: +1 -> 1,
 /// -1 -> 2) is in x's extended star, 0 for none: the triangle (b, a, w) across the link edge is
@@ -673,7 +669,8 @@ void starCertificates(const Mesh& m, const Incident& inc, std::vector<VCell>& vc
     double px[kMaxFan], py[kMaxFan];
     for (size_t v = r.begin(); v < r.end(); ++v) {
       const uint32_t b0 = inc.start[v], n = inc.start[v + 1] - b0;
-      if (n < 3 || n > kMaxFan) continue;
+      // Only exclusive vertices can be good; the others' fans are left to the pair tests.
+      if (n < 3 || n > kMaxFan || (vc[v].flags & (kOk | kExclusive)) != (kOk | kExclusive)) continue;
       const Vec3 c(m.positions[v]);
       uint32_t B[kMaxFan];
       for (uint32_t i = 0; i < n; ++i) {
@@ -740,26 +737,17 @@ inline Box boxOf3(const Mesh& m, uint32_t t) {
 std::vector<TrianglePair> selfIntersectingPairsOnLattice(const Mesh& m, double h, LatticeCheckStats* stats) {
   const size_t nv = m.positions.size(), nt = m.triangleCount();
   if (nt == 0) return {};
-  Stopwatch dbgClock;
-  const bool dbg = std::getenv("SDFKIT_LATTICE_TIMES") != nullptr;
-  auto cpu = [] { rusage u; getrusage(RUSAGE_SELF, &u); return u.ru_utime.tv_sec + u.ru_stime.tv_sec + 1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec); };
-  double cpu0 = cpu();
-  auto lap = [&](const char* what) { if (dbg) { const double c = cpu(); std::fprintf(stderr, "%s %.3f/%.3f  ", what, dbgClock.seconds(), c - cpu0); cpu0 = c; } dbgClock.reset(); };
   // 1. Per vertex, the closed cells holding it; which cells have one occupant.
   std::vector<VCell> vc(nv);
   const double invH = 1.0 / h;
   tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 16384), [&](const tbb::blocked_range<size_t>& r) {
     for (size_t v = r.begin(); v < r.end(); ++v) vc[v] = cellOf(m.positions[v], invH);
   });
-  lap("cells");
   const Occupancy occ(vc);
-  lap("occupancy");
   // 2. Star certificates.
   const Incident inc(m);
-  lap("incident");
   std::vector<uint8_t> across;
   starCertificates(m, inc, vc, across);
-  lap("stars");
   // t is in the extended star of q (the third corner of t's neighbour o across one of t's edges)
   // when across of q's corner in o names t.
   auto inStarAcross = [&](uint32_t t, uint32_t o, uint32_t q) {
@@ -815,7 +803,6 @@ std::vector<TrianglePair> selfIntersectingPairsOnLattice(const Mesh& m, double h
       certified[t] = ok;
     }
   });
-  lap("certify");
   std::vector<uint32_t> open;
   for (size_t t = 0; t < nt; ++t)
     if (!certified[t]) open.push_back(uint32_t(t));
@@ -867,7 +854,6 @@ std::vector<TrianglePair> selfIntersectingPairsOnLattice(const Mesh& m, double h
     }
   });
   found.combine_each([&](const std::vector<TrianglePair>& f) { out.insert(out.end(), f.begin(), f.end()); });
-  lap("open-vs-certified");
   // 5. Uncertified against uncertified: the general index over those triangles only (their
   // vertices renumbered in order, so shared corners stay shared), and degenerate triangles.
   if (!open.empty()) {
@@ -888,7 +874,6 @@ std::vector<TrianglePair> selfIntersectingPairsOnLattice(const Mesh& m, double h
       }
     for (const TrianglePair& p : selfIntersectingPairs(sub)) out.push_back({open[p.a], open[p.b]});
   }
-  lap("open-vs-open");
   sortPairs(out);
   return out;
 }

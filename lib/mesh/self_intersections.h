@@ -8,6 +8,7 @@
 // CGAL's exact predicates (Epick) when that test cannot tell. CGAL's headers stay in
 // self_intersections.cpp.
 // Thread safety: the functions are reentrant; they parallelise internally (TBB).
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <functional>
@@ -57,6 +58,10 @@ class TriangleIndex {
   /// outside the subset might have been a candidate.
   void setRegion(double coarse, std::vector<uint64_t> sortedCells) { coarse_ = coarse, region_ = std::move(sortedCells); }
   bool incomplete() const { return incomplete_; }
+  /// The region cube holding coordinate x (invCoarse = 1 / coarse): the one function the repair
+  /// files triangles with and queries test the region with (any monotone function keeps a
+  /// query's overlaps inside the cubes it tests, as long as both sides use the same one).
+  static int64_t regionCoord(double x, double invCoarse) { return int64_t(std::floor(x * invCoarse)); }
   static uint64_t regionKey(int64_t x, int64_t y, int64_t z) {
     const int64_t b = int64_t(1) << 20;
     return (uint64_t(x + b) << 42) | (uint64_t(y + b) << 21) | uint64_t(z + b);

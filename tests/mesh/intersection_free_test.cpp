@@ -13,6 +13,7 @@
 
 #include "eval/program.h"
 #include "mesh/contour.h"
+#include "mesh/postprocess.h"
 #include "mesh/self_intersections.h"
 #include "pipeline/pipeline.h"
 #include "sdf/scene.h"
@@ -134,6 +135,54 @@ TEST(LatticeCheck, FindsTheSamePairsAsTheIndexOnUnrepairedDcMeshes) {
   }
   EXPECT_GT(pairs, 100u);  // there was something to find
   std::printf("lattice check: %zu pairs, %zu of %zu triangles uncertified\n", pairs, uncertified, triangles);
+}
+
+// The same certificate against CGAL's own count (PMP::self_intersections, through
+// validate::analyzeTopology) on unrepaired dc meshes of scenes with many pairs, at resolutions the
+// test above does not use, and against the general index pair by pair. The certificate takes the
+// triangle across a link edge from the polygon pass's order (the neighbour written next to it),
+// so this also checks that a mesh in that order is what it sees.
+TEST(LatticeCheck, AgreesWithCgalOnUnrepairedDcMeshes) {
+  size_t pairs = 0, meshes = 0;
+  for (const std::string name : {"gyroid.json", "showcase.json", "mandelbulb.json", "twisted.json", "materials.json"}) {
+    const sdf::Scene scene = sdfkit::loadScene(test::scenePath(name));
+    const eval::Program program = eval::compile(scene);
+    for (int res : {56, 112}) {
+      SampleOptions so;
+      so.resolution = res;
+      Sampled s = sample(scene, program, so);
+      mesh::ContourOptions co;
+      co.repairIntersections = false;
+      co.clipBoundsWS = s.report.boundsWS;
+      const double h = s.report.voxelSize;
+      mesh::Mesh m = mesh::contourLevelSet(std::move(s.levelSet), &program, mesh::ContourMethod::DualContouring, co);
+      // Zero-area triangles removed (as sdfkit mesh does after the mesher): CGAL counts the faces
+      // touching along a degenerate one where the check has one entry (t, t). Collapses keep
+      // positions, so the vertices stay in their cells; the order changes only where they were.
+      mesh::weldAndClean(m, false);
+      const std::string what = name + " @" + std::to_string(res);
+      mesh::LatticeCheckStats ls;
+      const std::vector<mesh::TrianglePair> a = mesh::selfIntersectingPairsOnLattice(m, h, &ls);
+      // The fractal's crumbs leave too much uncertified: the check falls back to the index there.
+      if (name != "mandelbulb.json") EXPECT_FALSE(ls.fellBack) << what;
+      validate::TopologyOptions to;
+      to.maxSelfIntersections = 10000000;
+      const validate::TopologyReport t = validate::analyzeTopology(m, to);
+      ASSERT_TRUE(t.polygonMesh) << what;  // CGAL counted the mesh as given
+      ASSERT_FALSE(t.selfIntersectionsCapped) << what;
+      EXPECT_EQ(t.degenerateTriangles, 0u) << what;
+      EXPECT_EQ(a.size(), t.selfIntersections) << what;
+      const std::vector<mesh::TrianglePair> b = mesh::selfIntersectingPairs(m);
+      ASSERT_EQ(a.size(), b.size()) << what;
+      for (size_t i = 0; i < a.size(); ++i) {
+        ASSERT_EQ(a[i].a, b[i].a) << what;
+        ASSERT_EQ(a[i].b, b[i].b) << what;
+      }
+      pairs += a.size(), ++meshes;
+    }
+  }
+  EXPECT_GT(pairs, 100u);
+  std::printf("lattice check against CGAL: %zu pairs on %zu meshes\n", pairs, meshes);
 }
 
 }  // namespace
