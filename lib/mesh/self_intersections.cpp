@@ -13,7 +13,6 @@
 #include <algorithm>
 #include <glm/gtc/constants.hpp>
 #include <cmath>
-#include <type_traits>
 
 namespace sdfkit::mesh {
 
@@ -527,12 +526,26 @@ inline VCell cellOf(const Vec3f& p, double invH) {
   return r;
 }
 
+/// Per vertex its VCell: the cells computed from the position when asked (no array of them: fresh
+/// memory is what costs most here), the flags stored.
+struct Cells {
+  const Mesh& m;
+  double invH;
+  std::vector<uint8_t> flags;
+  size_t size() const { return flags.size(); }
+  VCell operator[](size_t v) const {
+    VCell c = cellOf(m.positions[v], invH);
+    c.flags = flags[v];
+    return c;
+  }
+};
+
 /// Which vertices occupy which cells: one entry per (cell, vertex), sorted. Cells are numbered
 /// densely over the box of the occupied cells; entries pack (cell << 32 | vertex) into 64 bits
 /// when that box has fewer than 2^32 - 1 cells, else (cell, vertex) pairs.
 class Occupancy {
  public:
-  Occupancy(std::vector<VCell>& vc) {
+  explicit Occupancy(Cells& vc) {
     const size_t nv = vc.size();
     struct Lim {
       int64_t lo[3] = {INT64_MAX, INT64_MAX, INT64_MAX}, hi[3] = {INT64_MIN, INT64_MIN, INT64_MIN};
@@ -541,9 +554,11 @@ class Occupancy {
     tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 16384), [&](const tbb::blocked_range<size_t>& r) {
       Lim& l = lims.local();
       for (size_t v = r.begin(); v < r.end(); ++v) {
-        if (!(vc[v].flags & kOk)) continue;
+        const VCell c = cellOf(vc.m.positions[v], vc.invH);
+        vc.flags[v] = c.flags;
+        if (!(c.flags & kOk)) continue;
         for (int a = 0; a < 3; ++a)
-          l.lo[a] = std::min<int64_t>(l.lo[a], vc[v].lo[a]), l.hi[a] = std::max<int64_t>(l.hi[a], vc[v].lo[a] + vc[v].span[a]);
+          l.lo[a] = std::min<int64_t>(l.lo[a], c.lo[a]), l.hi[a] = std::max<int64_t>(l.hi[a], c.lo[a] + c.span[a]);
       }
     });
     Lim all;
@@ -577,7 +592,7 @@ class Occupancy {
 
  private:
   template <class E, class Make, class KeyOf, class VertOf>
-  void build(std::vector<VCell>& vc, std::vector<E>& entries, Make make, KeyOf keyOf, VertOf vertOf) {
+  void build(Cells& vc, std::vector<E>& entries, Make make, KeyOf keyOf, VertOf vertOf) {
     const size_t nv = vc.size();
     // Vertices in one cell have their entry at their own index; the others (on a cell face, rare)
     // a sentinel there and their entries appended.
@@ -586,12 +601,12 @@ class Occupancy {
     tbb::combinable<std::vector<E>> extras;
     tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 16384), [&](const tbb::blocked_range<size_t>& r) {
       for (size_t v = r.begin(); v < r.end(); ++v) {
-        VCell& c = vc[v];
+        const VCell c = vc[v];
         if (!(c.flags & kOk)) {
           entries[v] = sentinel;
           continue;
         }
-        c.flags |= kExclusive;
+        vc.flags[v] |= kExclusive;
         if ((c.span[0] | c.span[1] | c.span[2]) == 0) {
           entries[v] = make(key(c.lo[0], c.lo[1], c.lo[2]), uint32_t(v));
           continue;
@@ -604,8 +619,7 @@ class Occupancy {
       }
     });
     extras.combine_each([&](const std::vector<E>& x) { entries.insert(entries.end(), x.begin(), x.end()); });
-    if constexpr (std::is_same_v<E, uint64_t>) radixSortByKey(entries);
-    else tbb::parallel_sort(entries.begin(), entries.end());
+    tbb::parallel_sort(entries.begin(), entries.end());  // in place: a radix sort's second array costs more
     while (!entries.empty() && keyOf(entries.back()) == keyOf(sentinel)) entries.pop_back();
     // A vertex sharing a cell is not exclusive. Vertices in one cell have one entry (one writer);
     // the others are collected and cleared afterwards.
@@ -616,27 +630,14 @@ class Occupancy {
         const uint64_t k = keyOf(entries[i]);
         if (!((i > 0 && keyOf(entries[i - 1]) == k) || (i + 1 < n && keyOf(entries[i + 1]) == k))) continue;
         const uint32_t v = vertOf(entries[i]);
-        const VCell& c = vc[v];
-        if ((c.span[0] | c.span[1] | c.span[2]) == 0) vc[v].flags &= uint8_t(~kExclusive);
+        const VCell c = vc[v];
+        if ((c.span[0] | c.span[1] | c.span[2]) == 0) vc.flags[v] &= uint8_t(~kExclusive);
         else shared.local().push_back(v);
       }
     });
     shared.combine_each([&](const std::vector<uint32_t>& s) {
-      for (uint32_t v : s) vc[v].flags &= uint8_t(~kExclusive);
+      for (uint32_t v : s) vc.flags[v] &= uint8_t(~kExclusive);
     });
-  }
-  /// Sorts packed entries by their cell (the upper 32 bits; stable: least significant digit
-  /// first, 11 bits per pass). Entries of one cell keep their order, which nothing depends on.
-  static void radixSortByKey(std::vector<uint64_t>& e) {
-    std::vector<uint64_t> tmp(e.size());
-    for (int shift = 32; shift < 64; shift += 11) {
-      std::vector<size_t> count(2049, 0);
-      for (uint64_t x : e) count[((x >> shift) & 2047) + 1]++;
-      if (count[((e.empty() ? 0 : e[0] >> shift) & 2047) + 1] == e.size()) continue;  // one digit: nothing to do
-      for (size_t i = 0; i < 2048; ++i) count[i + 1] += count[i];
-      for (uint64_t x : e) tmp[count[(x >> shift) & 2047]++] = x;
-      e.swap(tmp);
-    }
   }
   template <class E, class KeyOf, class VertOf>
   static bool onlyIn(const std::vector<E>& entries, const E& first, uint64_t k, KeyOf keyOf, VertOf vertOf, uint32_t& v) {
@@ -660,7 +661,7 @@ constexpr uint32_t kMaxFan = 32;  // larger fans are not certified (tested pair 
 /// = corner k of fan triangle o = (x, a, b)), `across`: which neighbour of o (acrossOf: +1 -> 1,
 /// -1 -> 2) is in x's extended star, 0 for none: the triangle (b, a, w) across the link edge is
 /// positive in the same projection and w lies strictly inside the open sector of (x, a, b).
-void starCertificates(const Mesh& m, const Incident& inc, std::vector<VCell>& vc, std::vector<uint8_t>& across) {
+void starCertificates(const Mesh& m, const Incident& inc, Cells& vc, std::vector<uint8_t>& across) {
   const size_t nv = m.positions.size();
   across.assign(m.indices.size(), 0);
   tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 4096), [&](const tbb::blocked_range<size_t>& r) {
@@ -670,7 +671,7 @@ void starCertificates(const Mesh& m, const Incident& inc, std::vector<VCell>& vc
     for (size_t v = r.begin(); v < r.end(); ++v) {
       const uint32_t b0 = inc.start[v], n = inc.start[v + 1] - b0;
       // Only exclusive vertices can be good; the others' fans are left to the pair tests.
-      if (n < 3 || n > kMaxFan || (vc[v].flags & (kOk | kExclusive)) != (kOk | kExclusive)) continue;
+      if (n < 3 || n > kMaxFan || (vc.flags[v] & (kOk | kExclusive)) != (kOk | kExclusive)) continue;
       const Vec3 c(m.positions[v]);
       uint32_t B[kMaxFan];
       for (uint32_t i = 0; i < n; ++i) {
@@ -709,7 +710,7 @@ void starCertificates(const Mesh& m, const Incident& inc, std::vector<VCell>& vc
         if (py[i] <= 0.0 && py[j] > 0.0) ++winding;
       }
       if (!fan || winding != 1) continue;
-      vc[v].flags |= kFan;
+      vc.flags[v] |= kFan;
       for (uint32_t i = 0; i < n; ++i) {
         const uint32_t cr = inc.corner[b0 + i];
         uint32_t w;
@@ -738,11 +739,7 @@ std::vector<TrianglePair> selfIntersectingPairsOnLattice(const Mesh& m, double h
   const size_t nv = m.positions.size(), nt = m.triangleCount();
   if (nt == 0) return {};
   // 1. Per vertex, the closed cells holding it; which cells have one occupant.
-  std::vector<VCell> vc(nv);
-  const double invH = 1.0 / h;
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 16384), [&](const tbb::blocked_range<size_t>& r) {
-    for (size_t v = r.begin(); v < r.end(); ++v) vc[v] = cellOf(m.positions[v], invH);
-  });
+  Cells vc{m, 1.0 / h, std::vector<uint8_t>(nv, 0)};
   const Occupancy occ(vc);
   // 2. Star certificates.
   const Incident inc(m);
@@ -762,25 +759,25 @@ std::vector<TrianglePair> selfIntersectingPairsOnLattice(const Mesh& m, double h
     for (size_t t = r.begin(); t < r.end(); ++t) {
       const uint32_t* tv = &m.indices[3 * t];
       if (tv[0] == tv[1] || tv[1] == tv[2] || tv[0] == tv[2]) continue;
-      const VCell* c[3] = {&vc[tv[0]], &vc[tv[1]], &vc[tv[2]]};
-      if (!(c[0]->flags & c[1]->flags & c[2]->flags & kOk)) continue;
+      const VCell c[3] = {vc[tv[0]], vc[tv[1]], vc[tv[2]]};
+      if (!(c[0].flags & c[1].flags & c[2].flags & kOk)) continue;
       int64_t lo[3], hi[3];
       bool ok = true;
       for (int a = 0; a < 3; ++a) {
-        lo[a] = std::min({c[0]->lo[a], c[1]->lo[a], c[2]->lo[a]});
-        hi[a] = std::max({c[0]->lo[a] + c[0]->span[a], c[1]->lo[a] + c[1]->span[a], c[2]->lo[a] + c[2]->span[a]});
+        lo[a] = std::min({c[0].lo[a], c[1].lo[a], c[2].lo[a]});
+        hi[a] = std::max({c[0].lo[a] + c[0].span[a], c[1].lo[a] + c[1].span[a], c[2].lo[a] + c[2].span[a]});
         ok = ok && hi[a] - lo[a] <= 2;
       }
       if (!ok) continue;
-      const VCell* star[9];  // corners, and up to two neighbours per edge
+      VCell star[9];  // corners, and up to two neighbours per edge
       int ns = 0, edgeDone = 0;
       for (int k = 0; k < 3; ++k)
-        if (c[k]->good()) star[ns++] = c[k];
+        if (c[k].good()) star[ns++] = c[k];
       for (int64_t x = lo[0]; x <= hi[0] && ok; ++x)
         for (int64_t y = lo[1]; y <= hi[1] && ok; ++y)
           for (int64_t z = lo[2]; z <= hi[2] && ok; ++z) {
             bool covered = false;
-            for (int i = 0; i < ns && !covered; ++i) covered = star[i]->holds(x, y, z);
+            for (int i = 0; i < ns && !covered; ++i) covered = star[i].holds(x, y, z);
             while (!covered && edgeDone < 3) {
               // The neighbour across edge tv[k] -> tv[k+1] holds tv[k+1] -> tv[k]: t + 1 or t - 1.
               const int k = edgeDone++;
@@ -793,9 +790,9 @@ std::vector<TrianglePair> selfIntersectingPairsOnLattice(const Mesh& m, double h
                 while (j < 3 && !(ov[j] == w && ov[(j + 1) % 3] == u)) ++j;
                 if (j == 3) continue;
                 const uint32_t q = ov[(j + 2) % 3];
-                if (!vc[q].good() || !inStarAcross(uint32_t(t), uint32_t(o), q)) continue;
-                star[ns++] = &vc[q];
-                covered = covered || vc[q].holds(x, y, z);
+                if ((vc.flags[q] & kGood) != kGood || !inStarAcross(uint32_t(t), uint32_t(o), q)) continue;
+                star[ns] = vc[q];
+                covered = covered || star[ns++].holds(x, y, z);
               }
             }
             ok = covered;
@@ -832,7 +829,7 @@ std::vector<TrianglePair> selfIntersectingPairsOnLattice(const Mesh& m, double h
         for (int64_t y = lo[1]; y <= hi[1]; ++y)
           for (int64_t z = lo[2]; z <= hi[2]; ++z) {
             uint32_t occupant;
-            if (!occ.only(x, y, z, occupant) || !vc[occupant].good()) continue;
+            if (!occ.only(x, y, z, occupant) || (vc.flags[occupant] & kGood) != kGood) continue;
             for (uint32_t j = inc.start[occupant]; j < inc.start[occupant + 1]; ++j) {
               const uint32_t cr = inc.corner[j], ft = cr / 3;
               cand.push_back(ft);
@@ -848,7 +845,7 @@ std::vector<TrianglePair> selfIntersectingPairsOnLattice(const Mesh& m, double h
         const uint32_t* vt = &m.indices[3 * size_t(t)];
         bool skip = false;  // a shared vertex with an embedded fan
         for (int k = 0; k < 3 && !skip; ++k)
-          skip = (vc[vs[k]].flags & kFan) && (vs[k] == vt[0] || vs[k] == vt[1] || vs[k] == vt[2]);
+          skip = (vc.flags[vs[k]] & kFan) && (vs[k] == vt[0] || vs[k] == vt[1] || vs[k] == vt[2]);
         if (!skip && trianglesIntersect(m, s, t)) f.push_back({std::min(s, t), std::max(s, t)});
       }
     }
