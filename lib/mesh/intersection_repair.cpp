@@ -5,7 +5,6 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
-#include <tbb/task_arena.h>
 #include <cmath>
 #include <optional>
 
@@ -34,17 +33,9 @@ struct Incidence {
     tris.list.resize(3 * nt);
     for (uint32_t v : m.indices) tris.start[v + 1]++;
     for (size_t v = 0; v < nv; ++v) tris.start[v + 1] += tris.start[v];
-    // Filled by vertex ranges in parallel: each range scans every corner and keeps its own
-    // vertices (lists in triangle order, the same for every thread count).
     std::vector<uint32_t> at(tris.start.begin(), tris.start.end() - 1);
-    const size_t parts = size_t(std::clamp(tbb::this_task_arena::max_concurrency(), 1, 16));
-    tbb::parallel_for(size_t(0), parts, [&](size_t p) {
-      const uint32_t lo = uint32_t(nv * p / parts), hi = uint32_t(nv * (p + 1) / parts);
-      for (size_t c = 0; c < 3 * nt; ++c) {
-        const uint32_t v = m.indices[c];
-        if (v >= lo && v < hi) tris.list[at[v]++] = uint32_t(c / 3);
-      }
-    });
+    for (size_t t = 0; t < nt; ++t)
+      for (int k = 0; k < 3; ++k) tris.list[at[m.indices[3 * t + size_t(k)]]++] = uint32_t(t);
   }
   void remove(uint32_t v, uint32_t t) {
     auto& l = tris[v];

@@ -8,7 +8,6 @@
 #include <tbb/combinable.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_sort.h>
-#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <glm/gtc/constants.hpp>
@@ -438,32 +437,18 @@ namespace sdfkit::mesh {
 
 namespace {
 
-/// Vertex -> its corners (3 t + k: corner k of triangle t), in triangle order (CSR). Built by
-/// vertex ranges in parallel: each range scans every corner and keeps its own vertices, so the
-/// lists are the same for every thread count, without atomics.
+/// Vertex -> its corners (3 t + k: corner k of triangle t), in triangle order (CSR). Serial: the
+/// two passes over the corners are the cost, and splitting the vertices between threads would
+/// have each of them read every corner.
 struct Incident {
   std::vector<uint32_t> start, corner;
   explicit Incident(const Mesh& m) {
     const size_t nv = m.positions.size(), nc = m.indices.size();
     start.assign(nv + 1, 0);
     corner.resize(nc);
-    const size_t parts = size_t(std::clamp(tbb::this_task_arena::max_concurrency(), 1, 16));
-    auto cut = [&](size_t p) { return uint32_t(nv * p / parts); };
-    tbb::parallel_for(size_t(0), parts, [&](size_t p) {
-      const uint32_t lo = cut(p), hi = cut(p + 1);
-      for (size_t c = 0; c < nc; ++c) {
-        const uint32_t v = m.indices[c];
-        if (v >= lo && v < hi) start[v + 1]++;
-      }
-    });
+    for (uint32_t v : m.indices) start[v + 1]++;
     for (size_t v = 0; v < nv; ++v) start[v + 1] += start[v];
-    tbb::parallel_for(size_t(0), parts, [&](size_t p) {  // start[v] is v's cursor, then its end
-      const uint32_t lo = cut(p), hi = cut(p + 1);
-      for (size_t c = 0; c < nc; ++c) {
-        const uint32_t v = m.indices[c];
-        if (v >= lo && v < hi) corner[start[v]++] = uint32_t(c);
-      }
-    });
+    for (size_t c = 0; c < nc; ++c) corner[start[m.indices[c]]++] = uint32_t(c);  // start[v]: v's cursor, then its end
     for (size_t v = nv; v > 0; --v) start[v] = start[v - 1];
     start[0] = 0;
   }
