@@ -495,16 +495,22 @@ struct VCell {
 
 constexpr int64_t kCellBias = int64_t(1) << 20;  // cell coordinates in [-2^20, 2^20)
 
+/// floor(u) for |u| < 2^52, without a library call (the build targets baseline x86-64).
+inline int64_t floorToInt(double u) {
+  const int64_t i = int64_t(u);
+  return i - int64_t(double(i) > u);
+}
+
 inline VCell cellOf(const Vec3f& p, double invH) {
   VCell r{};
   r.flags = kOk;
   for (int a = 0; a < 3; ++a) {
     const double u = double(p[a]) * invH;  // (rounding: far below the tolerance)
-    const double lo = std::floor(u - 1e-6), hi = std::floor(u + 1e-6);
-    if (!(lo > -double(kCellBias) + 4 && hi < double(kCellBias) - 4)) {
+    if (!(u > -double(kCellBias) + 5 && u < double(kCellBias) - 5)) {  // (also NaN)
       r.flags = 0;
       return r;
     }
+    const int64_t lo = floorToInt(u - 1e-6), hi = floorToInt(u + 1e-6);
     r.lo[a] = int32_t(lo);
     r.span[a] = uint8_t(hi - lo);
   }
