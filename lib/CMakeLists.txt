@@ -42,10 +42,11 @@ add_library(sdfkit_mesh STATIC mesh/mesh.cpp mesh/vdb_mesher.cpp ${SDFKIT_CONTOU
   mesh/self_intersections.cpp mesh/intersection_repair.cpp)
 target_link_libraries(sdfkit_mesh PUBLIC sdfkit_grid PRIVATE OpenVDB::openvdb TBB::tbb OpenMeshCore OpenMeshTools CGAL::CGAL)
 
+# meshoptimizer (Debian's libmeshoptimizer-dev): the EXT_meshopt_compression codecs of gltf.cpp.
 # STL, PLY, OBJ and OFF by sdfkit itself (plain_*.cpp); OpenMesh stays in mesh/ for decimation.
 add_library(sdfkit_io STATIC io/mesh_file.cpp io/gltf.cpp io/plain_io.cpp io/plain_writers.cpp io/plain_readers.cpp)
 target_link_libraries(sdfkit_io PUBLIC sdfkit_mesh
-  PRIVATE TinyGLTF::TinyGLTF TBB::tbb nlohmann_json::nlohmann_json)
+  PRIVATE TinyGLTF::TinyGLTF meshoptimizer::meshoptimizer TBB::tbb nlohmann_json::nlohmann_json)
 # tiny_gltf.h has no version macro; its CMake package (Debian's libtinygltf-dev) has the version.
 set_source_files_properties(io/gltf.cpp PROPERTIES COMPILE_DEFINITIONS SDFKIT_TINYGLTF_VERSION="${TinyGLTF_VERSION}")
 

@@ -261,6 +261,7 @@ MeshOptions meshOptionsFrom(const py::dict& d) {
     else if (k == "topology") o.topology = v.cast<bool>();
     else if (k == "threads") o.threads = v.cast<int>();
     else if (k == "max_memory") o.maxMemory = v.cast<uint64_t>();
+    else if (k == "vertex_colors") o.vertexColors = v.cast<bool>();
     else throw py::type_error("mesh: unknown option '" + k + "'");
   }
   return o;
@@ -645,15 +646,18 @@ PYBIND11_MODULE(_sdfkit, m) {
                                              p.mesh.triangleMaterial.size() * 4);
                                return out;
                              })
+      .def_property_readonly("colors", [](const PyMesh& p) { return vec3Array(p.mesh.colors); })
       .def_property_readonly("report_json", [](const PyMesh& p) { return p.reportJson; })
       .def("save",
-           [](const PyMesh& p, const std::string& path, bool binary) {
+           [](const PyMesh& p, const std::string& path, bool binary, bool quantize, bool compress) {
              SaveOptions s;
              s.binary = binary;
+             s.quantize = quantize;
+             s.compress = compress;
              py::gil_scoped_release release;
              saveMesh(p.mesh, path, s);
            },
-           py::arg("path"), py::arg("binary") = true)
+           py::arg("path"), py::arg("binary") = true, py::arg("quantize") = false, py::arg("compress") = false)
       .def("__len__", [](const PyMesh& p) { return p.mesh.triangleCount(); });
 
   py::class_<PyLevelSet>(m, "LevelSet")

@@ -32,7 +32,8 @@ std::string cliText(const std::string& text) {
   // Library texts name options in snake_case ("voxel_size"); the command line spells them as
   // flags ("--voxel-size"). Names with an underscore are replaced wherever they stand as a word.
   static const char* const kOptions[] = {"voxel_size", "half_width", "max_triangles", "max_error",
-                                         "max_steps",  "heatmap_max", "tile_size",     "max_memory"};
+                                         "max_steps",  "heatmap_max", "tile_size",     "max_memory",
+                                         "vertex_colors"};
   std::string out = text;
   for (const char* name : kOptions) {
     const std::string n = name;
@@ -135,8 +136,11 @@ int runMesh(const MeshArgs& a) {
   o.topology = a.topology;
   o.selfIntersections = a.selfIntersections;
   o.threads = a.threads;
+  o.vertexColors = a.vertexColors;
   SaveOptions save;
   save.binary = !a.asciiOutput;
+  save.quantize = a.quantize;
+  save.compress = a.compress;
   ConvertReport r = convert(a.input, a.output, o, save);
   printWarnings(r.mesh.warnings);
   if (a.json) {

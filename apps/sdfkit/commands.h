@@ -31,6 +31,9 @@ struct MeshArgs {
   std::string maxMemory;     ///< e.g. "4G"; empty = the library's default (a share of physical memory)
   bool clean = true;         ///< remove zero-area triangles (edge collapses)
   bool weld = false;         ///< merge vertices with identical positions first
+  bool quantize = false;     ///< .glb/.gltf: KHR_mesh_quantization
+  bool compress = false;     ///< .glb/.gltf: EXT_meshopt_compression
+  bool vertexColors = false; ///< .glb/.gltf: COLOR_0 from the scene's blended materials
 };
 
 /// Parses a length given in world units ("0.01") or voxels ("0.5vox"). Throws Error naming

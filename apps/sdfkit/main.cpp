@@ -51,6 +51,12 @@ CLI::App* addMeshCommand(CLI::App& app, sdfkit::app::MeshArgs& meshArgs) {
   mesh->add_flag("--self-intersections", meshArgs.selfIntersections,
                  "Count self-intersecting triangle pairs of the result (CGAL; in --json as self_intersections)");
   mesh->add_flag("--ascii", meshArgs.asciiOutput, "Write .ply and .stl as text");
+  mesh->add_flag("--quantize", meshArgs.quantize,
+                 ".glb/.gltf: KHR_mesh_quantization (int16 positions with a restoring node transform, int8 normals)");
+  mesh->add_flag("--compress", meshArgs.compress,
+                 ".glb/.gltf: EXT_meshopt_compression (meshoptimizer codecs; required extension, no fallback data)");
+  mesh->add_flag("--vertex-colors", meshArgs.vertexColors,
+                 ".glb/.gltf, scenes: COLOR_0 = the materials' base colour blended at each vertex");
   mesh->add_option("--decimate", meshArgs.decimate,
                    "Decimate with OpenMesh (quadric + Hausdorff + normal-flip guard) so that no removed vertex "
                    "lies farther than ERR from the result: world units, or voxels as 0.5vox");
@@ -62,6 +68,7 @@ CLI::App* addMeshCommand(CLI::App& app, sdfkit::app::MeshArgs& meshArgs) {
   setExamples(mesh, {"sdfkit mesh data/scenes/csg.json -o csg.glb",
                      "sdfkit mesh data/scenes/showcase.json -o showcase.stl --resolution 128 --ascii",
                      "sdfkit mesh data/meshes/bracket.off -o bracket.ply --resolution 96 --json",
+                     "sdfkit mesh data/scenes/showcase.json -o showcase-web.glb --quantize --compress --vertex-colors",
                      "sdfkit sample data/scenes/blob.json -o blob.vdb && sdfkit mesh blob.vdb -o blob.obj --method mc"});
   return mesh;
 }

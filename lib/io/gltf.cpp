@@ -1,9 +1,14 @@
 // glTF 2.0 through tinygltf: one mesh, one primitive per material run, shared POSITION
 // and NORMAL accessors (POSITION with min/max), uint32 indices, PBR metallic-roughness.
+// The compact forms (quantize, compress, vertex colours: writeCompactGltf) build their buffer
+// in memory; the default form streams it from the mesh arrays.
+#include <meshoptimizer.h>
 #include <tiny_gltf.h>
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -165,7 +170,354 @@ void writeWithStdio(const std::string& tmp, const std::string& path, const std::
 
 }  // namespace
 
+namespace {
+
+// ---- compact glTF: KHR_mesh_quantization, EXT_meshopt_compression, COLOR_0 ----------------
+
+/// One bufferView of the compact layout: its bytes (uncompressed), stride and element count.
+struct CompactView {
+  std::vector<unsigned char> bytes;
+  size_t stride = 0;      ///< vertex attributes: the element size; indices: the index size
+  size_t count = 0;       ///< elements (vertices or indices)
+  bool indices = false;
+};
+
+void putPadded(std::vector<unsigned char>& out, const unsigned char* data, size_t n) {
+  out.insert(out.end(), data, data + n);
+  while (out.size() % 4) out.push_back(0);
+}
+
+int16_t snorm16(double v) { return int16_t(std::lround(std::clamp(v, -1.0, 1.0) * 32767.0)); }
+int8_t snorm8(double v) { return int8_t(std::lround(std::clamp(v, -1.0, 1.0) * 127.0)); }
+
+/// The int8 vector nearest in direction to unit n among the roundings of n * 127 (each
+/// component rounded down or up): keeps the decoded length within the validator's unit tolerance.
+std::array<int8_t, 3> octant8(const Vec3f& n) {
+  std::array<int8_t, 3> best{snorm8(n.x), snorm8(n.y), snorm8(n.z)};
+  double bestErr = 1e9;
+  const double s[3] = {double(n.x) * 127.0, double(n.y) * 127.0, double(n.z) * 127.0};
+  for (int mask = 0; mask < 8; ++mask) {
+    double c[3];
+    for (int k = 0; k < 3; ++k) c[k] = std::clamp((mask >> k & 1) ? std::ceil(s[k]) : std::floor(s[k]), -127.0, 127.0);
+    const double len = std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
+    if (len == 0) continue;
+    // Unit-length error of the decoded vector, then the angle to n.
+    const double lenErr = std::abs(len / 127.0 - 1.0);
+    const double cosAngle = (c[0] * n.x + c[1] * n.y + c[2] * n.z) / len;
+    const double err = lenErr + (1.0 - cosAngle);
+    if (err < bestErr) {
+      bestErr = err;
+      best = {int8_t(c[0]), int8_t(c[1]), int8_t(c[2])};
+    }
+  }
+  return best;
+}
+
+}  // namespace
+
+static void writeCompactGltf(const mesh::Mesh& input, const std::string& path, bool binary, const WriteOptions& options) {
+  const size_t nv0 = input.positions.size();
+  const bool hasNormals = options.writeNormals && input.normals.size() == nv0;
+  const bool hasColors = options.vertexColors && input.colors.size() == nv0;
+  if (input.triangleCount() == 0 || nv0 == 0) {
+    WriteOptions plain = options;
+    plain.quantize = plain.compress = plain.vertexColors = false;
+    writeGltf(input, path, binary, plain);
+    return;
+  }
+  // Material runs (the mesh arrives sorted by material, as writeMesh sorts it).
+  const std::vector<mesh::MaterialRun> runs = mesh::materialRuns(input);
+  std::vector<uint32_t> indices = input.indices;
+  std::vector<unsigned int> remap(nv0);
+  size_t nv = nv0;
+  if (options.compress) {
+    // Lossless reordering that the codecs need to compress well: triangles per material run in
+    // vertex-cache order, then vertices in first-use order (unused ones dropped).
+    for (const mesh::MaterialRun& run : runs)
+      meshopt_optimizeVertexCache(indices.data() + run.firstTriangle * 3, indices.data() + run.firstTriangle * 3,
+                                  run.triangleCount * 3, nv0);
+    nv = meshopt_optimizeVertexFetchRemap(remap.data(), indices.data(), indices.size(), nv0);
+    meshopt_remapIndexBuffer(indices.data(), indices.data(), indices.size(), remap.data());
+  } else {
+    for (size_t i = 0; i < nv0; ++i) remap[i] = unsigned(i);
+  }
+  auto forVertices = [&](auto&& body) {  // body(new index, old index); unused vertices skipped
+    for (size_t i = 0; i < nv0; ++i)
+      if (remap[i] != ~0u) body(size_t(remap[i]), i);
+  };
+
+  const Aabb box = mesh::boundsOf(input);
+  const Vec3 center = (box.min + box.max) * 0.5;
+  const Vec3 extent = box.max - box.min;
+  // Uniform scale: normals need no correction and the node transform is a similarity.
+  double scale = std::max({extent.x, extent.y, extent.z}) * 0.5;
+  if (!(scale > 0)) scale = 1.0;
+
+  std::vector<CompactView> views;
+  // POSITION
+  CompactView pos;
+  pos.count = nv;
+  int16_t qlo[3] = {32767, 32767, 32767}, qhi[3] = {-32767, -32767, -32767};
+  Vec3f flo(std::numeric_limits<float>::max()), fhi(-std::numeric_limits<float>::max());
+  if (options.quantize) {
+    pos.stride = 8;
+    pos.bytes.assign(nv * 8, 0);
+    forVertices([&](size_t to, size_t from) {
+      const Vec3f& p = input.positions[from];
+      int16_t q[4] = {snorm16((double(p.x) - center.x) / scale), snorm16((double(p.y) - center.y) / scale),
+                      snorm16((double(p.z) - center.z) / scale), 0};
+      for (int k = 0; k < 3; ++k) qlo[k] = std::min(qlo[k], q[k]), qhi[k] = std::max(qhi[k], q[k]);
+      std::memcpy(pos.bytes.data() + to * 8, q, 8);
+    });
+  } else {
+    pos.stride = 12;
+    pos.bytes.assign(nv * 12, 0);
+    forVertices([&](size_t to, size_t from) {
+      const Vec3f& p = input.positions[from];
+      flo = glm::min(flo, p);
+      fhi = glm::max(fhi, p);
+      std::memcpy(pos.bytes.data() + to * 12, &p, 12);
+    });
+  }
+  views.push_back(std::move(pos));
+  // NORMAL
+  int normalView = -1;
+  if (hasNormals) {
+    CompactView nrm;
+    nrm.count = nv;
+    nrm.stride = options.quantize ? 4 : 12;
+    nrm.bytes.assign(nv * nrm.stride, 0);
+    forVertices([&](size_t to, size_t from) {
+      const Vec3f& n = input.normals[from];
+      if (options.quantize) {
+        std::array<int8_t, 3> q = octant8(n);
+        std::memcpy(nrm.bytes.data() + to * 4, q.data(), 3);
+      } else {
+        std::memcpy(nrm.bytes.data() + to * 12, &n, 12);
+      }
+    });
+    normalView = int(views.size());
+    views.push_back(std::move(nrm));
+  }
+  // COLOR_0: linear RGB as normalized uint8 (core glTF), padded to 4 bytes.
+  int colorView = -1;
+  if (hasColors) {
+    CompactView col;
+    col.count = nv;
+    col.stride = 4;
+    col.bytes.assign(nv * 4, 0);
+    forVertices([&](size_t to, size_t from) {
+      const Vec3f& c = input.colors[from];
+      for (int k = 0; k < 3; ++k)
+        col.bytes[to * 4 + size_t(k)] = (unsigned char)std::lround(std::clamp(double(c[k]), 0.0, 1.0) * 255.0);
+      col.bytes[to * 4 + 3] = 255;
+    });
+    colorView = int(views.size());
+    views.push_back(std::move(col));
+  }
+  // Indices: uint16 when every vertex number fits.
+  CompactView idx;
+  idx.indices = true;
+  idx.count = indices.size();
+  idx.stride = nv <= 65535 ? 2 : 4;
+  idx.bytes.resize(indices.size() * idx.stride);
+  if (idx.stride == 2) {
+    for (size_t i = 0; i < indices.size(); ++i) {
+      const uint16_t v = uint16_t(indices[i]);
+      std::memcpy(idx.bytes.data() + i * 2, &v, 2);
+    }
+  } else {
+    std::memcpy(idx.bytes.data(), indices.data(), indices.size() * 4);
+  }
+  const int indexView = int(views.size());
+  views.push_back(std::move(idx));
+
+  // Buffer 0 holds what the file stores: the views themselves, or their meshopt encodings
+  // (then buffer 1 is the fallback buffer of the decoded size, without data).
+  std::vector<unsigned char> stored;
+  std::vector<std::pair<size_t, size_t>> storedRange(views.size());   // in buffer 0
+  std::vector<std::pair<size_t, size_t>> decodedRange(views.size());  // in the fallback buffer
+  size_t decodedSize = 0;
+  for (size_t v = 0; v < views.size(); ++v) {
+    const CompactView& view = views[v];
+    decodedRange[v] = {decodedSize, view.bytes.size()};
+    decodedSize += (view.bytes.size() + 3) / 4 * 4;
+    const size_t at = stored.size();
+    if (!options.compress) {
+      putPadded(stored, view.bytes.data(), view.bytes.size());
+      storedRange[v] = {at, view.bytes.size()};
+      continue;
+    }
+    std::vector<unsigned char> enc;
+    if (view.indices) {
+      enc.resize(meshopt_encodeIndexBufferBound(view.count, nv));
+      enc.resize(meshopt_encodeIndexBuffer(enc.data(), enc.size(), indices.data(), view.count));
+    } else {
+      enc.resize(meshopt_encodeVertexBufferBound(view.count, view.stride));
+      enc.resize(meshopt_encodeVertexBuffer(enc.data(), enc.size(), view.bytes.data(), view.count, view.stride));
+    }
+    if (enc.empty()) throw Error(ErrorKind::Internal, path + ": meshoptimizer failed to encode a buffer view");
+    putPadded(stored, enc.data(), enc.size());
+    storedRange[v] = {at, enc.size()};
+  }
+
+  // The document: tinygltf's model, then the extension objects added to its JSON.
+  tinygltf::Model model;
+  model.asset.version = "2.0";
+  model.asset.generator = options.generator;
+  model.buffers.emplace_back();
+  if (options.compress) model.buffers.emplace_back();
+  for (size_t v = 0; v < views.size(); ++v) {
+    tinygltf::BufferView bv;
+    bv.buffer = options.compress ? 1 : 0;
+    bv.byteOffset = options.compress ? decodedRange[v].first : storedRange[v].first;
+    bv.byteLength = decodedRange[v].second;
+    if (!views[v].indices) bv.byteStride = views[v].stride;
+    bv.target = views[v].indices ? TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER : TINYGLTF_TARGET_ARRAY_BUFFER;
+    model.bufferViews.push_back(bv);
+  }
+  tinygltf::Accessor pacc;
+  pacc.bufferView = 0;
+  pacc.type = TINYGLTF_TYPE_VEC3;
+  pacc.count = nv;
+  if (options.quantize) {
+    pacc.componentType = TINYGLTF_COMPONENT_TYPE_SHORT;
+    pacc.normalized = true;
+    // min/max in the stored (integer) values, as glTF 2.0 section 3.6.2.5 has it.
+    pacc.minValues = {double(qlo[0]), double(qlo[1]), double(qlo[2])};
+    pacc.maxValues = {double(qhi[0]), double(qhi[1]), double(qhi[2])};
+  } else {
+    pacc.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+    pacc.minValues = {flo.x, flo.y, flo.z};
+    pacc.maxValues = {fhi.x, fhi.y, fhi.z};
+  }
+  model.accessors.push_back(pacc);
+  int normalAccessor = -1, colorAccessor = -1;
+  if (normalView >= 0) {
+    tinygltf::Accessor a;
+    a.bufferView = normalView;
+    a.type = TINYGLTF_TYPE_VEC3;
+    a.count = nv;
+    a.componentType = options.quantize ? TINYGLTF_COMPONENT_TYPE_BYTE : TINYGLTF_COMPONENT_TYPE_FLOAT;
+    a.normalized = options.quantize;
+    normalAccessor = int(model.accessors.size());
+    model.accessors.push_back(a);
+  }
+  if (colorView >= 0) {
+    tinygltf::Accessor a;
+    a.bufferView = colorView;
+    a.type = TINYGLTF_TYPE_VEC3;
+    a.count = nv;
+    a.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE;
+    a.normalized = true;
+    colorAccessor = int(model.accessors.size());
+    model.accessors.push_back(a);
+  }
+  tinygltf::Mesh gm;
+  gm.name = "sdf";
+  std::vector<int> gltfMaterialOf(input.materials.size() + 1, -1);
+  for (const mesh::MaterialRun& run : runs) {
+    size_t mi = run.material >= 0 && size_t(run.material) < input.materials.size() ? size_t(run.material) : 0;
+    if (gltfMaterialOf[mi] < 0) {
+      const Material src = input.materials.empty() ? Material{"default"} : input.materials[mi];
+      tinygltf::Material m;
+      m.name = src.name;
+      // With vertex colours the base colour comes from COLOR_0 (glTF multiplies the two).
+      if (colorAccessor >= 0) m.pbrMetallicRoughness.baseColorFactor = {1.0, 1.0, 1.0, 1.0};
+      else m.pbrMetallicRoughness.baseColorFactor = {src.baseColor.x, src.baseColor.y, src.baseColor.z, 1.0};
+      m.pbrMetallicRoughness.metallicFactor = src.metallic;
+      m.pbrMetallicRoughness.roughnessFactor = src.roughness;
+      gltfMaterialOf[mi] = int(model.materials.size());
+      model.materials.push_back(m);
+    }
+    tinygltf::Accessor ia;
+    ia.bufferView = indexView;
+    ia.byteOffset = run.firstTriangle * 3 * views[size_t(indexView)].stride;
+    ia.componentType = views[size_t(indexView)].stride == 2 ? TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT
+                                                             : TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+    ia.type = TINYGLTF_TYPE_SCALAR;
+    ia.count = run.triangleCount * 3;
+    model.accessors.push_back(ia);
+    tinygltf::Primitive prim;
+    prim.attributes["POSITION"] = 0;
+    if (normalAccessor >= 0) prim.attributes["NORMAL"] = normalAccessor;
+    if (colorAccessor >= 0) prim.attributes["COLOR_0"] = colorAccessor;
+    prim.indices = int(model.accessors.size()) - 1;
+    prim.material = gltfMaterialOf[mi];
+    prim.mode = TINYGLTF_MODE_TRIANGLES;
+    gm.primitives.push_back(prim);
+  }
+  model.meshes.push_back(gm);
+  tinygltf::Node node;
+  node.mesh = 0;
+  node.name = "sdf";
+  if (options.quantize) {
+    // Restores world units: world = translation + scale * decoded.
+    node.translation = {center.x, center.y, center.z};
+    node.scale = {scale, scale, scale};
+  }
+  model.nodes.push_back(node);
+  tinygltf::Scene scene;
+  scene.name = "sdfkit";
+  scene.nodes.push_back(0);
+  model.scenes.push_back(scene);
+  model.defaultScene = 0;
+
+  std::filesystem::path p(path);
+  const std::string binName = p.stem().string() + ".bin";
+  nlohmann::ordered_json doc = documentWithoutBufferBytes(model, stored.size(), binary ? "" : binName, path);
+  std::vector<std::string> required;
+  if (options.quantize) required.push_back("KHR_mesh_quantization");
+  if (options.compress) {
+    required.push_back("EXT_meshopt_compression");
+    // The fallback buffer: the decoded size, no data (the extension is required, so no
+    // loader reads it); glTF requires one for EXT_meshopt_compression.
+    doc["buffers"][1] = {{"byteLength", decodedSize},
+                         {"extensions", {{"EXT_meshopt_compression", {{"fallback", true}}}}}};
+    for (size_t v = 0; v < views.size(); ++v) {
+      nlohmann::ordered_json ext = {{"buffer", 0},
+                                    {"byteOffset", storedRange[v].first},
+                                    {"byteLength", storedRange[v].second},
+                                    {"byteStride", views[v].stride},
+                                    {"count", views[v].count},
+                                    {"mode", views[v].indices ? "TRIANGLES" : "ATTRIBUTES"}};
+      doc["bufferViews"][v]["extensions"]["EXT_meshopt_compression"] = ext;
+    }
+  }
+  if (!required.empty()) {
+    doc["extensionsUsed"] = required;
+    doc["extensionsRequired"] = required;
+  }
+  if (binary) {
+    std::string json = doc.dump();
+    while (json.size() % 4) json.push_back(' ');
+    const uint32_t total = uint32_t(12 + 8 + json.size() + 8 + stored.size());
+    writeFileAtomically(path, [&](const std::string& tmp) {
+      writeWithStdio(tmp, path, [&](std::FILE* f) {
+        const uint32_t header[3] = {0x46546C67u, 2u, total};
+        std::fwrite(header, 4, 3, f);
+        const uint32_t jsonChunk[2] = {uint32_t(json.size()), 0x4E4F534Au};
+        std::fwrite(jsonChunk, 4, 2, f);
+        std::fwrite(json.data(), 1, json.size(), f);
+        const uint32_t binChunk[2] = {uint32_t(stored.size()), 0x004E4942u};
+        std::fwrite(binChunk, 4, 2, f);
+        std::fwrite(stored.data(), 1, stored.size(), f);
+      });
+    });
+    return;
+  }
+  std::string binPath = (p.has_parent_path() ? (p.parent_path() / binName) : std::filesystem::path(binName)).string();
+  writeFileAtomically(binPath, [&](const std::string& tmp) {
+    writeWithStdio(tmp, binPath, [&](std::FILE* f) { std::fwrite(stored.data(), 1, stored.size(), f); });
+  });
+  writeBytesAtomically(path, doc.dump(2) + "\n");
+}
+
 void writeGltf(const mesh::Mesh& mesh, const std::string& path, bool binary, const WriteOptions& options) {
+  if (options.quantize || options.compress || options.vertexColors) {
+    writeCompactGltf(mesh, path, binary, options);
+    return;
+  }
   size_t byteLength = 0;
   tinygltf::Model model = buildModel(mesh, options, &byteLength);
   const bool normals = options.writeNormals && !mesh.positions.empty() && mesh.normals.size() == mesh.positions.size() &&
@@ -388,6 +740,9 @@ mesh::Mesh readGltf(const std::string& path) {
   return out;
 }
 
-std::vector<LibraryVersion> libraryVersions() { return {{"tinygltf", SDFKIT_TINYGLTF_VERSION}}; }
+std::vector<LibraryVersion> libraryVersions() {
+  return {{"tinygltf", SDFKIT_TINYGLTF_VERSION},
+          {"meshoptimizer", std::to_string(MESHOPTIMIZER_VERSION / 1000) + "." + std::to_string(MESHOPTIMIZER_VERSION % 1000 / 10)}};
+}
 
 }  // namespace sdfkit::io

@@ -19,6 +19,15 @@ const char* formatName(MeshFormat format);
 struct WriteOptions {
   bool binary = true;       ///< .ply and .stl: binary (true, little-endian) or ASCII
   bool writeNormals = true;
+  /// .glb/.gltf: KHR_mesh_quantization (required): positions as normalized int16 in the box
+  /// [-1, 1]^3 with the node transform (translation + uniform scale) that restores world units,
+  /// normals as normalized int8 (docs/output.md).
+  bool quantize = false;
+  /// .glb/.gltf: EXT_meshopt_compression (required, no fallback data; meshoptimizer's vertex
+  /// and index codecs) after meshoptimizer's vertex-cache and vertex-fetch reordering.
+  bool compress = false;
+  /// .glb/.gltf: COLOR_0 from Mesh::colors (when it has one colour per vertex).
+  bool vertexColors = false;
   std::string generator = std::string("sdfkit ") + SDFKIT_VERSION;
 };
 
@@ -41,7 +50,7 @@ mesh::Mesh readGltf(const std::string& path);
 void writePlainMesh(const mesh::Mesh& mesh, const std::string& path, MeshFormat format, const WriteOptions& options);
 mesh::Mesh readPlainMesh(const std::string& path, MeshFormat format);
 
-/// tinygltf, as this module was built with it.
+/// tinygltf and meshoptimizer, as this module was built with them.
 std::vector<LibraryVersion> libraryVersions();
 
 }  // namespace sdfkit::io

@@ -16,6 +16,9 @@ struct Mesh {
   std::vector<uint32_t> indices;      ///< 3 per triangle, counter-clockwise seen from outside
   std::vector<int32_t> triangleMaterial;  ///< one per triangle (index into materials); may be empty
   std::vector<Material> materials;    ///< materials[0] is the default material
+  /// Linear RGB per vertex (the blended base colour of the scene's materials there); empty
+  /// unless asked for (pipeline MeshOptions::vertex_colors). Only the glTF writer reads it.
+  std::vector<Vec3f> colors;
 
   size_t triangleCount() const { return indices.size() / 3; }
   size_t vertexCount() const { return positions.size(); }

@@ -2,6 +2,7 @@
 #include "pipeline/pipeline.h"
 
 #include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cctype>
@@ -232,6 +233,7 @@ void validateMeshOptions(const MeshOptions& o, MeshInput input) {
     if (o.voxelSize) throwOptionError("voxel_size", own);
     if (o.resolution) throwOptionError("resolution", own);
     if (o.halfWidth) throwOptionError("half_width", own);
+    if (o.vertexColors) throwOptionError("vertex_colors", "needs a scene input (a level set carries no materials)");
   }
 }
 
@@ -302,6 +304,25 @@ void postProcess(mesh::Mesh& m, const eval::Program* program, const MeshOptions&
     mesh::decimate(m, d, program, &ps);
     r.decimation = ps;
     r.decimateMaxError = d.maxError;
+  }
+  if (o.vertexColors && program) {
+    // The blended base colour at each vertex, in batches of 256 (one workspace per batch).
+    const size_t n = m.positions.size();
+    m.colors.assign(n, Vec3f(0.0f));
+    constexpr size_t kBatch = 256;
+    tbb::parallel_for(size_t(0), (n + kBatch - 1) / kBatch, [&](size_t b) {
+      const size_t begin = b * kBatch, count = std::min(kBatch, n - begin);
+      double x[kBatch], y[kBatch], z[kBatch], d[kBatch];
+      eval::MaterialSample samples[kBatch];
+      for (size_t i = 0; i < count; ++i) {
+        x[i] = m.positions[begin + i].x;
+        y[i] = m.positions[begin + i].y;
+        z[i] = m.positions[begin + i].z;
+      }
+      eval::Workspace ws = program->workspace();
+      program->evalMaterials(x, y, z, count, d, samples, ws);
+      for (size_t i = 0; i < count; ++i) m.colors[begin + i] = Vec3f(samples[i].baseColor);
+    });
   }
   r.meshSeconds += clock.seconds();
   if (m.triangleCount() == 0) r.warnings.push_back("the surface is empty inside the bounds; writing an empty mesh");
@@ -385,9 +406,22 @@ MeshResult meshFile(const std::string& inputPath, const MeshOptions& o) {
   return meshScene(loadScene(inputPath), o);
 }
 
+void validateSaveOptions(const SaveOptions& options, const std::string& path) {
+  const io::MeshFormat f = io::meshFormatFromPath(path);
+  const bool gltf = f == io::MeshFormat::Glb || f == io::MeshFormat::Gltf;
+  if (options.quantize && !gltf)
+    throwOptionError("quantize", std::string("applies to .glb and .gltf outputs only, not to ") + io::formatName(f));
+  if (options.compress && !gltf)
+    throwOptionError("compress", std::string("applies to .glb and .gltf outputs only, not to ") + io::formatName(f));
+}
+
 void saveMesh(const mesh::Mesh& m, const std::string& path, const SaveOptions& options) {
+  validateSaveOptions(options, path);
   io::WriteOptions wo;
   wo.binary = options.binary;
+  wo.quantize = options.quantize;
+  wo.compress = options.compress;
+  wo.vertexColors = !m.colors.empty() && m.colors.size() == m.positions.size();
   io::writeMesh(m, path, wo);
 }
 
@@ -398,6 +432,7 @@ ConvertReport convert(const std::string& inputPath, const std::string& outputPat
   r.output = outputPath;
   validateMeshOptions(options, isLevelSetPath(inputPath) ? MeshInput::LevelSet : MeshInput::Scene);  // before any work
   r.format = io::meshFormatFromPath(outputPath);
+  validateSaveOptions(save, outputPath);
   checkWritableTarget(outputPath);
   MeshResult m = meshFile(inputPath, options);
   Stopwatch clock;

@@ -176,6 +176,10 @@ struct MeshOptions {
   /// "max_memory" in bytes: a job estimated above it is refused before allocating
   /// (ErrorKind::Resources, exit code 3); unset: defaultMaxMemory() (pipeline/resources.h).
   std::optional<uint64_t> maxMemory;
+  /// "vertex_colors": Mesh::colors from the scene's materials, blended as the evaluator blends
+  /// them (eval::Program::evalMaterials at each vertex); scenes only. The glTF writer stores
+  /// them as COLOR_0; the other formats ignore them.
+  bool vertexColors = false;
 };
 
 /// What a mesh job reads: options that do not apply to it are errors (resolution of a .vdb).
@@ -225,7 +229,11 @@ MeshResult meshFile(const std::string& inputPath, const MeshOptions& options = {
 
 struct SaveOptions {
   bool binary = true;  ///< .ply and .stl: binary or ASCII
+  bool quantize = false;  ///< "quantize": .glb/.gltf with KHR_mesh_quantization (io::WriteOptions::quantize)
+  bool compress = false;  ///< "compress": .glb/.gltf with EXT_meshopt_compression (io::WriteOptions::compress)
 };
+/// Throws Error about the option when quantize or compress is asked of a format other than glTF.
+void validateSaveOptions(const SaveOptions& options, const std::string& path);
 /// Writes the mesh atomically; the format comes from the extension (.glb .gltf .obj .ply
 /// .stl .off). Throws Error naming the path when the extension is unknown.
 void saveMesh(const mesh::Mesh& mesh, const std::string& path, const SaveOptions& options = {});

@@ -187,15 +187,19 @@ class Node:
         """Sample and mesh: a Mesh (vertices, triangles, normals, triangle_materials, report).
         Options as MeshOptions / `sdfkit mesh`: half_width, adaptivity, clean, weld,
         decimate (world units) or decimate_voxels, max_triangles, topology, threads,
-        max_memory (bytes; a job estimated above it raises MemoryError before allocating)."""
+        max_memory (bytes; a job estimated above it raises MemoryError before allocating),
+        vertex_colors (Mesh.colors: the blended base colour per vertex; COLOR_0 in glTF)."""
         opts = dict(options, voxel_size=voxel_size, resolution=resolution, method=method)
         return Mesh(self._core().mesh(opts))
 
     def save(self, path, **mesh_options):
-        """Mesh and write to path (.glb .gltf .obj .ply .stl .off); returns the Mesh."""
+        """Mesh and write to path (.glb .gltf .obj .ply .stl .off); returns the Mesh.
+        binary, quantize and compress as Mesh.save."""
         binary = mesh_options.pop("binary", True)
+        quantize = mesh_options.pop("quantize", False)
+        compress = mesh_options.pop("compress", False)
         m = self.mesh(**mesh_options)
-        m.save(path, binary=binary)
+        m.save(path, binary=binary, quantize=quantize, compress=compress)
         return m
 
     def training_set(self, points, near_surface=0.0, near_fraction=0.5, seed=1):
@@ -277,9 +281,15 @@ class Mesh:
     def triangle_materials(self):
         return self._core.triangle_materials
 
-    def save(self, path, binary=True):
-        """Write atomically; the format comes from the extension."""
-        self._core.save(path, binary)
+    @property
+    def colors(self):
+        """Linear RGB per vertex (mesh(vertex_colors=True)); empty otherwise."""
+        return self._core.colors
+
+    def save(self, path, binary=True, quantize=False, compress=False):
+        """Write atomically; the format comes from the extension. quantize (KHR_mesh_quantization)
+        and compress (EXT_meshopt_compression) apply to .glb and .gltf (docs/output.md)."""
+        self._core.save(path, binary, quantize, compress)
 
     def __len__(self):
         return len(self._core)
