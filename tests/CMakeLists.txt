@@ -29,7 +29,7 @@ sdfkit_test(test_grid SOURCES grid/sample_test.cpp LIBS sdfkit_grid OpenVDB::ope
 sdfkit_test(test_mesh SOURCES mesh/mesher_test.cpp mesh/contour_test.cpp mesh/postprocess_test.cpp mesh/qef_test.cpp LIBS sdfkit_mesh OpenVDB::openvdb TBB::tbb)
 # Intersection-free meshes of every example scene (slow: one ctest test per scene, method, resolution).
 sdfkit_test(test_mesh_intersections SOURCES mesh/intersection_free_test.cpp LIBS sdfkit_pipeline)
-sdfkit_test(test_io SOURCES io/io_test.cpp io/plain_formats_test.cpp LIBS sdfkit_io TinyGLTF::TinyGLTF TBB::tbb OpenMeshCore)
+sdfkit_test(test_io SOURCES io/io_test.cpp io/plain_formats_test.cpp io/compact_gltf_test.cpp LIBS sdfkit_io TinyGLTF::TinyGLTF TBB::tbb OpenMeshCore)
 sdfkit_test(test_cli SOURCES cli/cli_test.cpp LIBS sdfkit_io nlohmann_json::nlohmann_json)
 add_dependencies(test_cli sdfkit)
 sdfkit_test(test_reliability_cli SOURCES cli/reliability_cli_test.cpp LIBS nlohmann_json::nlohmann_json)

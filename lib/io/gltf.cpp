@@ -13,6 +13,8 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <functional>
 #include <map>
 #include <glm/gtc/matrix_transform.hpp>
@@ -592,6 +594,18 @@ struct AccessorView {
     base = buf.data.data() + view.byteOffset + a.byteOffset;
   }
   double get(size_t i, int c) const {
+    const double v = raw(i, c);
+    if (!acc.normalized) return v;
+    // Normalized integers (KHR_mesh_quantization, COLOR_0): glTF 2.0 section 3.11.
+    switch (acc.componentType) {
+      case TINYGLTF_COMPONENT_TYPE_SHORT: return std::max(v / 32767.0, -1.0);
+      case TINYGLTF_COMPONENT_TYPE_BYTE: return std::max(v / 127.0, -1.0);
+      case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return v / 65535.0;
+      case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return v / 255.0;
+      default: return v;
+    }
+  }
+  double raw(size_t i, int c) const {
     const unsigned char* p = base + i * stride;
     switch (acc.componentType) {
       case TINYGLTF_COMPONENT_TYPE_FLOAT: { float v; std::memcpy(&v, p + 4 * c, 4); return v; }
@@ -614,6 +628,128 @@ glm::dmat4 localMatrix(const tinygltf::Node& n) {
   return m;
 }
 
+
+/// EXT_meshopt_compression (docs/output.md): a file using it is rewritten in memory into a
+/// plain GLB (every compressed bufferView decoded by meshoptimizer into one buffer) before
+/// tinygltf reads it. Returns false when the file does not use the extension.
+bool decodeMeshopt(const std::string& path, bool binary, std::vector<unsigned char>* glb) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return false;
+  std::vector<unsigned char> file((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::string jsonText;
+  std::vector<unsigned char> bin;
+  auto u32 = [&](size_t at) {
+    uint32_t v = 0;
+    std::memcpy(&v, file.data() + at, 4);
+    return v;
+  };
+  if (binary) {
+    if (file.size() < 20 || u32(0) != 0x46546C67u) return false;  // tinygltf reports it
+    const size_t jsonLength = u32(12);
+    if (u32(16) != 0x4E4F534Au || 20 + jsonLength > file.size()) return false;
+    jsonText.assign(reinterpret_cast<const char*>(file.data()) + 20, jsonLength);
+    const size_t binAt = 20 + (jsonLength + 3) / 4 * 4;
+    if (binAt + 8 <= file.size() && u32(binAt + 4) == 0x004E4942u) {
+      const size_t binLength = std::min<size_t>(u32(binAt), file.size() - binAt - 8);
+      bin.assign(file.begin() + long(binAt + 8), file.begin() + long(binAt + 8 + binLength));
+    }
+  } else {
+    jsonText.assign(file.begin(), file.end());
+  }
+  nlohmann::json doc = nlohmann::json::parse(jsonText, nullptr, false);
+  if (doc.is_discarded() || !doc.is_object() || !doc.contains("extensionsUsed") || !doc["extensionsUsed"].is_array())
+    return false;
+  bool uses = false;
+  for (const auto& e : doc["extensionsUsed"])
+    if (e == "EXT_meshopt_compression") uses = true;
+  if (!uses) return false;
+  auto fail = [&](const std::string& where, const std::string& what) -> void {
+    throw Error(ErrorKind::InvalidInput, path + ": " + where + ": " + what);
+  };
+  // The data of every buffer that has some (the GLB chunk, or its .bin file).
+  std::vector<std::vector<unsigned char>> buffers;
+  const auto& jbuffers = doc.value("buffers", nlohmann::json::array());
+  for (size_t b = 0; b < jbuffers.size(); ++b) {
+    const auto& jb = jbuffers[b];
+    std::vector<unsigned char> data;
+    if (jb.contains("uri") && jb["uri"].is_string()) {
+      const std::string uri = jb["uri"];
+      if (uri.rfind("data:", 0) == 0) fail("/buffers/" + std::to_string(b), "data: URIs are not read with EXT_meshopt_compression");
+      std::filesystem::path bp = std::filesystem::path(path).parent_path() / uri;
+      std::ifstream bf(bp, std::ios::binary);
+      if (!bf) fail("/buffers/" + std::to_string(b), "cannot read " + bp.string());
+      data.assign(std::istreambuf_iterator<char>(bf), std::istreambuf_iterator<char>());
+    } else if (b == 0 && binary) {
+      data = bin;
+    }
+    buffers.push_back(std::move(data));
+  }
+  // One new buffer: each bufferView's bytes, decoded where compressed, 4-byte aligned.
+  std::vector<unsigned char> out;
+  auto& views = doc["bufferViews"];
+  for (size_t v = 0; views.is_array() && v < views.size(); ++v) {
+    auto& view = views[v];
+    const std::string where = "/bufferViews/" + std::to_string(v);
+    while (out.size() % 4) out.push_back(0);
+    const size_t at = out.size();
+    if (view.contains("extensions") && view["extensions"].contains("EXT_meshopt_compression")) {
+      const auto& ext = view["extensions"]["EXT_meshopt_compression"];
+      const size_t b = ext.value("buffer", size_t(0)), off = ext.value("byteOffset", size_t(0));
+      const size_t len = ext.value("byteLength", size_t(0)), stride = ext.value("byteStride", size_t(0));
+      const size_t count = ext.value("count", size_t(0));
+      const std::string mode = ext.value("mode", std::string());
+      if (b >= buffers.size() || off > buffers[b].size() || len > buffers[b].size() - off)
+        fail(where, "EXT_meshopt_compression data lies outside its buffer");
+      if (stride == 0 || stride > 256 || count > (size_t(1) << 32) / stride)
+        fail(where, "EXT_meshopt_compression: bad byteStride or count");
+      if (ext.value("filter", std::string("NONE")) != "NONE")
+        fail(where, "EXT_meshopt_compression filters are not supported by this reader");
+      out.resize(at + count * stride);
+      const unsigned char* src = buffers[b].data() + off;
+      int rc = -1;
+      if (mode == "ATTRIBUTES") rc = meshopt_decodeVertexBuffer(out.data() + at, count, stride, src, len);
+      else if (mode == "TRIANGLES") rc = meshopt_decodeIndexBuffer(out.data() + at, count, stride, src, len);
+      else if (mode == "INDICES") rc = meshopt_decodeIndexSequence(out.data() + at, count, stride, src, len);
+      else fail(where, "EXT_meshopt_compression: unknown mode '" + mode + "'");
+      if (rc != 0) fail(where, "EXT_meshopt_compression data does not decode");
+      view["extensions"].erase("EXT_meshopt_compression");
+      if (view["extensions"].empty()) view.erase("extensions");
+    } else {
+      const size_t b = view.value("buffer", size_t(0)), off = view.value("byteOffset", size_t(0));
+      const size_t len = view.value("byteLength", size_t(0));
+      if (b >= buffers.size() || off > buffers[b].size() || len > buffers[b].size() - off)
+        fail(where, "bufferView lies outside its buffer");
+      out.insert(out.end(), buffers[b].begin() + long(off), buffers[b].begin() + long(off + len));
+    }
+    view["buffer"] = 0;
+    view["byteOffset"] = at;
+    view["byteLength"] = out.size() - at;
+  }
+  while (out.size() % 4) out.push_back(0);
+  doc["buffers"] = nlohmann::json::array({{{"byteLength", out.size()}}});
+  for (const char* list : {"extensionsUsed", "extensionsRequired"}) {
+    if (!doc.contains(list)) continue;
+    nlohmann::json kept = nlohmann::json::array();
+    for (const auto& e : doc[list])
+      if (e != "EXT_meshopt_compression") kept.push_back(e);
+    doc[list] = kept;
+  }
+  std::string json = doc.dump();
+  while (json.size() % 4) json.push_back(' ');
+  glb->clear();
+  auto put = [&](uint32_t v) { glb->insert(glb->end(), reinterpret_cast<unsigned char*>(&v), reinterpret_cast<unsigned char*>(&v) + 4); };
+  put(0x46546C67u);
+  put(2u);
+  put(uint32_t(12 + 8 + json.size() + 8 + out.size()));
+  put(uint32_t(json.size()));
+  put(0x4E4F534Au);
+  glb->insert(glb->end(), json.begin(), json.end());
+  put(uint32_t(out.size()));
+  put(0x004E4942u);
+  glb->insert(glb->end(), out.begin(), out.end());
+  return true;
+}
+
 }  // namespace
 
 mesh::Mesh readGltf(const std::string& path) {
@@ -621,8 +757,12 @@ mesh::Mesh readGltf(const std::string& path) {
   tinygltf::TinyGLTF loader;
   std::string err, warn;
   bool binary = meshFormatFromPath(path) == MeshFormat::Glb;
-  bool ok = binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
-                   : loader.LoadASCIIFromFile(&model, &err, &warn, path);
+  std::vector<unsigned char> decoded;
+  bool ok = decodeMeshopt(path, binary, &decoded)
+                ? loader.LoadBinaryFromMemory(&model, &err, &warn, decoded.data(), unsigned(decoded.size()),
+                                              std::filesystem::path(path).parent_path().string())
+                : binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
+                         : loader.LoadASCIIFromFile(&model, &err, &warn, path);
   if (!ok) {
     // tinygltf's text may hold several lines and a JSON library's prefix; keep its first line.
     std::string what = err.empty() ? warn : err;
