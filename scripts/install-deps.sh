@@ -11,7 +11,7 @@ PKGS="$EXTRA build-essential cmake ninja-build ccache pkg-config
 libopenvdb-dev libopenvdb-tools libboost-iostreams-dev libopenmesh-dev libcgal-dev libcgal-demo
 libtinygltf-dev libmeshoptimizer-dev libglm-dev libtbb-dev libcli11-dev nlohmann-json3-dev libstb-dev libfmt-dev
 libgtest-dev libgmock-dev libbenchmark-dev libgmp-dev libmpfr-dev libeigen3-dev
-zsh time python3 python3-dev python3-numpy python3-pytest pybind11-dev python3-pip python3-setuptools python3-wheel"
+chromium zsh time python3 python3-dev python3-numpy python3-pytest pybind11-dev python3-pip python3-setuptools python3-wheel"
 missing=""
 for p in $PKGS; do
   if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
@@ -33,11 +33,19 @@ if [ -n "$missing" ]; then
 else
   echo "install-deps: all Debian packages present"
 fi
-# Khronos glTF-Validator (npm), used by the tests to validate .glb output.
+# npm packages, into the project-local .tools/ (never global): the Khronos glTF-Validator and
+# three.js (the tests load compact glTF with GLTFLoader + MeshoptDecoder; `sdfkit view` inlines
+# three.js into its HTML at build time), puppeteer-core (drives Debian's chromium in the preview test).
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
-if [ ! -f "$ROOT/.tools/node_modules/gltf-validator/package.json" ]; then
-  echo "install-deps: installing gltf-validator (npm) into .tools/"
+NPM_PKGS="gltf-validator three puppeteer-core"
+npm_missing=""
+for p in $NPM_PKGS; do
+  if [ ! -f "$ROOT/.tools/node_modules/$p/package.json" ]; then npm_missing="$npm_missing $p"; fi
+done
+if [ -n "$npm_missing" ]; then
+  echo "install-deps: installing (npm) into .tools/:$npm_missing"
   mkdir -p "$ROOT/.tools"
-  (cd "$ROOT/.tools" && npm install --silent --no-audit --no-fund gltf-validator >/dev/null 2>&1) \
-    || echo "install-deps: warning: npm install gltf-validator failed; the validator test will fail"
+  # shellcheck disable=SC2086
+  (cd "$ROOT/.tools" && npm install --silent --no-audit --no-fund $npm_missing >/dev/null 2>&1) \
+    || echo "install-deps: warning: npm install$npm_missing failed; the glTF and preview tests will fail"
 fi

@@ -32,6 +32,9 @@ sdfkit_test(test_mesh_intersections SOURCES mesh/intersection_free_test.cpp LIBS
 sdfkit_test(test_io SOURCES io/io_test.cpp io/plain_formats_test.cpp io/compact_gltf_test.cpp LIBS sdfkit_io TinyGLTF::TinyGLTF TBB::tbb OpenMeshCore)
 sdfkit_test(test_cli SOURCES cli/cli_test.cpp LIBS sdfkit_io nlohmann_json::nlohmann_json)
 add_dependencies(test_cli sdfkit)
+# Compact glTF and the browser preview through node (.tools/: validator, three.js, puppeteer-core).
+sdfkit_test(test_web_cli SOURCES cli/web_cli_test.cpp LIBS nlohmann_json::nlohmann_json)
+add_dependencies(test_web_cli sdfkit)
 sdfkit_test(test_reliability_cli SOURCES cli/reliability_cli_test.cpp LIBS nlohmann_json::nlohmann_json)
 add_dependencies(test_reliability_cli sdfkit)
 sdfkit_test(test_data_loss_cli SOURCES cli/data_loss_cli_test.cpp LIBS sdfkit_core)
@@ -57,7 +60,7 @@ if(SDFKIT_BUILD_BENCH)
 endif()
 sdfkit_test(test_fields SOURCES fields/mesh_nodes_test.cpp LIBS sdfkit_pipeline nlohmann_json::nlohmann_json)
 add_dependencies(test_fields sdfkit)
-sdfkit_test(test_pipeline SOURCES pipeline/pipeline_test.cpp pipeline/custom_test.cpp pipeline/resources_test.cpp LIBS sdfkit_pipeline nlohmann_json::nlohmann_json)
+sdfkit_test(test_pipeline SOURCES pipeline/pipeline_test.cpp pipeline/custom_test.cpp pipeline/resources_test.cpp pipeline/vertex_colors_test.cpp LIBS sdfkit_pipeline nlohmann_json::nlohmann_json)
 # Sequences with temporal reuse (36-frame orbits against the no-reuse frames).
 sdfkit_test(test_render_sequence SOURCES pipeline/sequence_test.cpp LIBS sdfkit_pipeline)
 add_dependencies(test_pipeline sdfkit)
