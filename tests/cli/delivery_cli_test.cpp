@@ -287,7 +287,8 @@ TEST(Version, PrintsTheLibraryVersionsAsDebianInstalledThem) {
   const std::vector<std::string> l = lines(r.out);
   const std::vector<std::pair<std::string, std::string>> libs = {
       {"OpenVDB", "libopenvdb-dev"}, {"CGAL", "libcgal-dev"}, {"OpenMesh", "libopenmesh-dev"},
-      {"tinygltf", "libtinygltf-dev"}, {"TBB", "libtbb-dev"},    {"GLM", "libglm-dev"}};
+      {"tinygltf", "libtinygltf-dev"}, {"meshoptimizer", "libmeshoptimizer-dev"}, {"TBB", "libtbb-dev"},
+      {"GLM", "libglm-dev"}};
   ASSERT_EQ(l.size(), 1 + libs.size()) << r.out;
   EXPECT_EQ(l[0], std::string("sdfkit ") + SDFKIT_VERSION);
   for (size_t i = 0; i < libs.size(); ++i) {
