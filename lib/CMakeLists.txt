@@ -74,7 +74,34 @@ target_link_libraries(sdfkit_validate PUBLIC sdfkit_io PRIVATE CGAL::CGAL TBB::t
 add_library(sdfkit_fields STATIC fields/fields.cpp fields/mesh_sdf.cpp fields/mesh_to_level_set.cpp)
 target_link_libraries(sdfkit_fields PUBLIC sdfkit_io PRIVATE OpenVDB::openvdb CGAL::CGAL TBB::tbb)
 
-add_library(sdfkit_pipeline STATIC pipeline/pipeline.cpp pipeline/training_set.cpp pipeline/report_json.cpp pipeline/render_job.cpp pipeline/render_sequence.cpp pipeline/check_job.cpp pipeline/resources.cpp pipeline/query_job.cpp)
+# The browser preview (pipeline/preview.cpp): pipeline/preview/viewer.js bundled with three.js
+# (GLTFLoader, OrbitControls, MeshoptDecoder, RoomEnvironment) by esbuild, both from npm in the
+# project-local .tools/ (scripts/install-deps.sh), at build time; the bundle is compiled into the
+# library (preview_assets.cpp), so `sdfkit view` needs no network and no files at run time.
+set(SDFKIT_TOOLS ${PROJECT_SOURCE_DIR}/.tools/node_modules)
+set(_preview_bundle ${CMAKE_CURRENT_BINARY_DIR}/preview_bundle.js)
+set(_preview_assets ${CMAKE_CURRENT_BINARY_DIR}/preview_assets.cpp)
+if(EXISTS ${SDFKIT_TOOLS}/.bin/esbuild AND EXISTS ${SDFKIT_TOOLS}/three/package.json)
+  add_custom_command(OUTPUT ${_preview_bundle}
+    COMMAND ${CMAKE_COMMAND} -E env NODE_PATH=${SDFKIT_TOOLS} ${SDFKIT_TOOLS}/.bin/esbuild
+            ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/preview/viewer.js --bundle --minify --format=iife
+            --legal-comments=eof --log-level=warning --outfile=${_preview_bundle}
+    DEPENDS pipeline/preview/viewer.js ${SDFKIT_TOOLS}/three/package.json
+    COMMENT "Bundling the browser preview with three.js (esbuild)")
+  set(_preview_have 1)
+else()
+  message(WARNING "sdfkit: .tools/node_modules has no esbuild or three (run scripts/install-deps.sh); "
+                  "`sdfkit view` and `mesh --preview` will report that they are not built in")
+  file(WRITE ${_preview_bundle} "")
+  set(_preview_have 0)
+endif()
+add_custom_command(OUTPUT ${_preview_assets}
+  COMMAND ${CMAKE_COMMAND} -DIN=${_preview_bundle} -DOUT=${_preview_assets} -DHAVE=${_preview_have}
+          -P ${PROJECT_SOURCE_DIR}/cmake/embed_preview.cmake
+  DEPENDS ${_preview_bundle} ${PROJECT_SOURCE_DIR}/cmake/embed_preview.cmake)
+
+add_library(sdfkit_pipeline STATIC pipeline/pipeline.cpp pipeline/training_set.cpp pipeline/report_json.cpp pipeline/render_job.cpp pipeline/render_sequence.cpp pipeline/check_job.cpp pipeline/resources.cpp pipeline/query_job.cpp
+  pipeline/preview.cpp ${_preview_assets})
 target_link_libraries(sdfkit_pipeline PUBLIC sdfkit_io sdfkit_render sdfkit_validate sdfkit_fields sdfkit_query PRIVATE TBB::tbb nlohmann_json::nlohmann_json)
 
 # sdfkit::sdfkit: every module. Per-module aliases sdfkit::<module>, the names the installed

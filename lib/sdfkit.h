@@ -5,6 +5,7 @@
 #include "core/error.h"
 #include "pipeline/check_job.h"
 #include "pipeline/pipeline.h"
+#include "pipeline/preview.h"
 #include "pipeline/query_job.h"
 #include "pipeline/render_job.h"
 #include "pipeline/resources.h"

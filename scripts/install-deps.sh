@@ -34,10 +34,10 @@ else
   echo "install-deps: all Debian packages present"
 fi
 # npm packages, into the project-local .tools/ (never global): the Khronos glTF-Validator and
-# three.js (the tests load compact glTF with GLTFLoader + MeshoptDecoder; `sdfkit view` inlines
-# three.js into its HTML at build time), puppeteer-core (drives Debian's chromium in the preview test).
+# three.js (the tests load compact glTF with GLTFLoader + MeshoptDecoder; the build bundles it with
+# esbuild into `sdfkit view`'s HTML), puppeteer-core (drives Debian's chromium in the preview test).
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
-NPM_PKGS="gltf-validator three puppeteer-core"
+NPM_PKGS="gltf-validator three esbuild puppeteer-core"
 npm_missing=""
 for p in $NPM_PKGS; do
   if [ ! -f "$ROOT/.tools/node_modules/$p/package.json" ]; then npm_missing="$npm_missing $p"; fi

@@ -11,6 +11,7 @@
 #include "core/process.h"
 #include "output_path.h"
 #include "pipeline/pipeline.h"
+#include "pipeline/preview.h"
 
 namespace sdfkit::app {
 
@@ -20,6 +21,16 @@ std::string withCommas(uint64_t v) {
   std::string s = std::to_string(v);
   for (int i = int(s.size()) - 3; i > 0; i -= 3) s.insert(size_t(i), ",");
   return s;
+}
+
+std::string jsonEscape(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    if (static_cast<unsigned char>(c) < 0x20) continue;
+    out += c;
+  }
+  return out;
 }
 
 void printWarnings(const std::vector<std::string>& warnings) {
@@ -141,6 +152,8 @@ int runMesh(const MeshArgs& a) {
   save.binary = !a.asciiOutput;
   save.quantize = a.quantize;
   save.compress = a.compress;
+  save.preview = a.preview;
+  if (!a.preview.empty()) refuseOutputOverInput({a.preview}, {a.input});
   ConvertReport r = convert(a.input, a.output, o, save);
   printWarnings(r.mesh.warnings);
   if (a.json) {
@@ -201,6 +214,22 @@ int runSample(const SampleArgs& a) {
               withCommas(st.sdfEvaluations).c_str(),
               100.0 * double(st.sdfEvaluations) / double(std::max<uint64_t>(1, st.denseVoxels)), total.seconds(),
               peakRssMb());
+  return 0;
+}
+
+int runView(const ViewArgs& a) {
+  refuseOutputOverInput({a.output}, {a.input});
+  if (!isMeshPath(a.input))
+    throw Error(ErrorKind::InvalidInput, a.input + ": expected a mesh file (.glb .gltf .obj .ply .stl .off)");
+  ViewReport v = viewMesh(a.input, a.output);
+  if (a.json) {
+    std::printf("{\"output\":\"%s\",\"triangles\":%zu,\"vertices\":%zu,\"model_bytes\":%zu,\"html_bytes\":%zu}\n",
+                jsonEscape(v.output).c_str(), v.triangles, v.vertices, v.modelBytes, v.htmlBytes);
+    return 0;
+  }
+  std::printf("wrote %s: %s triangles, %s vertices (model %s bytes, page %s bytes); open it in a browser\n",
+              v.output.c_str(), withCommas(v.triangles).c_str(), withCommas(v.vertices).c_str(),
+              withCommas(v.modelBytes).c_str(), withCommas(v.htmlBytes).c_str());
   return 0;
 }
 

@@ -34,6 +34,7 @@ struct MeshArgs {
   bool quantize = false;     ///< .glb/.gltf: KHR_mesh_quantization
   bool compress = false;     ///< .glb/.gltf: EXT_meshopt_compression
   bool vertexColors = false; ///< .glb/.gltf: COLOR_0 from the scene's blended materials
+  std::string preview;       ///< also write a browser preview (.html); empty = none
 };
 
 /// Parses a length given in world units ("0.01") or voxels ("0.5vox"). Throws Error naming
@@ -66,8 +67,15 @@ struct InfoArgs {
   bool json = false;
 };
 
+struct ViewArgs {
+  std::string input;   ///< a mesh file
+  std::string output;  ///< .html
+  bool json = false;
+};
+
 int runMesh(const MeshArgs& args);
 int runSample(const SampleArgs& args);
 int runInfo(const InfoArgs& args);
+int runView(const ViewArgs& args);
 
 }  // namespace sdfkit::app

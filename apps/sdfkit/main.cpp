@@ -57,6 +57,8 @@ CLI::App* addMeshCommand(CLI::App& app, sdfkit::app::MeshArgs& meshArgs) {
                  ".glb/.gltf: EXT_meshopt_compression (meshoptimizer codecs; required extension, no fallback data)");
   mesh->add_flag("--vertex-colors", meshArgs.vertexColors,
                  ".glb/.gltf, scenes: COLOR_0 = the materials' base colour blended at each vertex");
+  mesh->add_option("--preview", meshArgs.preview,
+                   "Also write a self-contained browser preview of the mesh and its report (.html; see `sdfkit view`)");
   mesh->add_option("--decimate", meshArgs.decimate,
                    "Decimate with OpenMesh (quadric + Hausdorff + normal-flip guard) so that no removed vertex "
                    "lies farther than ERR from the result: world units, or voxels as 0.5vox");
@@ -69,6 +71,7 @@ CLI::App* addMeshCommand(CLI::App& app, sdfkit::app::MeshArgs& meshArgs) {
                      "sdfkit mesh data/scenes/showcase.json -o showcase.stl --resolution 128 --ascii",
                      "sdfkit mesh data/meshes/bracket.off -o bracket.ply --resolution 96 --json",
                      "sdfkit mesh data/scenes/showcase.json -o showcase-web.glb --quantize --compress --vertex-colors",
+                     "sdfkit mesh data/scenes/materials.json -o materials.glb --resolution 96 --preview materials.html",
                      "sdfkit sample data/scenes/blob.json -o blob.vdb && sdfkit mesh blob.vdb -o blob.obj --method mc"});
   return mesh;
 }
@@ -98,6 +101,16 @@ CLI::App* addInfoCommand(CLI::App& app, sdfkit::app::InfoArgs& infoArgs) {
   info->add_flag("--json", infoArgs.json, "Print one JSON object on stdout");
   setExamples(info, {"sdfkit info data/scenes/showcase.json", "sdfkit info data/scenes/csg.json --json"});
   return info;
+}
+
+CLI::App* addViewCommand(CLI::App& app, sdfkit::app::ViewArgs& viewArgs) {
+  auto* view = app.add_subcommand("view", "Write a self-contained HTML preview of a mesh (three.js inlined; no network needed)");
+  view->add_option("input", viewArgs.input, "Mesh (.glb .gltf .obj .ply .stl .off)")->required();
+  view->add_option("-o,--output", viewArgs.output, "Output page (.html)")->required();
+  view->add_flag("--json", viewArgs.json, "Print one JSON report on stdout");
+  setExamples(view, {"sdfkit mesh data/scenes/csg.json -o csg.glb --resolution 128 && sdfkit view csg.glb -o csg.html",
+                     "sdfkit view data/meshes/bracket.off -o bracket.html --json"});
+  return view;
 }
 
 CLI::App* addRenderCommand(CLI::App& app, sdfkit::app::RenderArgs& renderArgs) {
@@ -241,6 +254,8 @@ int main(int argc, char** argv) {
   CLI::App* evalCmd = addEvalCommand(app, evalArgs);
   sdfkit::app::QueryArgs queryArgs;
   CLI::App* queryCmd = addQueryCommand(app, queryArgs);
+  sdfkit::app::ViewArgs viewArgs;
+  CLI::App* viewCmd = addViewCommand(app, viewArgs);
   std::string shell;
   CLI::App* completion = app.add_subcommand("completion", "Print a shell completion script (bash or zsh) for sdfkit");
   completion->add_option("shell", shell, "bash | zsh")->required()->check(CLI::IsMember({"bash", "zsh"}));
@@ -280,6 +295,7 @@ int main(int argc, char** argv) {
     if (*check) return finish(sdfkit::app::runCheck(checkArgs));
     if (*evalCmd) return sdfkit::app::runEval(evalArgs, std::cin, std::cout);
     if (*queryCmd) return finish(sdfkit::app::runQuery(queryArgs));
+    if (*viewCmd) return finish(sdfkit::app::runView(viewArgs));
     if (*man) {
       std::cout << sdfkit::app::manPage(app);
       return 0;

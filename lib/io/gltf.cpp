@@ -11,6 +11,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -217,14 +218,19 @@ std::array<int8_t, 3> octant8(const Vec3f& n) {
 
 }  // namespace
 
-static void writeCompactGltf(const mesh::Mesh& input, const std::string& path, bool binary, const WriteOptions& options) {
+static void writeGltfTo(const mesh::Mesh& mesh, const std::string& path, bool binary, const WriteOptions& options,
+                        std::FILE* memory);
+
+/// memory: write the GLB there instead of to path (glbBytes).
+static void writeCompactGltf(const mesh::Mesh& input, const std::string& path, bool binary, const WriteOptions& options,
+                             std::FILE* memory) {
   const size_t nv0 = input.positions.size();
   const bool hasNormals = options.writeNormals && input.normals.size() == nv0;
   const bool hasColors = options.vertexColors && input.colors.size() == nv0;
   if (input.triangleCount() == 0 || nv0 == 0) {
     WriteOptions plain = options;
     plain.quantize = plain.compress = plain.vertexColors = false;
-    writeGltf(input, path, binary, plain);
+    writeGltfTo(input, path, binary, plain, memory);
     return;
   }
   // Material runs (the mesh arrives sorted by material, as writeMesh sorts it).
@@ -494,18 +500,18 @@ static void writeCompactGltf(const mesh::Mesh& input, const std::string& path, b
     std::string json = doc.dump();
     while (json.size() % 4) json.push_back(' ');
     const uint32_t total = uint32_t(12 + 8 + json.size() + 8 + stored.size());
-    writeFileAtomically(path, [&](const std::string& tmp) {
-      writeWithStdio(tmp, path, [&](std::FILE* f) {
-        const uint32_t header[3] = {0x46546C67u, 2u, total};
-        std::fwrite(header, 4, 3, f);
-        const uint32_t jsonChunk[2] = {uint32_t(json.size()), 0x4E4F534Au};
-        std::fwrite(jsonChunk, 4, 2, f);
-        std::fwrite(json.data(), 1, json.size(), f);
-        const uint32_t binChunk[2] = {uint32_t(stored.size()), 0x004E4942u};
-        std::fwrite(binChunk, 4, 2, f);
-        std::fwrite(stored.data(), 1, stored.size(), f);
-      });
-    });
+    auto body = [&](std::FILE* f) {
+      const uint32_t header[3] = {0x46546C67u, 2u, total};
+      std::fwrite(header, 4, 3, f);
+      const uint32_t jsonChunk[2] = {uint32_t(json.size()), 0x4E4F534Au};
+      std::fwrite(jsonChunk, 4, 2, f);
+      std::fwrite(json.data(), 1, json.size(), f);
+      const uint32_t binChunk[2] = {uint32_t(stored.size()), 0x004E4942u};
+      std::fwrite(binChunk, 4, 2, f);
+      std::fwrite(stored.data(), 1, stored.size(), f);
+    };
+    if (memory) body(memory);
+    else writeFileAtomically(path, [&](const std::string& tmp) { writeWithStdio(tmp, path, body); });
     return;
   }
   std::string binPath = (p.has_parent_path() ? (p.parent_path() / binName) : std::filesystem::path(binName)).string();
@@ -516,8 +522,31 @@ static void writeCompactGltf(const mesh::Mesh& input, const std::string& path, b
 }
 
 void writeGltf(const mesh::Mesh& mesh, const std::string& path, bool binary, const WriteOptions& options) {
+  writeGltfTo(mesh, path, binary, options, nullptr);
+}
+
+std::string glbBytes(const mesh::Mesh& mesh, const WriteOptions& options) {
+  char* data = nullptr;
+  size_t size = 0;
+  std::FILE* f = open_memstream(&data, &size);
+  if (!f) throw Error(ErrorKind::Internal, "glTF in memory: open_memstream failed");
+  try {
+    writeGltfTo(mesh, "(memory)", true, options, f);
+  } catch (...) {
+    std::fclose(f);
+    std::free(data);
+    throw;
+  }
+  std::fclose(f);
+  std::string out(data, size);
+  std::free(data);
+  return out;
+}
+
+static void writeGltfTo(const mesh::Mesh& mesh, const std::string& path, bool binary, const WriteOptions& options,
+                        std::FILE* memory) {
   if (options.quantize || options.compress || options.vertexColors) {
-    writeCompactGltf(mesh, path, binary, options);
+    writeCompactGltf(mesh, path, binary, options, memory);
     return;
   }
   size_t byteLength = 0;
@@ -531,22 +560,22 @@ void writeGltf(const mesh::Mesh& mesh, const std::string& path, bool binary, con
     while (json.size() % 4) json.push_back(' ');
     const size_t binPadded = (byteLength + 3) / 4 * 4;
     const uint32_t total = uint32_t(12 + 8 + json.size() + (byteLength ? 8 + binPadded : 0));
-    writeFileAtomically(path, [&](const std::string& tmp) {
-      writeWithStdio(tmp, path, [&](std::FILE* f) {
-        const uint32_t header[3] = {0x46546C67u, 2u, total};
-        std::fwrite(header, 4, 3, f);
-        const uint32_t jsonChunk[2] = {uint32_t(json.size()), 0x4E4F534Au};
-        std::fwrite(jsonChunk, 4, 2, f);
-        std::fwrite(json.data(), 1, json.size(), f);
-        if (byteLength) {
-          const uint32_t binChunk[2] = {uint32_t(binPadded), 0x004E4942u};
-          std::fwrite(binChunk, 4, 2, f);
-          writeBufferBytes(f, mesh, normals);
-          const char zeros[4] = {0, 0, 0, 0};
-          std::fwrite(zeros, 1, binPadded - byteLength, f);
-        }
-      });
-    });
+    auto body = [&](std::FILE* f) {
+      const uint32_t header[3] = {0x46546C67u, 2u, total};
+      std::fwrite(header, 4, 3, f);
+      const uint32_t jsonChunk[2] = {uint32_t(json.size()), 0x4E4F534Au};
+      std::fwrite(jsonChunk, 4, 2, f);
+      std::fwrite(json.data(), 1, json.size(), f);
+      if (byteLength) {
+        const uint32_t binChunk[2] = {uint32_t(binPadded), 0x004E4942u};
+        std::fwrite(binChunk, 4, 2, f);
+        writeBufferBytes(f, mesh, normals);
+        const char zeros[4] = {0, 0, 0, 0};
+        std::fwrite(zeros, 1, binPadded - byteLength, f);
+      }
+    };
+    if (memory) body(memory);
+    else writeFileAtomically(path, [&](const std::string& tmp) { writeWithStdio(tmp, path, body); });
     return;
   }
   // .gltf + .bin: the .bin first, then the document that points at it.
@@ -782,8 +811,8 @@ mesh::Mesh readGltf(const std::string& path) {
     mat.roughness = m.pbrMetallicRoughness.roughnessFactor;
     out.materials.push_back(mat);
   }
-  bool hasNormals = true;
-  std::vector<Vec3f> normals;
+  bool hasNormals = true, hasColors = true;
+  std::vector<Vec3f> normals, colors;
   // Primitives of one mesh instance often share POSITION/NORMAL accessors: load each
   // (node, POSITION accessor) once and let the primitives index into it.
   std::map<std::pair<int, int>, uint32_t> loadedBase;
@@ -835,6 +864,16 @@ mesh::Mesh readGltf(const std::string& path) {
           } else {
             hasNormals = false;
           }
+          auto cit = prim.attributes.find("COLOR_0");
+          if (cit != prim.attributes.end()) {
+            const auto& cacc = accessor(cit->second, where + "/attributes/COLOR_0");
+            AccessorView cv(model, cacc, path, where + "/attributes/COLOR_0");
+            if (cacc.count != pacc.count || cv.components < 3)
+              throw Error(ErrorKind::InvalidInput, path + ": " + where + ": COLOR_0 must be VEC3 or VEC4, one per POSITION");
+            for (size_t i = 0; i < cacc.count; ++i) colors.emplace_back(float(cv.get(i, 0)), float(cv.get(i, 1)), float(cv.get(i, 2)));
+          } else {
+            hasColors = false;
+          }
         }
         if (prim.material >= 0 && size_t(prim.material) >= model.materials.size())
           throw Error(ErrorKind::InvalidInput, path + ": " + where + "/material: invalid material index");
@@ -877,6 +916,7 @@ mesh::Mesh readGltf(const std::string& path) {
     for (size_t n = 0; n < model.nodes.size(); ++n) visit(int(n), glm::dmat4(1.0), 0);
   }
   if (hasNormals && normals.size() == out.positions.size()) out.normals = std::move(normals);
+  if (hasColors && colors.size() == out.positions.size()) out.colors = std::move(colors);
   return out;
 }
 

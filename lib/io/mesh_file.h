@@ -46,6 +46,8 @@ mesh::Mesh readMesh(const std::string& path);
 // Format-specific entry points (used by writeMesh / readMesh).
 void writeGltf(const mesh::Mesh& mesh, const std::string& path, bool binary, const WriteOptions& options);
 mesh::Mesh readGltf(const std::string& path);
+/// The bytes of the .glb writeMesh would write (the browser preview embeds them).
+std::string glbBytes(const mesh::Mesh& mesh, const WriteOptions& options = {});
 /// .stl, .ply, .obj, .off (format must be one of them).
 void writePlainMesh(const mesh::Mesh& mesh, const std::string& path, MeshFormat format, const WriteOptions& options);
 mesh::Mesh readPlainMesh(const std::string& path, MeshFormat format);

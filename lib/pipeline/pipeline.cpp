@@ -14,6 +14,7 @@
 #include "core/error.h"
 #include "core/process.h"
 #include "fields/fields.h"
+#include "pipeline/preview.h"
 #include "pipeline/resources.h"
 #include "sdf/scene_write.h"
 #include "validate/validate.h"
@@ -434,6 +435,14 @@ ConvertReport convert(const std::string& inputPath, const std::string& outputPat
   r.format = io::meshFormatFromPath(outputPath);
   validateSaveOptions(save, outputPath);
   checkWritableTarget(outputPath);
+  if (!save.preview.empty()) {
+    const std::string ext = std::filesystem::path(save.preview).extension().string();
+    if (ext != ".html" && ext != ".htm") throwOptionError("preview", "expected a path ending in .html, got " + save.preview);
+    if (std::filesystem::absolute(save.preview).lexically_normal() == std::filesystem::absolute(outputPath).lexically_normal())
+      throwOptionError("preview", "is the mesh output itself");
+    if (!previewAvailable()) writePreview({}, "{}", "", save.preview);  // throws: not built in
+    checkWritableTarget(save.preview);
+  }
   MeshResult m = meshFile(inputPath, options);
   Stopwatch clock;
   saveMesh(m.mesh, outputPath, save);
@@ -441,6 +450,8 @@ ConvertReport convert(const std::string& inputPath, const std::string& outputPat
   r.mesh = std::move(m.report);
   r.totalSeconds = total.seconds();
   r.peakRssMb = peakRssMb();
+  if (!save.preview.empty())
+    writePreview(m.mesh, toJson(r), std::filesystem::path(inputPath).filename().string(), save.preview);
   return r;
 }
 

@@ -231,6 +231,9 @@ struct SaveOptions {
   bool binary = true;  ///< .ply and .stl: binary or ASCII
   bool quantize = false;  ///< "quantize": .glb/.gltf with KHR_mesh_quantization (io::WriteOptions::quantize)
   bool compress = false;  ///< "compress": .glb/.gltf with EXT_meshopt_compression (io::WriteOptions::compress)
+  /// "preview": convert() also writes this browser preview (.html; pipeline/preview.h) of the
+  /// mesh with its report. Empty: none.
+  std::string preview;
 };
 /// Throws Error about the option when quantize or compress is asked of a format other than glTF.
 void validateSaveOptions(const SaveOptions& options, const std::string& path);

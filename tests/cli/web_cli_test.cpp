@@ -88,3 +88,66 @@ TEST(WebCli, VertexColoursOfALevelSetInputAreABadInput) {
   EXPECT_NE(r.err.find("--vertex-colors"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(out));
 }
+
+// ---- the browser preview, in headless Chromium (scripts/check-preview.mjs) -----------------
+
+namespace {
+
+nlohmann::json openInChromium(const std::string& page) {
+  test::CommandResult r = test::runCommand("node " + test::sourcePath("scripts/check-preview.mjs") + " " + page);
+  EXPECT_EQ(r.code, 0) << r.err;
+  return nlohmann::json::parse(r.out);
+}
+
+void expectDrawn(const nlohmann::json& p, size_t triangles) {
+  EXPECT_TRUE(p["ready"].get<bool>()) << p.dump();
+  EXPECT_TRUE(p["error"].is_null()) << p.dump();
+  EXPECT_TRUE(p["console_errors"].empty()) << p.dump();
+  EXPECT_TRUE(p["page_errors"].empty()) << p.dump();
+  EXPECT_TRUE(p["network"].empty()) << "the page asked the network for " << p["network"].dump();
+  // The model covers a visible share of the canvas (pixels unlike the background colour).
+  EXPECT_GT(p["foreground_fraction"].get<double>(), 0.02) << p.dump();
+  EXPECT_TRUE(p["wireframe_changed"].get<bool>()) << p.dump();
+  EXPECT_EQ(p["report"]["triangles"], std::to_string(triangles)) << p.dump();
+}
+
+}  // namespace
+
+TEST(Preview, MeshPreviewDrawsTheModelInChromiumWithItsReport) {
+  const std::string glb = test::tmpPath("materials.glb"), page = test::tmpPath("materials.html");
+  test::CommandResult r = test::runSdfkit("mesh " + test::scenePath("materials.json") + " -o " + glb +
+                                          " --resolution 64 --vertex-colors --preview " + page + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const size_t triangles = nlohmann::json::parse(r.out)["triangles"].get<size_t>();
+  const std::string html = test::readFile(page);
+  EXPECT_EQ(html.find("<script src"), std::string::npos);  // everything inline
+  expectDrawn(openInChromium(page), triangles);
+}
+
+TEST(Preview, ViewOfAPlainGlbDrawsItInChromium) {
+  const std::string glb = test::tmpPath("csg.glb"), page = test::tmpPath("csg.html");
+  ASSERT_EQ(test::runSdfkit("mesh " + test::scenePath("csg.json") + " -o " + glb + " --resolution 64").code, 0);
+  test::CommandResult r = test::runSdfkit("view " + glb + " -o " + page + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json v = nlohmann::json::parse(r.out);
+  EXPECT_LT(v["model_bytes"].get<size_t>(), std::filesystem::file_size(glb));  // re-encoded compact
+  expectDrawn(openInChromium(page), v["triangles"].get<size_t>());
+}
+
+TEST(Preview, BadPathsAreBadInputsAndWriteNothing) {
+  const std::string glb = test::tmpPath("b.glb"), png = test::tmpPath("b.png"), txt = test::tmpPath("b.txt");
+  ASSERT_EQ(test::runSdfkit("mesh " + test::scenePath("blob.json") + " -o " + glb + " --resolution 32").code, 0);
+  test::CommandResult r = test::runSdfkit("view " + glb + " -o " + png);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find(".html"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(png));
+  const std::string out = test::tmpPath("c.glb");
+  r = test::runSdfkit("mesh " + test::scenePath("blob.json") + " -o " + out + " --resolution 32 --preview " + txt);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--preview"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(out));
+  EXPECT_FALSE(std::filesystem::exists(txt));
+  r = test::runSdfkit("view " + test::scenePath("blob.json") + " -o " + test::tmpPath("d.html"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("expected a mesh file"), std::string::npos) << r.err;
+}
