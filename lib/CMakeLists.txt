@@ -7,7 +7,7 @@
 # mesh/self_intersections.cpp (kernel predicates).
 
 add_library(sdfkit_core STATIC
-  core/atomic_file.cpp core/error.cpp core/process.cpp core/versions.cpp)
+  core/atomic_file.cpp core/error.cpp core/process.cpp core/progress.cpp core/versions.cpp)
 target_include_directories(sdfkit_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
   $<INSTALL_INTERFACE:include> $<INSTALL_INTERFACE:include/sdfkit>)
 target_link_libraries(sdfkit_core PUBLIC glm::glm)

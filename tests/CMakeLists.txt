@@ -32,8 +32,8 @@ sdfkit_test(test_mesh_intersections SOURCES mesh/intersection_free_test.cpp LIBS
 sdfkit_test(test_io SOURCES io/io_test.cpp io/plain_formats_test.cpp io/compact_gltf_test.cpp LIBS sdfkit_io TinyGLTF::TinyGLTF TBB::tbb OpenMeshCore)
 sdfkit_test(test_cli SOURCES cli/cli_test.cpp LIBS sdfkit_io nlohmann_json::nlohmann_json)
 add_dependencies(test_cli sdfkit)
-# Compact glTF and the browser preview through node (.tools/: validator, three.js, puppeteer-core).
-sdfkit_test(test_web_cli SOURCES cli/web_cli_test.cpp LIBS nlohmann_json::nlohmann_json)
+# Compact glTF and the browser preview through node; the progress bar on a pseudo-terminal (.tools/: validator, three.js, puppeteer-core).
+sdfkit_test(test_web_cli SOURCES cli/web_cli_test.cpp cli/progress_cli_test.cpp LIBS nlohmann_json::nlohmann_json)
 add_dependencies(test_web_cli sdfkit)
 sdfkit_test(test_reliability_cli SOURCES cli/reliability_cli_test.cpp LIBS nlohmann_json::nlohmann_json)
 add_dependencies(test_reliability_cli sdfkit)

@@ -10,6 +10,7 @@
 #include "core/error.h"
 #include "core/process.h"
 #include "output_path.h"
+#include "progress_bar.h"
 #include "pipeline/pipeline.h"
 #include "pipeline/preview.h"
 
@@ -34,6 +35,7 @@ std::string jsonEscape(const std::string& s) {
 }
 
 void printWarnings(const std::vector<std::string>& warnings) {
+  if (!warningsEnabled()) return;  // -q
   for (const std::string& w : warnings) std::cerr << "sdfkit: warning: " << cliText(w) << "\n";
 }
 

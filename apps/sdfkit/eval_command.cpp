@@ -1,3 +1,4 @@
+#include "progress_bar.h"
 #include "eval_command.h"
 
 #include <cmath>
@@ -72,7 +73,8 @@ int runEval(const EvalArgs& a, std::istream& stdinStream, std::ostream& out) {
     checkWritableTarget(a.output);
   }
   sdf::Scene scene = loadScene(a.input);
-  for (const std::string& w : scene.warnings) std::cerr << "sdfkit: warning: " << w << "\n";
+  if (warningsEnabled())
+    for (const std::string& w : scene.warnings) std::cerr << "sdfkit: warning: " << w << "\n";
   eval::Program program = eval::compile(scene);
 
   std::vector<Vec3> pts;

@@ -8,6 +8,7 @@
 #include "check_command.h"
 #include "cli_docs.h"
 #include "commands.h"
+#include "progress_bar.h"
 #include "render_command.h"
 #include "eval_command.h"
 #include "query_command.h"
@@ -237,6 +238,9 @@ int main(int argc, char** argv) {
     return text;
   });
   app.require_subcommand(1);
+  bool quiet = false;
+  app.add_flag("-q,--quiet", quiet, "No warnings and no progress bar (the bar is drawn on stderr only when it is a terminal)");
+  app.fallthrough();  // -q also after the command: sdfkit mesh ... -q
   setExamples(&app, {"sdfkit mesh data/scenes/csg.json -o csg.glb", "sdfkit render data/scenes/csg.json -o csg.png",
                      "sdfkit mesh --help"});
 
@@ -287,6 +291,7 @@ int main(int argc, char** argv) {
     std::_Exit(rc);
     return rc;
   };
+  sdfkit::app::setUpProgress(quiet);
   try {
     if (*mesh) return finish(sdfkit::app::runMesh(meshArgs));
     if (*sample) return finish(sdfkit::app::runSample(sampleArgs));

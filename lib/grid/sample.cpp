@@ -11,6 +11,7 @@
 #include <cstdio>
 
 #include "core/error.h"
+#include "core/progress.h"
 #include "core/process.h"
 #include "eval/prune.h"
 #include "grid/vdb_access.h"
@@ -402,6 +403,7 @@ LeafT* makeLeaf(const Coord& o, const std::array<float, 512>& vals, float bg, ui
 std::vector<LeafT*> fillLeaves(const Sampling& S, const std::vector<Coord>& leafOrigins, std::vector<uint8_t>& leafInside) {
   std::vector<LeafT*> leaves(leafOrigins.size(), nullptr);
   leafInside.assign(leafOrigins.size(), 0);
+  ProgressStage progress("sampling", leafOrigins.size());
   std::unique_ptr<eval::LeafPrograms> leafPrograms;
   if (S.opt.prune && S.program.code().size() > 24 && !S.program.hasCustom()) {
     std::vector<std::array<int, 3>> origins(leafOrigins.size());
@@ -425,6 +427,7 @@ std::vector<LeafT*> fillLeaves(const Sampling& S, const std::vector<Coord>& leaf
           evaluateLeafGroup(S, field, leafOrigins.data() + first, count, ws, vals);
           for (size_t l = 0; l < count; ++l)
             leaves[first + l] = makeLeaf(leafOrigins[first + l], vals[l], S.bg, &leafInside[first + l]);
+          progress.add(count);
         }
       });
     } catch (...) {
@@ -442,6 +445,7 @@ std::vector<LeafT*> fillLeaves(const Sampling& S, const std::vector<Coord>& leaf
       evaluateLeaf(S, field, leafOrigins[li], ws, vals);
       leaves[li] = makeLeaf(leafOrigins[li], vals, S.bg, &leafInside[li]);
     }
+    progress.add(r.size());
   });
   return leaves;
 }

@@ -1,4 +1,5 @@
 #include "io/mesh_file.h"
+#include "core/progress.h"
 
 #include <algorithm>
 #include <cmath>
@@ -37,6 +38,7 @@ const char* formatName(MeshFormat f) {
 }
 
 void writeMesh(const mesh::Mesh& mesh, const std::string& path, const WriteOptions& options) {
+  ProgressStage progress("writing", 0);
   MeshFormat f = meshFormatFromPath(path);
   if (f == MeshFormat::Glb || f == MeshFormat::Gltf) writeGltf(mesh, path, f == MeshFormat::Glb, options);
   else writePlainMesh(mesh, path, f, options);

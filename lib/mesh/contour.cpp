@@ -2,6 +2,7 @@
 // is the driver, and the only one of the mesher that includes OpenVDB: it gathers the leaves,
 // their neighbourhoods and per-thread accessors, then runs the passes of contour_passes.h.
 #include "mesh/contour.h"
+#include "core/progress.h"
 
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/Interpolation.h>
@@ -100,9 +101,17 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
   using namespace detail;
   Stopwatch clock, phase;
   ContourStats stats;
+  // Progress: each pass advances the stage by its usual share of the mesh time (csg and
+  // showcase at 256 and 512, dc), so the estimate is rough before the first passes end.
+  ProgressStage progress("meshing", 100);
   auto endPhase = [&](const char* name) {
     stats.phaseSeconds.emplace_back(name, phase.seconds());
     phase.reset();
+    static const std::pair<const char*, uint64_t> kShare[] = {{"setup", 5},     {"cells", 20},  {"crossings", 25},
+                                                              {"vertices", 25}, {"polygons", 8}, {"intersections", 12},
+                                                              {"materials", 3}, {"sort", 2}};
+    for (const auto& s : kShare)
+      if (std::string(s.first) == name) progress.add(s.second);
   };
   auto gridPtr = grid::vdbGrid(levelSet);
   if (!gridPtr) throw Error(ErrorKind::Internal, "contourLevelSet: empty level set");

@@ -1,4 +1,5 @@
 #include "mesh/postprocess.h"
+#include "core/progress.h"
 
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 #include <OpenMesh/Tools/Decimater/DecimaterT.hh>
@@ -406,6 +407,7 @@ void decimateOnce(Mesh& mesh, const DecimateOptions& opt, const std::vector<uint
 }  // namespace
 
 void decimate(Mesh& mesh, const DecimateOptions& opt, const eval::Program* program, PostStats* statsOut) {
+  ProgressStage progress("decimating", 0);
   Stopwatch clock;
   if (!(opt.maxError > 0.0) && opt.maxTriangles == 0)
     throwOptionError("decimate", "expected a maximum error or a maximum triangle count (max_triangles)");

@@ -1,5 +1,6 @@
 // Validation as one library call (check_job.h).
 #include "pipeline/check_job.h"
+#include "core/progress.h"
 
 #include <cctype>
 #include <cmath>
@@ -143,6 +144,7 @@ validate::Comparison compareInputs(const Loaded& a, const Loaded& b, const Check
 }  // namespace
 
 CheckReport check(const std::string& pathA, const std::string& pathB, const CheckOptions& o) {
+  ProgressStage progress("checking", 0);
   Stopwatch total;
   ThreadLimit limit(o.threads);
   checkOptions(o, !pathB.empty());

@@ -10,6 +10,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/progress.h"
 #include "core/process.h"
 #include "render/detail.h"
 
@@ -410,9 +411,13 @@ RenderResult renderTiles(const RenderOptions& opt, const DriverSetup& setup,
       }
   };
 
+  ProgressStage progress("rendering", uint64_t(nTiles));
   tbb::parallel_for(tbb::blocked_range<int>(0, nTiles, 1),
                     [&](const tbb::blocked_range<int>& r) {
-                      for (int tile = r.begin(); tile != r.end(); ++tile) doTile(tile);
+                      for (int tile = r.begin(); tile != r.end(); ++tile) {
+                        doTile(tile);
+                        progress.add();
+                      }
                     },
                     tbb::simple_partitioner());
 
