@@ -101,7 +101,7 @@ add_custom_command(OUTPUT ${_preview_assets}
   DEPENDS ${_preview_bundle} ${PROJECT_SOURCE_DIR}/cmake/embed_preview.cmake)
 
 add_library(sdfkit_pipeline STATIC pipeline/pipeline.cpp pipeline/training_set.cpp pipeline/report_json.cpp pipeline/render_job.cpp pipeline/render_sequence.cpp pipeline/check_job.cpp pipeline/resources.cpp pipeline/query_job.cpp
-  pipeline/preview.cpp ${_preview_assets})
+  pipeline/preview.cpp pipeline/thin_features.cpp ${_preview_assets})
 target_link_libraries(sdfkit_pipeline PUBLIC sdfkit_io sdfkit_render sdfkit_validate sdfkit_fields sdfkit_query PRIVATE TBB::tbb nlohmann_json::nlohmann_json)
 
 # sdfkit::sdfkit: every module. Per-module aliases sdfkit::<module>, the names the installed

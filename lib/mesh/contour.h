@@ -62,6 +62,9 @@ struct ContourStats {
   uint64_t unresolvedEdges = 0;   ///< crossings whose four cells were not all found (should be 0)
   uint64_t thinPossible = 0;      ///< same-sign edges whose end distances do not cover the edge
   uint64_t thinDetected = 0;      ///< of those, edges whose midpoint has the other sign (missed features)
+  std::optional<Aabb> thinBoxWS;  ///< world-space box of those midpoints (when thinDetected > 0)
+  /// Up to 256 of those midpoints, in leaf order (the same for every thread count): where to look.
+  std::vector<Vec3f> thinSamples;
   uint64_t intersectingPairs = 0;    ///< self-intersecting triangle pairs found before the repair
   uint64_t repairedVertices = 0;     ///< vertices the repair moved toward their mass point
   uint64_t flippedEdges = 0;         ///< quad diagonals the repair flipped

@@ -11,6 +11,7 @@
 #include <cstring>
 #include <vector>
 
+#include "core/math.h"
 #include "mesh/cube_tables.h"
 
 namespace sdfkit::mesh::detail {
@@ -39,6 +40,7 @@ struct LeafData {
   uint32_t loopCount = 0, loopBase = 0;    // dc vertices (after splits)
   uint32_t extraCount = 0, extraBase = 0;  // mc centre vertices
   uint64_t thinPossible = 0, thinDetected = 0, ambiguous = 0, splits = 0;
+  std::vector<Vec3f> thinPoints;  // midpoints of the detected thin-feature edges (world space)
 };
 
 /// The 27 leaf-sized blocks around a leaf (offsets (dx, dy, dz) in {-1, 0, 1}^3, index

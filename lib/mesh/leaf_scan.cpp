@@ -101,7 +101,10 @@ void checkThin(const Context& ctx, size_t li, Scratch& t, const ThinCandidates& 
   t.d.resize(thin.mx.size());
   ctx.progFor(li).eval(thin.mx.data(), thin.my.data(), thin.mz.data(), thin.mx.size(), t.d.data(), *t.ws);
   for (size_t i = 0; i < thin.mx.size(); ++i)
-    if ((t.d[i] < 0.0f) != (thin.md[i] < 0.0f) && std::abs(double(t.d[i])) > 1e-3 * ctx.h) L.thinDetected++;
+    if ((t.d[i] < 0.0f) != (thin.md[i] < 0.0f) && std::abs(double(t.d[i])) > 1e-3 * ctx.h) {
+      L.thinDetected++;
+      L.thinPoints.emplace_back(thin.mx[i], thin.my[i], thin.mz[i]);
+    }
 }
 
 /// The cells with a sign change that the leaf owns, with their loop counts (dc: after splits)
@@ -175,6 +178,13 @@ Totals numberLeaves(std::vector<LeafData>& leaves, ContourStats& stats) {
     n.extra += L.extraCount;
     stats.thinPossible += L.thinPossible;
     stats.thinDetected += L.thinDetected;
+    for (const Vec3f& p : L.thinPoints) {
+      if (!stats.thinBoxWS) stats.thinBoxWS = Aabb{Vec3(p), Vec3(p)};
+      stats.thinBoxWS->min = glm::min(stats.thinBoxWS->min, Vec3(p));
+      stats.thinBoxWS->max = glm::max(stats.thinBoxWS->max, Vec3(p));
+      if (stats.thinSamples.size() < 256) stats.thinSamples.push_back(p);
+    }
+    L.thinPoints = std::vector<Vec3f>();
     stats.cells += L.cells.size();
     stats.ambiguousFaces += L.ambiguous;
     stats.splitLoops += L.splits;

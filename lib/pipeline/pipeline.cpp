@@ -16,6 +16,7 @@
 #include "fields/fields.h"
 #include "pipeline/preview.h"
 #include "pipeline/resources.h"
+#include "pipeline/thin_features.h"
 #include "sdf/scene_write.h"
 #include "validate/validate.h"
 
@@ -263,7 +264,7 @@ void checkMeshOptions(const MeshOptions& o) { validateMeshOptions(o, MeshInput::
 
 /// Runs the chosen mesher; fills the mesher's part of the report.
 mesh::Mesh runMesher(grid::LevelSet levelSet, const eval::Program* program, const std::vector<Material>& materials,
-                     const MeshOptions& o, MeshReport& r) {
+                     const MeshOptions& o, MeshReport& r, const Scene* scene = nullptr) {
   if (o.method == MeshMethod::Vdb) {
     mesh::VdbMeshOptions mo;
     mo.adaptivity = o.adaptivity;
@@ -281,10 +282,7 @@ mesh::Mesh runMesher(grid::LevelSet levelSet, const eval::Program* program, cons
                                        o.method == MeshMethod::MarchingCubes ? mesh::ContourMethod::MarchingCubes
                                                                              : mesh::ContourMethod::DualContouring,
                                        co, &cs);
-  if (cs.thinDetected > 0)
-    r.warnings.push_back(std::to_string(cs.thinDetected) +
-                         " cell edges have a sign change between their samples that the grid missed (features thinner "
-                         "than a voxel); try a finer voxel size (e.g. half the current one)");
+  if (cs.thinDetected > 0) r.warnings.push_back(detail::thinFeatureWarning(cs, r.voxelSize, scene));
   r.contour = std::move(cs);
   return m;
 }
@@ -363,7 +361,7 @@ MeshResult meshScene(const Scene& scene, const eval::Program& program, const Mes
   r.leafNodes = s.report.stats.leafNodes;
   r.boundsWS = s.report.boundsWS;
   Stopwatch clock;
-  out.mesh = runMesher(std::move(s.levelSet), &program, scene.materials, o, r);
+  out.mesh = runMesher(std::move(s.levelSet), &program, scene.materials, o, r, &scene);
   r.meshSeconds = clock.seconds();
   postProcess(out.mesh, &program, o, r);
   return out;

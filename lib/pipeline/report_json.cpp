@@ -26,6 +26,9 @@ Json meshDetailJson(const MeshReport& r, Json& thin) {
   for (const auto& [name, sec] : cs.phaseSeconds) phases[name] = sec;
   d["seconds"] = phases;
   thin = Json{{"possible", cs.thinPossible}, {"detected", cs.thinDetected}};
+  if (cs.thinBoxWS)
+    thin["box"] = Json{{"min", {cs.thinBoxWS->min.x, cs.thinBoxWS->min.y, cs.thinBoxWS->min.z}},
+                       {"max", {cs.thinBoxWS->max.x, cs.thinBoxWS->max.y, cs.thinBoxWS->max.z}}};
   return d;
 }
 
