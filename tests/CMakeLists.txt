@@ -60,7 +60,7 @@ if(SDFKIT_BUILD_BENCH)
 endif()
 sdfkit_test(test_fields SOURCES fields/mesh_nodes_test.cpp LIBS sdfkit_pipeline nlohmann_json::nlohmann_json)
 add_dependencies(test_fields sdfkit)
-sdfkit_test(test_pipeline SOURCES pipeline/pipeline_test.cpp pipeline/custom_test.cpp pipeline/resources_test.cpp pipeline/vertex_colors_test.cpp LIBS sdfkit_pipeline nlohmann_json::nlohmann_json)
+sdfkit_test(test_pipeline SOURCES pipeline/pipeline_test.cpp pipeline/custom_test.cpp pipeline/resources_test.cpp pipeline/vertex_colors_test.cpp pipeline/thin_features_test.cpp LIBS sdfkit_pipeline nlohmann_json::nlohmann_json)
 # Sequences with temporal reuse (36-frame orbits against the no-reuse frames).
 sdfkit_test(test_render_sequence SOURCES pipeline/sequence_test.cpp LIBS sdfkit_pipeline)
 add_dependencies(test_pipeline sdfkit)

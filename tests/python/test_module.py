@@ -144,6 +144,20 @@ class Pipeline(unittest.TestCase):
                         "--resolution", "40"], check=True, capture_output=True)
         self.assertEqual(sha(self.path("py.glb")), sha(self.path("cli.glb")))
 
+    def test_compact_gltf_keywords_give_the_cli_bytes(self):
+        scene = os.path.join(SRC, "data", "scenes", "materials.json")
+        m = sdfkit.load(scene).mesh(resolution=40, vertex_colors=True)
+        self.assertEqual(m.colors.shape, m.vertices.shape)
+        self.assertTrue(((m.colors >= 0) & (m.colors <= 1)).all())
+        m.save(self.path("py.glb"), quantize=True, compress=True)
+        sdfkit.load(scene).save(self.path("py2.glb"), resolution=40, vertex_colors=True, quantize=True, compress=True)
+        subprocess.run([CLI, "mesh", scene, "-o", self.path("cli.glb"), "--resolution", "40", "--vertex-colors",
+                        "--quantize", "--compress"], check=True, capture_output=True)
+        self.assertEqual(sha(self.path("py.glb")), sha(self.path("cli.glb")))
+        self.assertEqual(sha(self.path("py2.glb")), sha(self.path("cli.glb")))
+        with self.assertRaises(ValueError):
+            m.save(self.path("x.stl"), quantize=True)
+
     def test_sample_save_and_mesh_a_level_set(self):
         ls = sdfkit.torus(1, 0.3).sample(voxel_size=0.05)
         self.assertAlmostEqual(ls.voxel_size, 0.05)
