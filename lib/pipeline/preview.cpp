@@ -92,7 +92,7 @@ std::string page(const std::string& glb, const std::string& reportJson, const st
   html += "<title>" + htmlEscape(title) + " - sdfkit preview</title>\n<style>" + kStyle + "</style>\n</head>\n<body>\n";
   html += "<canvas id=\"view\"></canvas>\n<div id=\"panel\"><h1>" + htmlEscape(title) + "</h1>\n";
   html += "<label><input type=\"checkbox\" id=\"wireframe\"> wireframe</label> <span id=\"status\">loading…</span>\n";
-  html += "<details open><summary>report</summary><table id=\"report\"></table></details></div>\n";
+  html += "<details><summary>report (click to open)</summary><table id=\"report\"></table></details></div>\n";
   html += "<script type=\"application/json\" id=\"sdfkit-report\">" + report + "</script>\n";
   html += "<script type=\"application/octet-stream\" id=\"sdfkit-model\">\n" + base64(glb) + "</script>\n";
   html += "<script>\n";

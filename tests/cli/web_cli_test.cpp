@@ -151,3 +151,11 @@ TEST(Preview, BadPathsAreBadInputsAndWriteNothing) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("expected a mesh file"), std::string::npos) << r.err;
 }
+
+TEST(WebCli, CompactOutputIsTheSameWhateverTheThreadCount) {
+  const std::string a = test::tmpPath("t1.glb"), b = test::tmpPath("t2.glb");
+  const std::string args = "mesh " + test::scenePath("materials.json") + " --resolution 64 --quantize --compress --vertex-colors";
+  ASSERT_EQ(test::runSdfkit(args + " -o " + a + " --threads 1").code, 0);
+  ASSERT_EQ(test::runSdfkit(args + " -o " + b + " --threads 2").code, 0);
+  EXPECT_EQ(test::readFile(a), test::readFile(b));
+}
