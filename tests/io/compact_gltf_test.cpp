@@ -12,6 +12,7 @@
 #include <map>
 #include <tuple>
 
+#include "core/error.h"
 #include "eval/program.h"
 #include "grid/level_set.h"
 #include "io/mesh_file.h"
@@ -199,4 +200,30 @@ TEST(CompactGltf, DefaultOutputIgnoresColoursAndKeepsItsBytes) {
   m.colors.assign(m.positions.size(), Vec3f(1.0f));
   io::writeMesh(m, b);
   EXPECT_EQ(test::readFile(a), test::readFile(b));
+}
+
+TEST(CompactGltf, DamagedCompressedDataIsAnInvalidInputNamingTheBufferView) {
+  const mesh::Mesh m = sceneMesh();
+  const std::string good = test::tmpPath("good.glb"), bad = test::tmpPath("bad.glb");
+  io::WriteOptions o;
+  o.quantize = true;
+  o.compress = true;
+  io::writeMesh(m, good, o);
+  std::string bytes = test::readFile(good);
+  uint32_t jsonLength = 0;
+  std::memcpy(&jsonLength, bytes.data() + 12, 4);
+  const size_t bin = 20 + jsonLength + 8;
+  // Every 7th byte of the compressed streams inverted: the decoder must refuse, not read past.
+  for (size_t i = bin; i < bytes.size(); i += 7) bytes[i] = char(~bytes[i]);
+  test::writeFile(bad, bytes);
+  try {
+    io::readMesh(bad);
+    FAIL() << "damaged data was read";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::InvalidInput);
+    EXPECT_NE(std::string(e.what()).find("/bufferViews/"), std::string::npos) << e.what();
+  }
+  // Cut in the middle of the BIN chunk: an error too.
+  test::writeFile(bad, test::readFile(good).substr(0, bin + (bytes.size() - bin) / 2));
+  EXPECT_THROW(io::readMesh(bad), Error);
 }
