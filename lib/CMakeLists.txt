@@ -7,7 +7,7 @@
 # mesh/self_intersections.cpp (kernel predicates).
 
 add_library(sdfkit_core STATIC
-  core/atomic_file.cpp core/error.cpp core/process.cpp core/versions.cpp)
+  core/atomic_file.cpp core/error.cpp core/process.cpp core/progress.cpp core/versions.cpp)
 target_include_directories(sdfkit_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
   $<INSTALL_INTERFACE:include> $<INSTALL_INTERFACE:include/sdfkit>)
 target_link_libraries(sdfkit_core PUBLIC glm::glm)
@@ -42,10 +42,11 @@ add_library(sdfkit_mesh STATIC mesh/mesh.cpp mesh/vdb_mesher.cpp ${SDFKIT_CONTOU
   mesh/self_intersections.cpp mesh/intersection_repair.cpp)
 target_link_libraries(sdfkit_mesh PUBLIC sdfkit_grid PRIVATE OpenVDB::openvdb TBB::tbb OpenMeshCore OpenMeshTools CGAL::CGAL)
 
+# meshoptimizer (Debian's libmeshoptimizer-dev): the EXT_meshopt_compression codecs of gltf.cpp.
 # STL, PLY, OBJ and OFF by sdfkit itself (plain_*.cpp); OpenMesh stays in mesh/ for decimation.
 add_library(sdfkit_io STATIC io/mesh_file.cpp io/gltf.cpp io/plain_io.cpp io/plain_writers.cpp io/plain_readers.cpp)
 target_link_libraries(sdfkit_io PUBLIC sdfkit_mesh
-  PRIVATE TinyGLTF::TinyGLTF TBB::tbb nlohmann_json::nlohmann_json)
+  PRIVATE TinyGLTF::TinyGLTF meshoptimizer::meshoptimizer TBB::tbb nlohmann_json::nlohmann_json)
 # tiny_gltf.h has no version macro; its CMake package (Debian's libtinygltf-dev) has the version.
 set_source_files_properties(io/gltf.cpp PROPERTIES COMPILE_DEFINITIONS SDFKIT_TINYGLTF_VERSION="${TinyGLTF_VERSION}")
 
@@ -73,7 +74,34 @@ target_link_libraries(sdfkit_validate PUBLIC sdfkit_io PRIVATE CGAL::CGAL TBB::t
 add_library(sdfkit_fields STATIC fields/fields.cpp fields/mesh_sdf.cpp fields/mesh_to_level_set.cpp)
 target_link_libraries(sdfkit_fields PUBLIC sdfkit_io PRIVATE OpenVDB::openvdb CGAL::CGAL TBB::tbb)
 
-add_library(sdfkit_pipeline STATIC pipeline/pipeline.cpp pipeline/tiles.cpp pipeline/training_set.cpp pipeline/report_json.cpp pipeline/render_job.cpp pipeline/render_sequence.cpp pipeline/check_job.cpp pipeline/resources.cpp pipeline/query_job.cpp)
+# The browser preview (pipeline/preview.cpp): pipeline/preview/viewer.js bundled with three.js
+# (GLTFLoader, OrbitControls, MeshoptDecoder, RoomEnvironment) by esbuild, both from npm in the
+# project-local .tools/ (scripts/install-deps.sh), at build time; the bundle is compiled into the
+# library (preview_assets.cpp), so `sdfkit view` needs no network and no files at run time.
+set(SDFKIT_TOOLS ${PROJECT_SOURCE_DIR}/.tools/node_modules)
+set(_preview_bundle ${CMAKE_CURRENT_BINARY_DIR}/preview_bundle.js)
+set(_preview_assets ${CMAKE_CURRENT_BINARY_DIR}/preview_assets.cpp)
+if(EXISTS ${SDFKIT_TOOLS}/.bin/esbuild AND EXISTS ${SDFKIT_TOOLS}/three/package.json)
+  add_custom_command(OUTPUT ${_preview_bundle}
+    COMMAND ${CMAKE_COMMAND} -E env NODE_PATH=${SDFKIT_TOOLS} ${SDFKIT_TOOLS}/.bin/esbuild
+            ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/preview/viewer.js --bundle --minify --format=iife
+            --legal-comments=eof --log-level=warning --outfile=${_preview_bundle}
+    DEPENDS pipeline/preview/viewer.js ${SDFKIT_TOOLS}/three/package.json
+    COMMENT "Bundling the browser preview with three.js (esbuild)")
+  set(_preview_have 1)
+else()
+  message(WARNING "sdfkit: .tools/node_modules has no esbuild or three (run scripts/install-deps.sh); "
+                  "`sdfkit view` and `mesh --preview` will report that they are not built in")
+  file(WRITE ${_preview_bundle} "")
+  set(_preview_have 0)
+endif()
+add_custom_command(OUTPUT ${_preview_assets}
+  COMMAND ${CMAKE_COMMAND} -DIN=${_preview_bundle} -DOUT=${_preview_assets} -DHAVE=${_preview_have}
+          -P ${PROJECT_SOURCE_DIR}/cmake/embed_preview.cmake
+  DEPENDS ${_preview_bundle} ${PROJECT_SOURCE_DIR}/cmake/embed_preview.cmake)
+
+add_library(sdfkit_pipeline STATIC pipeline/pipeline.cpp pipeline/tiles.cpp pipeline/training_set.cpp pipeline/report_json.cpp pipeline/render_job.cpp pipeline/render_sequence.cpp pipeline/check_job.cpp pipeline/resources.cpp pipeline/query_job.cpp
+  pipeline/preview.cpp pipeline/thin_features.cpp ${_preview_assets})
 target_link_libraries(sdfkit_pipeline PUBLIC sdfkit_io sdfkit_render sdfkit_validate sdfkit_fields sdfkit_query PRIVATE TBB::tbb nlohmann_json::nlohmann_json)
 
 # sdfkit::sdfkit: every module. Per-module aliases sdfkit::<module>, the names the installed

@@ -29,9 +29,12 @@ sdfkit_test(test_grid SOURCES grid/sample_test.cpp LIBS sdfkit_grid OpenVDB::ope
 sdfkit_test(test_mesh SOURCES mesh/mesher_test.cpp mesh/contour_test.cpp mesh/postprocess_test.cpp mesh/qef_test.cpp LIBS sdfkit_mesh OpenVDB::openvdb TBB::tbb)
 # Intersection-free meshes of every example scene (slow: one ctest test per scene, method, resolution).
 sdfkit_test(test_mesh_intersections SOURCES mesh/intersection_free_test.cpp LIBS sdfkit_pipeline)
-sdfkit_test(test_io SOURCES io/io_test.cpp io/plain_formats_test.cpp LIBS sdfkit_io TinyGLTF::TinyGLTF TBB::tbb OpenMeshCore)
+sdfkit_test(test_io SOURCES io/io_test.cpp io/plain_formats_test.cpp io/compact_gltf_test.cpp LIBS sdfkit_io TinyGLTF::TinyGLTF TBB::tbb OpenMeshCore)
 sdfkit_test(test_cli SOURCES cli/cli_test.cpp LIBS sdfkit_io nlohmann_json::nlohmann_json)
 add_dependencies(test_cli sdfkit)
+# Compact glTF and the browser preview through node; the progress bar on a pseudo-terminal (.tools/: validator, three.js, puppeteer-core).
+sdfkit_test(test_web_cli SOURCES cli/web_cli_test.cpp cli/progress_cli_test.cpp LIBS nlohmann_json::nlohmann_json)
+add_dependencies(test_web_cli sdfkit)
 sdfkit_test(test_reliability_cli SOURCES cli/reliability_cli_test.cpp LIBS nlohmann_json::nlohmann_json)
 add_dependencies(test_reliability_cli sdfkit)
 sdfkit_test(test_data_loss_cli SOURCES cli/data_loss_cli_test.cpp LIBS sdfkit_core)
@@ -66,7 +69,7 @@ add_dependencies(test_tiles_cli sdfkit)
 add_test(NAME mpi_tiles COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/mpi_tiles_test.sh $<TARGET_FILE:sdfkit> ${PROJECT_SOURCE_DIR}
   ${CMAKE_CURRENT_BINARY_DIR}/tmp/mpi_tiles)
 set_tests_properties(mpi_tiles PROPERTIES TIMEOUT 600)
-sdfkit_test(test_pipeline SOURCES pipeline/pipeline_test.cpp pipeline/custom_test.cpp pipeline/resources_test.cpp LIBS sdfkit_pipeline nlohmann_json::nlohmann_json)
+sdfkit_test(test_pipeline SOURCES pipeline/pipeline_test.cpp pipeline/custom_test.cpp pipeline/resources_test.cpp pipeline/vertex_colors_test.cpp pipeline/thin_features_test.cpp LIBS sdfkit_pipeline nlohmann_json::nlohmann_json)
 # Sequences with temporal reuse (36-frame orbits against the no-reuse frames).
 sdfkit_test(test_render_sequence SOURCES pipeline/sequence_test.cpp LIBS sdfkit_pipeline)
 add_dependencies(test_pipeline sdfkit)

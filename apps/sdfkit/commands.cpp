@@ -12,7 +12,9 @@
 #include "core/error.h"
 #include "core/process.h"
 #include "output_path.h"
+#include "progress_bar.h"
 #include "pipeline/pipeline.h"
+#include "pipeline/preview.h"
 
 namespace sdfkit::app {
 
@@ -22,7 +24,18 @@ std::string withCommas(uint64_t v) {
   return s;
 }
 
+std::string jsonEscape(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    if (static_cast<unsigned char>(c) < 0x20) continue;
+    out += c;
+  }
+  return out;
+}
+
 void printWarnings(const std::vector<std::string>& warnings) {
+  if (!warningsEnabled()) return;  // -q
   for (const std::string& w : warnings) std::cerr << "sdfkit: warning: " << cliText(w) << "\n";
 }
 
@@ -30,7 +43,8 @@ std::string cliText(const std::string& text) {
   // Library texts name options in snake_case ("voxel_size"); the command line spells them as
   // flags ("--voxel-size"). Names with an underscore are replaced wherever they stand as a word.
   static const char* const kOptions[] = {"voxel_size", "half_width", "max_triangles", "max_error",
-                                         "max_steps",  "heatmap_max", "tile_size",     "max_memory"};
+                                         "max_steps",  "heatmap_max", "tile_size",     "max_memory",
+                                         "vertex_colors"};
   std::string out = text;
   for (const char* name : kOptions) {
     const std::string n = name;
@@ -130,6 +144,7 @@ MeshOptions meshOptionsOf(const MeshArgs& a) {
   o.topology = a.topology;
   o.selfIntersections = a.selfIntersections;
   o.threads = a.threads;
+  o.vertexColors = a.vertexColors;
   return o;
 }
 
@@ -182,6 +197,9 @@ void tiledOptions(const MeshArgs& a, MeshOptions& o, TileOptions& t, SaveOptions
   t.tileSize = a.tileSize;
   t.marginVoxels = a.margin;
   save.binary = !a.asciiOutput;
+  save.quantize = a.quantize;
+  save.compress = a.compress;
+  save.preview = a.preview;
   validateMeshOptions(o, MeshInput::Scene);
   validateTileOptions(t, o);
 }
@@ -211,6 +229,10 @@ int runMesh(const MeshArgs& a) {
   MeshOptions o = meshOptionsOf(a);
   SaveOptions save;
   save.binary = !a.asciiOutput;
+  save.quantize = a.quantize;
+  save.compress = a.compress;
+  save.preview = a.preview;
+  if (!a.preview.empty()) refuseOutputOverInput({a.preview}, {a.input});
   ConvertReport r = convert(a.input, a.output, o, save);
   printWarnings(r.mesh.warnings);
   if (a.json) {
@@ -287,6 +309,22 @@ int runSample(const SampleArgs& a) {
               withCommas(st.sdfEvaluations).c_str(),
               100.0 * double(st.sdfEvaluations) / double(std::max<uint64_t>(1, st.denseVoxels)), total.seconds(),
               peakRssMb());
+  return 0;
+}
+
+int runView(const ViewArgs& a) {
+  refuseOutputOverInput({a.output}, {a.input});
+  if (!isMeshPath(a.input))
+    throw Error(ErrorKind::InvalidInput, a.input + ": expected a mesh file (.glb .gltf .obj .ply .stl .off)");
+  ViewReport v = viewMesh(a.input, a.output);
+  if (a.json) {
+    std::printf("{\"output\":\"%s\",\"triangles\":%zu,\"vertices\":%zu,\"model_bytes\":%zu,\"html_bytes\":%zu}\n",
+                jsonEscape(v.output).c_str(), v.triangles, v.vertices, v.modelBytes, v.htmlBytes);
+    return 0;
+  }
+  std::printf("wrote %s: %s triangles, %s vertices (model %s bytes, page %s bytes); open it in a browser\n",
+              v.output.c_str(), withCommas(v.triangles).c_str(), withCommas(v.vertices).c_str(),
+              withCommas(v.modelBytes).c_str(), withCommas(v.htmlBytes).c_str());
   return 0;
 }
 

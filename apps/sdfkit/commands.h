@@ -33,6 +33,10 @@ struct MeshArgs {
   std::string maxMemory;     ///< e.g. "4G"; empty = the library's default (a share of physical memory)
   bool clean = true;         ///< remove zero-area triangles (edge collapses)
   bool weld = false;         ///< merge vertices with identical positions first
+  bool quantize = false;     ///< .glb/.gltf: KHR_mesh_quantization
+  bool compress = false;     ///< .glb/.gltf: EXT_meshopt_compression
+  bool vertexColors = false; ///< .glb/.gltf: COLOR_0 from the scene's blended materials
+  std::string preview;       ///< also write a browser preview (.html); empty = none
   std::string tiles;         ///< "NX,NY,NZ" (docs/scale-out.md); empty = untiled
   std::optional<int> tileSize;   ///< cells per tile side
   std::optional<size_t> tile;    ///< run this tile alone (job arrays)
@@ -78,6 +82,11 @@ struct InfoArgs {
   bool json = false;
 };
 
+struct ViewArgs {
+  std::string input;   ///< a mesh file
+  std::string output;  ///< .html
+  bool json = false;
+};
 /// 1234567 -> "1,234,567".
 std::string withCommas(uint64_t v);
 /// "sdfkit: warning: ..." on stderr, one line each (option names as flags).
@@ -93,5 +102,6 @@ bool underMpi();
 int runMeshMpi(const MeshArgs& args);
 int runSample(const SampleArgs& args);
 int runInfo(const InfoArgs& args);
+int runView(const ViewArgs& args);
 
 }  // namespace sdfkit::app

@@ -8,6 +8,7 @@
 #include "check_command.h"
 #include "cli_docs.h"
 #include "commands.h"
+#include "progress_bar.h"
 #include "render_command.h"
 #include "eval_command.h"
 #include "query_command.h"
@@ -51,6 +52,14 @@ CLI::App* addMeshCommand(CLI::App& app, sdfkit::app::MeshArgs& meshArgs) {
   mesh->add_flag("--self-intersections", meshArgs.selfIntersections,
                  "Count self-intersecting triangle pairs of the result (CGAL; in --json as self_intersections)");
   mesh->add_flag("--ascii", meshArgs.asciiOutput, "Write .ply and .stl as text");
+  mesh->add_flag("--quantize", meshArgs.quantize,
+                 ".glb/.gltf: KHR_mesh_quantization (int16 positions with a restoring node transform, int8 normals)");
+  mesh->add_flag("--compress", meshArgs.compress,
+                 ".glb/.gltf: EXT_meshopt_compression (meshoptimizer codecs; required extension, no fallback data)");
+  mesh->add_flag("--vertex-colors", meshArgs.vertexColors,
+                 ".glb/.gltf, scenes: COLOR_0 = the materials' base colour blended at each vertex");
+  mesh->add_option("--preview", meshArgs.preview,
+                   "Also write a self-contained browser preview of the mesh and its report (.html; see `sdfkit view`)");
   mesh->add_option("--decimate", meshArgs.decimate,
                    "Decimate with OpenMesh (quadric + Hausdorff + normal-flip guard) so that no removed vertex "
                    "lies farther than ERR from the result: world units, or voxels as 0.5vox");
@@ -70,6 +79,8 @@ CLI::App* addMeshCommand(CLI::App& app, sdfkit::app::MeshArgs& meshArgs) {
                      "sdfkit mesh data/scenes/csg.json -o csg-tiles/ --tiles 2,2,2 --resolution 128",
                      "sdfkit mesh data/scenes/showcase.json -o showcase.stl --resolution 128 --ascii",
                      "sdfkit mesh data/meshes/bracket.off -o bracket.ply --resolution 96 --json",
+                     "sdfkit mesh data/scenes/showcase.json -o showcase-web.glb --quantize --compress --vertex-colors",
+                     "sdfkit mesh data/scenes/materials.json -o materials.glb --resolution 96 --preview materials.html",
                      "sdfkit sample data/scenes/blob.json -o blob.vdb && sdfkit mesh blob.vdb -o blob.obj --method mc"});
   return mesh;
 }
@@ -99,6 +110,16 @@ CLI::App* addInfoCommand(CLI::App& app, sdfkit::app::InfoArgs& infoArgs) {
   info->add_flag("--json", infoArgs.json, "Print one JSON object on stdout");
   setExamples(info, {"sdfkit info data/scenes/showcase.json", "sdfkit info data/scenes/csg.json --json"});
   return info;
+}
+
+CLI::App* addViewCommand(CLI::App& app, sdfkit::app::ViewArgs& viewArgs) {
+  auto* view = app.add_subcommand("view", "Write a self-contained HTML preview of a mesh (three.js inlined; no network needed)");
+  view->add_option("input", viewArgs.input, "Mesh (.glb .gltf .obj .ply .stl .off)")->required();
+  view->add_option("-o,--output", viewArgs.output, "Output page (.html)")->required();
+  view->add_flag("--json", viewArgs.json, "Print one JSON report on stdout");
+  setExamples(view, {"sdfkit mesh data/scenes/csg.json -o csg.glb --resolution 128 && sdfkit view csg.glb -o csg.html",
+                     "sdfkit view data/meshes/bracket.off -o bracket.html --json"});
+  return view;
 }
 
 CLI::App* addRenderCommand(CLI::App& app, sdfkit::app::RenderArgs& renderArgs) {
@@ -225,6 +246,9 @@ int main(int argc, char** argv) {
     return text;
   });
   app.require_subcommand(1);
+  bool quiet = false;
+  app.add_flag("-q,--quiet", quiet, "No warnings and no progress bar (the bar is drawn on stderr only when it is a terminal)");
+  app.fallthrough();  // -q also after the command: sdfkit mesh ... -q
   setExamples(&app, {"sdfkit mesh data/scenes/csg.json -o csg.glb", "sdfkit render data/scenes/csg.json -o csg.png",
                      "sdfkit mesh --help"});
 
@@ -250,6 +274,8 @@ int main(int argc, char** argv) {
   merge->add_flag("--json", mergeArgs.json, "Print one JSON report on stdout");
   setExamples(merge, {"for i in 0 1 2 3; do sdfkit mesh data/scenes/csg.json -o parts/ --tiles 2,2,1 --tile $i --resolution 96; done",
                       "sdfkit merge parts/ -o csg.glb"});
+  sdfkit::app::ViewArgs viewArgs;
+  CLI::App* viewCmd = addViewCommand(app, viewArgs);
   std::string shell;
   CLI::App* completion = app.add_subcommand("completion", "Print a shell completion script (bash or zsh) for sdfkit");
   completion->add_option("shell", shell, "bash | zsh")->required()->check(CLI::IsMember({"bash", "zsh"}));
@@ -281,6 +307,7 @@ int main(int argc, char** argv) {
     std::_Exit(rc);
     return rc;
   };
+  sdfkit::app::setUpProgress(quiet);
   try {
     if (*mesh) return finish(sdfkit::app::runMesh(meshArgs));
     if (*sample) return finish(sdfkit::app::runSample(sampleArgs));
@@ -290,6 +317,7 @@ int main(int argc, char** argv) {
     if (*evalCmd) return sdfkit::app::runEval(evalArgs, std::cin, std::cout);
     if (*queryCmd) return finish(sdfkit::app::runQuery(queryArgs));
     if (*merge) return finish(sdfkit::app::runMerge(mergeArgs));
+    if (*viewCmd) return finish(sdfkit::app::runView(viewArgs));
     if (*man) {
       std::cout << sdfkit::app::manPage(app);
       return 0;

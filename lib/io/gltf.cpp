@@ -1,13 +1,21 @@
 // glTF 2.0 through tinygltf: one mesh, one primitive per material run, shared POSITION
 // and NORMAL accessors (POSITION with min/max), uint32 indices, PBR metallic-roughness.
+// The compact forms (quantize, compress, vertex colours: writeCompactGltf) build their buffer
+// in memory; the default form streams it from the mesh arrays.
+#include <meshoptimizer.h>
 #include <tiny_gltf.h>
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <functional>
 #include <map>
 #include <glm/gtc/matrix_transform.hpp>
@@ -165,7 +173,382 @@ void writeWithStdio(const std::string& tmp, const std::string& path, const std::
 
 }  // namespace
 
+namespace {
+
+// ---- compact glTF: KHR_mesh_quantization, EXT_meshopt_compression, COLOR_0 ----------------
+
+/// One bufferView of the compact layout: its bytes (uncompressed), stride and element count.
+struct CompactView {
+  std::vector<unsigned char> bytes;
+  size_t stride = 0;      ///< vertex attributes: the element size; indices: the index size
+  size_t count = 0;       ///< elements (vertices or indices)
+  bool indices = false;
+};
+
+void putPadded(std::vector<unsigned char>& out, const unsigned char* data, size_t n) {
+  out.insert(out.end(), data, data + n);
+  while (out.size() % 4) out.push_back(0);
+}
+
+int16_t snorm16(double v) { return int16_t(std::lround(std::clamp(v, -1.0, 1.0) * 32767.0)); }
+int8_t snorm8(double v) { return int8_t(std::lround(std::clamp(v, -1.0, 1.0) * 127.0)); }
+
+/// The int8 vector nearest in direction to unit n among the roundings of n * 127 (each
+/// component rounded down or up): keeps the decoded length within the validator's unit tolerance.
+std::array<int8_t, 3> octant8(const Vec3f& n) {
+  std::array<int8_t, 3> best{snorm8(n.x), snorm8(n.y), snorm8(n.z)};
+  double bestErr = 1e9;
+  const double s[3] = {double(n.x) * 127.0, double(n.y) * 127.0, double(n.z) * 127.0};
+  for (int mask = 0; mask < 8; ++mask) {
+    double c[3];
+    for (int k = 0; k < 3; ++k) c[k] = std::clamp((mask >> k & 1) ? std::ceil(s[k]) : std::floor(s[k]), -127.0, 127.0);
+    const double len = std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
+    if (len == 0) continue;
+    // Unit-length error of the decoded vector, then the angle to n.
+    const double lenErr = std::abs(len / 127.0 - 1.0);
+    const double cosAngle = (c[0] * n.x + c[1] * n.y + c[2] * n.z) / len;
+    const double err = lenErr + (1.0 - cosAngle);
+    if (err < bestErr) {
+      bestErr = err;
+      best = {int8_t(c[0]), int8_t(c[1]), int8_t(c[2])};
+    }
+  }
+  return best;
+}
+
+}  // namespace
+
+static void writeGltfTo(const mesh::Mesh& mesh, const std::string& path, bool binary, const WriteOptions& options,
+                        std::FILE* memory);
+
+/// memory: write the GLB there instead of to path (glbBytes).
+static void writeCompactGltf(const mesh::Mesh& input, const std::string& path, bool binary, const WriteOptions& options,
+                             std::FILE* memory) {
+  const size_t nv0 = input.positions.size();
+  const bool hasNormals = options.writeNormals && input.normals.size() == nv0;
+  const bool hasColors = options.vertexColors && input.colors.size() == nv0;
+  if (input.triangleCount() == 0 || nv0 == 0) {
+    WriteOptions plain = options;
+    plain.quantize = plain.compress = plain.vertexColors = false;
+    writeGltfTo(input, path, binary, plain, memory);
+    return;
+  }
+  // Material runs (the mesh arrives sorted by material, as writeMesh sorts it).
+  const std::vector<mesh::MaterialRun> runs = mesh::materialRuns(input);
+  std::vector<uint32_t> indices = input.indices;
+  std::vector<unsigned int> remap(nv0);
+  size_t nv = nv0;
+  if (options.compress) {
+    // Lossless reordering that the codecs need to compress well: triangles per material run in
+    // vertex-cache order, then vertices in first-use order (unused ones dropped).
+    for (const mesh::MaterialRun& run : runs)
+      meshopt_optimizeVertexCache(indices.data() + run.firstTriangle * 3, indices.data() + run.firstTriangle * 3,
+                                  run.triangleCount * 3, nv0);
+    nv = meshopt_optimizeVertexFetchRemap(remap.data(), indices.data(), indices.size(), nv0);
+    meshopt_remapIndexBuffer(indices.data(), indices.data(), indices.size(), remap.data());
+  } else {
+    for (size_t i = 0; i < nv0; ++i) remap[i] = unsigned(i);
+  }
+  auto forVertices = [&](auto&& body) {  // body(new index, old index); unused vertices skipped
+    for (size_t i = 0; i < nv0; ++i)
+      if (remap[i] != ~0u) body(size_t(remap[i]), i);
+  };
+
+  const Aabb box = mesh::boundsOf(input);
+  const Vec3 center = (box.min + box.max) * 0.5;
+  const Vec3 extent = box.max - box.min;
+  // Uniform scale: normals need no correction and the node transform is a similarity.
+  double scale = std::max({extent.x, extent.y, extent.z}) * 0.5;
+  if (!(scale > 0)) scale = 1.0;
+
+  std::vector<CompactView> views;
+  // POSITION
+  CompactView pos;
+  pos.count = nv;
+  int16_t qlo[3] = {32767, 32767, 32767}, qhi[3] = {-32767, -32767, -32767};
+  Vec3f flo(std::numeric_limits<float>::max()), fhi(-std::numeric_limits<float>::max());
+  if (options.quantize) {
+    pos.stride = 8;
+    pos.bytes.assign(nv * 8, 0);
+    forVertices([&](size_t to, size_t from) {
+      const Vec3f& p = input.positions[from];
+      int16_t q[4] = {snorm16((double(p.x) - center.x) / scale), snorm16((double(p.y) - center.y) / scale),
+                      snorm16((double(p.z) - center.z) / scale), 0};
+      for (int k = 0; k < 3; ++k) qlo[k] = std::min(qlo[k], q[k]), qhi[k] = std::max(qhi[k], q[k]);
+      std::memcpy(pos.bytes.data() + to * 8, q, 8);
+    });
+  } else {
+    pos.stride = 12;
+    pos.bytes.assign(nv * 12, 0);
+    forVertices([&](size_t to, size_t from) {
+      const Vec3f& p = input.positions[from];
+      flo = glm::min(flo, p);
+      fhi = glm::max(fhi, p);
+      std::memcpy(pos.bytes.data() + to * 12, &p, 12);
+    });
+  }
+  views.push_back(std::move(pos));
+  // NORMAL
+  int normalView = -1;
+  if (hasNormals) {
+    CompactView nrm;
+    nrm.count = nv;
+    nrm.stride = options.quantize ? 4 : 12;
+    nrm.bytes.assign(nv * nrm.stride, 0);
+    forVertices([&](size_t to, size_t from) {
+      const Vec3f& n = input.normals[from];
+      if (options.quantize) {
+        std::array<int8_t, 3> q = octant8(n);
+        std::memcpy(nrm.bytes.data() + to * 4, q.data(), 3);
+      } else {
+        std::memcpy(nrm.bytes.data() + to * 12, &n, 12);
+      }
+    });
+    normalView = int(views.size());
+    views.push_back(std::move(nrm));
+  }
+  // COLOR_0: linear RGB as normalized uint8 (core glTF), padded to 4 bytes.
+  int colorView = -1;
+  if (hasColors) {
+    CompactView col;
+    col.count = nv;
+    col.stride = 4;
+    col.bytes.assign(nv * 4, 0);
+    forVertices([&](size_t to, size_t from) {
+      const Vec3f& c = input.colors[from];
+      for (int k = 0; k < 3; ++k)
+        col.bytes[to * 4 + size_t(k)] = (unsigned char)std::lround(std::clamp(double(c[k]), 0.0, 1.0) * 255.0);
+      col.bytes[to * 4 + 3] = 255;
+    });
+    colorView = int(views.size());
+    views.push_back(std::move(col));
+  }
+  // Indices: uint16 when every vertex number fits.
+  CompactView idx;
+  idx.indices = true;
+  idx.count = indices.size();
+  idx.stride = nv <= 65535 ? 2 : 4;
+  idx.bytes.resize(indices.size() * idx.stride);
+  if (idx.stride == 2) {
+    for (size_t i = 0; i < indices.size(); ++i) {
+      const uint16_t v = uint16_t(indices[i]);
+      std::memcpy(idx.bytes.data() + i * 2, &v, 2);
+    }
+  } else {
+    std::memcpy(idx.bytes.data(), indices.data(), indices.size() * 4);
+  }
+  const int indexView = int(views.size());
+  views.push_back(std::move(idx));
+
+  // Buffer 0 holds what the file stores: the views themselves, or their meshopt encodings
+  // (then buffer 1 is the fallback buffer of the decoded size, without data).
+  std::vector<unsigned char> stored;
+  std::vector<std::pair<size_t, size_t>> storedRange(views.size());   // in buffer 0
+  std::vector<std::pair<size_t, size_t>> decodedRange(views.size());  // in the fallback buffer
+  size_t decodedSize = 0;
+  for (size_t v = 0; v < views.size(); ++v) {
+    const CompactView& view = views[v];
+    decodedRange[v] = {decodedSize, view.bytes.size()};
+    decodedSize += (view.bytes.size() + 3) / 4 * 4;
+    const size_t at = stored.size();
+    if (!options.compress) {
+      putPadded(stored, view.bytes.data(), view.bytes.size());
+      storedRange[v] = {at, view.bytes.size()};
+      continue;
+    }
+    std::vector<unsigned char> enc;
+    if (view.indices) {
+      enc.resize(meshopt_encodeIndexBufferBound(view.count, nv));
+      enc.resize(meshopt_encodeIndexBuffer(enc.data(), enc.size(), indices.data(), view.count));
+    } else {
+      enc.resize(meshopt_encodeVertexBufferBound(view.count, view.stride));
+      enc.resize(meshopt_encodeVertexBuffer(enc.data(), enc.size(), view.bytes.data(), view.count, view.stride));
+    }
+    if (enc.empty()) throw Error(ErrorKind::Internal, path + ": meshoptimizer failed to encode a buffer view");
+    putPadded(stored, enc.data(), enc.size());
+    storedRange[v] = {at, enc.size()};
+  }
+
+  // The document: tinygltf's model, then the extension objects added to its JSON.
+  tinygltf::Model model;
+  model.asset.version = "2.0";
+  model.asset.generator = options.generator;
+  model.buffers.emplace_back();
+  if (options.compress) model.buffers.emplace_back();
+  for (size_t v = 0; v < views.size(); ++v) {
+    tinygltf::BufferView bv;
+    bv.buffer = options.compress ? 1 : 0;
+    bv.byteOffset = options.compress ? decodedRange[v].first : storedRange[v].first;
+    bv.byteLength = decodedRange[v].second;
+    if (!views[v].indices) bv.byteStride = views[v].stride;
+    bv.target = views[v].indices ? TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER : TINYGLTF_TARGET_ARRAY_BUFFER;
+    model.bufferViews.push_back(bv);
+  }
+  tinygltf::Accessor pacc;
+  pacc.bufferView = 0;
+  pacc.type = TINYGLTF_TYPE_VEC3;
+  pacc.count = nv;
+  if (options.quantize) {
+    pacc.componentType = TINYGLTF_COMPONENT_TYPE_SHORT;
+    pacc.normalized = true;
+    // min/max in the stored (integer) values, as glTF 2.0 section 3.6.2.5 has it.
+    pacc.minValues = {double(qlo[0]), double(qlo[1]), double(qlo[2])};
+    pacc.maxValues = {double(qhi[0]), double(qhi[1]), double(qhi[2])};
+  } else {
+    pacc.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+    pacc.minValues = {flo.x, flo.y, flo.z};
+    pacc.maxValues = {fhi.x, fhi.y, fhi.z};
+  }
+  model.accessors.push_back(pacc);
+  int normalAccessor = -1, colorAccessor = -1;
+  if (normalView >= 0) {
+    tinygltf::Accessor a;
+    a.bufferView = normalView;
+    a.type = TINYGLTF_TYPE_VEC3;
+    a.count = nv;
+    a.componentType = options.quantize ? TINYGLTF_COMPONENT_TYPE_BYTE : TINYGLTF_COMPONENT_TYPE_FLOAT;
+    a.normalized = options.quantize;
+    normalAccessor = int(model.accessors.size());
+    model.accessors.push_back(a);
+  }
+  if (colorView >= 0) {
+    tinygltf::Accessor a;
+    a.bufferView = colorView;
+    a.type = TINYGLTF_TYPE_VEC3;
+    a.count = nv;
+    a.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE;
+    a.normalized = true;
+    colorAccessor = int(model.accessors.size());
+    model.accessors.push_back(a);
+  }
+  tinygltf::Mesh gm;
+  gm.name = "sdf";
+  std::vector<int> gltfMaterialOf(input.materials.size() + 1, -1);
+  for (const mesh::MaterialRun& run : runs) {
+    size_t mi = run.material >= 0 && size_t(run.material) < input.materials.size() ? size_t(run.material) : 0;
+    if (gltfMaterialOf[mi] < 0) {
+      const Material src = input.materials.empty() ? Material{"default"} : input.materials[mi];
+      tinygltf::Material m;
+      m.name = src.name;
+      // With vertex colours the base colour comes from COLOR_0 (glTF multiplies the two).
+      if (colorAccessor >= 0) m.pbrMetallicRoughness.baseColorFactor = {1.0, 1.0, 1.0, 1.0};
+      else m.pbrMetallicRoughness.baseColorFactor = {src.baseColor.x, src.baseColor.y, src.baseColor.z, 1.0};
+      m.pbrMetallicRoughness.metallicFactor = src.metallic;
+      m.pbrMetallicRoughness.roughnessFactor = src.roughness;
+      gltfMaterialOf[mi] = int(model.materials.size());
+      model.materials.push_back(m);
+    }
+    tinygltf::Accessor ia;
+    ia.bufferView = indexView;
+    ia.byteOffset = run.firstTriangle * 3 * views[size_t(indexView)].stride;
+    ia.componentType = views[size_t(indexView)].stride == 2 ? TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT
+                                                             : TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+    ia.type = TINYGLTF_TYPE_SCALAR;
+    ia.count = run.triangleCount * 3;
+    model.accessors.push_back(ia);
+    tinygltf::Primitive prim;
+    prim.attributes["POSITION"] = 0;
+    if (normalAccessor >= 0) prim.attributes["NORMAL"] = normalAccessor;
+    if (colorAccessor >= 0) prim.attributes["COLOR_0"] = colorAccessor;
+    prim.indices = int(model.accessors.size()) - 1;
+    prim.material = gltfMaterialOf[mi];
+    prim.mode = TINYGLTF_MODE_TRIANGLES;
+    gm.primitives.push_back(prim);
+  }
+  model.meshes.push_back(gm);
+  tinygltf::Node node;
+  node.mesh = 0;
+  node.name = "sdf";
+  if (options.quantize) {
+    // Restores world units: world = translation + scale * decoded.
+    node.translation = {center.x, center.y, center.z};
+    node.scale = {scale, scale, scale};
+  }
+  model.nodes.push_back(node);
+  tinygltf::Scene scene;
+  scene.name = "sdfkit";
+  scene.nodes.push_back(0);
+  model.scenes.push_back(scene);
+  model.defaultScene = 0;
+
+  std::filesystem::path p(path);
+  const std::string binName = p.stem().string() + ".bin";
+  nlohmann::ordered_json doc = documentWithoutBufferBytes(model, stored.size(), binary ? "" : binName, path);
+  std::vector<std::string> required;
+  if (options.quantize) required.push_back("KHR_mesh_quantization");
+  if (options.compress) {
+    required.push_back("EXT_meshopt_compression");
+    // The fallback buffer: the decoded size, no data (the extension is required, so no
+    // loader reads it); glTF requires one for EXT_meshopt_compression.
+    doc["buffers"][1] = {{"byteLength", decodedSize},
+                         {"extensions", {{"EXT_meshopt_compression", {{"fallback", true}}}}}};
+    for (size_t v = 0; v < views.size(); ++v) {
+      nlohmann::ordered_json ext = {{"buffer", 0},
+                                    {"byteOffset", storedRange[v].first},
+                                    {"byteLength", storedRange[v].second},
+                                    {"byteStride", views[v].stride},
+                                    {"count", views[v].count},
+                                    {"mode", views[v].indices ? "TRIANGLES" : "ATTRIBUTES"}};
+      doc["bufferViews"][v]["extensions"]["EXT_meshopt_compression"] = ext;
+    }
+  }
+  if (!required.empty()) {
+    doc["extensionsUsed"] = required;
+    doc["extensionsRequired"] = required;
+  }
+  if (binary) {
+    std::string json = doc.dump();
+    while (json.size() % 4) json.push_back(' ');
+    const uint32_t total = uint32_t(12 + 8 + json.size() + 8 + stored.size());
+    auto body = [&](std::FILE* f) {
+      const uint32_t header[3] = {0x46546C67u, 2u, total};
+      std::fwrite(header, 4, 3, f);
+      const uint32_t jsonChunk[2] = {uint32_t(json.size()), 0x4E4F534Au};
+      std::fwrite(jsonChunk, 4, 2, f);
+      std::fwrite(json.data(), 1, json.size(), f);
+      const uint32_t binChunk[2] = {uint32_t(stored.size()), 0x004E4942u};
+      std::fwrite(binChunk, 4, 2, f);
+      std::fwrite(stored.data(), 1, stored.size(), f);
+    };
+    if (memory) body(memory);
+    else writeFileAtomically(path, [&](const std::string& tmp) { writeWithStdio(tmp, path, body); });
+    return;
+  }
+  std::string binPath = (p.has_parent_path() ? (p.parent_path() / binName) : std::filesystem::path(binName)).string();
+  writeFileAtomically(binPath, [&](const std::string& tmp) {
+    writeWithStdio(tmp, binPath, [&](std::FILE* f) { std::fwrite(stored.data(), 1, stored.size(), f); });
+  });
+  writeBytesAtomically(path, doc.dump(2) + "\n");
+}
+
 void writeGltf(const mesh::Mesh& mesh, const std::string& path, bool binary, const WriteOptions& options) {
+  writeGltfTo(mesh, path, binary, options, nullptr);
+}
+
+std::string glbBytes(const mesh::Mesh& mesh, const WriteOptions& options) {
+  char* data = nullptr;
+  size_t size = 0;
+  std::FILE* f = open_memstream(&data, &size);
+  if (!f) throw Error(ErrorKind::Internal, "glTF in memory: open_memstream failed");
+  try {
+    writeGltfTo(mesh, "(memory)", true, options, f);
+  } catch (...) {
+    std::fclose(f);
+    std::free(data);
+    throw;
+  }
+  std::fclose(f);
+  std::string out(data, size);
+  std::free(data);
+  return out;
+}
+
+static void writeGltfTo(const mesh::Mesh& mesh, const std::string& path, bool binary, const WriteOptions& options,
+                        std::FILE* memory) {
+  if (options.quantize || options.compress || options.vertexColors) {
+    writeCompactGltf(mesh, path, binary, options, memory);
+    return;
+  }
   size_t byteLength = 0;
   tinygltf::Model model = buildModel(mesh, options, &byteLength);
   const bool normals = options.writeNormals && !mesh.positions.empty() && mesh.normals.size() == mesh.positions.size() &&
@@ -182,22 +565,22 @@ void writeGltf(const mesh::Mesh& mesh, const std::string& path, bool binary, con
                   path + ": the mesh needs " + std::to_string(total64 >> 20) + " MiB, more than a .glb holds (its lengths are 32-bit, " +
                       "4 GiB at most): write .gltf (+ .bin), .ply or .stl, or tiles into a folder of parts (docs/scale-out.md)");
     const uint32_t total = uint32_t(total64);
-    writeFileAtomically(path, [&](const std::string& tmp) {
-      writeWithStdio(tmp, path, [&](std::FILE* f) {
-        const uint32_t header[3] = {0x46546C67u, 2u, total};
-        std::fwrite(header, 4, 3, f);
-        const uint32_t jsonChunk[2] = {uint32_t(json.size()), 0x4E4F534Au};
-        std::fwrite(jsonChunk, 4, 2, f);
-        std::fwrite(json.data(), 1, json.size(), f);
-        if (byteLength) {
-          const uint32_t binChunk[2] = {uint32_t(binPadded), 0x004E4942u};
-          std::fwrite(binChunk, 4, 2, f);
-          writeBufferBytes(f, mesh, normals);
-          const char zeros[4] = {0, 0, 0, 0};
-          std::fwrite(zeros, 1, binPadded - byteLength, f);
-        }
-      });
-    });
+    auto body = [&](std::FILE* f) {
+      const uint32_t header[3] = {0x46546C67u, 2u, total};
+      std::fwrite(header, 4, 3, f);
+      const uint32_t jsonChunk[2] = {uint32_t(json.size()), 0x4E4F534Au};
+      std::fwrite(jsonChunk, 4, 2, f);
+      std::fwrite(json.data(), 1, json.size(), f);
+      if (byteLength) {
+        const uint32_t binChunk[2] = {uint32_t(binPadded), 0x004E4942u};
+        std::fwrite(binChunk, 4, 2, f);
+        writeBufferBytes(f, mesh, normals);
+        const char zeros[4] = {0, 0, 0, 0};
+        std::fwrite(zeros, 1, binPadded - byteLength, f);
+      }
+    };
+    if (memory) body(memory);
+    else writeFileAtomically(path, [&](const std::string& tmp) { writeWithStdio(tmp, path, body); });
     return;
   }
   // .gltf + .bin: the .bin first, then the document that points at it.
@@ -245,6 +628,18 @@ struct AccessorView {
     base = buf.data.data() + view.byteOffset + a.byteOffset;
   }
   double get(size_t i, int c) const {
+    const double v = raw(i, c);
+    if (!acc.normalized) return v;
+    // Normalized integers (KHR_mesh_quantization, COLOR_0): glTF 2.0 section 3.11.
+    switch (acc.componentType) {
+      case TINYGLTF_COMPONENT_TYPE_SHORT: return std::max(v / 32767.0, -1.0);
+      case TINYGLTF_COMPONENT_TYPE_BYTE: return std::max(v / 127.0, -1.0);
+      case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return v / 65535.0;
+      case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return v / 255.0;
+      default: return v;
+    }
+  }
+  double raw(size_t i, int c) const {
     const unsigned char* p = base + i * stride;
     switch (acc.componentType) {
       case TINYGLTF_COMPONENT_TYPE_FLOAT: { float v; std::memcpy(&v, p + 4 * c, 4); return v; }
@@ -267,6 +662,128 @@ glm::dmat4 localMatrix(const tinygltf::Node& n) {
   return m;
 }
 
+
+/// EXT_meshopt_compression (docs/output.md): a file using it is rewritten in memory into a
+/// plain GLB (every compressed bufferView decoded by meshoptimizer into one buffer) before
+/// tinygltf reads it. Returns false when the file does not use the extension.
+bool decodeMeshopt(const std::string& path, bool binary, std::vector<unsigned char>* glb) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return false;
+  std::vector<unsigned char> file((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::string jsonText;
+  std::vector<unsigned char> bin;
+  auto u32 = [&](size_t at) {
+    uint32_t v = 0;
+    std::memcpy(&v, file.data() + at, 4);
+    return v;
+  };
+  if (binary) {
+    if (file.size() < 20 || u32(0) != 0x46546C67u) return false;  // tinygltf reports it
+    const size_t jsonLength = u32(12);
+    if (u32(16) != 0x4E4F534Au || 20 + jsonLength > file.size()) return false;
+    jsonText.assign(reinterpret_cast<const char*>(file.data()) + 20, jsonLength);
+    const size_t binAt = 20 + (jsonLength + 3) / 4 * 4;
+    if (binAt + 8 <= file.size() && u32(binAt + 4) == 0x004E4942u) {
+      const size_t binLength = std::min<size_t>(u32(binAt), file.size() - binAt - 8);
+      bin.assign(file.begin() + long(binAt + 8), file.begin() + long(binAt + 8 + binLength));
+    }
+  } else {
+    jsonText.assign(file.begin(), file.end());
+  }
+  nlohmann::json doc = nlohmann::json::parse(jsonText, nullptr, false);
+  if (doc.is_discarded() || !doc.is_object() || !doc.contains("extensionsUsed") || !doc["extensionsUsed"].is_array())
+    return false;
+  bool uses = false;
+  for (const auto& e : doc["extensionsUsed"])
+    if (e == "EXT_meshopt_compression") uses = true;
+  if (!uses) return false;
+  auto fail = [&](const std::string& where, const std::string& what) -> void {
+    throw Error(ErrorKind::InvalidInput, path + ": " + where + ": " + what);
+  };
+  // The data of every buffer that has some (the GLB chunk, or its .bin file).
+  std::vector<std::vector<unsigned char>> buffers;
+  const auto& jbuffers = doc.value("buffers", nlohmann::json::array());
+  for (size_t b = 0; b < jbuffers.size(); ++b) {
+    const auto& jb = jbuffers[b];
+    std::vector<unsigned char> data;
+    if (jb.contains("uri") && jb["uri"].is_string()) {
+      const std::string uri = jb["uri"];
+      if (uri.rfind("data:", 0) == 0) fail("/buffers/" + std::to_string(b), "data: URIs are not read with EXT_meshopt_compression");
+      std::filesystem::path bp = std::filesystem::path(path).parent_path() / uri;
+      std::ifstream bf(bp, std::ios::binary);
+      if (!bf) fail("/buffers/" + std::to_string(b), "cannot read " + bp.string());
+      data.assign(std::istreambuf_iterator<char>(bf), std::istreambuf_iterator<char>());
+    } else if (b == 0 && binary) {
+      data = bin;
+    }
+    buffers.push_back(std::move(data));
+  }
+  // One new buffer: each bufferView's bytes, decoded where compressed, 4-byte aligned.
+  std::vector<unsigned char> out;
+  auto& views = doc["bufferViews"];
+  for (size_t v = 0; views.is_array() && v < views.size(); ++v) {
+    auto& view = views[v];
+    const std::string where = "/bufferViews/" + std::to_string(v);
+    while (out.size() % 4) out.push_back(0);
+    const size_t at = out.size();
+    if (view.contains("extensions") && view["extensions"].contains("EXT_meshopt_compression")) {
+      const auto& ext = view["extensions"]["EXT_meshopt_compression"];
+      const size_t b = ext.value("buffer", size_t(0)), off = ext.value("byteOffset", size_t(0));
+      const size_t len = ext.value("byteLength", size_t(0)), stride = ext.value("byteStride", size_t(0));
+      const size_t count = ext.value("count", size_t(0));
+      const std::string mode = ext.value("mode", std::string());
+      if (b >= buffers.size() || off > buffers[b].size() || len > buffers[b].size() - off)
+        fail(where, "EXT_meshopt_compression data lies outside its buffer");
+      if (stride == 0 || stride > 256 || count > (size_t(1) << 32) / stride)
+        fail(where, "EXT_meshopt_compression: bad byteStride or count");
+      if (ext.value("filter", std::string("NONE")) != "NONE")
+        fail(where, "EXT_meshopt_compression filters are not supported by this reader");
+      out.resize(at + count * stride);
+      const unsigned char* src = buffers[b].data() + off;
+      int rc = -1;
+      if (mode == "ATTRIBUTES") rc = meshopt_decodeVertexBuffer(out.data() + at, count, stride, src, len);
+      else if (mode == "TRIANGLES") rc = meshopt_decodeIndexBuffer(out.data() + at, count, stride, src, len);
+      else if (mode == "INDICES") rc = meshopt_decodeIndexSequence(out.data() + at, count, stride, src, len);
+      else fail(where, "EXT_meshopt_compression: unknown mode '" + mode + "'");
+      if (rc != 0) fail(where, "EXT_meshopt_compression data does not decode");
+      view["extensions"].erase("EXT_meshopt_compression");
+      if (view["extensions"].empty()) view.erase("extensions");
+    } else {
+      const size_t b = view.value("buffer", size_t(0)), off = view.value("byteOffset", size_t(0));
+      const size_t len = view.value("byteLength", size_t(0));
+      if (b >= buffers.size() || off > buffers[b].size() || len > buffers[b].size() - off)
+        fail(where, "bufferView lies outside its buffer");
+      out.insert(out.end(), buffers[b].begin() + long(off), buffers[b].begin() + long(off + len));
+    }
+    view["buffer"] = 0;
+    view["byteOffset"] = at;
+    view["byteLength"] = out.size() - at;
+  }
+  while (out.size() % 4) out.push_back(0);
+  doc["buffers"] = nlohmann::json::array({{{"byteLength", out.size()}}});
+  for (const char* list : {"extensionsUsed", "extensionsRequired"}) {
+    if (!doc.contains(list)) continue;
+    nlohmann::json kept = nlohmann::json::array();
+    for (const auto& e : doc[list])
+      if (e != "EXT_meshopt_compression") kept.push_back(e);
+    doc[list] = kept;
+  }
+  std::string json = doc.dump();
+  while (json.size() % 4) json.push_back(' ');
+  glb->clear();
+  auto put = [&](uint32_t v) { glb->insert(glb->end(), reinterpret_cast<unsigned char*>(&v), reinterpret_cast<unsigned char*>(&v) + 4); };
+  put(0x46546C67u);
+  put(2u);
+  put(uint32_t(12 + 8 + json.size() + 8 + out.size()));
+  put(uint32_t(json.size()));
+  put(0x4E4F534Au);
+  glb->insert(glb->end(), json.begin(), json.end());
+  put(uint32_t(out.size()));
+  put(0x004E4942u);
+  glb->insert(glb->end(), out.begin(), out.end());
+  return true;
+}
+
 }  // namespace
 
 mesh::Mesh readGltf(const std::string& path) {
@@ -274,8 +791,12 @@ mesh::Mesh readGltf(const std::string& path) {
   tinygltf::TinyGLTF loader;
   std::string err, warn;
   bool binary = meshFormatFromPath(path) == MeshFormat::Glb;
-  bool ok = binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
-                   : loader.LoadASCIIFromFile(&model, &err, &warn, path);
+  std::vector<unsigned char> decoded;
+  bool ok = decodeMeshopt(path, binary, &decoded)
+                ? loader.LoadBinaryFromMemory(&model, &err, &warn, decoded.data(), unsigned(decoded.size()),
+                                              std::filesystem::path(path).parent_path().string())
+                : binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
+                         : loader.LoadASCIIFromFile(&model, &err, &warn, path);
   if (!ok) {
     // tinygltf's text may hold several lines and a JSON library's prefix; keep its first line.
     std::string what = err.empty() ? warn : err;
@@ -295,8 +816,8 @@ mesh::Mesh readGltf(const std::string& path) {
     mat.roughness = m.pbrMetallicRoughness.roughnessFactor;
     out.materials.push_back(mat);
   }
-  bool hasNormals = true;
-  std::vector<Vec3f> normals;
+  bool hasNormals = true, hasColors = true;
+  std::vector<Vec3f> normals, colors;
   // Primitives of one mesh instance often share POSITION/NORMAL accessors: load each
   // (node, POSITION accessor) once and let the primitives index into it.
   std::map<std::pair<int, int>, uint32_t> loadedBase;
@@ -353,6 +874,16 @@ mesh::Mesh readGltf(const std::string& path) {
           } else {
             hasNormals = false;
           }
+          auto cit = prim.attributes.find("COLOR_0");
+          if (cit != prim.attributes.end()) {
+            const auto& cacc = accessor(cit->second, where + "/attributes/COLOR_0");
+            AccessorView cv(model, cacc, path, where + "/attributes/COLOR_0");
+            if (cacc.count != pacc.count || cv.components < 3)
+              throw Error(ErrorKind::InvalidInput, path + ": " + where + ": COLOR_0 must be VEC3 or VEC4, one per POSITION");
+            for (size_t i = 0; i < cacc.count; ++i) colors.emplace_back(float(cv.get(i, 0)), float(cv.get(i, 1)), float(cv.get(i, 2)));
+          } else {
+            hasColors = false;
+          }
         }
         if (prim.material >= 0 && size_t(prim.material) >= model.materials.size())
           throw Error(ErrorKind::InvalidInput, path + ": " + where + "/material: invalid material index");
@@ -395,9 +926,13 @@ mesh::Mesh readGltf(const std::string& path) {
     for (size_t n = 0; n < model.nodes.size(); ++n) visit(int(n), glm::dmat4(1.0), 0);
   }
   if (hasNormals && normals.size() == out.positions.size()) out.normals = std::move(normals);
+  if (hasColors && colors.size() == out.positions.size()) out.colors = std::move(colors);
   return out;
 }
 
-std::vector<LibraryVersion> libraryVersions() { return {{"tinygltf", SDFKIT_TINYGLTF_VERSION}}; }
+std::vector<LibraryVersion> libraryVersions() {
+  return {{"tinygltf", SDFKIT_TINYGLTF_VERSION},
+          {"meshoptimizer", std::to_string(MESHOPTIMIZER_VERSION / 1000) + "." + std::to_string(MESHOPTIMIZER_VERSION % 1000 / 10)}};
+}
 
 }  // namespace sdfkit::io

@@ -12,9 +12,10 @@
 namespace sdfkit::detail {
 
 /// Runs the chosen mesher (dc and mc refine on the field clipped to r.boundsWS when a program is
-/// given); fills the mesher's part of the report, including the thin-feature warning.
+/// given); fills the mesher's part of the report, including the thin-feature warning (which names
+/// the scene's nearest nodes when `scene` is given).
 mesh::Mesh runMesher(grid::LevelSet levelSet, const eval::Program* program, const std::vector<Material>& materials,
-                     const MeshOptions& o, MeshReport& r);
+                     const MeshOptions& o, MeshReport& r, const Scene* scene = nullptr);
 /// Clean, decimate, topology: the steps after any mesher; fills the rest of the report.
 void postProcess(mesh::Mesh& m, const eval::Program* program, const MeshOptions& o, MeshReport& r);
 

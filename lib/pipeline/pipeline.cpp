@@ -2,6 +2,7 @@
 #include "pipeline/pipeline.h"
 
 #include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cctype>
@@ -14,7 +15,9 @@
 #include "core/process.h"
 #include "fields/fields.h"
 #include "pipeline/mesh_steps.h"
+#include "pipeline/preview.h"
 #include "pipeline/resources.h"
+#include "pipeline/thin_features.h"
 #include "sdf/scene_write.h"
 #include "validate/validate.h"
 
@@ -227,6 +230,7 @@ void validateMeshOptions(const MeshOptions& o, MeshInput input) {
     if (o.voxelSize) throwOptionError("voxel_size", own);
     if (o.resolution) throwOptionError("resolution", own);
     if (o.halfWidth) throwOptionError("half_width", own);
+    if (o.vertexColors) throwOptionError("vertex_colors", "needs a scene input (a level set carries no materials)");
   }
 }
 
@@ -258,7 +262,7 @@ void checkMeshOptions(const MeshOptions& o) { validateMeshOptions(o, MeshInput::
 namespace detail {
 
 mesh::Mesh runMesher(grid::LevelSet levelSet, const eval::Program* program, const std::vector<Material>& materials,
-                     const MeshOptions& o, MeshReport& r) {
+                     const MeshOptions& o, MeshReport& r, const Scene* scene) {
   if (o.method == MeshMethod::Vdb) {
     mesh::VdbMeshOptions mo;
     mo.adaptivity = o.adaptivity;
@@ -276,10 +280,7 @@ mesh::Mesh runMesher(grid::LevelSet levelSet, const eval::Program* program, cons
                                        o.method == MeshMethod::MarchingCubes ? mesh::ContourMethod::MarchingCubes
                                                                              : mesh::ContourMethod::DualContouring,
                                        co, &cs);
-  if (cs.thinDetected > 0)
-    r.warnings.push_back(std::to_string(cs.thinDetected) +
-                         " cell edges have a sign change between their samples that the grid missed (features thinner "
-                         "than a voxel); try a finer voxel size (e.g. half the current one)");
+  if (cs.thinDetected > 0) r.warnings.push_back(detail::thinFeatureWarning(cs, r.voxelSize, scene));
   r.contour = std::move(cs);
   return m;
 }
@@ -300,6 +301,25 @@ void postProcess(mesh::Mesh& m, const eval::Program* program, const MeshOptions&
     mesh::decimate(m, d, program, &ps);
     r.decimation = ps;
     r.decimateMaxError = d.maxError;
+  }
+  if (o.vertexColors && program) {
+    // The blended base colour at each vertex, in batches of 256 (one workspace per batch).
+    const size_t n = m.positions.size();
+    m.colors.assign(n, Vec3f(0.0f));
+    constexpr size_t kBatch = 256;
+    tbb::parallel_for(size_t(0), (n + kBatch - 1) / kBatch, [&](size_t b) {
+      const size_t begin = b * kBatch, count = std::min(kBatch, n - begin);
+      double x[kBatch], y[kBatch], z[kBatch], d[kBatch];
+      eval::MaterialSample samples[kBatch];
+      for (size_t i = 0; i < count; ++i) {
+        x[i] = m.positions[begin + i].x;
+        y[i] = m.positions[begin + i].y;
+        z[i] = m.positions[begin + i].z;
+      }
+      eval::Workspace ws = program->workspace();
+      program->evalMaterials(x, y, z, count, d, samples, ws);
+      for (size_t i = 0; i < count; ++i) m.colors[begin + i] = Vec3f(samples[i].baseColor);
+    });
   }
   r.meshSeconds += clock.seconds();
   if (m.triangleCount() == 0) r.warnings.push_back("the surface is empty inside the bounds; writing an empty mesh");
@@ -342,7 +362,7 @@ MeshResult meshScene(const Scene& scene, const eval::Program& program, const Mes
   r.leafNodes = s.report.stats.leafNodes;
   r.boundsWS = s.report.boundsWS;
   Stopwatch clock;
-  out.mesh = runMesher(std::move(s.levelSet), &program, scene.materials, o, r);
+  out.mesh = runMesher(std::move(s.levelSet), &program, scene.materials, o, r, &scene);
   r.meshSeconds = clock.seconds();
   postProcess(out.mesh, &program, o, r);
   return out;
@@ -386,9 +406,22 @@ MeshResult meshFile(const std::string& inputPath, const MeshOptions& o) {
   return meshScene(loadScene(inputPath), o);
 }
 
+void validateSaveOptions(const SaveOptions& options, const std::string& path) {
+  const io::MeshFormat f = io::meshFormatFromPath(path);
+  const bool gltf = f == io::MeshFormat::Glb || f == io::MeshFormat::Gltf;
+  if (options.quantize && !gltf)
+    throwOptionError("quantize", std::string("applies to .glb and .gltf outputs only, not to ") + io::formatName(f));
+  if (options.compress && !gltf)
+    throwOptionError("compress", std::string("applies to .glb and .gltf outputs only, not to ") + io::formatName(f));
+}
+
 void saveMesh(const mesh::Mesh& m, const std::string& path, const SaveOptions& options) {
+  validateSaveOptions(options, path);
   io::WriteOptions wo;
   wo.binary = options.binary;
+  wo.quantize = options.quantize;
+  wo.compress = options.compress;
+  wo.vertexColors = !m.colors.empty() && m.colors.size() == m.positions.size();
   io::writeMesh(m, path, wo);
 }
 
@@ -399,7 +432,16 @@ ConvertReport convert(const std::string& inputPath, const std::string& outputPat
   r.output = outputPath;
   validateMeshOptions(options, isLevelSetPath(inputPath) ? MeshInput::LevelSet : MeshInput::Scene);  // before any work
   r.format = io::meshFormatFromPath(outputPath);
+  validateSaveOptions(save, outputPath);
   checkWritableTarget(outputPath);
+  if (!save.preview.empty()) {
+    const std::string ext = std::filesystem::path(save.preview).extension().string();
+    if (ext != ".html" && ext != ".htm") throwOptionError("preview", "expected a path ending in .html, got " + save.preview);
+    if (std::filesystem::absolute(save.preview).lexically_normal() == std::filesystem::absolute(outputPath).lexically_normal())
+      throwOptionError("preview", "is the mesh output itself");
+    if (!previewAvailable()) writePreview({}, "{}", "", save.preview);  // throws: not built in
+    checkWritableTarget(save.preview);
+  }
   MeshResult m = meshFile(inputPath, options);
   Stopwatch clock;
   saveMesh(m.mesh, outputPath, save);
@@ -407,6 +449,8 @@ ConvertReport convert(const std::string& inputPath, const std::string& outputPat
   r.mesh = std::move(m.report);
   r.totalSeconds = total.seconds();
   r.peakRssMb = peakRssMb();
+  if (!save.preview.empty())
+    writePreview(m.mesh, toJson(r), std::filesystem::path(inputPath).filename().string(), save.preview);
   return r;
 }
 

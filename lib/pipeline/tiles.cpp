@@ -210,8 +210,11 @@ void keepOwned(mesh::Mesh& m, const TilePlan& plan, const Tile& tile) {
       remap[v] = next;
       m.positions[next] = m.positions[v];
       if (!m.normals.empty()) m.normals[next] = m.normals[v];
+      if (m.colors.size() == m.positions.size()) m.colors[next] = m.colors[v];
       ++next;
     }
+  if (m.colors.size() == m.positions.size()) m.colors.resize(next);
+  else m.colors.clear();
   m.positions.resize(next);
   if (!m.normals.empty()) m.normals.resize(next);
   for (uint32_t& i : m.indices) i = remap[i];
@@ -659,8 +662,17 @@ void checkTiledOutput(const std::string& output, const MeshOptions& o, const Til
   if (folder && (o.topology || o.selfIntersections))
     throwOptionError("topology", "the topology report needs the merged mesh: give a mesh file as the output (or run "
                                  "`sdfkit check` on the merged file)");
-  if (!folder) {
+  if (!run.save.preview.empty())
+    throwOptionError("preview", "is not written by tiled jobs: run `sdfkit view` on the merged mesh");
+  if (folder) {
+    // Parts are plain glTF (their index renumbers them); the compact forms apply to one merged file.
+    const char* merged = "applies to a merged mesh file, not to a folder of parts (sdfkit merge -o writes one)";
+    if (run.save.quantize) throwOptionError("quantize", merged);
+    if (run.save.compress) throwOptionError("compress", merged);
+    if (o.vertexColors) throwOptionError("vertex_colors", merged);
+  } else {
     io::meshFormatFromPath(output);
+    validateSaveOptions(run.save, output);
     checkWritableTarget(output);
   }
 }
@@ -754,7 +766,7 @@ TiledReport meshTiled(const Scene& scene, const eval::Program& program, const st
     MeshReport post;
     post.voxelSize = plan.voxelSize;
     MeshOptions po = o;
-    detail::postProcess(merged, nullptr, po, post);
+    detail::postProcess(merged, &program, po, post);  // (the program: vertex colours, when asked)
     r.warnings.insert(r.warnings.end(), post.warnings.begin(), post.warnings.end());
     r.topology = post.topology;
     r.selfIntersections = post.selfIntersections;
