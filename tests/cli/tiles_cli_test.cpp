@@ -130,6 +130,8 @@ TEST(TilesCli, BadTileOptionsGetExitCode2AndAMessage) {
       {"--tile 3", "sdfkit: error: --tile: needs --tiles or --tile-size (the plan it is a tile of)\n"},
       {"--tiles 2,2,2 --tile 1", "sdfkit: error: --tile: one tile writes a part: give a folder as the output, not the mesh file " + out + "\n"},
       {"--tiles 2,2,2 --margin 2", "sdfkit: error: --margin: expected a margin of 4 to 256 voxels\n"},
+      {"--tiles 2,2,2 --preview " + out + ".html",
+       "sdfkit: error: --preview: is not written by tiled jobs: run `sdfkit view` on the merged mesh\n"},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.args);
@@ -194,4 +196,17 @@ TEST(TilesCli, AnEmptySurfaceGivesAValidEmptyIndexAndAWarning) {
   ASSERT_EQ(v.code, 0) << v.out << v.err;
   EXPECT_EQ(json::parse(v.out)["errors"], 0) << v.out;
   EXPECT_EQ(json::parse(v.out)["warnings"], 0) << v.out;
+}
+
+// The compact glTF forms apply to a merged file (and pass through to it), not to parts.
+TEST(TilesCli, CompactGltfAppliesToTheMergedFileOnly) {
+  const std::string dir = test::tmpPath("compact-parts"), out = test::tmpPath("compact.glb");
+  test::CommandResult r = test::runSdfkit("mesh " + scene("csg.json") + " -o " + dir + "/ --tiles 2,1,1 --resolution 48 --quantize");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "sdfkit: error: --quantize: applies to a merged mesh file, not to a folder of parts (sdfkit merge -o writes one)\n");
+  EXPECT_FALSE(fs::exists(dir + "/tile_000000.json"));
+  ASSERT_EQ(test::runSdfkit("mesh " + scene("csg.json") + " -o " + out + " --tiles 2,1,1 --resolution 48 --quantize").code, 0);
+  test::CommandResult v = test::runCommand("node " + test::sourcePath("scripts/validate-gltf.js") + " " + out);
+  ASSERT_EQ(v.code, 0) << v.out << v.err;
+  EXPECT_NE(test::readFile(out).find("KHR_mesh_quantization"), std::string::npos);
 }
