@@ -64,4 +64,12 @@ grep -q "exited on signal 9" "$WORK/killed.err" || fail "a killed rank: no messa
 # Merging what is there names the missing tile.
 $SDFKIT merge "$WORK/killed" >/dev/null 2>"$WORK/merge.err" && fail "merge of an incomplete folder succeeded"
 grep -q "tiles have no part yet" "$WORK/merge.err" || fail "merge message: $(cat "$WORK/merge.err")"
+# A bad input under mpirun: every rank reports it through rank 0, exit code 2, nothing written.
+echo '{"sdf": {"type": "sphere", "radius": -1}}' >"$WORK/bad.json"
+$MPIRUN -np 2 $SDFKIT mesh "$WORK/bad.json" --resolution 32 --tiles 2,1,1 -o "$WORK/bad/" >/dev/null 2>"$WORK/bad.err"
+rc=$?
+[ $rc -eq 2 ] || fail "a bad input under mpirun: exit code $rc, expected 2"
+grep -q "sdfkit: error: rank 0: $WORK/bad.json: /sdf/radius: expected a positive number, got -1" "$WORK/bad.err" ||
+  fail "a bad input under mpirun: message: $(cat "$WORK/bad.err")"
+[ ! -e "$WORK/bad" ] || fail "a bad input under mpirun wrote $WORK/bad"
 echo "mpi_tiles: ok"
