@@ -109,7 +109,11 @@ int runMeshMpi(const MeshArgs& a) {
     run.resume = a.resume;
     TiledReport r;
     if (!run.only.empty()) r = meshTiled(a.input, partsFolder, o, t, run);
-    if (r.thinDetected > 0 && !r.warnings.empty()) r.warnings.pop_back();  // the thin-feature line: summed below
+    // This rank's thin-feature line goes: rank 0 gives one for the whole job.
+    if (r.thinDetected > 0) {
+      const std::string own = tiledThinFeatureWarning(r.thinDetected);
+      r.warnings.erase(std::remove(r.warnings.begin(), r.warnings.end(), own), r.warnings.end());
+    }
     mine = {{"rank", rank},
             {"ok", true},
             {"tiles", run.only},
@@ -140,10 +144,7 @@ int runMeshMpi(const MeshArgs& a) {
       }
       ranksJson.push_back(j);
     }
-    if (thin > 0)
-      warnings.push_back(std::to_string(thin) +
-                         " cell edges have a sign change between their samples that the grid missed (features thinner "
-                         "than a voxel; counted per tile, margins included); try a finer voxel size (e.g. half the current one)");
+    if (thin > 0) warnings.push_back(tiledThinFeatureWarning(thin));
     if (code == 0) {
       try {
         SaveOptions save;

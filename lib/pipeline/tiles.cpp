@@ -347,9 +347,12 @@ struct TileMerger::Impl {
   bool nearCut(const Vec3f& p) const {
     const double reach = kSeamReach * plan.voxelSize;
     for (size_t a = 0; a < 3; ++a) {
+      // The inner cuts next to p (cuts are increasing): the first at or above it and the one below.
       const std::vector<int>& c = plan.cuts[a];
-      for (size_t i = 1; i + 1 < c.size(); ++i)
-        if (std::abs(double(p[int(a)]) - double(c[i]) * plan.voxelSize) <= reach) return true;
+      const double x = double(p[int(a)]);
+      auto it = std::lower_bound(c.begin() + 1, c.end() - 1, x, [&](int cut, double v) { return double(cut) * plan.voxelSize < v; });
+      if (it != c.end() - 1 && std::abs(x - double(*it) * plan.voxelSize) <= reach) return true;
+      if (it != c.begin() + 1 && std::abs(x - double(*(it - 1)) * plan.voxelSize) <= reach) return true;
     }
     return false;
   }
@@ -500,15 +503,14 @@ TilePart partFromJson(const json& j) {
   return t;
 }
 
-/// Meshes one tile and writes its part (.gltf + .bin, then its .json entry, each atomically).
-TilePart writePart(const Scene& scene, const eval::Program& program, const TilePlan& plan, size_t index,
-                   const MeshOptions& o, const fs::path& folder, int worker) {
-  MeshResult m = meshTile(scene, program, plan, index, o);
+/// A tile's entry from its mesh job (no file yet).
+TilePart partOf(const TilePlan& plan, size_t index, const MeshResult& m, int worker) {
   const Tile tile = plan.tile(index);
   TilePart part;
   part.index = index;
   part.cell = tile.cell;
   part.ownedWS = tile.ownedWS;
+  if (m.mesh.triangleCount() > 0) part.meshBoundsWS = mesh::boundsOf(m.mesh);
   part.triangles = m.report.triangles;
   part.vertices = m.report.vertices;
   part.sampleSeconds = m.report.sampleSeconds;
@@ -519,10 +521,17 @@ TilePart writePart(const Scene& scene, const eval::Program& program, const TileP
     part.thinDetected = m.report.contour->thinDetected;
   }
   part.warnings = m.report.warnings;
+  return part;
+}
+
+/// Meshes one tile and writes its part (.gltf + .bin, then its .json entry, each atomically).
+TilePart writePart(const Scene& scene, const eval::Program& program, const TilePlan& plan, size_t index,
+                   const MeshOptions& o, const fs::path& folder, int worker) {
+  MeshResult m = meshTile(scene, program, plan, index, o);
+  TilePart part = partOf(plan, index, m, worker);
   Stopwatch clock;
   const std::string stem = partStem(index);
   if (m.mesh.triangleCount() > 0) {
-    part.meshBoundsWS = mesh::boundsOf(m.mesh);
     part.file = stem + ".gltf";
     part.bin = stem + ".bin";
     io::writeMesh(m.mesh, (folder / part.file).string());
@@ -744,19 +753,7 @@ TiledReport meshTiled(const Scene& scene, const eval::Program& program, const st
     for (size_t i : tiles) {
       if (killTile && std::to_string(i) == killTile) std::raise(SIGKILL);
       MeshResult m = meshTile(scene, program, plan, i, o);
-      TilePart part;
-      part.index = i;
-      part.cell = plan.tile(i).cell;
-      part.ownedWS = plan.tile(i).ownedWS;
-      part.triangles = m.report.triangles;
-      part.vertices = m.report.vertices;
-      part.sampleSeconds = m.report.sampleSeconds;
-      part.meshSeconds = m.report.meshSeconds;
-      if (m.report.contour) {
-        part.remainingIntersections = m.report.contour->remainingIntersections;
-        part.thinDetected = m.report.contour->thinDetected;
-      }
-      if (m.mesh.triangleCount()) part.meshBoundsWS = mesh::boundsOf(m.mesh);
+      TilePart part = partOf(plan, i, m, run.worker);
       merger.add(m.mesh);
       if (run.afterTile) run.afterTile(part);
       r.parts.push_back(std::move(part));
@@ -780,10 +777,7 @@ TiledReport meshTiled(const Scene& scene, const eval::Program& program, const st
   r.thinDetected = thin;
   if (r.triangles == 0 && tiles.size() == plan.size())
     r.warnings.push_back("the surface is empty inside the bounds; writing an empty mesh");
-  if (thin > 0)
-    r.warnings.push_back(std::to_string(thin) +
-                         " cell edges have a sign change between their samples that the grid missed (features thinner "
-                         "than a voxel); try a finer voxel size (e.g. half the current one)");
+  if (thin > 0) r.warnings.push_back(tiledThinFeatureWarning(thin));
   r.totalSeconds = total.seconds();
   r.peakRssMb = peakRssMb();
   return r;
@@ -859,6 +853,12 @@ TiledReport mergeParts(const std::string& folderPath, const std::string& mergedO
   r.totalSeconds = total.seconds();
   r.peakRssMb = peakRssMb();
   return r;
+}
+
+std::string tiledThinFeatureWarning(uint64_t edges) {
+  return std::to_string(edges) +
+         " cell edges have a sign change between their samples that the grid missed (features thinner than a voxel; "
+         "counted per tile, margins included); try a finer voxel size (e.g. half the current one)";
 }
 
 std::string toJson(const TiledReport& r) {

@@ -177,6 +177,9 @@ bool isPartsFolder(const std::string& output);
 /// index.gltf and manifest.json; with `mergedOutput`, also the welded mesh as one file.
 TiledReport mergeParts(const std::string& folder, const std::string& mergedOutput = "", const SaveOptions& save = {});
 
+/// The thin-feature warning of a tiled job: `edges` summed over its tiles (their margins included).
+std::string tiledThinFeatureWarning(uint64_t edges);
+
 std::string toJson(const TiledReport& report);
 
 }  // namespace sdfkit
