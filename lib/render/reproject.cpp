@@ -23,9 +23,9 @@ namespace sdfkit::render::detail {
 
 namespace {
 constexpr double kPi = 3.14159265358979323846;
-constexpr double kCosNormal = 0.9063;  // normal delta: at most 25 degrees between neighbours
+constexpr double kCosNormal = 0.8192;  // normal delta: at most 35 degrees between neighbours
 constexpr double kDepthSlack = 3.0;    // depth delta: pixel footprints (over the cosine) per cell
-constexpr double kColourSlack = 8.0;   // colour delta: sRGB levels per cell, times the cosine
+constexpr double kColourSlack = 16.0;  // colour delta: sRGB levels per cell, times the cosine
 constexpr double kMinCos = 0.15;       // grazing (|n . d| below this): marched from the start
 
 /// Depth delta allowed between neighbouring cells of a surface seen at cosine `cosine`.

@@ -54,9 +54,11 @@ namespace detail {
 
 /// Temporal reuse: how far in front of the reprojected surface a ray starts, in clearances
 /// (TileTracer::clearance over the cosine), tried in turn until a certificate holds.
-constexpr double kReuseBackoffs[] = {2.0, 6.0, 24.0, 96.0};
-/// Whole-ray miss certificates: a failed segment is split in two halves once.
-constexpr int kMissSplits = 1;
+constexpr double kReuseBackoffs[] = {1.1, 2.0, 6.0, 24.0, 96.0};
+/// Whole-ray miss certificates: a failed piece is split in two, up to this many times (the
+/// pieces are tried front to back and the first that fails at the last level ends the attempt,
+/// so a ray costs at most about 2 * kMissSplits + 1 queries).
+constexpr int kMissSplits = 8;
 
 namespace {
 
