@@ -218,6 +218,12 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
     stats.repairedVertices = rs.movedVertices;
     stats.flippedEdges = rs.flippedEdges;
     stats.remainingIntersections = rs.remainingPairs;
+    if (rs.remainingPairs > 0) {
+      // What no move, flip or smoothing undid: collapse edges there (verified, self_intersections.h).
+      const CollapseStats cs = collapseRemainingIntersections(mesh, 4.0 * ctx.h);
+      stats.collapsedEdges = cs.collapses;
+      stats.remainingIntersections = cs.remainingPairs;
+    }
   }
   fallback = std::vector<Vec3f>();
   endPhase("intersections");

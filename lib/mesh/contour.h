@@ -69,6 +69,7 @@ struct ContourStats {
   uint64_t repairedVertices = 0;     ///< vertices the repair moved toward their mass point
   uint64_t flippedEdges = 0;         ///< quad diagonals the repair flipped
   uint64_t remainingIntersections = 0;  ///< pairs left after the repair (0: verified free)
+  uint64_t collapsedEdges = 0;  ///< edges collapsed by the last resort (collapseRemainingIntersections)
   uint64_t uncertifiedTriangles = 0;    ///< triangles the intersection check tested pair by pair
   uint64_t sdfEvaluations = 0;
   double seconds = 0.0;

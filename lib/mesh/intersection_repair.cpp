@@ -342,3 +342,189 @@ void repairRounds(Mesh& m, const TriangleIndex& index, std::vector<TrianglePair>
 }  // namespace
 
 }  // namespace sdfkit::mesh
+
+namespace sdfkit::mesh {
+
+namespace {
+
+/// Twice the area of a triangle, in double (zero for collinear corners).
+double doubleArea(const Vec3f& a, const Vec3f& b, const Vec3f& c) {
+  return glm::length(glm::cross(Vec3(b) - Vec3(a), Vec3(c) - Vec3(a)));
+}
+
+struct Box3 {
+  Vec3 lo, hi;
+  bool overlaps(const Box3& o) const {
+    return lo.x <= o.hi.x && o.lo.x <= hi.x && lo.y <= o.hi.y && o.lo.y <= hi.y && lo.z <= o.hi.z && o.lo.z <= hi.z;
+  }
+};
+
+Box3 triangleBox(const Mesh& m, uint32_t t) {
+  const uint32_t* v = &m.indices[3 * size_t(t)];
+  Box3 b{Vec3(m.positions[v[0]]), Vec3(m.positions[v[0]])};
+  for (int k = 1; k < 3; ++k) b.lo = glm::min(b.lo, Vec3(m.positions[v[k]])), b.hi = glm::max(b.hi, Vec3(m.positions[v[k]]));
+  return b;
+}
+
+}  // namespace
+
+CollapseStats collapseRemainingIntersections(Mesh& m, double reach, int maxCollapses) {
+  CollapseStats st;
+  std::vector<TrianglePair> pairs = selfIntersectingPairs(m);
+  st.initialPairs = pairs.size();
+  if (pairs.empty()) return st;
+  const size_t nt = m.triangleCount();
+  // The neighbourhood: every triangle whose box meets a pair triangle's box grown by `reach`.
+  std::vector<Box3> grown;
+  for (const TrianglePair& p : pairs)
+    for (uint32_t t : {p.a, p.b}) {
+      Box3 b = triangleBox(m, t);
+      grown.push_back({b.lo - Vec3(reach), b.hi + Vec3(reach)});
+    }
+  std::vector<uint32_t> near;
+  for (size_t t = 0; t < nt; ++t) {
+    const Box3 b = triangleBox(m, uint32_t(t));
+    for (const Box3& g : grown)
+      if (g.overlaps(b)) {
+        near.push_back(uint32_t(t));
+        break;
+      }
+  }
+  std::vector<uint8_t> removed(nt, 0);
+  // Vertex -> live triangles of the neighbourhood (the collapses stay inside it: an edge of a
+  // pair triangle, whose fans are within `reach` of the pair when reach exceeds an edge).
+  std::unordered_map<uint32_t, std::vector<uint32_t>> fan;
+  for (uint32_t t : near)
+    for (int k = 0; k < 3; ++k) fan[m.indices[3 * size_t(t) + k]].push_back(t);
+  auto pairsOf = [&](uint32_t t) {  // intersecting partners of t among the live neighbourhood
+    size_t n = 0;
+    const Box3 bt = triangleBox(m, t);
+    for (uint32_t s : near)
+      if (s != t && !removed[s] && triangleBox(m, s).overlaps(bt) && trianglesIntersect(m, t, s)) ++n;
+    return n;
+  };
+  auto countAround = [&](const std::vector<uint32_t>& ts) {  // pairs with a triangle of ts (each once)
+    size_t n = 0;
+    for (size_t i = 0; i < ts.size(); ++i) {
+      n += pairsOf(ts[i]);
+      for (size_t j = 0; j < i; ++j)  // counted from both sides: take one back
+        if (triangleBox(m, ts[i]).overlaps(triangleBox(m, ts[j])) && trianglesIntersect(m, ts[i], ts[j])) --n;
+    }
+    return n;
+  };
+  bool progress = true;
+  while (progress && st.collapses < size_t(maxCollapses)) {
+    progress = false;
+    std::vector<uint32_t> bad;
+    for (uint32_t t : near)
+      if (!removed[t] && pairsOf(t) > 0) bad.push_back(t);
+    if (bad.empty()) break;
+    for (uint32_t t : bad) {
+      if (removed[t] || pairsOf(t) == 0) continue;
+      // Its edges, shortest first; for each, the midpoint and either end as the merged position.
+      uint32_t v[3] = {m.indices[3 * size_t(t)], m.indices[3 * size_t(t) + 1], m.indices[3 * size_t(t) + 2]};
+      int order[3] = {0, 1, 2};
+      auto len = [&](int k) { return glm::length(Vec3(m.positions[v[(k + 1) % 3]]) - Vec3(m.positions[v[k]])); };
+      std::sort(order, order + 3, [&](int a, int b) { return len(a) < len(b); });
+      bool done = false;
+      for (int k : order) {
+        const uint32_t u = v[k], w = v[(k + 1) % 3];
+        // Link condition: u and w share exactly the two opposite vertices, so the result stays a
+        // closed 2-manifold.
+        std::vector<uint32_t> nu, nw;
+        for (uint32_t s : fan[u])
+          if (!removed[s])
+            for (int j = 0; j < 3; ++j) nu.push_back(m.indices[3 * size_t(s) + j]);
+        for (uint32_t s : fan[w])
+          if (!removed[s])
+            for (int j = 0; j < 3; ++j) nw.push_back(m.indices[3 * size_t(s) + j]);
+        std::sort(nu.begin(), nu.end()), nu.erase(std::unique(nu.begin(), nu.end()), nu.end());
+        std::sort(nw.begin(), nw.end()), nw.erase(std::unique(nw.begin(), nw.end()), nw.end());
+        std::vector<uint32_t> common;
+        std::set_intersection(nu.begin(), nu.end(), nw.begin(), nw.end(), std::back_inserter(common));
+        common.erase(std::remove_if(common.begin(), common.end(), [&](uint32_t x) { return x == u || x == w; }), common.end());
+        std::vector<uint32_t> both, changed;  // triangles holding the edge; those holding w only
+        for (uint32_t s : fan[w]) {
+          if (removed[s]) continue;
+          const uint32_t* sv = &m.indices[3 * size_t(s)];
+          (sv[0] == u || sv[1] == u || sv[2] == u ? both : changed).push_back(s);
+        }
+        if (common.size() != 2 || both.size() != 2 || nu.size() + nw.size() < 10) continue;
+        std::vector<uint32_t> around = changed;  // every live triangle whose corners change or move
+        for (uint32_t s : fan[u])
+          if (!removed[s] && std::find(both.begin(), both.end(), s) == both.end()) around.push_back(s);
+        std::vector<uint32_t> before = around;
+        before.insert(before.end(), both.begin(), both.end());
+        const size_t pairsBefore = countAround(before);
+        const Vec3f pu = m.positions[u], pw = m.positions[w];
+        const Vec3f candidates[3] = {Vec3f(0.5f * (pu + pw)), pu, pw};
+        for (const Vec3f& q : candidates) {
+          // Apply: w -> u in its triangles, u at q, the edge's two triangles gone.
+          for (uint32_t s : changed)
+            for (int j = 0; j < 3; ++j)
+              if (m.indices[3 * size_t(s) + j] == w) m.indices[3 * size_t(s) + j] = u;
+          for (uint32_t s : both) removed[s] = 1;
+          m.positions[u] = q;
+          bool ok = true;
+          for (uint32_t s : around) {
+            const uint32_t* sv = &m.indices[3 * size_t(s)];
+            const double a = doubleArea(m.positions[sv[0]], m.positions[sv[1]], m.positions[sv[2]]);
+            ok = ok && a > 1e-12 * (1.0 + glm::dot(Vec3(m.positions[sv[0]]), Vec3(m.positions[sv[0]])));
+          }
+          for (uint32_t x : nu)
+            ok = ok && (x == u || m.positions[x] != q);
+          for (uint32_t x : nw)
+            ok = ok && (x == w || x == u || m.positions[x] != q);
+          if (ok && countAround(around) < pairsBefore) {
+            for (uint32_t s : changed) fan[u].push_back(s);
+            st.collapses++;
+            done = progress = true;
+            break;
+          }
+          for (uint32_t s : changed)  // undo
+            for (int j = 0; j < 3; ++j)
+              if (m.indices[3 * size_t(s) + j] == u && std::find(fan[u].begin(), fan[u].end(), s) == fan[u].end())
+                m.indices[3 * size_t(s) + j] = w;
+          for (uint32_t s : both) removed[s] = 0;
+          m.positions[u] = pu;
+        }
+        if (done) break;
+      }
+    }
+  }
+  if (st.collapses == 0) {
+    st.remainingPairs = pairs.size();
+    return st;
+  }
+  // Compact: drop the removed triangles and the vertices no triangle uses any more.
+  std::vector<uint32_t> idx;
+  std::vector<int32_t> mats;
+  idx.reserve(m.indices.size());
+  for (size_t t = 0; t < nt; ++t) {
+    if (removed[t]) continue;
+    idx.insert(idx.end(), m.indices.begin() + std::ptrdiff_t(3 * t), m.indices.begin() + std::ptrdiff_t(3 * t + 3));
+    if (!m.triangleMaterial.empty()) mats.push_back(m.triangleMaterial[t]);
+  }
+  std::vector<uint32_t> remap(m.positions.size(), UINT32_MAX);
+  for (uint32_t i : idx) remap[i] = 0;
+  uint32_t next = 0;
+  for (size_t i = 0; i < remap.size(); ++i)
+    if (remap[i] == 0) {
+      remap[i] = next;
+      m.positions[next] = m.positions[i];
+      if (!m.normals.empty()) m.normals[next] = m.normals[i];
+      if (!m.colors.empty()) m.colors[next] = m.colors[i];
+      ++next;
+    }
+  m.positions.resize(next);
+  if (!m.normals.empty()) m.normals.resize(next);
+  if (!m.colors.empty()) m.colors.resize(next);
+  for (uint32_t& i : idx) i = remap[i];
+  m.indices = std::move(idx);
+  if (!m.triangleMaterial.empty()) m.triangleMaterial = std::move(mats);
+  st.removedVertices = remap.size() - next;
+  st.remainingPairs = selfIntersectingPairs(m).size();  // verified over the whole mesh
+  return st;
+}
+
+}  // namespace sdfkit::mesh

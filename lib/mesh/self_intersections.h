@@ -137,4 +137,22 @@ RepairStats repairSelfIntersections(Mesh& mesh, const std::vector<Vec3f>& fallba
                                     const Projector& project = {}, const std::vector<Vec3f>* retry = nullptr,
                                     int maxRounds = 48, double latticeH = 0.0);
 
+struct CollapseStats {
+  size_t initialPairs = 0;     ///< pairs found (over the whole mesh) before
+  size_t collapses = 0;        ///< edges collapsed
+  size_t removedVertices = 0;  ///< vertices no triangle used any more, dropped
+  size_t remainingPairs = 0;   ///< pairs left (over the whole mesh; 0: verified free)
+};
+
+/// The last resort after repairSelfIntersections leaves pairs (sub-voxel crumbs of a fractal,
+/// folded in ways no vertex move undoes): collapses edges of the intersecting triangles, the
+/// shortest first, each to its midpoint or either end, keeping a collapse only when it satisfies
+/// the link condition (the mesh stays closed, 2-manifold and oriented), creates no degenerate
+/// triangle and no vertex at another vertex's position, and lowers the count of intersecting
+/// pairs around it (exact tests against every triangle within `reach` of the pairs). Repeats
+/// until no pair is left or no collapse helps, then drops the two triangles of each collapse
+/// and the unused vertices (normals, colours and triangle materials follow) and counts the pairs
+/// left over the whole mesh. Deterministic (serial, in triangle order).
+CollapseStats collapseRemainingIntersections(Mesh& mesh, double reach, int maxCollapses = 10000);
+
 }  // namespace sdfkit::mesh

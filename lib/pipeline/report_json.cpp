@@ -21,7 +21,7 @@ Json meshDetailJson(const MeshReport& r, Json& thin) {
   Json d{{"cells", cs.cells},   {"crossings", cs.crossings},           {"loops", cs.loops},
          {"ambiguous_faces", cs.ambiguousFaces}, {"split_loops", cs.splitLoops}, {"unresolved_edges", cs.unresolvedEdges},
          {"intersecting_pairs_repaired", cs.intersectingPairs}, {"repaired_vertices", cs.repairedVertices},
-         {"flipped_edges", cs.flippedEdges}, {"unrepaired_pairs", cs.remainingIntersections}, {"uncertified_triangles", cs.uncertifiedTriangles}};
+         {"flipped_edges", cs.flippedEdges}, {"collapsed_edges", cs.collapsedEdges}, {"unrepaired_pairs", cs.remainingIntersections}, {"uncertified_triangles", cs.uncertifiedTriangles}};
   Json phases = Json::object();
   for (const auto& [name, sec] : cs.phaseSeconds) phases[name] = sec;
   d["seconds"] = phases;

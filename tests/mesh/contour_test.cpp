@@ -275,3 +275,49 @@ TEST(Contour, ThinFeaturesAreCounted) {
   Meshed fat = contourScene(sdf::parseScene(R"({"type": "sphere", "radius": 0.7})", "s"), 64, ContourMethod::MarchingCubes);
   EXPECT_EQ(fat.stats.thinDetected, 0u);
 }
+
+// The last resort of the repair (collapseRemainingIntersections): a vertex of a closed sphere
+// mesh pushed sideways past its neighbour folds its fan over the neighbours' triangles, which
+// an edge collapse removes; the result is closed, 2-manifold, oriented, free of pairs over the
+// whole mesh, with one vertex and two triangles fewer and the normals following the vertices.
+TEST(Contour, CollapseRemovesAFoldThatNoMoveUndoes) {
+  sdf::Scene scene = sdf::parseScene(R"({"type": "sphere", "radius": 1})", "sphere");
+  Meshed r = contourScene(scene, 32, ContourMethod::DualContouring);
+  mesh::Mesh m = r.mesh;
+  ASSERT_TRUE(mesh::selfIntersectingPairs(m).empty());
+  // The vertex nearest the top and its nearest neighbour.
+  uint32_t top = 0;
+  for (uint32_t i = 0; i < m.positions.size(); ++i)
+    if (m.positions[i].y > m.positions[top].y) top = i;
+  uint32_t nb = UINT32_MAX;
+  float best = 1e30f;
+  for (size_t t = 0; t < m.triangleCount(); ++t)
+    for (int k = 0; k < 3; ++k)
+      if (m.indices[3 * t + size_t(k)] == top)
+        for (int j = 1; j < 3; ++j) {
+          const uint32_t o = m.indices[3 * t + size_t((k + j) % 3)];
+          const float d = glm::length(m.positions[o] - m.positions[top]);
+          if (d < best) best = d, nb = o;
+        }
+  ASSERT_NE(nb, UINT32_MAX);
+  m.positions[top] = m.positions[top] + 1.6f * (m.positions[nb] - m.positions[top]);  // past its neighbour
+  const size_t folded = mesh::selfIntersectingPairs(m).size();
+  ASSERT_GT(folded, 0u);
+  const size_t nv = m.positions.size(), nt = m.triangleCount();
+  const mesh::CollapseStats cs = mesh::collapseRemainingIntersections(m, 4.0 * r.h);
+  EXPECT_EQ(cs.initialPairs, folded);
+  EXPECT_GE(cs.collapses, 1u);
+  EXPECT_EQ(cs.remainingPairs, 0u);
+  EXPECT_TRUE(mesh::selfIntersectingPairs(m).empty());
+  EXPECT_EQ(m.positions.size(), nv - cs.collapses);
+  EXPECT_EQ(m.triangleCount(), nt - 2 * cs.collapses);
+  EXPECT_EQ(m.normals.size(), m.positions.size());
+  EXPECT_EQ(m.triangleMaterial.size(), m.triangleCount());
+  test::expectClosedManifoldOutward(m, "collapsed");
+  EXPECT_EQ(mesh::analyzeTopology(m).euler, 2);
+  // Nothing to do on a mesh without pairs: untouched.
+  mesh::Mesh clean = r.mesh;
+  const mesh::CollapseStats none = mesh::collapseRemainingIntersections(clean, 4.0 * r.h);
+  EXPECT_EQ(none.collapses, 0u);
+  EXPECT_EQ(clean.indices, r.mesh.indices);
+}

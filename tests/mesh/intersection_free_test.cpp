@@ -42,10 +42,6 @@ mesh::Mesh weldedByPosition(const mesh::Mesh& m, size_t* distinct) {
 
 using Case = std::tuple<std::string, std::string, int>;  // scene, method, resolution
 
-bool knownGap(const std::string& name, const std::string& method, int resolution) {
-  return name == "mandelbulb.json" && method == "dc" && resolution >= 128;
-}
-
 class IntersectionFree : public ::testing::TestWithParam<Case> {};
 
 TEST_P(IntersectionFree, ClosedManifoldAfterWeldingNoCoincidentVertices) {
@@ -59,13 +55,7 @@ TEST_P(IntersectionFree, ClosedManifoldAfterWeldingNoCoincidentVertices) {
   const validate::TopologyReport t = validate::analyzeTopology(r.mesh);
   // The repair's own count of what it could not remove agrees with CGAL's.
   EXPECT_EQ(t.selfIntersections, r.report.contour->remainingIntersections) << what;
-  if (knownGap(name, method, resolution)) {
-    // Known gap: the fractal's sub-voxel crumbs at 128 and 256 leave a handful of pairs (5 and 11
-    // of 11,551 and more found) where neither the fallbacks, nor flips, nor smoothing help.
-    EXPECT_LE(t.selfIntersections, 16u) << what;
-  } else {
-    EXPECT_EQ(t.selfIntersections, 0u) << what;
-  }
+  EXPECT_EQ(t.selfIntersections, 0u) << what;
   EXPECT_EQ(t.degenerateTriangles, 0u) << what;
   size_t distinct = 0;
   const mesh::Topology w = mesh::analyzeTopology(weldedByPosition(r.mesh, &distinct));
