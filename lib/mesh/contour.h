@@ -61,7 +61,7 @@ struct ContourStats {
   uint64_t splitLoops = 0;        ///< dc loops split to keep the mesh manifold
   uint64_t unresolvedEdges = 0;   ///< crossings whose four cells were not all found (should be 0)
   uint64_t thinPossible = 0;      ///< same-sign edges whose end distances do not cover the edge
-  uint64_t thinDetected = 0;      ///< of those, edges whose midpoint has the other sign (missed features)
+  uint64_t thinDetected = 0;      ///< of those, edges whose midpoint is over 0.02 voxel on the other side (missed features)
   std::optional<Aabb> thinBoxWS;  ///< world-space box of those midpoints (when thinDetected > 0)
   /// Up to 256 of those midpoints, in leaf order (the same for every thread count): where to look.
   std::vector<Vec3f> thinSamples;

@@ -94,14 +94,23 @@ uint32_t numberLowEdges(LeafData& L, const Neighbourhood& N, const SignRows& S, 
   return count;
 }
 
-/// Evaluates the thin-feature candidates: a midpoint of the other sign (by more than rounding)
-/// is a feature the grid missed.
+/// A missed sign change counts when the midpoint is at least this many voxels on the other side:
+/// a shallower one is the surface grazing the edge (a cap 0.01 voxel deep on blob.json's torus
+/// at 128), which moves the mesh by less than the meshers' own error and that a finer voxel would
+/// only move elsewhere.
+constexpr double kThinDepthVoxels = 0.02;
+
+/// Evaluates the thin-feature candidates: a midpoint of the other sign (by more than
+/// kThinDepthVoxels) is a feature the grid missed.
 void checkThin(const Context& ctx, size_t li, Scratch& t, const ThinCandidates& thin, LeafData& L) {
   if (!ctx.program || thin.mx.empty()) return;
   t.d.resize(thin.mx.size());
   ctx.progFor(li).eval(thin.mx.data(), thin.my.data(), thin.mz.data(), thin.mx.size(), t.d.data(), *t.ws);
+  // The grid holds the clipped field max(f, box(bounds)): its midpoints must be too, or every
+  // edge on a face of the bounds where the solid is cut would count as a missed feature.
+  if (ctx.clip) grid::clipToBox(*ctx.clip, thin.mx.data(), thin.my.data(), thin.mz.data(), thin.mx.size(), t.d.data());
   for (size_t i = 0; i < thin.mx.size(); ++i)
-    if ((t.d[i] < 0.0f) != (thin.md[i] < 0.0f) && std::abs(double(t.d[i])) > 1e-3 * ctx.h) {
+    if ((t.d[i] < 0.0f) != (thin.md[i] < 0.0f) && std::abs(double(t.d[i])) > kThinDepthVoxels * ctx.h) {
       L.thinDetected++;
       L.thinPoints.emplace_back(thin.mx[i], thin.my[i], thin.mz[i]);
     }

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "core/math.h"
 #include "core/process.h"
 
 namespace sdfkit {
@@ -27,6 +28,16 @@ namespace {
 std::string lower(std::string s) {
   for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
   return s;
+}
+
+/// True when some triangle has non-zero area (the area formula of the surface sampling).
+bool hasArea(const mesh::Mesh& m) {
+  for (size_t t = 0; t < m.triangleCount(); ++t) {
+    const Vec3 a(m.positions[m.indices[t * 3]]), b(m.positions[m.indices[t * 3 + 1]]),
+        c(m.positions[m.indices[t * 3 + 2]]);
+    if (glm::length(glm::cross(b - a, c - a)) > 0.0) return true;
+  }
+  return false;
 }
 
 /// One input, loaded. Not movable: the Field points into it.
@@ -72,6 +83,11 @@ std::unique_ptr<Loaded> load(const std::string& path, const sdf::CustomResolver&
     in->mesh = io::readMesh(path);
     if (in->mesh.triangleCount() == 0)
       throw Error(ErrorKind::InvalidInput, path + ": the mesh has no triangles; expected a triangle mesh to measure");
+    // Nothing to measure is never reported as 0 (docs/validation.md, exit codes): a mesh whose
+    // triangles all have zero area is refused here, for a topology report as for a comparison.
+    if (!hasArea(in->mesh))
+      throw Error(ErrorKind::InvalidInput,
+                  path + ": the mesh has no triangle of non-zero area; expected a surface to measure");
     i.triangles = in->mesh.triangleCount();
     i.vertices = in->mesh.vertexCount();
   } else {

@@ -43,3 +43,20 @@ TEST(ThinFeatures, TheWarningNamesThePlateAndItsBoxAndAVoxelSize) {
   std::snprintf(half, sizeof half, "voxel_size %.4g", h / 2);
   EXPECT_NE(w.find(half), std::string::npos) << w;
 }
+
+// Warnings only where something is missed (issue 18): a half-space clipped to its bounds (the
+// grid holds max(f, box) on the bounds' faces, and so must the midpoints checked), and the
+// README's blob example at 128, whose torus grazes one cell edge by 0.01 voxel.
+TEST(ThinFeatures, NoWarningForAClippedPlaneOrTheBlobExample) {
+  const std::string path = test::tmpPath("clipped_plane.json");
+  test::writeFile(path, R"({"bounds": {"min": [-1, -1, -1], "max": [1, 1, 1]}, "sdf": {"type": "plane"}})");
+  for (const std::string& scene : {path, std::string(SDFKIT_SOURCE_DIR) + "/data/scenes/blob.json"}) {
+    MeshOptions o;
+    o.resolution = scene == path ? 64 : 128;
+    MeshResult r = meshScene(loadScene(scene), o);
+    ASSERT_TRUE(r.report.contour);
+    EXPECT_GT(r.report.contour->thinPossible, 0u) << scene;  // candidates were checked
+    EXPECT_EQ(r.report.contour->thinDetected, 0u) << scene;
+    for (const std::string& w : r.report.warnings) ADD_FAILURE() << scene << ": " << w;
+  }
+}
