@@ -135,6 +135,21 @@ foreach(_block IN LISTS _api_blocks)
            WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/api_examples/run_${_api_i})
 endforeach()
 
+# Docs that cannot drift (issue 18): every command block of README.md and docs/*.md runs, in a
+# folder of its own, and the figures its doc-check comment names are compared with what the
+# command prints (tests/docs/check_doc_commands.py, docs/testing.md); blocks without a comment
+# fail. About 30 s on the 2-core machine. docs_checker: the checker's own failures, on small docs.
+if(DEFINED Python_EXECUTABLE)
+  set(_docs_python ${Python_EXECUTABLE})
+else()
+  set(_docs_python python3)
+endif()
+add_test(NAME docs_commands COMMAND ${_docs_python} ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_doc_commands.py
+         --binary $<TARGET_FILE:sdfkit> --source ${PROJECT_SOURCE_DIR} --build ${PROJECT_BINARY_DIR} --min-commands 40)
+add_test(NAME docs_checker COMMAND ${_docs_python} ${CMAKE_CURRENT_SOURCE_DIR}/docs/test_check_doc_commands.py)
+set_tests_properties(docs_commands docs_checker PROPERTIES TIMEOUT 300 ENVIRONMENT
+  "TMPDIR=${CMAKE_CURRENT_BINARY_DIR}/tmp;SDFKIT_BINARY=$<TARGET_FILE:sdfkit>;SDFKIT_SOURCE_DIR=${PROJECT_SOURCE_DIR};PYTHONDONTWRITEBYTECODE=1")
+
 # The Python module (python/): its own tests, and the docs' defaults against the node table.
 if(SDFKIT_WITH_PYTHON)
   foreach(t test_module test_custom test_mesh_nodes test_docs_defaults test_docs_examples test_queries test_tiles)

@@ -47,7 +47,7 @@ struct SampleStats {
   uint64_t leavesEvaluated = 0; ///< leaves whose 512 voxels were evaluated
   uint64_t insideTiles = 0;     ///< interior tiles written (all levels)
   uint64_t activeVoxels = 0;
-  uint64_t denseVoxels = 0;     ///< voxels of the index box (what a dense grid would evaluate)
+  uint64_t denseVoxels = 0;     ///< voxels of the index box (--dense evaluates the whole leaves over it: more)
   double meanInstructionsPerLeaf = 0.0;  ///< after pruning (0 when pruning was not used)
   double seconds = 0.0;
 };

@@ -21,9 +21,21 @@ binary under test). A command without clauses must exit 0. Clauses (docs/testing
     json:PATH=VALUE[±TOL]               stdout parsed as JSON (or a stream of JSON values, as jq
                                         prints them: PATH then starts with [i]); PATH a.b[0].c;
                                         also <, <=, >, >= instead of =
-    stdout:"REGEX"=VALUE[±TOL]          the first group of REGEX's first match (stderr:, out: too)
+    stdout:"REGEX"=VALUE[±TOL]          the first group of REGEX's first match (stderr:, out:, and
+                                        file:PATH:"REGEX" in a file the command wrote)
     stdout~="TEXT"  stdout!~="TEXT"     TEXT is (is not) in stdout (stderr~, out~: both streams)
-    file:PATH                           the command wrote PATH (not empty)
+    file:PATH  !file:PATH               the command wrote PATH (not empty); PATH does not exist
+    output=below                        the fenced block between this block and the comment is an
+                                        excerpt of the command's output (stdout and stderr): its
+                                        lines, in order, with equal numbers (or within tol=X[%])
+    output=shown                        the same for the lines after the command in a `$ ` transcript
+    output-of="CMD"                     the fenced block just above is CMD's output (the comment
+                                        then annotates that block, which is not run)
+    requires="GLOB"                     run only when GLOB matches in the command's folder (e.g. the
+                                        Python module under build/python), else report a skip
+    synopsis                            a usage line: not run; every --option in it must be one
+                                        that `sdfkit COMMAND --help` lists
+    size:PATH=VALUE[±TOL]               the size of PATH in bytes (also <, <=, >, >=)
 
 VALUE is a number as the docs write it (commas allowed), true, false, null or "text". Without
 ±TOL a number means what it says to its last digit (0.085 is [0.0845, 0.0855]); ±TOL is absolute
@@ -210,10 +222,21 @@ def unquote(s):
 
 def parse_clauses(text, where):
     """One command's clauses -> dict with exit, skip, checks."""
-    spec = {"exit": 0, "skip": None, "checks": [], "synopsis": False, "output": None, "tol": None}
+    spec = {"exit": 0, "skip": None, "checks": [], "synopsis": False, "output": None, "tol": None, "requires": None}
     for w in tokenize(text, where):
         if w == "skip":
             spec["skip"] = spec["skip"] or ""
+            continue
+        m = re.fullmatch(r'requires=(".*")', w)
+        if m:
+            spec["requires"] = unquote(m.group(1))
+            continue
+        if w == "output=shown":
+            spec["output"] = "shown"
+            continue
+        m = re.fullmatch(r"!file:(\S+)", w)
+        if m:
+            spec["checks"].append(("nofile", m.group(1)))
             continue
         if w == "output=below":
             spec["output"] = "below"
@@ -242,7 +265,7 @@ def parse_clauses(text, where):
         if m:
             spec["checks"].append(("contains", m.group(1), m.group(2) == "!", unquote(m.group(3))))
             continue
-        m = re.fullmatch(r'(stdout|stderr|out):(".*")(<=|>=|=|<|>)([^"]*)', w)
+        m = re.fullmatch(r'(stdout|stderr|out|file:[^:"]+):(".*")(<=|>=|=|<|>)(.*)', w)
         if m:
             rx = unquote(m.group(2))
             try:
@@ -254,6 +277,10 @@ def parse_clauses(text, where):
         m = re.fullmatch(r"json:([^<>=]+)(<=|>=|=|<|>)(.*)", w)
         if m:
             spec["checks"].append(("json", m.group(1), m.group(2), parse_value(m.group(3), where)))
+            continue
+        m = re.fullmatch(r"size:([^<>=]+)(<=|>=|=|<|>)(.*)", w)
+        if m:
+            spec["checks"].append(("size", m.group(1), m.group(2), parse_value(m.group(3), where)))
             continue
         m = re.fullmatch(r"file:(\S+)", w)
         if m:
@@ -315,6 +342,19 @@ def parse_annotation(block):
             if block.below is None:
                 raise DocError(f"{where}: output=below, but no fenced block between the commands and the comment")
             spec["output_lines"] = block.below.lines
+        elif spec["output"] == "shown":
+            # a transcript: the lines after the command's `$ ` line, up to the next one
+            line0 = block.commands[idx][0]
+            shown = []
+            for n, t in block.lines:
+                if n <= line0:
+                    continue
+                if t.lstrip().startswith("$ "):
+                    break
+                shown.append((n, t))
+            if not shown:
+                raise DocError(f"{where}: output=shown, but no output lines after the command at line {line0}")
+            spec["output_lines"] = shown
         elif spec["output"] == "self":
             raise DocError(f"{where}: output-of= must follow the output block it describes, without a command block")
     return specs, None
@@ -326,7 +366,7 @@ def check_quoted(block, doc_text, specs):
     ctx_plain = ctx.replace(",", "")
     for idx, spec in specs.items():
         for c in spec["checks"]:
-            val = c[-1] if c[0] in ("regex", "json") else None
+            val = c[-1] if c[0] in ("regex", "json", "size") else None
             if val and val[0] == "num":
                 lit = val[2].lstrip("+")
                 pat = r"(?<![\d.])" + re.escape(lit) + r"(?![\d])"
@@ -372,7 +412,7 @@ def compare(actual, op, val):
     t = tol * abs(v) / 100.0 if rel else tol
     ok = {"=": abs(actual - v) <= t + 1e-12 * abs(v), "<": actual < v, "<=": actual <= v,
           ">": actual > v, ">=": actual >= v}[op]
-    return ok, f"{actual:.6g}"
+    return ok, (f"{actual:,.0f}" if float(actual).is_integer() and abs(actual) < 1e15 else f"{actual:.6g}")
 
 
 def describe(val, op):
@@ -442,6 +482,12 @@ def run_checks(spec, res, cwd):
                         "found" if found else "not found"))
         elif c[0] == "regex":
             _, stream, rx, op, val = c
+            if stream.startswith("file:"):
+                try:
+                    with open(os.path.join(cwd, stream[5:]), encoding="utf-8", errors="replace") as f:
+                        streams[stream] = f.read()
+                except OSError:
+                    streams[stream] = ""
             m = re.search(rx, streams[stream], re.M)
             if not m:
                 out.append((f"{stream}:\"{rx}\" {describe(val, op)}", False, "no match"))
@@ -461,6 +507,17 @@ def run_checks(spec, res, cwd):
             except (ValueError, KeyError, IndexError, TypeError) as e:
                 ok, detail = False, f"no such value in stdout ({type(e).__name__})"
             out.append((f"json:{path} {describe(val, op)}", ok, detail))
+        elif c[0] == "size":
+            _, path, op, val = c
+            p = os.path.join(cwd, path)
+            if os.path.isfile(p):
+                ok, detail = compare(os.path.getsize(p), op, val)
+            else:
+                ok, detail = False, "no such file"
+            out.append((f"size:{path} {describe(val, op)}", ok, detail))
+        elif c[0] == "nofile":
+            ok = not os.path.exists(os.path.join(cwd, c[1]))
+            out.append((f"!file:{c[1]}", ok, "not written" if ok else "written"))
         elif c[0] == "file":
             p = os.path.join(cwd, c[1])
             ok = os.path.isfile(p) and os.path.getsize(p) > 0
@@ -490,8 +547,11 @@ def check_synopsis(block, line, cmd, spec, cwd, env, timeout):
             {"rc": 0, "stdout": "", "stderr": ""})
 
 
-def make_folder(tmp, source, binary):
+def make_folder(tmp, source, binary, build):
     shutil.copytree(os.path.join(source, "data"), os.path.join(tmp, "data"), symlinks=True)
+    if build and os.path.isdir(os.path.join(build, "python")):  # PYTHONPATH=build/python
+        os.makedirs(os.path.join(tmp, "build"), exist_ok=True)
+        os.symlink(os.path.join(build, "python"), os.path.join(tmp, "build", "python"))
     bindir = os.path.join(tmp, ".doc-check-bin")
     for d in (bindir, os.path.join(tmp, "build", "apps")):
         os.makedirs(d, exist_ok=True)
@@ -502,15 +562,18 @@ def make_folder(tmp, source, binary):
     return bindir
 
 
-def run_block(block, specs, source, binary, timeout):
+def run_block(block, specs, source, binary, build, timeout):
     rows = []
     with tempfile.TemporaryDirectory(prefix="doc-check-") as tmp:
-        bindir = make_folder(tmp, source, binary)
-        env = dict(os.environ, PATH=bindir + os.pathsep + os.environ.get("PATH", ""))
+        bindir = make_folder(tmp, source, binary, build)
+        env = dict(os.environ, PATH=bindir + os.pathsep + os.environ.get("PATH", ""), PYTHONDONTWRITEBYTECODE="1")
         for idx, (line, cmd) in enumerate(block.commands):
             spec = specs.get(idx) or parse_clauses("", block.where(line))
             if spec["skip"] is not None:
                 rows.append((block.where(line), cmd, "skip", spec["skip"], 0.0, []))
+                continue
+            if spec["requires"] and not glob.glob(os.path.join(tmp, spec["requires"])):
+                rows.append((block.where(line), cmd, "skip", f"{spec['requires']} is not there (requires=)", 0.0, []))
                 continue
             t0 = time.monotonic()
             if spec["synopsis"]:
@@ -536,8 +599,11 @@ def main(argv=None):
     ap.add_argument("--source", required=True, help="the source folder (README.md, docs/, data/)")
     ap.add_argument("--doc", action="append", help="markdown files to check, relative to --source "
                     "or absolute (default: README.md and docs/*.md)")
+    ap.add_argument("--build", help="the build folder: its python/ is build/python in the command's folder")
     ap.add_argument("--timeout", type=float, default=300, help="seconds per command")
     ap.add_argument("--list", action="store_true", help="only parse and list the commands")
+    ap.add_argument("--min-commands", type=int, default=0,
+                    help="fail when fewer commands than this ran (a scanner that finds nothing passes nothing)")
     a = ap.parse_args(argv)
     binary = os.path.abspath(a.binary)
     source = os.path.abspath(a.source)
@@ -576,7 +642,7 @@ def main(argv=None):
             for line, cmd in b.commands:
                 rows.append((b.where(line), cmd, "run", "", 0.0, []))
             continue
-        for r in run_block(b, specs, source, binary, a.timeout):
+        for r in run_block(b, specs, source, binary, a.build, a.timeout):
             rows.append(r)
             if r[2] == "FAIL":
                 failures.append(r)
@@ -605,6 +671,9 @@ def main(argv=None):
                 print(f"{where}: {short(cmd, 200)}: {desc}: measured {detail}", file=sys.stderr)
         tail = (res["stderr"].strip().split("\n") or [""])[-3:]
         print(f"{where}:   stderr: " + " | ".join(tail), file=sys.stderr)
+    if n_run < a.min_commands and not a.list:
+        print(f"doc-check: only {n_run} commands ran, expected at least {a.min_commands}", file=sys.stderr)
+        return 1
     return 1 if failures else 0
 
 
