@@ -3,7 +3,7 @@
 figures the docs quote are compared with what the command prints.
 
 A command block is a fenced block tagged sh, bash, shell or console, or an untagged block with a
-line that starts with `sdfkit WORD` (or `$ sdfkit`, `build/apps/sdfkit`). Every command block needs
+line that starts with `sdfkit WORD` (or `$ sdfkit`, `build/apps/sdfkit`, `scripts/X.sh`, `mpirun`). Every command block needs
 an annotation: an HTML comment after it (before the next command block), either
 
     <!-- doc-check: CLAUSES -->                  checks of the block's last command
@@ -58,7 +58,7 @@ import tempfile
 import time
 
 COMMAND_LANGS = {"sh", "bash", "shell", "console"}
-CMD_LINE = re.compile(r"^\s*(\$\s+)?(build/apps/)?sdfkit\s+[a-z-]")
+CMD_LINE = re.compile(r"^\s*(\$\s+)?((build/apps/)?sdfkit\s+[a-z-]|(\./)?scripts/\S+\.sh\b|mpirun\s)")
 FENCE = re.compile(r"^(\s*)```(\S*)\s*$")
 HEADING = re.compile(r"^#{1,6}\s")
 ANNOT_START = re.compile(r"^\s*<!--\s*doc-check\b")
