@@ -3,8 +3,9 @@
 figures the docs quote are compared with what the command prints.
 
 A command block is a fenced block tagged sh, bash, shell or console, or an untagged block with a
-line that starts with `sdfkit WORD` (or `$ sdfkit`, `build/apps/sdfkit`, `scripts/X.sh`, `mpirun`). Every command block needs
-an annotation: an HTML comment after it (before the next command block), either
+line that starts with `sdfkit WORD` (or `$ sdfkit`, `build/apps/sdfkit`, `scripts/X.sh`,
+`mpirun`). Every command block needs an annotation: an HTML comment after it (before the next
+command block), either
 
     <!-- doc-check: CLAUSES -->                  checks of the block's last command
     <!-- doc-check
@@ -25,6 +26,7 @@ binary under test). A command without clauses must exit 0. Clauses (docs/testing
                                         file:PATH:"REGEX" in a file the command wrote)
     stdout~="TEXT"  stdout!~="TEXT"     TEXT is (is not) in stdout (stderr~, out~: both streams)
     file:PATH  !file:PATH               the command wrote PATH (not empty); PATH does not exist
+    size:PATH=VALUE[±TOL]               the size of PATH in bytes (also <, <=, >, >=)
     output=below                        the fenced block between this block and the comment is an
                                         excerpt of the command's output (stdout and stderr): its
                                         lines, in order, with equal numbers (or within tol=X[%])
@@ -35,7 +37,6 @@ binary under test). A command without clauses must exit 0. Clauses (docs/testing
                                         Python module under build/python), else report a skip
     synopsis                            a usage line: not run; every --option in it must be one
                                         that `sdfkit COMMAND --help` lists
-    size:PATH=VALUE[±TOL]               the size of PATH in bytes (also <, <=, >, >=)
 
 VALUE is a number as the docs write it (commas allowed), true, false, null or "text". Without
 ±TOL a number means what it says to its last digit (0.085 is [0.0845, 0.0855]); ±TOL is absolute
@@ -659,6 +660,9 @@ def main(argv=None):
             print(f"{'':<38}skip: {reason}")
         for desc, ok, detail in results:
             print(f"{'':<38}{'ok  ' if ok else 'FAIL'} {desc}: {detail}")
+    if a.list:
+        print(f"\n{sum(r[2] == 'run' for r in rows)} commands to run, {sum(r[2] == 'skip' for r in rows)} skipped")
+        return 0
     n_run = sum(r[2] in ("ok", "FAIL") for r in rows)
     n_checks = sum(len(r[5]) for r in rows)
     n_skip = sum(r[2] == "skip" for r in rows)
@@ -671,7 +675,7 @@ def main(argv=None):
                 print(f"{where}: {short(cmd, 200)}: {desc}: measured {detail}", file=sys.stderr)
         tail = (res["stderr"].strip().split("\n") or [""])[-3:]
         print(f"{where}:   stderr: " + " | ".join(tail), file=sys.stderr)
-    if n_run < a.min_commands and not a.list:
+    if n_run < a.min_commands:
         print(f"doc-check: only {n_run} commands ran, expected at least {a.min_commands}", file=sys.stderr)
         return 1
     return 1 if failures else 0
