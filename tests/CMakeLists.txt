@@ -138,7 +138,7 @@ endforeach()
 # Docs that cannot drift (issue 18): every command block of README.md and docs/*.md runs, in a
 # folder of its own, and the figures its doc-check comment names are compared with what the
 # command prints (tests/docs/check_doc_commands.py, docs/testing.md); blocks without a comment
-# fail. About 30 s on the 2-core machine. docs_checker: the checker's own failures, on small docs.
+# fail. 24-47 s on the 2-core machine (load-dependent). docs_checker: the checker's own failures.
 if(DEFINED Python_EXECUTABLE)
   set(_docs_python ${Python_EXECUTABLE})
 else()

@@ -608,6 +608,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     binary = os.path.abspath(a.binary)
     source = os.path.abspath(a.source)
+    build = os.path.abspath(a.build) if a.build else None
     docs = a.doc or ["README.md"] + sorted(os.path.relpath(p, source) for p in glob.glob(os.path.join(source, "docs", "*.md")))
 
     plan, problems = [], []
@@ -643,7 +644,7 @@ def main(argv=None):
             for line, cmd in b.commands:
                 rows.append((b.where(line), cmd, "run", "", 0.0, []))
             continue
-        for r in run_block(b, specs, source, binary, a.build, a.timeout):
+        for r in run_block(b, specs, source, binary, build, a.timeout):
             rows.append(r)
             if r[2] == "FAIL":
                 failures.append(r)
