@@ -263,6 +263,7 @@ MeshOptions meshOptionsFrom(const py::dict& d) {
     else if (k == "threads") o.threads = v.cast<int>();
     else if (k == "max_memory") o.maxMemory = v.cast<uint64_t>();
     else if (k == "vertex_colors") o.vertexColors = v.cast<bool>();
+    else if (k == "repair") o.repair = v.cast<bool>();
     else throw py::type_error("mesh: unknown option '" + k + "'");
   }
   return o;

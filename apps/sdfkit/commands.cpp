@@ -71,6 +71,7 @@ std::string cliMessage(const Error& e) {
       size_t slash = opt.find('/', start);
       std::string part = opt.substr(start, slash == std::string::npos ? std::string::npos : slash - start);
       for (char& c : part) if (c == '_') c = '-';
+      if (part == "repair") part = "no-repair";  // the only spelling of repair = false on the command line
       flags += (flags.empty() ? "--" : "/--") + part;
       if (slash == std::string::npos) break;
       start = slash + 1;
@@ -145,6 +146,7 @@ MeshOptions meshOptionsOf(const MeshArgs& a) {
   o.selfIntersections = a.selfIntersections;
   o.threads = a.threads;
   o.vertexColors = a.vertexColors;
+  o.repair = a.repair;
   return o;
 }
 

@@ -36,6 +36,7 @@ struct MeshArgs {
   bool quantize = false;     ///< .glb/.gltf: KHR_mesh_quantization
   bool compress = false;     ///< .glb/.gltf: EXT_meshopt_compression
   bool vertexColors = false; ///< .glb/.gltf: COLOR_0 from the scene's blended materials
+  bool repair = true;        ///< dc/mc: remove self-intersections (--no-repair: off)
   std::string preview;       ///< also write a browser preview (.html); empty = none
   std::string tiles;         ///< "NX,NY,NZ" (docs/scale-out.md); empty = untiled
   std::optional<int> tileSize;   ///< cells per tile side

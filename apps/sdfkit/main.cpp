@@ -49,6 +49,8 @@ CLI::App* addMeshCommand(CLI::App& app, sdfkit::app::MeshArgs& meshArgs) {
   mesh->add_flag("--json", meshArgs.json, "Print one JSON report on stdout");
   mesh->add_flag("--topology", meshArgs.topology,
                  "Report closedness, manifoldness, volume, area and self-intersecting triangle pairs");
+  mesh->add_flag("!--no-repair", meshArgs.repair,
+                 "dc/mc: skip the verified self-intersection repair (about halves the mesh stage; the mesh may then self-intersect)");
   mesh->add_flag("--self-intersections", meshArgs.selfIntersections,
                  "Count self-intersecting triangle pairs of the result (CGAL; in --json as self_intersections)");
   mesh->add_flag("--ascii", meshArgs.asciiOutput, "Write .ply and .stl as text");

@@ -224,6 +224,8 @@ void validateMeshOptions(const MeshOptions& o, MeshInput input) {
   if (o.decimate && (!(o.decimate->value >= 0.0) || !std::isfinite(o.decimate->value)))
     throwOptionError("decimate", "expected a non-negative finite length");
   if (o.weld && !o.clean) throwOptionError("weld", "merges vertices as part of cleaning; it does nothing without clean");
+  if (!o.repair && o.method == MeshMethod::Vdb)
+    throwOptionError("repair", "applies to methods dc and mc; method vdb's output is not repaired");
   if (o.maxMemory && *o.maxMemory == 0) throwOptionError("max_memory", "expected a positive size such as 4G or 512M");
   if (input == MeshInput::LevelSet) {
     const char* own = "does not apply to a level set input (the level set has its own voxel size and band)";
@@ -274,6 +276,7 @@ mesh::Mesh runMesher(grid::LevelSet levelSet, const eval::Program* program, cons
   }
   mesh::ContourOptions co;
   co.materials = materials;
+  co.repairIntersections = o.repair;
   if (program) co.clipBoundsWS = r.boundsWS;  // the sampled field is max(f, box)
   mesh::ContourStats cs;
   mesh::Mesh m = mesh::contourLevelSet(std::move(levelSet), program,

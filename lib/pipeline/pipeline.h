@@ -180,6 +180,11 @@ struct MeshOptions {
   /// them (eval::Program::evalMaterials at each vertex); scenes only. The glTF writer stores
   /// them as COLOR_0; the other formats ignore them.
   bool vertexColors = false;
+  /// "repair": dc and mc find their self-intersecting triangle pairs and remove them by a verified
+  /// local repair (docs/meshing.md); it costs about as much as the rest of the mesh stage. false:
+  /// the mesher's own output, closed and 2-manifold but possibly self-intersecting (vdb: must stay
+  /// true; its output is not repaired).
+  bool repair = true;
 };
 
 /// What a mesh job reads: options that do not apply to it are errors (resolution of a .vdb).

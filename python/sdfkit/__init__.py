@@ -188,7 +188,8 @@ class Node:
         Options as MeshOptions / `sdfkit mesh`: half_width, adaptivity, clean, weld,
         decimate (world units) or decimate_voxels, max_triangles, topology, threads,
         max_memory (bytes; a job estimated above it raises MemoryError before allocating),
-        vertex_colors (Mesh.colors: the blended base colour per vertex; COLOR_0 in glTF)."""
+        vertex_colors (Mesh.colors: the blended base colour per vertex; COLOR_0 in glTF),
+        repair (dc/mc, default True: remove self-intersections; False skips the repair)."""
         opts = dict(options, voxel_size=voxel_size, resolution=resolution, method=method)
         return Mesh(self._core().mesh(opts))
 

@@ -165,3 +165,25 @@ TEST(Cli, EvalRandomIsSeededAndBadLinesAreNamed) {
   EXPECT_EQ(stdinRun.code, 2);
   EXPECT_NE(stdinRun.err.find("<stdin>: line 1"), std::string::npos) << stdinRun.err;
 }
+
+// --no-repair skips dc's self-intersection repair: the raw gyroid mesh at 64 self-intersects,
+// the repaired one does not; vdb refuses the option (it has no repair), before any work.
+TEST(Cli, NoRepairSkipsTheSelfIntersectionRepair) {
+  const std::string scene = test::scenePath("gyroid.json");
+  const std::string a = test::tmpPath("norepair_raw.glb"), b = test::tmpPath("norepair_fixed.glb");
+  Result raw = run("mesh " + scene + " --resolution 64 --no-repair --self-intersections --json -o " + a);
+  ASSERT_EQ(raw.code, 0) << raw.err;
+  Result fixed = run("mesh " + scene + " --resolution 64 --self-intersections --json -o " + b);
+  ASSERT_EQ(fixed.code, 0) << fixed.err;
+  auto jr = nlohmann::json::parse(raw.out), jf = nlohmann::json::parse(fixed.out);
+  EXPECT_GT(jr.at("self_intersections").get<int>(), 0);
+  EXPECT_EQ(jr.at("mesh_detail").at("intersecting_pairs_repaired").get<int>(), 0);
+  EXPECT_EQ(jf.at("self_intersections").get<int>(), 0);
+  EXPECT_GT(jf.at("mesh_detail").at("intersecting_pairs_repaired").get<int>(), 0);
+  const std::string c = test::tmpPath("norepair_vdb.glb");
+  Result vdb = run("mesh " + scene + " --resolution 64 --method vdb --no-repair -o " + c);
+  EXPECT_EQ(vdb.code, 2);
+  EXPECT_NE(vdb.err.find("--no-repair: applies to methods dc and mc; method vdb's output is not repaired"), std::string::npos)
+      << vdb.err;
+  EXPECT_FALSE(fs::exists(c));
+}

@@ -144,6 +144,19 @@ class Pipeline(unittest.TestCase):
                         "--resolution", "40"], check=True, capture_output=True)
         self.assertEqual(sha(self.path("py.glb")), sha(self.path("cli.glb")))
 
+    def test_repair_false_gives_the_cli_no_repair_bytes(self):
+        scene = os.path.join(SRC, "data", "scenes", "gyroid.json")
+        raw = sdfkit.load(scene).mesh(resolution=48, repair=False)
+        fixed = sdfkit.load(scene).mesh(resolution=48)
+        self.assertEqual(raw.report["mesh_detail"]["intersecting_pairs_repaired"], 0)
+        self.assertGreater(fixed.report["mesh_detail"]["intersecting_pairs_repaired"], 0)
+        raw.save(self.path("raw.glb"))
+        subprocess.run([CLI, "mesh", scene, "-o", self.path("cli_raw.glb"), "--resolution", "48", "--no-repair"],
+                       check=True, capture_output=True)
+        self.assertEqual(sha(self.path("raw.glb")), sha(self.path("cli_raw.glb")))
+        with self.assertRaises(ValueError):
+            sdfkit.load(scene).mesh(resolution=16, method="vdb", repair=False)
+
     def test_compact_gltf_keywords_give_the_cli_bytes(self):
         scene = os.path.join(SRC, "data", "scenes", "materials.json")
         m = sdfkit.load(scene).mesh(resolution=40, vertex_colors=True)
