@@ -366,163 +366,188 @@ Box3 triangleBox(const Mesh& m, uint32_t t) {
   return b;
 }
 
-}  // namespace
-
-CollapseStats collapseRemainingIntersections(Mesh& m, double reach, int maxCollapses) {
-  CollapseStats st;
-  std::vector<TrianglePair> pairs = selfIntersectingPairs(m);
-  st.initialPairs = pairs.size();
-  if (pairs.empty()) return st;
-  const size_t nt = m.triangleCount();
-  // The neighbourhood: every triangle whose box meets a pair triangle's box grown by `reach`.
-  std::vector<Box3> grown;
-  for (const TrianglePair& p : pairs)
-    for (uint32_t t : {p.a, p.b}) {
-      Box3 b = triangleBox(m, t);
-      grown.push_back({b.lo - Vec3(reach), b.hi + Vec3(reach)});
-    }
-  std::vector<uint32_t> near;
-  for (size_t t = 0; t < nt; ++t) {
-    const Box3 b = triangleBox(m, uint32_t(t));
-    for (const Box3& g : grown)
-      if (g.overlaps(b)) {
-        near.push_back(uint32_t(t));
-        break;
+/// The edge collapses of collapseRemainingIntersections, over the triangles near the pairs.
+class EdgeCollapser {
+ public:
+  EdgeCollapser(Mesh& m, const std::vector<TrianglePair>& pairs, double reach) : m_(m), removed_(m.triangleCount(), 0) {
+    // The neighbourhood: every triangle whose box meets a pair triangle's box grown by `reach`.
+    std::vector<Box3> grown;
+    for (const TrianglePair& p : pairs)
+      for (uint32_t t : {p.a, p.b}) {
+        const Box3 b = triangleBox(m, t);
+        grown.push_back({b.lo - Vec3(reach), b.hi + Vec3(reach)});
       }
+    for (size_t t = 0; t < m.triangleCount(); ++t) {
+      const Box3 b = triangleBox(m, uint32_t(t));
+      if (std::any_of(grown.begin(), grown.end(), [&](const Box3& g) { return g.overlaps(b); })) near_.push_back(uint32_t(t));
+    }
+    for (uint32_t t : near_)
+      for (int k = 0; k < 3; ++k) fan_[corner(t, k)].push_back(t);
   }
-  std::vector<uint8_t> removed(nt, 0);
-  // Vertex -> live triangles of the neighbourhood (the collapses stay inside it: an edge of a
-  // pair triangle, whose fans are within `reach` of the pair when reach exceeds an edge).
-  std::unordered_map<uint32_t, std::vector<uint32_t>> fan;
-  for (uint32_t t : near)
-    for (int k = 0; k < 3; ++k) fan[m.indices[3 * size_t(t) + k]].push_back(t);
-  auto pairsOf = [&](uint32_t t) {  // intersecting partners of t among the live neighbourhood
+
+  /// Rounds over the live triangles that still intersect, until none is left, no collapse helps
+  /// or `maxCollapses` have been made; returns the collapses.
+  size_t run(size_t maxCollapses) {
+    size_t collapses = 0;
+    for (bool progress = true; progress && collapses < maxCollapses;) {
+      progress = false;
+      std::vector<uint32_t> bad;
+      for (uint32_t t : near_)
+        if (!removed_[t] && partners(t) > 0) bad.push_back(t);
+      for (uint32_t t : bad)
+        if (!removed_[t] && partners(t) > 0 && collapseAnEdgeOf(t)) ++collapses, progress = true;
+    }
+    return collapses;
+  }
+
+  const std::vector<uint8_t>& removed() const { return removed_; }
+
+ private:
+  uint32_t& corner(uint32_t t, int k) { return m_.indices[3 * size_t(t) + size_t(k)]; }
+  bool holds(uint32_t t, uint32_t v) { return corner(t, 0) == v || corner(t, 1) == v || corner(t, 2) == v; }
+  bool intersect(uint32_t a, uint32_t b) {
+    return triangleBox(m_, a).overlaps(triangleBox(m_, b)) && trianglesIntersect(m_, a, b);
+  }
+  /// Intersecting partners of t among the live neighbourhood.
+  size_t partners(uint32_t t) {
     size_t n = 0;
-    const Box3 bt = triangleBox(m, t);
-    for (uint32_t s : near)
-      if (s != t && !removed[s] && triangleBox(m, s).overlaps(bt) && trianglesIntersect(m, t, s)) ++n;
+    for (uint32_t s : near_) n += s != t && !removed_[s] && intersect(t, s);
     return n;
-  };
-  auto countAround = [&](const std::vector<uint32_t>& ts) {  // pairs with a triangle of ts (each once)
+  }
+  /// Intersecting pairs with at least one triangle in ts (each pair once).
+  size_t pairsAround(const std::vector<uint32_t>& ts) {
     size_t n = 0;
     for (size_t i = 0; i < ts.size(); ++i) {
-      n += pairsOf(ts[i]);
-      for (size_t j = 0; j < i; ++j)  // counted from both sides: take one back
-        if (triangleBox(m, ts[i]).overlaps(triangleBox(m, ts[j])) && trianglesIntersect(m, ts[i], ts[j])) --n;
+      n += partners(ts[i]);
+      for (size_t j = 0; j < i; ++j) n -= intersect(ts[i], ts[j]);  // counted from both sides
     }
     return n;
-  };
-  bool progress = true;
-  while (progress && st.collapses < size_t(maxCollapses)) {
-    progress = false;
-    std::vector<uint32_t> bad;
-    for (uint32_t t : near)
-      if (!removed[t] && pairsOf(t) > 0) bad.push_back(t);
-    if (bad.empty()) break;
-    for (uint32_t t : bad) {
-      if (removed[t] || pairsOf(t) == 0) continue;
-      // Its edges, shortest first; for each, the midpoint and either end as the merged position.
-      uint32_t v[3] = {m.indices[3 * size_t(t)], m.indices[3 * size_t(t) + 1], m.indices[3 * size_t(t) + 2]};
-      int order[3] = {0, 1, 2};
-      auto len = [&](int k) { return glm::length(Vec3(m.positions[v[(k + 1) % 3]]) - Vec3(m.positions[v[k]])); };
-      std::sort(order, order + 3, [&](int a, int b) { return len(a) < len(b); });
-      bool done = false;
-      for (int k : order) {
-        const uint32_t u = v[k], w = v[(k + 1) % 3];
-        // Link condition: u and w share exactly the two opposite vertices, so the result stays a
-        // closed 2-manifold.
-        std::vector<uint32_t> nu, nw;
-        for (uint32_t s : fan[u])
-          if (!removed[s])
-            for (int j = 0; j < 3; ++j) nu.push_back(m.indices[3 * size_t(s) + j]);
-        for (uint32_t s : fan[w])
-          if (!removed[s])
-            for (int j = 0; j < 3; ++j) nw.push_back(m.indices[3 * size_t(s) + j]);
-        std::sort(nu.begin(), nu.end()), nu.erase(std::unique(nu.begin(), nu.end()), nu.end());
-        std::sort(nw.begin(), nw.end()), nw.erase(std::unique(nw.begin(), nw.end()), nw.end());
-        std::vector<uint32_t> common;
-        std::set_intersection(nu.begin(), nu.end(), nw.begin(), nw.end(), std::back_inserter(common));
-        common.erase(std::remove_if(common.begin(), common.end(), [&](uint32_t x) { return x == u || x == w; }), common.end());
-        std::vector<uint32_t> both, changed;  // triangles holding the edge; those holding w only
-        for (uint32_t s : fan[w]) {
-          if (removed[s]) continue;
-          const uint32_t* sv = &m.indices[3 * size_t(s)];
-          (sv[0] == u || sv[1] == u || sv[2] == u ? both : changed).push_back(s);
-        }
-        if (common.size() != 2 || both.size() != 2 || nu.size() + nw.size() < 10) continue;
-        std::vector<uint32_t> around = changed;  // every live triangle whose corners change or move
-        for (uint32_t s : fan[u])
-          if (!removed[s] && std::find(both.begin(), both.end(), s) == both.end()) around.push_back(s);
-        std::vector<uint32_t> before = around;
-        before.insert(before.end(), both.begin(), both.end());
-        const size_t pairsBefore = countAround(before);
-        const Vec3f pu = m.positions[u], pw = m.positions[w];
-        const Vec3f candidates[3] = {Vec3f(0.5f * (pu + pw)), pu, pw};
-        for (const Vec3f& q : candidates) {
-          // Apply: w -> u in its triangles, u at q, the edge's two triangles gone.
-          for (uint32_t s : changed)
-            for (int j = 0; j < 3; ++j)
-              if (m.indices[3 * size_t(s) + j] == w) m.indices[3 * size_t(s) + j] = u;
-          for (uint32_t s : both) removed[s] = 1;
-          m.positions[u] = q;
-          bool ok = true;
-          for (uint32_t s : around) {
-            const uint32_t* sv = &m.indices[3 * size_t(s)];
-            const double a = doubleArea(m.positions[sv[0]], m.positions[sv[1]], m.positions[sv[2]]);
-            ok = ok && a > 1e-12 * (1.0 + glm::dot(Vec3(m.positions[sv[0]]), Vec3(m.positions[sv[0]])));
-          }
-          for (uint32_t x : nu)
-            ok = ok && (x == u || m.positions[x] != q);
-          for (uint32_t x : nw)
-            ok = ok && (x == w || x == u || m.positions[x] != q);
-          if (ok && countAround(around) < pairsBefore) {
-            for (uint32_t s : changed) fan[u].push_back(s);
-            st.collapses++;
-            done = progress = true;
-            break;
-          }
-          for (uint32_t s : changed)  // undo
-            for (int j = 0; j < 3; ++j)
-              if (m.indices[3 * size_t(s) + j] == u && std::find(fan[u].begin(), fan[u].end(), s) == fan[u].end())
-                m.indices[3 * size_t(s) + j] = w;
-          for (uint32_t s : both) removed[s] = 0;
-          m.positions[u] = pu;
-        }
-        if (done) break;
+  }
+  /// The vertices of v's live triangles (v included), sorted.
+  std::vector<uint32_t> ring(uint32_t v) {
+    std::vector<uint32_t> r;
+    for (uint32_t s : fan_[v])
+      if (!removed_[s])
+        for (int j = 0; j < 3; ++j) r.push_back(corner(s, j));
+    std::sort(r.begin(), r.end());
+    r.erase(std::unique(r.begin(), r.end()), r.end());
+    return r;
+  }
+
+  /// Tries t's edges, shortest first, each merged at its midpoint or at either end; keeps the first
+  /// collapse that is allowed and lowers the pairs around it.
+  bool collapseAnEdgeOf(uint32_t t) {
+    const uint32_t v[3] = {corner(t, 0), corner(t, 1), corner(t, 2)};
+    auto len = [&](int k) { return glm::length(Vec3(m_.positions[v[(k + 1) % 3]]) - Vec3(m_.positions[v[k]])); };
+    int order[3] = {0, 1, 2};
+    std::sort(order, order + 3, [&](int a, int b) { return len(a) < len(b); });
+    for (int k : order)
+      if (collapse(v[k], v[(k + 1) % 3])) return true;
+    return false;
+  }
+
+  /// Collapses edge (u, w) into u when that is allowed and lowers the pairs around it.
+  bool collapse(uint32_t u, uint32_t w) {
+    const std::vector<uint32_t> nu = ring(u), nw = ring(w);
+    // Link condition: u and w share exactly the two opposite vertices, so the mesh stays a
+    // closed 2-manifold (and not a tetrahedron folded flat: at least 10 ring entries).
+    std::vector<uint32_t> common;
+    std::set_intersection(nu.begin(), nu.end(), nw.begin(), nw.end(), std::back_inserter(common));
+    common.erase(std::remove_if(common.begin(), common.end(), [&](uint32_t x) { return x == u || x == w; }), common.end());
+    std::vector<uint32_t> edge, moved;  // the two triangles of the edge; w's other triangles
+    for (uint32_t s : fan_[w])
+      if (!removed_[s]) (holds(s, u) ? edge : moved).push_back(s);
+    if (common.size() != 2 || edge.size() != 2 || nu.size() + nw.size() < 10) return false;
+    std::vector<uint32_t> around = moved;  // every live triangle whose corners change or move
+    for (uint32_t s : fan_[u])
+      if (!removed_[s] && !holds(s, w)) around.push_back(s);
+    std::vector<uint32_t> before = around;
+    before.insert(before.end(), edge.begin(), edge.end());
+    const size_t pairsBefore = pairsAround(before);
+    const Vec3f pu = m_.positions[u], pw = m_.positions[w];
+    for (const Vec3f& q : {Vec3f(0.5f * (pu + pw)), pu, pw}) {
+      for (uint32_t s : moved)
+        for (int j = 0; j < 3; ++j)
+          if (corner(s, j) == w) corner(s, j) = u;
+      for (uint32_t s : edge) removed_[s] = 1;
+      m_.positions[u] = q;
+      if (allowed(around, nu, nw, u, w, q) && pairsAround(around) < pairsBefore) {
+        for (uint32_t s : moved) fan_[u].push_back(s);
+        return true;
       }
+      for (uint32_t s : moved)  // undo
+        for (int j = 0; j < 3; ++j)
+          if (corner(s, j) == u) corner(s, j) = w;
+      for (uint32_t s : edge) removed_[s] = 0;
+      m_.positions[u] = pu;
     }
+    return false;
   }
-  if (st.collapses == 0) {
-    st.remainingPairs = pairs.size();
-    return st;
+
+  /// No degenerate triangle around the merged vertex, and no other vertex at its position q.
+  bool allowed(const std::vector<uint32_t>& around, const std::vector<uint32_t>& nu, const std::vector<uint32_t>& nw,
+               uint32_t u, uint32_t w, const Vec3f& q) {
+    for (uint32_t s : around) {
+      const Vec3f& a = m_.positions[corner(s, 0)];
+      if (!(doubleArea(a, m_.positions[corner(s, 1)], m_.positions[corner(s, 2)]) > 1e-12 * (1.0 + glm::dot(Vec3(a), Vec3(a)))))
+        return false;
+    }
+    for (const std::vector<uint32_t>* r : {&nu, &nw})
+      for (uint32_t x : *r)
+        if (x != u && x != w && m_.positions[x] == q) return false;
+    return true;
   }
-  // Compact: drop the removed triangles and the vertices no triangle uses any more.
+
+  Mesh& m_;
+  std::vector<uint32_t> near_;
+  std::vector<uint8_t> removed_;
+  std::unordered_map<uint32_t, std::vector<uint32_t>> fan_;  // vertex -> triangles of the neighbourhood
+};
+
+/// Drops the removed triangles (and their materials) and the vertices no triangle uses any more
+/// (with their normals and colours); returns how many vertices went.
+size_t compactRemoved(Mesh& m, const std::vector<uint8_t>& removed) {
   std::vector<uint32_t> idx;
   std::vector<int32_t> mats;
   idx.reserve(m.indices.size());
-  for (size_t t = 0; t < nt; ++t) {
+  const bool perTriangle = m.triangleMaterial.size() == m.triangleCount();
+  for (size_t t = 0; t < m.triangleCount(); ++t) {
     if (removed[t]) continue;
     idx.insert(idx.end(), m.indices.begin() + std::ptrdiff_t(3 * t), m.indices.begin() + std::ptrdiff_t(3 * t + 3));
-    if (!m.triangleMaterial.empty()) mats.push_back(m.triangleMaterial[t]);
+    if (perTriangle) mats.push_back(m.triangleMaterial[t]);
   }
   std::vector<uint32_t> remap(m.positions.size(), UINT32_MAX);
   for (uint32_t i : idx) remap[i] = 0;
   uint32_t next = 0;
-  for (size_t i = 0; i < remap.size(); ++i)
-    if (remap[i] == 0) {
-      remap[i] = next;
-      m.positions[next] = m.positions[i];
-      if (!m.normals.empty()) m.normals[next] = m.normals[i];
-      if (!m.colors.empty()) m.colors[next] = m.colors[i];
-      ++next;
-    }
+  for (size_t i = 0; i < remap.size(); ++i) {
+    if (remap[i] != 0) continue;
+    remap[i] = next;
+    m.positions[next] = m.positions[i];
+    if (!m.normals.empty()) m.normals[next] = m.normals[i];
+    if (!m.colors.empty()) m.colors[next] = m.colors[i];
+    ++next;
+  }
+  const size_t gone = m.positions.size() - next;
   m.positions.resize(next);
   if (!m.normals.empty()) m.normals.resize(next);
   if (!m.colors.empty()) m.colors.resize(next);
   for (uint32_t& i : idx) i = remap[i];
   m.indices = std::move(idx);
-  if (!m.triangleMaterial.empty()) m.triangleMaterial = std::move(mats);
-  st.removedVertices = remap.size() - next;
+  if (perTriangle) m.triangleMaterial = std::move(mats);
+  return gone;
+}
+
+}  // namespace
+
+CollapseStats collapseRemainingIntersections(Mesh& m, double reach, int maxCollapses) {
+  CollapseStats st;
+  const std::vector<TrianglePair> pairs = selfIntersectingPairs(m);
+  st.initialPairs = st.remainingPairs = pairs.size();
+  if (pairs.empty()) return st;
+  EdgeCollapser collapser(m, pairs, reach);
+  st.collapses = collapser.run(size_t(std::max(0, maxCollapses)));
+  if (st.collapses == 0) return st;
+  st.removedVertices = compactRemoved(m, collapser.removed());
   st.remainingPairs = selfIntersectingPairs(m).size();  // verified over the whole mesh
   return st;
 }
