@@ -72,6 +72,72 @@ bool certifyPieces(TileTracer& tr, const Ray& r, double a, double b, int splits,
   return certifyPieces(tr, r, a, m, splits - 1, c) && certifyPieces(tr, r, m, b, splits - 1, c);
 }
 
+/// The camera's frame and what primary rays need of it, computed once per image.
+struct CameraBasis {
+  Vec3 right, up, back, eye;
+  double tanHalfFov = 1.0, aspect = 1.0, footprint = 0.0;
+  int width = 1, height = 1;
+};
+
+CameraBasis cameraBasis(const RenderOptions& opt) {
+  const glm::dmat4 m = opt.camera.worldFromCamera();
+  CameraBasis b;
+  b.right = Vec3(m[0]), b.up = Vec3(m[1]), b.back = Vec3(m[2]), b.eye = Vec3(m[3]);
+  b.tanHalfFov = std::tan(0.5 * opt.camera.fovDegrees * kPi / 180.0);
+  b.aspect = double(opt.width) / double(opt.height);
+  b.footprint = opt.camera.footprint(opt.height * opt.samples);
+  b.width = opt.width, b.height = opt.height;
+  return b;
+}
+
+/// The primary ray through image point (fx, fy) (pixels from the top left), clipped to the
+/// driver's bounds (an empty segment when it misses them).
+Ray primaryRay(const CameraBasis& b, double fx, double fy, const DriverSetup& setup) {
+  const double cx = (2.0 * fx / b.width - 1.0) * b.aspect * b.tanHalfFov, cy = (1.0 - 2.0 * fy / b.height) * b.tanHalfFov;
+  Ray r;
+  r.origin = b.eye;
+  r.direction = glm::normalize(b.right * cx + b.up * cy - b.back);
+  r.tMin = 0.0;
+  r.tMax = setup.maxDistance;
+  r.footprint = b.footprint;
+  if (setup.clipRays && !clipRay(r, setup.clipBounds)) {
+    r.tMin = 1.0;
+    r.tMax = 0.0;
+  }
+  return r;
+}
+
+/// Temporal reuse: applies the previous frame's hints to a tile's rays (grid: each ray's index
+/// on the sample grid). A certified miss gets an empty segment; a Start ray starts where a
+/// certificate holds in front of the reprojected surface; every other ray stays as it is.
+void applyHints(TileTracer& tr, const std::vector<RayHint>& hints, const std::vector<size_t>& grid, std::vector<Ray>& rays,
+                Counters& c) {
+  for (size_t i = 0; i < rays.size(); ++i) {
+    Ray& r = rays[i];
+    const RayHint& h = hints[grid[i]];
+    if (!(r.tMin <= r.tMax) || h.kind == RayHint::None) continue;
+    if (h.kind == RayHint::Miss) {
+      if (certifyPieces(tr, r, r.tMin, r.tMax, kMissSplits, c)) {
+        r.tMin = 1.0, r.tMax = 0.0;  // certified: no hit anywhere on the ray
+        ++c.certifiedMisses;
+      }
+      continue;
+    }
+    double advance = 0.0;
+    // start just in front of the reprojected surface, backing off farther when that fails
+    const double margin = tr.clearance(r, h.t) * h.invCosine;
+    for (double k : kReuseBackoffs) {
+      const double ts = std::min(h.t - k * margin, r.tMax);
+      if (!(ts > r.tMin)) break;  // nothing left to skip
+      if (tr.certifyClear(r, r.tMin, ts, c, &advance)) {
+        r.tMin = std::min(ts + advance, r.tMax);
+        ++c.reusedRays;
+        break;
+      }
+    }
+  }
+}
+
 struct Lighting {
   Vec3 toLight;  ///< unit, towards the sun
 };
@@ -207,11 +273,9 @@ RenderResult renderTiles(const RenderOptions& opt, const DriverSetup& setup,
   Stopwatch clock;
   const int W = opt.width, H = opt.height, S = opt.samples, T = opt.tileSize;
 
-  // camera basis, computed once
-  const glm::dmat4 m = opt.camera.worldFromCamera();
-  const Vec3 right(m[0]), up(m[1]), back(m[2]), eye(m[3]);
-  const double th = std::tan(0.5 * opt.camera.fovDegrees * kPi / 180.0), aspect = double(W) / double(H);
-  const double footprint = opt.camera.footprint(H * S);
+  const CameraBasis basis = cameraBasis(opt);
+  const Vec3 right = basis.right, back = basis.back;
+  const double footprint = basis.footprint;
 
   Lighting li;
   li.toLight = glm::normalize(Vec3(0.0, 1.0, 0.0) * 1.15 - right * 0.55 + back * 0.5);
@@ -249,60 +313,19 @@ RenderResult renderTiles(const RenderOptions& opt, const DriverSetup& setup,
     std::unique_ptr<TileTracer> tr = makeTracer();
     const int x0 = (tile % tilesX) * T, y0 = (tile / tilesX) * T;
     const int x1 = std::min(W, x0 + T), y1 = std::min(H, y0 + T);
+    // the tile's primary rays, pixel by pixel with the samples inside, and each ray's index on
+    // the sample grid (temporal reuse)
     std::vector<Ray> rays;
+    std::vector<size_t> grid;
     rays.reserve(size_t((x1 - x0) * (y1 - y0) * S * S));
     for (int py = y0; py < y1; ++py)
       for (int px = x0; px < x1; ++px)
         for (int sy = 0; sy < S; ++sy)
           for (int sx = 0; sx < S; ++sx) {
-            double fx = px + (sx + 0.5) / S, fy = py + (sy + 0.5) / S;
-            double cx = (2.0 * fx / W - 1.0) * aspect * th, cy = (1.0 - 2.0 * fy / H) * th;
-            Ray r;
-            r.origin = eye;
-            r.direction = glm::normalize(right * cx + up * cy - back);
-            r.tMin = 0.0;
-            r.tMax = setup.maxDistance;
-            r.footprint = footprint;
-            if (setup.clipRays && !clipRay(r, setup.clipBounds)) {
-              r.tMin = 1.0;
-              r.tMax = 0.0;
-            }
-            rays.push_back(r);
+            rays.push_back(primaryRay(basis, px + (sx + 0.5) / S, py + (sy + 0.5) / S, setup));
+            if (!hints.empty() || keep) grid.push_back(size_t(py * S + sy) * size_t(GW) + size_t(px * S + sx));
           }
-    // the sample-grid index of each ray (rays are ordered pixel by pixel, samples inside)
-    std::vector<size_t> grid;
-    if (!hints.empty() || keep) {
-      grid.reserve(rays.size());
-      for (int py = y0; py < y1; ++py)
-        for (int px = x0; px < x1; ++px)
-          for (int sy = 0; sy < S; ++sy)
-            for (int sx = 0; sx < S; ++sx) grid.push_back(size_t(py * S + sy) * size_t(GW) + size_t(px * S + sx));
-    }
-    if (!hints.empty())
-      for (size_t i = 0; i < rays.size(); ++i) {
-        Ray& r = rays[i];
-        const RayHint& h = hints[grid[i]];
-        if (!(r.tMin <= r.tMax) || h.kind == RayHint::None) continue;
-        if (h.kind == RayHint::Miss) {
-          if (certifyPieces(*tr, r, r.tMin, r.tMax, kMissSplits, c)) {
-            r.tMin = 1.0, r.tMax = 0.0;  // certified: no hit anywhere on the ray
-            ++c.certifiedMisses;
-          }
-          continue;
-        }
-        double advance = 0.0;
-        // start just in front of the reprojected surface, backing off farther when that fails
-        const double margin = tr->clearance(r, h.t) * h.invCosine;
-        for (double k : kReuseBackoffs) {
-          const double ts = std::min(h.t - k * margin, r.tMax);
-          if (!(ts > r.tMin)) break;  // nothing left to skip
-          if (tr->certifyClear(r, r.tMin, ts, c, &advance)) {
-            r.tMin = std::min(ts + advance, r.tMax);
-            ++c.reusedRays;
-            break;
-          }
-        }
-      }
+    if (!hints.empty()) applyHints(*tr, hints, grid, rays, c);
     std::vector<Primary> prim;
     tr->trace(rays, prim, c);
 
