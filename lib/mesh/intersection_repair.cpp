@@ -388,7 +388,7 @@ class EdgeCollapser {
   /// Rounds over the live triangles that still intersect, until none is left, no collapse helps
   /// or `maxCollapses` have been made; returns the collapses.
   size_t run(size_t maxCollapses) {
-    size_t collapses = 0;
+    size_t collapses = 0, neutral = 0;
     for (bool progress = true; progress && collapses < maxCollapses;) {
       progress = false;
       std::vector<uint32_t> bad;
@@ -396,6 +396,16 @@ class EdgeCollapser {
         if (!removed_[t] && partners(t) > 0) bad.push_back(t);
       for (uint32_t t : bad)
         if (!removed_[t] && partners(t) > 0 && collapseAnEdgeOf(t)) ++collapses, progress = true;
+      if (progress || bad.empty() || neutral >= 4 * bad.size()) continue;
+      // Stuck: one collapse that keeps the count (every collapse removes a vertex, so this ends),
+      // which may open the way for one that lowers it.
+      allowEqual_ = true;
+      for (uint32_t t : bad)
+        if (!removed_[t] && partners(t) > 0 && collapseAnEdgeOf(t)) {
+          ++collapses, ++neutral, progress = true;
+          break;
+        }
+      allowEqual_ = false;
     }
     return collapses;
   }
@@ -471,7 +481,8 @@ class EdgeCollapser {
           if (corner(s, j) == w) corner(s, j) = u;
       for (uint32_t s : edge) removed_[s] = 1;
       m_.positions[u] = q;
-      if (allowed(around, nu, nw, u, w, q) && pairsAround(around) < pairsBefore) {
+      const size_t after = allowed(around, nu, nw, u, w, q) ? pairsAround(around) : SIZE_MAX;
+      if (after < pairsBefore || (allowEqual_ && after == pairsBefore)) {
         for (uint32_t s : moved) fan_[u].push_back(s);
         return true;
       }
@@ -499,6 +510,7 @@ class EdgeCollapser {
   }
 
   Mesh& m_;
+  bool allowEqual_ = false;  // also keep a collapse that leaves the count as it is
   std::vector<uint32_t> near_;
   std::vector<uint8_t> removed_;
   std::unordered_map<uint32_t, std::vector<uint32_t>> fan_;  // vertex -> triangles of the neighbourhood
