@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
@@ -41,10 +42,43 @@ void writePng(const Image& image, const std::string& path, bool withAlpha) {
   writeBytesAtomically(path, encodePng(image, withAlpha));
 }
 
-uint8_t linearToSrgb8(double x) {
+uint8_t linearToSrgb8Reference(double x) {
   x = std::clamp(x, 0.0, 1.0);
   double s = x <= 0.0031308 ? 12.92 * x : 1.055 * std::pow(x, 1.0 / 2.4) - 0.055;
   return uint8_t(std::lround(s * 255.0));
+}
+
+namespace {
+/// thresholds[k - 1]: the smallest double in [0, 1] that linearToSrgb8Reference maps to k or
+/// more (1 <= k <= 255), found by bisection over the ordered bit patterns of the non-negative
+/// doubles: the reference is non-decreasing, so counting the thresholds at or below x gives the
+/// reference's byte for every x in [0, 1], without a pow (Srgb.TableEqualsTheTransferFunction).
+struct SrgbThresholds {
+  double t[255];
+  SrgbThresholds() {
+    for (int k = 1; k <= 255; ++k) {
+      uint64_t lo = 0, hi = 0x3FF0000000000000ull;  // the bit patterns of 0.0 and 1.0
+      auto at = [](uint64_t bits) {
+        double x;
+        std::memcpy(&x, &bits, sizeof x);
+        return x;
+      };
+      while (lo < hi) {  // the first pattern whose byte is >= k
+        const uint64_t mid = lo + (hi - lo) / 2;
+        if (linearToSrgb8Reference(at(mid)) >= k) hi = mid;
+        else lo = mid + 1;
+      }
+      t[k - 1] = at(lo);
+    }
+  }
+};
+}  // namespace
+
+uint8_t linearToSrgb8(double x) {
+  static const SrgbThresholds table;
+  if (!(x > 0.0)) return x == 0.0 || x < 0.0 ? 0 : linearToSrgb8Reference(x);  // NaN: as the reference
+  if (x >= 1.0) return 255;
+  return uint8_t(std::upper_bound(table.t, table.t + 255, x) - table.t);
 }
 
 void viridis(double t, uint8_t rgb[3]) {

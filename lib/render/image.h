@@ -24,8 +24,11 @@ std::string encodePng(const Image& image, bool withAlpha);
 /// Writes the image as a PNG file, atomically. Throws Error(Io) on failure.
 void writePng(const Image& image, const std::string& path, bool withAlpha);
 
-/// Linear [0,1] -> 8-bit sRGB (the IEC 61966-2-1 transfer function, rounded).
+/// Linear [0,1] -> 8-bit sRGB (the IEC 61966-2-1 transfer function, rounded): by a table of
+/// the 255 thresholds, equal to linearToSrgb8Reference for every input.
 uint8_t linearToSrgb8(double linear);
+/// The same with the transfer function's pow (what the table is built from).
+uint8_t linearToSrgb8Reference(double linear);
 
 /// Viridis colour map, t in [0, 1] -> sRGB bytes.
 void viridis(double t, uint8_t rgb[3]);

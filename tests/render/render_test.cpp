@@ -425,3 +425,31 @@ TEST(Render, RegionPruningGivesTheSameImage) {
     EXPECT_EQ(whole.stats.regionInstructions, 0.0);
   }
 }
+
+// The sRGB table (linearToSrgb8) gives the transfer function's byte for every input: on 2 M
+// random values, on every value within 64 ULPs of each of its 255 thresholds, and at the ends.
+TEST(Srgb, TableEqualsTheTransferFunction) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int i = 0; i < 2000000; ++i) {
+    const double x = i % 2 ? u(rng) : std::pow(u(rng), 3.0);  // dense near 0 too
+    ASSERT_EQ(render::linearToSrgb8(x), render::linearToSrgb8Reference(x)) << x;
+  }
+  size_t near = 0;
+  for (int k = 1; k <= 255; ++k) {
+    // the threshold of byte k: the first x whose byte is k, found here by scanning from below
+    double lo = 0.0, hi = 1.0;
+    for (int it = 0; it < 200; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      (render::linearToSrgb8Reference(mid) >= k ? hi : lo) = mid;
+    }
+    double x = hi;
+    for (int s = 0; s < 64; ++s) x = std::nextafter(x, 0.0);
+    for (int s = 0; s < 128; ++s, x = std::nextafter(x, 2.0), ++near)
+      ASSERT_EQ(render::linearToSrgb8(x), render::linearToSrgb8Reference(x)) << "byte " << k << " x " << x;
+  }
+  EXPECT_EQ(near, 255u * 128u);
+  for (double x : {-1.0, -0.0, 0.0, 1e-300, 0.0031308, 0.5, 1.0, 2.0, 1e300})
+    EXPECT_EQ(render::linearToSrgb8(x), render::linearToSrgb8Reference(x)) << x;
+  EXPECT_EQ(render::linearToSrgb8(std::nan("")), render::linearToSrgb8Reference(std::nan("")));
+}
