@@ -218,7 +218,7 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
     stats.repairedVertices = rs.movedVertices;
     stats.flippedEdges = rs.flippedEdges;
     stats.remainingIntersections = rs.remainingPairs;
-    if (rs.remainingPairs > 0) {
+    if (rs.remainingPairs > 0 && opt.collapseEdges) {
       // What no move, flip or smoothing undid: collapse edges there (verified, self_intersections.h).
       const CollapseStats cs = collapseRemainingIntersections(mesh, 4.0 * ctx.h);
       stats.collapsedEdges = cs.collapses;

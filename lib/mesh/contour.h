@@ -46,6 +46,9 @@ struct ContourOptions {
   /// Find self-intersecting triangle pairs and repair them (mesh/self_intersections.h). Off only
   /// to measure what the repair costs or to see the unrepaired mesh.
   bool repairIntersections = true;
+  /// The repair's last resort (collapseRemainingIntersections) where vertex moves and flips
+  /// leave pairs; it changes the connectivity there (off for tiles, whose seams must match).
+  bool collapseEdges = true;
   std::vector<Material> materials; ///< copied into the mesh
   /// The box the level set was clipped to (grid::sample: max(f, box)). With a program, the
   /// mesher refines crossings, normals and vertices on the same clipped field, so the box's faces

@@ -13,9 +13,10 @@ namespace sdfkit::detail {
 
 /// Runs the chosen mesher (dc and mc refine on the field clipped to r.boundsWS when a program is
 /// given); fills the mesher's part of the report, including the thin-feature warning (which names
-/// the scene's nearest nodes when `scene` is given).
+/// the scene's nearest nodes when `scene` is given). `collapseEdges`: the repair's last resort
+/// may change the connectivity (off for tiles, whose seams must match their neighbours').
 mesh::Mesh runMesher(grid::LevelSet levelSet, const eval::Program* program, const std::vector<Material>& materials,
-                     const MeshOptions& o, MeshReport& r, const Scene* scene = nullptr);
+                     const MeshOptions& o, MeshReport& r, const Scene* scene = nullptr, bool collapseEdges = true);
 /// Clean, decimate, topology: the steps after any mesher; fills the rest of the report.
 void postProcess(mesh::Mesh& m, const eval::Program* program, const MeshOptions& o, MeshReport& r);
 

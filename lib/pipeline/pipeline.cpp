@@ -264,7 +264,7 @@ void checkMeshOptions(const MeshOptions& o) { validateMeshOptions(o, MeshInput::
 namespace detail {
 
 mesh::Mesh runMesher(grid::LevelSet levelSet, const eval::Program* program, const std::vector<Material>& materials,
-                     const MeshOptions& o, MeshReport& r, const Scene* scene) {
+                     const MeshOptions& o, MeshReport& r, const Scene* scene, bool collapseEdges) {
   if (o.method == MeshMethod::Vdb) {
     mesh::VdbMeshOptions mo;
     mo.adaptivity = o.adaptivity;
@@ -277,6 +277,7 @@ mesh::Mesh runMesher(grid::LevelSet levelSet, const eval::Program* program, cons
   mesh::ContourOptions co;
   co.materials = materials;
   co.repairIntersections = o.repair;
+  co.collapseEdges = collapseEdges;
   if (program) co.clipBoundsWS = r.boundsWS;  // the sampled field is max(f, box)
   mesh::ContourStats cs;
   mesh::Mesh m = mesh::contourLevelSet(std::move(levelSet), program,

@@ -257,7 +257,9 @@ MeshResult meshTile(const Scene& scene, const eval::Program& program, const Tile
   r.leafNodes = stats.leafNodes;
   r.boundsWS = plan.boundsWS;
   Stopwatch clock;
-  out.mesh = detail::runMesher(std::move(ls), &program, scene.materials, o, r);
+  // No edge collapses in a tile: they change connectivity near the cuts, where both tiles'
+  // triangles must meet vertex for vertex.
+  out.mesh = detail::runMesher(std::move(ls), &program, scene.materials, o, r, nullptr, false);
   keepOwned(out.mesh, plan, tile);
   mesh::sortByMaterial(out.mesh);
   r.meshSeconds = clock.seconds();
