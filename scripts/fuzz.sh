@@ -35,6 +35,10 @@ if [ ! -f "$S/.done" ]; then
   for n in blob csg materials twisted; do
     f="$ROOT/data/scenes/$n.json"
     "$SDFKIT" mesh "$f" -o "$S/glb/$n.glb" --resolution 6 >/dev/null
+    # compact glTF (KHR_mesh_quantization, EXT_meshopt_compression, COLOR_0): the reader's
+    # decoding paths
+    "$SDFKIT" mesh "$f" -o "$S/glb/$n-quantized.glb" --resolution 6 --quantize >/dev/null
+    "$SDFKIT" mesh "$f" -o "$S/glb/$n-compact.glb" --resolution 6 --quantize --compress --vertex-colors >/dev/null
     "$SDFKIT" mesh "$f" -o "$S/gltf/$n.gltf" --resolution 6 >/dev/null
     for ext in obj ply stl off; do "$SDFKIT" mesh "$f" -o "$S/$ext/$n.$ext" --resolution 6 >/dev/null; done
     "$SDFKIT" mesh "$f" -o "$S/ply/$n-ascii.ply" --resolution 6 --ascii >/dev/null

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <future>
 #include <limits>
 #include <memory>
 #include <set>
@@ -21,8 +22,10 @@ using detail::OutBuffer;
 
 /// Formats items [0, n) (format(i, p) writes at most maxBytes at p and returns the end) in
 /// blocks of 2 MiB at most, several blocks at a time in parallel (TBB: --threads applies), each
-/// into its own buffer, written in order: the bytes do not depend on the thread count. Text
-/// formatting (std::to_chars) is what the text formats spend their time on.
+/// into its own buffer, written in order: the bytes do not depend on the thread count. While one
+/// round of blocks is written (one writer thread, in order), the next is formatted into a second
+/// set of buffers, so that the copy into the file overlaps the formatting. Text formatting
+/// (std::to_chars) is what the text formats spend their time on.
 class BlockFormatter {
  public:
   static constexpr size_t kBlocksPerRound = 8;
@@ -34,25 +37,33 @@ class BlockFormatter {
       for (size_t i = 0; i < n; ++i) out.commit(format(i, out.reserve(maxBytes_)));
       return;
     }
-    if (!buffers_[0])
-      for (auto& b : buffers_) b.reset(new char[blockItems_ * maxBytes_]);  // uninitialised: no page zeroing
-    size_t lengths[kBlocksPerRound];
-    for (size_t first = 0; first < n; first += blockItems_ * kBlocksPerRound) {
+    const size_t rounds = (n + blockItems_ * kBlocksPerRound - 1) / (blockItems_ * kBlocksPerRound);
+    const int sets = rounds > 1 ? 2 : 1;
+    for (int s = 0; s < sets; ++s)
+      for (auto& b : buffers_[s]) b.reset(new char[blockItems_ * maxBytes_]);  // uninitialised: no page zeroing
+    size_t lengths[2][kBlocksPerRound] = {};
+    std::future<void> writing;  // the previous round, being written
+    for (size_t round = 0; round < rounds; ++round) {
+      const size_t first = round * blockItems_ * kBlocksPerRound, set = round % 2;
       const size_t blocks = std::min(kBlocksPerRound, (n - first + blockItems_ - 1) / blockItems_);
       tbb::parallel_for(size_t(0), blocks, [&](size_t b) {
         const size_t begin = first + b * blockItems_, end = std::min(n, begin + blockItems_);
-        char* p = buffers_[b].get();
+        char* p = buffers_[set][b].get();
         for (size_t i = begin; i < end; ++i) p = format(i, p);
-        lengths[b] = size_t(p - buffers_[b].get());
+        lengths[set][b] = size_t(p - buffers_[set][b].get());
       });
-      for (size_t b = 0; b < blocks; ++b) out.write(buffers_[b].get(), lengths[b]);
+      if (writing.valid()) writing.get();  // the other set is free again (rethrows a write error)
+      writing = std::async(std::launch::async, [this, &out, &lengths, set, blocks] {
+        for (size_t b = 0; b < blocks; ++b) out.write(buffers_[set][b].get(), lengths[set][b]);
+      });
     }
+    writing.get();
   }
 
  private:
   size_t maxBytes_;
   size_t blockItems_;
-  std::unique_ptr<char[]> buffers_[kBlocksPerRound];
+  std::unique_ptr<char[]> buffers_[2][kBlocksPerRound];
 };
 
 int32_t materialOf(const mesh::Mesh& mesh, size_t t) {
