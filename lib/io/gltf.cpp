@@ -738,6 +738,13 @@ bool decodeMeshopt(const std::string& path, bool binary, std::vector<unsigned ch
         fail(where, "EXT_meshopt_compression: bad byteStride or count");
       if (ext.value("filter", std::string("NONE")) != "NONE")
         fail(where, "EXT_meshopt_compression filters are not supported by this reader");
+      // The extension's own rules, which meshoptimizer's decoders assert (an abort, not an error).
+      if (mode == "ATTRIBUTES" && stride % 4 != 0)
+        fail(where, "EXT_meshopt_compression: ATTRIBUTES need a byteStride divisible by 4, got " + std::to_string(stride));
+      if ((mode == "TRIANGLES" || mode == "INDICES") && stride != 2 && stride != 4)
+        fail(where, "EXT_meshopt_compression: " + mode + " need a byteStride of 2 or 4, got " + std::to_string(stride));
+      if (mode == "TRIANGLES" && count % 3 != 0)
+        fail(where, "EXT_meshopt_compression: TRIANGLES need a count divisible by 3, got " + std::to_string(count));
       out.resize(at + count * stride);
       const unsigned char* src = buffers[b].data() + off;
       int rc = -1;
