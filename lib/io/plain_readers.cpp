@@ -4,6 +4,7 @@
 // vertices; every coordinate must be finite. Errors: "PATH: line N: expected ..." for text,
 // "PATH: byte OFFSET: ..." for binary data, ErrorKind::InvalidInput.
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <filesystem>
 #include <optional>
@@ -635,6 +636,14 @@ std::string_view offToken(TextCursor& c) {
   return t;
 }
 
+/// A non-negative whole number held in a long double, in full digits (counts beyond 2^64 included:
+/// a cast to an integer type would be undefined there).
+std::string wholeNumber(long double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.0Lf", v);
+  return buf;
+}
+
 mesh::Mesh readOff(const std::string& path) {
   MappedFile f(path);
   TextCursor c{f.data(), f.data() + f.size()};
@@ -672,7 +681,7 @@ mesh::Mesh readOff(const std::string& path) {
   if (need > (long double)bodyBytes)
     failAtLine(path, countsLine, "the counts do not fit the file: the header declares " + std::to_string(nv) + " vertices and " +
                                      std::to_string(nf) + " faces, which need at least " +
-                                     std::to_string((unsigned long long)need) + " bytes; the file holds " + str(bodyBytes) +
+                                     wholeNumber(need) + " bytes; the file holds " + str(bodyBytes) +
                                      " bytes after its header");
   mesh::Mesh out;
   out.positions.resize(size_t(nv));
