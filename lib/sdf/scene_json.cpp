@@ -82,7 +82,28 @@ class Parser {
   Parser(std::string source, Resolvers resolvers) : source_(std::move(source)), resolvers_(std::move(resolvers)) {}
 
   [[noreturn]] void fail(const std::string& path, const std::string& what) const {
-    throw Error(ErrorKind::InvalidInput, source_ + ": " + (path.empty() ? "/" : path) + ": " + what);
+    throw Error(ErrorKind::InvalidInput, source_ + ": " + (path.empty() ? "/" : shown(path, 200)) + ": " + what);
+  }
+
+  /// A member name or path from the input as a message quotes it: control characters escaped
+  /// (\n, \t, \u0001, ...: the message stays one line), at most maxBytes (then "...").
+  static std::string shown(const std::string& text, size_t maxBytes = 64) {
+    std::string out;
+    for (size_t i = 0; i < text.size(); ++i) {
+      if (out.size() >= maxBytes) return out + "...";
+      const unsigned char c = static_cast<unsigned char>(text[i]);
+      if (c == '\n') out += "\\n";
+      else if (c == '\r') out += "\\r";
+      else if (c == '\t') out += "\\t";
+      else if (c < 0x20 || c == 0x7f) {
+        char buf[8];
+        std::snprintf(buf, sizeof buf, "\\u%04x", unsigned(c));
+        out += buf;
+      } else {
+        out.push_back(char(c));
+      }
+    }
+    return out;
   }
 
   Scene parseDocument(const Json& doc) {
@@ -115,7 +136,7 @@ class Parser {
       for (const char* a : allowed) ok = ok || it.key() == a;
       if (!ok) {
         std::string near = nearestName(it.key(), allowed.data(), static_cast<int>(allowed.size()));
-        std::string msg = "unknown member \"" + it.key() + "\"";
+        std::string msg = "unknown member \"" + shown(it.key()) + "\"";
         if (!near.empty()) msg += "; did you mean \"" + near + "\"?";
         else {
           msg += "; expected one of";

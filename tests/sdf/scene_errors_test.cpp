@@ -187,3 +187,24 @@ TEST(SceneErrors, DeepNestingIsAnInputErrorNotACrash) {
   sdf::Scene ok = sdf::parseScene(chain("translate", sdf::kMaxTreeDepth), "deep.json");
   EXPECT_EQ(sdf::countNodes(ok.root), size_t(sdf::kMaxTreeDepth) + 1);
 }
+
+// A member name with control characters (found by libFuzzer) is quoted escaped, and a long one
+// cut, so the message stays one short line.
+TEST(SceneErrors, MemberNamesAreQuotedOnOneLine) {
+  try {
+    sdf::parseScene("{\"type\": \"sphere\", \"radius\": 1, \"a\\nb\\u0001\": 2}", "scene.json");
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "scene.json: /a\\nb\\u0001: unknown member \"a\\nb\\u0001\"; expected one of type, material, radius");
+  }
+  try {
+    sdf::parseScene("{\"type\": \"sphere\", \"radius\": 1, \"" + std::string(5000, 'x') + "\": 2}", "scene.json");
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    const std::string m = e.what();
+    EXPECT_EQ(m.find('\n'), std::string::npos);
+    EXPECT_LT(m.size(), 400u) << m;
+    EXPECT_NE(m.find("unknown member \"" + std::string(64, 'x') + "...\""), std::string::npos) << m;
+  }
+}
