@@ -280,6 +280,14 @@ class PlyBody {
   TextCursor text_;
 };
 
+/// A non-negative whole number held in a long double, in full digits (counts beyond 2^64 included:
+/// a cast to an integer type would be undefined there).
+std::string wholeNumber(long double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.0Lf", v);
+  return buf;
+}
+
 mesh::Mesh readPly(const std::string& path) {
   MappedFile f(path);
   TextCursor c{f.data(), f.data() + f.size()};
@@ -369,7 +377,7 @@ mesh::Mesh readPly(const std::string& path) {
   if (firstOver)
     failAtLine(path, firstOver, "the counts do not fit the file: the header declares " + counts +
                                     " elements, which need at least " +
-                                    std::to_string((unsigned long long)std::min<long double>(need, 1.8e19L)) +
+                                    wholeNumber(need) +
                                     " bytes; the file holds " + str(bodyBytes) + " bytes after its header");
 
   PlyBody body(path, f.data(), c.p, f.data() + f.size(), *format);
@@ -636,13 +644,6 @@ std::string_view offToken(TextCursor& c) {
   return t;
 }
 
-/// A non-negative whole number held in a long double, in full digits (counts beyond 2^64 included:
-/// a cast to an integer type would be undefined there).
-std::string wholeNumber(long double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.0Lf", v);
-  return buf;
-}
 
 mesh::Mesh readOff(const std::string& path) {
   MappedFile f(path);

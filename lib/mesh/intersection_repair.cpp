@@ -352,17 +352,12 @@ double doubleArea(const Vec3f& a, const Vec3f& b, const Vec3f& c) {
   return glm::length(glm::cross(Vec3(b) - Vec3(a), Vec3(c) - Vec3(a)));
 }
 
-struct Box3 {
-  Vec3 lo, hi;
-  bool overlaps(const Box3& o) const {
-    return lo.x <= o.hi.x && o.lo.x <= hi.x && lo.y <= o.hi.y && o.lo.y <= hi.y && lo.z <= o.hi.z && o.lo.z <= hi.z;
-  }
-};
+/// Closed boxes that share at least a point.
+bool overlaps(const Aabb& a, const Aabb& b) { return !Aabb::intersect(a, b).empty(); }
 
-Box3 triangleBox(const Mesh& m, uint32_t t) {
-  const uint32_t* v = &m.indices[3 * size_t(t)];
-  Box3 b{Vec3(m.positions[v[0]]), Vec3(m.positions[v[0]])};
-  for (int k = 1; k < 3; ++k) b.lo = glm::min(b.lo, Vec3(m.positions[v[k]])), b.hi = glm::max(b.hi, Vec3(m.positions[v[k]]));
+Aabb triangleBox(const Mesh& m, uint32_t t) {
+  Aabb b;
+  for (int k = 0; k < 3; ++k) b.extend(Vec3(m.positions[m.indices[3 * size_t(t) + size_t(k)]]));
   return b;
 }
 
@@ -371,15 +366,12 @@ class EdgeCollapser {
  public:
   EdgeCollapser(Mesh& m, const std::vector<TrianglePair>& pairs, double reach) : m_(m), removed_(m.triangleCount(), 0) {
     // The neighbourhood: every triangle whose box meets a pair triangle's box grown by `reach`.
-    std::vector<Box3> grown;
+    std::vector<Aabb> grown;
     for (const TrianglePair& p : pairs)
-      for (uint32_t t : {p.a, p.b}) {
-        const Box3 b = triangleBox(m, t);
-        grown.push_back({b.lo - Vec3(reach), b.hi + Vec3(reach)});
-      }
+      for (uint32_t t : {p.a, p.b}) grown.push_back(triangleBox(m, t).expanded(reach));
     for (size_t t = 0; t < m.triangleCount(); ++t) {
-      const Box3 b = triangleBox(m, uint32_t(t));
-      if (std::any_of(grown.begin(), grown.end(), [&](const Box3& g) { return g.overlaps(b); })) near_.push_back(uint32_t(t));
+      const Aabb b = triangleBox(m, uint32_t(t));
+      if (std::any_of(grown.begin(), grown.end(), [&](const Aabb& g) { return overlaps(g, b); })) near_.push_back(uint32_t(t));
     }
     for (uint32_t t : near_)
       for (int k = 0; k < 3; ++k) fan_[corner(t, k)].push_back(t);
@@ -416,7 +408,7 @@ class EdgeCollapser {
   uint32_t& corner(uint32_t t, int k) { return m_.indices[3 * size_t(t) + size_t(k)]; }
   bool holds(uint32_t t, uint32_t v) { return corner(t, 0) == v || corner(t, 1) == v || corner(t, 2) == v; }
   bool intersect(uint32_t a, uint32_t b) {
-    return triangleBox(m_, a).overlaps(triangleBox(m_, b)) && trianglesIntersect(m_, a, b);
+    return overlaps(triangleBox(m_, a), triangleBox(m_, b)) && trianglesIntersect(m_, a, b);
   }
   /// Intersecting partners of t among the live neighbourhood.
   size_t partners(uint32_t t) {

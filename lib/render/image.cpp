@@ -76,7 +76,8 @@ struct SrgbThresholds {
 
 uint8_t linearToSrgb8(double x) {
   static const SrgbThresholds table;
-  if (!(x > 0.0)) return x == 0.0 || x < 0.0 ? 0 : linearToSrgb8Reference(x);  // NaN: as the reference
+  if (std::isnan(x)) return linearToSrgb8Reference(x);
+  if (x <= 0.0) return 0;
   if (x >= 1.0) return 255;
   return uint8_t(std::upper_bound(table.t, table.t + 255, x) - table.t);
 }
