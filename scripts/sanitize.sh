@@ -2,8 +2,10 @@
 # make sanitize: the whole suite under ASan+UBSan (build-asan), then the parallel sampler,
 # meshers and renderer tests under TSan (build-tsan). docs/testing.md says what runs and why.
 #   SANITIZE_ONLY=asan|tsan    one of the two
-#   ASAN_TARGETS="test_io ..." build only these test executables (and sdfkit) and run their
-#                              tests (ctest -L: each test is labelled with its executable); CI's subset
+#   ASAN_TARGETS="test_io ..." build only these test executables (and what they depend on) and run
+#                              their tests (ctest -L: each test is labelled with its executable); CI's subset
+#   TSAN_TARGETS="test_grid ..." the same for the TSan build (default: test_grid test_mesh
+#                              test_render test_determinism_cli)
 #   JOBS=N                     build and test parallelism
 set -eu
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
@@ -20,7 +22,7 @@ if [ -z "$ONLY" ] || [ "$ONLY" = asan ]; then
   [ -f "$B/build.ninja" ] || cmake -S "$ROOT" -B "$B" $COMMON -DSDFKIT_SANITIZE=address,undefined >/dev/null
   if [ -n "${ASAN_TARGETS:-}" ]; then
     # shellcheck disable=SC2086
-    cmake --build "$B" -j "$JOBS" --target sdfkit $ASAN_TARGETS
+    cmake --build "$B" -j "$JOBS" --target $ASAN_TARGETS   # the CLI tests depend on sdfkit themselves
   else
     cmake --build "$B" -j "$JOBS"
   fi
@@ -42,13 +44,16 @@ if [ -z "$ONLY" ] || [ "$ONLY" = tsan ]; then
   # shellcheck disable=SC2086
   [ -f "$B/build.ninja" ] || cmake -S "$ROOT" -B "$B" $COMMON -DSDFKIT_SANITIZE=thread >/dev/null
   # The parallel parts: the sampler (test_grid), the meshers (test_mesh), the renderer
-  # (test_render); not the command line (it would add CGAL's validate module to the build).
-  cmake --build "$B" -j "$JOBS" --target test_grid test_mesh test_render
-  # Debian's TBB and OpenVDB are not instrumented: TSan cannot see their synchronisation
-  # (task hand-off between workers), so reports whose stack is inside them are suppressed.
+  # (test_render), and the command line with 1, 2 and 8 threads (test_determinism_cli: every
+  # mesher, sample and every tracer through a TSan-built sdfkit). CI's subset leaves the last out
+  # (it adds the rest of the library to the build).
+  TARGETS=${TSAN_TARGETS:-"test_grid test_mesh test_render test_determinism_cli"}
+  # shellcheck disable=SC2086
+  cmake --build "$B" -j "$JOBS" --target tsan_canary $TARGETS
+  # Debian's TBB and OpenVDB are not instrumented: sdfkit's loops announce their fork and join
+  # edges (lib/core/parallel.h); tsan.supp covers what is left inside TBB and OpenVDB's own
+  # loops. The canary first: a race in a parallel body must still be reported, the hand-off not.
   export TSAN_OPTIONS="suppressions=$SUPP/tsan.supp:halt_on_error=1:second_deadlock_stack=1:report_signal_unsafe=0"
-  for t in test_grid test_mesh test_render; do
-    echo "tsan: $t"
-    "$B/tests/$t" --gtest_brief=1
-  done
+  labels=$(echo tsan_canary $TARGETS | tr ' ' '|')
+  (cd "$B" && ctest --output-on-failure -j "$JOBS" -L "^($labels)\$")
 fi

@@ -138,16 +138,28 @@ endforeach()
 # Docs that cannot drift (issue 18): every command block of README.md and docs/*.md runs, in a
 # folder of its own, and the figures its doc-check comment names are compared with what the
 # command prints (tests/docs/check_doc_commands.py, docs/testing.md); blocks without a comment
-# fail. 24-47 s on the 2-core machine (load-dependent). docs_checker: the checker's own failures.
+# fail. 24-47 s in all on the 2-core machine (load-dependent). docs_checker: the checker's own failures.
 if(DEFINED Python_EXECUTABLE)
   set(_docs_python ${Python_EXECUTABLE})
 else()
   set(_docs_python python3)
 endif()
-add_test(NAME docs_commands COMMAND ${_docs_python} ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_doc_commands.py
-         --binary $<TARGET_FILE:sdfkit> --source ${PROJECT_SOURCE_DIR} --build ${PROJECT_BINARY_DIR} --min-commands 40)
+# One test per document (docs_commands.<name>), so that ctest spreads them over its jobs and no
+# single test holds the whole 40-second set on a loaded machine (one run of ctest -j8 on 2 busy
+# cores timed the single test out at 300 s); docs_commands.count: the scanner finds them all.
+file(GLOB _docs_md CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/docs/*.md)
+set(_docs_tests docs_checker docs_commands.count)
+foreach(_doc ${PROJECT_SOURCE_DIR}/README.md ${_docs_md})
+  file(RELATIVE_PATH _doc_rel ${PROJECT_SOURCE_DIR} ${_doc})
+  get_filename_component(_doc_name ${_doc} NAME_WE)
+  add_test(NAME docs_commands.${_doc_name} COMMAND ${_docs_python} ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_doc_commands.py
+           --binary $<TARGET_FILE:sdfkit> --source ${PROJECT_SOURCE_DIR} --build ${PROJECT_BINARY_DIR} --doc ${_doc_rel})
+  list(APPEND _docs_tests docs_commands.${_doc_name})
+endforeach()
+add_test(NAME docs_commands.count COMMAND ${_docs_python} ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_doc_commands.py
+         --binary $<TARGET_FILE:sdfkit> --source ${PROJECT_SOURCE_DIR} --list --min-commands 40)
 add_test(NAME docs_checker COMMAND ${_docs_python} ${CMAKE_CURRENT_SOURCE_DIR}/docs/test_check_doc_commands.py)
-set_tests_properties(docs_commands docs_checker PROPERTIES TIMEOUT 300 ENVIRONMENT
+set_tests_properties(${_docs_tests} PROPERTIES TIMEOUT 900 ENVIRONMENT
   "TMPDIR=${CMAKE_CURRENT_BINARY_DIR}/tmp;SDFKIT_BINARY=$<TARGET_FILE:sdfkit>;SDFKIT_SOURCE_DIR=${PROJECT_SOURCE_DIR};PYTHONDONTWRITEBYTECODE=1")
 
 # The Python module (python/): its own tests, and the docs' defaults against the node table.
@@ -162,4 +174,18 @@ if(SDFKIT_WITH_PYTHON)
   # RUN_SERIAL: it runs `cmake --build` on this tree (a no-op after the build, but never while
   # other tests use the module).
   set_tests_properties(python_pip_install PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+endif()
+
+# TSan builds only (scripts/sanitize.sh): does ThreadSanitizer, with tests/sanitizers/tsan.supp,
+# still report a race between two pieces of a core::parallelFor loop, and not the hand-off of
+# data into and out of one? (docs/testing.md, "Sanitizers")
+if(SDFKIT_SANITIZE MATCHES "thread")
+  add_executable(tsan_canary sanitizers/tsan_canary.cpp)
+  target_include_directories(tsan_canary PRIVATE ${PROJECT_SOURCE_DIR}/lib)
+  target_link_libraries(tsan_canary PRIVATE TBB::tbb)
+  set(_tsan_env "TSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/sanitizers/tsan.supp:halt_on_error=1:report_signal_unsafe=0")
+  add_test(NAME tsan_canary_clean COMMAND tsan_canary clean)
+  add_test(NAME tsan_canary_race COMMAND tsan_canary race)
+  set_tests_properties(tsan_canary_clean tsan_canary_race PROPERTIES LABELS tsan_canary ENVIRONMENT "${_tsan_env}")
+  set_tests_properties(tsan_canary_race PROPERTIES PASS_REGULAR_EXPRESSION "WARNING: ThreadSanitizer: data race.*tsan_canary.cpp")
 endif()

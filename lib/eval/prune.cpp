@@ -1,3 +1,4 @@
+#include "core/parallel.h"
 #include "eval/prune.h"
 
 #include "eval/formulas.h"
@@ -156,17 +157,17 @@ LeafPrograms::LeafPrograms(const Program& program, const std::vector<std::array<
     leafSub[i] = subIndex[s];
   }
   std::vector<std::unique_ptr<Program>> bp(blocks.size()), sp(subs.size());
-  tbb::parallel_for(size_t(0), blocks.size(), [&](size_t i) {
+  sdfkit::core::parallelForIndex(size_t(0), blocks.size(), [&](size_t i) {
     LocalBounds lb(program);
     bp[i] = std::make_unique<Program>(pruneForBox(program, lb, boxOf(blocks[i], 128)));
   });
-  tbb::parallel_for(size_t(0), subs.size(), [&](size_t i) {
+  sdfkit::core::parallelForIndex(size_t(0), subs.size(), [&](size_t i) {
     const Program& parent = *bp[subBlock[i]];
     LocalBounds lb(parent);
     sp[i] = std::make_unique<Program>(pruneForBox(parent, lb, boxOf(subs[i], 32)));
   });
   std::vector<size_t> sizes(origins.size());
-  tbb::parallel_for(size_t(0), origins.size(), [&](size_t i) {
+  sdfkit::core::parallelForIndex(size_t(0), origins.size(), [&](size_t i) {
     const Program& parent = *sp[leafSub[i]];
     LocalBounds lb(parent);
     pruned_[i] = std::make_unique<Program>(pruneForBox(parent, lb, boxOf(origins[i], 8)));

@@ -18,6 +18,7 @@
 #include <numeric>
 #include <unordered_map>
 
+#include "core/parallel.h"
 #include "core/error.h"
 #include "fields/fields.h"
 #include "mesh/self_intersections.h"
@@ -330,7 +331,7 @@ void MeshSdf::signedDistances(const Vec3* p, size_t n, double* d, Vec3* g) const
     for (size_t i = b; i < e; ++i) d[i] = im.signedDistance(p[i], g ? g + i : nullptr);
   };
   if (n < 2048) run(0, n);
-  else tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 512), [&](const tbb::blocked_range<size_t>& r) { run(r.begin(), r.end()); });
+  else sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, n, 512), [&](const tbb::blocked_range<size_t>& r) { run(r.begin(), r.end()); });
 }
 
 void MeshSdf::windingNumbers(const Vec3* p, size_t n, double* out) const {
@@ -339,7 +340,7 @@ void MeshSdf::windingNumbers(const Vec3* p, size_t n, double* out) const {
     for (size_t i = b; i < e; ++i) out[i] = im.winding(p[i]);
   };
   if (n < 2048) run(0, n);
-  else tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 512), [&](const tbb::blocked_range<size_t>& r) { run(r.begin(), r.end()); });
+  else sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, n, 512), [&](const tbb::blocked_range<size_t>& r) { run(r.begin(), r.end()); });
 }
 
 double MeshSdf::windingNumber(const Vec3& p) const { return impl_->winding(p); }

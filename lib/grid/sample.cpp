@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "core/parallel.h"
 #include "core/error.h"
 #include "core/progress.h"
 #include "core/process.h"
@@ -140,7 +141,7 @@ std::vector<Cls> classify(const Sampling& S, const std::vector<Coord>& candidate
   const double halfDiag = std::sqrt(3.0) * 0.5 * (s - 1) * h;
   const double limit = halfDiag + S.opt.halfWidth * h;
   const ClippedField field{S.program, S.opt.boundsWS};
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, candidates.size(), 256), [&](const tbb::blocked_range<size_t>& r) {
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, candidates.size(), 256), [&](const tbb::blocked_range<size_t>& r) {
     eval::Workspace& ws = S.workspaces.local();
     std::array<float, 256> xs, ys, zs, ds;
     size_t m = 0, base = r.begin();
@@ -172,7 +173,7 @@ std::vector<Coord> nearChildren(const Sampling& S, const std::vector<Coord>& can
   const Coord lo = S.lo, hi = S.hi;
   const size_t chunk = 256, nChunks = (candidates.size() + chunk - 1) / chunk;
   std::vector<std::vector<Coord>> nextOf(nChunks);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, nChunks, 1), [&](const tbb::blocked_range<size_t>& r) {
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, nChunks, 1), [&](const tbb::blocked_range<size_t>& r) {
     for (size_t c = r.begin(); c < r.end(); ++c)
       for (size_t i = c * chunk; i < std::min(candidates.size(), (c + 1) * chunk); ++i) {
         if (cls[i] != Cls::Near) continue;
@@ -419,7 +420,7 @@ std::vector<LeafT*> fillLeaves(const Sampling& S, const std::vector<Coord>& leaf
     const ClippedField field{S.program, S.opt.boundsWS};
     const size_t groups = (leafOrigins.size() + kGroup - 1) / kGroup;
     try {
-      tbb::parallel_for(tbb::blocked_range<size_t>(0, groups, 1), [&](const tbb::blocked_range<size_t>& r) {
+      sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, groups, 1), [&](const tbb::blocked_range<size_t>& r) {
         eval::Workspace& ws = S.workspaces.local();
         std::vector<std::array<float, 512>> vals;
         for (size_t g = r.begin(); g < r.end(); ++g) {
@@ -436,7 +437,7 @@ std::vector<LeafT*> fillLeaves(const Sampling& S, const std::vector<Coord>& leaf
     }
     return leaves;
   }
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, leafOrigins.size(), 8), [&](const tbb::blocked_range<size_t>& r) {
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, leafOrigins.size(), 8), [&](const tbb::blocked_range<size_t>& r) {
     eval::Workspace& ws = S.workspaces.local();
     std::array<float, 512> vals;
     for (size_t li = r.begin(); li < r.end(); ++li) {
@@ -475,7 +476,7 @@ void assemble(const Sampling& S, openvdb::FloatTree& tree, const std::vector<Coo
   }
   for (const Coord& o : leafLevelInside) items.push_back({o, nullptr});
   auto parentOf = [](const Coord& c) { return Coord(c.x() & ~127, c.y() & ~127, c.z() & ~127); };
-  tbb::parallel_sort(items.begin(), items.end(), [&](const Item& a, const Item& b) {
+  sdfkit::core::parallelSort(items.begin(), items.end(), [&](const Item& a, const Item& b) {
     const Coord pa = parentOf(a.origin), pb = parentOf(b.origin);
     return pa != pb ? pa < pb : a.origin < b.origin;
   });
@@ -484,7 +485,7 @@ void assemble(const Sampling& S, openvdb::FloatTree& tree, const std::vector<Coo
     if (i == 0 || parentOf(items[i].origin) != parentOf(items[i - 1].origin)) runStart.push_back(i);
   runStart.push_back(items.size());
   std::vector<Int4*> parents(runStart.size() - 1, nullptr);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, parents.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, parents.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
     for (size_t k = r.begin(); k < r.end(); ++k) {
       auto* node = new Int4(parentOf(items[runStart[k]].origin), bg, false);
       for (size_t i = runStart[k]; i < runStart[k + 1]; ++i) {

@@ -10,6 +10,7 @@
 #include <memory>
 #include <set>
 
+#include "core/parallel.h"
 #include "core/atomic_file.h"
 #include "io/mesh_file.h"
 #include "io/plain_io.h"
@@ -46,7 +47,7 @@ class BlockFormatter {
     for (size_t round = 0; round < rounds; ++round) {
       const size_t first = round * blockItems_ * kBlocksPerRound, set = round % 2;
       const size_t blocks = std::min(kBlocksPerRound, (n - first + blockItems_ - 1) / blockItems_);
-      tbb::parallel_for(size_t(0), blocks, [&](size_t b) {
+      sdfkit::core::parallelForIndex(size_t(0), blocks, [&](size_t b) {
         const size_t begin = first + b * blockItems_, end = std::min(n, begin + blockItems_);
         char* p = buffers_[set][b].get();
         for (size_t i = begin; i < end; ++i) p = format(i, p);

@@ -1,6 +1,7 @@
 // Marching cubes and dual contouring over a sparse OpenVDB level set; see contour.h. This file
 // is the driver, and the only one of the mesher that includes OpenVDB: it gathers the leaves,
 // their neighbourhoods and per-thread accessors, then runs the passes of contour_passes.h.
+#include "core/parallel.h"
 #include "mesh/contour.h"
 #include "core/progress.h"
 
@@ -80,7 +81,7 @@ void gatherLeaves(const GridT& grid, Context& ctx) {
   }
 
   ctx.nbrs.resize(leaves.size());
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size(), 64), [&](const tbb::blocked_range<size_t>& r) {
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, leaves.size(), 64), [&](const tbb::blocked_range<size_t>& r) {
     Scratch& t = ctx.local();
     for (size_t li = r.begin(); li < r.end(); ++li)
       for (int b = 0; b < 27; ++b) {

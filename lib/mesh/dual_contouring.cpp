@@ -11,6 +11,7 @@
 #include <optional>
 #include <unordered_map>
 
+#include "core/parallel.h"
 #include "mesh/cell_topology.h"
 #include "mesh/contour_passes.h"
 #include "mesh/qef.h"
@@ -231,7 +232,7 @@ void planPolygons(const Context& ctx, const Crossings& xs, const std::vector<uin
                   const std::unordered_map<uint64_t, std::pair<uint32_t, uint32_t>>& splitMap, PolygonPlan& plan) {
   const size_t nl = ctx.leaves.size();
   plan.runs.resize(nl), plan.polys.resize(nl), plan.unresolved.assign(nl, 0);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, nl, 4), [&](const tbb::blocked_range<size_t>& r) {
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, nl, 4), [&](const tbb::blocked_range<size_t>& r) {
     for (size_t li = r.begin(); li < r.end(); ++li) {
       const LeafData& L = ctx.leaves[li];
       std::vector<Run>& runs = plan.runs[li];
@@ -370,7 +371,7 @@ DualTopology placeDualVertices(const Context& ctx, const Crossings& xs, const To
   mesh.normals.resize(totals.loops);
   topo.fallback.resize(totals.loops);
   topo.feature.resize(totals.loops);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, ctx.leaves.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, ctx.leaves.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
     Scratch& t = ctx.local();
     float B[kB * kB * kB];
     LeafVertices V;
@@ -402,7 +403,7 @@ void writeDualPolygons(const Context& ctx, const Crossings& xs, DualTopology&& t
   mesh.indices.resize(3 * total);
   mesh.triangleMaterial.resize(total);
   tbb::enumerable_thread_specific<PolygonScratch> scratch;
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, ctx.leaves.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, ctx.leaves.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
     PolygonScratch& s = scratch.local();
     if (ctx.program && !s.ws) s.ws.emplace(ctx.program->workspace());
     for (size_t li = r.begin(); li < r.end(); ++li)

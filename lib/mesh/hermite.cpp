@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/parallel.h"
 #include "mesh/contour_passes.h"
 
 namespace sdfkit::mesh::detail {
@@ -218,7 +219,7 @@ Crossings computeCrossings(const Context& ctx, const Totals& totals) {
   // are one range. (One program for all leaves: such programs are not pruned per leaf.)
   const size_t group = ctx.program && ctx.program->hasCustom() ? 64 : 1;
   const size_t groups = (ctx.leaves.size() + group - 1) / group;
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, groups, group > 1 ? 1 : 4), [&](const tbb::blocked_range<size_t>& r) {
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, groups, group > 1 ? 1 : 4), [&](const tbb::blocked_range<size_t>& r) {
     Scratch& t = ctx.local();
     EdgeBatch E, one;
     for (size_t gi = r.begin(); gi < r.end(); ++gi) {

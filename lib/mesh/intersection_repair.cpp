@@ -8,6 +8,7 @@
 #include <cmath>
 #include <optional>
 
+#include "core/parallel.h"
 #include "mesh/self_intersections.h"
 
 namespace sdfkit::mesh {
@@ -179,7 +180,7 @@ RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback,
       return dense[size_t(((x - rlo[0]) * rn[1] + (y - rlo[1])) * rn[2] + (z - rlo[2]))] != 0;
     };
     std::vector<uint8_t> inRegion(m.triangleCount(), 0);
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, m.triangleCount(), 8192), [&](const tbb::blocked_range<size_t>& r) {
+    sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, m.triangleCount(), 8192), [&](const tbb::blocked_range<size_t>& r) {
       for (size_t t = r.begin(); t < r.end(); ++t) {
         const uint32_t* v = &m.indices[3 * t];
         Vec3 lo(m.positions[v[0]]), hi = lo;

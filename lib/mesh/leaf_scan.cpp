@@ -6,6 +6,7 @@
 
 #include <cmath>
 
+#include "core/parallel.h"
 #include "mesh/cell_topology.h"
 #include "mesh/contour_passes.h"
 
@@ -158,7 +159,7 @@ void findCells(const Context& ctx, LeafData& L, const Neighbourhood& N, const Si
 }  // namespace
 
 void scanLeaves(Context& ctx) {
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, ctx.leaves.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, ctx.leaves.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
     Scratch& t = ctx.local();
     float B[kB * kB * kB];
     ThinCandidates thin;

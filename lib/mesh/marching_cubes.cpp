@@ -4,6 +4,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include "core/parallel.h"
 #include "mesh/cell_topology.h"
 #include "mesh/contour_passes.h"
 
@@ -109,7 +110,7 @@ void marchingCubes(const Context& ctx, Crossings&& xs, const Totals& totals, Mes
   // Threads read the crossings' entries and write their own leaf's centres: no reallocation.
   const std::vector<Vec3f>& pos = mesh.positions;
   std::vector<std::vector<uint32_t>> tris(ctx.leaves.size());
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, ctx.leaves.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, ctx.leaves.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
     Scratch& t = ctx.local();
     float B[kB * kB * kB];
     LeafPolygons P;

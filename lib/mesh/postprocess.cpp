@@ -1,3 +1,4 @@
+#include "core/parallel.h"
 #include "mesh/postprocess.h"
 #include "core/progress.h"
 
@@ -267,7 +268,7 @@ void weldAndClean(Mesh& mesh, bool weld, PostStats* statsOut) {
   // The scan is parallel in fixed chunks, concatenated in order.
   const size_t chunk = 1 << 16, nChunks = (nt + chunk - 1) / chunk;
   std::vector<std::vector<uint32_t>> zeroOf(nChunks);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, nChunks, 1), [&](const tbb::blocked_range<size_t>& r) {
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, nChunks, 1), [&](const tbb::blocked_range<size_t>& r) {
     for (size_t c = r.begin(); c < r.end(); ++c)
       for (size_t t = c * chunk; t < std::min(nt, (c + 1) * chunk); ++t)
         if (zeroArea(t)) zeroOf[c].push_back(uint32_t(t));

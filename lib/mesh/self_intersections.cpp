@@ -1,5 +1,6 @@
 // Self-intersection tests of indexed meshes; see self_intersections.h. The only file of lib/mesh
 // that includes CGAL (kernel predicates only: they compile quickly, unlike PMP).
+#include "core/parallel.h"
 #include "mesh/self_intersections.h"
 
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
@@ -100,7 +101,7 @@ std::vector<uint8_t> embeddedFans(const Mesh& m) {
       for (int k = 0; k < 3; ++k) list[at[m.indices[3 * t + size_t(k)]]++] = uint32_t(t);
   }
   std::vector<uint8_t> safe(nv, 0);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 4096), [&](const tbb::blocked_range<size_t>& r) {
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, nv, 4096), [&](const tbb::blocked_range<size_t>& r) {
     std::vector<uint32_t> as, bs;
     for (size_t v = r.begin(); v < r.end(); ++v) {
       const uint32_t b0 = start[v], b1 = start[v + 1];
@@ -245,7 +246,7 @@ TriangleIndex::TriangleIndex(const Mesh& m, const std::vector<uint32_t>& subset,
   };
   const size_t nIdx = everything ? nt : subset.size();
   tbb::combinable<double> extent([] { return 0.0; });
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, nIdx, 4096), [&](const tbb::blocked_range<size_t>& r) {
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, nIdx, 4096), [&](const tbb::blocked_range<size_t>& r) {
     double& e = extent.local();
     for (size_t i = r.begin(); i < r.end(); ++i) {
       const size_t t = everything ? i : subset[i];
@@ -272,7 +273,7 @@ TriangleIndex::TriangleIndex(const Mesh& m, const std::vector<uint32_t>& subset,
     if (double(std::max(d.x, std::max(d.y, d.z))) > cell_) big_.push_back(uint32_t(t));
     else filed.emplace_back(keyOf(0.5 * (Vec3(b.lo) + Vec3(b.hi))), uint32_t(t));
   }
-  tbb::parallel_sort(filed.begin(), filed.end());
+  sdfkit::core::parallelSort(filed.begin(), filed.end());
   order_.resize(filed.size());
   sortedBox_.resize(filed.size());
   for (size_t i = 0; i < filed.size(); ++i) {
@@ -347,7 +348,7 @@ std::vector<TrianglePair> TriangleIndex::allPairs(const Mesh& m) const {
   };
   tbb::combinable<std::vector<TrianglePair>> found;
   const size_t nc = cellKey_.size();
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, nc, 256), [&](const tbb::blocked_range<size_t>& r) {
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, nc, 256), [&](const tbb::blocked_range<size_t>& r) {
     std::vector<TrianglePair>& f = found.local();
     for (size_t c = r.begin(); c < r.end(); ++c) {
       const uint32_t b0 = cellStart_[c], b1 = cellStart_[c + 1];
@@ -369,7 +370,7 @@ std::vector<TrianglePair> TriangleIndex::allPairs(const Mesh& m) const {
     }
   });
   // Large triangles against everything near them.
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, big_.size(), 16), [&](const tbb::blocked_range<size_t>& r) {
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, big_.size(), 16), [&](const tbb::blocked_range<size_t>& r) {
     std::vector<TrianglePair>& f = found.local();
     std::vector<uint32_t> cand;
     for (size_t i = r.begin(); i < r.end(); ++i) {
@@ -542,7 +543,7 @@ class Occupancy {
       int64_t lo[3] = {INT64_MAX, INT64_MAX, INT64_MAX}, hi[3] = {INT64_MIN, INT64_MIN, INT64_MIN};
     };
     tbb::combinable<Lim> lims;
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 16384), [&](const tbb::blocked_range<size_t>& r) {
+    sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, nv, 16384), [&](const tbb::blocked_range<size_t>& r) {
       Lim& l = lims.local();
       for (size_t v = r.begin(); v < r.end(); ++v) {
         const VCell c = cellOf(vc.m.positions[v], vc.invH);
@@ -590,7 +591,7 @@ class Occupancy {
     const E sentinel = make(UINT64_MAX, UINT32_MAX);
     entries.resize(nv);
     tbb::combinable<std::vector<E>> extras;
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 16384), [&](const tbb::blocked_range<size_t>& r) {
+    sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, nv, 16384), [&](const tbb::blocked_range<size_t>& r) {
       for (size_t v = r.begin(); v < r.end(); ++v) {
         const VCell c = vc[v];
         if (!(c.flags & kOk)) {
@@ -610,13 +611,13 @@ class Occupancy {
       }
     });
     extras.combine_each([&](const std::vector<E>& x) { entries.insert(entries.end(), x.begin(), x.end()); });
-    tbb::parallel_sort(entries.begin(), entries.end());  // in place: a radix sort's second array costs more
+    sdfkit::core::parallelSort(entries.begin(), entries.end());  // in place: a radix sort's second array costs more
     while (!entries.empty() && keyOf(entries.back()) == keyOf(sentinel)) entries.pop_back();
     // A vertex sharing a cell is not exclusive. Vertices in one cell have one entry (one writer);
     // the others are collected and cleared afterwards.
     const size_t n = entries.size();
     tbb::combinable<std::vector<uint32_t>> shared;
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 16384), [&](const tbb::blocked_range<size_t>& r) {
+    sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, n, 16384), [&](const tbb::blocked_range<size_t>& r) {
       for (size_t i = r.begin(); i < r.end(); ++i) {
         const uint64_t k = keyOf(entries[i]);
         if (!((i > 0 && keyOf(entries[i - 1]) == k) || (i + 1 < n && keyOf(entries[i + 1]) == k))) continue;
@@ -655,7 +656,7 @@ constexpr uint32_t kMaxFan = 32;  // larger fans are not certified (tested pair 
 void starCertificates(const Mesh& m, const Incident& inc, Cells& vc, std::vector<uint8_t>& across) {
   const size_t nv = m.positions.size();
   across.assign(m.indices.size(), 0);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 4096), [&](const tbb::blocked_range<size_t>& r) {
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, nv, 4096), [&](const tbb::blocked_range<size_t>& r) {
     uint32_t A[kMaxFan], next[kMaxFan];
     Vec3 D[kMaxFan];
     double px[kMaxFan], py[kMaxFan];
@@ -746,7 +747,7 @@ std::vector<TrianglePair> selfIntersectingPairsOnLattice(const Mesh& m, double h
   // 3. Per triangle: certified when every cell of its cell box is held by a good vertex of its
   // extended star (its corners, or the third corner of a neighbour across one of its edges).
   std::vector<uint8_t> certified(nt, 0);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 8192), [&](const tbb::blocked_range<size_t>& r) {
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, nt, 8192), [&](const tbb::blocked_range<size_t>& r) {
     for (size_t t = r.begin(); t < r.end(); ++t) {
       const uint32_t* tv = &m.indices[3 * t];
       if (tv[0] == tv[1] || tv[1] == tv[2] || tv[0] == tv[2]) continue;
@@ -804,7 +805,7 @@ std::vector<TrianglePair> selfIntersectingPairsOnLattice(const Mesh& m, double h
   // closed cell X that s's box reaches and whose only occupant y is good, with the triangle in
   // y's extended star: y's fan and the triangles across its link edges.
   tbb::combinable<std::vector<TrianglePair>> found;
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, open.size(), 64), [&](const tbb::blocked_range<size_t>& r) {
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, open.size(), 64), [&](const tbb::blocked_range<size_t>& r) {
     std::vector<TrianglePair>& f = found.local();
     std::vector<uint32_t> cand;
     for (size_t i = r.begin(); i < r.end(); ++i) {

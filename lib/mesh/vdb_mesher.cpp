@@ -1,3 +1,4 @@
+#include "core/parallel.h"
 #include "mesh/vdb_mesher.h"
 
 #include <openvdb/openvdb.h>
@@ -35,7 +36,7 @@ uint64_t attachNormals(Mesh& mesh, const eval::Program& program) {
   tbb::enumerable_thread_specific<eval::Workspace> workspaces([&] { return program.workspace(); });
   const size_t nv = mesh.positions.size();
   mesh.normals.resize(nv);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 1024), [&](const tbb::blocked_range<size_t>& r) {
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, nv, 1024), [&](const tbb::blocked_range<size_t>& r) {
     eval::Workspace& ws = workspaces.local();
     std::vector<Vec3> pts(r.size()), grads(r.size());
     for (size_t i = r.begin(); i < r.end(); ++i) pts[i - r.begin()] = Vec3(mesh.positions[i]);
@@ -67,7 +68,7 @@ uint64_t attachMaterials(Mesh& mesh, const eval::Program& program) {
   mesh.triangleMaterial.assign(nt, kDefaultMaterial);
   if (mesh.materials.size() <= 1) return 0;
   tbb::enumerable_thread_specific<eval::Workspace> workspaces([&] { return program.workspace(); });
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 1024), [&](const tbb::blocked_range<size_t>& r) {
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, nt, 1024), [&](const tbb::blocked_range<size_t>& r) {
     eval::Workspace& ws = workspaces.local();
     const size_t n = r.size();
     std::vector<double> xs(n), ys(n), zs(n), ds(n);

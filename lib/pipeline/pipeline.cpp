@@ -1,4 +1,5 @@
 // Scene -> level set -> mesh -> file, as library calls (pipeline.h).
+#include "core/parallel.h"
 #include "pipeline/pipeline.h"
 
 #include <tbb/global_control.h>
@@ -311,7 +312,7 @@ void postProcess(mesh::Mesh& m, const eval::Program* program, const MeshOptions&
     const size_t n = m.positions.size();
     m.colors.assign(n, Vec3f(0.0f));
     constexpr size_t kBatch = 256;
-    tbb::parallel_for(size_t(0), (n + kBatch - 1) / kBatch, [&](size_t b) {
+    sdfkit::core::parallelForIndex(size_t(0), (n + kBatch - 1) / kBatch, [&](size_t b) {
       const size_t begin = b * kBatch, count = std::min(kBatch, n - begin);
       double x[kBatch], y[kBatch], z[kBatch], d[kBatch];
       eval::MaterialSample samples[kBatch];

@@ -1,4 +1,5 @@
 // Tiled meshing: plans, one tile as a job, the welder, parts, the index and the merge (tiles.h).
+#include "core/parallel.h"
 #include "pipeline/tiles.h"
 
 #include <tbb/blocked_range.h>
@@ -186,7 +187,7 @@ namespace {
 void keepOwned(mesh::Mesh& m, const TilePlan& plan, const Tile& tile) {
   const size_t nt = m.triangleCount();
   std::vector<uint8_t> keep(nt, 0);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 4096), [&](const tbb::blocked_range<size_t>& r) {
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, nt, 4096), [&](const tbb::blocked_range<size_t>& r) {
     for (size_t t = r.begin(); t < r.end(); ++t) {
       const uint32_t* v = &m.indices[3 * t];
       const Vec3 c = (Vec3(m.positions[v[0]]) + Vec3(m.positions[v[1]]) + Vec3(m.positions[v[2]])) / 3.0;

@@ -7,6 +7,7 @@
 // (f - L R) / lambda, and an interval whose low end is above L R clears the whole segment.
 // Shape casts refine the moving shape's surface into cells, each swept as its bounding sphere
 // by the same marcher (docs/queries.md).
+#include "core/parallel.h"
 #include "query/query.h"
 
 #include <glm/gtc/quaternion.hpp>
@@ -218,7 +219,7 @@ void marchLanes(Field& F, std::vector<Lane>& lanes, const MarchOptions& mo) {
 template <class Fn>
 void parallelRanges(const eval::Program& program, size_t n, size_t grain, Fn fn) {
   const size_t blocks = (n + grain - 1) / grain;
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, blocks, 1), [&](const tbb::blocked_range<size_t>& r) {
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, blocks, 1), [&](const tbb::blocked_range<size_t>& r) {
     Field F(program);
     for (size_t k = r.begin(); k != r.end(); ++k) fn(F, k * grain, std::min(n, (k + 1) * grain));
   });
@@ -227,7 +228,7 @@ void parallelRanges(const eval::Program& program, size_t n, size_t grain, Fn fn)
 /// Runs fn(field, i) for i in [0, n) in parallel, one Field per task.
 template <class Fn>
 void parallelQueries(const eval::Program& program, size_t n, size_t grain, Fn fn) {
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, n, grain), [&](const tbb::blocked_range<size_t>& r) {
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, n, grain), [&](const tbb::blocked_range<size_t>& r) {
     Field F(program);
     for (size_t i = r.begin(); i != r.end(); ++i) fn(F, i);
   });
@@ -657,7 +658,7 @@ std::vector<ShapeCastHit> shapeCast(const eval::Program& scene, const eval::Prog
     if (paths[i].degrees != 0.0 && (glm::length(unit(paths[i].axis)) == 0 || !std::isfinite(paths[i].degrees)))
       throw Error(ErrorKind::InvalidInput, "path " + std::to_string(i) + ": a rotation needs a nonzero axis and finite degrees");
   std::vector<ShapeCastHit> out(paths.size());
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, paths.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, paths.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
     Field A(scene), B(moving);
     for (size_t i = r.begin(); i != r.end(); ++i) out[i] = castOne(A, B, paths[i], options);
   });

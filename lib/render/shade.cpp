@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/parallel.h"
 #include "core/error.h"
 #include "core/progress.h"
 #include "core/process.h"
@@ -437,7 +438,7 @@ RenderResult renderTiles(const RenderOptions& opt, const DriverSetup& setup,
   };
 
   ProgressStage progress("rendering", uint64_t(nTiles));
-  tbb::parallel_for(tbb::blocked_range<int>(0, nTiles, 1),
+  sdfkit::core::parallelFor(tbb::blocked_range<int>(0, nTiles, 1),
                     [&](const tbb::blocked_range<int>& r) {
                       for (int tile = r.begin(); tile != r.end(); ++tile) {
                         doTile(tile);

@@ -662,7 +662,11 @@ def main(argv=None):
         for desc, ok, detail in results:
             print(f"{'':<38}{'ok  ' if ok else 'FAIL'} {desc}: {detail}")
     if a.list:
-        print(f"\n{sum(r[2] == 'run' for r in rows)} commands to run, {sum(r[2] == 'skip' for r in rows)} skipped")
+        n_to_run = sum(r[2] == 'run' for r in rows)
+        print(f"\n{n_to_run} commands to run, {sum(r[2] == 'skip' for r in rows)} skipped")
+        if n_to_run < a.min_commands:
+            print(f"doc-check: only {n_to_run} commands to run, expected at least {a.min_commands}", file=sys.stderr)
+            return 1
         return 0
     n_run = sum(r[2] in ("ok", "FAIL") for r in rows)
     n_checks = sum(len(r[5]) for r in rows)

@@ -57,6 +57,19 @@ class Checker(unittest.TestCase):
                                            f"<!-- doc-check: json:nodes={q}{tol} -->\n")
             self.assertEqual(rc, rc_expected, f"{q}{tol}: {out}{err}")
 
+    def test_listing_fails_when_fewer_commands_would_run_than_required(self):
+        """docs_commands.count: --list with --min-commands counts the blocks that would run."""
+        with tempfile.TemporaryDirectory() as tmp:
+            doc = os.path.join(tmp, "example.md")
+            with open(doc, "w", encoding="utf-8") as f:
+                f.write(f"# T\n\n```sh\n{INFO}\n```\n<!-- doc-check: exit=0 -->\n")
+            base = [sys.executable, CHECKER, "--binary", BINARY, "--source", SOURCE, "--doc", doc, "--list"]
+            ok = subprocess.run(base + ["--min-commands", "1"], capture_output=True, text=True)
+            self.assertEqual(ok.returncode, 0, ok.stdout + ok.stderr)
+            few = subprocess.run(base + ["--min-commands", "2"], capture_output=True, text=True)
+            self.assertEqual(few.returncode, 1, few.stdout + few.stderr)
+            self.assertIn("doc-check: only 1 commands to run, expected at least 2", few.stderr)
+
     def test_a_wrong_exit_code_fails(self):
         rc, out, err, doc = self.run_doc("# T\n\n```sh\nsdfkit info data/scenes/no-such.json\n```\n"
                                          "<!-- doc-check: exit=0 -->\n")

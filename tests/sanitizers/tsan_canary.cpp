@@ -1,0 +1,70 @@
+// Does ThreadSanitizer, with tests/sanitizers/tsan.supp, still see sdfkit's races, and only
+// them? Built in TSan builds only (scripts/sanitize.sh runs it; docs/testing.md).
+//   tsan_canary clean   data handed to a core::parallelFor body before the loop and read back
+//                       after it (the fork and join edges core/parallel.h announces): no report
+//   tsan_canary race    two pieces of one loop, on two threads, write one plain int: TSan must
+//                       report the race (exit 66) although every frame above it is TBB's
+// Exit 3 when the two pieces could not be run on two threads at once (a one-core machine).
+#include <tbb/global_control.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <thread>
+#include <vector>
+
+#include "core/parallel.h"
+
+namespace {
+
+// Both pieces wait here until the other has started (relaxed atomics: no happens-before).
+bool meet(std::atomic<int>& arrived) {
+  arrived.fetch_add(1, std::memory_order_relaxed);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (arrived.load(std::memory_order_relaxed) < 2)
+    if (std::chrono::steady_clock::now() > deadline) return false;
+  return true;
+}
+
+int clean() {
+  std::vector<int> in(1 << 16), out(in.size());
+  for (size_t i = 0; i < in.size(); ++i) in[i] = int(i * 7);
+  std::atomic<int> arrived{0};
+  std::atomic<bool> met{true};
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, 2, 1), [&](const tbb::blocked_range<size_t>& r) {
+    if (!meet(arrived)) met = false;
+    const size_t half = in.size() / 2;
+    for (size_t k = r.begin(); k != r.end(); ++k)
+      for (size_t i = k * half; i < (k + 1) * half; ++i) out[i] = in[i] + 1;
+  }, tbb::simple_partitioner());
+  sdfkit::core::parallelForIndex(size_t(0), in.size(), [&](size_t i) { in[i] = out[i] * 2; });
+  long long sum = 0;
+  for (size_t i = 0; i < in.size(); ++i) sum += in[i] - out[i];
+  if (!met) return 3;
+  std::printf("clean: %lld\n", sum);
+  return 0;
+}
+
+int race() {
+  int shared = 0;
+  std::atomic<int> arrived{0};
+  std::atomic<bool> met{true};
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, 2, 1), [&](const tbb::blocked_range<size_t>& r) {
+    if (!meet(arrived)) met = false;
+    for (size_t k = r.begin(); k != r.end(); ++k) shared += int(k) + 1;  // the race
+  }, tbb::simple_partitioner());
+  if (!met) return 3;
+  std::printf("race: %d\n", shared);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  tbb::global_control threads(tbb::global_control::max_allowed_parallelism, 2);
+  if (argc == 2 && std::strcmp(argv[1], "clean") == 0) return clean();
+  if (argc == 2 && std::strcmp(argv[1], "race") == 0) return race();
+  std::fprintf(stderr, "usage: tsan_canary clean|race\n");
+  return 2;
+}
