@@ -189,3 +189,6 @@ if(SDFKIT_SANITIZE MATCHES "thread")
   set_tests_properties(tsan_canary_clean tsan_canary_race PROPERTIES LABELS tsan_canary ENVIRONMENT "${_tsan_env}")
   set_tests_properties(tsan_canary_race PROPERTIES PASS_REGULAR_EXPRESSION "WARNING: ThreadSanitizer: data race.*tsan_canary.cpp")
 endif()
+
+# Every parallel loop goes through lib/core/parallel.h (what the TSan build relies on).
+add_test(NAME lint_parallel_loops COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lint/parallel_loops.sh ${PROJECT_SOURCE_DIR})

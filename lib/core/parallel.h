@@ -82,8 +82,9 @@ class AnnotatedBody {
     AnnotateIgnoreWritesEnd(__FILE__, __LINE__);
     AnnotateIgnoreReadsEnd(__FILE__, __LINE__);
   }
-  const Body* body_ = nullptr;
-  LoopSync* sync_ = nullptr;
+  // No default member initializers: the copy constructor's writes must all be inside copyFrom.
+  const Body* body_;
+  LoopSync* sync_;
 };
 
 }  // namespace tsan_detail
