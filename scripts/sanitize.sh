@@ -6,6 +6,7 @@
 #                              their tests (ctest -L: each test is labelled with its executable); CI's subset
 #   TSAN_TARGETS="test_grid ..." the same for the TSan build (default: test_grid test_mesh
 #                              test_render test_determinism_cli)
+#   TSAN_EXCLUDE=REGEX         TSan: leave out the tests whose names match (ctest -E); CI's subset
 #   JOBS=N                     build and test parallelism
 set -eu
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
@@ -55,5 +56,9 @@ if [ -z "$ONLY" ] || [ "$ONLY" = tsan ]; then
   # loops. The canary first: a race in a parallel body must still be reported, the hand-off not.
   export TSAN_OPTIONS="suppressions=$SUPP/tsan.supp:halt_on_error=1:second_deadlock_stack=1:report_signal_unsafe=0"
   labels=$(echo tsan_canary $TARGETS | tr ' ' '|')
-  (cd "$B" && ctest --output-on-failure -j "$JOBS" -L "^($labels)\$")
+  if [ -n "${TSAN_EXCLUDE:-}" ]; then
+    (cd "$B" && ctest --output-on-failure -j "$JOBS" -L "^($labels)\$" -E "$TSAN_EXCLUDE")
+  else
+    (cd "$B" && ctest --output-on-failure -j "$JOBS" -L "^($labels)\$")
+  fi
 fi

@@ -13,8 +13,15 @@ function(sdfkit_test name)
     SDFKIT_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
   # The label is the executable, so that a build of some executables runs their tests
   # (ctest -L '^(test_core|test_io)$', scripts/sanitize.sh).
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS ${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${SDFKIT_TEST_TIMEOUT} LABELS ${name})
 endfunction()
+# Sanitized code runs 4-15 times slower (TSan: test_mesh's example-scene tests took over 600 s
+# each on a busy 2-core machine), so sanitizer builds give each test five times as long.
+if(SDFKIT_SANITIZE)
+  set(SDFKIT_TEST_TIMEOUT 3000)
+else()
+  set(SDFKIT_TEST_TIMEOUT 600)
+endif()
 
 file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/tmp)
 
