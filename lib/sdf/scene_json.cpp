@@ -246,12 +246,11 @@ class Parser {
     fail(path, msg);
   }
 
-  Node parseNode(const Json& j, const std::string& path, const Scene& scene, int depth = 0) {
-    // Every pass over the tree (this reader, the compiler, the writer) recurses once per level.
-    if (depth > kMaxTreeDepth)
-      fail(path.substr(0, path.find('/', 1) == std::string::npos ? path.size() : path.find('/', 1)),
-           "the tree nests deeper than " + std::to_string(kMaxTreeDepth) +
-               " levels (sdfkit's limit); flatten long chains of transforms or unions");
+  // A node's own members: its type, material and parameters (everything but its children).
+  // Not inlined into parseNode, so that the recursion's frame holds only the node and the child
+  // loop: the readParams of every node type, inlined, made parseNode's frame 4.8 kB under
+  // ASan+UBSan, and 1,000 levels of it overflowed the 8 MB stack (SceneErrors.DeepNesting...).
+  [[gnu::noinline]] Node parseOwnMembers(const Json& j, const std::string& path, const Scene& scene) {
     if (!j.is_object()) fail(path, "expected an SDF node object with a \"type\", got " + describe(j));
     if (!j.contains("type")) fail(path, "missing member \"type\"");
     const Json& t = j.at("type");
@@ -276,7 +275,19 @@ class Parser {
     if (auto* custom = std::get_if<Custom>(&n.params)) resolve(*custom, path);
     if (auto* file = std::get_if<MeshFile>(&n.params)) file->resolved = resolveFile(n.params, file->path, path);
     if (auto* file = std::get_if<GridFile>(&n.params)) file->resolved = resolveFile(n.params, file->path, path);
+    return n;
+  }
 
+  [[gnu::noinline]] [[noreturn]] void failTooDeep(const std::string& path) {
+    fail(path.substr(0, path.find('/', 1) == std::string::npos ? path.size() : path.find('/', 1)),
+         "the tree nests deeper than " + std::to_string(kMaxTreeDepth) +
+             " levels (sdfkit's limit); flatten long chains of transforms or unions");
+  }
+
+  Node parseNode(const Json& j, const std::string& path, const Scene& scene, int depth = 0) {
+    // Every pass over the tree (this reader, the compiler, the writer) recurses once per level.
+    if (depth > kMaxTreeDepth) failTooDeep(path);
+    Node n = parseOwnMembers(j, path, scene);
     if (isCombinator(n.type())) {
       if (!j.contains("children")) fail(path, "missing member \"children\" (an array of SDF nodes)");
       const Json& ch = j.at("children");
@@ -287,20 +298,23 @@ class Parser {
     } else if (isTransform(n.type())) {
       if (!j.contains("child")) fail(path, "missing member \"child\" (an SDF node)");
       n.children.push_back(parseNode(j.at("child"), path + "/child", scene, depth + 1));
-      if (n.type() == NodeType::Extrude || n.type() == NodeType::Revolve) {
-        // Their child is a shape in the xy plane; a 3D primitive below them means a mistake.
-        std::vector<const Node*> stack{&n.children[0]};
-        while (!stack.empty()) {
-          const Node* c = stack.back();
-          stack.pop_back();
-          if (isPrimitive(c->type()) && !is2D(c->type()))
-            fail(c->jsonPath, std::string("expected a 2D shape (circle, rect, polygon, or CSG and transforms of them) "
-                                          "under ") + typeName(n.type()) + ", got a 3D " + typeName(c->type()));
-          for (const Node& g : c->children) stack.push_back(&g);
-        }
-      }
+      if (n.type() == NodeType::Extrude || n.type() == NodeType::Revolve) checkPlanarChild(n);
     }
     return n;
+  }
+
+  // Extrude's and revolve's child is a shape in the xy plane; a 3D primitive below them means a
+  // mistake. (Out of parseNode's frame, like parseOwnMembers.)
+  [[gnu::noinline]] void checkPlanarChild(const Node& n) const {
+    std::vector<const Node*> stack{&n.children[0]};
+    while (!stack.empty()) {
+      const Node* c = stack.back();
+      stack.pop_back();
+      if (isPrimitive(c->type()) && !is2D(c->type()))
+        fail(c->jsonPath, std::string("expected a 2D shape (circle, rect, polygon, or CSG and transforms of them) "
+                                      "under ") + typeName(n.type()) + ", got a 3D " + typeName(c->type()));
+      for (const Node& g : c->children) stack.push_back(&g);
+    }
   }
 
   // ---- table-driven parameters: T::fields lists them (sdf/node.h) ----
