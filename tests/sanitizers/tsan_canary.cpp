@@ -4,8 +4,9 @@
 //                       after it (the fork and join edges core/parallel.h announces): no report
 //   tsan_canary race    two pieces of one loop, on two threads, write one plain int: TSan must
 //                       report the race (exit 66) although every frame above it is TBB's
-// Exit 3 when the two pieces could not be run on two threads at once (a one-core machine).
+// Exit 3 when the two pieces could not be run on two threads at once within 20 s.
 #include <tbb/global_control.h>
+#include <tbb/task_arena.h>
 
 #include <atomic>
 #include <chrono>
@@ -62,9 +63,16 @@ int race() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Two threads even on a one-core machine: an arena of two slots, and a limit that allows them.
   tbb::global_control threads(tbb::global_control::max_allowed_parallelism, 2);
-  if (argc == 2 && std::strcmp(argv[1], "clean") == 0) return clean();
-  if (argc == 2 && std::strcmp(argv[1], "race") == 0) return race();
-  std::fprintf(stderr, "usage: tsan_canary clean|race\n");
-  return 2;
+  tbb::task_arena arena(2);
+  const bool isClean = argc == 2 && std::strcmp(argv[1], "clean") == 0;
+  const bool isRace = argc == 2 && std::strcmp(argv[1], "race") == 0;
+  if (!isClean && !isRace) {
+    std::fprintf(stderr, "usage: tsan_canary clean|race\n");
+    return 2;
+  }
+  int rc = 0;
+  arena.execute([&] { rc = isClean ? clean() : race(); });
+  return rc;
 }
