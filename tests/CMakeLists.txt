@@ -189,12 +189,16 @@ endif()
 if(SDFKIT_SANITIZE MATCHES "thread")
   add_executable(tsan_canary sanitizers/tsan_canary.cpp)
   target_include_directories(tsan_canary PRIVATE ${PROJECT_SOURCE_DIR}/lib)
-  target_link_libraries(tsan_canary PRIVATE TBB::tbb)
+  target_link_libraries(tsan_canary PRIVATE OpenVDB::openvdb TBB::tbb)
   set(_tsan_env "TSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/sanitizers/tsan.supp:halt_on_error=1:report_signal_unsafe=0")
   add_test(NAME tsan_canary_clean COMMAND tsan_canary clean)
   add_test(NAME tsan_canary_race COMMAND tsan_canary race)
-  set_tests_properties(tsan_canary_clean tsan_canary_race PROPERTIES LABELS tsan_canary ENVIRONMENT "${_tsan_env}")
+  add_test(NAME tsan_canary_shared_accessor COMMAND tsan_canary shared-accessor)
+  set_tests_properties(tsan_canary_clean tsan_canary_race tsan_canary_shared_accessor PROPERTIES
+                       LABELS tsan_canary ENVIRONMENT "${_tsan_env}")
   set_tests_properties(tsan_canary_race PROPERTIES PASS_REGULAR_EXPRESSION "WARNING: ThreadSanitizer: data race.*tsan_canary.cpp")
+  set_tests_properties(tsan_canary_shared_accessor PROPERTIES
+                       PASS_REGULAR_EXPRESSION "WARNING: ThreadSanitizer: data race.*ValueAccessor.*tsan_canary.cpp")
 endif()
 
 # Every parallel loop goes through lib/core/parallel.h (what the TSan build relies on).

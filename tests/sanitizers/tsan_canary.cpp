@@ -4,6 +4,8 @@
 //                       after it (the fork and join edges core/parallel.h announces): no report
 //   tsan_canary race    two pieces of one loop, on two threads, write one plain int: TSan must
 //                       report the race (exit 66) although every frame above it is TBB's
+//   tsan_canary shared-accessor
+//                       the same with one OpenVDB accessor used by both pieces (its node cache)
 // Exit 3 when the two pieces could not be run on two threads at once within 20 s.
 #include <tbb/global_control.h>
 #include <tbb/task_arena.h>
@@ -14,6 +16,8 @@
 #include <cstring>
 #include <thread>
 #include <vector>
+
+#include <openvdb/openvdb.h>
 
 #include "core/parallel.h"
 
@@ -60,6 +64,31 @@ int race() {
   return 0;
 }
 
+// An OpenVDB accessor shared by two pieces of a loop (its node cache is written by every
+// lookup): what the brief forbids, and what the suppressions must not hide.
+int sharedAccessor() {
+  openvdb::initialize();
+  openvdb::FloatGrid::Ptr grid = openvdb::FloatGrid::create(1.0f);
+  {
+    openvdb::FloatGrid::Accessor fill = grid->getAccessor();
+    for (int i = 0; i < 4096; i += 8) fill.setValue(openvdb::Coord(i, 0, 0), float(i));
+  }
+  openvdb::FloatGrid::ConstAccessor acc = grid->getConstAccessor();
+  std::atomic<int> arrived{0};
+  std::atomic<bool> met{true};
+  std::atomic<double> sum{0};
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, 2, 1), [&](const tbb::blocked_range<size_t>& r) {
+    if (!meet(arrived)) met = false;
+    double s = 0;
+    for (size_t k = r.begin(); k != r.end(); ++k)
+      for (int i = 0; i < 4096; i += 8) s += acc.getValue(openvdb::Coord(i + int(k) * 4096, 0, 0));  // the race
+    sum = sum + s;
+  }, tbb::simple_partitioner());
+  if (!met) return 3;
+  std::printf("shared-accessor: %g\n", sum.load());
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -68,11 +97,12 @@ int main(int argc, char** argv) {
   tbb::task_arena arena(2);
   const bool isClean = argc == 2 && std::strcmp(argv[1], "clean") == 0;
   const bool isRace = argc == 2 && std::strcmp(argv[1], "race") == 0;
-  if (!isClean && !isRace) {
-    std::fprintf(stderr, "usage: tsan_canary clean|race\n");
+  const bool isAccessor = argc == 2 && std::strcmp(argv[1], "shared-accessor") == 0;
+  if (!isClean && !isRace && !isAccessor) {
+    std::fprintf(stderr, "usage: tsan_canary clean|race|shared-accessor\n");
     return 2;
   }
   int rc = 0;
-  arena.execute([&] { rc = isClean ? clean() : race(); });
+  arena.execute([&] { rc = isClean ? clean() : isRace ? race() : sharedAccessor(); });
   return rc;
 }
