@@ -216,213 +216,244 @@ std::array<int8_t, 3> octant8(const Vec3f& n) {
   return best;
 }
 
-}  // namespace
+/// The vertex order of the compact layout: remap[old] is a vertex's new number (~0u when no
+/// triangle uses it), indices the renumbered triangles.
+struct CompactOrder {
+  std::vector<uint32_t> indices;
+  std::vector<unsigned int> remap;
+  size_t vertexCount = 0;
 
-static void writeGltfTo(const mesh::Mesh& mesh, const std::string& path, bool binary, const WriteOptions& options,
-                        std::FILE* memory);
-
-/// memory: write the GLB there instead of to path (glbBytes).
-static void writeCompactGltf(const mesh::Mesh& input, const std::string& path, bool binary, const WriteOptions& options,
-                             std::FILE* memory) {
-  const size_t nv0 = input.positions.size();
-  const bool hasNormals = options.writeNormals && input.normals.size() == nv0;
-  const bool hasColors = options.vertexColors && input.colors.size() == nv0;
-  if (input.triangleCount() == 0 || nv0 == 0) {
-    WriteOptions plain = options;
-    plain.quantize = plain.compress = plain.vertexColors = false;
-    writeGltfTo(input, path, binary, plain, memory);
-    return;
-  }
-  // Material runs (the mesh arrives sorted by material, as writeMesh sorts it).
-  const std::vector<mesh::MaterialRun> runs = mesh::materialRuns(input);
-  std::vector<uint32_t> indices = input.indices;
-  std::vector<unsigned int> remap(nv0);
-  size_t nv = nv0;
-  if (options.compress) {
-    // Lossless reordering that the codecs need to compress well: triangles per material run in
-    // vertex-cache order, then vertices in first-use order (unused ones dropped).
-    for (const mesh::MaterialRun& run : runs)
-      meshopt_optimizeVertexCache(indices.data() + run.firstTriangle * 3, indices.data() + run.firstTriangle * 3,
-                                  run.triangleCount * 3, nv0);
-    nv = meshopt_optimizeVertexFetchRemap(remap.data(), indices.data(), indices.size(), nv0);
-    meshopt_remapIndexBuffer(indices.data(), indices.data(), indices.size(), remap.data());
-  } else {
-    for (size_t i = 0; i < nv0; ++i) remap[i] = unsigned(i);
-  }
-  auto forVertices = [&](auto&& body) {  // body(new index, old index); unused vertices skipped
-    for (size_t i = 0; i < nv0; ++i)
+  /// body(new index, old index) for every kept vertex, in the old order.
+  template <class Body>
+  void forVertices(Body&& body) const {
+    for (size_t i = 0; i < remap.size(); ++i)
       if (remap[i] != ~0u) body(size_t(remap[i]), i);
-  };
+  }
+};
 
+/// compress: the lossless reordering the codecs need to compress well (triangles per material
+/// run in vertex-cache order, then vertices in first-use order, unused ones dropped); else the
+/// mesh's own order.
+CompactOrder compactOrder(const mesh::Mesh& input, const std::vector<mesh::MaterialRun>& runs, bool compress) {
+  const size_t nv0 = input.positions.size();
+  CompactOrder order;
+  order.indices = input.indices;
+  order.remap.resize(nv0);
+  order.vertexCount = nv0;
+  if (!compress) {
+    for (size_t i = 0; i < nv0; ++i) order.remap[i] = unsigned(i);
+    return order;
+  }
+  uint32_t* idx = order.indices.data();
+  for (const mesh::MaterialRun& run : runs)
+    meshopt_optimizeVertexCache(idx + run.firstTriangle * 3, idx + run.firstTriangle * 3, run.triangleCount * 3, nv0);
+  order.vertexCount = meshopt_optimizeVertexFetchRemap(order.remap.data(), idx, order.indices.size(), nv0);
+  meshopt_remapIndexBuffer(idx, idx, order.indices.size(), order.remap.data());
+  return order;
+}
+
+/// KHR_mesh_quantization's frame: world = centerWorld + scale * decoded. The scale is uniform,
+/// so the node transform is a similarity and the normals need no correction.
+struct QuantFrame {
+  Vec3 centerWorld;
+  double scale = 1.0;
+};
+
+QuantFrame quantFrame(const mesh::Mesh& input) {
   const Aabb box = mesh::boundsOf(input);
-  const Vec3 center = (box.min + box.max) * 0.5;
   const Vec3 extent = box.max - box.min;
-  // Uniform scale: normals need no correction and the node transform is a similarity.
-  double scale = std::max({extent.x, extent.y, extent.z}) * 0.5;
-  if (!(scale > 0)) scale = 1.0;
+  QuantFrame frame;
+  frame.centerWorld = (box.min + box.max) * 0.5;
+  frame.scale = std::max({extent.x, extent.y, extent.z}) * 0.5;
+  if (!(frame.scale > 0)) frame.scale = 1.0;
+  return frame;
+}
 
+/// The bufferViews of the compact layout, in file order (POSITION, NORMAL, COLOR_0, indices),
+/// with the index of each in `views` (-1: absent) and POSITION's accessor min/max.
+struct CompactViews {
   std::vector<CompactView> views;
-  // POSITION
+  int normal = -1, color = -1, index = -1;
+  std::vector<double> positionMin, positionMax;
+};
+
+/// POSITION: int16 normalized in the quantization frame (min/max in the stored integers, as
+/// glTF 2.0 section 3.6.2.5 has it), or float32 world coordinates.
+void addPositionView(CompactViews& out, const mesh::Mesh& input, const CompactOrder& order, bool quantize,
+                     const QuantFrame& frame) {
   CompactView pos;
-  pos.count = nv;
-  int16_t qlo[3] = {32767, 32767, 32767}, qhi[3] = {-32767, -32767, -32767};
-  Vec3f flo(std::numeric_limits<float>::max()), fhi(-std::numeric_limits<float>::max());
-  if (options.quantize) {
-    pos.stride = 8;
-    pos.bytes.assign(nv * 8, 0);
-    forVertices([&](size_t to, size_t from) {
+  pos.count = order.vertexCount;
+  pos.stride = quantize ? 8 : 12;
+  pos.bytes.assign(pos.count * pos.stride, 0);
+  if (quantize) {
+    int16_t lo[3] = {32767, 32767, 32767}, hi[3] = {-32767, -32767, -32767};
+    const Vec3& c = frame.centerWorld;
+    order.forVertices([&](size_t to, size_t from) {
       const Vec3f& p = input.positions[from];
-      int16_t q[4] = {snorm16((double(p.x) - center.x) / scale), snorm16((double(p.y) - center.y) / scale),
-                      snorm16((double(p.z) - center.z) / scale), 0};
-      for (int k = 0; k < 3; ++k) qlo[k] = std::min(qlo[k], q[k]), qhi[k] = std::max(qhi[k], q[k]);
+      int16_t q[4] = {snorm16((double(p.x) - c.x) / frame.scale), snorm16((double(p.y) - c.y) / frame.scale),
+                      snorm16((double(p.z) - c.z) / frame.scale), 0};
+      for (int k = 0; k < 3; ++k) lo[k] = std::min(lo[k], q[k]), hi[k] = std::max(hi[k], q[k]);
       std::memcpy(pos.bytes.data() + to * 8, q, 8);
     });
+    out.positionMin = {double(lo[0]), double(lo[1]), double(lo[2])};
+    out.positionMax = {double(hi[0]), double(hi[1]), double(hi[2])};
   } else {
-    pos.stride = 12;
-    pos.bytes.assign(nv * 12, 0);
-    forVertices([&](size_t to, size_t from) {
+    Vec3f lo(std::numeric_limits<float>::max()), hi(-std::numeric_limits<float>::max());
+    order.forVertices([&](size_t to, size_t from) {
       const Vec3f& p = input.positions[from];
-      flo = glm::min(flo, p);
-      fhi = glm::max(fhi, p);
+      lo = glm::min(lo, p);
+      hi = glm::max(hi, p);
       std::memcpy(pos.bytes.data() + to * 12, &p, 12);
     });
+    out.positionMin = {lo.x, lo.y, lo.z};
+    out.positionMax = {hi.x, hi.y, hi.z};
   }
-  views.push_back(std::move(pos));
-  // NORMAL
-  int normalView = -1;
-  if (hasNormals) {
-    CompactView nrm;
-    nrm.count = nv;
-    nrm.stride = options.quantize ? 4 : 12;
-    nrm.bytes.assign(nv * nrm.stride, 0);
-    forVertices([&](size_t to, size_t from) {
-      const Vec3f& n = input.normals[from];
-      if (options.quantize) {
-        std::array<int8_t, 3> q = octant8(n);
-        std::memcpy(nrm.bytes.data() + to * 4, q.data(), 3);
-      } else {
-        std::memcpy(nrm.bytes.data() + to * 12, &n, 12);
-      }
-    });
-    normalView = int(views.size());
-    views.push_back(std::move(nrm));
-  }
-  // COLOR_0: linear RGB as normalized uint8 (core glTF), padded to 4 bytes.
-  int colorView = -1;
-  if (hasColors) {
-    CompactView col;
-    col.count = nv;
-    col.stride = 4;
-    col.bytes.assign(nv * 4, 0);
-    forVertices([&](size_t to, size_t from) {
-      const Vec3f& c = input.colors[from];
-      for (int k = 0; k < 3; ++k)
-        col.bytes[to * 4 + size_t(k)] = (unsigned char)std::lround(std::clamp(double(c[k]), 0.0, 1.0) * 255.0);
-      col.bytes[to * 4 + 3] = 255;
-    });
-    colorView = int(views.size());
-    views.push_back(std::move(col));
-  }
-  // Indices: uint16 when every vertex number fits.
+  out.views.push_back(std::move(pos));
+}
+
+/// NORMAL: int8 normalized (the octant rounding nearest in direction, padded to 4 bytes) or float32.
+void addNormalView(CompactViews& out, const mesh::Mesh& input, const CompactOrder& order, bool quantize) {
+  CompactView nrm;
+  nrm.count = order.vertexCount;
+  nrm.stride = quantize ? 4 : 12;
+  nrm.bytes.assign(nrm.count * nrm.stride, 0);
+  order.forVertices([&](size_t to, size_t from) {
+    const Vec3f& n = input.normals[from];
+    if (quantize) {
+      std::array<int8_t, 3> q = octant8(n);
+      std::memcpy(nrm.bytes.data() + to * 4, q.data(), 3);
+    } else {
+      std::memcpy(nrm.bytes.data() + to * 12, &n, 12);
+    }
+  });
+  out.normal = int(out.views.size());
+  out.views.push_back(std::move(nrm));
+}
+
+/// COLOR_0: linear RGB as normalized uint8 (core glTF), padded to 4 bytes.
+void addColorView(CompactViews& out, const mesh::Mesh& input, const CompactOrder& order) {
+  CompactView col;
+  col.count = order.vertexCount;
+  col.stride = 4;
+  col.bytes.assign(col.count * 4, 0);
+  order.forVertices([&](size_t to, size_t from) {
+    const Vec3f& c = input.colors[from];
+    for (int k = 0; k < 3; ++k)
+      col.bytes[to * 4 + size_t(k)] = (unsigned char)std::lround(std::clamp(double(c[k]), 0.0, 1.0) * 255.0);
+    col.bytes[to * 4 + 3] = 255;
+  });
+  out.color = int(out.views.size());
+  out.views.push_back(std::move(col));
+}
+
+/// The indices: uint16 when every vertex number fits, else uint32.
+void addIndexView(CompactViews& out, const CompactOrder& order) {
   CompactView idx;
   idx.indices = true;
-  idx.count = indices.size();
-  idx.stride = nv <= 65535 ? 2 : 4;
-  idx.bytes.resize(indices.size() * idx.stride);
+  idx.count = order.indices.size();
+  idx.stride = order.vertexCount <= 65535 ? 2 : 4;
+  idx.bytes.resize(idx.count * idx.stride);
   if (idx.stride == 2) {
-    for (size_t i = 0; i < indices.size(); ++i) {
-      const uint16_t v = uint16_t(indices[i]);
+    for (size_t i = 0; i < idx.count; ++i) {
+      const uint16_t v = uint16_t(order.indices[i]);
       std::memcpy(idx.bytes.data() + i * 2, &v, 2);
     }
   } else {
-    std::memcpy(idx.bytes.data(), indices.data(), indices.size() * 4);
+    std::memcpy(idx.bytes.data(), order.indices.data(), idx.count * 4);
   }
-  const int indexView = int(views.size());
-  views.push_back(std::move(idx));
+  out.index = int(out.views.size());
+  out.views.push_back(std::move(idx));
+}
 
-  // Buffer 0 holds what the file stores: the views themselves, or their meshopt encodings
-  // (then buffer 1 is the fallback buffer of the decoded size, without data).
-  std::vector<unsigned char> stored;
-  std::vector<std::pair<size_t, size_t>> storedRange(views.size());   // in buffer 0
-  std::vector<std::pair<size_t, size_t>> decodedRange(views.size());  // in the fallback buffer
+/// Buffer 0 holds what the file stores: the views themselves, or their meshopt encodings (then
+/// buffer 1 is the fallback buffer of the decoded size, without data). `stored[v]` and
+/// `decoded[v]` are view v's (offset, length) in buffer 0 and in the fallback buffer.
+struct StoredViews {
+  std::vector<unsigned char> bytes;
+  std::vector<std::pair<size_t, size_t>> stored, decoded;
   size_t decodedSize = 0;
+};
+
+StoredViews storeViews(const std::vector<CompactView>& views, const CompactOrder& order, bool compress,
+                       const std::string& path) {
+  StoredViews out;
+  out.stored.resize(views.size());
+  out.decoded.resize(views.size());
   for (size_t v = 0; v < views.size(); ++v) {
     const CompactView& view = views[v];
-    decodedRange[v] = {decodedSize, view.bytes.size()};
-    decodedSize += (view.bytes.size() + 3) / 4 * 4;
-    const size_t at = stored.size();
-    if (!options.compress) {
-      putPadded(stored, view.bytes.data(), view.bytes.size());
-      storedRange[v] = {at, view.bytes.size()};
+    out.decoded[v] = {out.decodedSize, view.bytes.size()};
+    out.decodedSize += (view.bytes.size() + 3) / 4 * 4;
+    const size_t at = out.bytes.size();
+    if (!compress) {
+      putPadded(out.bytes, view.bytes.data(), view.bytes.size());
+      out.stored[v] = {at, view.bytes.size()};
       continue;
     }
     std::vector<unsigned char> enc;
     if (view.indices) {
-      enc.resize(meshopt_encodeIndexBufferBound(view.count, nv));
-      enc.resize(meshopt_encodeIndexBuffer(enc.data(), enc.size(), indices.data(), view.count));
+      enc.resize(meshopt_encodeIndexBufferBound(view.count, order.vertexCount));
+      enc.resize(meshopt_encodeIndexBuffer(enc.data(), enc.size(), order.indices.data(), view.count));
     } else {
       enc.resize(meshopt_encodeVertexBufferBound(view.count, view.stride));
       enc.resize(meshopt_encodeVertexBuffer(enc.data(), enc.size(), view.bytes.data(), view.count, view.stride));
     }
     if (enc.empty()) throw Error(ErrorKind::Internal, path + ": meshoptimizer failed to encode a buffer view");
-    putPadded(stored, enc.data(), enc.size());
-    storedRange[v] = {at, enc.size()};
+    putPadded(out.bytes, enc.data(), enc.size());
+    out.stored[v] = {at, enc.size()};
   }
+  return out;
+}
 
-  // The document: tinygltf's model, then the extension objects added to its JSON.
-  tinygltf::Model model;
-  model.asset.version = "2.0";
-  model.asset.generator = options.generator;
+/// The buffers, bufferViews and vertex accessors (POSITION first, then NORMAL and COLOR_0);
+/// returns the accessor numbers of NORMAL and COLOR_0 (-1: absent).
+std::pair<int, int> addCompactAccessors(tinygltf::Model& model, const CompactViews& cv, const StoredViews& sv,
+                                        size_t vertexCount, const WriteOptions& options) {
   model.buffers.emplace_back();
   if (options.compress) model.buffers.emplace_back();
-  for (size_t v = 0; v < views.size(); ++v) {
+  for (size_t v = 0; v < cv.views.size(); ++v) {
     tinygltf::BufferView bv;
     bv.buffer = options.compress ? 1 : 0;
-    bv.byteOffset = options.compress ? decodedRange[v].first : storedRange[v].first;
-    bv.byteLength = decodedRange[v].second;
-    if (!views[v].indices) bv.byteStride = views[v].stride;
-    bv.target = views[v].indices ? TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER : TINYGLTF_TARGET_ARRAY_BUFFER;
+    bv.byteOffset = options.compress ? sv.decoded[v].first : sv.stored[v].first;
+    bv.byteLength = sv.decoded[v].second;
+    if (!cv.views[v].indices) bv.byteStride = cv.views[v].stride;
+    bv.target = cv.views[v].indices ? TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER : TINYGLTF_TARGET_ARRAY_BUFFER;
     model.bufferViews.push_back(bv);
   }
   tinygltf::Accessor pacc;
   pacc.bufferView = 0;
   pacc.type = TINYGLTF_TYPE_VEC3;
-  pacc.count = nv;
-  if (options.quantize) {
-    pacc.componentType = TINYGLTF_COMPONENT_TYPE_SHORT;
-    pacc.normalized = true;
-    // min/max in the stored (integer) values, as glTF 2.0 section 3.6.2.5 has it.
-    pacc.minValues = {double(qlo[0]), double(qlo[1]), double(qlo[2])};
-    pacc.maxValues = {double(qhi[0]), double(qhi[1]), double(qhi[2])};
-  } else {
-    pacc.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
-    pacc.minValues = {flo.x, flo.y, flo.z};
-    pacc.maxValues = {fhi.x, fhi.y, fhi.z};
-  }
+  pacc.count = vertexCount;
+  pacc.componentType = options.quantize ? TINYGLTF_COMPONENT_TYPE_SHORT : TINYGLTF_COMPONENT_TYPE_FLOAT;
+  pacc.normalized = options.quantize;
+  pacc.minValues = cv.positionMin;
+  pacc.maxValues = cv.positionMax;
   model.accessors.push_back(pacc);
-  int normalAccessor = -1, colorAccessor = -1;
-  if (normalView >= 0) {
+  auto addVec3 = [&](int view, int componentType, bool normalized) {
+    if (view < 0) return -1;
     tinygltf::Accessor a;
-    a.bufferView = normalView;
+    a.bufferView = view;
     a.type = TINYGLTF_TYPE_VEC3;
-    a.count = nv;
-    a.componentType = options.quantize ? TINYGLTF_COMPONENT_TYPE_BYTE : TINYGLTF_COMPONENT_TYPE_FLOAT;
-    a.normalized = options.quantize;
-    normalAccessor = int(model.accessors.size());
+    a.count = vertexCount;
+    a.componentType = componentType;
+    a.normalized = normalized;
     model.accessors.push_back(a);
-  }
-  if (colorView >= 0) {
-    tinygltf::Accessor a;
-    a.bufferView = colorView;
-    a.type = TINYGLTF_TYPE_VEC3;
-    a.count = nv;
-    a.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE;
-    a.normalized = true;
-    colorAccessor = int(model.accessors.size());
-    model.accessors.push_back(a);
-  }
+    return int(model.accessors.size()) - 1;
+  };
+  const int normal = addVec3(cv.normal, options.quantize ? TINYGLTF_COMPONENT_TYPE_BYTE : TINYGLTF_COMPONENT_TYPE_FLOAT,
+                             options.quantize);
+  const int color = addVec3(cv.color, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, true);
+  return {normal, color};
+}
+
+/// One primitive per material run, each with its index accessor into the one index view; a
+/// material is added the first time a run uses it. With vertex colours the base colour comes
+/// from COLOR_0 (glTF multiplies the two), so the factor is white.
+tinygltf::Mesh compactPrimitives(tinygltf::Model& model, const mesh::Mesh& input,
+                                 const std::vector<mesh::MaterialRun>& runs, const CompactViews& cv, int normalAccessor,
+                                 int colorAccessor) {
   tinygltf::Mesh gm;
   gm.name = "sdf";
+  const size_t indexStride = cv.views[size_t(cv.index)].stride;
   std::vector<int> gltfMaterialOf(input.materials.size() + 1, -1);
   for (const mesh::MaterialRun& run : runs) {
     size_t mi = run.material >= 0 && size_t(run.material) < input.materials.size() ? size_t(run.material) : 0;
@@ -430,7 +461,6 @@ static void writeCompactGltf(const mesh::Mesh& input, const std::string& path, b
       const Material src = input.materials.empty() ? Material{"default"} : input.materials[mi];
       tinygltf::Material m;
       m.name = src.name;
-      // With vertex colours the base colour comes from COLOR_0 (glTF multiplies the two).
       if (colorAccessor >= 0) m.pbrMetallicRoughness.baseColorFactor = {1.0, 1.0, 1.0, 1.0};
       else m.pbrMetallicRoughness.baseColorFactor = {src.baseColor.x, src.baseColor.y, src.baseColor.z, 1.0};
       m.pbrMetallicRoughness.metallicFactor = src.metallic;
@@ -439,10 +469,9 @@ static void writeCompactGltf(const mesh::Mesh& input, const std::string& path, b
       model.materials.push_back(m);
     }
     tinygltf::Accessor ia;
-    ia.bufferView = indexView;
-    ia.byteOffset = run.firstTriangle * 3 * views[size_t(indexView)].stride;
-    ia.componentType = views[size_t(indexView)].stride == 2 ? TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT
-                                                             : TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+    ia.bufferView = cv.index;
+    ia.byteOffset = run.firstTriangle * 3 * indexStride;
+    ia.componentType = indexStride == 2 ? TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT : TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
     ia.type = TINYGLTF_TYPE_SCALAR;
     ia.count = run.triangleCount * 3;
     model.accessors.push_back(ia);
@@ -455,14 +484,25 @@ static void writeCompactGltf(const mesh::Mesh& input, const std::string& path, b
     prim.mode = TINYGLTF_MODE_TRIANGLES;
     gm.primitives.push_back(prim);
   }
-  model.meshes.push_back(gm);
+  return gm;
+}
+
+/// The whole compact model: buffers, views, accessors, materials, the mesh, and one node that
+/// (when quantized) restores world units: world = translation + scale * decoded.
+tinygltf::Model compactModel(const mesh::Mesh& input, const std::vector<mesh::MaterialRun>& runs,
+                             const CompactViews& cv, const StoredViews& sv, size_t vertexCount,
+                             const WriteOptions& options, const QuantFrame& frame) {
+  tinygltf::Model model;
+  model.asset.version = "2.0";
+  model.asset.generator = options.generator;
+  const auto [normalAccessor, colorAccessor] = addCompactAccessors(model, cv, sv, vertexCount, options);
+  model.meshes.push_back(compactPrimitives(model, input, runs, cv, normalAccessor, colorAccessor));
   tinygltf::Node node;
   node.mesh = 0;
   node.name = "sdf";
   if (options.quantize) {
-    // Restores world units: world = translation + scale * decoded.
-    node.translation = {center.x, center.y, center.z};
-    node.scale = {scale, scale, scale};
+    node.translation = {frame.centerWorld.x, frame.centerWorld.y, frame.centerWorld.z};
+    node.scale = {frame.scale, frame.scale, frame.scale};
   }
   model.nodes.push_back(node);
   tinygltf::Scene scene;
@@ -470,22 +510,24 @@ static void writeCompactGltf(const mesh::Mesh& input, const std::string& path, b
   scene.nodes.push_back(0);
   model.scenes.push_back(scene);
   model.defaultScene = 0;
+  return model;
+}
 
-  std::filesystem::path p(path);
-  const std::string binName = p.stem().string() + ".bin";
-  nlohmann::ordered_json doc = documentWithoutBufferBytes(model, stored.size(), binary ? "" : binName, path);
+/// Adds what tinygltf does not write: the required extensions and, with compression, the
+/// fallback buffer (the decoded size, no data: the extension is required, so no loader reads
+/// it; glTF requires one for EXT_meshopt_compression) and each view's meshopt object.
+void addCompactExtensions(nlohmann::ordered_json& doc, const std::vector<CompactView>& views, const StoredViews& sv,
+                          const WriteOptions& options) {
   std::vector<std::string> required;
   if (options.quantize) required.push_back("KHR_mesh_quantization");
   if (options.compress) {
     required.push_back("EXT_meshopt_compression");
-    // The fallback buffer: the decoded size, no data (the extension is required, so no
-    // loader reads it); glTF requires one for EXT_meshopt_compression.
-    doc["buffers"][1] = {{"byteLength", decodedSize},
+    doc["buffers"][1] = {{"byteLength", sv.decodedSize},
                          {"extensions", {{"EXT_meshopt_compression", {{"fallback", true}}}}}};
     for (size_t v = 0; v < views.size(); ++v) {
       nlohmann::ordered_json ext = {{"buffer", 0},
-                                    {"byteOffset", storedRange[v].first},
-                                    {"byteLength", storedRange[v].second},
+                                    {"byteOffset", sv.stored[v].first},
+                                    {"byteLength", sv.stored[v].second},
                                     {"byteStride", views[v].stride},
                                     {"count", views[v].count},
                                     {"mode", views[v].indices ? "TRIANGLES" : "ATTRIBUTES"}};
@@ -496,27 +538,67 @@ static void writeCompactGltf(const mesh::Mesh& input, const std::string& path, b
     doc["extensionsUsed"] = required;
     doc["extensionsRequired"] = required;
   }
+}
+
+/// A GLB of the document and the stored buffer, to `memory` when given, else atomically to path.
+void writeCompactGlb(const nlohmann::ordered_json& doc, const std::vector<unsigned char>& stored,
+                     const std::string& path, std::FILE* memory) {
+  std::string json = doc.dump();
+  while (json.size() % 4) json.push_back(' ');
+  const uint32_t total = uint32_t(12 + 8 + json.size() + 8 + stored.size());
+  auto body = [&](std::FILE* f) {
+    const uint32_t header[3] = {0x46546C67u, 2u, total};
+    std::fwrite(header, 4, 3, f);
+    const uint32_t jsonChunk[2] = {uint32_t(json.size()), 0x4E4F534Au};
+    std::fwrite(jsonChunk, 4, 2, f);
+    std::fwrite(json.data(), 1, json.size(), f);
+    const uint32_t binChunk[2] = {uint32_t(stored.size()), 0x004E4942u};
+    std::fwrite(binChunk, 4, 2, f);
+    std::fwrite(stored.data(), 1, stored.size(), f);
+  };
+  if (memory) body(memory);
+  else writeFileAtomically(path, [&](const std::string& tmp) { writeWithStdio(tmp, path, body); });
+}
+
+}  // namespace
+
+static void writeGltfTo(const mesh::Mesh& mesh, const std::string& path, bool binary, const WriteOptions& options,
+                        std::FILE* memory);
+
+/// memory: write the GLB there instead of to path (glbBytes).
+static void writeCompactGltf(const mesh::Mesh& input, const std::string& path, bool binary, const WriteOptions& options,
+                             std::FILE* memory) {
+  const size_t nv0 = input.positions.size();
+  if (input.triangleCount() == 0 || nv0 == 0) {
+    WriteOptions plain = options;
+    plain.quantize = plain.compress = plain.vertexColors = false;
+    writeGltfTo(input, path, binary, plain, memory);
+    return;
+  }
+  // Material runs (the mesh arrives sorted by material, as writeMesh sorts it).
+  const std::vector<mesh::MaterialRun> runs = mesh::materialRuns(input);
+  const CompactOrder order = compactOrder(input, runs, options.compress);
+  const QuantFrame frame = quantFrame(input);
+  CompactViews cv;
+  addPositionView(cv, input, order, options.quantize, frame);
+  if (options.writeNormals && input.normals.size() == nv0) addNormalView(cv, input, order, options.quantize);
+  if (options.vertexColors && input.colors.size() == nv0) addColorView(cv, input, order);
+  addIndexView(cv, order);
+  const StoredViews sv = storeViews(cv.views, order, options.compress, path);
+
+  // The document: tinygltf's model, then the extension objects added to its JSON.
+  tinygltf::Model model = compactModel(input, runs, cv, sv, order.vertexCount, options, frame);
+  std::filesystem::path p(path);
+  const std::string binName = p.stem().string() + ".bin";
+  nlohmann::ordered_json doc = documentWithoutBufferBytes(model, sv.bytes.size(), binary ? "" : binName, path);
+  addCompactExtensions(doc, cv.views, sv, options);
   if (binary) {
-    std::string json = doc.dump();
-    while (json.size() % 4) json.push_back(' ');
-    const uint32_t total = uint32_t(12 + 8 + json.size() + 8 + stored.size());
-    auto body = [&](std::FILE* f) {
-      const uint32_t header[3] = {0x46546C67u, 2u, total};
-      std::fwrite(header, 4, 3, f);
-      const uint32_t jsonChunk[2] = {uint32_t(json.size()), 0x4E4F534Au};
-      std::fwrite(jsonChunk, 4, 2, f);
-      std::fwrite(json.data(), 1, json.size(), f);
-      const uint32_t binChunk[2] = {uint32_t(stored.size()), 0x004E4942u};
-      std::fwrite(binChunk, 4, 2, f);
-      std::fwrite(stored.data(), 1, stored.size(), f);
-    };
-    if (memory) body(memory);
-    else writeFileAtomically(path, [&](const std::string& tmp) { writeWithStdio(tmp, path, body); });
+    writeCompactGlb(doc, sv.bytes, path, memory);
     return;
   }
   std::string binPath = (p.has_parent_path() ? (p.parent_path() / binName) : std::filesystem::path(binName)).string();
   writeFileAtomically(binPath, [&](const std::string& tmp) {
-    writeWithStdio(tmp, binPath, [&](std::FILE* f) { std::fwrite(stored.data(), 1, stored.size(), f); });
+    writeWithStdio(tmp, binPath, [&](std::FILE* f) { std::fwrite(sv.bytes.data(), 1, sv.bytes.size(), f); });
   });
   writeBytesAtomically(path, doc.dump(2) + "\n");
 }

@@ -288,14 +288,53 @@ std::string wholeNumber(long double v) {
   return buf;
 }
 
-mesh::Mesh readPly(const std::string& path) {
-  MappedFile f(path);
-  TextCursor c{f.data(), f.data() + f.size()};
+/// A PLY header: the body's format and its elements in order.
+struct PlyHeader {
+  PlyFormat format = PlyFormat::Ascii;
+  std::vector<PlyElement> elements;
+};
+
+/// "comment material I R G B METALLIC ROUGHNESS NAME" (sdfkit's writer): one row of the material
+/// table, appended to `materials` when I is its next number. The cursor is after "comment".
+void readPlyMaterialComment(TextCursor& c, std::vector<Material>& materials) {
+  if (c.token() != "material") return;
+  long long index = -1;
+  double v[5];
+  bool ok = detail::parseInt(c.token(), &index) && index == (long long)materials.size();
+  for (double& x : v) ok = ok && detail::parseDouble(c.token(), &x);
+  c.skipBlanks();
+  const char* nameAt = c.p;
+  while (c.p < c.end && *c.p != '\n') ++c.p;
+  std::string name(nameAt, size_t(c.p - nameAt));
+  while (!name.empty() && TextCursor::isBlank(name.back())) name.pop_back();
+  if (ok && materials.size() < kMaxMaterials) materials.push_back(Material{name, {v[0], v[1], v[2]}, v[3], v[4]});
+}
+
+/// "property TYPE NAME" or "property list COUNT_TYPE TYPE NAME"; the cursor is after "property".
+PlyProperty readPlyProperty(const std::string& path, TextCursor& c) {
+  PlyProperty prop;
+  std::string_view t = c.token();
+  if (t == "list") {
+    prop.list = true;
+    const std::string_view ct = c.token();
+    if (!plyType(ct, &prop.countType) || !plyInteger(prop.countType))
+      failAtLine(path, c.line, "expected an integer type for the list's count, got " + describe(ct, c));
+    t = c.token();
+  }
+  if (!plyType(t, &prop.type))
+    failAtLine(path, c.line, "expected a property type (char, uchar, short, ushort, int, uint, float, double), got " + describe(t, c));
+  prop.name = std::string(c.token());
+  if (prop.name.empty()) failAtLine(path, c.line, "expected the property's name");
+  return prop;
+}
+
+/// The header up to and including end_header (the cursor is left at the body); sdfkit's
+/// material comments go to `materials`.
+PlyHeader readPlyHeader(const std::string& path, TextCursor& c, std::vector<Material>& materials) {
   if (c.token() != "ply" || !c.atLineEnd()) failAtLine(path, 1, "expected a PLY header (the file does not start with \"ply\")");
   c.nextLine();
   std::optional<PlyFormat> format;
-  std::vector<PlyElement> elements;
-  mesh::Mesh out;
+  PlyHeader header;
   for (;;) {
     if (c.atEnd()) failAtLine(path, c.line, "expected end_header, found the end of the file");
     const std::string_view kw = c.token();
@@ -310,19 +349,7 @@ mesh::Mesh readPly(const std::string& path) {
       else if (what == "binary_big_endian") format = PlyFormat::BinaryBig;
       else failAtLine(path, c.line, "expected format ascii, binary_little_endian or binary_big_endian, got " + describe(what, c));
     } else if (kw == "comment") {
-      // "comment material I R G B METALLIC ROUGHNESS NAME" (sdfkit's writer): the material table.
-      if (c.token() == "material") {
-        long long index = -1;
-        double v[5];
-        bool ok = detail::parseInt(c.token(), &index) && index == (long long)out.materials.size();
-        for (double& x : v) ok = ok && detail::parseDouble(c.token(), &x);
-        c.skipBlanks();
-        const char* nameAt = c.p;
-        while (c.p < c.end && *c.p != '\n') ++c.p;
-        std::string name(nameAt, size_t(c.p - nameAt));
-        while (!name.empty() && TextCursor::isBlank(name.back())) name.pop_back();
-        if (ok && out.materials.size() < kMaxMaterials) out.materials.push_back(Material{name, {v[0], v[1], v[2]}, v[3], v[4]});
-      }
+      readPlyMaterialComment(c, materials);
     } else if (kw == "obj_info" || kw.empty()) {
       // ignored
     } else if (kw == "element") {
@@ -334,40 +361,29 @@ mesh::Mesh readPly(const std::string& path) {
       if (e.name.empty() || !detail::parseInt(count, &n) || n < 0)
         failAtLine(path, c.line, "expected 'element NAME COUNT' with a non-negative integer count, got " + describe(count, c));
       e.count = size_t(n);
-      elements.push_back(std::move(e));
+      header.elements.push_back(std::move(e));
     } else if (kw == "property") {
-      if (elements.empty()) failAtLine(path, c.line, "expected an element line before the first property");
-      PlyProperty prop;
-      std::string_view t = c.token();
-      if (t == "list") {
-        prop.list = true;
-        const std::string_view ct = c.token();
-        if (!plyType(ct, &prop.countType) || !plyInteger(prop.countType))
-          failAtLine(path, c.line, "expected an integer type for the list's count, got " + describe(ct, c));
-        t = c.token();
-      }
-      if (!plyType(t, &prop.type))
-        failAtLine(path, c.line, "expected a property type (char, uchar, short, ushort, int, uint, float, double), got " + describe(t, c));
-      prop.name = std::string(c.token());
-      if (prop.name.empty()) failAtLine(path, c.line, "expected the property's name");
-      elements.back().properties.push_back(std::move(prop));
+      if (header.elements.empty()) failAtLine(path, c.line, "expected an element line before the first property");
+      header.elements.back().properties.push_back(readPlyProperty(path, c));
     } else {
       failAtLine(path, c.line, "expected format, element, property, comment, obj_info or end_header, got " + quote(kw));
     }
     c.nextLine();
   }
-  const size_t headerLines = c.line - 1;
-  if (!format) failAtLine(path, headerLines, "expected a format line before end_header");
-  const bool binary = *format != PlyFormat::Ascii;
+  if (!format) failAtLine(path, c.line - 1, "expected a format line before end_header");
+  header.format = *format;
+  return header;
+}
 
-  // The counts must fit the bytes after the header, before anything is allocated: binary,
-  // each element needs at least its scalars and its lists' counts; ASCII, two characters per
-  // property (a digit and a separator).
-  const size_t bodyBytes = size_t(f.data() + f.size() - c.p);
+/// The counts must fit the bytes after the header, before anything is allocated: binary, each
+/// element needs at least its scalars and its lists' counts; ASCII, two characters per property
+/// (a digit and a separator).
+void checkPlyCountsFit(const std::string& path, const PlyHeader& header, size_t bodyBytes) {
+  const bool binary = header.format != PlyFormat::Ascii;
   long double need = 0;
   size_t firstOver = 0;  // the line of the element from which the counts exceed the file
   std::string counts;
-  for (const PlyElement& e : elements) {
+  for (const PlyElement& e : header.elements) {
     counts += (counts.empty() ? "" : ", ") + str(e.count) + " " + e.name;
     size_t minBytes = 0;
     for (const PlyProperty& p : e.properties) minBytes += binary ? plySize(p.list ? p.countType : p.type) : 2;
@@ -376,108 +392,141 @@ mesh::Mesh readPly(const std::string& path) {
   }
   if (firstOver)
     failAtLine(path, firstOver, "the counts do not fit the file: the header declares " + counts +
-                                    " elements, which need at least " +
-                                    wholeNumber(need) +
+                                    " elements, which need at least " + wholeNumber(need) +
                                     " bytes; the file holds " + str(bodyBytes) + " bytes after its header");
+}
 
-  PlyBody body(path, f.data(), c.p, f.data() + f.size(), *format);
-  body.setLine(c.line);
-  bool sawVertices = false;
-  size_t faceCount = 0;
+/// Which property of an element sdfkit reads, by number (-1: absent): a vertex's x y z and
+/// nx ny nz scalars, a face's index list and material scalar.
+struct PlyRoles {
+  int x = -1, y = -1, z = -1, nx = -1, ny = -1, nz = -1, indices = -1, material = -1;
+  bool normals() const { return nx >= 0 && ny >= 0 && nz >= 0; }
+};
+
+PlyRoles plyRoles(const PlyElement& e) {
+  const bool isVertex = e.name == "vertex", isFace = e.name == "face";
+  PlyRoles r;
+  for (size_t i = 0; i < e.properties.size(); ++i) {
+    const PlyProperty& p = e.properties[i];
+    const int k = int(i);
+    if (isVertex && !p.list) {
+      if (p.name == "x") r.x = k;
+      if (p.name == "y") r.y = k;
+      if (p.name == "z") r.z = k;
+      if (p.name == "nx") r.nx = k;
+      if (p.name == "ny") r.ny = k;
+      if (p.name == "nz") r.nz = k;
+    }
+    if (isFace && p.list && plyInteger(p.type) && (p.name == "vertex_indices" || p.name == "vertex_index")) r.indices = k;
+    if (isFace && !p.list && plyInteger(p.type) && p.name == "material") r.material = k;
+  }
+  return r;
+}
+
+/// Reads the list property `p` of element e's item i into `poly` when it is the face's index list
+/// (`wanted`), else skips it; every index is checked against the vertex count nv.
+void readPlyList(PlyBody& body, const PlyElement& e, const PlyProperty& p, size_t i, bool wanted, size_t nv,
+                 std::vector<uint32_t>& poly) {
+  const bool binary = !body.ascii();
+  const size_t countAt = body.offset();
+  const double n = body.value(p.countType, e.name, i);
+  if (n < 0) body.fail(e.name + " " + str(i) + ": expected a non-negative list count, got " + std::to_string((long long)n));
+  const size_t count = size_t(n);
+  if (!wanted) {
+    body.skip(p.type, count, e.name, i);
+    return;
+  }
+  if (count < 3) body.fail("face " + str(i) + " has " + str(count) + " vertex indices; expected at least 3");
+  if (binary ? count > body.remaining() / plySize(p.type) : count > body.remaining() / 2 + 1)
+    body.failAt(countAt, "truncated: face " + str(i) + " declares " + str(count) + " vertex indices, more than the file holds");
+  poly.clear();
+  for (size_t j = 0; j < count; ++j) {
+    const size_t at = body.offset();
+    const double v = body.value(p.type, e.name, i);
+    if (!(v >= 0 && v < double(nv)))
+      body.failAt(at, "face " + str(i) + " refers to vertex " + std::to_string((long long)v) + "; expected an index below " + str(nv));
+    poly.push_back(uint32_t(v));
+  }
+}
+
+/// Reads every item of element e into `out`: vertices (positions, normals when all three are
+/// there), faces (fanned into triangles, with their material), anything else skipped.
+void readPlyElement(const std::string& path, PlyBody& body, const PlyElement& e, const PlyRoles& roles,
+                    mesh::Mesh& out) {
+  const bool isVertex = e.name == "vertex", isFace = e.name == "face";
+  const size_t nv = out.positions.size();
+  double vals[6] = {0, 0, 0, 0, 0, 0};
+  const int valueOf[6] = {roles.x, roles.y, roles.z, roles.nx, roles.ny, roles.nz};
   std::vector<uint32_t> poly;
-  for (const PlyElement& e : elements) {
-    const bool isVertex = e.name == "vertex", isFace = e.name == "face";
-    int x = -1, y = -1, z = -1, nx = -1, ny = -1, nz = -1, indicesAt = -1, materialAt = -1;
-    for (size_t i = 0; i < e.properties.size(); ++i) {
-      const PlyProperty& p = e.properties[i];
-      const int k = int(i);
-      if (isVertex && !p.list) {
-        if (p.name == "x") x = k;
-        if (p.name == "y") y = k;
-        if (p.name == "z") z = k;
-        if (p.name == "nx") nx = k;
-        if (p.name == "ny") ny = k;
-        if (p.name == "nz") nz = k;
+  for (size_t i = 0; i < e.count; ++i) {
+    const size_t startOffset = body.offset();
+    int32_t material = kDefaultMaterial;
+    for (size_t k = 0; k < e.properties.size(); ++k) {
+      const PlyProperty& p = e.properties[k];
+      const int ki = int(k);
+      if (p.list) {
+        readPlyList(body, e, p, i, ki == roles.indices, nv, poly);
+        continue;
       }
-      if (isFace && p.list && plyInteger(p.type) && (p.name == "vertex_indices" || p.name == "vertex_index")) indicesAt = k;
-      if (isFace && !p.list && plyInteger(p.type) && p.name == "material") materialAt = k;
+      const size_t at = body.offset();
+      const double v = body.value(p.type, e.name, i);
+      if (isVertex) {
+        for (int j = 0; j < 6; ++j)
+          if (ki == valueOf[j]) {
+            vals[j] = v;
+            break;
+          }
+      } else if (ki == roles.material) {
+        if (!(v >= 0 && v < double(kMaxMaterials)))
+          body.failAt(at, "face " + str(i) + " has material " + std::to_string((long long)v) + "; expected 0 to " + str(kMaxMaterials - 1));
+        material = int32_t(v);
+      }
     }
     if (isVertex) {
-      if (x < 0 || y < 0 || z < 0) failAtLine(path, e.line, "expected float or double properties x, y and z of element vertex");
+      const Vec3f p{float(vals[0]), float(vals[1]), float(vals[2])};
+      if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
+        char text[160];
+        std::snprintf(text, sizeof text, "vertex %zu is not a finite point (%g, %g, %g)", i, vals[0], vals[1], vals[2]);
+        if (!body.ascii()) failAtByte(path, startOffset, text);
+        body.fail(text);
+      }
+      out.positions[i] = p;
+      if (!out.normals.empty()) out.normals[i] = Vec3f(float(vals[3]), float(vals[4]), float(vals[5]));
+    } else if (isFace) {
+      for (size_t k = 1; k + 1 < poly.size(); ++k) {
+        out.indices.insert(out.indices.end(), {poly[0], poly[k], poly[k + 1]});
+        if (roles.material >= 0) out.triangleMaterial.push_back(material);
+      }
+    }
+  }
+}
+
+mesh::Mesh readPly(const std::string& path) {
+  MappedFile f(path);
+  TextCursor c{f.data(), f.data() + f.size()};
+  mesh::Mesh out;
+  const PlyHeader header = readPlyHeader(path, c, out.materials);
+  checkPlyCountsFit(path, header, size_t(f.data() + f.size() - c.p));
+
+  PlyBody body(path, f.data(), c.p, f.data() + f.size(), header.format);
+  body.setLine(c.line);
+  bool sawVertices = false;
+  for (const PlyElement& e : header.elements) {
+    const PlyRoles roles = plyRoles(e);
+    if (e.name == "vertex") {
+      if (roles.x < 0 || roles.y < 0 || roles.z < 0)
+        failAtLine(path, e.line, "expected float or double properties x, y and z of element vertex");
       sawVertices = true;
       out.positions.resize(e.count);
-      const bool normals = nx >= 0 && ny >= 0 && nz >= 0;
-      if (normals) out.normals.resize(e.count);
+      if (roles.normals()) out.normals.resize(e.count);
     }
-    if (isFace) {
-      if (indicesAt < 0) failAtLine(path, e.line, "expected a list property vertex_indices of element face");
+    if (e.name == "face") {
+      if (roles.indices < 0) failAtLine(path, e.line, "expected a list property vertex_indices of element face");
       if (!sawVertices && e.count) failAtLine(path, e.line, "expected element vertex before element face");
       if (uint64_t(e.count) * 12 <= uint64_t(f.size()) * 4) out.indices.reserve(e.count * 3);
-      if (materialAt >= 0) out.triangleMaterial.reserve(e.count);
+      if (roles.material >= 0) out.triangleMaterial.reserve(e.count);
     }
-    const size_t nv = out.positions.size();
-    double vals[6] = {0, 0, 0, 0, 0, 0};
-    for (size_t i = 0; i < e.count; ++i) {
-      const size_t startOffset = body.offset();
-      int32_t material = kDefaultMaterial;
-      for (size_t k = 0; k < e.properties.size(); ++k) {
-        const PlyProperty& p = e.properties[k];
-        if (p.list) {
-          const size_t countAt = body.offset();
-          const double n = body.value(p.countType, e.name, i);
-          if (n < 0) body.fail(e.name + " " + str(i) + ": expected a non-negative list count, got " + std::to_string((long long)n));
-          const size_t count = size_t(n);
-          if (int(k) != indicesAt) {
-            body.skip(p.type, count, e.name, i);
-            continue;
-          }
-          if (count < 3) body.fail("face " + str(i) + " has " + str(count) + " vertex indices; expected at least 3");
-          if (binary ? count > body.remaining() / plySize(p.type) : count > body.remaining() / 2 + 1)
-            body.failAt(countAt, "truncated: face " + str(i) + " declares " + str(count) + " vertex indices, more than the file holds");
-          poly.clear();
-          for (size_t j = 0; j < count; ++j) {
-            const size_t at = body.offset();
-            const double v = body.value(p.type, e.name, i);
-            if (!(v >= 0 && v < double(nv)))
-              body.failAt(at, "face " + str(i) + " refers to vertex " + std::to_string((long long)v) + "; expected an index below " + str(nv));
-            poly.push_back(uint32_t(v));
-          }
-          continue;
-        }
-        const size_t at = body.offset();
-        const double v = body.value(p.type, e.name, i);
-        const int ki = int(k);
-        if (isVertex) {
-          if (ki == x) vals[0] = v;
-          else if (ki == y) vals[1] = v;
-          else if (ki == z) vals[2] = v;
-          else if (ki == nx) vals[3] = v;
-          else if (ki == ny) vals[4] = v;
-          else if (ki == nz) vals[5] = v;
-        } else if (ki == materialAt) {
-          if (!(v >= 0 && v < double(kMaxMaterials)))
-            body.failAt(at, "face " + str(i) + " has material " + std::to_string((long long)v) + "; expected 0 to " + str(kMaxMaterials - 1));
-          material = int32_t(v);
-        }
-      }
-      if (isVertex) {
-        const Vec3f p{float(vals[0]), float(vals[1]), float(vals[2])};
-        if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
-          char text[160];
-          std::snprintf(text, sizeof text, "vertex %zu is not a finite point (%g, %g, %g)", i, vals[0], vals[1], vals[2]);
-          if (binary) failAtByte(path, startOffset, text);
-          body.fail(text);
-        }
-        out.positions[i] = p;
-        if (!out.normals.empty()) out.normals[i] = Vec3f(float(vals[3]), float(vals[4]), float(vals[5]));
-      } else if (isFace) {
-        for (size_t k = 1; k + 1 < poly.size(); ++k) {
-          out.indices.insert(out.indices.end(), {poly[0], poly[k], poly[k + 1]});
-          if (materialAt >= 0) out.triangleMaterial.push_back(material);
-        }
-        ++faceCount;
-      }
-    }
+    readPlyElement(path, body, e, roles, out);
   }
   if (out.materials.empty()) out.materials.push_back(Material{"default"});
   for (int32_t m : out.triangleMaterial)

@@ -211,13 +211,12 @@ class ModIntersectionT : public OpenMesh::Decimater::ModBaseT<MeshT> {
 
 constexpr uint32_t kNoVertex = 0xffffffffu;
 
-void weldAndClean(Mesh& mesh, bool weld, PostStats* statsOut) {
-  Stopwatch clock;
-  PostStats stats;
-  stats.trianglesBefore = mesh.triangleCount();
+namespace {
+
+/// Welds bit-identical positions (the first of each keeps its normal) and drops the triangles
+/// that the weld makes degenerate; the material list gets one entry per kept triangle.
+void weldIdenticalPositions(Mesh& mesh, PostStats& stats) {
   const bool normals = mesh.normals.size() == mesh.positions.size();
-  if (weld) {
-  // Weld bit-identical positions.
   std::unordered_map<uint64_t, std::vector<uint32_t>> buckets;
   std::vector<uint32_t> remap(mesh.positions.size());
   std::vector<Vec3f> kept;
@@ -257,142 +256,189 @@ void weldAndClean(Mesh& mesh, bool weld, PostStats* statsOut) {
   }
   mesh.indices.swap(idx);
   mesh.triangleMaterial.swap(mat);
-  }
-  // Zero-area triangles with distinct corners: collapse their shortest edge that passes the
-  // link condition (the vertices adjacent to both ends are exactly the two opposite corners),
-  // which keeps a closed 2-manifold closed and 2-manifold. Done on the indexed mesh with
-  // vertex-to-triangle lists, so the cost follows the few degenerate triangles, not the mesh.
+}
+
+Vec3 cornerOf(const Mesh& mesh, size_t t, int k) { return Vec3(mesh.positions[mesh.indices[t * 3 + size_t(k)]]); }
+
+bool zeroAreaTriangle(const Mesh& mesh, size_t t) {
+  const Vec3 a = cornerOf(mesh, t, 0);
+  return glm::length(glm::cross(cornerOf(mesh, t, 1) - a, cornerOf(mesh, t, 2) - a)) == 0.0;
+}
+
+/// The zero-area triangles in index order (a parallel scan in fixed chunks, concatenated in order).
+std::vector<uint32_t> zeroAreaTriangles(const Mesh& mesh) {
   const size_t nt = mesh.triangleCount();
-  auto corner = [&](size_t t, int k) { return Vec3(mesh.positions[mesh.indices[t * 3 + size_t(k)]]); };
-  auto zeroArea = [&](size_t t) { return glm::length(glm::cross(corner(t, 1) - corner(t, 0), corner(t, 2) - corner(t, 0))) == 0.0; };
-  // The scan is parallel in fixed chunks, concatenated in order.
   const size_t chunk = 1 << 16, nChunks = (nt + chunk - 1) / chunk;
   std::vector<std::vector<uint32_t>> zeroOf(nChunks);
   sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, nChunks, 1), [&](const tbb::blocked_range<size_t>& r) {
     for (size_t c = r.begin(); c < r.end(); ++c)
       for (size_t t = c * chunk; t < std::min(nt, (c + 1) * chunk); ++t)
-        if (zeroArea(t)) zeroOf[c].push_back(uint32_t(t));
+        if (zeroAreaTriangle(mesh, t)) zeroOf[c].push_back(uint32_t(t));
   });
   std::vector<uint32_t> zero;
   for (const auto& z : zeroOf) zero.insert(zero.end(), z.begin(), z.end());
-  if (!zero.empty()) {
-    const size_t nv = mesh.positions.size();
-    std::vector<uint32_t> start(nv + 1, 0), list(3 * nt);
-    for (uint32_t v : mesh.indices) start[v + 1]++;
-    for (size_t v = 0; v < nv; ++v) start[v + 1] += start[v];
-    {
-      std::vector<uint32_t> fill(start.begin(), start.end() - 1);
-      for (size_t t = 0; t < nt; ++t)
-        for (int k = 0; k < 3; ++k) list[fill[mesh.indices[t * 3 + size_t(k)]]++] = uint32_t(t);
-    }
-    std::unordered_map<uint32_t, std::vector<uint32_t>> changed;  // lists of vertices touched by collapses
-    std::vector<uint8_t> dead(nt, 0);
-    auto trisOf = [&](uint32_t v) {
-      auto it = changed.find(v);
-      if (it != changed.end()) return it->second;
-      return std::vector<uint32_t>(list.begin() + start[v], list.begin() + start[v + 1]);
-    };
-    auto ring = [&](const std::vector<uint32_t>& tris, uint32_t self) {
-      std::vector<uint32_t> r;
-      for (uint32_t t : tris)
-        for (int k = 0; k < 3; ++k)
-          if (mesh.indices[t * 3 + size_t(k)] != self) r.push_back(mesh.indices[t * 3 + size_t(k)]);
-      std::sort(r.begin(), r.end());
-      r.erase(std::unique(r.begin(), r.end()), r.end());
-      return r;
-    };
-    // Collapses `from` into `to` when the link condition holds.
-    auto collapse = [&](uint32_t from, uint32_t to) {
-      std::vector<uint32_t> tf = trisOf(from), tt = trisOf(to), shared;
-      for (uint32_t t : tf)
-        if (std::find(tt.begin(), tt.end(), t) != tt.end()) shared.push_back(t);
-      if (shared.size() != 2) return false;
-      std::vector<uint32_t> opposite;
-      for (uint32_t t : shared)
-        for (int k = 0; k < 3; ++k) {
-          uint32_t v = mesh.indices[t * 3 + size_t(k)];
-          if (v != from && v != to) opposite.push_back(v);
-        }
-      std::sort(opposite.begin(), opposite.end());
-      if (opposite.size() != 2 || opposite[0] == opposite[1]) return false;
-      std::vector<uint32_t> rf = ring(tf, from), rt = ring(tt, to), common;
-      std::set_intersection(rf.begin(), rf.end(), rt.begin(), rt.end(), std::back_inserter(common));
-      if (common != opposite) return false;
-      for (uint32_t t : shared) dead[t] = 1;
-      std::vector<uint32_t> merged;
-      for (uint32_t t : tt)
-        if (!dead[t]) merged.push_back(t);
-      for (uint32_t t : tf) {
-        if (dead[t]) continue;
-        for (int k = 0; k < 3; ++k)
-          if (mesh.indices[t * 3 + size_t(k)] == from) mesh.indices[t * 3 + size_t(k)] = to;
-        merged.push_back(t);
-      }
-      for (uint32_t v : opposite) {
-        std::vector<uint32_t> l = trisOf(v);
-        l.erase(std::remove_if(l.begin(), l.end(), [&](uint32_t t) { return dead[t] != 0; }), l.end());
-        changed[v] = std::move(l);
-      }
-      changed[to] = std::move(merged);
-      changed[from] = {};
-      return true;
-    };
+  return zero;
+}
+
+/// Collapses an edge of each zero-area triangle with distinct corners: the shortest edge that
+/// passes the link condition (the vertices adjacent to both ends are exactly the two opposite
+/// corners), which keeps a closed 2-manifold closed and 2-manifold. It works on the indexed mesh
+/// with vertex-to-triangle lists (the lists of vertices touched by collapses kept aside), so
+/// the cost follows the few degenerate triangles, not the mesh. Triangles are only marked dead;
+/// dropDeadTriangles() removes them.
+class ZeroAreaCollapser {
+ public:
+  explicit ZeroAreaCollapser(Mesh& mesh) : mesh_(mesh), dead_(mesh.triangleCount(), 0) {
+    const size_t nv = mesh.positions.size(), nt = mesh.triangleCount();
+    start_.assign(nv + 1, 0);
+    list_.resize(3 * nt);
+    for (uint32_t v : mesh.indices) start_[v + 1]++;
+    for (size_t v = 0; v < nv; ++v) start_[v + 1] += start_[v];
+    std::vector<uint32_t> fill(start_.begin(), start_.end() - 1);
+    for (size_t t = 0; t < nt; ++t)
+      for (int k = 0; k < 3; ++k) list_[fill[mesh.indices[t * 3 + size_t(k)]]++] = uint32_t(t);
+  }
+
+  /// Up to four passes over `zero` (and the triangles collapses flattened); returns the number
+  /// of triangles collapsed.
+  size_t run(std::vector<uint32_t> zero) {
+    size_t removed = 0;
     for (int pass = 0; pass < 4 && !zero.empty(); ++pass) {
       size_t collapsed = 0;
       std::vector<uint32_t> again;
       for (uint32_t t : zero) {
-        if (dead[t] || !zeroArea(t)) continue;
-        // Candidate edges k -> k+1 (collapsing corner k into k+1), shortest first.
-        int order[3] = {0, 1, 2};
-        double len[3];
-        for (int k = 0; k < 3; ++k) len[k] = glm::length(corner(t, (k + 1) % 3) - corner(t, k));
-        std::stable_sort(order, order + 3, [&](int a, int b) { return len[a] < len[b]; });
-        bool done = false;
-        for (int k : order) {
-          const uint32_t from = mesh.indices[t * 3 + size_t(k)], to = mesh.indices[t * 3 + size_t((k + 1) % 3)];
-          if (collapse(from, to)) {
-            done = true;
-            break;
-          }
-        }
-        if (done) ++collapsed;
+        if (dead_[t] || !zeroAreaTriangle(mesh_, t)) continue;
+        if (collapseShortestEdge(t)) ++collapsed;
         else again.push_back(t);
       }
-      stats.degenerateRemoved += collapsed;
+      removed += collapsed;
       if (!collapsed) break;
       zero.swap(again);
-      for (auto& [v, tris] : changed)  // collapses may have flattened other triangles
+      for (auto& [v, tris] : changed_)  // collapses may have flattened other triangles
         for (uint32_t t2 : tris)
-          if (!dead[t2] && zeroArea(t2)) zero.push_back(t2);
+          if (!dead_[t2] && zeroAreaTriangle(mesh_, t2)) zero.push_back(t2);
       std::sort(zero.begin(), zero.end());
       zero.erase(std::unique(zero.begin(), zero.end()), zero.end());
     }
-    // Drop the collapsed triangles (order kept) and the vertices nothing uses any more.
-    const bool mats = mesh.triangleMaterial.size() == nt;
-    std::vector<uint32_t> remap(nv, kNoVertex);
-    std::vector<uint32_t> idx;
-    std::vector<int32_t> mat;
-    idx.reserve(mesh.indices.size());
-    for (size_t t = 0; t < nt; ++t) {
-      if (dead[t]) continue;
-      for (int k = 0; k < 3; ++k) idx.push_back(mesh.indices[t * 3 + size_t(k)]);
-      if (mats) mat.push_back(mesh.triangleMaterial[t]);
+    return removed;
+  }
+
+  const std::vector<uint8_t>& dead() const { return dead_; }
+
+ private:
+  std::vector<uint32_t> trisOf(uint32_t v) const {
+    auto it = changed_.find(v);
+    if (it != changed_.end()) return it->second;
+    return std::vector<uint32_t>(list_.begin() + start_[v], list_.begin() + start_[v + 1]);
+  }
+  std::vector<uint32_t> ring(const std::vector<uint32_t>& tris, uint32_t self) const {
+    std::vector<uint32_t> r;
+    for (uint32_t t : tris)
+      for (int k = 0; k < 3; ++k)
+        if (mesh_.indices[t * 3 + size_t(k)] != self) r.push_back(mesh_.indices[t * 3 + size_t(k)]);
+    std::sort(r.begin(), r.end());
+    r.erase(std::unique(r.begin(), r.end()), r.end());
+    return r;
+  }
+  /// Candidate edges k -> k+1 (collapsing corner k into k+1), shortest first.
+  bool collapseShortestEdge(uint32_t t) {
+    int order[3] = {0, 1, 2};
+    double len[3];
+    for (int k = 0; k < 3; ++k) len[k] = glm::length(cornerOf(mesh_, t, (k + 1) % 3) - cornerOf(mesh_, t, k));
+    std::stable_sort(order, order + 3, [&](int a, int b) { return len[a] < len[b]; });
+    for (int k : order) {
+      const uint32_t from = mesh_.indices[t * 3 + size_t(k)], to = mesh_.indices[t * 3 + size_t((k + 1) % 3)];
+      if (collapse(from, to)) return true;
     }
-    uint32_t next = 0;
-    for (uint32_t v : idx)
-      if (remap[v] == kNoVertex) remap[v] = 0;
-    for (size_t v = 0; v < nv; ++v)
-      if (remap[v] != kNoVertex) {
-        remap[v] = next;
-        mesh.positions[next] = mesh.positions[v];
-        if (normals) mesh.normals[next] = mesh.normals[v];
-        ++next;
+    return false;
+  }
+  /// Collapses `from` into `to` when the link condition holds.
+  bool collapse(uint32_t from, uint32_t to) {
+    std::vector<uint32_t> tf = trisOf(from), tt = trisOf(to), shared;
+    for (uint32_t t : tf)
+      if (std::find(tt.begin(), tt.end(), t) != tt.end()) shared.push_back(t);
+    if (shared.size() != 2) return false;
+    std::vector<uint32_t> opposite;
+    for (uint32_t t : shared)
+      for (int k = 0; k < 3; ++k) {
+        uint32_t v = mesh_.indices[t * 3 + size_t(k)];
+        if (v != from && v != to) opposite.push_back(v);
       }
-    mesh.positions.resize(next);
-    if (normals) mesh.normals.resize(next);
-    for (uint32_t& v : idx) v = remap[v];
-    mesh.indices.swap(idx);
-    if (mats) mesh.triangleMaterial.swap(mat);
+    std::sort(opposite.begin(), opposite.end());
+    if (opposite.size() != 2 || opposite[0] == opposite[1]) return false;
+    std::vector<uint32_t> rf = ring(tf, from), rt = ring(tt, to), common;
+    std::set_intersection(rf.begin(), rf.end(), rt.begin(), rt.end(), std::back_inserter(common));
+    if (common != opposite) return false;
+    for (uint32_t t : shared) dead_[t] = 1;
+    std::vector<uint32_t> merged;
+    for (uint32_t t : tt)
+      if (!dead_[t]) merged.push_back(t);
+    for (uint32_t t : tf) {
+      if (dead_[t]) continue;
+      for (int k = 0; k < 3; ++k)
+        if (mesh_.indices[t * 3 + size_t(k)] == from) mesh_.indices[t * 3 + size_t(k)] = to;
+      merged.push_back(t);
+    }
+    for (uint32_t v : opposite) {
+      std::vector<uint32_t> l = trisOf(v);
+      l.erase(std::remove_if(l.begin(), l.end(), [&](uint32_t t) { return dead_[t] != 0; }), l.end());
+      changed_[v] = std::move(l);
+    }
+    changed_[to] = std::move(merged);
+    changed_[from] = {};
+    return true;
+  }
+
+  Mesh& mesh_;
+  std::vector<uint32_t> start_, list_;                           // vertex -> triangles, as built
+  std::unordered_map<uint32_t, std::vector<uint32_t>> changed_;  // lists of vertices touched by collapses
+  std::vector<uint8_t> dead_;
+};
+
+/// Drops the dead triangles (order kept) and the vertices nothing uses any more (normals: the
+/// mesh has one per vertex).
+void dropDeadTriangles(Mesh& mesh, const std::vector<uint8_t>& dead, bool normals) {
+  const size_t nt = mesh.triangleCount(), nv = mesh.positions.size();
+  const bool mats = mesh.triangleMaterial.size() == nt;
+  std::vector<uint32_t> remap(nv, kNoVertex);
+  std::vector<uint32_t> idx;
+  std::vector<int32_t> mat;
+  idx.reserve(mesh.indices.size());
+  for (size_t t = 0; t < nt; ++t) {
+    if (dead[t]) continue;
+    for (int k = 0; k < 3; ++k) idx.push_back(mesh.indices[t * 3 + size_t(k)]);
+    if (mats) mat.push_back(mesh.triangleMaterial[t]);
+  }
+  uint32_t next = 0;
+  for (uint32_t v : idx)
+    if (remap[v] == kNoVertex) remap[v] = 0;
+  for (size_t v = 0; v < nv; ++v)
+    if (remap[v] != kNoVertex) {
+      remap[v] = next;
+      mesh.positions[next] = mesh.positions[v];
+      if (normals) mesh.normals[next] = mesh.normals[v];
+      ++next;
+    }
+  mesh.positions.resize(next);
+  if (normals) mesh.normals.resize(next);
+  for (uint32_t& v : idx) v = remap[v];
+  mesh.indices.swap(idx);
+  if (mats) mesh.triangleMaterial.swap(mat);
+}
+
+}  // namespace
+
+void weldAndClean(Mesh& mesh, bool weld, PostStats* statsOut) {
+  Stopwatch clock;
+  PostStats stats;
+  stats.trianglesBefore = mesh.triangleCount();
+  const bool normals = mesh.normals.size() == mesh.positions.size();
+  if (weld) weldIdenticalPositions(mesh, stats);
+  std::vector<uint32_t> zero = zeroAreaTriangles(mesh);
+  if (!zero.empty()) {
+    ZeroAreaCollapser collapser(mesh);
+    stats.degenerateRemoved += collapser.run(std::move(zero));
+    dropDeadTriangles(mesh, collapser.dead(), normals);
   }
   sortByMaterial(mesh);
   stats.trianglesAfter = mesh.triangleCount();
