@@ -163,6 +163,30 @@ void writeBufferBytes(std::FILE* f, const mesh::Mesh& mesh, bool normals) {
   std::fwrite(mesh.indices.data(), sizeof(uint32_t), mesh.indices.size(), f);
 }
 
+/// The total length of a GLB with a JSON chunk of jsonBytes and, when binBytes > 0, a BIN chunk
+/// of binBytes (both padded to 4); refuses (exit 2) what its 32-bit lengths cannot hold.
+uint32_t glbTotal(size_t jsonBytes, size_t binBytes, const std::string& path) {
+  const uint64_t total64 = 12 + 8 + uint64_t(jsonBytes) + (binBytes ? 8 + uint64_t(binBytes) : 0);
+  if (total64 > 0xFFFFFFFFull)
+    throw Error(ErrorKind::InvalidInput,
+                path + ": the mesh needs " + std::to_string(total64 >> 20) + " MiB, more than a .glb holds (its lengths are 32-bit, " +
+                    "4 GiB at most): write .gltf (+ .bin), .ply or .stl, or tiles into a folder of parts (docs/scale-out.md)");
+  return uint32_t(total64);
+}
+
+/// The GLB container (glTF 2.0 spec, section 4.4) up to the BIN bytes: the 12-byte header, the
+/// JSON chunk and, when binBytes > 0, the BIN chunk's header; the caller writes the BIN bytes.
+void writeGlbHead(std::FILE* f, uint32_t total, const std::string& json, size_t binBytes) {
+  const uint32_t header[3] = {0x46546C67u, 2u, total};
+  std::fwrite(header, 4, 3, f);
+  const uint32_t jsonChunk[2] = {uint32_t(json.size()), 0x4E4F534Au};
+  std::fwrite(jsonChunk, 4, 2, f);
+  std::fwrite(json.data(), 1, json.size(), f);
+  if (!binBytes) return;
+  const uint32_t binChunk[2] = {uint32_t(binBytes), 0x004E4942u};
+  std::fwrite(binChunk, 4, 2, f);
+}
+
 void writeWithStdio(const std::string& tmp, const std::string& path, const std::function<void(std::FILE*)>& body) {
   std::FILE* f = std::fopen(tmp.c_str(), "wb");
   if (!f) throw Error(ErrorKind::Io, path + ": cannot open for writing");
@@ -545,15 +569,9 @@ void writeCompactGlb(const nlohmann::ordered_json& doc, const std::vector<unsign
                      const std::string& path, std::FILE* memory) {
   std::string json = doc.dump();
   while (json.size() % 4) json.push_back(' ');
-  const uint32_t total = uint32_t(12 + 8 + json.size() + 8 + stored.size());
+  const uint32_t total = glbTotal(json.size(), stored.size(), path);  // stored holds POSITION: never empty
   auto body = [&](std::FILE* f) {
-    const uint32_t header[3] = {0x46546C67u, 2u, total};
-    std::fwrite(header, 4, 3, f);
-    const uint32_t jsonChunk[2] = {uint32_t(json.size()), 0x4E4F534Au};
-    std::fwrite(jsonChunk, 4, 2, f);
-    std::fwrite(json.data(), 1, json.size(), f);
-    const uint32_t binChunk[2] = {uint32_t(stored.size()), 0x004E4942u};
-    std::fwrite(binChunk, 4, 2, f);
+    writeGlbHead(f, total, json, stored.size());
     std::fwrite(stored.data(), 1, stored.size(), f);
   };
   if (memory) body(memory);
@@ -641,21 +659,10 @@ static void writeGltfTo(const mesh::Mesh& mesh, const std::string& path, bool bi
     std::string json = documentWithoutBufferBytes(model, byteLength, "", path).dump();
     while (json.size() % 4) json.push_back(' ');
     const size_t binPadded = (byteLength + 3) / 4 * 4;
-    const uint64_t total64 = 12 + 8 + uint64_t(json.size()) + (byteLength ? 8 + uint64_t(binPadded) : 0);
-    if (total64 > 0xFFFFFFFFull)
-      throw Error(ErrorKind::InvalidInput,
-                  path + ": the mesh needs " + std::to_string(total64 >> 20) + " MiB, more than a .glb holds (its lengths are 32-bit, " +
-                      "4 GiB at most): write .gltf (+ .bin), .ply or .stl, or tiles into a folder of parts (docs/scale-out.md)");
-    const uint32_t total = uint32_t(total64);
+    const uint32_t total = glbTotal(json.size(), byteLength ? binPadded : 0, path);
     auto body = [&](std::FILE* f) {
-      const uint32_t header[3] = {0x46546C67u, 2u, total};
-      std::fwrite(header, 4, 3, f);
-      const uint32_t jsonChunk[2] = {uint32_t(json.size()), 0x4E4F534Au};
-      std::fwrite(jsonChunk, 4, 2, f);
-      std::fwrite(json.data(), 1, json.size(), f);
+      writeGlbHead(f, total, json, byteLength ? binPadded : 0);
       if (byteLength) {
-        const uint32_t binChunk[2] = {uint32_t(binPadded), 0x004E4942u};
-        std::fwrite(binChunk, 4, 2, f);
         writeBufferBytes(f, mesh, normals);
         const char zeros[4] = {0, 0, 0, 0};
         std::fwrite(zeros, 1, binPadded - byteLength, f);
