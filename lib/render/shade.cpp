@@ -263,192 +263,232 @@ Vec3 boxFaceNormal(const Aabb& box, const Vec3& p) {
   return n;
 }
 
-}  // namespace
-
-RenderResult renderTiles(const RenderOptions& opt, const DriverSetup& setup,
-                         const std::function<std::unique_ptr<TileTracer>()>& makeTracer) {
-  if (opt.width < 1 || opt.height < 1 || opt.width > 16384 || opt.height > 16384)
-    throwOptionError("width/height", "expected integers in [1, 16384]");
-  if (opt.samples < 1 || opt.samples > 8) throwOptionError("samples", "expected an integer in [1, 8]");
-  if (opt.tileSize < 1) throwOptionError("tile_size", "expected a positive number of pixels");
-  Stopwatch clock;
-  const int W = opt.width, H = opt.height, S = opt.samples, T = opt.tileSize;
-
-  const CameraBasis basis = cameraBasis(opt);
-  const Vec3 right = basis.right, back = basis.back;
-  const double footprint = basis.footprint;
-
+/// What every tile of one frame shares: the camera, the light, the scene's scales and the
+/// temporal-reuse buffers (read-only while the tiles run, but `keep`, whose samples each tile
+/// writes for its own pixels only).
+struct Frame {
+  const RenderOptions& opt;
+  const DriverSetup& setup;
+  int W, H, S, T, tilesX, GW;  ///< image, samples per axis, tile size, tiles per row, sample-grid width
+  CameraBasis basis;
   Lighting li;
-  li.toLight = glm::normalize(Vec3(0.0, 1.0, 0.0) * 1.15 - right * 0.55 + back * 0.5);
-  const Aabb& sb = setup.sceneBounds;
-  const double radius = std::max(1e-6, 0.5 * glm::length(sb.size()));
-  const double aoScale = 0.8 * radius;
-  const bool floorOn = opt.floor && !opt.transparent;
-  const double floorY = sb.min.y;
-  const Vec3 centre = sb.center();
-  const Aabb shadowBox = sb.expanded(0.05 * radius);
+  double radius, aoScale, floorY;
+  bool floorOn;
+  Vec3 centre;
+  Aabb shadowBox;
+  std::vector<RayHint> hints;  ///< from the previous frame (empty: march every ray)
+  SurfaceBuffer* keep;         ///< this frame's surfaces for the next (null: not kept)
 
-  const int tilesX = (W + T - 1) / T, tilesY = (H + T - 1) / T, nTiles = tilesX * tilesY;
-  std::vector<Counters> counters(static_cast<size_t>(nTiles));
-  // temporal reuse: hints from the previous frame, and this frame's surfaces for the next
-  const FrameReuse* reuse = setup.reuse;
-  std::vector<RayHint> hints;
-  if (reuse && reuse->previous && !reuse->previous->empty()) hints = reprojectHints(*reuse->previous, opt);
-  SurfaceBuffer* keep = reuse ? reuse->keep : nullptr;
-  const int GW = W * S;
-  if (keep) {
-    keep->camera = opt.camera;
-    keep->width = GW;
-    keep->height = H * S;
-    keep->hit.assign(size_t(GW) * size_t(H * S), 0);
-    keep->point.assign(keep->hit.size(), Vec3(0.0));
-    keep->normal.assign(keep->hit.size(), Vec3(0.0));
-    keep->color.assign(keep->hit.size(), Vec3(0.0));
+  Frame(const RenderOptions& o, const DriverSetup& su)
+      : opt(o), setup(su), W(o.width), H(o.height), S(o.samples), T(o.tileSize), basis(cameraBasis(o)) {
+    tilesX = (W + T - 1) / T;
+    GW = W * S;
+    const Vec3 right = basis.right, back = basis.back;
+    li.toLight = glm::normalize(Vec3(0.0, 1.0, 0.0) * 1.15 - right * 0.55 + back * 0.5);
+    const Aabb& sb = setup.sceneBounds;
+    radius = std::max(1e-6, 0.5 * glm::length(sb.size()));
+    aoScale = 0.8 * radius;
+    floorOn = opt.floor && !opt.transparent;
+    floorY = sb.min.y;
+    centre = sb.center();
+    shadowBox = sb.expanded(0.05 * radius);
+    const FrameReuse* reuse = setup.reuse;
+    if (reuse && reuse->previous && !reuse->previous->empty()) hints = reprojectHints(*reuse->previous, opt);
+    keep = reuse ? reuse->keep : nullptr;
+    if (keep) {
+      keep->camera = opt.camera;
+      keep->width = GW;
+      keep->height = H * S;
+      keep->hit.assign(size_t(GW) * size_t(H * S), 0);
+      keep->point.assign(keep->hit.size(), Vec3(0.0));
+      keep->normal.assign(keep->hit.size(), Vec3(0.0));
+      keep->color.assign(keep->hit.size(), Vec3(0.0));
+    }
   }
-  RenderResult res;
-  res.image = Image(W, H);
-  res.steps.assign(size_t(W) * size_t(H), 0.0f);
+  /// The hit threshold at distance t along a ray (what shadow and AO rays start beyond).
+  double threshold(double t) const { return std::max(opt.march.epsilon * basis.footprint * t, 1e-5 * radius); }
+};
 
-  auto doTile = [&](int tile) {
-    Counters& c = counters[size_t(tile)];
-    std::unique_ptr<TileTracer> tr = makeTracer();
-    const int x0 = (tile % tilesX) * T, y0 = (tile / tilesX) * T;
-    const int x1 = std::min(W, x0 + T), y1 = std::min(H, y0 + T);
-    // the tile's primary rays, pixel by pixel with the samples inside, and each ray's index on
-    // the sample grid (temporal reuse)
-    std::vector<Ray> rays;
-    std::vector<size_t> grid;
-    rays.reserve(size_t((x1 - x0) * (y1 - y0) * S * S));
-    for (int py = y0; py < y1; ++py)
-      for (int px = x0; px < x1; ++px)
-        for (int sy = 0; sy < S; ++sy)
-          for (int sx = 0; sx < S; ++sx) {
-            rays.push_back(primaryRay(basis, px + (sx + 0.5) / S, py + (sy + 0.5) / S, setup));
-            if (!hints.empty() || keep) grid.push_back(size_t(py * S + sy) * size_t(GW) + size_t(px * S + sx));
-          }
-    if (!hints.empty()) applyHints(*tr, hints, grid, rays, c);
-    std::vector<Primary> prim;
-    tr->trace(rays, prim, c);
+/// One tile's primary rays (pixel by pixel, the samples inside), each ray's index on the sample
+/// grid (temporal reuse), and what tracing them found.
+struct TileRays {
+  int x0, y0, x1, y1;
+  std::vector<Ray> rays;
+  std::vector<size_t> grid;
+  std::vector<Primary> prim;
+};
 
-    const size_t n = rays.size();
-    std::vector<uint32_t> hitIdx, floorIdx;
-    std::vector<Vec3> hp, hd;
-    std::vector<Primary> hprim;
-    for (size_t i = 0; i < n; ++i) {
-      c.steps += uint64_t(prim[i].steps);
-      c.maxSteps = std::max<uint64_t>(c.maxSteps, uint64_t(prim[i].steps));
-      if (prim[i].hit) {
-        hitIdx.push_back(uint32_t(i));
-        hp.push_back(rays[i].origin + rays[i].direction * prim[i].t);
-        hd.push_back(rays[i].direction);
-        hprim.push_back(prim[i]);
-      } else if (floorOn && rays[i].direction.y < -1e-9) {
-        double tf = (floorY - rays[i].origin.y) / rays[i].direction.y;
-        if (tf > 0) floorIdx.push_back(uint32_t(i));
-      }
-    }
-    c.hits += hitIdx.size();
-    std::vector<Surface> surf;
-    tr->surface(hp, hd, hprim, surf, c);
-    for (size_t j = 0; j < hitIdx.size(); ++j) {
-      if (hprim[j].atEntry) surf[j].normal = boxFaceNormal(setup.clipBounds, hp[j]);
-      if (glm::dot(surf[j].normal, hd[j]) > 0 && hprim[j].atEntry) surf[j].normal = -surf[j].normal;
-      if (keep) {
-        const size_t g = grid[hitIdx[j]];
-        keep->hit[g] = 1;
-        keep->point[g] = hp[j];
-        keep->normal[g] = surf[j].normal;
-      }
-    }
-    // shading points: model hits, then floor hits
-    std::vector<Vec3> sp, sn;
-    std::vector<double> thr;
-    for (size_t j = 0; j < hitIdx.size(); ++j) {
-      sp.push_back(hp[j]);
-      sn.push_back(surf[j].normal);
-      thr.push_back(std::max(opt.march.epsilon * footprint * hprim[j].t, 1e-5 * radius));
-    }
-    std::vector<double> floorT;
-    for (uint32_t i : floorIdx) {
-      double tf = (floorY - rays[i].origin.y) / rays[i].direction.y;
-      floorT.push_back(tf);
-      sp.push_back(rays[i].origin + rays[i].direction * tf);
-      sn.push_back(Vec3(0.0, 1.0, 0.0));
-      thr.push_back(std::max(opt.march.epsilon * footprint * tf, 1e-5 * radius));
-    }
-    const size_t ns = sp.size();
-    std::vector<double> shadow(ns, 1.0), ao(ns, 1.0);
-    if (opt.shadows && ns) {
-      std::vector<Vec3> origins(ns);
-      std::vector<double> t0(ns), t1(ns);
-      for (size_t i = 0; i < ns; ++i) {
-        double off = std::max(2.0 * thr[i], tr->surfaceOffset());
-        origins[i] = sp[i] + sn[i] * off;
-        t0[i] = off;
-        Ray r{origins[i], li.toLight, 0.0, 1e30, 0.0};
-        t1[i] = (glm::dot(sn[i], li.toLight) <= 0.0) ? 0.0 : (clipRay(r, shadowBox) ? r.tMax : 0.0);
-      }
-      softShadows(*tr, origins, t0, t1, li.toLight, shadow, c);
-      for (size_t i = 0; i < ns; ++i)
-        if (glm::dot(sn[i], li.toLight) <= 0.0) shadow[i] = 0.0;
-    }
-    if (opt.ao && ns) ambientOcclusion(*tr, sp, sn, aoScale, ao, c);
-
-    // composite
-    std::vector<Vec3> color(n);
-    std::vector<double> alpha(n, opt.transparent ? 0.0 : 1.0);
-    for (size_t i = 0; i < n; ++i) color[i] = skyColor(rays[i].direction);
-    for (size_t j = 0; j < hitIdx.size(); ++j) {
-      uint32_t i = hitIdx[j];
-      color[i] = aces(shadeSurface(surf[j], surf[j].normal, -hd[j], li, shadow[j], ao[j]));
-      alpha[i] = 1.0;
-      if (keep)
-        keep->color[grid[i]] = Vec3(linearToSrgb8(color[i].x), linearToSrgb8(color[i].y), linearToSrgb8(color[i].z));
-    }
-    for (size_t k = 0; k < floorIdx.size(); ++k) {
-      uint32_t i = floorIdx[k];
-      size_t s = hitIdx.size() + k;
-      Vec3 p = sp[s];
-      double ndl = std::max(0.0, li.toLight.y);
-      Vec3 lit = kFloorAlbedo * (kSun * (kSunIntensity * ndl * shadow[s]) + skyAmbient(Vec3(0, 1, 0)) * (0.75 * ao[s]));
-      double r = glm::length(Vec3(p.x - centre.x, 0.0, p.z - centre.z)) / (3.5 * radius);
-      double fade = std::exp(-r * r);
-      color[i] = mix(color[i], aces(lit), fade);
-    }
-    // pixels: average the samples (premultiplied), then encode
-    const int SS = S * S;
-    size_t ri = 0;
-    for (int py = y0; py < y1; ++py)
-      for (int px = x0; px < x1; ++px) {
-        Vec3 acc(0.0);
-        double a = 0.0, steps = 0.0;
-        for (int k = 0; k < SS; ++k, ++ri) {
-          acc += color[ri] * alpha[ri];
-          a += alpha[ri];
-          steps += prim[ri].steps;
+TileRays primaryRays(const Frame& f, int tile) {
+  TileRays tr;
+  tr.x0 = (tile % f.tilesX) * f.T, tr.y0 = (tile / f.tilesX) * f.T;
+  tr.x1 = std::min(f.W, tr.x0 + f.T), tr.y1 = std::min(f.H, tr.y0 + f.T);
+  const int S = f.S;
+  tr.rays.reserve(size_t((tr.x1 - tr.x0) * (tr.y1 - tr.y0) * S * S));
+  for (int py = tr.y0; py < tr.y1; ++py)
+    for (int px = tr.x0; px < tr.x1; ++px)
+      for (int sy = 0; sy < S; ++sy)
+        for (int sx = 0; sx < S; ++sx) {
+          tr.rays.push_back(primaryRay(f.basis, px + (sx + 0.5) / S, py + (sy + 0.5) / S, f.setup));
+          if (!f.hints.empty() || f.keep) tr.grid.push_back(size_t(py * S + sy) * size_t(f.GW) + size_t(px * S + sx));
         }
-        Vec3 col = a > 0 ? acc / a : Vec3(0.0);
-        uint8_t* d = res.image.at(px, py);
-        d[0] = linearToSrgb8(col.x);
-        d[1] = linearToSrgb8(col.y);
-        d[2] = linearToSrgb8(col.z);
-        d[3] = uint8_t(std::lround(255.0 * a / SS));
-        res.steps[size_t(py) * size_t(W) + size_t(px)] = float(steps / SS);
+  return tr;
+}
+
+/// The tile's rays that hit the model (their points, directions, primaries and surfaces) and
+/// those that reach the floor instead.
+struct TileHits {
+  std::vector<uint32_t> hitIdx, floorIdx;
+  std::vector<Vec3> hp, hd;
+  std::vector<Primary> hprim;
+  std::vector<Surface> surf;
+};
+
+TileHits sortHits(const Frame& f, const TileRays& tr, Counters& c) {
+  TileHits h;
+  for (size_t i = 0; i < tr.rays.size(); ++i) {
+    const Ray& ray = tr.rays[i];
+    const Primary& pr = tr.prim[i];
+    c.steps += uint64_t(pr.steps);
+    c.maxSteps = std::max<uint64_t>(c.maxSteps, uint64_t(pr.steps));
+    if (pr.hit) {
+      h.hitIdx.push_back(uint32_t(i));
+      h.hp.push_back(ray.origin + ray.direction * pr.t);
+      h.hd.push_back(ray.direction);
+      h.hprim.push_back(pr);
+    } else if (f.floorOn && ray.direction.y < -1e-9) {
+      double tf = (f.floorY - ray.origin.y) / ray.direction.y;
+      if (tf > 0) h.floorIdx.push_back(uint32_t(i));
+    }
+  }
+  c.hits += h.hitIdx.size();
+  return h;
+}
+
+/// Surfaces at the hits (the clip box's face where a ray hit its entry), kept for the next frame.
+void hitSurfaces(const Frame& f, TileTracer& tracer, const TileRays& tr, TileHits& h, Counters& c) {
+  tracer.surface(h.hp, h.hd, h.hprim, h.surf, c);
+  for (size_t j = 0; j < h.hitIdx.size(); ++j) {
+    Surface& sj = h.surf[j];
+    if (h.hprim[j].atEntry) sj.normal = boxFaceNormal(f.setup.clipBounds, h.hp[j]);
+    if (glm::dot(sj.normal, h.hd[j]) > 0 && h.hprim[j].atEntry) sj.normal = -sj.normal;
+    if (f.keep) {
+      const size_t g = tr.grid[h.hitIdx[j]];
+      f.keep->hit[g] = 1;
+      f.keep->point[g] = h.hp[j];
+      f.keep->normal[g] = sj.normal;
+    }
+  }
+}
+
+/// The points that get shaded: model hits, then floor hits, with their normals, hit thresholds,
+/// and light visibility (soft shadow) and ambient occlusion.
+struct ShadingPoints {
+  std::vector<Vec3> sp, sn;
+  std::vector<double> thr;
+  std::vector<double> shadow, ao;
+};
+
+ShadingPoints shadingPoints(const Frame& f, TileTracer& tracer, const TileRays& tr, const TileHits& h, Counters& c) {
+  ShadingPoints s;
+  for (size_t j = 0; j < h.hitIdx.size(); ++j) {
+    s.sp.push_back(h.hp[j]);
+    s.sn.push_back(h.surf[j].normal);
+    s.thr.push_back(f.threshold(h.hprim[j].t));
+  }
+  for (uint32_t i : h.floorIdx) {
+    const Ray& ray = tr.rays[i];
+    double tf = (f.floorY - ray.origin.y) / ray.direction.y;
+    s.sp.push_back(ray.origin + ray.direction * tf);
+    s.sn.push_back(Vec3(0.0, 1.0, 0.0));
+    s.thr.push_back(f.threshold(tf));
+  }
+  const size_t ns = s.sp.size();
+  const Vec3& toLight = f.li.toLight;
+  s.shadow.assign(ns, 1.0);
+  s.ao.assign(ns, 1.0);
+  if (f.opt.shadows && ns) {
+    std::vector<Vec3> origins(ns);
+    std::vector<double> t0(ns), t1(ns);
+    for (size_t i = 0; i < ns; ++i) {
+      double off = std::max(2.0 * s.thr[i], tracer.surfaceOffset());
+      origins[i] = s.sp[i] + s.sn[i] * off;
+      t0[i] = off;
+      Ray r{origins[i], toLight, 0.0, 1e30, 0.0};
+      t1[i] = (glm::dot(s.sn[i], toLight) <= 0.0) ? 0.0 : (clipRay(r, f.shadowBox) ? r.tMax : 0.0);
+    }
+    softShadows(tracer, origins, t0, t1, toLight, s.shadow, c);
+    for (size_t i = 0; i < ns; ++i)
+      if (glm::dot(s.sn[i], toLight) <= 0.0) s.shadow[i] = 0.0;
+  }
+  if (f.opt.ao && ns) ambientOcclusion(tracer, s.sp, s.sn, f.aoScale, s.ao, c);
+  return s;
+}
+
+/// Per ray: the sky, the shaded model or the fading floor (linear, tone-mapped), and its alpha.
+void composite(const Frame& f, const TileRays& tr, const TileHits& h, const ShadingPoints& s, std::vector<Vec3>& color,
+               std::vector<double>& alpha) {
+  const size_t n = tr.rays.size();
+  color.resize(n);
+  alpha.assign(n, f.opt.transparent ? 0.0 : 1.0);
+  for (size_t i = 0; i < n; ++i) color[i] = skyColor(tr.rays[i].direction);
+  for (size_t j = 0; j < h.hitIdx.size(); ++j) {
+    uint32_t i = h.hitIdx[j];
+    color[i] = aces(shadeSurface(h.surf[j], h.surf[j].normal, -h.hd[j], f.li, s.shadow[j], s.ao[j]));
+    alpha[i] = 1.0;
+    if (f.keep)
+      f.keep->color[tr.grid[i]] = Vec3(linearToSrgb8(color[i].x), linearToSrgb8(color[i].y), linearToSrgb8(color[i].z));
+  }
+  for (size_t k = 0; k < h.floorIdx.size(); ++k) {
+    uint32_t i = h.floorIdx[k];
+    size_t si = h.hitIdx.size() + k;
+    Vec3 p = s.sp[si];
+    double ndl = std::max(0.0, f.li.toLight.y);
+    Vec3 lit = kFloorAlbedo * (kSun * (kSunIntensity * ndl * s.shadow[si]) + skyAmbient(Vec3(0, 1, 0)) * (0.75 * s.ao[si]));
+    double r = glm::length(Vec3(p.x - f.centre.x, 0.0, p.z - f.centre.z)) / (3.5 * f.radius);
+    double fade = std::exp(-r * r);
+    color[i] = mix(color[i], aces(lit), fade);
+  }
+}
+
+/// The tile's pixels: the samples averaged (premultiplied), encoded, and their mean steps.
+void resolvePixels(const Frame& f, const TileRays& tr, const std::vector<Vec3>& color, const std::vector<double>& alpha,
+                   RenderResult& res) {
+  const int SS = f.S * f.S;
+  size_t ri = 0;
+  for (int py = tr.y0; py < tr.y1; ++py)
+    for (int px = tr.x0; px < tr.x1; ++px) {
+      Vec3 acc(0.0);
+      double a = 0.0, steps = 0.0;
+      for (int k = 0; k < SS; ++k, ++ri) {
+        acc += color[ri] * alpha[ri];
+        a += alpha[ri];
+        steps += tr.prim[ri].steps;
       }
-  };
+      Vec3 col = a > 0 ? acc / a : Vec3(0.0);
+      uint8_t* d = res.image.at(px, py);
+      d[0] = linearToSrgb8(col.x);
+      d[1] = linearToSrgb8(col.y);
+      d[2] = linearToSrgb8(col.z);
+      d[3] = uint8_t(std::lround(255.0 * a / SS));
+      res.steps[size_t(py) * size_t(f.W) + size_t(px)] = float(steps / SS);
+    }
+}
 
-  ProgressStage progress("rendering", uint64_t(nTiles));
-  sdfkit::core::parallelFor(tbb::blocked_range<int>(0, nTiles, 1),
-                    [&](const tbb::blocked_range<int>& r) {
-                      for (int tile = r.begin(); tile != r.end(); ++tile) {
-                        doTile(tile);
-                        progress.add();
-                      }
-                    },
-                    tbb::simple_partitioner());
+void renderTile(const Frame& f, TileTracer& tracer, int tile, Counters& c, RenderResult& res) {
+  TileRays tr = primaryRays(f, tile);
+  if (!f.hints.empty()) applyHints(tracer, f.hints, tr.grid, tr.rays, c);
+  tracer.trace(tr.rays, tr.prim, c);
+  TileHits h = sortHits(f, tr, c);
+  hitSurfaces(f, tracer, tr, h, c);
+  const ShadingPoints s = shadingPoints(f, tracer, tr, h, c);
+  std::vector<Vec3> color;
+  std::vector<double> alpha;
+  composite(f, tr, h, s, color, alpha);
+  resolvePixels(f, tr, color, alpha, res);
+}
 
-  TraceStats& st = res.stats;
-  st.rays = uint64_t(W) * uint64_t(H) * uint64_t(S * S);
+TraceStats sumCounters(const std::vector<Counters>& counters) {
+  TraceStats st;
   for (const Counters& c : counters) {
     st.hits += c.hits;
     st.steps += c.steps;
@@ -460,7 +500,39 @@ RenderResult renderTiles(const RenderOptions& opt, const DriverSetup& setup,
     st.certifiedMisses += c.certifiedMisses;
     st.reuseQueries += c.reuseQueries;
   }
-  st.seconds = clock.seconds();
+  return st;
+}
+
+}  // namespace
+
+RenderResult renderTiles(const RenderOptions& opt, const DriverSetup& setup,
+                         const std::function<std::unique_ptr<TileTracer>()>& makeTracer) {
+  if (opt.width < 1 || opt.height < 1 || opt.width > 16384 || opt.height > 16384)
+    throwOptionError("width/height", "expected integers in [1, 16384]");
+  if (opt.samples < 1 || opt.samples > 8) throwOptionError("samples", "expected an integer in [1, 8]");
+  if (opt.tileSize < 1) throwOptionError("tile_size", "expected a positive number of pixels");
+  Stopwatch clock;
+  const Frame frame(opt, setup);
+  const int nTiles = frame.tilesX * ((opt.height + opt.tileSize - 1) / opt.tileSize);
+  std::vector<Counters> counters(static_cast<size_t>(nTiles));
+  RenderResult res;
+  res.image = Image(opt.width, opt.height);
+  res.steps.assign(size_t(opt.width) * size_t(opt.height), 0.0f);
+
+  ProgressStage progress("rendering", uint64_t(nTiles));
+  sdfkit::core::parallelFor(tbb::blocked_range<int>(0, nTiles, 1),
+                    [&](const tbb::blocked_range<int>& r) {
+                      for (int tile = r.begin(); tile != r.end(); ++tile) {
+                        std::unique_ptr<TileTracer> tracer = makeTracer();  // one per tile: never shared
+                        renderTile(frame, *tracer, tile, counters[size_t(tile)], res);
+                        progress.add();
+                      }
+                    },
+                    tbb::simple_partitioner());
+
+  res.stats = sumCounters(counters);
+  res.stats.rays = uint64_t(opt.width) * uint64_t(opt.height) * uint64_t(opt.samples * opt.samples);
+  res.stats.seconds = clock.seconds();
   return res;
 }
 
