@@ -752,44 +752,38 @@ glm::dmat4 localMatrix(const tinygltf::Node& n) {
 }
 
 
-/// EXT_meshopt_compression (docs/output.md): a file using it is rewritten in memory into a
-/// plain GLB (every compressed bufferView decoded by meshoptimizer into one buffer) before
-/// tinygltf reads it. Returns false when the file does not use the extension.
-bool decodeMeshopt(const std::string& path, bool binary, std::vector<unsigned char>* glb) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return false;
-  std::vector<unsigned char> file((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  std::string jsonText;
-  std::vector<unsigned char> bin;
+[[noreturn]] void failAt(const std::string& path, const std::string& where, const std::string& what) {
+  throw Error(ErrorKind::InvalidInput, path + ": " + where + ": " + what);
+}
+
+/// A .glb's JSON chunk and BIN chunk (empty when it has none), or a .gltf's whole text as JSON.
+/// False when a .glb's header or JSON chunk is broken (tinygltf then reports it).
+bool splitGltfContainer(const std::vector<unsigned char>& file, bool binary, std::string& jsonText,
+                        std::vector<unsigned char>& bin) {
+  if (!binary) {
+    jsonText.assign(file.begin(), file.end());
+    return true;
+  }
   auto u32 = [&](size_t at) {
     uint32_t v = 0;
     std::memcpy(&v, file.data() + at, 4);
     return v;
   };
-  if (binary) {
-    if (file.size() < 20 || u32(0) != 0x46546C67u) return false;  // tinygltf reports it
-    const size_t jsonLength = u32(12);
-    if (u32(16) != 0x4E4F534Au || 20 + jsonLength > file.size()) return false;
-    jsonText.assign(reinterpret_cast<const char*>(file.data()) + 20, jsonLength);
-    const size_t binAt = 20 + (jsonLength + 3) / 4 * 4;
-    if (binAt + 8 <= file.size() && u32(binAt + 4) == 0x004E4942u) {
-      const size_t binLength = std::min<size_t>(u32(binAt), file.size() - binAt - 8);
-      bin.assign(file.begin() + long(binAt + 8), file.begin() + long(binAt + 8 + binLength));
-    }
-  } else {
-    jsonText.assign(file.begin(), file.end());
+  if (file.size() < 20 || u32(0) != 0x46546C67u) return false;
+  const size_t jsonLength = u32(12);
+  if (u32(16) != 0x4E4F534Au || 20 + jsonLength > file.size()) return false;
+  jsonText.assign(reinterpret_cast<const char*>(file.data()) + 20, jsonLength);
+  const size_t binAt = 20 + (jsonLength + 3) / 4 * 4;
+  if (binAt + 8 <= file.size() && u32(binAt + 4) == 0x004E4942u) {
+    const size_t binLength = std::min<size_t>(u32(binAt), file.size() - binAt - 8);
+    bin.assign(file.begin() + long(binAt + 8), file.begin() + long(binAt + 8 + binLength));
   }
-  nlohmann::json doc = nlohmann::json::parse(jsonText, nullptr, false);
-  if (doc.is_discarded() || !doc.is_object() || !doc.contains("extensionsUsed") || !doc["extensionsUsed"].is_array())
-    return false;
-  bool uses = false;
-  for (const auto& e : doc["extensionsUsed"])
-    if (e == "EXT_meshopt_compression") uses = true;
-  if (!uses) return false;
-  auto fail = [&](const std::string& where, const std::string& what) -> void {
-    throw Error(ErrorKind::InvalidInput, path + ": " + where + ": " + what);
-  };
-  // The data of every buffer that has some (the GLB chunk, or its .bin file).
+  return true;
+}
+
+/// The data of every buffer that has some (the GLB chunk, or its .bin file).
+std::vector<std::vector<unsigned char>> gltfBufferData(const nlohmann::json& doc, const std::string& path, bool binary,
+                                                       const std::vector<unsigned char>& bin) {
   std::vector<std::vector<unsigned char>> buffers;
   const auto& jbuffers = doc.value("buffers", nlohmann::json::array());
   for (size_t b = 0; b < jbuffers.size(); ++b) {
@@ -797,16 +791,88 @@ bool decodeMeshopt(const std::string& path, bool binary, std::vector<unsigned ch
     std::vector<unsigned char> data;
     if (jb.contains("uri") && jb["uri"].is_string()) {
       const std::string uri = jb["uri"];
-      if (uri.rfind("data:", 0) == 0) fail("/buffers/" + std::to_string(b), "data: URIs are not read with EXT_meshopt_compression");
+      if (uri.rfind("data:", 0) == 0) failAt(path, "/buffers/" + std::to_string(b), "data: URIs are not read with EXT_meshopt_compression");
       std::filesystem::path bp = std::filesystem::path(path).parent_path() / uri;
       std::ifstream bf(bp, std::ios::binary);
-      if (!bf) fail("/buffers/" + std::to_string(b), "cannot read " + bp.string());
+      if (!bf) failAt(path, "/buffers/" + std::to_string(b), "cannot read " + bp.string());
       data.assign(std::istreambuf_iterator<char>(bf), std::istreambuf_iterator<char>());
     } else if (b == 0 && binary) {
       data = bin;
     }
     buffers.push_back(std::move(data));
   }
+  return buffers;
+}
+
+/// Appends one compressed bufferView's bytes, decoded, to `out` (at `at`) and removes the
+/// extension from the view. The extension's own rules are checked first: meshoptimizer's
+/// decoders assert them (an abort, not an error).
+void decodeMeshoptView(nlohmann::json& view, const std::vector<std::vector<unsigned char>>& buffers, const std::string& path,
+                       const std::string& where, size_t at, std::vector<unsigned char>& out) {
+  const auto& ext = view["extensions"]["EXT_meshopt_compression"];
+  const size_t b = ext.value("buffer", size_t(0)), off = ext.value("byteOffset", size_t(0));
+  const size_t len = ext.value("byteLength", size_t(0)), stride = ext.value("byteStride", size_t(0));
+  const size_t count = ext.value("count", size_t(0));
+  const std::string mode = ext.value("mode", std::string());
+  if (b >= buffers.size() || off > buffers[b].size() || len > buffers[b].size() - off)
+    failAt(path, where, "EXT_meshopt_compression data lies outside its buffer");
+  if (stride == 0 || stride > 256 || count > (size_t(1) << 32) / stride)
+    failAt(path, where, "EXT_meshopt_compression: bad byteStride or count");
+  if (ext.value("filter", std::string("NONE")) != "NONE")
+    failAt(path, where, "EXT_meshopt_compression filters are not supported by this reader");
+  if (mode == "ATTRIBUTES" && stride % 4 != 0)
+    failAt(path, where, "EXT_meshopt_compression: ATTRIBUTES need a byteStride divisible by 4, got " + std::to_string(stride));
+  if ((mode == "TRIANGLES" || mode == "INDICES") && stride != 2 && stride != 4)
+    failAt(path, where, "EXT_meshopt_compression: " + mode + " need a byteStride of 2 or 4, got " + std::to_string(stride));
+  if (mode == "TRIANGLES" && count % 3 != 0)
+    failAt(path, where, "EXT_meshopt_compression: TRIANGLES need a count divisible by 3, got " + std::to_string(count));
+  out.resize(at + count * stride);
+  const unsigned char* src = buffers[b].data() + off;
+  int rc = -1;
+  if (mode == "ATTRIBUTES") rc = meshopt_decodeVertexBuffer(out.data() + at, count, stride, src, len);
+  else if (mode == "TRIANGLES") rc = meshopt_decodeIndexBuffer(out.data() + at, count, stride, src, len);
+  else if (mode == "INDICES") rc = meshopt_decodeIndexSequence(out.data() + at, count, stride, src, len);
+  else failAt(path, where, "EXT_meshopt_compression: unknown mode '" + mode + "'");
+  if (rc != 0) failAt(path, where, "EXT_meshopt_compression data does not decode");
+  view["extensions"].erase("EXT_meshopt_compression");
+  if (view["extensions"].empty()) view.erase("extensions");
+}
+
+/// A GLB in memory: the document (4-byte padded with blanks) and one BIN chunk.
+void assembleGlb(const nlohmann::json& doc, const std::vector<unsigned char>& bin, std::vector<unsigned char>* glb) {
+  std::string json = doc.dump();
+  while (json.size() % 4) json.push_back(' ');
+  glb->clear();
+  auto put = [&](uint32_t v) { glb->insert(glb->end(), reinterpret_cast<unsigned char*>(&v), reinterpret_cast<unsigned char*>(&v) + 4); };
+  put(0x46546C67u);
+  put(2u);
+  put(uint32_t(12 + 8 + json.size() + 8 + bin.size()));
+  put(uint32_t(json.size()));
+  put(0x4E4F534Au);
+  glb->insert(glb->end(), json.begin(), json.end());
+  put(uint32_t(bin.size()));
+  put(0x004E4942u);
+  glb->insert(glb->end(), bin.begin(), bin.end());
+}
+
+/// EXT_meshopt_compression (docs/output.md): a file using it is rewritten in memory into a
+/// plain GLB (every compressed bufferView decoded by meshoptimizer into one buffer) before
+/// tinygltf reads it. Returns false when the file does not use the extension.
+bool decodeMeshopt(const std::string& path, bool binary, std::vector<unsigned char>* glb) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return false;
+  const std::vector<unsigned char> file((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::string jsonText;
+  std::vector<unsigned char> bin;
+  if (!splitGltfContainer(file, binary, jsonText, bin)) return false;  // tinygltf reports it
+  nlohmann::json doc = nlohmann::json::parse(jsonText, nullptr, false);
+  if (doc.is_discarded() || !doc.is_object() || !doc.contains("extensionsUsed") || !doc["extensionsUsed"].is_array())
+    return false;
+  bool uses = false;
+  for (const auto& e : doc["extensionsUsed"])
+    if (e == "EXT_meshopt_compression") uses = true;
+  if (!uses) return false;
+  const std::vector<std::vector<unsigned char>> buffers = gltfBufferData(doc, path, binary, bin);
   // One new buffer: each bufferView's bytes, decoded where compressed, 4-byte aligned.
   std::vector<unsigned char> out;
   auto& views = doc["bufferViews"];
@@ -816,39 +882,12 @@ bool decodeMeshopt(const std::string& path, bool binary, std::vector<unsigned ch
     while (out.size() % 4) out.push_back(0);
     const size_t at = out.size();
     if (view.contains("extensions") && view["extensions"].contains("EXT_meshopt_compression")) {
-      const auto& ext = view["extensions"]["EXT_meshopt_compression"];
-      const size_t b = ext.value("buffer", size_t(0)), off = ext.value("byteOffset", size_t(0));
-      const size_t len = ext.value("byteLength", size_t(0)), stride = ext.value("byteStride", size_t(0));
-      const size_t count = ext.value("count", size_t(0));
-      const std::string mode = ext.value("mode", std::string());
-      if (b >= buffers.size() || off > buffers[b].size() || len > buffers[b].size() - off)
-        fail(where, "EXT_meshopt_compression data lies outside its buffer");
-      if (stride == 0 || stride > 256 || count > (size_t(1) << 32) / stride)
-        fail(where, "EXT_meshopt_compression: bad byteStride or count");
-      if (ext.value("filter", std::string("NONE")) != "NONE")
-        fail(where, "EXT_meshopt_compression filters are not supported by this reader");
-      // The extension's own rules, which meshoptimizer's decoders assert (an abort, not an error).
-      if (mode == "ATTRIBUTES" && stride % 4 != 0)
-        fail(where, "EXT_meshopt_compression: ATTRIBUTES need a byteStride divisible by 4, got " + std::to_string(stride));
-      if ((mode == "TRIANGLES" || mode == "INDICES") && stride != 2 && stride != 4)
-        fail(where, "EXT_meshopt_compression: " + mode + " need a byteStride of 2 or 4, got " + std::to_string(stride));
-      if (mode == "TRIANGLES" && count % 3 != 0)
-        fail(where, "EXT_meshopt_compression: TRIANGLES need a count divisible by 3, got " + std::to_string(count));
-      out.resize(at + count * stride);
-      const unsigned char* src = buffers[b].data() + off;
-      int rc = -1;
-      if (mode == "ATTRIBUTES") rc = meshopt_decodeVertexBuffer(out.data() + at, count, stride, src, len);
-      else if (mode == "TRIANGLES") rc = meshopt_decodeIndexBuffer(out.data() + at, count, stride, src, len);
-      else if (mode == "INDICES") rc = meshopt_decodeIndexSequence(out.data() + at, count, stride, src, len);
-      else fail(where, "EXT_meshopt_compression: unknown mode '" + mode + "'");
-      if (rc != 0) fail(where, "EXT_meshopt_compression data does not decode");
-      view["extensions"].erase("EXT_meshopt_compression");
-      if (view["extensions"].empty()) view.erase("extensions");
+      decodeMeshoptView(view, buffers, path, where, at, out);
     } else {
       const size_t b = view.value("buffer", size_t(0)), off = view.value("byteOffset", size_t(0));
       const size_t len = view.value("byteLength", size_t(0));
       if (b >= buffers.size() || off > buffers[b].size() || len > buffers[b].size() - off)
-        fail(where, "bufferView lies outside its buffer");
+        failAt(path, where, "bufferView lies outside its buffer");
       out.insert(out.end(), buffers[b].begin() + long(off), buffers[b].begin() + long(off + len));
     }
     view["buffer"] = 0;
@@ -864,25 +903,13 @@ bool decodeMeshopt(const std::string& path, bool binary, std::vector<unsigned ch
       if (e != "EXT_meshopt_compression") kept.push_back(e);
     doc[list] = kept;
   }
-  std::string json = doc.dump();
-  while (json.size() % 4) json.push_back(' ');
-  glb->clear();
-  auto put = [&](uint32_t v) { glb->insert(glb->end(), reinterpret_cast<unsigned char*>(&v), reinterpret_cast<unsigned char*>(&v) + 4); };
-  put(0x46546C67u);
-  put(2u);
-  put(uint32_t(12 + 8 + json.size() + 8 + out.size()));
-  put(uint32_t(json.size()));
-  put(0x4E4F534Au);
-  glb->insert(glb->end(), json.begin(), json.end());
-  put(uint32_t(out.size()));
-  put(0x004E4942u);
-  glb->insert(glb->end(), out.begin(), out.end());
+  assembleGlb(doc, out, glb);
   return true;
 }
 
-}  // namespace
-
-mesh::Mesh readGltf(const std::string& path) {
+/// tinygltf's model of a .glb or .gltf (meshopt-compressed views decoded first); a file it
+/// cannot read is Error(InvalidInput) with the first line of tinygltf's message.
+tinygltf::Model loadGltfModel(const std::string& path) {
   tinygltf::Model model;
   tinygltf::TinyGLTF loader;
   std::string err, warn;
@@ -901,129 +928,179 @@ mesh::Mesh readGltf(const std::string& path) {
     if (what.size() > 300) what = what.substr(0, 300) + "...";
     throw Error(ErrorKind::InvalidInput, path + ": not a readable glTF file: " + what);
   }
-  mesh::Mesh out;
-  out.materials.push_back(Material{"default"});
-  for (const auto& m : model.materials) {
-    Material mat;
-    mat.name = m.name;
-    const auto& f = m.pbrMetallicRoughness.baseColorFactor;
-    if (f.size() >= 3) mat.baseColor = Vec3(f[0], f[1], f[2]);
-    mat.metallic = m.pbrMetallicRoughness.metallicFactor;
-    mat.roughness = m.pbrMetallicRoughness.roughnessFactor;
-    out.materials.push_back(mat);
-  }
-  bool hasNormals = true, hasColors = true;
-  std::vector<Vec3f> normals, colors;
-  // Primitives of one mesh instance often share POSITION/NORMAL accessors: load each
-  // (node, POSITION accessor) once and let the primitives index into it.
-  std::map<std::pair<int, int>, uint32_t> loadedBase;
-  auto accessor = [&](int index, const std::string& where) -> const tinygltf::Accessor& {
-    if (index < 0 || size_t(index) >= model.accessors.size())
-      throw Error(ErrorKind::InvalidInput, path + ": " + where + ": invalid accessor index " + std::to_string(index));
-    return model.accessors[size_t(index)];
-  };
-  std::function<void(int, const glm::dmat4&, int)> visit = [&](int ni, const glm::dmat4& parent, int depth) {
-    if (ni < 0 || size_t(ni) >= model.nodes.size() || depth > 64)
-      throw Error(ErrorKind::InvalidInput, path + ": /nodes/" + std::to_string(ni) + ": invalid node reference");
-    const auto& node = model.nodes[size_t(ni)];
-    glm::dmat4 world = parent * localMatrix(node);
-    glm::dmat3 normalMat = glm::transpose(glm::inverse(glm::dmat3(world)));
-    const bool identity = normalMat == glm::dmat3(1.0);
-    if (node.mesh >= 0) {
-      if (size_t(node.mesh) >= model.meshes.size())
-        throw Error(ErrorKind::InvalidInput, path + ": /nodes/" + std::to_string(ni) + "/mesh: invalid mesh index");
-      const auto& gm = model.meshes[size_t(node.mesh)];
-      for (size_t pi = 0; pi < gm.primitives.size(); ++pi) {
-        const auto& prim = gm.primitives[pi];
-        std::string where = "/meshes/" + std::to_string(node.mesh) + "/primitives/" + std::to_string(pi);
-        if (prim.mode != TINYGLTF_MODE_TRIANGLES && prim.mode != -1) continue;  // points and lines carry no surface
-        auto it = prim.attributes.find("POSITION");
-        if (it == prim.attributes.end())
-          throw Error(ErrorKind::InvalidInput, path + ": " + where + ": primitive has no POSITION attribute");
-        const auto& pacc = accessor(it->second, where + "/attributes/POSITION");
-        auto key = std::make_pair(ni, it->second);
-        auto found = loadedBase.find(key);
-        const uint32_t base = found != loadedBase.end() ? found->second : uint32_t(out.positions.size());
-        if (found == loadedBase.end()) {
-          loadedBase.emplace(key, base);
-          AccessorView pv(model, pacc, path, where + "/attributes/POSITION");
-          if (pv.components != 3) throw Error(ErrorKind::InvalidInput, path + ": " + where + ": POSITION must be VEC3");
-          for (size_t i = 0; i < pacc.count; ++i) {
-            glm::dvec4 p = world * glm::dvec4(pv.get(i, 0), pv.get(i, 1), pv.get(i, 2), 1.0);
-            out.positions.emplace_back(float(p.x), float(p.y), float(p.z));
-          }
-          auto nit = prim.attributes.find("NORMAL");
-          if (nit != prim.attributes.end()) {
-            const auto& nacc = accessor(nit->second, where + "/attributes/NORMAL");
-            AccessorView nv(model, nacc, path, where + "/attributes/NORMAL");
-            if (nacc.count != pacc.count)
-              throw Error(ErrorKind::InvalidInput, path + ": " + where + ": NORMAL and POSITION counts differ");
-            for (size_t i = 0; i < nacc.count; ++i) {
-              const Vec3 stored(nv.get(i, 0), nv.get(i, 1), nv.get(i, 2));
-              Vec3 n = normalMat * stored;
-              double l = glm::length(n);
-              // Unit normals under an identity transform are kept bit for bit (tile parts merge
-              // into the bytes of the in-memory merge); others are renormalised.
-              if (identity && std::abs(l - 1.0) < 1e-6) normals.push_back(Vec3f(stored));
-              else normals.push_back(l > 0 ? Vec3f(n / l) : Vec3f(0, 1, 0));
-            }
-          } else {
-            hasNormals = false;
-          }
-          auto cit = prim.attributes.find("COLOR_0");
-          if (cit != prim.attributes.end()) {
-            const auto& cacc = accessor(cit->second, where + "/attributes/COLOR_0");
-            AccessorView cv(model, cacc, path, where + "/attributes/COLOR_0");
-            if (cacc.count != pacc.count || cv.components < 3)
-              throw Error(ErrorKind::InvalidInput, path + ": " + where + ": COLOR_0 must be VEC3 or VEC4, one per POSITION");
-            for (size_t i = 0; i < cacc.count; ++i) colors.emplace_back(float(cv.get(i, 0)), float(cv.get(i, 1)), float(cv.get(i, 2)));
-          } else {
-            hasColors = false;
-          }
-        }
-        if (prim.material >= 0 && size_t(prim.material) >= model.materials.size())
-          throw Error(ErrorKind::InvalidInput, path + ": " + where + "/material: invalid material index");
-        const int32_t material = prim.material >= 0 ? prim.material + 1 : 0;
-        bool flip = glm::determinant(glm::dmat3(world)) < 0;
-        std::vector<uint32_t> idx;
-        if (prim.indices >= 0) {
-          const auto& iacc = accessor(prim.indices, where + "/indices");
-          AccessorView iv(model, iacc, path, where + "/indices");
-          for (size_t i = 0; i < iacc.count; ++i) {
-            double v = iv.get(i, 0);
-            if (!(v >= 0.0) || v != std::floor(v))  // float or signed index accessors
-              throw Error(ErrorKind::InvalidInput, path + ": " + where + "/indices: index " + std::to_string(v) +
-                                                       " is not a vertex number");
-            if (v >= double(pacc.count))
-              throw Error(ErrorKind::InvalidInput, path + ": " + where + "/indices: index " +
-                                                       std::to_string(v) + " out of range");
-            idx.push_back(uint32_t(v));
-          }
-        } else {
-          for (size_t i = 0; i < pacc.count; ++i) idx.push_back(uint32_t(i));
-        }
-        if (idx.size() % 3 != 0)
-          throw Error(ErrorKind::InvalidInput, path + ": " + where + ": index count is not a multiple of 3");
-        for (size_t t = 0; t + 2 < idx.size(); t += 3) {
-          if (flip) out.indices.insert(out.indices.end(), {base + idx[t], base + idx[t + 2], base + idx[t + 1]});
-          else out.indices.insert(out.indices.end(), {base + idx[t], base + idx[t + 1], base + idx[t + 2]});
-          out.triangleMaterial.push_back(material);
-        }
-      }
+  return model;
+}
+
+/// The triangles of a glTF scene in world space: every node of the default scene (else every
+/// node), its primitives' positions (and normals, colours where every primitive has them)
+/// transformed by the node's world matrix, one material per primitive (0: none, else the glTF
+/// material's index + 1).
+class GltfMeshReader {
+ public:
+  GltfMeshReader(const std::string& path, const tinygltf::Model& model) : path_(path), model_(model) {}
+
+  mesh::Mesh read() {
+    out_.materials.push_back(Material{"default"});
+    for (const auto& m : model_.materials) {
+      Material mat;
+      mat.name = m.name;
+      const auto& f = m.pbrMetallicRoughness.baseColorFactor;
+      if (f.size() >= 3) mat.baseColor = Vec3(f[0], f[1], f[2]);
+      mat.metallic = m.pbrMetallicRoughness.metallicFactor;
+      mat.roughness = m.pbrMetallicRoughness.roughnessFactor;
+      out_.materials.push_back(mat);
     }
-    for (int c : node.children) visit(c, world, depth + 1);
-  };
-  if (!model.scenes.empty()) {
-    int s = model.defaultScene >= 0 ? model.defaultScene : 0;
-    if (size_t(s) >= model.scenes.size())
-      throw Error(ErrorKind::InvalidInput, path + ": /scene: invalid scene index " + std::to_string(s));
-    for (int n : model.scenes[size_t(s)].nodes) visit(n, glm::dmat4(1.0), 0);
-  } else {
-    for (size_t n = 0; n < model.nodes.size(); ++n) visit(int(n), glm::dmat4(1.0), 0);
+    if (!model_.scenes.empty()) {
+      int s = model_.defaultScene >= 0 ? model_.defaultScene : 0;
+      if (size_t(s) >= model_.scenes.size())
+        throw Error(ErrorKind::InvalidInput, path_ + ": /scene: invalid scene index " + std::to_string(s));
+      for (int n : model_.scenes[size_t(s)].nodes) visit(n, glm::dmat4(1.0), 0);
+    } else {
+      for (size_t n = 0; n < model_.nodes.size(); ++n) visit(int(n), glm::dmat4(1.0), 0);
+    }
+    if (hasNormals_ && normals_.size() == out_.positions.size()) out_.normals = std::move(normals_);
+    if (hasColors_ && colors_.size() == out_.positions.size()) out_.colors = std::move(colors_);
+    return std::move(out_);
   }
-  if (hasNormals && normals.size() == out.positions.size()) out.normals = std::move(normals);
-  if (hasColors && colors.size() == out.positions.size()) out.colors = std::move(colors);
-  return out;
+
+ private:
+  /// A node's transform, for its positions and (inverse transpose) its normals.
+  struct NodeFrame {
+    int node;
+    glm::dmat4 world;
+    glm::dmat3 normalMat;
+    bool identity;  ///< normalMat is the identity
+  };
+
+  const tinygltf::Accessor& accessor(int index, const std::string& where) const {
+    if (index < 0 || size_t(index) >= model_.accessors.size())
+      throw Error(ErrorKind::InvalidInput, path_ + ": " + where + ": invalid accessor index " + std::to_string(index));
+    return model_.accessors[size_t(index)];
+  }
+
+  void visit(int ni, const glm::dmat4& parent, int depth) {
+    if (ni < 0 || size_t(ni) >= model_.nodes.size() || depth > 64)
+      throw Error(ErrorKind::InvalidInput, path_ + ": /nodes/" + std::to_string(ni) + ": invalid node reference");
+    const auto& node = model_.nodes[size_t(ni)];
+    NodeFrame nf;
+    nf.node = ni;
+    nf.world = parent * localMatrix(node);
+    nf.normalMat = glm::transpose(glm::inverse(glm::dmat3(nf.world)));
+    nf.identity = nf.normalMat == glm::dmat3(1.0);
+    if (node.mesh >= 0) {
+      if (size_t(node.mesh) >= model_.meshes.size())
+        throw Error(ErrorKind::InvalidInput, path_ + ": /nodes/" + std::to_string(ni) + "/mesh: invalid mesh index");
+      const auto& gm = model_.meshes[size_t(node.mesh)];
+      for (size_t pi = 0; pi < gm.primitives.size(); ++pi)
+        addPrimitive(nf, gm.primitives[pi], "/meshes/" + std::to_string(node.mesh) + "/primitives/" + std::to_string(pi));
+    }
+    for (int c : node.children) visit(c, nf.world, depth + 1);
+  }
+
+  void addPrimitive(const NodeFrame& nf, const tinygltf::Primitive& prim, const std::string& where) {
+    if (prim.mode != TINYGLTF_MODE_TRIANGLES && prim.mode != -1) return;  // points and lines carry no surface
+    auto it = prim.attributes.find("POSITION");
+    if (it == prim.attributes.end())
+      throw Error(ErrorKind::InvalidInput, path_ + ": " + where + ": primitive has no POSITION attribute");
+    const auto& pacc = accessor(it->second, where + "/attributes/POSITION");
+    // Primitives of one mesh instance often share POSITION/NORMAL accessors: load each
+    // (node, POSITION accessor) once and let the primitives index into it.
+    auto key = std::make_pair(nf.node, it->second);
+    auto found = loadedBase_.find(key);
+    const uint32_t base = found != loadedBase_.end() ? found->second : uint32_t(out_.positions.size());
+    if (found == loadedBase_.end()) {
+      loadedBase_.emplace(key, base);
+      addVertices(nf, prim, pacc, where);
+    }
+    if (prim.material >= 0 && size_t(prim.material) >= model_.materials.size())
+      throw Error(ErrorKind::InvalidInput, path_ + ": " + where + "/material: invalid material index");
+    const int32_t material = prim.material >= 0 ? prim.material + 1 : 0;
+    bool flip = glm::determinant(glm::dmat3(nf.world)) < 0;
+    const std::vector<uint32_t> idx = primitiveIndices(prim, pacc, where);
+    for (size_t t = 0; t + 2 < idx.size(); t += 3) {
+      if (flip) out_.indices.insert(out_.indices.end(), {base + idx[t], base + idx[t + 2], base + idx[t + 1]});
+      else out_.indices.insert(out_.indices.end(), {base + idx[t], base + idx[t + 1], base + idx[t + 2]});
+      out_.triangleMaterial.push_back(material);
+    }
+  }
+
+  /// The primitive's positions in world space, and its normals and colours (or the note that
+  /// some primitive has none).
+  void addVertices(const NodeFrame& nf, const tinygltf::Primitive& prim, const tinygltf::Accessor& pacc, const std::string& where) {
+    AccessorView pv(model_, pacc, path_, where + "/attributes/POSITION");
+    if (pv.components != 3) throw Error(ErrorKind::InvalidInput, path_ + ": " + where + ": POSITION must be VEC3");
+    for (size_t i = 0; i < pacc.count; ++i) {
+      glm::dvec4 p = nf.world * glm::dvec4(pv.get(i, 0), pv.get(i, 1), pv.get(i, 2), 1.0);
+      out_.positions.emplace_back(float(p.x), float(p.y), float(p.z));
+    }
+    auto nit = prim.attributes.find("NORMAL");
+    if (nit != prim.attributes.end()) {
+      const auto& nacc = accessor(nit->second, where + "/attributes/NORMAL");
+      AccessorView nv(model_, nacc, path_, where + "/attributes/NORMAL");
+      if (nacc.count != pacc.count)
+        throw Error(ErrorKind::InvalidInput, path_ + ": " + where + ": NORMAL and POSITION counts differ");
+      for (size_t i = 0; i < nacc.count; ++i) {
+        const Vec3 stored(nv.get(i, 0), nv.get(i, 1), nv.get(i, 2));
+        Vec3 n = nf.normalMat * stored;
+        double l = glm::length(n);
+        // Unit normals under an identity transform are kept bit for bit (tile parts merge
+        // into the bytes of the in-memory merge); others are renormalised.
+        if (nf.identity && std::abs(l - 1.0) < 1e-6) normals_.push_back(Vec3f(stored));
+        else normals_.push_back(l > 0 ? Vec3f(n / l) : Vec3f(0, 1, 0));
+      }
+    } else {
+      hasNormals_ = false;
+    }
+    auto cit = prim.attributes.find("COLOR_0");
+    if (cit != prim.attributes.end()) {
+      const auto& cacc = accessor(cit->second, where + "/attributes/COLOR_0");
+      AccessorView cv(model_, cacc, path_, where + "/attributes/COLOR_0");
+      if (cacc.count != pacc.count || cv.components < 3)
+        throw Error(ErrorKind::InvalidInput, path_ + ": " + where + ": COLOR_0 must be VEC3 or VEC4, one per POSITION");
+      for (size_t i = 0; i < cacc.count; ++i) colors_.emplace_back(float(cv.get(i, 0)), float(cv.get(i, 1)), float(cv.get(i, 2)));
+    } else {
+      hasColors_ = false;
+    }
+  }
+
+  /// The primitive's vertex numbers (its own, before the base), three per triangle.
+  std::vector<uint32_t> primitiveIndices(const tinygltf::Primitive& prim, const tinygltf::Accessor& pacc,
+                                         const std::string& where) const {
+    std::vector<uint32_t> idx;
+    if (prim.indices >= 0) {
+      const auto& iacc = accessor(prim.indices, where + "/indices");
+      AccessorView iv(model_, iacc, path_, where + "/indices");
+      for (size_t i = 0; i < iacc.count; ++i) {
+        double v = iv.get(i, 0);
+        if (!(v >= 0.0) || v != std::floor(v))  // float or signed index accessors
+          throw Error(ErrorKind::InvalidInput, path_ + ": " + where + "/indices: index " + std::to_string(v) +
+                                                   " is not a vertex number");
+        if (v >= double(pacc.count))
+          throw Error(ErrorKind::InvalidInput, path_ + ": " + where + "/indices: index " +
+                                                   std::to_string(v) + " out of range");
+        idx.push_back(uint32_t(v));
+      }
+    } else {
+      for (size_t i = 0; i < pacc.count; ++i) idx.push_back(uint32_t(i));
+    }
+    if (idx.size() % 3 != 0)
+      throw Error(ErrorKind::InvalidInput, path_ + ": " + where + ": index count is not a multiple of 3");
+    return idx;
+  }
+
+  const std::string& path_;
+  const tinygltf::Model& model_;
+  mesh::Mesh out_;
+  bool hasNormals_ = true, hasColors_ = true;
+  std::vector<Vec3f> normals_, colors_;
+  std::map<std::pair<int, int>, uint32_t> loadedBase_;
+};
+
+}  // namespace
+
+mesh::Mesh readGltf(const std::string& path) {
+  const tinygltf::Model model = loadGltfModel(path);
+  return GltfMeshReader(path, model).read();
 }
 
 std::vector<LibraryVersion> libraryVersions() {
