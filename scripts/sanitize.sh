@@ -1,4 +1,4 @@
-#!/bin/sh
+#!/bin/bash
 # make sanitize: the whole suite under ASan+UBSan (build-asan), then the parallel sampler,
 # meshers and renderer tests under TSan (build-tsan). docs/testing.md says what runs and why.
 #   SANITIZE_ONLY=asan|tsan    one of the two
@@ -32,12 +32,10 @@ if [ -z "$ONLY" ] || [ "$ONLY" = asan ]; then
   export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:strict_string_checks=1:detect_stack_use_after_return=1:suppressions=$SUPP/asan.supp"
   export LSAN_OPTIONS="suppressions=$SUPP/lsan.supp:print_suppressions=0"
   export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:suppressions=$SUPP/ubsan.supp"
-  if [ -n "${ASAN_TARGETS:-}" ]; then
-    labels=$(echo $ASAN_TARGETS | tr ' ' '|')
-    (cd "$B" && ctest --output-on-failure -j "$JOBS" -E installed_package -L "^($labels)\$")
-  else
-    (cd "$B" && ctest --output-on-failure -j "$JOBS" -E installed_package)
-  fi
+  pick=(-E installed_package)
+  # shellcheck disable=SC2086
+  [ -n "${ASAN_TARGETS:-}" ] && pick+=(-L "^($(echo $ASAN_TARGETS | tr ' ' '|'))\$")
+  (cd "$B" && ctest --output-on-failure -j "$JOBS" "${pick[@]}")
 fi
 
 if [ -z "$ONLY" ] || [ "$ONLY" = tsan ]; then
@@ -55,10 +53,8 @@ if [ -z "$ONLY" ] || [ "$ONLY" = tsan ]; then
   # edges (lib/core/parallel.h); tsan.supp covers what is left inside TBB and OpenVDB's own
   # loops. The canary first: a race in a parallel body must still be reported, the hand-off not.
   export TSAN_OPTIONS="suppressions=$SUPP/tsan.supp:halt_on_error=1:second_deadlock_stack=1:report_signal_unsafe=0"
-  labels=$(echo tsan_canary $TARGETS | tr ' ' '|')
-  if [ -n "${TSAN_EXCLUDE:-}" ]; then
-    (cd "$B" && ctest --output-on-failure -j "$JOBS" -L "^($labels)\$" -E "$TSAN_EXCLUDE")
-  else
-    (cd "$B" && ctest --output-on-failure -j "$JOBS" -L "^($labels)\$")
-  fi
+  # shellcheck disable=SC2086
+  pick=(-L "^($(echo tsan_canary $TARGETS | tr ' ' '|'))\$")
+  [ -n "${TSAN_EXCLUDE:-}" ] && pick+=(-E "$TSAN_EXCLUDE")
+  (cd "$B" && ctest --output-on-failure -j "$JOBS" "${pick[@]}")
 fi
