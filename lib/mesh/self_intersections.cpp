@@ -725,85 +725,85 @@ inline Box boxOf3(const Mesh& m, uint32_t t) {
   return Box{glm::min(p0, glm::min(p1, p2)), glm::max(p0, glm::max(p1, p2))};
 }
 
-}  // namespace
-
-std::vector<TrianglePair> selfIntersectingPairsOnLattice(const Mesh& m, double h, LatticeCheckStats* stats) {
-  const size_t nv = m.positions.size(), nt = m.triangleCount();
-  if (nt == 0) return {};
-  // 1. Per vertex, the closed cells holding it; which cells have one occupant.
-  Cells vc{m, 1.0 / h, std::vector<uint8_t>(nv, 0)};
-  const Occupancy occ(vc);
-  // 2. Star certificates.
-  const Incident inc(m);
+/// What the lattice check knows once the stars are certified: per vertex its cells and flags,
+/// which cells have one occupant, the incidence, and per corner the triangle across its link
+/// edge that is in the corner vertex's extended star.
+struct Lattice {
+  const Mesh& m;
+  double h;
+  Cells vc;
+  Occupancy occ;
+  Incident inc;
   std::vector<uint8_t> across;
-  starCertificates(m, inc, vc, across);
-  // t is in the extended star of q (the third corner of t's neighbour o across one of t's edges)
-  // when across of q's corner in o names t.
-  auto inStarAcross = [&](uint32_t t, uint32_t o, uint32_t q) {
+  Lattice(const Mesh& mesh, double cell)
+      : m(mesh), h(cell), vc{mesh, 1.0 / cell, std::vector<uint8_t>(mesh.positions.size(), 0)}, occ(vc), inc(mesh) {
+    starCertificates(m, inc, vc, across);
+  }
+  /// t is in the extended star of q (the third corner of t's neighbour o across one of t's
+  /// edges) when across of q's corner in o names t.
+  bool inStarAcross(uint32_t t, uint32_t o, uint32_t q) const {
     const uint32_t* v = &m.indices[3 * size_t(o)];
     const uint8_t a = across[3 * size_t(o) + size_t(v[0] == q ? 0 : v[1] == q ? 1 : 2)];
     return a != 0 && int64_t(o) + (a == 1 ? 1 : -1) == int64_t(t);
-  };
-  // 3. Per triangle: certified when every cell of its cell box is held by a good vertex of its
-  // extended star (its corners, or the third corner of a neighbour across one of its edges).
-  std::vector<uint8_t> certified(nt, 0);
-  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, nt, 8192), [&](const tbb::blocked_range<size_t>& r) {
-    for (size_t t = r.begin(); t < r.end(); ++t) {
-      const uint32_t* tv = &m.indices[3 * t];
-      if (tv[0] == tv[1] || tv[1] == tv[2] || tv[0] == tv[2]) continue;
-      const VCell c[3] = {vc[tv[0]], vc[tv[1]], vc[tv[2]]};
-      if (!(c[0].flags & c[1].flags & c[2].flags & kOk)) continue;
-      int64_t lo[3], hi[3];
-      bool ok = true;
-      for (int a = 0; a < 3; ++a) {
-        lo[a] = std::min({c[0].lo[a], c[1].lo[a], c[2].lo[a]});
-        hi[a] = std::max({c[0].lo[a] + c[0].span[a], c[1].lo[a] + c[1].span[a], c[2].lo[a] + c[2].span[a]});
-        ok = ok && hi[a] - lo[a] <= 2;
-      }
-      if (!ok) continue;
-      VCell star[9];  // corners, and up to two neighbours per edge
-      int ns = 0, edgeDone = 0;
-      for (int k = 0; k < 3; ++k)
-        if (c[k].good()) star[ns++] = c[k];
-      for (int64_t x = lo[0]; x <= hi[0] && ok; ++x)
-        for (int64_t y = lo[1]; y <= hi[1] && ok; ++y)
-          for (int64_t z = lo[2]; z <= hi[2] && ok; ++z) {
-            bool covered = false;
-            for (int i = 0; i < ns && !covered; ++i) covered = star[i].holds(x, y, z);
-            while (!covered && edgeDone < 3) {
-              // The neighbour across edge tv[k] -> tv[k+1] holds tv[k+1] -> tv[k]: t + 1 or t - 1.
-              const int k = edgeDone++;
-              const uint32_t u = tv[k], w = tv[(k + 1) % 3];
-              for (int d : {1, -1}) {
-                const int64_t o = int64_t(t) + d;
-                if (o < 0 || size_t(o) >= nt) continue;
-                const uint32_t* ov = &m.indices[3 * size_t(o)];
-                int j = 0;
-                while (j < 3 && !(ov[j] == w && ov[(j + 1) % 3] == u)) ++j;
-                if (j == 3) continue;
-                const uint32_t q = ov[(j + 2) % 3];
-                if ((vc.flags[q] & kGood) != kGood || !inStarAcross(uint32_t(t), uint32_t(o), q)) continue;
-                star[ns] = vc[q];
-                covered = covered || star[ns++].holds(x, y, z);
-              }
-            }
-            ok = covered;
-          }
-      certified[t] = ok;
-    }
-  });
-  std::vector<uint32_t> open;
-  for (size_t t = 0; t < nt; ++t)
-    if (!certified[t]) open.push_back(uint32_t(t));
-  if (stats) stats->uncertifiedTriangles = open.size();
-  if (open.size() > nt / 4) {  // not a dc mesh in its cells: the general index
-    if (stats) stats->fellBack = true;
-    return selfIntersectingPairs(m);
   }
-  std::vector<TrianglePair> out;
-  // 4. Uncertified against certified: a certified triangle meeting uncertified s does so in a
-  // closed cell X that s's box reaches and whose only occupant y is good, with the triangle in
-  // y's extended star: y's fan and the triangles across its link edges.
+};
+
+/// Step 3, per triangle: certified when every cell of its cell box is held by a good vertex of
+/// its extended star (its corners, or the third corner of a neighbour across one of its edges).
+bool certifiedOnLattice(const Lattice& L, size_t t) {
+  const Mesh& m = L.m;
+  const Cells& vc = L.vc;
+  const size_t nt = m.triangleCount();
+  const uint32_t* tv = &m.indices[3 * t];
+  if (tv[0] == tv[1] || tv[1] == tv[2] || tv[0] == tv[2]) return false;
+  const VCell c[3] = {vc[tv[0]], vc[tv[1]], vc[tv[2]]};
+  if (!(c[0].flags & c[1].flags & c[2].flags & kOk)) return false;
+  int64_t lo[3], hi[3];
+  bool ok = true;
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = std::min({c[0].lo[a], c[1].lo[a], c[2].lo[a]});
+    hi[a] = std::max({c[0].lo[a] + c[0].span[a], c[1].lo[a] + c[1].span[a], c[2].lo[a] + c[2].span[a]});
+    ok = ok && hi[a] - lo[a] <= 2;
+  }
+  if (!ok) return false;
+  VCell star[9];  // corners, and up to two neighbours per edge
+  int ns = 0, edgeDone = 0;
+  for (int k = 0; k < 3; ++k)
+    if (c[k].good()) star[ns++] = c[k];
+  for (int64_t x = lo[0]; x <= hi[0] && ok; ++x)
+    for (int64_t y = lo[1]; y <= hi[1] && ok; ++y)
+      for (int64_t z = lo[2]; z <= hi[2] && ok; ++z) {
+        bool covered = false;
+        for (int i = 0; i < ns && !covered; ++i) covered = star[i].holds(x, y, z);
+        while (!covered && edgeDone < 3) {
+          // The neighbour across edge tv[k] -> tv[k+1] holds tv[k+1] -> tv[k]: t + 1 or t - 1.
+          const int k = edgeDone++;
+          const uint32_t u = tv[k], w = tv[(k + 1) % 3];
+          for (int d : {1, -1}) {
+            const int64_t o = int64_t(t) + d;
+            if (o < 0 || size_t(o) >= nt) continue;
+            const uint32_t* ov = &m.indices[3 * size_t(o)];
+            int j = 0;
+            while (j < 3 && !(ov[j] == w && ov[(j + 1) % 3] == u)) ++j;
+            if (j == 3) continue;
+            const uint32_t q = ov[(j + 2) % 3];
+            if ((vc.flags[q] & kGood) != kGood || !L.inStarAcross(uint32_t(t), uint32_t(o), q)) continue;
+            star[ns] = vc[q];
+            covered = covered || star[ns++].holds(x, y, z);
+          }
+        }
+        ok = covered;
+      }
+  return ok;
+}
+
+/// Step 4, uncertified against certified: a certified triangle meeting uncertified s does so in
+/// a closed cell X that s's box reaches and whose only occupant y is good, with the triangle in
+/// y's extended star: y's fan and the triangles across its link edges.
+std::vector<TrianglePair> openAgainstCertified(const Lattice& L, const std::vector<uint32_t>& open,
+                                               const std::vector<uint8_t>& certified) {
+  const Mesh& m = L.m;
+  const double h = L.h;
   tbb::combinable<std::vector<TrianglePair>> found;
   sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, open.size(), 64), [&](const tbb::blocked_range<size_t>& r) {
     std::vector<TrianglePair>& f = found.local();
@@ -821,47 +821,80 @@ std::vector<TrianglePair> selfIntersectingPairsOnLattice(const Mesh& m, double h
         for (int64_t y = lo[1]; y <= hi[1]; ++y)
           for (int64_t z = lo[2]; z <= hi[2]; ++z) {
             uint32_t occupant;
-            if (!occ.only(x, y, z, occupant) || (vc.flags[occupant] & kGood) != kGood) continue;
-            for (uint32_t j = inc.start[occupant]; j < inc.start[occupant + 1]; ++j) {
-              const uint32_t cr = inc.corner[j], ft = cr / 3;
+            if (!L.occ.only(x, y, z, occupant) || (L.vc.flags[occupant] & kGood) != kGood) continue;
+            for (uint32_t j = L.inc.start[occupant]; j < L.inc.start[occupant + 1]; ++j) {
+              const uint32_t cr = L.inc.corner[j], ft = cr / 3;
               cand.push_back(ft);
-              if (across[cr]) cand.push_back(across[cr] == 1 ? ft + 1 : ft - 1);
+              if (L.across[cr]) cand.push_back(L.across[cr] == 1 ? ft + 1 : ft - 1);
             }
           }
       std::sort(cand.begin(), cand.end());
       cand.erase(std::unique(cand.begin(), cand.end()), cand.end());
       const uint32_t* vs = &m.indices[3 * size_t(s)];
       for (uint32_t t : cand) {
-        if (t == s || !certified[t]) continue;  // uncertified pairs: below
+        if (t == s || !certified[t]) continue;  // uncertified pairs: step 5
         if (!overlap(bs, boxOf3(m, t))) continue;
         const uint32_t* vt = &m.indices[3 * size_t(t)];
         bool skip = false;  // a shared vertex with an embedded fan
         for (int k = 0; k < 3 && !skip; ++k)
-          skip = (vc.flags[vs[k]] & kFan) && (vs[k] == vt[0] || vs[k] == vt[1] || vs[k] == vt[2]);
+          skip = (L.vc.flags[vs[k]] & kFan) && (vs[k] == vt[0] || vs[k] == vt[1] || vs[k] == vt[2]);
         if (!skip && trianglesIntersect(m, s, t)) f.push_back({std::min(s, t), std::max(s, t)});
       }
     }
   });
+  std::vector<TrianglePair> out;
   found.combine_each([&](const std::vector<TrianglePair>& f) { out.insert(out.end(), f.begin(), f.end()); });
-  // 5. Uncertified against uncertified: the general index over those triangles only (their
-  // vertices renumbered in order, so shared corners stay shared), and degenerate triangles.
+  return out;
+}
+
+/// Step 5, uncertified against uncertified: the general index over those triangles only (their
+/// vertices renumbered in order, so shared corners stay shared), and degenerate triangles.
+std::vector<TrianglePair> openAmongThemselves(const Mesh& m, const std::vector<uint32_t>& open) {
+  std::vector<uint32_t> used;
+  used.reserve(3 * open.size());
+  for (uint32_t t : open)
+    for (int k = 0; k < 3; ++k) used.push_back(m.indices[3 * size_t(t) + size_t(k)]);
+  std::sort(used.begin(), used.end());
+  used.erase(std::unique(used.begin(), used.end()), used.end());
+  Mesh sub;
+  sub.positions.resize(used.size());
+  for (size_t i = 0; i < used.size(); ++i) sub.positions[i] = m.positions[used[i]];
+  sub.indices.resize(3 * open.size());
+  for (size_t i = 0; i < open.size(); ++i)
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t v = m.indices[3 * size_t(open[i]) + size_t(k)];
+      sub.indices[3 * i + size_t(k)] = uint32_t(std::lower_bound(used.begin(), used.end(), v) - used.begin());
+    }
+  std::vector<TrianglePair> out;
+  for (const TrianglePair& p : selfIntersectingPairs(sub)) out.push_back({open[p.a], open[p.b]});
+  return out;
+}
+
+}  // namespace
+
+std::vector<TrianglePair> selfIntersectingPairsOnLattice(const Mesh& m, double h, LatticeCheckStats* stats) {
+  const size_t nt = m.triangleCount();
+  if (nt == 0) return {};
+  // 1. Per vertex, the closed cells holding it; which cells have one occupant. 2. Star certificates.
+  const Lattice lattice(m, h);
+  // 3. Which triangles are certified.
+  std::vector<uint8_t> certified(nt, 0);
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, nt, 8192), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t t = r.begin(); t < r.end(); ++t) certified[t] = certifiedOnLattice(lattice, t);
+  });
+  std::vector<uint32_t> open;
+  for (size_t t = 0; t < nt; ++t)
+    if (!certified[t]) open.push_back(uint32_t(t));
+  if (stats) stats->uncertifiedTriangles = open.size();
+  if (open.size() > nt / 4) {  // not a dc mesh in its cells: the general index
+    if (stats) stats->fellBack = true;
+    return selfIntersectingPairs(m);
+  }
+  // 4. and 5.
+  std::vector<TrianglePair> out = openAgainstCertified(lattice, open, certified);
   if (!open.empty()) {
-    std::vector<uint32_t> used;
-    used.reserve(3 * open.size());
-    for (uint32_t t : open)
-      for (int k = 0; k < 3; ++k) used.push_back(m.indices[3 * size_t(t) + size_t(k)]);
-    std::sort(used.begin(), used.end());
-    used.erase(std::unique(used.begin(), used.end()), used.end());
-    Mesh sub;
-    sub.positions.resize(used.size());
-    for (size_t i = 0; i < used.size(); ++i) sub.positions[i] = m.positions[used[i]];
-    sub.indices.resize(3 * open.size());
-    for (size_t i = 0; i < open.size(); ++i)
-      for (int k = 0; k < 3; ++k) {
-        const uint32_t v = m.indices[3 * size_t(open[i]) + size_t(k)];
-        sub.indices[3 * i + size_t(k)] = uint32_t(std::lower_bound(used.begin(), used.end(), v) - used.begin());
-      }
-    for (const TrianglePair& p : selfIntersectingPairs(sub)) out.push_back({open[p.a], open[p.b]});
+    const std::vector<TrianglePair> among = openAmongThemselves(m, open);
+    out.insert(out.end(), among.begin(), among.end());
   }
   sortPairs(out);
   return out;

@@ -264,28 +264,28 @@ void checkMeshOptions(const MeshOptions& o) { validateMeshOptions(o, MeshInput::
 
 namespace detail {
 
-mesh::Mesh runMesher(grid::LevelSet levelSet, const eval::Program* program, const std::vector<Material>& materials,
-                     const MeshOptions& o, MeshReport& r, const Scene* scene, bool collapseEdges) {
+mesh::Mesh runMesher(grid::LevelSet levelSet, const MesherInputs& in, const MeshOptions& o, MeshReport& r) {
+  const eval::Program* program = in.program;
   if (o.method == MeshMethod::Vdb) {
     mesh::VdbMeshOptions mo;
     mo.adaptivity = o.adaptivity;
-    mo.materials = materials;
+    mo.materials = in.materials;
     mesh::MeshStats ms;
     mesh::Mesh m = mesh::meshVdb(levelSet, program, mo, &ms);
     r.vdb = ms;
     return m;
   }
   mesh::ContourOptions co;
-  co.materials = materials;
+  co.materials = in.materials;
   co.repairIntersections = o.repair;
-  co.collapseEdges = collapseEdges;
+  co.collapseEdges = in.collapseEdges;
   if (program) co.clipBoundsWS = r.boundsWS;  // the sampled field is max(f, box)
   mesh::ContourStats cs;
   mesh::Mesh m = mesh::contourLevelSet(std::move(levelSet), program,
                                        o.method == MeshMethod::MarchingCubes ? mesh::ContourMethod::MarchingCubes
                                                                              : mesh::ContourMethod::DualContouring,
                                        co, &cs);
-  if (cs.thinDetected > 0) r.warnings.push_back(detail::thinFeatureWarning(cs, r.voxelSize, scene));
+  if (cs.thinDetected > 0) r.warnings.push_back(detail::thinFeatureWarning(cs, r.voxelSize, in.scene));
   r.contour = std::move(cs);
   return m;
 }
@@ -367,7 +367,11 @@ MeshResult meshScene(const Scene& scene, const eval::Program& program, const Mes
   r.leafNodes = s.report.stats.leafNodes;
   r.boundsWS = s.report.boundsWS;
   Stopwatch clock;
-  out.mesh = runMesher(std::move(s.levelSet), &program, scene.materials, o, r, &scene);
+  detail::MesherInputs in;
+  in.program = &program;
+  in.materials = scene.materials;
+  in.scene = &scene;
+  out.mesh = runMesher(std::move(s.levelSet), in, o, r);
   r.meshSeconds = clock.seconds();
   postProcess(out.mesh, &program, o, r);
   return out;
@@ -390,7 +394,7 @@ MeshResult meshLevelSet(grid::LevelSet levelSet, const MeshOptions& o) {
   r.leafNodes = levelSet.leafCount();
   refuseAbove(estimateMesh(levelSet, o), o.maxMemory.value_or(defaultMaxMemory()), "the level set");
   Stopwatch clock;
-  out.mesh = runMesher(std::move(levelSet), nullptr, {}, o, r);
+  out.mesh = runMesher(std::move(levelSet), detail::MesherInputs{}, o, r);
   r.meshSeconds = clock.seconds();
   postProcess(out.mesh, nullptr, o, r);
   return out;

@@ -260,7 +260,11 @@ MeshResult meshTile(const Scene& scene, const eval::Program& program, const Tile
   Stopwatch clock;
   // No edge collapses in a tile: they change connectivity near the cuts, where both tiles'
   // triangles must meet vertex for vertex.
-  out.mesh = detail::runMesher(std::move(ls), &program, scene.materials, o, r, nullptr, false);
+  detail::MesherInputs in;
+  in.program = &program;
+  in.materials = scene.materials;
+  in.collapseEdges = false;
+  out.mesh = detail::runMesher(std::move(ls), in, o, r);
   keepOwned(out.mesh, plan, tile);
   mesh::sortByMaterial(out.mesh);
   r.meshSeconds = clock.seconds();
