@@ -11,6 +11,7 @@
 #include <tbb/parallel_sort.h>
 
 #include <algorithm>
+#include <memory>
 #include <glm/gtc/constants.hpp>
 #include <cmath>
 
@@ -494,7 +495,7 @@ struct VCell {
   }
 };
 
-constexpr int64_t kCellBias = int64_t(1) << 20;  // cell coordinates in [-2^20, 2^20)
+constexpr int64_t kCellBias = int64_t(1) << 19;  // cell coordinates in [-2^19, 2^19): 20 bits (PackedCell)
 
 /// floor(u) for |u| < 2^52, without a library call (the build targets baseline x86-64).
 inline int64_t floorToInt(double u) {
@@ -518,18 +519,37 @@ inline VCell cellOf(const Vec3f& p, double invH) {
   return r;
 }
 
-/// Per vertex its VCell: the cells computed from the position when asked (no array of them: fresh
-/// memory is what costs most here), the flags stored.
+/// A VCell's cells in 64 bits: lo + kCellBias in 20 bits per axis, the spans in bits 60-62
+/// (a vertex out of the lattice's range has no cells: only its flags, kept apart, say so).
+struct PackedCell {
+  uint64_t bits;
+  static PackedCell of(const VCell& c) {
+    uint64_t b = 0;
+    if (c.flags & kOk)
+      for (int a = 0; a < 3; ++a) b |= (uint64_t(c.lo[a] + kCellBias) << (20 * a)) | (uint64_t(c.span[a]) << (60 + a));
+    return PackedCell{b};
+  }
+  VCell unpack(uint8_t flags) const {
+    VCell c;
+    for (int a = 0; a < 3; ++a) {
+      c.lo[a] = int32_t(int64_t((bits >> (20 * a)) & 0xFFFFF) - kCellBias);
+      c.span[a] = uint8_t((bits >> (60 + a)) & 1);
+    }
+    c.flags = flags;
+    return c;
+  }
+};
+
+/// Per vertex its cells, computed once from the position (the triangle pass asks for each
+/// vertex about six times), and its flags, kept apart (the passes that read only flags read one
+/// byte per vertex).
 struct Cells {
   const Mesh& m;
   double invH;
   std::vector<uint8_t> flags;
+  std::unique_ptr<PackedCell[]> cell;  // uninitialised until Occupancy fills it
   size_t size() const { return flags.size(); }
-  VCell operator[](size_t v) const {
-    VCell c = cellOf(m.positions[v], invH);
-    c.flags = flags[v];
-    return c;
-  }
+  VCell operator[](size_t v) const { return cell[v].unpack(flags[v]); }
 };
 
 /// Which vertices occupy which cells: one entry per (cell, vertex), sorted. Cells are numbered
@@ -547,6 +567,7 @@ class Occupancy {
       Lim& l = lims.local();
       for (size_t v = r.begin(); v < r.end(); ++v) {
         const VCell c = cellOf(vc.m.positions[v], vc.invH);
+        vc.cell[v] = PackedCell::of(c);
         vc.flags[v] = c.flags;
         if (!(c.flags & kOk)) continue;
         for (int a = 0; a < 3; ++a)
@@ -736,7 +757,11 @@ struct Lattice {
   Incident inc;
   std::vector<uint8_t> across;
   Lattice(const Mesh& mesh, double cell)
-      : m(mesh), h(cell), vc{mesh, 1.0 / cell, std::vector<uint8_t>(mesh.positions.size(), 0)}, occ(vc), inc(mesh) {
+      : m(mesh),
+        h(cell),
+        vc{mesh, 1.0 / cell, std::vector<uint8_t>(mesh.positions.size(), 0), std::unique_ptr<PackedCell[]>(new PackedCell[mesh.positions.size()])},
+        occ(vc),
+        inc(mesh) {
     starCertificates(m, inc, vc, across);
   }
   /// t is in the extended star of q (the third corner of t's neighbour o across one of t's
@@ -750,7 +775,8 @@ struct Lattice {
 
 /// Step 3, per triangle: certified when every cell of its cell box is held by a good vertex of
 /// its extended star (its corners, or the third corner of a neighbour across one of its edges).
-bool certifiedOnLattice(const Lattice& L, size_t t) {
+// Inlined into the loop (GCC, clang): as a call it took 1.6 times as long (csg at 512).
+__attribute__((always_inline)) inline bool certifiedOnLattice(const Lattice& L, size_t t) {
   const Mesh& m = L.m;
   const Cells& vc = L.vc;
   const size_t nt = m.triangleCount();
