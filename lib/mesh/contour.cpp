@@ -207,13 +207,9 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
     // First with corners (QEF rank 3) kept in place: the repair works around them (neighbours,
     // flips), so that the sharpest features stay exact. Only if that leaves pairs, again with the
     // corners free to move to their mass points too.
-    std::vector<Vec3f> pinned = fallback;
-    for (size_t v = 0; v < feature.size(); ++v)
-      if (feature[v] == 2) pinned[v] = mesh.positions[v];
     // dc vertices lie in their cells [i h, (i+1) h]^3: the lattice certificate proves most of the
     // mesh free without pair tests (self_intersections.h). mc's vertices sit on cell edges.
-    const RepairStats rs =
-        repairSelfIntersections(mesh, fallback, feature, project, &pinned, 48, ctx.dc ? ctx.h : 0.0);
+    const RepairStats rs = repairSelfIntersections(mesh, fallback, feature, project, true, 48, ctx.dc ? ctx.h : 0.0);
     stats.uncertifiedTriangles = rs.uncertifiedTriangles;
     stats.intersectingPairs = rs.initialPairs;
     stats.repairedVertices = rs.movedVertices;

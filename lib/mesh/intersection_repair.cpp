@@ -105,7 +105,7 @@ void repairRounds(Mesh& m, const TriangleIndex& index, std::vector<TrianglePair>
 }  // namespace
 
 RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback, const std::vector<uint8_t>& feature,
-                                    const Projector& project, const std::vector<Vec3f>* retry, int maxRounds,
+                                    const Projector& project, bool pinCornersFirst, int maxRounds,
                                     double latticeH) {
   RepairStats st;
   std::vector<TrianglePair> found;
@@ -122,6 +122,13 @@ RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback,
   st.initialPairs = found.size();
   if (found.empty()) return st;
   const std::vector<Vec3f> original = m.positions;
+  std::vector<Vec3f> pinned;
+  if (pinCornersFirst) {
+    pinned = fallback;
+    for (size_t v = 0; v < feature.size() && v < pinned.size(); ++v)
+      if (feature[v] == 2) pinned[v] = original[v];
+  }
+  const std::vector<Vec3f>* retry = pinCornersFirst ? &pinned : nullptr;
   FlipJournal journal;
   auto restore = [&] {
     m.positions = original;
@@ -218,7 +225,7 @@ RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback,
   if (index.incomplete()) {
     // A query left the local index's region: everything again with the full index.
     restore();
-    RepairStats full = repairSelfIntersections(m, fallback, feature, project, retry, maxRounds, 0.0);
+    RepairStats full = repairSelfIntersections(m, fallback, feature, project, pinCornersFirst, maxRounds, 0.0);
     full.uncertifiedTriangles = st.uncertifiedTriangles;
     return full;
   }

@@ -127,14 +127,15 @@ struct RepairStats {
 using Projector = std::function<void(const std::vector<uint32_t>& vertices, std::vector<Vec3f>& points)>;
 /// `feature` (empty, or one per vertex: 0 plain, 1 crease, 2 corner): features move only after the
 /// plain vertices of their triangle.
-/// `retry` (optional): first repair with these fallbacks (e.g. with corners kept in place) and,
-/// only if that leaves pairs, start again from the input with `fallback` (projected, then, if
-/// pairs remain, not projected).
+/// `pinCornersFirst`: first repair with the corners (feature 2) kept in place (their fallback is
+/// their position) and, only if that leaves pairs, start again from the input with `fallback`
+/// (projected, then, if pairs remain, not projected). The pinned fallbacks are made only when
+/// the check finds pairs.
 /// `latticeH` > 0: the first check (of the whole input) uses selfIntersectingPairsOnLattice with
 /// that cell size (dc meshes, whose vertices lie in their cells); the index for the repair rounds
 /// is built only when pairs were found.
 RepairStats repairSelfIntersections(Mesh& mesh, const std::vector<Vec3f>& fallback, const std::vector<uint8_t>& feature = {},
-                                    const Projector& project = {}, const std::vector<Vec3f>* retry = nullptr,
+                                    const Projector& project = {}, bool pinCornersFirst = false,
                                     int maxRounds = 48, double latticeH = 0.0);
 
 struct CollapseStats {
