@@ -11,6 +11,7 @@
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
+#include <memory>
 #include <unordered_map>
 
 #include "core/error.h"
@@ -94,6 +95,80 @@ void gatherLeaves(const GridT& grid, Context& ctx) {
   });
 }
 
+/// Fan centres (polygons next to split loops) sit on their crossing; their fallback is the
+/// centroid of their ring's fallbacks (every ring vertex is in two of the fan's triangles).
+/// Appends one fallback per vertex after the dual vertices.
+void appendFanCentreFallbacks(const Mesh& mesh, std::vector<Vec3f>& fallback) {
+  const size_t dualVertices = fallback.size();
+  std::vector<Vec3> sum(mesh.positions.size() - dualVertices, Vec3(0.0));
+  std::vector<int> count(sum.size(), 0);
+  for (size_t t = 0; t < mesh.triangleCount(); ++t)
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t c = mesh.indices[3 * t + size_t(k)];
+      if (c < dualVertices) continue;
+      for (int j = 1; j < 3; ++j) {
+        const uint32_t o = mesh.indices[3 * t + size_t((k + j) % 3)];
+        sum[c - dualVertices] += Vec3(o < dualVertices ? fallback[o] : mesh.positions[o]);
+      }
+      count[c - dualVertices] += 2;
+    }
+  for (size_t i = 0; i < sum.size(); ++i)
+    fallback.push_back(count[i] ? Vec3f(sum[i] / double(count[i])) : mesh.positions[dualVertices + i]);
+}
+
+/// Moves repaired vertices back onto the surface: two Newton steps on the (clipped) SDF along the
+/// vertex normal of `mesh`, at most half a voxel from where the repair put them. Empty without a
+/// program (a mesh of a level set alone).
+Projector surfaceProjector(const Context& ctx, const Mesh& mesh) {
+  if (!ctx.program) return {};
+  const eval::Program* program = ctx.program;
+  auto ws = std::make_shared<eval::Workspace>(program->workspace());
+  const std::optional<Aabb> clip = ctx.clip;
+  const double h = ctx.h;
+  return [program, ws, clip, h, &mesh](const std::vector<uint32_t>& verts, std::vector<Vec3f>& pts) {
+    const size_t n = pts.size();
+    std::vector<float> x(n), y(n), z(n), d(n);
+    const std::vector<Vec3f> start = pts;
+    for (int it = 0; it < 2; ++it) {
+      for (size_t i = 0; i < n; ++i) x[i] = pts[i].x, y[i] = pts[i].y, z[i] = pts[i].z;
+      program->eval(x.data(), y.data(), z.data(), n, d.data(), *ws);
+      if (clip) grid::clipToBox(*clip, x.data(), y.data(), z.data(), n, d.data());
+      for (size_t i = 0; i < n; ++i) {
+        const Vec3 nrm(mesh.normals[verts[i]]);
+        Vec3 q = Vec3(pts[i]) - double(d[i]) * nrm;
+        const Vec3 off = q - Vec3(start[i]);
+        const double l = glm::length(off);
+        if (l > 0.5 * h) q = Vec3(start[i]) + off * (0.5 * h / l);
+        pts[i] = Vec3f(q);
+      }
+    }
+  };
+}
+
+/// The verified repair (self_intersections.h) of the placed mesh, its figures into `stats`.
+void removeSelfIntersections(const Context& ctx, const std::vector<Vec3f>& fallback, std::vector<uint8_t>& feature,
+                             Mesh& mesh, ContourStats& stats) {
+  const Projector project = surfaceProjector(ctx, mesh);
+  feature.resize(mesh.positions.size(), 0);
+  // First with corners (QEF rank 3) kept in place: the repair works around them (neighbours,
+  // flips), so that the sharpest features stay exact. Only if that leaves pairs, again with the
+  // corners free to move to their mass points too.
+  // dc vertices lie in their cells [i h, (i+1) h]^3: the lattice certificate proves most of the
+  // mesh free without pair tests (self_intersections.h). mc's vertices sit on cell edges.
+  const RepairStats rs = repairSelfIntersections(mesh, fallback, feature, project, true, 48, ctx.dc ? ctx.h : 0.0);
+  stats.uncertifiedTriangles = rs.uncertifiedTriangles;
+  stats.intersectingPairs = rs.initialPairs;
+  stats.repairedVertices = rs.movedVertices;
+  stats.flippedEdges = rs.flippedEdges;
+  stats.remainingIntersections = rs.remainingPairs;
+  if (rs.remainingPairs > 0 && ctx.opt->collapseEdges) {
+    // What no move, flip or smoothing undid: collapse edges there (verified, self_intersections.h).
+    const CollapseStats cs = collapseRemainingIntersections(mesh, 4.0 * ctx.h);
+    stats.collapsedEdges = cs.collapses;
+    stats.remainingIntersections = cs.remainingPairs;
+  }
+}
+
 }  // namespace
 }  // namespace detail
 
@@ -157,71 +232,11 @@ Mesh contourLevelSet(grid::LevelSet levelSet, const eval::Program* program, Cont
     fallback = std::move(topo.fallback);
     feature = std::move(topo.feature);
     writeDualPolygons(ctx, xs, std::move(topo), mesh, stats);
-    // Fan centres (polygons next to split loops) sit on their crossing; their fallback is the
-    // centroid of their ring's fallbacks (every ring vertex is in two of the fan's triangles).
-    const size_t dualVertices = fallback.size();
-    std::vector<Vec3> sum(mesh.positions.size() - dualVertices, Vec3(0.0));
-    std::vector<int> count(sum.size(), 0);
-    for (size_t t = 0; t < mesh.triangleCount(); ++t)
-      for (int k = 0; k < 3; ++k) {
-        const uint32_t c = mesh.indices[3 * t + size_t(k)];
-        if (c < dualVertices) continue;
-        for (int j = 1; j < 3; ++j) {
-          const uint32_t o = mesh.indices[3 * t + size_t((k + j) % 3)];
-          sum[c - dualVertices] += Vec3(o < dualVertices ? fallback[o] : mesh.positions[o]);
-        }
-        count[c - dualVertices] += 2;
-      }
-    for (size_t i = 0; i < sum.size(); ++i)
-      fallback.push_back(count[i] ? Vec3f(sum[i] / double(count[i])) : mesh.positions[dualVertices + i]);
+    appendFanCentreFallbacks(mesh, fallback);
   }
 
   endPhase("polygons");
-  if (opt.repairIntersections) {
-    // Moved vertices go back onto the surface: two Newton steps on the (clipped) SDF along the
-    // vertex normal, at most half a voxel from where the repair put them.
-    Projector project;
-    std::optional<eval::Workspace> ws;
-    if (program) {
-      ws.emplace(program->workspace());
-      project = [&](const std::vector<uint32_t>& verts, std::vector<Vec3f>& pts) {
-        const size_t n = pts.size();
-        std::vector<float> x(n), y(n), z(n), d(n);
-        const std::vector<Vec3f> start = pts;
-        for (int it = 0; it < 2; ++it) {
-          for (size_t i = 0; i < n; ++i) x[i] = pts[i].x, y[i] = pts[i].y, z[i] = pts[i].z;
-          program->eval(x.data(), y.data(), z.data(), n, d.data(), *ws);
-          if (ctx.clip) grid::clipToBox(*ctx.clip, x.data(), y.data(), z.data(), n, d.data());
-          for (size_t i = 0; i < n; ++i) {
-            const Vec3 nrm(mesh.normals[verts[i]]);
-            Vec3 q = Vec3(pts[i]) - double(d[i]) * nrm;
-            const Vec3 off = q - Vec3(start[i]);
-            const double l = glm::length(off);
-            if (l > 0.5 * ctx.h) q = Vec3(start[i]) + off * (0.5 * ctx.h / l);
-            pts[i] = Vec3f(q);
-          }
-        }
-      };
-    }
-    feature.resize(mesh.positions.size(), 0);
-    // First with corners (QEF rank 3) kept in place: the repair works around them (neighbours,
-    // flips), so that the sharpest features stay exact. Only if that leaves pairs, again with the
-    // corners free to move to their mass points too.
-    // dc vertices lie in their cells [i h, (i+1) h]^3: the lattice certificate proves most of the
-    // mesh free without pair tests (self_intersections.h). mc's vertices sit on cell edges.
-    const RepairStats rs = repairSelfIntersections(mesh, fallback, feature, project, true, 48, ctx.dc ? ctx.h : 0.0);
-    stats.uncertifiedTriangles = rs.uncertifiedTriangles;
-    stats.intersectingPairs = rs.initialPairs;
-    stats.repairedVertices = rs.movedVertices;
-    stats.flippedEdges = rs.flippedEdges;
-    stats.remainingIntersections = rs.remainingPairs;
-    if (rs.remainingPairs > 0 && opt.collapseEdges) {
-      // What no move, flip or smoothing undid: collapse edges there (verified, self_intersections.h).
-      const CollapseStats cs = collapseRemainingIntersections(mesh, 4.0 * ctx.h);
-      stats.collapsedEdges = cs.collapses;
-      stats.remainingIntersections = cs.remainingPairs;
-    }
-  }
+  if (opt.repairIntersections) removeSelfIntersections(ctx, fallback, feature, mesh, stats);
   fallback = std::vector<Vec3f>();
   endPhase("intersections");
   if (program) {

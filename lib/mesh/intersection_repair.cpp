@@ -96,9 +96,79 @@ int64_t flipEdgeOf(Mesh& m, Incidence& inc, uint32_t t, FlipJournal& journal) {
   return -1;
 }
 
-}  // namespace
+/// For the lattice check's pairs: an index of the triangles near them only, much cheaper than one
+/// of the whole mesh. The region: the cubes (16 voxels) that the pairs' triangle boxes, grown by
+/// 8 voxels, reach; every triangle whose box meets the region is filed. A query that stays in the
+/// region then finds what a full index finds; one that leaves it marks the index incomplete, and
+/// the repair runs again from the input with a full index.
+TriangleIndex localIndexAround(const Mesh& m, const std::vector<TrianglePair>& pairs, double latticeH) {
+  const double reach = 8.0 * latticeH, coarse = 16.0 * latticeH;
+  const auto cube = [inv = 1.0 / coarse](double x) { return TriangleIndex::regionCoord(x, inv); };
+  std::vector<uint64_t> region;
+  for (const TrianglePair& p : pairs)
+    for (uint32_t t : {p.a, p.b}) {
+      const uint32_t* v = &m.indices[3 * size_t(t)];
+      Vec3 lo(m.positions[v[0]]), hi = lo;
+      for (int k = 1; k < 3; ++k) lo = glm::min(lo, Vec3(m.positions[v[k]])), hi = glm::max(hi, Vec3(m.positions[v[k]]));
+      lo -= Vec3(reach), hi += Vec3(reach);
+      const int64_t cl[3] = {cube(lo.x), cube(lo.y), cube(lo.z)}, ch[3] = {cube(hi.x), cube(hi.y), cube(hi.z)};
+      for (int64_t x = cl[0]; x <= ch[0]; ++x)
+        for (int64_t y = cl[1]; y <= ch[1]; ++y)
+          for (int64_t z = cl[2]; z <= ch[2]; ++z)
+            region.push_back(TriangleIndex::regionKey(x, y, z));
+    }
+  std::sort(region.begin(), region.end());
+  region.erase(std::unique(region.begin(), region.end()), region.end());
+  // The region's cubes as a dense box of flags (when not too large) for the test of every
+  // triangle below; else binary searches.
+  int64_t rlo[3] = {INT64_MAX, INT64_MAX, INT64_MAX}, rhi[3] = {INT64_MIN, INT64_MIN, INT64_MIN};
+  const int64_t bias = int64_t(1) << 20;
+  auto coordsOf = [&](uint64_t k, int64_t c[3]) {
+    c[0] = int64_t(k >> 42) - bias, c[1] = int64_t((k >> 21) & 0x1fffff) - bias, c[2] = int64_t(k & 0x1fffff) - bias;
+  };
+  for (uint64_t k : region) {
+    int64_t c[3];
+    coordsOf(k, c);
+    for (int a = 0; a < 3; ++a) rlo[a] = std::min(rlo[a], c[a]), rhi[a] = std::max(rhi[a], c[a]);
+  }
+  const int64_t rn[3] = {rhi[0] - rlo[0] + 1, rhi[1] - rlo[1] + 1, rhi[2] - rlo[2] + 1};
+  std::vector<uint8_t> dense;
+  if (double(rn[0]) * double(rn[1]) * double(rn[2]) <= double(1 << 26)) {
+    dense.assign(size_t(rn[0] * rn[1] * rn[2]), 0);
+    for (uint64_t k : region) {
+      int64_t c[3];
+      coordsOf(k, c);
+      dense[size_t(((c[0] - rlo[0]) * rn[1] + (c[1] - rlo[1])) * rn[2] + (c[2] - rlo[2]))] = 1;
+    }
+  }
+  auto inRegionCube = [&](int64_t x, int64_t y, int64_t z) {
+    if (dense.empty()) return std::binary_search(region.begin(), region.end(), TriangleIndex::regionKey(x, y, z));
+    if (x < rlo[0] || x > rhi[0] || y < rlo[1] || y > rhi[1] || z < rlo[2] || z > rhi[2]) return false;
+    return dense[size_t(((x - rlo[0]) * rn[1] + (y - rlo[1])) * rn[2] + (z - rlo[2]))] != 0;
+  };
+  std::vector<uint8_t> inRegion(m.triangleCount(), 0);
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, m.triangleCount(), 8192), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t t = r.begin(); t < r.end(); ++t) {
+      const uint32_t* v = &m.indices[3 * t];
+      Vec3 lo(m.positions[v[0]]), hi = lo;
+      for (int k = 1; k < 3; ++k) lo = glm::min(lo, Vec3(m.positions[v[k]])), hi = glm::max(hi, Vec3(m.positions[v[k]]));
+      bool in = false;
+      const int64_t cl[3] = {cube(lo.x), cube(lo.y), cube(lo.z)}, ch[3] = {cube(hi.x), cube(hi.y), cube(hi.z)};
+      for (int64_t x = cl[0]; x <= ch[0] && !in; ++x)
+        for (int64_t y = cl[1]; y <= ch[1] && !in; ++y)
+          for (int64_t z = cl[2]; z <= ch[2] && !in; ++z)
+            in = inRegionCube(x, y, z);
+      inRegion[t] = in;
+    }
+  });
+  std::vector<uint32_t> subset;
+  for (size_t t = 0; t < m.triangleCount(); ++t)
+    if (inRegion[t]) subset.push_back(uint32_t(t));
+  TriangleIndex index(m, subset);
+  index.setRegion(coarse, std::move(region));
+  return index;
+}
 
-namespace {
 void repairRounds(Mesh& m, const TriangleIndex& index, std::vector<TrianglePair> pairs, const std::vector<Vec3f>& original,
                   const std::vector<Vec3f>& fallback, const std::vector<uint8_t>& feature, const Projector& project,
                   int maxRounds, RepairStats& st, FlipJournal& journal);
@@ -136,77 +206,7 @@ RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback,
       std::copy(journal[i].second.begin(), journal[i].second.end(), m.indices.begin() + std::ptrdiff_t(3 * size_t(journal[i].first)));
     journal.clear();
   };
-  if (!built) {
-    // With the lattice check: an index of the triangles near the pairs only, much cheaper than
-    // one of the whole mesh. The region: the cubes (16 voxels) that the pairs' triangle boxes,
-    // grown by 8 voxels, reach; every triangle whose box meets the region is filed. A query that
-    // stays in the region then finds what a full index finds; one that leaves it marks the index
-    // incomplete, and the repair runs again from the input with a full index.
-    const double reach = 8.0 * latticeH, coarse = 16.0 * latticeH;
-    const auto cube = [inv = 1.0 / coarse](double x) { return TriangleIndex::regionCoord(x, inv); };
-    std::vector<uint64_t> region;
-    for (const TrianglePair& p : found)
-      for (uint32_t t : {p.a, p.b}) {
-        const uint32_t* v = &m.indices[3 * size_t(t)];
-        Vec3 lo(m.positions[v[0]]), hi = lo;
-        for (int k = 1; k < 3; ++k) lo = glm::min(lo, Vec3(m.positions[v[k]])), hi = glm::max(hi, Vec3(m.positions[v[k]]));
-        lo -= Vec3(reach), hi += Vec3(reach);
-        const int64_t cl[3] = {cube(lo.x), cube(lo.y), cube(lo.z)}, ch[3] = {cube(hi.x), cube(hi.y), cube(hi.z)};
-        for (int64_t x = cl[0]; x <= ch[0]; ++x)
-          for (int64_t y = cl[1]; y <= ch[1]; ++y)
-            for (int64_t z = cl[2]; z <= ch[2]; ++z)
-              region.push_back(TriangleIndex::regionKey(x, y, z));
-      }
-    std::sort(region.begin(), region.end());
-    region.erase(std::unique(region.begin(), region.end()), region.end());
-    // The region's cubes as a dense box of flags (when not too large) for the test of every
-    // triangle below; else binary searches.
-    int64_t rlo[3] = {INT64_MAX, INT64_MAX, INT64_MAX}, rhi[3] = {INT64_MIN, INT64_MIN, INT64_MIN};
-    const int64_t bias = int64_t(1) << 20;
-    auto coordsOf = [&](uint64_t k, int64_t c[3]) {
-      c[0] = int64_t(k >> 42) - bias, c[1] = int64_t((k >> 21) & 0x1fffff) - bias, c[2] = int64_t(k & 0x1fffff) - bias;
-    };
-    for (uint64_t k : region) {
-      int64_t c[3];
-      coordsOf(k, c);
-      for (int a = 0; a < 3; ++a) rlo[a] = std::min(rlo[a], c[a]), rhi[a] = std::max(rhi[a], c[a]);
-    }
-    const int64_t rn[3] = {rhi[0] - rlo[0] + 1, rhi[1] - rlo[1] + 1, rhi[2] - rlo[2] + 1};
-    std::vector<uint8_t> dense;
-    if (double(rn[0]) * double(rn[1]) * double(rn[2]) <= double(1 << 26)) {
-      dense.assign(size_t(rn[0] * rn[1] * rn[2]), 0);
-      for (uint64_t k : region) {
-        int64_t c[3];
-        coordsOf(k, c);
-        dense[size_t(((c[0] - rlo[0]) * rn[1] + (c[1] - rlo[1])) * rn[2] + (c[2] - rlo[2]))] = 1;
-      }
-    }
-    auto inRegionCube = [&](int64_t x, int64_t y, int64_t z) {
-      if (dense.empty()) return std::binary_search(region.begin(), region.end(), TriangleIndex::regionKey(x, y, z));
-      if (x < rlo[0] || x > rhi[0] || y < rlo[1] || y > rhi[1] || z < rlo[2] || z > rhi[2]) return false;
-      return dense[size_t(((x - rlo[0]) * rn[1] + (y - rlo[1])) * rn[2] + (z - rlo[2]))] != 0;
-    };
-    std::vector<uint8_t> inRegion(m.triangleCount(), 0);
-    sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, m.triangleCount(), 8192), [&](const tbb::blocked_range<size_t>& r) {
-      for (size_t t = r.begin(); t < r.end(); ++t) {
-        const uint32_t* v = &m.indices[3 * t];
-        Vec3 lo(m.positions[v[0]]), hi = lo;
-        for (int k = 1; k < 3; ++k) lo = glm::min(lo, Vec3(m.positions[v[k]])), hi = glm::max(hi, Vec3(m.positions[v[k]]));
-        bool in = false;
-        const int64_t cl[3] = {cube(lo.x), cube(lo.y), cube(lo.z)}, ch[3] = {cube(hi.x), cube(hi.y), cube(hi.z)};
-        for (int64_t x = cl[0]; x <= ch[0] && !in; ++x)
-          for (int64_t y = cl[1]; y <= ch[1] && !in; ++y)
-            for (int64_t z = cl[2]; z <= ch[2] && !in; ++z)
-              in = inRegionCube(x, y, z);
-        inRegion[t] = in;
-      }
-    });
-    std::vector<uint32_t> subset;
-    for (size_t t = 0; t < m.triangleCount(); ++t)
-      if (inRegion[t]) subset.push_back(uint32_t(t));
-    built.emplace(m, subset);
-    built->setRegion(coarse, std::move(region));
-  }
+  if (!built) built.emplace(localIndexAround(m, found, latticeH));
   const TriangleIndex& index = *built;
   // Attempts, each from the input, until one leaves no pair: the preferred fallbacks (`retry`,
   // e.g. corners kept) projected onto the surface; the plain fallbacks projected; the plain
