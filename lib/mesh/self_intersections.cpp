@@ -479,6 +479,7 @@ inline int acrossOf(const Mesh& m, uint32_t o, int k, uint32_t& w) {
 }
 
 constexpr uint8_t kOk = 1, kExclusive = 2, kFan = 4, kGood = kOk | kExclusive | kFan;
+constexpr int kSpanShift = 3;  // Cells::flags bits 3-5: the spans (PackedCell)
 
 /// Per vertex: the closed cells holding it, on each axis [lo, lo + span] (span 0 or 1; a point
 /// within rounding of a plane counts in both cells, so the range holds every closed cell holding
@@ -495,7 +496,7 @@ struct VCell {
   }
 };
 
-constexpr int64_t kCellBias = int64_t(1) << 19;  // cell coordinates in [-2^19, 2^19): 20 bits (PackedCell)
+constexpr int64_t kCellBias = int64_t(1) << 20;  // cell coordinates in [-2^20, 2^20): 21 bits (PackedCell)
 
 /// floor(u) for |u| < 2^52, without a library call (the build targets baseline x86-64).
 inline int64_t floorToInt(double u) {
@@ -519,23 +520,27 @@ inline VCell cellOf(const Vec3f& p, double invH) {
   return r;
 }
 
-/// A VCell's cells in 64 bits: lo + kCellBias in 20 bits per axis, the spans in bits 60-62
-/// (a vertex out of the lattice's range has no cells: only its flags, kept apart, say so).
+/// A VCell's cells in 64 bits: lo + kCellBias in 21 bits per axis; the spans go with the flags
+/// (bits kSpanShift + axis, spanBits), which the passes change only bit by bit. A vertex out of
+/// the lattice's range has no cells: only its flags say so.
 struct PackedCell {
   uint64_t bits;
   static PackedCell of(const VCell& c) {
     uint64_t b = 0;
     if (c.flags & kOk)
-      for (int a = 0; a < 3; ++a) b |= (uint64_t(c.lo[a] + kCellBias) << (20 * a)) | (uint64_t(c.span[a]) << (60 + a));
+      for (int a = 0; a < 3; ++a) b |= uint64_t(c.lo[a] + kCellBias) << (21 * a);
     return PackedCell{b};
+  }
+  static uint8_t spanBits(const VCell& c) {
+    return uint8_t((c.span[0] | (c.span[1] << 1) | (c.span[2] << 2)) << kSpanShift);
   }
   VCell unpack(uint8_t flags) const {
     VCell c;
     for (int a = 0; a < 3; ++a) {
-      c.lo[a] = int32_t(int64_t((bits >> (20 * a)) & 0xFFFFF) - kCellBias);
-      c.span[a] = uint8_t((bits >> (60 + a)) & 1);
+      c.lo[a] = int32_t(int64_t((bits >> (21 * a)) & 0x1FFFFF) - kCellBias);
+      c.span[a] = uint8_t((flags >> (kSpanShift + a)) & 1);
     }
-    c.flags = flags;
+    c.flags = uint8_t(flags & kGood);
     return c;
   }
 };
@@ -568,7 +573,7 @@ class Occupancy {
       for (size_t v = r.begin(); v < r.end(); ++v) {
         const VCell c = cellOf(vc.m.positions[v], vc.invH);
         vc.cell[v] = PackedCell::of(c);
-        vc.flags[v] = c.flags;
+        vc.flags[v] = uint8_t(c.flags | PackedCell::spanBits(c));
         if (!(c.flags & kOk)) continue;
         for (int a = 0; a < 3; ++a)
           l.lo[a] = std::min<int64_t>(l.lo[a], c.lo[a]), l.hi[a] = std::max<int64_t>(l.hi[a], c.lo[a] + c.span[a]);

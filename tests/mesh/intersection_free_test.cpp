@@ -127,6 +127,47 @@ TEST(LatticeCheck, FindsTheSamePairsAsTheIndexOnUnrepairedDcMeshes) {
   std::printf("lattice check: %zu pairs, %zu of %zu triangles uncertified\n", pairs, uncertified, triangles);
 }
 
+// The lattice covers cell coordinates in (-2^20, 2^20) on each axis: a mesh 900,000 cells from
+// the origin (a scene far from it, or a fine voxel size) is certified as it is at the origin,
+// not left to the whole-mesh index. The translation is by whole cells of a power-of-two size,
+// which keeps every vertex in its cell (floats there are multiples of 2^-9, the cell faces
+// multiples of 2^-5); the mesh is first rounded as far away, so the two are the same shape.
+TEST(LatticeCheck, CertifiesFarFromTheOriginAsAtIt) {
+  const sdf::Scene scene = sdfkit::loadScene(test::scenePath("showcase.json"));
+  const eval::Program program = eval::compile(scene);
+  SampleOptions so;
+  so.voxelSize = 1.0 / 32.0;
+  Sampled s = sample(scene, program, so);
+  mesh::ContourOptions co;
+  co.repairIntersections = false;
+  co.clipBoundsWS = s.report.boundsWS;
+  const double h = s.report.voxelSize;
+  ASSERT_EQ(h, 1.0 / 32.0);
+  mesh::Mesh m = mesh::contourLevelSet(std::move(s.levelSet), &program, mesh::ContourMethod::DualContouring, co);
+  const Vec3f offset(float(900000 * h), float(-900000 * h), float(524000 * h));
+  for (Vec3f& p : m.positions) p = (p + offset) - offset;  // (exact: both are multiples of 2^-9)
+  mesh::LatticeCheckStats near;
+  const std::vector<mesh::TrianglePair> nearPairs = mesh::selfIntersectingPairsOnLattice(m, h, &near);
+  EXPECT_GT(nearPairs.size(), 0u);  // unrepaired: there is something to find
+  for (Vec3f& p : m.positions) p += offset;
+  mesh::LatticeCheckStats far;
+  const std::vector<mesh::TrianglePair> a = mesh::selfIntersectingPairsOnLattice(m, h, &far);
+  EXPECT_FALSE(far.fellBack);
+  EXPECT_EQ(far.uncertifiedTriangles, near.uncertifiedTriangles);
+  EXPECT_LT(far.uncertifiedTriangles, m.triangleCount() / 4);
+  const std::vector<mesh::TrianglePair> b = mesh::selfIntersectingPairs(m);
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_EQ(a.size(), nearPairs.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a[i].a, b[i].a);
+    ASSERT_EQ(a[i].b, b[i].b);
+    ASSERT_EQ(a[i].a, nearPairs[i].a);
+    ASSERT_EQ(a[i].b, nearPairs[i].b);
+  }
+  std::printf("far from the origin: %zu of %zu triangles uncertified, %zu pairs (at the origin the same)\n",
+              far.uncertifiedTriangles, m.triangleCount(), a.size());
+}
+
 // The same certificate against CGAL's own count (PMP::self_intersections, through
 // validate::analyzeTopology) on unrepaired dc meshes of scenes with many pairs, at resolutions the
 // test above does not use, and against the general index pair by pair. The certificate takes the
