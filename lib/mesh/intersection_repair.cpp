@@ -234,116 +234,150 @@ RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback,
 
 namespace {
 
-void repairRounds(Mesh& m, const TriangleIndex& index, std::vector<TrianglePair> pairs, const std::vector<Vec3f>& original,
-                  const std::vector<Vec3f>& fallback, const std::vector<uint8_t>& feature, const Projector& project,
-                  int maxRounds, RepairStats& st, FlipJournal& journal) {
-  // Queries pass the largest distance a vertex has moved so far (maxMoved), so they stay exact.
-  double maxMoved = 0.0;
-  const size_t nv = m.positions.size(), nt = m.triangleCount();
-  std::vector<uint8_t> level(nv, 0), moved(nv, 0), flipped(nt, 0), dirtyMark(nt, 0), smoothed(nv, 0);
-  Incidence inc(m);
-  std::vector<uint32_t> flippedList;  // triangles whose corners changed: not where the index filed them
-  for (int round = 0; round < maxRounds && !pairs.empty(); ++round) {
-    st.rounds++;
+/// The state of one repair attempt (repairRounds): per vertex how far it has gone toward its
+/// fallback, per triangle whether its edge was flipped, and the triangles to test again.
+class RepairRound {
+ public:
+  RepairRound(Mesh& m, const TriangleIndex& index, const std::vector<Vec3f>& original, const std::vector<Vec3f>& fallback,
+              const std::vector<uint8_t>& feature, const Projector& project, RepairStats& st, FlipJournal& journal)
+      : m_(m), index_(index), original_(original), fallback_(fallback), feature_(feature), project_(project), st_(st),
+        journal_(journal), level_(m.positions.size(), 0), moved_(m.positions.size(), 0), smoothed_(m.positions.size(), 0),
+        flipped_(m.triangleCount(), 0), dirtyMark_(m.triangleCount(), 0), inc_(m) {}
+
+  /// One round on the pairs left by the last: false when there was nothing left to try.
+  bool run(std::vector<TrianglePair>& pairs) {
+    st_.rounds++;
     std::vector<uint32_t> bad;
     for (const TrianglePair& p : pairs) bad.push_back(p.a), bad.push_back(p.b);
     std::sort(bad.begin(), bad.end());
     bad.erase(std::unique(bad.begin(), bad.end()), bad.end());
-    std::vector<uint32_t> changedVerts, dirty;
-    auto markDirty = [&](uint32_t t) {
-      if (!dirtyMark[t]) dirtyMark[t] = 1, dirty.push_back(t);
-    };
-    // One step of vertex v toward its fallback (halfway, then all the way), once per round; the
-    // targets are projected onto the surface (when a projector is given) after the loop.
-    std::vector<Vec3f> targets;
-    auto done = [&](uint32_t v) { return level[v] >= 2 || original[v] == fallback[v]; };
-    auto featureOf = [&](uint32_t v) { return feature.empty() ? 0 : int(feature[v]); };
-    auto step = [&](uint32_t v) {
-      if (done(v) || moved[v]) return;
-      moved[v] = 1;
-      if (level[v] == 0) st.movedVertices++;
-      level[v]++;
-      targets.push_back(level[v] == 1 ? Vec3f(0.5 * (Vec3(original[v]) + Vec3(fallback[v]))) : fallback[v]);
-      changedVerts.push_back(v);
-    };
-    for (uint32_t t : bad) {
-      // Plain vertices first; feature vertices (corners, creases) only once those are at their
-      // fallback, so that a fold next to a feature does not cost the feature its sharpness.
-      bool atFallback = true;
-      for (int pass = 0; pass < 2 && atFallback; ++pass)  // plain vertices, then features
-        for (int k = 0; k < 3; ++k) {
-          const uint32_t v = m.indices[3 * size_t(t) + k];
-          if (done(v) || (pass == 0 && featureOf(v) > 0)) continue;
-          atFallback = false;
-          step(v);
-        }
-      if (atFallback && flipped[t]) {
-        // Its own corners and its flip did not help: relax the neighbourhood (the corners of the
-        // triangles around its corners), which is where the other sheet's fold comes from.
-        for (int k = 0; k < 3; ++k)
-          for (uint32_t s2 : inc.tris[m.indices[3 * size_t(t) + k]])
-            for (int j = 0; j < 3; ++j) step(m.indices[3 * size_t(s2) + j]);
-      }
-      if (atFallback && !flipped[t]) {
-        flipped[t] = 1;
-        const int64_t t2 = flipEdgeOf(m, inc, t, journal);
-        if (t2 >= 0) {
-          flipped[size_t(t2)] = 1;
-          flippedList.push_back(t), flippedList.push_back(uint32_t(t2));
-          st.flippedEdges++;
-          markDirty(t), markDirty(uint32_t(t2));
-        }
-      }
+    changedVerts_.clear(), dirty_.clear(), targets_.clear();
+    for (uint32_t t : bad) stepTriangle(t);
+    if (project_ && !changedVerts_.empty()) project_(changedVerts_, targets_);
+    for (size_t i = 0; i < changedVerts_.size(); ++i) {
+      const uint32_t v = changedVerts_[i];
+      m_.positions[v] = targets_[i];
+      maxMoved_ = std::max(maxMoved_, double(glm::length(Vec3(targets_[i]) - Vec3(original_[v]))));
     }
-    if (project && !changedVerts.empty()) project(changedVerts, targets);
-    for (size_t i = 0; i < changedVerts.size(); ++i) {
-      const uint32_t v = changedVerts[i];
-      m.positions[v] = targets[i];
-      maxMoved = std::max(maxMoved, double(glm::length(Vec3(targets[i]) - Vec3(original[v]))));
+    if (changedVerts_.empty() && dirty_.empty()) smoothCorners(bad);
+    for (uint32_t v : changedVerts_) {
+      moved_[v] = 0;
+      for (uint32_t t : inc_.tris[v]) markDirty(t);
     }
-    if (changedVerts.empty() && dirty.empty()) {
-      // Last resort, where the fallbacks and flips did not help: each corner of a remaining
-      // triangle moves toward the centroid of its neighbours (halfway or all the way) when that
-      // lowers the number of pairs its triangles take part in (verified, exact).
-      std::vector<uint32_t> corners;
-      for (uint32_t t : bad)
-        for (int k = 0; k < 3; ++k) corners.push_back(m.indices[3 * size_t(t) + k]);
-      std::sort(corners.begin(), corners.end());
-      corners.erase(std::unique(corners.begin(), corners.end()), corners.end());
-      for (uint32_t v : corners) {
-        if (smoothed[v] >= 8) continue;
-        smoothed[v]++;
-        Vec3 c(0.0);
-        int n = 0;
-        for (uint32_t s2 : inc.tris[v])
-          for (int j = 0; j < 3; ++j)
-            if (m.indices[3 * size_t(s2) + j] != v) c += Vec3(m.positions[m.indices[3 * size_t(s2) + j]]), ++n;
-        if (!n) continue;
-        c /= double(n);
-        const Vec3f here = m.positions[v];
-        size_t best = index.pairsOf(m, inc.tris[v], flippedList, maxMoved + 2.0 * glm::length(c - Vec3(here))).size();
-        Vec3f bestAt = here;
-        for (double f : {0.5, 1.0}) {
-          m.positions[v] = Vec3f(Vec3(here) + f * (c - Vec3(here)));
-          const size_t k = index.pairsOf(m, inc.tris[v], flippedList, maxMoved + 2.0 * glm::length(c - Vec3(here))).size();
-          if (k < best) best = k, bestAt = m.positions[v];
-        }
-        m.positions[v] = bestAt;
-        if (bestAt != here) changedVerts.push_back(v), st.smoothedVertices++;
-        maxMoved = std::max(maxMoved, double(glm::length(Vec3(bestAt) - Vec3(original[v]))));
-      }
-    }
-    for (uint32_t v : changedVerts) {
-      moved[v] = 0;
-      for (uint32_t t : inc.tris[v]) markDirty(t);
-    }
-    if (dirty.empty()) break;  // nothing left to try
-    std::vector<TrianglePair> next = index.pairsOf(m, dirty, flippedList, maxMoved);
+    if (dirty_.empty()) return false;  // nothing left to try
+    // Queries pass the largest distance a vertex has moved so far (maxMoved), so they stay exact.
+    std::vector<TrianglePair> next = index_.pairsOf(m_, dirty_, flippedList_, maxMoved_);
     for (const TrianglePair& p : pairs)
-      if (!dirtyMark[p.a] && !dirtyMark[p.b]) next.push_back(p);
-    for (uint32_t t : dirty) dirtyMark[t] = 0;
+      if (!dirtyMark_[p.a] && !dirtyMark_[p.b]) next.push_back(p);
+    for (uint32_t t : dirty_) dirtyMark_[t] = 0;
     pairs.swap(next);
+    return true;
   }
+
+ private:
+  void markDirty(uint32_t t) {
+    if (!dirtyMark_[t]) dirtyMark_[t] = 1, dirty_.push_back(t);
+  }
+  bool done(uint32_t v) const { return level_[v] >= 2 || original_[v] == fallback_[v]; }
+  int featureOf(uint32_t v) const { return feature_.empty() ? 0 : int(feature_[v]); }
+  /// One step of vertex v toward its fallback (halfway, then all the way), once per round; the
+  /// targets are projected onto the surface (when a projector is given) after the round's steps.
+  void step(uint32_t v) {
+    if (done(v) || moved_[v]) return;
+    moved_[v] = 1;
+    if (level_[v] == 0) st_.movedVertices++;
+    level_[v]++;
+    targets_.push_back(level_[v] == 1 ? Vec3f(0.5 * (Vec3(original_[v]) + Vec3(fallback_[v]))) : fallback_[v]);
+    changedVerts_.push_back(v);
+  }
+  /// Triangle t of a remaining pair: its corners toward their fallbacks; once there, its edge
+  /// flipped; once flipped too, its neighbourhood relaxed.
+  void stepTriangle(uint32_t t) {
+    // Plain vertices first; feature vertices (corners, creases) only once those are at their
+    // fallback, so that a fold next to a feature does not cost the feature its sharpness.
+    bool atFallback = true;
+    for (int pass = 0; pass < 2 && atFallback; ++pass)  // plain vertices, then features
+      for (int k = 0; k < 3; ++k) {
+        const uint32_t v = m_.indices[3 * size_t(t) + k];
+        if (done(v) || (pass == 0 && featureOf(v) > 0)) continue;
+        atFallback = false;
+        step(v);
+      }
+    if (atFallback && flipped_[t]) {
+      // Its own corners and its flip did not help: relax the neighbourhood (the corners of the
+      // triangles around its corners), which is where the other sheet's fold comes from.
+      for (int k = 0; k < 3; ++k)
+        for (uint32_t s2 : inc_.tris[m_.indices[3 * size_t(t) + k]])
+          for (int j = 0; j < 3; ++j) step(m_.indices[3 * size_t(s2) + j]);
+    }
+    if (atFallback && !flipped_[t]) {
+      flipped_[t] = 1;
+      const int64_t t2 = flipEdgeOf(m_, inc_, t, journal_);
+      if (t2 >= 0) {
+        flipped_[size_t(t2)] = 1;
+        flippedList_.push_back(t), flippedList_.push_back(uint32_t(t2));
+        st_.flippedEdges++;
+        markDirty(t), markDirty(uint32_t(t2));
+      }
+    }
+  }
+  /// Last resort, where the fallbacks and flips did not help: each corner of a remaining
+  /// triangle moves toward the centroid of its neighbours (halfway or all the way) when that
+  /// lowers the number of pairs its triangles take part in (verified, exact).
+  void smoothCorners(const std::vector<uint32_t>& bad) {
+    std::vector<uint32_t> corners;
+    for (uint32_t t : bad)
+      for (int k = 0; k < 3; ++k) corners.push_back(m_.indices[3 * size_t(t) + k]);
+    std::sort(corners.begin(), corners.end());
+    corners.erase(std::unique(corners.begin(), corners.end()), corners.end());
+    for (uint32_t v : corners) {
+      if (smoothed_[v] >= 8) continue;
+      smoothed_[v]++;
+      Vec3 c(0.0);
+      int n = 0;
+      for (uint32_t s2 : inc_.tris[v])
+        for (int j = 0; j < 3; ++j)
+          if (m_.indices[3 * size_t(s2) + j] != v) c += Vec3(m_.positions[m_.indices[3 * size_t(s2) + j]]), ++n;
+      if (!n) continue;
+      c /= double(n);
+      const Vec3f here = m_.positions[v];
+      const double reach = maxMoved_ + 2.0 * glm::length(c - Vec3(here));
+      size_t best = index_.pairsOf(m_, inc_.tris[v], flippedList_, reach).size();
+      Vec3f bestAt = here;
+      for (double f : {0.5, 1.0}) {
+        m_.positions[v] = Vec3f(Vec3(here) + f * (c - Vec3(here)));
+        const size_t k = index_.pairsOf(m_, inc_.tris[v], flippedList_, reach).size();
+        if (k < best) best = k, bestAt = m_.positions[v];
+      }
+      m_.positions[v] = bestAt;
+      if (bestAt != here) changedVerts_.push_back(v), st_.smoothedVertices++;
+      maxMoved_ = std::max(maxMoved_, double(glm::length(Vec3(bestAt) - Vec3(original_[v]))));
+    }
+  }
+
+  Mesh& m_;
+  const TriangleIndex& index_;
+  const std::vector<Vec3f>& original_;
+  const std::vector<Vec3f>& fallback_;
+  const std::vector<uint8_t>& feature_;
+  const Projector& project_;
+  RepairStats& st_;
+  FlipJournal& journal_;
+  double maxMoved_ = 0.0;
+  std::vector<uint8_t> level_, moved_, smoothed_;  // per vertex
+  std::vector<uint8_t> flipped_, dirtyMark_;       // per triangle
+  Incidence inc_;
+  std::vector<uint32_t> flippedList_;  // triangles whose corners changed: not where the index filed them
+  std::vector<uint32_t> changedVerts_, dirty_;  // this round's
+  std::vector<Vec3f> targets_;                  // this round's, one per changed vertex of the steps
+};
+
+void repairRounds(Mesh& m, const TriangleIndex& index, std::vector<TrianglePair> pairs, const std::vector<Vec3f>& original,
+                  const std::vector<Vec3f>& fallback, const std::vector<uint8_t>& feature, const Projector& project,
+                  int maxRounds, RepairStats& st, FlipJournal& journal) {
+  RepairRound state(m, index, original, fallback, feature, project, st, journal);
+  for (int round = 0; round < maxRounds && !pairs.empty(); ++round)
+    if (!state.run(pairs)) break;
   st.remainingPairs = pairs.size();
 }
 
