@@ -242,7 +242,7 @@ class RepairRound {
               const std::vector<uint8_t>& feature, const Projector& project, RepairStats& st, FlipJournal& journal)
       : m_(m), index_(index), original_(original), fallback_(fallback), feature_(feature), project_(project), st_(st),
         journal_(journal), level_(m.positions.size(), 0), moved_(m.positions.size(), 0), smoothed_(m.positions.size(), 0),
-        flipped_(m.triangleCount(), 0), dirtyMark_(m.triangleCount(), 0), inc_(m) {}
+        flipped_(m.triangleCount(), 0), dirtyMark_(m.triangleCount(), 0), inc_(m), changed_(index) {}
 
   /// One round on the pairs left by the last: false when there was nothing left to try.
   bool run(std::vector<TrianglePair>& pairs) {
@@ -257,16 +257,16 @@ class RepairRound {
     for (size_t i = 0; i < changedVerts_.size(); ++i) {
       const uint32_t v = changedVerts_[i];
       m_.positions[v] = targets_[i];
-      maxMoved_ = std::max(maxMoved_, double(glm::length(Vec3(targets_[i]) - Vec3(original_[v]))));
     }
+    for (uint32_t v : changedVerts_) refile(v);
     if (changedVerts_.empty() && dirty_.empty()) smoothCorners(bad);
     for (uint32_t v : changedVerts_) {
       moved_[v] = 0;
       for (uint32_t t : inc_.tris[v]) markDirty(t);
     }
     if (dirty_.empty()) return false;  // nothing left to try
-    // Queries pass the largest distance a vertex has moved so far (maxMoved), so they stay exact.
-    std::vector<TrianglePair> next = index_.pairsOf(m_, dirty_, flippedList_, maxMoved_);
+    // Every triangle that moved is filed in changed_ where it is now: no margin.
+    std::vector<TrianglePair> next = index_.pairsOf(m_, dirty_, changed_, 0.0);
     for (const TrianglePair& p : pairs)
       if (!dirtyMark_[p.a] && !dirtyMark_[p.b]) next.push_back(p);
     for (uint32_t t : dirty_) dirtyMark_[t] = 0;
@@ -275,6 +275,10 @@ class RepairRound {
   }
 
  private:
+  /// v moved: its triangles are filed again where they are now.
+  void refile(uint32_t v) {
+    for (uint32_t t : inc_.tris[v]) changed_.add(m_, t);
+  }
   void markDirty(uint32_t t) {
     if (!dirtyMark_[t]) dirtyMark_[t] = 1, dirty_.push_back(t);
   }
@@ -315,7 +319,7 @@ class RepairRound {
       const int64_t t2 = flipEdgeOf(m_, inc_, t, journal_);
       if (t2 >= 0) {
         flipped_[size_t(t2)] = 1;
-        flippedList_.push_back(t), flippedList_.push_back(uint32_t(t2));
+        changed_.add(m_, t), changed_.add(m_, uint32_t(t2));
         st_.flippedEdges++;
         markDirty(t), markDirty(uint32_t(t2));
       }
@@ -341,17 +345,17 @@ class RepairRound {
       if (!n) continue;
       c /= double(n);
       const Vec3f here = m_.positions[v];
-      const double reach = maxMoved_ + 2.0 * glm::length(c - Vec3(here));
-      size_t best = index_.pairsOf(m_, inc_.tris[v], flippedList_, reach).size();
+      // The trial positions are within |c - here| of where v's triangles were filed.
+      const double reach = 2.0 * glm::length(c - Vec3(here));
+      size_t best = index_.pairsOf(m_, inc_.tris[v], changed_, reach).size();
       Vec3f bestAt = here;
       for (double f : {0.5, 1.0}) {
         m_.positions[v] = Vec3f(Vec3(here) + f * (c - Vec3(here)));
-        const size_t k = index_.pairsOf(m_, inc_.tris[v], flippedList_, reach).size();
+        const size_t k = index_.pairsOf(m_, inc_.tris[v], changed_, reach).size();
         if (k < best) best = k, bestAt = m_.positions[v];
       }
       m_.positions[v] = bestAt;
-      if (bestAt != here) changedVerts_.push_back(v), st_.smoothedVertices++;
-      maxMoved_ = std::max(maxMoved_, double(glm::length(Vec3(bestAt) - Vec3(original_[v]))));
+      if (bestAt != here) changedVerts_.push_back(v), st_.smoothedVertices++, refile(v);
     }
   }
 
@@ -363,11 +367,10 @@ class RepairRound {
   const Projector& project_;
   RepairStats& st_;
   FlipJournal& journal_;
-  double maxMoved_ = 0.0;
   std::vector<uint8_t> level_, moved_, smoothed_;  // per vertex
   std::vector<uint8_t> flipped_, dirtyMark_;       // per triangle
   Incidence inc_;
-  std::vector<uint32_t> flippedList_;  // triangles whose corners changed: not where the index filed them
+  TriangleIndex::Changed changed_;  // triangles moved or flipped: not where the index filed them
   std::vector<uint32_t> changedVerts_, dirty_;  // this round's
   std::vector<Vec3f> targets_;                  // this round's, one per changed vertex of the steps
 };

@@ -3,6 +3,9 @@
 #include "core/parallel.h"
 #include "mesh/self_intersections.h"
 
+#include <cmath>
+#include <tuple>
+
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/intersections.h>
 #include <tbb/blocked_range.h>
@@ -286,6 +289,33 @@ TriangleIndex::TriangleIndex(const Mesh& m, const std::vector<uint32_t>& subset,
     }
   }
   cellStart_.push_back(uint32_t(filed.size()));
+  // The larger triangles by size class: at level k (cells of 2^k cells) those no larger than
+  // such a cell, filed by the cell of their centre the same way.
+  std::vector<std::tuple<int, uint64_t, uint32_t>> coarse;
+  coarse.reserve(big_.size());
+  for (uint32_t t : big_) {
+    const Box& b = boxAt(t);
+    const Vec3f d = b.hi - b.lo;
+    const double e = double(std::max(d.x, std::max(d.y, d.z)));
+    int k = 1;
+    while (k < 40 && std::ldexp(cell_, k) < e) ++k;
+    const double size = std::ldexp(cell_, k);
+    const Vec3 c = 0.5 * (Vec3(b.lo) + Vec3(b.hi));
+    coarse.emplace_back(k, (coarseCoord(c.x, 0, size) << 42) | (coarseCoord(c.y, 1, size) << 21) | coarseCoord(c.z, 2, size), t);
+  }
+  std::sort(coarse.begin(), coarse.end());
+  for (const auto& [k, key, t] : coarse) {
+    if (levels_.empty() || levels_.back().k != k) levels_.push_back(Level{k, std::ldexp(cell_, k), {}, {}, {}});
+    Level& l = levels_.back();
+    if (l.key.empty() || l.key.back() != key) l.key.push_back(key), l.start.push_back(uint32_t(l.tris.size()));
+    l.tris.push_back(t);
+  }
+  for (Level& l : levels_) l.start.push_back(uint32_t(l.tris.size()));
+}
+
+uint64_t TriangleIndex::coarseCoord(double x, int a, double size) const {
+  const double c = std::floor((x - origin_[a]) / size) + 1.0;
+  return uint64_t(std::clamp(c, 0.0, double((1 << 21) - 1)));
 }
 
 uint64_t TriangleIndex::keyOf(const Vec3& p) const {
@@ -334,7 +364,20 @@ void TriangleIndex::candidates(const Box& q, double margin, std::vector<uint32_t
         if (c < 0) continue;
         out.insert(out.end(), order_.begin() + cellStart_[size_t(c)], order_.begin() + cellStart_[size_t(c) + 1]);
       }
-  out.insert(out.end(), big_.begin(), big_.end());
+  // The larger ones: at each level, filed centres within the query box grown by half a level cell.
+  for (const Level& l : levels_) {
+    const double gl = 0.5 * l.size + margin;
+    for (int a = 0; a < 3; ++a) lo[a] = coarseCoord(double(q.lo[a]) - gl, a, l.size), hi[a] = coarseCoord(double(q.hi[a]) + gl, a, l.size);
+    for (uint64_t x = lo[0]; x <= hi[0]; ++x)
+      for (uint64_t y = lo[1]; y <= hi[1]; ++y)
+        for (uint64_t z = lo[2]; z <= hi[2]; ++z) {
+          const uint64_t key = (x << 42) | (y << 21) | z;
+          auto it = std::lower_bound(l.key.begin(), l.key.end(), key);
+          if (it == l.key.end() || *it != key) continue;
+          const size_t c = size_t(it - l.key.begin());
+          out.insert(out.end(), l.tris.begin() + l.start[c], l.tris.begin() + l.start[c + 1]);
+        }
+  }
 }
 
 std::vector<TrianglePair> TriangleIndex::allPairs(const Mesh& m) const {
@@ -398,25 +441,50 @@ std::vector<TrianglePair> TriangleIndex::allPairs(const Mesh& m) const {
 
 bool TriangleIndex::isBig(uint32_t t) const { return std::binary_search(big_.begin(), big_.end(), t); }
 
-std::vector<TrianglePair> TriangleIndex::pairsOf(const Mesh& m, const std::vector<uint32_t>& only,
-                                                 const std::vector<uint32_t>& extra) const {
-  return pairsOf(m, only, extra, margin_);
+void TriangleIndex::Changed::add(const Mesh& m, uint32_t t) {
+  const Box b = boxOf(m, t);
+  const Vec3f d = b.hi - b.lo;
+  const uint64_t key = double(std::max(d.x, std::max(d.y, d.z))) > index_->cell_
+                           ? kBig
+                           : index_->keyOf(0.5 * (Vec3(b.lo) + Vec3(b.hi)));
+  auto [it, first] = where_.emplace(t, key);
+  if (!first) {
+    if (it->second == key) return;  // filed there already
+    std::vector<uint32_t>& old = it->second == kBig ? big_ : cells_[it->second];
+    old.erase(std::find(old.begin(), old.end(), t));
+    it->second = key;
+  }
+  (key == kBig ? big_ : cells_[key]).push_back(t);
 }
 
-std::vector<TrianglePair> TriangleIndex::pairsOf(const Mesh& m, const std::vector<uint32_t>& only,
-                                                 const std::vector<uint32_t>& extra, double margin) const {
+std::vector<TrianglePair> TriangleIndex::pairsOf(const Mesh& m, const std::vector<uint32_t>& only, const Changed& changed,
+                                                 double margin) const {
   std::vector<TrianglePair> out;
   std::vector<uint32_t> sortedOnly = only;
   std::sort(sortedOnly.begin(), sortedOnly.end());
   auto inOnly = [&](uint32_t t) { return std::binary_search(sortedOnly.begin(), sortedOnly.end(), t); };
+  // A changed triangle was filed by its box centre when it was last added, its corners now within
+  // `margin` of where they were then: now overlapping a query box, its box centre then lay within
+  // half a cell (its size then) and two margins (one for the centre's move, one for the box's
+  // growth) of the query box on each axis.
+  const double g = 0.5 * cell_ + 2.0 * margin;
   std::vector<uint32_t> cand;
   for (uint32_t a : only) {
     if (degenerate(m, a)) out.push_back({a, a});
     const Box ba = boxOf(m, a);
     cand.clear();
     candidates(ba, margin, cand);
-    for (uint32_t b : extra)
-      if (overlap(ba, boxOf(m, b))) cand.push_back(b);
+    if (changed.size()) {
+      uint64_t lo[3], hi[3];
+      for (int k = 0; k < 3; ++k) lo[k] = coord(double(ba.lo[k]) - g, k), hi[k] = coord(double(ba.hi[k]) + g, k);
+      for (uint64_t x = lo[0]; x <= hi[0]; ++x)
+        for (uint64_t y = lo[1]; y <= hi[1]; ++y)
+          for (uint64_t z = lo[2]; z <= hi[2]; ++z) {
+            auto it = changed.cells_.find((x << 42) | (y << 21) | z);
+            if (it != changed.cells_.end()) cand.insert(cand.end(), it->second.begin(), it->second.end());
+          }
+      cand.insert(cand.end(), changed.big_.begin(), changed.big_.end());
+    }
     for (uint32_t b : cand) {
       if (b == a || (b < a && inOnly(b))) continue;
       if (overlap(ba, boxOf(m, b)) && trianglesIntersect(m, a, b)) out.push_back({std::min(a, b), std::max(a, b)});

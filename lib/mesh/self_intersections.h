@@ -12,6 +12,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <unordered_map>
 #include <vector>
 
 #include "mesh/mesh.h"
@@ -68,18 +69,36 @@ class TriangleIndex {
   }
   /// Every intersecting pair of the mesh as indexed (vertices not moved since).
   std::vector<TrianglePair> allPairs(const Mesh& mesh) const;
-  /// The pairs with a triangle in `only`, on the mesh as it is now (vertices moved by at most the
-  /// margin since indexing; triangles whose corners changed must be in `only` or `extra`).
-  std::vector<TrianglePair> pairsOf(const Mesh& mesh, const std::vector<uint32_t>& only,
-                                    const std::vector<uint32_t>& extra) const;
-  /// The same with the margin given: the largest distance any vertex moved since indexing.
-  std::vector<TrianglePair> pairsOf(const Mesh& mesh, const std::vector<uint32_t>& only,
-                                    const std::vector<uint32_t>& extra, double margin) const;
+  /// Triangles that moved or whose corners changed since indexing (a repair's moves and edge
+  /// flips), each filed when it is added, by the cell of its box centre then (larger ones
+  /// listed), so that a query meets only those near it however many there are. A triangle
+  /// changed again is added again: filed where it is then, and no longer where it was.
+  class Changed {
+   public:
+    explicit Changed(const TriangleIndex& index) : index_(&index) {}
+    void add(const Mesh& mesh, uint32_t t);
+    size_t size() const { return where_.size(); }
+
+   private:
+    friend class TriangleIndex;
+    static constexpr uint64_t kBig = ~uint64_t(0);
+    const TriangleIndex* index_;
+    std::unordered_map<uint64_t, std::vector<uint32_t>> cells_;  // cell key -> triangles filed there
+    std::vector<uint32_t> big_;                                  // larger than a cell when added
+    std::unordered_map<uint32_t, uint64_t> where_;               // triangle -> its cell key, or kBig
+  };
+  /// The pairs with a triangle in `only`, on the mesh as it is now (exactly: candidates are
+  /// tested with exact predicates). `margin` (world units): how far any vertex has moved since
+  /// the triangles holding it were last filed, at indexing or in `changed` (so 0 when every
+  /// triangle that moved was added to `changed` after its last move).
+  std::vector<TrianglePair> pairsOf(const Mesh& mesh, const std::vector<uint32_t>& only, const Changed& changed,
+                                    double margin) const;
 
  private:
   TriangleIndex(const Mesh& mesh, const std::vector<uint32_t>& subset, double margin, bool all);
   static Box boxOf(const Mesh& m, uint32_t t);
   uint64_t coord(double x, int axis) const;
+  uint64_t coarseCoord(double x, int axis, double size) const;
   uint64_t keyOf(const Vec3& p) const;
   int64_t findCell(uint64_t key) const;
   bool isBig(uint32_t t) const;
@@ -92,7 +111,15 @@ class TriangleIndex {
   std::vector<Box> sortedBox_;        // their boxes, in that order
   std::vector<uint64_t> cellKey_;     // sorted
   std::vector<uint32_t> cellStart_;   // into order_, one more than cellKey_
-  std::vector<uint32_t> big_;         // sorted
+  std::vector<uint32_t> big_;         // sorted: the triangles larger than a cell
+  struct Level {                      // big_ by size: no larger than 2^k cells, filed by centre
+    int k;
+    double size;                      // 2^k cell_
+    std::vector<uint64_t> key;        // sorted cell keys (coarseCoord)
+    std::vector<uint32_t> start;      // into tris, one more than key
+    std::vector<uint32_t> tris;
+  };
+  std::vector<Level> levels_;
   double coarse_ = 0.0;               // a local index's region (setRegion)
   std::vector<uint64_t> region_;
   mutable bool incomplete_ = false;

@@ -7,7 +7,9 @@
 
 #include <cctype>
 #include <cstdio>
+#include <algorithm>
 #include <map>
+#include <random>
 #include <string>
 #include <tuple>
 
@@ -73,9 +75,6 @@ std::vector<Case> cases() {
       for (int res : {64, 128, 256}) {
         // The city (4 M triangles at 512) at lower resolutions: 48, 96, 160.
         if (name == "city.json") res = res == 64 ? 48 : res == 128 ? 96 : 160;
-        // Known gap, and over the 600 s test limit on a shared 2-core machine: the repair's three
-        // attempts all run there (11 pairs stay). Measured by hand instead (docs/meshing.md).
-        if (name == "mandelbulb.json" && std::string(method) == "dc" && res == 256) continue;
         out.emplace_back(name, method, res);
       }
   return out;
@@ -166,6 +165,91 @@ TEST(LatticeCheck, CertifiesFarFromTheOriginAsAtIt) {
   }
   std::printf("far from the origin: %zu of %zu triangles uncertified, %zu pairs (at the origin the same)\n",
               far.uncertifiedTriangles, m.triangleCount(), a.size());
+}
+
+// TriangleIndex::pairsOf after the kinds of change a repair makes, against a fresh index of the
+// changed mesh: vertices moved (their triangles added to a Changed), corners replaced (flips),
+// triangles larger than a cell before indexing (the size levels) and after (a Changed's list),
+// and one vertex moved without being filed again, covered by the margin.
+TEST(TriangleIndex, PairsOfAfterMovesFlipsAndLargeTriangles) {
+  const sdf::Scene scene = sdfkit::loadScene(test::scenePath("gyroid.json"));
+  const eval::Program program = eval::compile(scene);
+  SampleOptions so;
+  so.resolution = 48;
+  Sampled s = sample(scene, program, so);
+  mesh::ContourOptions co;
+  co.repairIntersections = false;
+  co.clipBoundsWS = s.report.boundsWS;
+  const double h = s.report.voxelSize;
+  mesh::Mesh m = mesh::contourLevelSet(std::move(s.levelSet), &program, mesh::ContourMethod::DualContouring, co);
+  const size_t nv = m.positions.size(), nt = m.triangleCount();
+  ASSERT_GT(nt, 10000u);
+  std::mt19937 rng(7);
+  auto vertex = [&] { return uint32_t(std::uniform_int_distribution<size_t>(0, nv - 1)(rng)); };
+  auto triangle = [&] { return uint32_t(std::uniform_int_distribution<size_t>(0, nt - 1)(rng)); };
+  auto distinct = [&](uint32_t t) {
+    const uint32_t* v = &m.indices[3 * size_t(t)];
+    return v[0] != v[1] && v[1] != v[2] && v[0] != v[2];
+  };
+  // Large triangles before indexing: one corner replaced by a vertex anywhere.
+  for (int i = 0; i < 200; ++i) {
+    const uint32_t t = triangle();
+    const uint32_t keep = m.indices[3 * size_t(t)];
+    m.indices[3 * size_t(t)] = vertex();
+    if (!distinct(t)) m.indices[3 * size_t(t)] = keep;
+  }
+  const mesh::TriangleIndex index(m);
+  mesh::TriangleIndex::Changed changed(index);
+  std::vector<std::vector<uint32_t>> around(nv);
+  for (size_t t = 0; t < nt; ++t)
+    for (int k = 0; k < 3; ++k) around[m.indices[3 * t + size_t(k)]].push_back(uint32_t(t));
+  std::uniform_real_distribution<float> offset(float(-1.5 * h), float(1.5 * h));
+  for (int i = 0; i < 3000; ++i) {  // moves, each filed again
+    const uint32_t v = vertex();
+    m.positions[v] += Vec3f(offset(rng), offset(rng), offset(rng));
+    for (uint32_t t : around[v]) changed.add(m, t);
+  }
+  for (int i = 0; i < 500; ++i) {  // corners replaced: by a nearby vertex, or (1 in 5) any vertex
+    const uint32_t t = triangle();
+    const int k = int(rng() % 3);
+    const uint32_t keep = m.indices[3 * size_t(t) + size_t(k)];
+    const uint32_t u = i % 5 == 0 ? vertex() : m.indices[3 * size_t(around[keep][rng() % around[keep].size()]) + rng() % 3];
+    m.indices[3 * size_t(t) + size_t(k)] = u;
+    if (!distinct(t)) {
+      m.indices[3 * size_t(t) + size_t(k)] = keep;
+      continue;
+    }
+    changed.add(m, t);
+  }
+  std::vector<uint32_t> all(nt);
+  for (size_t t = 0; t < nt; ++t) all[t] = uint32_t(t);
+  auto same = [](const std::vector<mesh::TrianglePair>& a, const std::vector<mesh::TrianglePair>& b) {
+    if (a.size() != b.size()) return false;
+    for (size_t i = 0; i < a.size(); ++i)
+      if (a[i].a != b[i].a || a[i].b != b[i].b) return false;
+    return true;
+  };
+  const std::vector<mesh::TrianglePair> expected = mesh::selfIntersectingPairs(m);
+  EXPECT_GT(expected.size(), 1000u);  // the changes made many
+  EXPECT_TRUE(same(index.pairsOf(m, all, changed, 0.0), expected));
+  // A vertex moved again without being filed again (as the repair's trial moves, up to 4 voxels
+  // here so that its own fan folds): the margin covers it. Expected: a fresh index of the mesh.
+  std::uniform_real_distribution<float> far(float(-4.0 * h), float(4.0 * h));
+  size_t checked = 0;
+  for (int i = 0; i < 200; ++i) {
+    const uint32_t v = vertex();
+    const Vec3f d(far(rng), far(rng), far(rng));
+    m.positions[v] += d;
+    std::vector<uint32_t> only;
+    for (size_t t = 0; t < nt; ++t)
+      if (m.indices[3 * t] == v || m.indices[3 * t + 1] == v || m.indices[3 * t + 2] == v) only.push_back(uint32_t(t));
+    const mesh::TriangleIndex fresh(m);
+    const std::vector<mesh::TrianglePair> want = fresh.pairsOf(m, only, mesh::TriangleIndex::Changed(fresh), 0.0);
+    EXPECT_TRUE(same(index.pairsOf(m, only, changed, 2.0 * double(glm::length(d))), want)) << "vertex " << v;
+    checked += want.size();
+    m.positions[v] -= d;
+  }
+  std::printf("pairsOf: %zu pairs after the changes, %zu around the unfiled moves\n", expected.size(), checked);
 }
 
 // The same certificate against CGAL's own count (PMP::self_intersections, through
