@@ -501,52 +501,81 @@ March marchMotion(Field& F, const Motion& m, const Vec3& y, double r, double t0,
   }
 }
 
-ShapeCastHit castOne(Field& A, Field& B, const ShapeCastPath& path, const ShapeCastOptions& o) {
-  ShapeCastHit hit;
-  const Motion motion(path);
-  const double len = motion.len;
-  const Vec3 u = motion.u;
-  MarchOptions mo;
-  mo.tolerance = o.tolerance;
-  // A ball of the moving frame swept from time t0: its time of contact (Hit), or Miss / Unknown.
-  auto sweepBall = [&](const Vec3& y, double r, double t0, double& tHit) {
-    if (motion.rotates) {
-      const March m = marchMotion(A, motion, y, r, t0, mo);
+/// One shape cast (the best-first subdivision of the moving shape's bounds by earliest possible
+/// contact): the cells in a queue, the earliest contact found so far (an upper bound).
+class ShapeCaster {
+ public:
+  ShapeCaster(Field& A, Field& B, const ShapeCastPath& path, const ShapeCastOptions& o)
+      : A_(A), B_(B), path_(path), o_(o), motion_(path) {
+    mo_.tolerance = o.tolerance;
+    const Vec3 half = 0.5 * B.program.bounds().size();
+    rootHalf_ = std::max({half.x, half.y, half.z}) * (1.0 + 1e-9) + 1e-300;
+  }
+
+  ShapeCastHit run() {
+    process(B_.program.bounds().center(), rootHalf_, 0.0);
+    while (!queue_.empty()) {
+      const Cell cell = queue_.top();
+      queue_.pop();
+      const Vec3 at = motion_.at(cell.centre, cell.tLo);
+      if (haveUpper_ && cell.tLo >= tUpper_ - o_.timeTolerance) return finish(Status::Hit, cell.tLo, at);
+      if (cell.half * std::sqrt(3.0) <= o_.tolerance || cell.half <= 1e-12 * rootHalf_)
+        return finish(Status::Hit, cell.tLo, at);  // a contact within the tolerance
+      if (hit_.cells >= o_.maxCells) return finish(haveUpper_ ? Status::Hit : Status::Unknown, cell.tLo, at);
+      const double h = 0.5 * cell.half;
+      for (int k = 0; k < 8; ++k) {
+        const Vec3 c = cell.centre + Vec3(k & 1 ? h : -h, k & 2 ? h : -h, k & 4 ? h : -h);
+        process(c, h, cell.tLo);
+      }
+    }
+    if (haveUpper_) return finish(Status::Hit, tUpper_, contact_);  // not reached: the cell holding it stays
+    hit_.status = Status::Miss;
+    hit_.time = 1.0;
+    return hit_;
+  }
+
+ private:
+  /// A ball of the moving frame swept from time t0: its time of contact (Hit), or Miss / Unknown.
+  Status sweepBall(const Vec3& y, double r, double t0, double& tHit) const {
+    if (motion_.rotates) {
+      const March m = marchMotion(A_, motion_, y, r, t0, mo_);
       tHit = std::min(1.0, m.s);
       return m.status;
     }
-    const March m = march(A, path.from + y, u, t0 * len, len, r, 1.0, mo);
+    const double len = motion_.len;
+    const March m = march(A_, path_.from + y, motion_.u, t0 * len, len, r, 1.0, mo_);
     tHit = len > 0 ? std::min(1.0, m.s / len) : 0.0;
     return m.status;
-  };
-  const Aabb& bb = B.program.bounds();
-  const Vec3 half = 0.5 * bb.size();
-  const double rootHalf = std::max({half.x, half.y, half.z}) * (1.0 + 1e-9) + 1e-300;
+  }
 
-  std::priority_queue<Cell, std::vector<Cell>, LaterFirst> queue;
-  uint64_t nextId = 0;
-  bool haveUpper = false;
-  double tUpper = 1.0;
-  Vec3 contact(0.0);
+  /// The earliest contact of the moving frame's point y from time tLo on, kept when earlier.
+  void offerContact(const Vec3& y, double tLo) {
+    double t = 0.0;
+    if (sweepBall(y, 0.0, tLo, t) == Status::Hit && (!haveUpper_ || t < tUpper_)) {
+      haveUpper_ = true;
+      tUpper_ = t;
+      contact_ = motion_.at(y, t);
+    }
+  }
 
-  // A cell's sweep and, when a point of the moving shape lies in it, that point's ray.
-  auto process = [&](const Vec3& c, double h, double tStart) {
-    ++hit.cells;
-    const eval::LocalBound lb = B.bounds.box(Aabb{c - Vec3(h), c + Vec3(h)});
+  /// A cell's sweep and, when a point of the moving shape lies in it, that point's ray.
+  void process(const Vec3& c, double h, double tStart) {
+    ++hit_.cells;
+    const eval::LocalBound lb = B_.bounds.box(Aabb{c - Vec3(h), c + Vec3(h)});
     if (lb.lo > 0) return;  // no point of the moving shape in the cell
     if (lb.hi < 0) {
       // Inside the moving shape: a contact starts on its boundary (the boundary point ahead of
       // an interior point along the path gets there first), except at time 0, when the scene
       // may lie inside the moving shape. Such cells matter only at time 0.
       if (tStart > 0) return;
-      const Vec3 at = path.from + c;
-      if (A.bounds.box(Aabb{at - Vec3(h), at + Vec3(h)}).lo > 0) return;
-      if (A.value(at) <= o.tolerance * A.L) {  // the centre is a point of both at time 0
-        haveUpper = true;
-        tUpper = 0.0;
-        contact = at;
+      const Vec3 at = path_.from + c;
+      if (A_.bounds.box(Aabb{at - Vec3(h), at + Vec3(h)}).lo > 0) return;
+      if (A_.value(at) <= o_.tolerance * A_.L) {  // the centre is a point of both at time 0
+        haveUpper_ = true;
+        tUpper_ = 0.0;
+        contact_ = at;
       }
-      queue.push(Cell{c, h, 0.0, nextId++});
+      queue_.push(Cell{c, h, 0.0, nextId_++});
       return;
     }
     const double r = h * std::sqrt(3.0) * (1.0 + 1e-12);
@@ -556,56 +585,47 @@ ShapeCastHit castOne(Field& A, Field& B, const ShapeCastPath& path, const ShapeC
     Vec3 y = c, g;
     bool inside = false;
     for (int k = 0; k < 4; ++k) {
-      const double v = B.valueGradient(y, g);
+      const double v = B_.valueGradient(y, g);
       if (v <= 0) {
         inside = glm::all(glm::lessThanEqual(glm::abs(y - c), Vec3(h)));
         break;
       }
       const double gg = glm::dot(g, g);
       if (!(gg > 1e-30)) break;
-      y -= ((v + o.tolerance * B.L) / gg) * g;
+      y -= ((v + o_.tolerance * B_.L) / gg) * g;
     }
-    if (inside) {
-      double t = 0.0;
-      if (sweepBall(y, 0.0, tLo, t) == Status::Hit && (!haveUpper || t < tUpper)) {
-        haveUpper = true;
-        tUpper = t;
-        contact = motion.at(y, t);
-      }
-    }
-    queue.push(Cell{c, h, tLo, nextId++});
-  };
-
-  auto finish = [&](Status status, double tLo, const Vec3& at) {
-    hit.status = status;
-    hit.time = tLo;
-    hit.timeUpper = haveUpper ? tUpper : tLo;
-    hit.contact = haveUpper ? contact : at;
-    Vec3 g;
-    A.valueGradient(hit.contact, g, &hit.material);
-    hit.normal = unit(g);
-    return hit;
-  };
-
-  process(bb.center(), rootHalf, 0.0);
-  while (!queue.empty()) {
-    const Cell cell = queue.top();
-    queue.pop();
-    const Vec3 at = motion.at(cell.centre, cell.tLo);
-    if (haveUpper && cell.tLo >= tUpper - o.timeTolerance) return finish(Status::Hit, cell.tLo, at);
-    if (cell.half * std::sqrt(3.0) <= o.tolerance || cell.half <= 1e-12 * rootHalf)
-      return finish(Status::Hit, cell.tLo, at);  // a contact within the tolerance
-    if (hit.cells >= o.maxCells) return finish(haveUpper ? Status::Hit : Status::Unknown, cell.tLo, at);
-    const double h = 0.5 * cell.half;
-    for (int k = 0; k < 8; ++k) {
-      const Vec3 c = cell.centre + Vec3(k & 1 ? h : -h, k & 2 ? h : -h, k & 4 ? h : -h);
-      process(c, h, cell.tLo);
-    }
+    if (inside) offerContact(y, tLo);
+    queue_.push(Cell{c, h, tLo, nextId_++});
   }
-  if (haveUpper) return finish(Status::Hit, tUpper, contact);  // not reached: the cell holding it stays
-  hit.status = Status::Miss;
-  hit.time = 1.0;
-  return hit;
+
+  ShapeCastHit finish(Status status, double tLo, const Vec3& at) {
+    hit_.status = status;
+    hit_.time = tLo;
+    hit_.timeUpper = haveUpper_ ? tUpper_ : tLo;
+    hit_.contact = haveUpper_ ? contact_ : at;
+    Vec3 g;
+    A_.valueGradient(hit_.contact, g, &hit_.material);
+    hit_.normal = unit(g);
+    return hit_;
+  }
+
+  Field& A_;
+  Field& B_;
+  const ShapeCastPath& path_;
+  const ShapeCastOptions& o_;
+  const Motion motion_;
+  MarchOptions mo_;
+  double rootHalf_ = 0.0;
+  ShapeCastHit hit_;
+  std::priority_queue<Cell, std::vector<Cell>, LaterFirst> queue_;
+  uint64_t nextId_ = 0;
+  bool haveUpper_ = false;
+  double tUpper_ = 1.0;
+  Vec3 contact_{0.0};
+};
+
+ShapeCastHit castOne(Field& A, Field& B, const ShapeCastPath& path, const ShapeCastOptions& o) {
+  return ShapeCaster(A, B, path, o).run();
 }
 
 }  // namespace
