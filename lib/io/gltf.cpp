@@ -31,28 +31,60 @@ namespace sdfkit::io {
 
 namespace {
 
-tinygltf::Model buildModel(const mesh::Mesh& mesh, const WriteOptions& options, size_t* byteLength) {
-  *byteLength = 0;
-  tinygltf::Model model;
-  model.asset.version = "2.0";
-  model.asset.generator = options.generator;
-  tinygltf::Scene scene;
-  scene.name = "sdfkit";
-  if (mesh.triangleCount() == 0 || mesh.positions.empty()) {
-    model.scenes.push_back(scene);
-    model.defaultScene = 0;
-    return model;
+/// Where a mesh's primitives find their indices and attributes.
+struct PrimitiveLayout {
+  int indexView;           // the one index view
+  size_t indexStride;      // bytes per index: 2 or 4
+  int normalAccessor;      // -1: none
+  int colorAccessor;       // -1: none
+};
+
+/// One primitive per material run, each with its index accessor into the one index view; a
+/// material is added the first time a run uses it. With vertex colours the base colour comes
+/// from COLOR_0 (glTF multiplies the two), so the factor is white. Both writers use it.
+tinygltf::Mesh materialPrimitives(tinygltf::Model& model, const mesh::Mesh& mesh,
+                                  const std::vector<mesh::MaterialRun>& runs, const PrimitiveLayout& layout) {
+  tinygltf::Mesh gm;
+  gm.name = "sdf";
+  std::vector<int> gltfMaterialOf(mesh.materials.size() + 1, -1);
+  for (const mesh::MaterialRun& run : runs) {
+    size_t mi = run.material >= 0 && size_t(run.material) < mesh.materials.size() ? size_t(run.material) : 0;
+    if (gltfMaterialOf[mi] < 0) {
+      const Material src = mesh.materials.empty() ? Material{"default"} : mesh.materials[mi];
+      tinygltf::Material m;
+      m.name = src.name;
+      if (layout.colorAccessor >= 0) m.pbrMetallicRoughness.baseColorFactor = {1.0, 1.0, 1.0, 1.0};
+      else m.pbrMetallicRoughness.baseColorFactor = {src.baseColor.x, src.baseColor.y, src.baseColor.z, 1.0};
+      m.pbrMetallicRoughness.metallicFactor = src.metallic;
+      m.pbrMetallicRoughness.roughnessFactor = src.roughness;
+      gltfMaterialOf[mi] = int(model.materials.size());
+      model.materials.push_back(m);
+    }
+    tinygltf::Accessor ia;
+    ia.bufferView = layout.indexView;
+    ia.byteOffset = run.firstTriangle * 3 * layout.indexStride;
+    ia.componentType = layout.indexStride == 2 ? TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT : TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+    ia.type = TINYGLTF_TYPE_SCALAR;
+    ia.count = run.triangleCount * 3;
+    model.accessors.push_back(ia);
+    tinygltf::Primitive prim;
+    prim.attributes["POSITION"] = 0;
+    if (layout.normalAccessor >= 0) prim.attributes["NORMAL"] = layout.normalAccessor;
+    if (layout.colorAccessor >= 0) prim.attributes["COLOR_0"] = layout.colorAccessor;
+    prim.indices = int(model.accessors.size()) - 1;
+    prim.material = gltfMaterialOf[mi];
+    prim.mode = TINYGLTF_MODE_TRIANGLES;
+    gm.primitives.push_back(prim);
   }
-  // The buffer holds positions, normals, indices (in that order). Its bytes are streamed by
-  // writeBufferBytes(); here it only needs the right size for the layout.
-  tinygltf::Buffer buffer;
+  return gm;
+}
+
+/// The plain layout's views and accessors: positions (float32, with their bounds), normals when
+/// written, then the index view. Returns the normal accessor (-1: none) and sets the index view.
+int addPlainViews(tinygltf::Model& model, const mesh::Mesh& mesh, bool normals, int& indexView) {
   const size_t nv = mesh.positions.size();
-  const bool normals = options.writeNormals && mesh.normals.size() == nv;
   const size_t normalOffset = nv * 12;
   const size_t indexOffset = normalOffset + (normals ? nv * 12 : 0);
-  *byteLength = indexOffset + mesh.indices.size() * 4;
-  model.buffers.push_back(buffer);
-
   tinygltf::BufferView posView;
   posView.buffer = 0;
   posView.byteOffset = 0;
@@ -92,39 +124,31 @@ tinygltf::Model buildModel(const mesh::Mesh& mesh, const WriteOptions& options, 
   iView.byteLength = mesh.indices.size() * 4;
   iView.target = TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER;
   model.bufferViews.push_back(iView);
-  const int indexView = int(model.bufferViews.size()) - 1;
+  indexView = int(model.bufferViews.size()) - 1;
+  return normalAccessor;
+}
 
-  tinygltf::Mesh gm;
-  gm.name = "sdf";
-  std::vector<int> gltfMaterialOf(mesh.materials.size() + 1, -1);
-  for (const mesh::MaterialRun& run : mesh::materialRuns(mesh)) {
-    size_t mi = run.material >= 0 && size_t(run.material) < mesh.materials.size() ? size_t(run.material) : 0;
-    if (gltfMaterialOf[mi] < 0) {
-      const Material src = mesh.materials.empty() ? Material{"default"} : mesh.materials[mi];
-      tinygltf::Material m;
-      m.name = src.name;
-      m.pbrMetallicRoughness.baseColorFactor = {src.baseColor.x, src.baseColor.y, src.baseColor.z, 1.0};
-      m.pbrMetallicRoughness.metallicFactor = src.metallic;
-      m.pbrMetallicRoughness.roughnessFactor = src.roughness;
-      gltfMaterialOf[mi] = int(model.materials.size());
-      model.materials.push_back(m);
-    }
-    tinygltf::Accessor idx;
-    idx.bufferView = indexView;
-    idx.byteOffset = run.firstTriangle * 12;
-    idx.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
-    idx.type = TINYGLTF_TYPE_SCALAR;
-    idx.count = run.triangleCount * 3;
-    model.accessors.push_back(idx);
-    tinygltf::Primitive prim;
-    prim.attributes["POSITION"] = 0;
-    if (normalAccessor >= 0) prim.attributes["NORMAL"] = normalAccessor;
-    prim.indices = int(model.accessors.size()) - 1;
-    prim.material = gltfMaterialOf[mi];
-    prim.mode = TINYGLTF_MODE_TRIANGLES;
-    gm.primitives.push_back(prim);
+tinygltf::Model buildModel(const mesh::Mesh& mesh, const WriteOptions& options, size_t* byteLength) {
+  *byteLength = 0;
+  tinygltf::Model model;
+  model.asset.version = "2.0";
+  model.asset.generator = options.generator;
+  tinygltf::Scene scene;
+  scene.name = "sdfkit";
+  if (mesh.triangleCount() == 0 || mesh.positions.empty()) {
+    model.scenes.push_back(scene);
+    model.defaultScene = 0;
+    return model;
   }
-  model.meshes.push_back(gm);
+  // The buffer holds positions, normals, indices (in that order). Its bytes are streamed by
+  // writeBufferBytes(); here it only needs the right size for the layout.
+  const size_t nv = mesh.positions.size();
+  const bool normals = options.writeNormals && mesh.normals.size() == nv;
+  *byteLength = nv * 12 * (normals ? 2 : 1) + mesh.indices.size() * 4;
+  model.buffers.push_back(tinygltf::Buffer());
+  int indexView = -1;
+  const int normalAccessor = addPlainViews(model, mesh, normals, indexView);
+  model.meshes.push_back(materialPrimitives(model, mesh, mesh::materialRuns(mesh), PrimitiveLayout{indexView, 4, normalAccessor, -1}));
   tinygltf::Node node;
   node.mesh = 0;
   node.name = "sdf";
@@ -469,46 +493,11 @@ std::pair<int, int> addCompactAccessors(tinygltf::Model& model, const CompactVie
   return {normal, color};
 }
 
-/// One primitive per material run, each with its index accessor into the one index view; a
-/// material is added the first time a run uses it. With vertex colours the base colour comes
-/// from COLOR_0 (glTF multiplies the two), so the factor is white.
 tinygltf::Mesh compactPrimitives(tinygltf::Model& model, const mesh::Mesh& input,
                                  const std::vector<mesh::MaterialRun>& runs, const CompactViews& cv, int normalAccessor,
                                  int colorAccessor) {
-  tinygltf::Mesh gm;
-  gm.name = "sdf";
-  const size_t indexStride = cv.views[size_t(cv.index)].stride;
-  std::vector<int> gltfMaterialOf(input.materials.size() + 1, -1);
-  for (const mesh::MaterialRun& run : runs) {
-    size_t mi = run.material >= 0 && size_t(run.material) < input.materials.size() ? size_t(run.material) : 0;
-    if (gltfMaterialOf[mi] < 0) {
-      const Material src = input.materials.empty() ? Material{"default"} : input.materials[mi];
-      tinygltf::Material m;
-      m.name = src.name;
-      if (colorAccessor >= 0) m.pbrMetallicRoughness.baseColorFactor = {1.0, 1.0, 1.0, 1.0};
-      else m.pbrMetallicRoughness.baseColorFactor = {src.baseColor.x, src.baseColor.y, src.baseColor.z, 1.0};
-      m.pbrMetallicRoughness.metallicFactor = src.metallic;
-      m.pbrMetallicRoughness.roughnessFactor = src.roughness;
-      gltfMaterialOf[mi] = int(model.materials.size());
-      model.materials.push_back(m);
-    }
-    tinygltf::Accessor ia;
-    ia.bufferView = cv.index;
-    ia.byteOffset = run.firstTriangle * 3 * indexStride;
-    ia.componentType = indexStride == 2 ? TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT : TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
-    ia.type = TINYGLTF_TYPE_SCALAR;
-    ia.count = run.triangleCount * 3;
-    model.accessors.push_back(ia);
-    tinygltf::Primitive prim;
-    prim.attributes["POSITION"] = 0;
-    if (normalAccessor >= 0) prim.attributes["NORMAL"] = normalAccessor;
-    if (colorAccessor >= 0) prim.attributes["COLOR_0"] = colorAccessor;
-    prim.indices = int(model.accessors.size()) - 1;
-    prim.material = gltfMaterialOf[mi];
-    prim.mode = TINYGLTF_MODE_TRIANGLES;
-    gm.primitives.push_back(prim);
-  }
-  return gm;
+  return materialPrimitives(model, input, runs,
+                            PrimitiveLayout{cv.index, cv.views[size_t(cv.index)].stride, normalAccessor, colorAccessor});
 }
 
 /// The whole compact model: buffers, views, accessors, materials, the mesh, and one node that
