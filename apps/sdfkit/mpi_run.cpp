@@ -69,19 +69,10 @@ struct MpiSession {
   ~MpiSession() { MPI_Finalize(); }
 };
 
-}  // namespace
-
-int runMeshMpi(const MeshArgs& a) {
-  MpiSession session;
-  int rank = 0, ranks = 1;
-  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
-  MPI_Comm_size(MPI_COMM_WORLD, &ranks);
-  Stopwatch clock;
-  // Each rank's outcome: its report, or its error (kind and message).
-  json mine;
-  const bool folder = isPartsFolder(a.output);
-  // One merged file: the parts go to a folder next to it, removed after the merge.
-  const std::string partsFolder = folder ? a.output : a.output + ".parts/";
+/// This rank's share: its tiles meshed into the parts folder. Its report, or its error (kind
+/// and message), as JSON for rank 0.
+json meshRankTiles(const MeshArgs& a, int rank, int ranks, const std::string& partsFolder, bool folder,
+                   const Stopwatch& clock) {
   try {
     if (a.tile) throw Error(ErrorKind::InvalidInput, "--tile: under mpirun the ranks share the tiles; omit --tile");
     MeshOptions o;
@@ -114,7 +105,7 @@ int runMeshMpi(const MeshArgs& a) {
       const std::string own = tiledThinFeatureWarning(r.thinDetected);
       r.warnings.erase(std::remove(r.warnings.begin(), r.warnings.end(), own), r.warnings.end());
     }
-    mine = {{"rank", rank},
+    return {{"rank", rank},
             {"ok", true},
             {"tiles", run.only},
             {"triangles", r.triangles},
@@ -123,54 +114,73 @@ int runMeshMpi(const MeshArgs& a) {
             {"thin_features_detected", r.thinDetected},
             {"warnings", r.warnings}};
   } catch (const Error& e) {
-    mine = {{"rank", rank}, {"ok", false}, {"kind", int(e.kind())}, {"message", cliMessage(e)}};
+    return {{"rank", rank}, {"ok", false}, {"kind", int(e.kind())}, {"message", cliMessage(e)}};
   }
-  const std::vector<std::string> reports = gatherStrings(mine.dump(), rank, ranks);
+}
+
+/// Rank 0: the ranks' reports checked (the first failing rank's exit code), their warnings
+/// merged, and the parts merged into the output. Returns the job's exit code.
+int mergeRanks(const MeshArgs& a, const std::vector<std::string>& reports, int ranks, const std::string& partsFolder,
+               bool folder, const Stopwatch& clock) {
   int code = 0;
-  if (rank == 0) {
-    json ranksJson = json::array();
-    std::vector<std::string> warnings;
-    uint64_t thin = 0;
-    for (const std::string& s : reports) {
-      json j = json::parse(s);
-      if (!j.at("ok").get<bool>()) {
-        std::cerr << "sdfkit: error: rank " << j.at("rank").get<int>() << ": " << j.at("message").get<std::string>() << "\n";
-        if (code == 0) code = exitCodeFor(ErrorKind(j.at("kind").get<int>()));
-      } else {
-        thin += j.at("thin_features_detected").get<uint64_t>();
-        for (const auto& w : j.at("warnings"))
-          if (std::find(warnings.begin(), warnings.end(), w.get<std::string>()) == warnings.end())
-            warnings.push_back(w.get<std::string>());
-      }
-      ranksJson.push_back(j);
+  json ranksJson = json::array();
+  std::vector<std::string> warnings;
+  uint64_t thin = 0;
+  for (const std::string& s : reports) {
+    json j = json::parse(s);
+    if (!j.at("ok").get<bool>()) {
+      std::cerr << "sdfkit: error: rank " << j.at("rank").get<int>() << ": " << j.at("message").get<std::string>() << "\n";
+      if (code == 0) code = exitCodeFor(ErrorKind(j.at("kind").get<int>()));
+    } else {
+      thin += j.at("thin_features_detected").get<uint64_t>();
+      for (const auto& w : j.at("warnings"))
+        if (std::find(warnings.begin(), warnings.end(), w.get<std::string>()) == warnings.end())
+          warnings.push_back(w.get<std::string>());
     }
-    if (thin > 0) warnings.push_back(tiledThinFeatureWarning(thin));
-    if (code == 0) {
-      try {
-        SaveOptions save;
-        save.binary = !a.asciiOutput;
-        TiledReport merged = mergeParts(partsFolder, folder ? "" : a.output, save);
-        if (!folder) {
-          std::error_code ec;
-          fs::remove_all(partsFolder, ec);
-          merged.output = a.output;
-          merged.folder = false;
-        }
-        merged.totalSeconds = clock.seconds();
-        printWarnings(warnings);
-        json out = json::parse(toJson(merged));
-        out["ranks"] = ranksJson;
-        out["rank_count"] = ranks;
-        if (a.json) std::cout << out.dump(1) << "\n";
-        else
-          std::printf("wrote %s: %zu tiles over %d ranks, %s triangles, %.3f s\n", a.output.c_str(), merged.parts.size(), ranks,
-                      withCommas(merged.triangles).c_str(), merged.totalSeconds);
-      } catch (const Error& e) {
-        std::cerr << "sdfkit: error: " << cliMessage(e) << "\n";
-        code = exitCodeFor(e.kind());
-      }
-    }
+    ranksJson.push_back(j);
   }
+  if (thin > 0) warnings.push_back(tiledThinFeatureWarning(thin));
+  if (code != 0) return code;
+  try {
+    SaveOptions save;
+    save.binary = !a.asciiOutput;
+    TiledReport merged = mergeParts(partsFolder, folder ? "" : a.output, save);
+    if (!folder) {
+      std::error_code ec;
+      fs::remove_all(partsFolder, ec);
+      merged.output = a.output;
+      merged.folder = false;
+    }
+    merged.totalSeconds = clock.seconds();
+    printWarnings(warnings);
+    json out = json::parse(toJson(merged));
+    out["ranks"] = ranksJson;
+    out["rank_count"] = ranks;
+    if (a.json) std::cout << out.dump(1) << "\n";
+    else
+      std::printf("wrote %s: %zu tiles over %d ranks, %s triangles, %.3f s\n", a.output.c_str(), merged.parts.size(), ranks,
+                  withCommas(merged.triangles).c_str(), merged.totalSeconds);
+  } catch (const Error& e) {
+    std::cerr << "sdfkit: error: " << cliMessage(e) << "\n";
+    return exitCodeFor(e.kind());
+  }
+  return 0;
+}
+
+}  // namespace
+
+int runMeshMpi(const MeshArgs& a) {
+  MpiSession session;
+  int rank = 0, ranks = 1;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &ranks);
+  Stopwatch clock;
+  const bool folder = isPartsFolder(a.output);
+  // One merged file: the parts go to a folder next to it, removed after the merge.
+  const std::string partsFolder = folder ? a.output : a.output + ".parts/";
+  const json mine = meshRankTiles(a, rank, ranks, partsFolder, folder, clock);
+  const std::vector<std::string> reports = gatherStrings(mine.dump(), rank, ranks);
+  int code = rank == 0 ? mergeRanks(a, reports, ranks, partsFolder, folder, clock) : 0;
   MPI_Bcast(&code, 1, MPI_INT, 0, MPI_COMM_WORLD);
   std::cout.flush();
   return code;
