@@ -122,13 +122,9 @@ TriangleIndex localIndexAround(const Mesh& m, const std::vector<TrianglePair>& p
   // The region's cubes as a dense box of flags (when not too large) for the test of every
   // triangle below; else binary searches.
   int64_t rlo[3] = {INT64_MAX, INT64_MAX, INT64_MAX}, rhi[3] = {INT64_MIN, INT64_MIN, INT64_MIN};
-  const int64_t bias = int64_t(1) << 20;
-  auto coordsOf = [&](uint64_t k, int64_t c[3]) {
-    c[0] = int64_t(k >> 42) - bias, c[1] = int64_t((k >> 21) & 0x1fffff) - bias, c[2] = int64_t(k & 0x1fffff) - bias;
-  };
   for (uint64_t k : region) {
     int64_t c[3];
-    coordsOf(k, c);
+    TriangleIndex::regionCoords(k, c);
     for (int a = 0; a < 3; ++a) rlo[a] = std::min(rlo[a], c[a]), rhi[a] = std::max(rhi[a], c[a]);
   }
   const int64_t rn[3] = {rhi[0] - rlo[0] + 1, rhi[1] - rlo[1] + 1, rhi[2] - rlo[2] + 1};
@@ -137,7 +133,7 @@ TriangleIndex localIndexAround(const Mesh& m, const std::vector<TrianglePair>& p
     dense.assign(size_t(rn[0] * rn[1] * rn[2]), 0);
     for (uint64_t k : region) {
       int64_t c[3];
-      coordsOf(k, c);
+      TriangleIndex::regionCoords(k, c);
       dense[size_t(((c[0] - rlo[0]) * rn[1] + (c[1] - rlo[1])) * rn[2] + (c[2] - rlo[2]))] = 1;
     }
   }

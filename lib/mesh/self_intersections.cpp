@@ -234,11 +234,11 @@ void sortPairs(std::vector<TrianglePair>& out) {
 
 }  // namespace
 
-TriangleIndex::TriangleIndex(const Mesh& m, double margin) : TriangleIndex(m, std::vector<uint32_t>(), margin, true) {}
+TriangleIndex::TriangleIndex(const Mesh& m) : TriangleIndex(m, std::vector<uint32_t>(), true) {}
 
-TriangleIndex::TriangleIndex(const Mesh& m, const std::vector<uint32_t>& subset) : TriangleIndex(m, subset, 0.0, false) {}
+TriangleIndex::TriangleIndex(const Mesh& m, const std::vector<uint32_t>& subset) : TriangleIndex(m, subset, false) {}
 
-TriangleIndex::TriangleIndex(const Mesh& m, const std::vector<uint32_t>& subset, double margin, bool everything) : margin_(margin) {
+TriangleIndex::TriangleIndex(const Mesh& m, const std::vector<uint32_t>& subset, bool everything) {
   const size_t nt = m.triangleCount();
   // A local index keeps the boxes of its own triangles only (box_ is read by allPairs, which a
   // local index does not serve).
@@ -249,22 +249,21 @@ TriangleIndex::TriangleIndex(const Mesh& m, const std::vector<uint32_t>& subset,
     return everything ? box_[t] : localBox[size_t(std::lower_bound(subset.begin(), subset.end(), uint32_t(t)) - subset.begin())];
   };
   const size_t nIdx = everything ? nt : subset.size();
-  tbb::combinable<double> extent([] { return 0.0; });
+  tbb::combinable<double> extentSum([] { return 0.0; });
   sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, nIdx, 4096), [&](const tbb::blocked_range<size_t>& r) {
-    double& e = extent.local();
+    double& e = extentSum.local();
     for (size_t i = r.begin(); i < r.end(); ++i) {
       const size_t t = everything ? i : subset[i];
       Box& b = boxAt(t);
       b = boxOf(m, uint32_t(t));
-      const Vec3f d = b.hi - b.lo;
-      e += double(std::max(d.x, std::max(d.y, d.z)));
+      e += extent(b);
     }
   });
   const Aabb all = boundsOf(m);
   origin_ = all.min;
   const Vec3 span = all.max - all.min;
   const double maxSpan = std::max(span.x, std::max(span.y, span.z));
-  const double meanExtent = nIdx ? extent.combine([](double x, double y) { return x + y; }) / double(nIdx) : 0.0;
+  const double meanExtent = nIdx ? extentSum.combine([](double x, double y) { return x + y; }) / double(nIdx) : 0.0;
   cell_ = std::max({2.0 * meanExtent, maxSpan / double(1 << 20), 1e-30});
   // Triangles no larger than a cell are filed once, by the cell of their centre; two of them
   // whose boxes overlap have centres at most a cell apart on each axis. Larger ones are listed.
@@ -272,10 +271,9 @@ TriangleIndex::TriangleIndex(const Mesh& m, const std::vector<uint32_t>& subset,
   filed.reserve(nIdx);
   for (size_t i = 0; i < nIdx; ++i) {
     const size_t t = everything ? i : subset[i];
-    const Box& b = everything ? box_[t] : localBox[i];
-    const Vec3f d = b.hi - b.lo;
-    if (double(std::max(d.x, std::max(d.y, d.z))) > cell_) big_.push_back(uint32_t(t));
-    else filed.emplace_back(keyOf(0.5 * (Vec3(b.lo) + Vec3(b.hi))), uint32_t(t));
+    const uint64_t key = filingKey(everything ? box_[t] : localBox[i]);
+    if (key == kBig) big_.push_back(uint32_t(t));
+    else filed.emplace_back(key, uint32_t(t));
   }
   sdfkit::core::parallelSort(filed.begin(), filed.end());
   order_.resize(filed.size());
@@ -295,17 +293,14 @@ TriangleIndex::TriangleIndex(const Mesh& m, const std::vector<uint32_t>& subset,
   coarse.reserve(big_.size());
   for (uint32_t t : big_) {
     const Box& b = boxAt(t);
-    const Vec3f d = b.hi - b.lo;
-    const double e = double(std::max(d.x, std::max(d.y, d.z)));
     int k = 1;
-    while (k < 40 && std::ldexp(cell_, k) < e) ++k;
-    const double size = std::ldexp(cell_, k);
-    const Vec3 c = 0.5 * (Vec3(b.lo) + Vec3(b.hi));
-    coarse.emplace_back(k, (coarseCoord(c.x, 0, size) << 42) | (coarseCoord(c.y, 1, size) << 21) | coarseCoord(c.z, 2, size), t);
+    while (k < 40 && std::ldexp(cell_, k) < extent(b)) ++k;
+    coarse.emplace_back(k, keyOf(0.5 * (Vec3(b.lo) + Vec3(b.hi)), std::ldexp(cell_, k)), t);
   }
   std::sort(coarse.begin(), coarse.end());
   for (const auto& [k, key, t] : coarse) {
-    if (levels_.empty() || levels_.back().k != k) levels_.push_back(Level{k, std::ldexp(cell_, k), {}, {}, {}});
+    const double size = std::ldexp(cell_, k);
+    if (levels_.empty() || levels_.back().size != size) levels_.push_back(Level{size, {}, {}, {}});
     Level& l = levels_.back();
     if (l.key.empty() || l.key.back() != key) l.key.push_back(key), l.start.push_back(uint32_t(l.tris.size()));
     l.tris.push_back(t);
@@ -313,20 +308,33 @@ TriangleIndex::TriangleIndex(const Mesh& m, const std::vector<uint32_t>& subset,
   for (Level& l : levels_) l.start.push_back(uint32_t(l.tris.size()));
 }
 
-uint64_t TriangleIndex::coarseCoord(double x, int a, double size) const {
-  const double c = std::floor((x - origin_[a]) / size) + 1.0;
-  return uint64_t(std::clamp(c, 0.0, double((1 << 21) - 1)));
-}
-
-uint64_t TriangleIndex::keyOf(const Vec3& p) const {
+uint64_t TriangleIndex::keyOf(const Vec3& p, double size) const {
   uint64_t k = 0;
-  for (int a = 0; a < 3; ++a) k = (k << 21) | coord(p[a], a);
+  for (int a = 0; a < 3; ++a) k = (k << 21) | coord(p[a], a, size);
   return k;
 }
 
-uint64_t TriangleIndex::coord(double x, int a) const {
-  const double c = std::floor((x - origin_[a]) / cell_) + 1.0;  // +1: room for a neighbour below
+uint64_t TriangleIndex::coord(double x, int a, double size) const {
+  const double c = std::floor((x - origin_[a]) / size) + 1.0;  // +1: room for a neighbour below
   return uint64_t(std::clamp(c, 0.0, double((1 << 21) - 1)));
+}
+
+double TriangleIndex::extent(const Box& b) {
+  const Vec3f d = b.hi - b.lo;
+  return double(std::max(d.x, std::max(d.y, d.z)));
+}
+
+uint64_t TriangleIndex::filingKey(const Box& b) const {
+  return extent(b) > cell_ ? kBig : keyOf(0.5 * (Vec3(b.lo) + Vec3(b.hi)), cell_);
+}
+
+template <class F>
+void TriangleIndex::forEachCellNear(const Box& q, double grow, double size, F&& f) const {
+  uint64_t lo[3], hi[3];
+  for (int a = 0; a < 3; ++a) lo[a] = coord(double(q.lo[a]) - grow, a, size), hi[a] = coord(double(q.hi[a]) + grow, a, size);
+  for (uint64_t x = lo[0]; x <= hi[0]; ++x)
+    for (uint64_t y = lo[1]; y <= hi[1]; ++y)
+      for (uint64_t z = lo[2]; z <= hi[2]; ++z) f((x << 42) | (y << 21) | z);
 }
 
 int64_t TriangleIndex::findCell(uint64_t key) const {
@@ -354,30 +362,18 @@ void TriangleIndex::candidates(const Box& q, double margin, std::vector<uint32_t
           if (!std::binary_search(region_.begin(), region_.end(), regionKey(x, y, z))) incomplete_ = true;
   }
   // Filed centres within the query box grown by half a cell and the margin.
-  const double g = 0.5 * cell_ + margin;
-  uint64_t lo[3], hi[3];
-  for (int a = 0; a < 3; ++a) lo[a] = coord(double(q.lo[a]) - g, a), hi[a] = coord(double(q.hi[a]) + g, a);
-  for (uint64_t x = lo[0]; x <= hi[0]; ++x)
-    for (uint64_t y = lo[1]; y <= hi[1]; ++y)
-      for (uint64_t z = lo[2]; z <= hi[2]; ++z) {
-        const int64_t c = findCell((x << 42) | (y << 21) | z);
-        if (c < 0) continue;
-        out.insert(out.end(), order_.begin() + cellStart_[size_t(c)], order_.begin() + cellStart_[size_t(c) + 1]);
-      }
+  forEachCellNear(q, 0.5 * cell_ + margin, cell_, [&](uint64_t key) {
+    const int64_t c = findCell(key);
+    if (c >= 0) out.insert(out.end(), order_.begin() + cellStart_[size_t(c)], order_.begin() + cellStart_[size_t(c) + 1]);
+  });
   // The larger ones: at each level, filed centres within the query box grown by half a level cell.
-  for (const Level& l : levels_) {
-    const double gl = 0.5 * l.size + margin;
-    for (int a = 0; a < 3; ++a) lo[a] = coarseCoord(double(q.lo[a]) - gl, a, l.size), hi[a] = coarseCoord(double(q.hi[a]) + gl, a, l.size);
-    for (uint64_t x = lo[0]; x <= hi[0]; ++x)
-      for (uint64_t y = lo[1]; y <= hi[1]; ++y)
-        for (uint64_t z = lo[2]; z <= hi[2]; ++z) {
-          const uint64_t key = (x << 42) | (y << 21) | z;
-          auto it = std::lower_bound(l.key.begin(), l.key.end(), key);
-          if (it == l.key.end() || *it != key) continue;
-          const size_t c = size_t(it - l.key.begin());
-          out.insert(out.end(), l.tris.begin() + l.start[c], l.tris.begin() + l.start[c + 1]);
-        }
-  }
+  for (const Level& l : levels_)
+    forEachCellNear(q, 0.5 * l.size + margin, l.size, [&](uint64_t key) {
+      auto it = std::lower_bound(l.key.begin(), l.key.end(), key);
+      if (it == l.key.end() || *it != key) return;
+      const size_t c = size_t(it - l.key.begin());
+      out.insert(out.end(), l.tris.begin() + l.start[c], l.tris.begin() + l.start[c + 1]);
+    });
 }
 
 std::vector<TrianglePair> TriangleIndex::allPairs(const Mesh& m) const {
@@ -442,11 +438,7 @@ std::vector<TrianglePair> TriangleIndex::allPairs(const Mesh& m) const {
 bool TriangleIndex::isBig(uint32_t t) const { return std::binary_search(big_.begin(), big_.end(), t); }
 
 void TriangleIndex::Changed::add(const Mesh& m, uint32_t t) {
-  const Box b = boxOf(m, t);
-  const Vec3f d = b.hi - b.lo;
-  const uint64_t key = double(std::max(d.x, std::max(d.y, d.z))) > index_->cell_
-                           ? kBig
-                           : index_->keyOf(0.5 * (Vec3(b.lo) + Vec3(b.hi)));
+  const uint64_t key = index_->filingKey(boxOf(m, t));
   auto [it, first] = where_.emplace(t, key);
   if (!first) {
     if (it->second == key) return;  // filed there already
@@ -475,14 +467,10 @@ std::vector<TrianglePair> TriangleIndex::pairsOf(const Mesh& m, const std::vecto
     cand.clear();
     candidates(ba, margin, cand);
     if (changed.size()) {
-      uint64_t lo[3], hi[3];
-      for (int k = 0; k < 3; ++k) lo[k] = coord(double(ba.lo[k]) - g, k), hi[k] = coord(double(ba.hi[k]) + g, k);
-      for (uint64_t x = lo[0]; x <= hi[0]; ++x)
-        for (uint64_t y = lo[1]; y <= hi[1]; ++y)
-          for (uint64_t z = lo[2]; z <= hi[2]; ++z) {
-            auto it = changed.cells_.find((x << 42) | (y << 21) | z);
-            if (it != changed.cells_.end()) cand.insert(cand.end(), it->second.begin(), it->second.end());
-          }
+      forEachCellNear(ba, g, cell_, [&](uint64_t key) {
+        auto it = changed.cells_.find(key);
+        if (it != changed.cells_.end()) cand.insert(cand.end(), it->second.begin(), it->second.end());
+      });
       cand.insert(cand.end(), changed.big_.begin(), changed.big_.end());
     }
     for (uint32_t b : cand) {

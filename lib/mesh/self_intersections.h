@@ -46,11 +46,11 @@ struct Box {
 };
 
 /// The candidate structure: triangles filed by the grid cell of their box centre (cells of twice
-/// the mean triangle size), larger triangles in a list. Built once for a mesh; `margin` (world
-/// units) lets later queries stay exact after vertices moved by up to that much.
+/// the mean triangle size), larger triangles by size class (cells of 2^k cells). Built once for a
+/// mesh; queries pass a margin that keeps them exact after vertices moved (pairsOf).
 class TriangleIndex {
  public:
-  explicit TriangleIndex(const Mesh& mesh, double margin = 0.0);
+  explicit TriangleIndex(const Mesh& mesh);
   /// Only the triangles in `subset` (sorted) are filed: queries return no other (a local index,
   /// for a repair whose result is verified on the whole mesh afterwards).
   TriangleIndex(const Mesh& mesh, const std::vector<uint32_t>& subset);
@@ -62,10 +62,15 @@ class TriangleIndex {
   /// The region cube holding coordinate x (invCoarse = 1 / coarse): the one function the repair
   /// files triangles with and queries test the region with (any monotone function keeps a
   /// query's overlaps inside the cubes it tests, as long as both sides use the same one).
+  static constexpr int64_t kRegionBias = int64_t(1) << 20;
   static int64_t regionCoord(double x, double invCoarse) { return int64_t(std::floor(x * invCoarse)); }
   static uint64_t regionKey(int64_t x, int64_t y, int64_t z) {
-    const int64_t b = int64_t(1) << 20;
-    return (uint64_t(x + b) << 42) | (uint64_t(y + b) << 21) | uint64_t(z + b);
+    return (uint64_t(x + kRegionBias) << 42) | (uint64_t(y + kRegionBias) << 21) | uint64_t(z + kRegionBias);
+  }
+  /// The cube coordinates of a regionKey.
+  static void regionCoords(uint64_t key, int64_t c[3]) {
+    c[0] = int64_t(key >> 42) - kRegionBias, c[1] = int64_t((key >> 21) & 0x1fffff) - kRegionBias;
+    c[2] = int64_t(key & 0x1fffff) - kRegionBias;
   }
   /// Every intersecting pair of the mesh as indexed (vertices not moved since).
   std::vector<TrianglePair> allPairs(const Mesh& mesh) const;
@@ -81,7 +86,6 @@ class TriangleIndex {
 
    private:
     friend class TriangleIndex;
-    static constexpr uint64_t kBig = ~uint64_t(0);
     const TriangleIndex* index_;
     std::unordered_map<uint64_t, std::vector<uint32_t>> cells_;  // cell key -> triangles filed there
     std::vector<uint32_t> big_;                                  // larger than a cell when added
@@ -95,16 +99,23 @@ class TriangleIndex {
                                     double margin) const;
 
  private:
-  TriangleIndex(const Mesh& mesh, const std::vector<uint32_t>& subset, double margin, bool all);
+  static constexpr uint64_t kBig = ~uint64_t(0);  // filingKey of a triangle larger than a cell
+  TriangleIndex(const Mesh& mesh, const std::vector<uint32_t>& subset, bool all);
   static Box boxOf(const Mesh& m, uint32_t t);
-  uint64_t coord(double x, int axis) const;
-  uint64_t coarseCoord(double x, int axis, double size) const;
-  uint64_t keyOf(const Vec3& p) const;
+  static double extent(const Box& b);  // the box's largest side
+  /// Grid coordinate of x on an axis, for cells of `size` (cell_, or a size class's).
+  uint64_t coord(double x, int axis, double size) const;
+  uint64_t keyOf(const Vec3& p, double size) const;
+  /// Where a triangle with box b is filed: the cell of its centre, or kBig.
+  uint64_t filingKey(const Box& b) const;
+  /// f(key) for every cell (of `size`) whose centre-filed triangles may overlap q grown by `grow`.
+  template <class F>
+  void forEachCellNear(const Box& q, double grow, double size, F&& f) const;
   int64_t findCell(uint64_t key) const;
   bool isBig(uint32_t t) const;
   /// Triangles that may overlap box q: filed in the cells near it, and the large ones.
   void candidates(const Box& q, double margin, std::vector<uint32_t>& out) const;
-  double margin_ = 0.0, cell_ = 1.0;
+  double cell_ = 1.0;
   Vec3 origin_{0.0};
   std::vector<Box> box_;              // per triangle, at indexing
   std::vector<uint32_t> order_;       // filed triangles by cell
@@ -113,9 +124,8 @@ class TriangleIndex {
   std::vector<uint32_t> cellStart_;   // into order_, one more than cellKey_
   std::vector<uint32_t> big_;         // sorted: the triangles larger than a cell
   struct Level {                      // big_ by size: no larger than 2^k cells, filed by centre
-    int k;
     double size;                      // 2^k cell_
-    std::vector<uint64_t> key;        // sorted cell keys (coarseCoord)
+    std::vector<uint64_t> key;        // sorted cell keys (keyOf at this size)
     std::vector<uint32_t> start;      // into tris, one more than key
     std::vector<uint32_t> tris;
   };

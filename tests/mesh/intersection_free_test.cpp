@@ -42,6 +42,27 @@ mesh::Mesh weldedByPosition(const mesh::Mesh& m, size_t* distinct) {
   return w;
 }
 
+/// A dc mesh as the mesher makes it before its repair (so that there are pairs to find), and the
+/// voxel size it was sampled at.
+mesh::Mesh unrepairedDcMesh(const sdf::Scene& scene, const eval::Program& program, const SampleOptions& so, double* h) {
+  Sampled s = sample(scene, program, so);
+  mesh::ContourOptions co;
+  co.repairIntersections = false;
+  co.clipBoundsWS = s.report.boundsWS;
+  *h = s.report.voxelSize;
+  return mesh::contourLevelSet(std::move(s.levelSet), &program, mesh::ContourMethod::DualContouring, co);
+}
+
+/// The same pairs in the same order; else the first difference.
+::testing::AssertionResult samePairs(const std::vector<mesh::TrianglePair>& a, const std::vector<mesh::TrianglePair>& b) {
+  if (a.size() != b.size()) return ::testing::AssertionFailure() << a.size() << " pairs against " << b.size();
+  for (size_t i = 0; i < a.size(); ++i)
+    if (a[i].a != b[i].a || a[i].b != b[i].b)
+      return ::testing::AssertionFailure() << "pair " << i << ": (" << a[i].a << ", " << a[i].b << ") against ("
+                                           << b[i].a << ", " << b[i].b << ")";
+  return ::testing::AssertionSuccess();
+}
+
 using Case = std::tuple<std::string, std::string, int>;  // scene, method, resolution
 
 class IntersectionFree : public ::testing::TestWithParam<Case> {};
@@ -104,21 +125,12 @@ TEST(LatticeCheck, FindsTheSamePairsAsTheIndexOnUnrepairedDcMeshes) {
         SampleOptions so;
         so.resolution = res;
         so.halfWidth = hw;
-        Sampled s = sample(scene, program, so);
-        mesh::ContourOptions co;
-        co.repairIntersections = false;
-        co.clipBoundsWS = s.report.boundsWS;
-        const double h = s.report.voxelSize;
-        const mesh::Mesh m = mesh::contourLevelSet(std::move(s.levelSet), &program, mesh::ContourMethod::DualContouring, co);
+        double h = 0.0;
+        const mesh::Mesh m = unrepairedDcMesh(scene, program, so, &h);
         mesh::LatticeCheckStats ls;
         const std::vector<mesh::TrianglePair> a = mesh::selfIntersectingPairsOnLattice(m, h, &ls);
-        const std::vector<mesh::TrianglePair> b = mesh::selfIntersectingPairs(m);
         const std::string what = name + " @" + std::to_string(res) + " hw " + std::to_string(hw);
-        ASSERT_EQ(a.size(), b.size()) << what;
-        for (size_t i = 0; i < a.size(); ++i) {
-          ASSERT_EQ(a[i].a, b[i].a) << what;
-          ASSERT_EQ(a[i].b, b[i].b) << what;
-        }
+        ASSERT_TRUE(samePairs(a, mesh::selfIntersectingPairs(m))) << what;
         pairs += a.size(), uncertified += ls.uncertifiedTriangles, triangles += m.triangleCount();
       }
   }
@@ -136,13 +148,9 @@ TEST(LatticeCheck, CertifiesFarFromTheOriginAsAtIt) {
   const eval::Program program = eval::compile(scene);
   SampleOptions so;
   so.voxelSize = 1.0 / 32.0;
-  Sampled s = sample(scene, program, so);
-  mesh::ContourOptions co;
-  co.repairIntersections = false;
-  co.clipBoundsWS = s.report.boundsWS;
-  const double h = s.report.voxelSize;
+  double h = 0.0;
+  mesh::Mesh m = unrepairedDcMesh(scene, program, so, &h);
   ASSERT_EQ(h, 1.0 / 32.0);
-  mesh::Mesh m = mesh::contourLevelSet(std::move(s.levelSet), &program, mesh::ContourMethod::DualContouring, co);
   const Vec3f offset(float(900000 * h), float(-900000 * h), float(524000 * h));
   for (Vec3f& p : m.positions) p = (p + offset) - offset;  // (exact: both are multiples of 2^-9)
   mesh::LatticeCheckStats near;
@@ -154,15 +162,8 @@ TEST(LatticeCheck, CertifiesFarFromTheOriginAsAtIt) {
   EXPECT_FALSE(far.fellBack);
   EXPECT_EQ(far.uncertifiedTriangles, near.uncertifiedTriangles);
   EXPECT_LT(far.uncertifiedTriangles, m.triangleCount() / 4);
-  const std::vector<mesh::TrianglePair> b = mesh::selfIntersectingPairs(m);
-  ASSERT_EQ(a.size(), b.size());
-  ASSERT_EQ(a.size(), nearPairs.size());
-  for (size_t i = 0; i < a.size(); ++i) {
-    ASSERT_EQ(a[i].a, b[i].a);
-    ASSERT_EQ(a[i].b, b[i].b);
-    ASSERT_EQ(a[i].a, nearPairs[i].a);
-    ASSERT_EQ(a[i].b, nearPairs[i].b);
-  }
+  ASSERT_TRUE(samePairs(a, mesh::selfIntersectingPairs(m)));
+  ASSERT_TRUE(samePairs(a, nearPairs));
   std::printf("far from the origin: %zu of %zu triangles uncertified, %zu pairs (at the origin the same)\n",
               far.uncertifiedTriangles, m.triangleCount(), a.size());
 }
@@ -170,18 +171,14 @@ TEST(LatticeCheck, CertifiesFarFromTheOriginAsAtIt) {
 // TriangleIndex::pairsOf after the kinds of change a repair makes, against a fresh index of the
 // changed mesh: vertices moved (their triangles added to a Changed), corners replaced (flips),
 // triangles larger than a cell before indexing (the size levels) and after (a Changed's list),
-// and one vertex moved without being filed again, covered by the margin.
+// and vertices moved without being filed again, covered by the margin.
 TEST(TriangleIndex, PairsOfAfterMovesFlipsAndLargeTriangles) {
   const sdf::Scene scene = sdfkit::loadScene(test::scenePath("gyroid.json"));
   const eval::Program program = eval::compile(scene);
   SampleOptions so;
   so.resolution = 48;
-  Sampled s = sample(scene, program, so);
-  mesh::ContourOptions co;
-  co.repairIntersections = false;
-  co.clipBoundsWS = s.report.boundsWS;
-  const double h = s.report.voxelSize;
-  mesh::Mesh m = mesh::contourLevelSet(std::move(s.levelSet), &program, mesh::ContourMethod::DualContouring, co);
+  double h = 0.0;
+  mesh::Mesh m = unrepairedDcMesh(scene, program, so, &h);
   const size_t nv = m.positions.size(), nt = m.triangleCount();
   ASSERT_GT(nt, 10000u);
   std::mt19937 rng(7);
@@ -223,33 +220,41 @@ TEST(TriangleIndex, PairsOfAfterMovesFlipsAndLargeTriangles) {
   }
   std::vector<uint32_t> all(nt);
   for (size_t t = 0; t < nt; ++t) all[t] = uint32_t(t);
-  auto same = [](const std::vector<mesh::TrianglePair>& a, const std::vector<mesh::TrianglePair>& b) {
-    if (a.size() != b.size()) return false;
-    for (size_t i = 0; i < a.size(); ++i)
-      if (a[i].a != b[i].a || a[i].b != b[i].b) return false;
-    return true;
-  };
   const std::vector<mesh::TrianglePair> expected = mesh::selfIntersectingPairs(m);
   EXPECT_GT(expected.size(), 1000u);  // the changes made many
-  EXPECT_TRUE(same(index.pairsOf(m, all, changed, 0.0), expected));
-  // A vertex moved again without being filed again (as the repair's trial moves, up to 4 voxels
-  // here so that its own fan folds): the margin covers it. Expected: a fresh index of the mesh.
-  std::uniform_real_distribution<float> far(float(-4.0 * h), float(4.0 * h));
-  size_t checked = 0;
-  for (int i = 0; i < 200; ++i) {
+  EXPECT_TRUE(samePairs(index.pairsOf(m, all, changed, 0.0), expected));
+  // A vertex moved again without being filed again (as the repair's trial moves): the margin
+  // covers it. Expected: a fresh index of the mesh. Large trial moves (up to 4 voxels, so that the
+  // vertex's own fan folds) of any vertex; and small ones (up to 3/4 voxel) of vertices moved far
+  // (up to 6 voxels) and filed again first, whose triangles are filed near where they are now
+  // only in the Changed.
+  std::vector<uint32_t> movedFar;
+  std::uniform_real_distribution<float> farOffset(float(-6.0 * h), float(6.0 * h));
+  for (int i = 0; i < 300; ++i) {
     const uint32_t v = vertex();
-    const Vec3f d(far(rng), far(rng), far(rng));
+    m.positions[v] += Vec3f(farOffset(rng), farOffset(rng), farOffset(rng));
+    for (size_t t = 0; t < nt; ++t)
+      if (m.indices[3 * t] == v || m.indices[3 * t + 1] == v || m.indices[3 * t + 2] == v) changed.add(m, uint32_t(t));
+    movedFar.push_back(v);
+  }
+  std::uniform_real_distribution<float> large(float(-4.0 * h), float(4.0 * h)), small(float(-0.75 * h), float(0.75 * h));
+  size_t checked = 0;
+  for (int i = 0; i < 400; ++i) {
+    const bool trialOfFar = i % 2 == 1;
+    const uint32_t v = trialOfFar ? movedFar[size_t(i / 2) % movedFar.size()] : vertex();
+    auto& dist = trialOfFar ? small : large;
+    const Vec3f d(dist(rng), dist(rng), dist(rng)), keep = m.positions[v];
     m.positions[v] += d;
     std::vector<uint32_t> only;
     for (size_t t = 0; t < nt; ++t)
       if (m.indices[3 * t] == v || m.indices[3 * t + 1] == v || m.indices[3 * t + 2] == v) only.push_back(uint32_t(t));
     const mesh::TriangleIndex fresh(m);
     const std::vector<mesh::TrianglePair> want = fresh.pairsOf(m, only, mesh::TriangleIndex::Changed(fresh), 0.0);
-    EXPECT_TRUE(same(index.pairsOf(m, only, changed, 2.0 * double(glm::length(d))), want)) << "vertex " << v;
+    EXPECT_TRUE(samePairs(index.pairsOf(m, only, changed, 2.0 * double(glm::length(d))), want)) << "vertex " << v;
     checked += want.size();
-    m.positions[v] -= d;
+    m.positions[v] = keep;
   }
-  std::printf("pairsOf: %zu pairs after the changes, %zu around the unfiled moves\n", expected.size(), checked);
+  std::printf("pairsOf: %zu pairs after the changes, %zu around the unfiled trial moves\n", expected.size(), checked);
 }
 
 // The same certificate against CGAL's own count (PMP::self_intersections, through
@@ -265,12 +270,8 @@ TEST(LatticeCheck, AgreesWithCgalOnUnrepairedDcMeshes) {
     for (int res : {56, 112}) {
       SampleOptions so;
       so.resolution = res;
-      Sampled s = sample(scene, program, so);
-      mesh::ContourOptions co;
-      co.repairIntersections = false;
-      co.clipBoundsWS = s.report.boundsWS;
-      const double h = s.report.voxelSize;
-      mesh::Mesh m = mesh::contourLevelSet(std::move(s.levelSet), &program, mesh::ContourMethod::DualContouring, co);
+      double h = 0.0;
+      mesh::Mesh m = unrepairedDcMesh(scene, program, so, &h);
       // Zero-area triangles removed (as sdfkit mesh does after the mesher): CGAL counts the faces
       // touching along a degenerate one where the check has one entry (t, t). Collapses keep
       // positions, so the vertices stay in their cells; the order changes only where they were.
@@ -287,12 +288,7 @@ TEST(LatticeCheck, AgreesWithCgalOnUnrepairedDcMeshes) {
       ASSERT_FALSE(t.selfIntersectionsCapped) << what;
       EXPECT_EQ(t.degenerateTriangles, 0u) << what;
       EXPECT_EQ(a.size(), t.selfIntersections) << what;
-      const std::vector<mesh::TrianglePair> b = mesh::selfIntersectingPairs(m);
-      ASSERT_EQ(a.size(), b.size()) << what;
-      for (size_t i = 0; i < a.size(); ++i) {
-        ASSERT_EQ(a[i].a, b[i].a) << what;
-        ASSERT_EQ(a[i].b, b[i].b) << what;
-      }
+      ASSERT_TRUE(samePairs(a, mesh::selfIntersectingPairs(m))) << what;
       pairs += a.size(), ++meshes;
     }
   }
