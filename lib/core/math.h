@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 
 namespace sdfkit {
@@ -11,6 +12,19 @@ namespace sdfkit {
 using Vec3 = glm::dvec3;
 using Vec3f = glm::vec3;
 using Mat3 = glm::dmat3;
+
+/// Set bits of x. Debian builds for baseline x86-64 (no POPCNT), where __builtin_popcount is a
+/// call into libgcc (1.4 % of a csg mesh job's samples at 512); the bit-parallel sum is inline.
+inline uint32_t popcount64(uint64_t x) {
+#if defined(__POPCNT__) || !defined(__x86_64__)
+  return uint32_t(__builtin_popcountll(x));
+#else
+  x = x - ((x >> 1) & 0x5555555555555555ull);
+  x = (x & 0x3333333333333333ull) + ((x >> 2) & 0x3333333333333333ull);
+  x = (x + (x >> 4)) & 0x0f0f0f0f0f0f0f0full;
+  return uint32_t((x * 0x0101010101010101ull) >> 56);
+#endif
+}
 
 /// The largest component.
 inline double maxComponent(const Vec3& v) { return std::max({v.x, v.y, v.z}); }

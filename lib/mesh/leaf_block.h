@@ -78,13 +78,13 @@ inline uint32_t crossingAt(const std::vector<LeafData>& leaves, const Neighbourh
     const int bit = lowIndex(axis, x, y, z);
     const uint64_t bits = L.lowBits[axis];
     if (!((bits >> bit) & 1u)) return kNone;
-    return L.crossingBase + L.ownCount + L.lowPrefix[axis] + uint32_t(__builtin_popcountll(bits & ((uint64_t(1) << bit) - 1u)));
+    return L.crossingBase + L.ownCount + L.lowPrefix[axis] + uint32_t(popcount64(bits & ((uint64_t(1) << bit) - 1u)));
   }
   const LeafData& L = leaves[size_t(l)];
   const int row = ((x & 7) << 3) | (y & 7), bit = 8 * axis + (z & 7);
   const uint32_t bits = L.rowBits[row];
   if (!((bits >> bit) & 1u)) return kNone;
-  return L.crossingBase + L.rowPrefix[row] + uint32_t(__builtin_popcount(bits & ((1u << bit) - 1u)));
+  return L.crossingBase + L.rowPrefix[row] + uint32_t(popcount64(bits & ((1u << bit) - 1u)));
 }
 
 /// Ids of the crossings on a cell's 12 edges (kNone where an edge has none); `next` is the

@@ -53,7 +53,7 @@ uint32_t numberOwnEdges(LeafData& L, const SignRows& S, const float* B, double h
       const uint32_t e[3] = {((n0 ^ S.N0(x + 1, y)) >> 1) & 0xffu, ((n0 ^ S.N0(x, y + 1)) >> 1) & 0xffu, ((n0 ^ (n0 >> 1)) >> 1) & 0xffu};
       L.rowPrefix[row] = uint16_t(count);
       L.rowBits[row] = e[0] | (e[1] << 8) | (e[2] << 16);
-      count += uint32_t(__builtin_popcount(L.rowBits[row]));
+      count += uint32_t(popcount64(L.rowBits[row]));
       // Same-sign edges whose ends are both within a voxel of the surface: possibly a
       // feature thinner than a voxel between them (checked at the midpoint, checkThin()).
       const uint32_t c0 = S.C0(x, y);
@@ -90,7 +90,7 @@ uint32_t numberLowEdges(LeafData& L, const Neighbourhood& N, const SignRows& S, 
       else for (int q = 0; q < 8; ++q) m |= uint64_t(((S.N0(p, q) ^ (S.N0(p, q) >> 1)) & 1u)) << q;  // z = -1 to 0
       L.lowBits[a] |= m << (p * 8);
     }
-    count += uint32_t(__builtin_popcountll(L.lowBits[a]));
+    count += uint32_t(popcount64(L.lowBits[a]));
   }
   return count;
 }

@@ -1,9 +1,12 @@
 #include <gtest/gtest.h>
 
+#include <bitset>
 #include <filesystem>
+#include <random>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/math.h"
 #include "test_util.h"
 
 using namespace sdfkit;
@@ -70,4 +73,18 @@ TEST(NearestName, SuggestsCloseNamesOnly) {
   EXPECT_EQ(nearestName("sphre", names, 4), "sphere");
   EXPECT_EQ(nearestName("smoth_union", names, 4), "smooth_union");
   EXPECT_EQ(nearestName("teapot", names, 4), "");
+}
+
+TEST(Popcount, CountsTheSetBitsOfEveryWidth) {
+  // The inline bit-parallel sum (baseline x86-64) against std::bitset, on edge cases and on
+  // random words of every density.
+  for (uint64_t x : {uint64_t(0), ~uint64_t(0), uint64_t(1), uint64_t(1) << 63, uint64_t(0x8000000080000001ull)})
+    EXPECT_EQ(popcount64(x), std::bitset<64>(x).count()) << x;
+  std::mt19937_64 rng(7);
+  for (int i = 0; i < 20000; ++i) {
+    uint64_t x = rng();
+    for (int k = i % 4; k > 0; --k) x &= rng();  // sparser words
+    if (i % 5 == 0) x = ~x;                       // denser ones
+    ASSERT_EQ(popcount64(x), std::bitset<64>(x).count()) << x;
+  }
 }
