@@ -112,40 +112,59 @@ void checkWritableTarget(const std::string& targetPath) {
     throw Error(ErrorKind::Io, targetPath + ": cannot write: is a directory");
 }
 
-void writeFileAtomically(const std::string& targetPath,
-                         const std::function<void(const std::string& tmpPath)>& write) {
-  checkWritableTarget(targetPath);
-  fs::path target(targetPath);
-  fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
-  removeStaleTemps(dir, target);
-  std::string tmpPath = (dir / tempName(target, long(getpid()))).string();
-  int slot = registerTemp(tmpPath);
-  try {
-    // The temporary exists (empty) before the writer runs, so every kill point below finds it.
-    const int fd = ::open(tmpPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
-    if (fd < 0) throw Error(ErrorKind::Io, targetPath + ": cannot write: " + std::strerror(errno));
-    ::close(fd);
-    killPoint("after-temp-open");
-    write(tmpPath);
+void writeFilesAtomically(const std::vector<std::string>& targetPaths,
+                          const std::function<void(const std::vector<std::string>& tmpPaths)>& write) {
+  std::vector<std::string> tmpPaths;
+  std::vector<int> slots;
+  auto removeTemps = [&] {
     std::error_code ec;
-    const auto size = fs::file_size(tmpPath, ec);
-    if (ec) throw Error(ErrorKind::Io, targetPath + ": cannot write: the writer produced no file");
-    if (std::getenv("SDFKIT_TEST_KILL_AT") && std::strcmp(std::getenv("SDFKIT_TEST_KILL_AT"), "mid-write") == 0) {
-      // A writer killed half-way: the temporary holds the first half of the bytes.
-      fs::resize_file(tmpPath, size / 2, ec);
-      killPoint("mid-write");
+    for (const std::string& t : tmpPaths) fs::remove(t, ec);
+    for (int slot : slots) unregisterTemp(slot);
+  };
+  try {
+    for (const std::string& targetPath : targetPaths) {
+      checkWritableTarget(targetPath);
+      fs::path target(targetPath);
+      fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
+      removeStaleTemps(dir, target);
+      tmpPaths.push_back((dir / tempName(target, long(getpid()))).string());
+      slots.push_back(registerTemp(tmpPaths.back()));
+      // The temporary exists (empty) before the writer runs, so every kill point below finds it.
+      const int fd = ::open(tmpPaths.back().c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+      if (fd < 0) throw Error(ErrorKind::Io, targetPath + ": cannot write: " + std::strerror(errno));
+      ::close(fd);
+    }
+    killPoint("after-temp-open");
+    write(tmpPaths);
+    const char* kill = std::getenv("SDFKIT_TEST_KILL_AT");
+    for (size_t i = 0; i < tmpPaths.size(); ++i) {
+      std::error_code ec;
+      const auto size = fs::file_size(tmpPaths[i], ec);
+      if (ec) throw Error(ErrorKind::Io, targetPaths[i] + ": cannot write: the writer produced no file");
+      if (i + 1 == tmpPaths.size() && kill && std::strcmp(kill, "mid-write") == 0) {
+        // A writer killed half-way: the last temporary holds the first half of its bytes.
+        fs::resize_file(tmpPaths[i], size / 2, ec);
+        killPoint("mid-write");
+      }
     }
     killPoint("before-rename");
-    fs::rename(tmpPath, target, ec);
-    if (ec) throw Error(ErrorKind::Io, targetPath + ": cannot write: " + ec.message());
+    // Every file is complete before the first rename; the main file (the last) goes last.
+    for (size_t i = 0; i < tmpPaths.size(); ++i) {
+      std::error_code ec;
+      fs::rename(tmpPaths[i], targetPaths[i], ec);
+      if (ec) throw Error(ErrorKind::Io, targetPaths[i] + ": cannot write: " + ec.message());
+    }
     killPoint("after-rename");
   } catch (...) {
-    std::error_code ec;
-    fs::remove(tmpPath, ec);
-    unregisterTemp(slot);
+    removeTemps();
     throw;
   }
-  unregisterTemp(slot);
+  for (int slot : slots) unregisterTemp(slot);
+}
+
+void writeFileAtomically(const std::string& targetPath,
+                         const std::function<void(const std::string& tmpPath)>& write) {
+  writeFilesAtomically({targetPath}, [&](const std::vector<std::string>& tmpPaths) { write(tmpPaths[0]); });
 }
 
 void writeBytesAtomically(const std::string& targetPath, const std::string& bytes) {

@@ -4,6 +4,7 @@
 // never leaves a partial file at the target path and never damages an existing one.
 #include <functional>
 #include <string>
+#include <vector>
 
 namespace sdfkit {
 
@@ -19,6 +20,15 @@ namespace sdfkit {
 /// (temporary truncated to half the bytes), before-rename (temporary complete) or after-rename,
 /// the process sends itself SIGKILL at that point of the first write that reaches it.
 void writeFileAtomically(const std::string& targetPath, const std::function<void(const std::string& tmpPath)>& write);
+
+/// The same for files that belong together (an .obj and its .mtl, a .gltf and its .bin): every
+/// temporary is written (write gets them in the order of targetPaths) before the first rename,
+/// so a failed or killed write replaces none of the targets; then they are renamed in order
+/// (the file that names the others last). Only a rename failing after an earlier one succeeded
+/// (the folder's permissions changed during the run) can leave a new companion next to an
+/// old main file; the error then names the file that was not replaced.
+void writeFilesAtomically(const std::vector<std::string>& targetPaths,
+                          const std::function<void(const std::vector<std::string>& tmpPaths)>& write);
 
 /// Writes bytes atomically.
 void writeBytesAtomically(const std::string& targetPath, const std::string& bytes);

@@ -553,6 +553,16 @@ void addCompactExtensions(nlohmann::ordered_json& doc, const std::vector<Compact
   }
 }
 
+/// A .gltf document and its .bin, atomically together: both complete before either is renamed,
+/// the document that names the .bin last.
+template <class BinBody>
+void writeGltfAndBin(const std::string& path, const std::string& document, const std::string& binPath, BinBody bin) {
+  writeFilesAtomically({binPath, path}, [&](const std::vector<std::string>& tmp) {
+    writeWithStdio(tmp[0], binPath, bin);
+    writeWithStdio(tmp[1], path, [&](std::FILE* f) { std::fwrite(document.data(), 1, document.size(), f); });
+  });
+}
+
 /// A GLB of the document and the stored buffer, to `memory` when given, else atomically to path.
 void writeCompactGlb(const nlohmann::ordered_json& doc, const std::vector<unsigned char>& stored,
                      const std::string& path, std::FILE* memory) {
@@ -604,10 +614,8 @@ static void writeCompactGltf(const mesh::Mesh& input, const std::string& path, b
     return;
   }
   std::string binPath = (p.has_parent_path() ? (p.parent_path() / binName) : std::filesystem::path(binName)).string();
-  writeFileAtomically(binPath, [&](const std::string& tmp) {
-    writeWithStdio(tmp, binPath, [&](std::FILE* f) { std::fwrite(sv.bytes.data(), 1, sv.bytes.size(), f); });
-  });
-  writeBytesAtomically(path, doc.dump(2) + "\n");
+  writeGltfAndBin(path, doc.dump(2) + "\n", binPath,
+                  [&](std::FILE* f) { std::fwrite(sv.bytes.data(), 1, sv.bytes.size(), f); });
 }
 
 void writeGltf(const mesh::Mesh& mesh, const std::string& path, bool binary, const WriteOptions& options) {
@@ -665,13 +673,12 @@ static void writeGltfTo(const mesh::Mesh& mesh, const std::string& path, bool bi
   std::filesystem::path p(path);
   std::string binName = p.stem().string() + ".bin";
   nlohmann::ordered_json doc = documentWithoutBufferBytes(model, byteLength, binName, path);
-  if (byteLength) {
-    std::string binPath = (p.has_parent_path() ? (p.parent_path() / binName) : std::filesystem::path(binName)).string();
-    writeFileAtomically(binPath, [&](const std::string& tmp) {
-      writeWithStdio(tmp, binPath, [&](std::FILE* f) { writeBufferBytes(f, mesh, normals); });
-    });
+  if (!byteLength) {
+    writeBytesAtomically(path, doc.dump(2) + "\n");
+    return;
   }
-  writeBytesAtomically(path, doc.dump(2) + "\n");
+  std::string binPath = (p.has_parent_path() ? (p.parent_path() / binName) : std::filesystem::path(binName)).string();
+  writeGltfAndBin(path, doc.dump(2) + "\n", binPath, [&](std::FILE* f) { writeBufferBytes(f, mesh, normals); });
 }
 
 namespace {

@@ -336,16 +336,24 @@ void writePlainMesh(const mesh::Mesh& mesh, const std::string& path, MeshFormat 
       writeAtomically(path, [&](OutBuffer& out) { writePlyBody(mesh, out, options.binary, options); });
       return;
     case MeshFormat::Obj: {
-      // The .mtl next to the .obj (same stem), first: the .obj that names it is complete only after.
+      // The .mtl next to the .obj (same stem): both temporaries complete before either is
+      // renamed (a failed .obj leaves the old .mtl too), the .obj that names the .mtl last.
       const std::vector<std::string> names = objMaterialNames(mesh);
-      std::string mtlName;
-      if (!names.empty()) {
-        std::filesystem::path mtl(path);
-        mtl.replace_extension(".mtl");
-        mtlName = mtl.filename().string();
-        writeAtomically(mtl.string(), [&](OutBuffer& out) { writeMtlBody(mesh, out, options, names); });
+      if (names.empty()) {
+        writeAtomically(path, [&](OutBuffer& out) { writeObjBody(mesh, out, options, "", names); });
+        return;
       }
-      writeAtomically(path, [&](OutBuffer& out) { writeObjBody(mesh, out, options, mtlName, names); });
+      std::filesystem::path mtl(path);
+      mtl.replace_extension(".mtl");
+      const std::string mtlName = mtl.filename().string();
+      writeFilesAtomically({mtl.string(), path}, [&](const std::vector<std::string>& tmp) {
+        OutBuffer mtlOut(tmp[0], mtl.string());
+        writeMtlBody(mesh, mtlOut, options, names);
+        mtlOut.close();
+        OutBuffer objOut(tmp[1], path);
+        writeObjBody(mesh, objOut, options, mtlName, names);
+        objOut.close();
+      });
       return;
     }
     case MeshFormat::Off:

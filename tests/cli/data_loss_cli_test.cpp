@@ -121,21 +121,40 @@ TEST(NoDataLoss, KilledAfterTheRenameLeavesTheCompleteNewOutput) {
   }
 }
 
-// A .gltf is two files (.bin first, then .gltf): killed before either rename, both old files stay.
-TEST(NoDataLoss, KilledGltfKeepsBothOldFiles) {
-  const std::string dir = test::tmpPath("kill_gltf");
-  fs::create_directories(dir);
-  const std::string out = dir + "/m.gltf", bin = dir + "/m.bin";
-  test::writeFile(out, "old gltf");
-  test::writeFile(bin, "old bin");
-  std::vector<std::string> args = {"mesh", test::scenePath("csg.json"), "-o", out, "--resolution", "32"};
-  ASSERT_TRUE(runWithKillPoint(args, "mid-write").killed);
-  EXPECT_EQ(test::readFile(out), "old gltf");
-  EXPECT_EQ(test::readFile(bin), "old bin");
-  ASSERT_EQ(runWithKillPoint(args, "").code, 0);
-  EXPECT_NE(test::readFile(out), "old gltf");
-  EXPECT_NE(test::readFile(bin), "old bin");
-  EXPECT_TRUE(tempsIn(dir).empty());
+// Two files that belong together (.gltf and its .bin; .obj and its .mtl): killed before the
+// renames, both old files stay; killed after them, both are the new files, the same bytes as an
+// uninterrupted run (never a new companion next to an old main file).
+TEST(NoDataLoss, KilledGltfOrObjKeepsItsTwoFilesTogether) {
+  struct Pair {
+    const char* main;
+    const char* companion;
+    const char* scene;
+  };
+  for (const Pair& pr : {Pair{"m.gltf", "m.bin", "csg.json"}, Pair{"m.obj", "m.mtl", "materials.json"}}) {
+    for (const char* point : {"after-temp-open", "mid-write", "before-rename", "after-rename"}) {
+      SCOPED_TRACE(std::string(pr.main) + " killed at " + point);
+      const std::string dir = test::tmpPath(std::string("kill_pair_") + pr.main + "_" + point);
+      const std::string refDir = dir + "/reference";
+      fs::create_directories(refDir);
+      const std::string out = dir + "/" + pr.main, companion = dir + "/" + pr.companion;
+      test::writeFile(out, "old main");
+      test::writeFile(companion, "old companion");
+      auto args = [&](const std::string& o) {
+        return std::vector<std::string>{"mesh", test::scenePath(pr.scene), "-o", o, "--resolution", "32"};
+      };
+      ASSERT_TRUE(runWithKillPoint(args(out), point).killed);
+      if (std::string(point) != "after-rename") {
+        EXPECT_EQ(test::readFile(out), "old main");
+        EXPECT_EQ(test::readFile(companion), "old companion");
+        EXPECT_EQ(tempsIn(dir).size(), 2u) << "the killed run's two temporaries";
+        ASSERT_EQ(runWithKillPoint(args(out), "").code, 0);
+      }
+      ASSERT_EQ(runWithKillPoint(args(refDir + "/" + pr.main), "").code, 0);
+      EXPECT_EQ(test::readFile(out), test::readFile(refDir + "/" + pr.main));
+      EXPECT_EQ(test::readFile(companion), test::readFile(refDir + "/" + pr.companion));
+      EXPECT_TRUE(tempsIn(dir).empty());
+    }
+  }
 }
 
 // A temporary whose process is alive (another run writing the same target now) is kept;

@@ -187,10 +187,13 @@ TEST(PlainFormats, FailedWriteLeavesNoFileAndKeepsTheOldOne) {
   // process: the error names the target, the old file is untouched, no temporary is left.
   const std::string dir = test::tmpPath("failed_write");
   fs::create_directories(dir);
-  for (const char* name : {"old.stl", "old.ply", "old.obj", "old.off", "new.ply"}) {
+  // The .obj's .mtl (written first, a few hundred bytes) is kept or not made either.
+  for (const char* name : {"old.stl", "old.ply", "old.obj", "old.off", "new.ply", "new.obj"}) {
     const std::string path = dir + "/" + name;
-    const bool existing = std::string(name).rfind("old", 0) == 0;
+    const std::string mtl = fs::path(path).replace_extension(".mtl").string();
+    const bool existing = std::string(name).rfind("old", 0) == 0, obj = fs::path(path).extension() == ".obj";
     if (existing) test::writeFile(path, "the old file");
+    if (existing && obj) test::writeFile(mtl, "the old mtl");
     const pid_t pid = ::fork();
     ASSERT_GE(pid, 0);
     if (pid == 0) {
@@ -210,6 +213,8 @@ TEST(PlainFormats, FailedWriteLeavesNoFileAndKeepsTheOldOne) {
     EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << name << " status " << status;
     if (existing) EXPECT_EQ(test::readFile(path), "the old file") << name;
     else EXPECT_FALSE(fs::exists(path)) << name;
+    if (existing && obj) EXPECT_EQ(test::readFile(mtl), "the old mtl") << name;
+    else if (obj) EXPECT_FALSE(fs::exists(mtl)) << name;
   }
   for (const auto& e : fs::directory_iterator(dir))
     EXPECT_EQ(e.path().filename().string().find(".sdfkit-tmp-"), std::string::npos) << e.path();
