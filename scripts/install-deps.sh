@@ -11,7 +11,7 @@ PKGS="$EXTRA build-essential cmake ninja-build ccache pkg-config
 libopenvdb-dev libopenvdb-tools libboost-iostreams-dev libopenmesh-dev libcgal-dev libcgal-demo
 libtinygltf-dev libmeshoptimizer-dev libglm-dev libtbb-dev libcli11-dev nlohmann-json3-dev libstb-dev libfmt-dev
 libgtest-dev libgmock-dev libbenchmark-dev libgmp-dev libmpfr-dev libeigen3-dev
-chromium zsh time jq man-db python3 python3-dev python3-numpy python3-pytest pybind11-dev python3-pip python3-setuptools python3-wheel
+chromium zsh time jq man-db python3 python3-dev python3-numpy python3-pytest pybind11-dev python3-pip python3-setuptools python3-wheel python3-meshio
 libopenmpi-dev openmpi-bin"
 missing=""
 for p in $PKGS; do

@@ -169,6 +169,12 @@ add_test(NAME docs_checker COMMAND ${_docs_python} ${CMAKE_CURRENT_SOURCE_DIR}/d
 set_tests_properties(${_docs_tests} PROPERTIES TIMEOUT 900 ENVIRONMENT
   "TMPDIR=${CMAKE_CURRENT_BINARY_DIR}/tmp;SDFKIT_BINARY=$<TARGET_FILE:sdfkit>;SDFKIT_SOURCE_DIR=${PROJECT_SOURCE_DIR};PYTHONDONTWRITEBYTECODE=1")
 
+# Every plain writer (STL, PLY, OBJ, OFF) read back by a second, independent reader: Debian's
+# python3-meshio, and numpy records for binary PLY (tests/io/meshio_readback.py says why).
+add_test(NAME meshio_readback COMMAND ${_docs_python} ${CMAKE_CURRENT_SOURCE_DIR}/io/meshio_readback.py)
+set_tests_properties(meshio_readback PROPERTIES TIMEOUT 300 ENVIRONMENT
+  "TMPDIR=${CMAKE_CURRENT_BINARY_DIR}/tmp;SDFKIT_BINARY=$<TARGET_FILE:sdfkit>;SDFKIT_SOURCE_DIR=${PROJECT_SOURCE_DIR};PYTHONDONTWRITEBYTECODE=1;PYTHONWARNINGS=ignore::FutureWarning")
+
 # The Python module (python/): its own tests, and the docs' defaults against the node table.
 if(SDFKIT_WITH_PYTHON)
   foreach(t test_module test_custom test_mesh_nodes test_docs_defaults test_docs_examples test_queries test_tiles)

@@ -399,8 +399,9 @@ void checkPlyCountsFit(const std::string& path, const PlyHeader& header, size_t 
 /// Which property of an element sdfkit reads, by number (-1: absent): a vertex's x y z and
 /// nx ny nz scalars, a face's index list and material scalar.
 struct PlyRoles {
-  int x = -1, y = -1, z = -1, nx = -1, ny = -1, nz = -1, indices = -1, material = -1;
+  int x = -1, y = -1, z = -1, nx = -1, ny = -1, nz = -1, red = -1, green = -1, blue = -1, indices = -1, material = -1;
   bool normals() const { return nx >= 0 && ny >= 0 && nz >= 0; }
+  bool colours() const { return red >= 0 && green >= 0 && blue >= 0; }
 };
 
 PlyRoles plyRoles(const PlyElement& e) {
@@ -416,6 +417,9 @@ PlyRoles plyRoles(const PlyElement& e) {
       if (p.name == "nx") r.nx = k;
       if (p.name == "ny") r.ny = k;
       if (p.name == "nz") r.nz = k;
+      if (p.name == "red") r.red = k;
+      if (p.name == "green") r.green = k;
+      if (p.name == "blue") r.blue = k;
     }
     if (isFace && p.list && plyInteger(p.type) && (p.name == "vertex_indices" || p.name == "vertex_index")) r.indices = k;
     if (isFace && !p.list && plyInteger(p.type) && p.name == "material") r.material = k;
@@ -455,8 +459,17 @@ void readPlyElement(const std::string& path, PlyBody& body, const PlyElement& e,
                     mesh::Mesh& out) {
   const bool isVertex = e.name == "vertex", isFace = e.name == "face";
   const size_t nv = out.positions.size();
-  double vals[6] = {0, 0, 0, 0, 0, 0};
-  const int valueOf[6] = {roles.x, roles.y, roles.z, roles.nx, roles.ny, roles.nz};
+  double vals[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+  const int valueOf[9] = {roles.x, roles.y, roles.z, roles.nx, roles.ny, roles.nz, roles.red, roles.green, roles.blue};
+  // Colours: integer properties are bytes (0-255), float ones fractions; both display (sRGB)
+  // values, read back to Mesh::colors' linear values.
+  float colourScale[3] = {1.0f, 1.0f, 1.0f};
+  for (int j = 0; j < 3 && roles.colours(); ++j)
+    colourScale[j] = plyInteger(e.properties[size_t(valueOf[6 + j])].type) ? 1.0f / 255.0f : 1.0f;
+  auto linear = [](double srgb) {
+    const double c = std::clamp(srgb, 0.0, 1.0);
+    return float(c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4));
+  };
   std::vector<uint32_t> poly;
   for (size_t i = 0; i < e.count; ++i) {
     const size_t startOffset = body.offset();
@@ -471,7 +484,7 @@ void readPlyElement(const std::string& path, PlyBody& body, const PlyElement& e,
       const size_t at = body.offset();
       const double v = body.value(p.type, e.name, i);
       if (isVertex) {
-        for (int j = 0; j < 6; ++j)
+        for (int j = 0; j < 9; ++j)
           if (ki == valueOf[j]) {
             vals[j] = v;
             break;
@@ -492,6 +505,8 @@ void readPlyElement(const std::string& path, PlyBody& body, const PlyElement& e,
       }
       out.positions[i] = p;
       if (!out.normals.empty()) out.normals[i] = Vec3f(float(vals[3]), float(vals[4]), float(vals[5]));
+      if (!out.colors.empty())
+        out.colors[i] = Vec3f(linear(vals[6] * colourScale[0]), linear(vals[7] * colourScale[1]), linear(vals[8] * colourScale[2]));
     } else if (isFace) {
       for (size_t k = 1; k + 1 < poly.size(); ++k) {
         out.indices.insert(out.indices.end(), {poly[0], poly[k], poly[k + 1]});
@@ -519,6 +534,7 @@ mesh::Mesh readPly(const std::string& path) {
       sawVertices = true;
       out.positions.resize(e.count);
       if (roles.normals()) out.normals.resize(e.count);
+      if (roles.colours()) out.colors.resize(e.count);
     }
     if (e.name == "face") {
       if (roles.indices < 0) failAtLine(path, e.line, "expected a list property vertex_indices of element face");

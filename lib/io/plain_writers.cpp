@@ -3,6 +3,7 @@
 // the same bytes on every machine and locale), every file written atomically.
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <future>
@@ -149,9 +150,22 @@ void writeStlBody(const mesh::Mesh& mesh, OutBuffer& out, bool binary, const Wri
   out.put("endsolid sdfkit\n");
 }
 
+/// Linear [0, 1] -> an 8-bit sRGB value (IEC 61966-2-1), as PLY viewers show vertex colours.
+uint8_t srgbByte(float linear) {
+  const double c = std::clamp(double(linear), 0.0, 1.0);
+  const double s = c <= 0.0031308 ? 12.92 * c : 1.055 * std::pow(c, 1.0 / 2.4) - 0.055;
+  return uint8_t(std::lround(s * 255.0));
+}
+
 void writePlyBody(const mesh::Mesh& mesh, OutBuffer& out, bool binary, const WriteOptions& options) {
   const size_t nv = mesh.positions.size(), nt = mesh.triangleCount();
   const bool normals = writesNormals(mesh, options);
+  // Vertex colours (--vertex-colors): Mesh::colors is linear; PLY's red/green/blue are the
+  // display (sRGB) bytes that MeshLab, CloudCompare and Blender show.
+  const bool colours = options.vertexColors && nv > 0 && mesh.colors.size() == nv;
+  auto rgb = [&](size_t i, uint8_t c[3]) {
+    for (int k = 0; k < 3; ++k) c[k] = srgbByte(mesh.colors[i][k]);
+  };
   std::string h = "ply\nformat ";
   h += binary ? "binary_little_endian 1.0\n" : "ascii 1.0\n";
   h += "comment generator " + oneLine(options.generator, false) + "\n";
@@ -167,14 +181,17 @@ void writePlyBody(const mesh::Mesh& mesh, OutBuffer& out, bool binary, const Wri
   }
   h += "element vertex " + std::to_string(nv) + "\nproperty float x\nproperty float y\nproperty float z\n";
   if (normals) h += "property float nx\nproperty float ny\nproperty float nz\n";
+  if (colours) h += "property uchar red\nproperty uchar green\nproperty uchar blue\n";
   h += "element face " + std::to_string(nt) + "\nproperty list uchar int vertex_indices\nproperty int material\nend_header\n";
   out.put(h);
   if (binary) {
     for (size_t i = 0; i < nv; ++i) {
-      char* p = out.reserve(24);
+      char* p = out.reserve(27);
       std::memcpy(p, &mesh.positions[i], 12);
-      if (normals) std::memcpy(p + 12, &mesh.normals[i], 12);
-      out.commit(p + (normals ? 24 : 12));
+      p += 12;
+      if (normals) std::memcpy(p, &mesh.normals[i], 12), p += 12;
+      if (colours) rgb(i, reinterpret_cast<uint8_t*>(p)), p += 3;
+      out.commit(p);
     }
     for (size_t t = 0; t < nt; ++t) {
       char* p = out.reserve(17);
@@ -191,6 +208,14 @@ void writePlyBody(const mesh::Mesh& mesh, OutBuffer& out, bool binary, const Wri
     if (normals) {
       *p++ = ' ';
       p = format3(p, mesh.normals[i]);
+    }
+    if (colours) {
+      uint8_t c[3];
+      rgb(i, c);
+      for (uint8_t v : c) {
+        *p++ = ' ';
+        p = OutBuffer::formatUint(p, v);
+      }
     }
     *p++ = '\n';
     return p;

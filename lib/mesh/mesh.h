@@ -17,7 +17,8 @@ struct Mesh {
   std::vector<int32_t> triangleMaterial;  ///< one per triangle (index into materials); may be empty
   std::vector<Material> materials;    ///< materials[0] is the default material
   /// Linear RGB per vertex (the blended base colour of the scene's materials there); empty
-  /// unless asked for (pipeline MeshOptions::vertex_colors). Only the glTF writer reads it.
+  /// unless asked for (pipeline MeshOptions::vertex_colors). The glTF (COLOR_0) and PLY (red,
+  /// green, blue: sRGB bytes) writers write it; the PLY reader reads it back.
   std::vector<Vec3f> colors;
 
   size_t triangleCount() const { return indices.size() / 3; }

@@ -100,6 +100,47 @@ TEST(PlainFormats, RoundTripKeepsEveryBit) {
   EXPECT_NE(test::readFile(test::tmpPath("rt.mtl")).find("newmtl " + m.materials[1].name + "\nKd "), std::string::npos);
 }
 
+TEST(PlainFormats, PlyKeepsVertexColoursAsSrgbBytes) {
+  // --vertex-colors: Mesh::colors (linear) written as red/green/blue sRGB bytes, binary and ASCII,
+  // and read back as linear values: those of the bytes, by the IEC 61966-2-1 formulas here.
+  mesh::Mesh m = sceneMesh();
+  const size_t nv = m.positions.size();
+  m.colors.resize(nv);
+  for (size_t i = 0; i < nv; ++i)  // every byte value, the toe of the curve, and out-of-range values (clamped)
+    m.colors[i] = Vec3f(float(i % 256) / 255.0f, float(i % 97) * 1e-4f, i % 5 == 0 ? 1.5f : -0.25f * float(i % 3));
+  auto srgbByte = [](double linear) {
+    const double c = std::clamp(linear, 0.0, 1.0);
+    return int(std::lround(255.0 * (c <= 0.0031308 ? 12.92 * c : 1.055 * std::pow(c, 1 / 2.4) - 0.055)));
+  };
+  auto fromByte = [](int b) {
+    const double s = b / 255.0;
+    return s <= 0.04045 ? s / 12.92 : std::pow((s + 0.055) / 1.055, 2.4);
+  };
+  EXPECT_EQ(srgbByte(0.5), 188);
+  for (bool binary : {true, false}) {
+    SCOPED_TRACE(binary ? "binary" : "ascii");
+    const std::string path = test::tmpPath(binary ? "colours_bin.ply" : "colours_ascii.ply");
+    io::WriteOptions wo;
+    wo.binary = binary;
+    wo.vertexColors = true;
+    io::writeMesh(m, path, wo);
+    EXPECT_NE(test::readFile(path).find("property float nz\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n"
+                                        "element face"),
+              std::string::npos);
+    const mesh::Mesh back = io::readMesh(path);
+    ASSERT_EQ(back.colors.size(), nv);
+    EXPECT_TRUE(sameBits(back.positions, m.positions));
+    EXPECT_TRUE(sameBits(back.normals, m.normals));
+    for (size_t i = 0; i < nv; ++i)
+      for (int k = 0; k < 3; ++k)
+        ASSERT_NEAR(back.colors[i][k], fromByte(srgbByte(m.colors[i][k])), 1e-6) << "vertex " << i << " channel " << k;
+  }
+  // Without the option, no colour properties (and none read back).
+  io::writeMesh(m, test::tmpPath("no_colours.ply"));
+  EXPECT_EQ(test::readFile(test::tmpPath("no_colours.ply")).find("property uchar red"), std::string::npos);
+  EXPECT_TRUE(io::readMesh(test::tmpPath("no_colours.ply")).colors.empty());
+}
+
 TEST(PlainFormats, SameMeshSameBytes) {
   const mesh::Mesh& m = sceneMesh();
   for (const Case& c : kCases) {
