@@ -92,6 +92,16 @@ class ModIntersectionT : public OpenMesh::Decimater::ModBaseT<MeshT> {
   explicit ModIntersectionT(MeshT& mesh) : Base(mesh, true) {}
 
   void initialize() override {
+    stamp_.assign(this->mesh().n_faces(), 0);
+    build();
+  }
+
+  /// The grid of the live faces, cells 4 times their mean extent. Rebuilt each time half of the
+  /// faces have gone: the faces grow as they go, and with cells of the input's size a late query
+  /// visited thousands of cells and the stale entries of collapsed faces (csg at 128 to 1,038
+  /// triangles: 50 s). The candidates of a query are every live face whose box meets it whatever
+  /// the cells, so the answers, and the result, do not change.
+  void build() {
     Mesh& m = this->mesh();
     double extent = 0.0;
     size_t n = 0;
@@ -102,8 +112,8 @@ class ModIntersectionT : public OpenMesh::Decimater::ModBaseT<MeshT> {
     }
     cell_ = n ? std::max(4.0 * extent / double(n), 1e-30) : 1.0;
     grid_.clear();
-    stamp_.assign(m.n_faces(), 0);
     for (auto f : m.faces()) insert(f);
+    live_ = builtWith_ = n;
   }
 
   float collapse_priority(const CollapseInfo& ci) override {
@@ -162,6 +172,11 @@ class ModIntersectionT : public OpenMesh::Decimater::ModBaseT<MeshT> {
   }
 
   void postprocess_collapse(const CollapseInfo& ci) override {
+    live_ -= std::min<size_t>(live_, size_t(ci.fl.is_valid()) + size_t(ci.fr.is_valid()));
+    if (2 * live_ < builtWith_) {
+      build();
+      return;
+    }
     for (auto f : this->mesh().vf_range(ci.v1)) insert(f);
   }
 
@@ -201,6 +216,7 @@ class ModIntersectionT : public OpenMesh::Decimater::ModBaseT<MeshT> {
         }
   }
   double cell_ = 1.0;
+  size_t live_ = 0, builtWith_ = 0;  // faces now, and when the grid was built
   std::unordered_map<uint64_t, std::vector<int>> grid_;
   std::vector<uint32_t> stamp_;
   uint32_t epoch_ = 0;
@@ -521,11 +537,20 @@ void decimateOnce(Mesh& mesh, const DecimateOptions& opt, const std::vector<uint
   c.om.update_face_normals();
   using Decimater = OpenMesh::Decimater::DecimaterT<OMesh>;
   Decimater dec(c.om);
-  ModIntersectionT<OMesh>::Handle intersection;
-  dec.add(intersection);
-  OpenMesh::Decimater::ModQuadricT<OMesh>::Handle quadric;
+  // OpenMesh asks the binary modules in the order they were added and stops at the first that
+  // refuses, then the priority module: the cheap tests first, the intersection test (the costly
+  // one) last. A collapse is legal when every module allows it, so the order changes the time,
+  // not the result.
+  OpenMesh::Decimater::ModQuadricT<OMesh>::Handle quadric, quadricGate;
   OpenMesh::Decimater::ModNormalFlippingT<OMesh>::Handle flip;
   OpenMesh::Decimater::ModHausdorffT<OMesh>::Handle hausdorff;
+  ModIntersectionT<OMesh>::Handle intersection;
+  if (opt.maxError > 0.0) {
+    // The priority module's error bound as a binary module too, so that it refuses before the
+    // others are asked (as the priority module it is asked last).
+    dec.add(quadricGate);
+    dec.module(quadricGate).set_max_err(opt.maxError * opt.maxError, true);
+  }
   dec.add(quadric);
   // Quadric error (squared distance to the original planes) as priority; with an error bound
   // it also rejects early the collapses that the Hausdorff check would refuse anyway.
@@ -537,6 +562,7 @@ void decimateOnce(Mesh& mesh, const DecimateOptions& opt, const std::vector<uint
     dec.add(hausdorff);
     dec.module(hausdorff).set_tolerance(opt.maxError);
   }
+  dec.add(intersection);
   dec.initialize();
   if (opt.maxTriangles > 0) dec.decimate_to_faces(0, opt.maxTriangles);
   else dec.decimate();

@@ -77,6 +77,37 @@ bool separatedInPlane(const Vec3f a[3], const Vec3f b[3]) {
   return sepBy(a, b) || sepBy(b, a);
 }
 
+/// For two triangles sharing only the corner v (a = (v, a1, a2), b = (v, b1, b2)): true when,
+/// projected onto the coordinate plane most orthogonal to a's normal, the line of one of the four
+/// edges at v certainly has its own triangle's third corner on one side and the other triangle's
+/// two far corners on the other (margins far above rounding), and both triangles are certainly
+/// not degenerate there. The projections then meet only at v, and each triangle projects
+/// one-to-one, so in 3D they meet only at v. Decides the pairs of a
+/// flat fan (coplanar triangles around a vertex, as decimation ranks them by the thousand) without
+/// CGAL's exact coplanar predicates, whose filters fail on planes parallel to a coordinate plane.
+bool separatedAtSharedVertex(const Vec3f& v, const Vec3f& a1, const Vec3f& a2, const Vec3f& b1, const Vec3f& b2) {
+  const Vec3 n = glm::cross(Vec3(a1) - Vec3(v), Vec3(a2) - Vec3(v));
+  const Vec3 an = glm::abs(n);
+  const int drop = an.x >= an.y && an.x >= an.z ? 0 : an.y >= an.z ? 1 : 2;
+  const int u = (drop + 1) % 3, w = (drop + 2) % 3;
+  // Sign of the side of q from the line v -> e (0 when not certain).
+  auto side = [&](const Vec3f& e, const Vec3f& q) {
+    const double ex = double(e[u]) - v[u], ey = double(e[w]) - v[w];
+    const double dx = double(q[u]) - v[u], dy = double(q[w]) - v[w];
+    const double c = ex * dy - ey * dx;
+    if (std::abs(c) <= 1e-9 * (std::abs(ex) + std::abs(ey)) * (std::abs(dx) + std::abs(dy))) return 0;
+    return c > 0 ? 1 : -1;
+  };
+  auto splits = [&](const Vec3f& e, const Vec3f& own, const Vec3f& o1, const Vec3f& o2) {
+    const int s = side(e, own);
+    return s != 0 && side(e, o1) == -s && side(e, o2) == -s;
+  };
+  // Both triangles certainly non-degenerate in the projection (so each projects one-to-one; a
+  // degenerate triangle, e.g. two corners at one point, is left to the exact tests as before).
+  if (side(a1, a2) == 0 || side(b1, b2) == 0) return false;
+  return splits(a1, a2, b1, b2) || splits(a2, a1, b1, b2) || splits(b1, b2, a1, a2) || splits(b2, b1, a1, a2);
+}
+
 bool degenerate(const Mesh& m, uint32_t t) {
   const uint32_t* v = &m.indices[3 * size_t(t)];
   if (v[0] == v[1] || v[1] == v[2] || v[0] == v[2]) return true;
@@ -209,6 +240,7 @@ bool trianglesIntersect(const uint32_t ha[3], const Vec3f pa[3], const uint32_t 
     const bool clearB = certainlySameSide(a0, a1, a2, sb0, sb1);  // b's opposite edge misses a's plane
     const bool clearA = certainlySameSide(b0, b1, b2, sa0, sa1);
     if (clearA && clearB) return false;
+    if (separatedAtSharedVertex(P[ha[ia]], sa0, sa1, sb0, sb1)) return false;
     const K::Triangle_3 ta(cp(a0), cp(a1), cp(a2)), tb(cp(b0), cp(b1), cp(b2));
     if (!clearB && CGAL::do_intersect(ta, K::Segment_3(cp(sb0), cp(sb1)))) return true;
     return !clearA && CGAL::do_intersect(tb, K::Segment_3(cp(sa0), cp(sa1)));

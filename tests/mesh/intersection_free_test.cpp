@@ -297,3 +297,67 @@ TEST(LatticeCheck, AgreesWithCgalOnUnrepairedDcMeshes) {
 }
 
 }  // namespace
+
+namespace {
+
+// Exact 2D predicates on small integers, the reference for triangles in a plane.
+struct I2 {
+  int64_t x, y;
+};
+int64_t orient(const I2& a, const I2& b, const I2& c) { return (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x); }
+int sgn(int64_t v) { return (v > 0) - (v < 0); }
+bool onSegment(const I2& p, const I2& q, const I2& r) {  // r on the closed segment p q (given collinear)
+  return std::min(p.x, q.x) <= r.x && r.x <= std::max(p.x, q.x) && std::min(p.y, q.y) <= r.y && r.y <= std::max(p.y, q.y);
+}
+bool segmentsMeet(const I2& p, const I2& q, const I2& r, const I2& s) {
+  const int d1 = sgn(orient(r, s, p)), d2 = sgn(orient(r, s, q)), d3 = sgn(orient(p, q, r)), d4 = sgn(orient(p, q, s));
+  if (d1 * d2 < 0 && d3 * d4 < 0) return true;
+  return (d1 == 0 && onSegment(r, s, p)) || (d2 == 0 && onSegment(r, s, q)) || (d3 == 0 && onSegment(p, q, r)) ||
+         (d4 == 0 && onSegment(p, q, s));
+}
+bool insideTriangle(const I2& p, const I2 t[3]) {  // closed
+  const int s0 = sgn(orient(t[0], t[1], p)), s1 = sgn(orient(t[1], t[2], p)), s2 = sgn(orient(t[2], t[0], p));
+  return !((s0 < 0 || s1 < 0 || s2 < 0) && (s0 > 0 || s1 > 0 || s2 > 0));
+}
+bool segmentMeetsTriangle(const I2& p, const I2& q, const I2 t[3]) {
+  return insideTriangle(p, t) || insideTriangle(q, t) || segmentsMeet(p, q, t[0], t[1]) || segmentsMeet(p, q, t[1], t[2]) ||
+         segmentsMeet(p, q, t[2], t[0]);
+}
+
+}  // namespace
+
+// Two triangles sharing one corner in a plane (the flat fans decimation ranks by the thousand:
+// the planes of csg's faces are parallel to coordinate planes, where CGAL's coplanar filters
+// fail and its exact arithmetic took a third of a decimation's time): trianglesIntersect against
+// exact integer geometry, in the planes z = 3, x = -2 and x + y + z = 1, on a small lattice so
+// that touching corners, collinear edges and overlapping sectors come up often.
+TEST(TrianglesIntersect, FansSharingACornerInAPlaneAgreeWithExactGeometry) {
+  std::mt19937 rng(11);
+  std::uniform_int_distribution<int> coord(-6, 6);
+  size_t meeting = 0, apart = 0;
+  for (int plane = 0; plane < 3; ++plane) {
+    auto lift = [&](const I2& p) {  // lattice point -> a point of the plane (exact floats)
+      const float a = float(p.x) / 4.0f, b = float(p.y) / 4.0f;
+      return plane == 0 ? Vec3f(a, b, 3.0f) : plane == 1 ? Vec3f(-2.0f, a, b) : Vec3f(a, b, 1.0f - a - b);
+    };
+    for (int i = 0; i < 20000; ++i) {
+      const I2 v{coord(rng), coord(rng)};
+      I2 a[3] = {v, {coord(rng), coord(rng)}, {coord(rng), coord(rng)}};
+      I2 b[3] = {v, {coord(rng), coord(rng)}, {coord(rng), coord(rng)}};
+      if (orient(a[0], a[1], a[2]) == 0 || orient(b[0], b[1], b[2]) == 0) continue;  // degenerate
+      bool same = false;  // only the corner v shared, by id and by position
+      for (int j = 1; j < 3; ++j)
+        for (int k = 1; k < 3; ++k) same = same || (a[j].x == b[k].x && a[j].y == b[k].y);
+      if (same) continue;
+      const bool want = segmentMeetsTriangle(b[1], b[2], a) || segmentMeetsTriangle(a[1], a[2], b);
+      const uint32_t ia[3] = {0, 1, 2}, ib[3] = {0, 3, 4};
+      const Vec3f pa[3] = {lift(a[0]), lift(a[1]), lift(a[2])}, pb[3] = {lift(b[0]), lift(b[1]), lift(b[2])};
+      ASSERT_EQ(mesh::trianglesIntersect(ia, pa, ib, pb), want)
+          << "plane " << plane << ": v (" << v.x << ", " << v.y << ") a (" << a[1].x << ", " << a[1].y << ") (" << a[2].x
+          << ", " << a[2].y << ") b (" << b[1].x << ", " << b[1].y << ") (" << b[2].x << ", " << b[2].y << ")";
+      (want ? meeting : apart)++;
+    }
+  }
+  EXPECT_GT(meeting, 5000u);
+  EXPECT_GT(apart, 5000u);
+}
