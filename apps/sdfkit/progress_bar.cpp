@@ -22,8 +22,9 @@ namespace {
 
 bool gQuiet = false;
 
-/// Draws from its own thread, 5 times a second while a stage is open, so that stages without
-/// counts (writing, decimating, checking) show their elapsed time too.
+/// Draws from its own thread, 5 times a second while a stage is open, so that the time goes on
+/// while a long step inside a stage runs, and stages with an unknown total (decimation to an
+/// error bound) show their count and time.
 class TerminalBar final : public ProgressSink {
  public:
   void begin(const std::string& stage, uint64_t total) override {
@@ -80,6 +81,8 @@ class TerminalBar final : public ProgressSink {
                       int(f * 100), elapsed, elapsed * (1.0 - f) / f);
       else
         std::snprintf(line, sizeof line, "\r\033[K%s [%s] %3d%%  %.1f s", stage_.c_str(), bar.c_str(), int(f * 100), elapsed);
+    } else if (done_ > 0) {  // an unknown total: the count so far
+      std::snprintf(line, sizeof line, "\r\033[K%s ...  %llu done  %.1f s", stage_.c_str(), (unsigned long long)done_, elapsed);
     } else {
       std::snprintf(line, sizeof line, "\r\033[K%s ...  %.1f s", stage_.c_str(), elapsed);
     }

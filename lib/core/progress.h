@@ -20,12 +20,17 @@ class ProgressSink {
   virtual void end() = 0;
 };
 
+/// Advances the open stage, if any, by n: for code inside a stage that does not hold its
+/// ProgressStage (a writer inside "writing", the decimater's observer inside "decimating").
+void progressAdvance(uint64_t n);
+
 /// The process-wide sink; nullptr (the default) = none. Not owned.
 void setProgressSink(ProgressSink* sink);
 ProgressSink* progressSink();
 
 /// One stage: begin() in the constructor, end() in the destructor; add() from any thread.
-/// Stages do not nest: a stage begun while another runs is not reported.
+/// Stages do not nest: a stage begun while another runs is not reported. The sink is updated at
+/// most every 100 ms, except for steps of at least 1 % of the total, which it always gets.
 class ProgressStage {
  public:
   ProgressStage(const char* name, uint64_t total);
@@ -36,6 +41,7 @@ class ProgressStage {
 
  private:
   ProgressSink* sink_ = nullptr;
+  uint64_t bigStep_ = 0;  ///< 1 % of the total: a step at least this large is always shown
   std::atomic<uint64_t> done_{0};
   std::atomic<int64_t> nextUpdateNs_{0};
   std::atomic<bool> updating_{false};

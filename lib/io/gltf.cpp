@@ -24,6 +24,7 @@
 #include <sstream>
 
 #include "core/atomic_file.h"
+#include "core/progress.h"
 #include "core/error.h"
 #include "io/mesh_file.h"
 
@@ -182,9 +183,13 @@ nlohmann::ordered_json documentWithoutBufferBytes(tinygltf::Model& model, size_t
 
 /// The buffer bytes, in the order buildModel() laid them out, written without copies.
 void writeBufferBytes(std::FILE* f, const mesh::Mesh& mesh, bool normals) {
+  // Progress in the items of writeWork (io/mesh_file.h): vertices, normals, triangles.
   std::fwrite(mesh.positions.data(), sizeof(Vec3f), mesh.positions.size(), f);
+  progressAdvance(mesh.positions.size());
   if (normals) std::fwrite(mesh.normals.data(), sizeof(Vec3f), mesh.normals.size(), f);
+  if (normals) progressAdvance(mesh.normals.size());
   std::fwrite(mesh.indices.data(), sizeof(uint32_t), mesh.indices.size(), f);
+  progressAdvance(mesh.triangleCount());
 }
 
 /// The total length of a GLB with a JSON chunk of jsonBytes and, when binBytes > 0, a BIN chunk
@@ -602,6 +607,8 @@ static void writeCompactGltf(const mesh::Mesh& input, const std::string& path, b
   if (options.vertexColors && input.colors.size() == nv0) addColorView(cv, input, order);
   addIndexView(cv, order);
   const StoredViews sv = storeViews(cv.views, order, options.compress, path);
+  // The encoding is the work here: all of writeWork's items at once (the bar is clamped).
+  progressAdvance(2 * uint64_t(nv0) + input.triangleCount());
 
   // The document: tinygltf's model, then the extension objects added to its JSON.
   tinygltf::Model model = compactModel(input, runs, cv, sv, order.vertexCount, options, frame);

@@ -37,9 +37,26 @@ const char* formatName(MeshFormat f) {
   return "?";
 }
 
+/// What the writers count for the "writing" stage: the items of their loops (STL: triangles;
+/// PLY, OFF: vertices and triangles; OBJ and glTF: vertices, normals and triangles). Compact
+/// glTF counts all of it at once when the file is written.
+uint64_t writeWork(const mesh::Mesh& mesh, MeshFormat f, const WriteOptions& options) {
+  const uint64_t nv = mesh.positions.size(), nt = mesh.triangleCount();
+  const bool normals = options.writeNormals && nv > 0 && mesh.normals.size() == nv;
+  switch (f) {
+    case MeshFormat::Stl: return nt;
+    case MeshFormat::Ply:
+    case MeshFormat::Off: return nv + nt;
+    case MeshFormat::Obj: return nv + (normals ? nv : 0) + nt;
+    case MeshFormat::Glb:
+    case MeshFormat::Gltf: return nt > 0 ? nv + (normals ? nv : 0) + nt : 0;
+  }
+  return 0;
+}
+
 void writeMesh(const mesh::Mesh& mesh, const std::string& path, const WriteOptions& options) {
-  ProgressStage progress("writing", 0);
   MeshFormat f = meshFormatFromPath(path);
+  ProgressStage progress("writing", writeWork(mesh, f, options));
   if (f == MeshFormat::Glb || f == MeshFormat::Gltf) writeGltf(mesh, path, f == MeshFormat::Glb, options);
   else writePlainMesh(mesh, path, f, options);
 }

@@ -12,6 +12,7 @@
 #include <set>
 
 #include "core/parallel.h"
+#include "core/progress.h"
 #include "core/atomic_file.h"
 #include "io/mesh_file.h"
 #include "io/plain_io.h"
@@ -37,6 +38,7 @@ class BlockFormatter {
   void run(OutBuffer& out, size_t n, const Format& format) {
     if (n <= blockItems_) {  // small: straight into the output buffer
       for (size_t i = 0; i < n; ++i) out.commit(format(i, out.reserve(maxBytes_)));
+      progressAdvance(n);
       return;
     }
     const size_t rounds = (n + blockItems_ * kBlocksPerRound - 1) / (blockItems_ * kBlocksPerRound);
@@ -53,6 +55,7 @@ class BlockFormatter {
         char* p = buffers_[set][b].get();
         for (size_t i = begin; i < end; ++i) p = format(i, p);
         lengths[set][b] = size_t(p - buffers_[set][b].get());
+        progressAdvance(end - begin);  // the "writing" stage counts items formatted (writeWork)
       });
       if (writing.valid()) writing.get();  // the other set is free again (rethrows a write error)
       writing = std::async(std::launch::async, [this, &out, &lengths, set, blocks] {
@@ -192,7 +195,9 @@ void writePlyBody(const mesh::Mesh& mesh, OutBuffer& out, bool binary, const Wri
       if (normals) std::memcpy(p, &mesh.normals[i], 12), p += 12;
       if (colours) rgb(i, reinterpret_cast<uint8_t*>(p)), p += 3;
       out.commit(p);
+      if ((i & 0xffff) == 0xffff) progressAdvance(0x10000);
     }
+    progressAdvance(nv & 0xffff);
     for (size_t t = 0; t < nt; ++t) {
       char* p = out.reserve(17);
       p[0] = 3;
@@ -200,7 +205,9 @@ void writePlyBody(const mesh::Mesh& mesh, OutBuffer& out, bool binary, const Wri
       const int32_t mat = materialOf(mesh, t);
       std::memcpy(p + 13, &mat, 4);
       out.commit(p + 17);
+      if ((t & 0xffff) == 0xffff) progressAdvance(0x10000);
     }
+    progressAdvance(nt & 0xffff);
     return;
   }
   BlockFormatter(128).run(out, nv, [&](size_t i, char* p) {

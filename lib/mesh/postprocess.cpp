@@ -470,7 +470,12 @@ void decimateOnce(Mesh& mesh, const DecimateOptions& opt, const std::vector<uint
 }  // namespace
 
 void decimate(Mesh& mesh, const DecimateOptions& opt, const eval::Program* program, PostStats* statsOut) {
-  ProgressStage progress("decimating", 0);
+  // Progress in edge collapses (each takes two triangles): with a triangle budget, those it takes
+  // to get there; with an error bound only, how many there will be is not known (the bar shows
+  // the count and the time).
+  ProgressStage progress("decimating", opt.maxTriangles > 0 && mesh.triangleCount() > opt.maxTriangles
+                                           ? (mesh.triangleCount() - opt.maxTriangles) / 2
+                                           : 0);
   Stopwatch clock;
   if (!(opt.maxError > 0.0) && opt.maxTriangles == 0)
     throwOptionError("decimate", "expected a maximum error or a maximum triangle count (max_triangles)");
@@ -564,6 +569,13 @@ void decimateOnce(Mesh& mesh, const DecimateOptions& opt, const std::vector<uint
   }
   dec.add(intersection);
   dec.initialize();
+  // The "decimating" stage counts collapses (a retry from the input counts them again: the bar
+  // is clamped at its end).
+  struct Collapses final : OpenMesh::Decimater::Observer {
+    Collapses() : Observer(1024) {}
+    void notify(size_t) override { progressAdvance(1024); }
+  } collapses;
+  dec.set_observer(&collapses);
   if (opt.maxTriangles > 0) dec.decimate_to_faces(0, opt.maxTriangles);
   else dec.decimate();
   fromOpenMesh(c, mesh, &original);

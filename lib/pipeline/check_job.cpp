@@ -159,8 +159,18 @@ validate::Comparison compareInputs(const Loaded& a, const Loaded& b, const Check
 
 }  // namespace
 
+namespace {
+// Shares of the "checking" bar, from csg and showcase meshed at 256 and checked on the 2-core
+// machine (load 2-4 %, a mesh's counts 13-23 %, its self-intersection test 35-70 %, the distances
+// of a pair 50 %): the estimate is rough while one of the long steps runs.
+constexpr uint64_t kLoadShare = 3, kCountsShare = 8, kSelfIntersectionsShare = 24, kDistancesShare = 35;
+}  // namespace
+
 CheckReport check(const std::string& pathA, const std::string& pathB, const CheckOptions& o) {
-  ProgressStage progress("checking", 0);
+  // The total is known once the inputs are: assume meshes until they are loaded (a field's
+  // topology shares are then added at once).
+  const uint64_t perMesh = kCountsShare + (o.selfIntersections ? kSelfIntersectionsShare : 0);
+  ProgressStage progress("checking", kLoadShare + (pathB.empty() ? perMesh : 2 * perMesh + kDistancesShare));
   Stopwatch total;
   ThreadLimit limit(o.threads);
   checkOptions(o, !pathB.empty());
@@ -178,17 +188,24 @@ CheckReport check(const std::string& pathA, const std::string& pathB, const Chec
   if (b) r.b = b->info;
   chooseVoxel(o, *a, b.get(), r);
 
+  progress.add(kLoadShare);
   clock.reset();
   validate::TopologyOptions topt;
   topt.selfIntersections = o.selfIntersections;
-  if (a->isMesh()) r.topologyA = validate::analyzeTopology(a->mesh, topt);
-  if (b && b->isMesh()) r.topologyB = validate::analyzeTopology(b->mesh, topt);
+  topt.progressCounts = kCountsShare;
+  topt.progressSelfIntersections = perMesh - kCountsShare;
+  for (const Loaded* in : {a.get(), b.get()}) {
+    if (!in) continue;
+    if (in->isMesh()) (in == a.get() ? r.topologyA : r.topologyB) = validate::analyzeTopology(in->mesh, topt);
+    else progress.add(perMesh);
+  }
   r.topologySeconds = clock.seconds();
 
   clock.reset();
   if (b) {
     r.comparison = compareInputs(*a, *b, o, r);
     if (!r.voxelSize) r.voxelSize = r.comparison->voxelSize;
+    progress.add(kDistancesShare);
   }
   r.distanceSeconds = clock.seconds();
   if (o.maxError && r.comparison) {

@@ -13,6 +13,7 @@
 #include <boost/function_output_iterator.hpp>
 #include <limits>
 
+#include "core/progress.h"
 #include "validate/cgal_mesh.h"
 #include "validate/validate.h"
 #include "core/versions.h"
@@ -149,6 +150,7 @@ TopologyReport analyzeTopology(const mesh::Mesh& m, const TopologyOptions& optio
   size_t degenerate = 0;
   for (auto f : sm.faces()) degenerate += PMP::is_degenerate_triangle_face(f, sm) ? 1 : 0;
   r.degenerateTriangles = built.droppedTriangles + degenerate;
+  progressAdvance(options.progressCounts);
   if (options.selfIntersections && sm.number_of_faces() > 0) {
     // CGAL's definition, over every face: what PMP::does_self_intersect() tells downstream
     // CGAL users. Faces next to a degenerate face touch along a segment and count.
@@ -160,6 +162,7 @@ TopologyReport analyzeTopology(const mesh::Mesh& m, const TopologyOptions& optio
     r.selfIntersections = count;
     r.selfIntersectionsCapped = count >= cap;
   }
+  progressAdvance(options.progressSelfIntersections);
   return r;
 }
 

@@ -211,6 +211,9 @@ struct TopologyReport {
 struct TopologyOptions {
   bool selfIntersections = true;
   size_t maxSelfIntersections = 1000000;  ///< stop counting after this many pairs
+  /// Units added to the open progress stage (core/progress.h) after the counts and after the
+  /// self-intersection test: the caller's share of its bar for each (0: none).
+  uint64_t progressCounts = 0, progressSelfIntersections = 0;
 };
 TopologyReport analyzeTopology(const mesh::Mesh& mesh, const TopologyOptions& options = {});
 

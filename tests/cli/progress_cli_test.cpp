@@ -60,3 +60,31 @@ TEST(Progress, QuietSilencesWarningsAndTheBar) {
   EXPECT_EQ(t.out.find("meshing"), std::string::npos) << t.out;
   EXPECT_EQ(t.out.find("warning"), std::string::npos) << t.out;
 }
+
+// The stages after meshing draw bars with an estimate too: writing (the writers count their
+// items), decimation to a triangle budget (the decimater's collapses), checking (its steps by
+// their measured shares). Steps of 1 % or more always reach the bar, so what it shows does not
+// depend on the machine's speed.
+TEST(Progress, WritingDecimatingAndCheckingDrawBarsWithAnEstimate) {
+  const std::string stl = test::tmpPath("bar_write.stl"), glb = test::tmpPath("bar_dec.glb");
+  const std::string stdoutFile = test::tmpPath("bar_more.stdout");
+  struct Case {
+    std::string args, stage;
+  };
+  const Case cases[] = {
+      {"mesh " + test::scenePath("csg.json") + " -o " + stl + " --resolution 256", "writing ["},
+      {"mesh " + test::scenePath("csg.json") + " -o " + glb + " --resolution 48 --max-triangles 2000", "decimating ["},
+      {"check " + glb + " " + test::scenePath("csg.json"), "checking ["},
+  };
+  for (const Case& c : cases) {
+    test::CommandResult r = onTerminal(c.args, stdoutFile);
+    ASSERT_EQ(r.code, 0) << c.args << "\n" << r.out;
+    const size_t at = r.out.find(c.stage);
+    ASSERT_NE(at, std::string::npos) << r.out;
+    EXPECT_NE(r.out.find(" s left", at), std::string::npos) << c.stage << "\n" << r.out;
+  }
+  // An error bound only: how many collapses there will be is not known; the stage is named.
+  test::CommandResult r = onTerminal("mesh " + test::scenePath("csg.json") + " -o " + glb + " --resolution 32 --decimate 0.5vox", stdoutFile);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("decimating ..."), std::string::npos) << r.out;
+}
