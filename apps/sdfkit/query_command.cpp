@@ -55,6 +55,13 @@ int runQuery(const QueryArgs& a) {
   s.march.localBounds = a.localBounds;
   refuse(!a.other.empty() && s.kind != QueryKind::ShapeCast, "a second scene is only read by shape-cast");
   refuse(!a.rotation.empty() && s.kind != QueryKind::ShapeCast, "--rotation is only read by shape-cast");
+  // An input another query kind reads is a mistake, not something to ignore silently.
+  refuse(!a.points.empty() && s.kind != QueryKind::Closest, "--points is only read by closest (raycast reads --rays)");
+  refuse(!a.rays.empty() && s.kind != QueryKind::Raycast, "--rays is only read by raycast (closest reads --points)");
+  refuse((!a.sweeps.empty() || a.sphere) && s.kind != QueryKind::Sweep, "--sweeps and --sphere are only read by sweep");
+  refuse(!a.paths.empty() && s.kind != QueryKind::ShapeCast, "--paths is only read by shape-cast");
+  refuse((!a.from.empty() || !a.to.empty()) && s.kind != QueryKind::Sweep && s.kind != QueryKind::ShapeCast,
+         "--from and --to are only read by sweep and shape-cast");
   switch (s.kind) {
     case QueryKind::Closest:
       refuse(a.points.empty(), "closest needs --points FILE (columns x,y,z)");

@@ -165,6 +165,12 @@ TEST(QueryCli, BadFilesExitTwoNamingFileAndLine) {
       {"raycast", "raycast needs --rays"},
       {"sweep --sphere 1 --from 0,0 --to 1,1,1", "--from: expected"},
       {"shape-cast --from 0,0,0 --to 1,1,1", "shape-cast needs the moving shape"},
+      // An input another kind reads is refused, not ignored.
+      {"raycast --rays " + textRays + " --points " + badPts, "query: --points is only read by closest (raycast reads --rays)"},
+      {"closest --points " + badPts + " --rays " + textRays, "query: --rays is only read by raycast (closest reads --points)"},
+      {"closest --points " + badPts + " --sphere 1", "query: --sweeps and --sphere are only read by sweep"},
+      {"raycast --rays " + textRays + " --paths " + badPts, "query: --paths is only read by shape-cast"},
+      {"closest --points " + badPts + " --from 0,0,0", "query: --from and --to are only read by sweep and shape-cast"},
   };
   for (const Case& c : cases) {
     Result r = run("query " + scene + " " + c.args + " -o " + out);
