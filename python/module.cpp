@@ -437,11 +437,11 @@ PYBIND11_MODULE(_sdfkit, m) {
              }
              std::vector<Vec3> q(r.size()), n(r.size());
              std::vector<double> d(r.size()), lb(r.size());
-             std::vector<uint8_t> cert(r.size());
+             std::vector<uint8_t> cert(r.size()), found(r.size()), searched(r.size());
              std::vector<int32_t> m(r.size());
              for (size_t i = 0; i < r.size(); ++i) {
                q[i] = r[i].point, n[i] = r[i].normal, d[i] = r[i].distance, lb[i] = r[i].lowerBound;
-               cert[i] = r[i].certified, m[i] = r[i].material;
+               cert[i] = r[i].certified, m[i] = r[i].material, found[i] = r[i].found, searched[i] = r[i].searched;
              }
              py::dict out;
              out["point"] = vecArray(q);
@@ -450,12 +450,15 @@ PYBIND11_MODULE(_sdfkit, m) {
              out["lower_bound"] = scalarArray(lb);
              out["certified"] = scalarArray(cert).attr("astype")("bool");
              out["material"] = scalarArray(m);
+             out["found"] = scalarArray(found).attr("astype")("bool");
+             out["searched"] = scalarArray(searched).attr("astype")("bool");
              return out;
            },
            py::arg("points"), py::arg("tolerance") = query::ClosestOptions{}.tolerance)
       .def("raycast",
            [](const Compiled& c, const py::array& origins, const py::array& directions, const py::object& maxDistance,
-              double tolerance, int maxSteps) {
+              double tolerance, int maxSteps, bool localBounds) {
+             if (maxSteps < 1) throw py::value_error("max_steps: expected a number >= 1");
              std::vector<Vec3> o = readVecs(origins, "origins");
              std::vector<Vec3> d = readVecs(directions, "directions", o.size());
              if (o.size() == 1 && d.size() > 1) o.assign(d.size(), o[0]);
@@ -467,6 +470,7 @@ PYBIND11_MODULE(_sdfkit, m) {
              query::MarchOptions mo;
              mo.tolerance = tolerance;
              mo.maxSteps = maxSteps;
+             mo.localBounds = localBounds;
              std::vector<query::RayHit> r;
              {
                py::gil_scoped_release release;
@@ -490,9 +494,12 @@ PYBIND11_MODULE(_sdfkit, m) {
              return out;
            },
            py::arg("origins"), py::arg("directions"), py::arg("max_distance") = py::none(),
-           py::arg("tolerance") = query::MarchOptions{}.tolerance, py::arg("max_steps") = query::MarchOptions{}.maxSteps)
+           py::arg("tolerance") = query::MarchOptions{}.tolerance, py::arg("max_steps") = query::MarchOptions{}.maxSteps,
+           py::arg("local_bounds") = query::MarchOptions{}.localBounds)
       .def("sweep",
-           [](const Compiled& c, const py::object& radius, const py::array& from, const py::array& to, double tolerance) {
+           [](const Compiled& c, const py::object& radius, const py::array& from, const py::array& to, double tolerance,
+              int maxSteps, bool localBounds) {
+             if (maxSteps < 1) throw py::value_error("max_steps: expected a number >= 1");
              std::vector<Vec3> a = readVecs(from, "start"), b = readVecs(to, "end", a.size());
              if (b.size() != a.size()) throw py::value_error("end: expected as many rows as start");
              std::vector<double> rad = readScalars(radius, "radius", a.size());
@@ -500,6 +507,8 @@ PYBIND11_MODULE(_sdfkit, m) {
              for (size_t i = 0; i < a.size(); ++i) sw[i] = query::SphereSweep{rad[i], a[i], b[i]};
              query::MarchOptions mo;
              mo.tolerance = tolerance;
+             mo.maxSteps = maxSteps;
+             mo.localBounds = localBounds;
              std::vector<query::SweepHit> r;
              {
                py::gil_scoped_release release;
@@ -508,9 +517,12 @@ PYBIND11_MODULE(_sdfkit, m) {
              std::vector<query::Status> st(r.size());
              std::vector<Vec3> centre(r.size()), contact(r.size()), n(r.size());
              std::vector<double> t(r.size());
+             std::vector<int32_t> m(r.size()), steps(r.size());
+             std::vector<uint8_t> overlapping(r.size());
              for (size_t i = 0; i < r.size(); ++i) {
                st[i] = r[i].status, centre[i] = r[i].centre, contact[i] = r[i].contact, n[i] = r[i].normal;
                t[i] = r[i].status == query::Status::Miss ? INFINITY : r[i].time;
+               m[i] = r[i].material, steps[i] = r[i].steps, overlapping[i] = r[i].initiallyOverlapping;
              }
              py::dict out;
              out["status"] = statusArray(st);
@@ -518,12 +530,17 @@ PYBIND11_MODULE(_sdfkit, m) {
              out["centre"] = vecArray(centre);
              out["contact"] = vecArray(contact);
              out["normal"] = vecArray(n);
+             out["material"] = scalarArray(m);
+             out["steps"] = scalarArray(steps);
+             out["initially_overlapping"] = scalarArray(overlapping).attr("astype")("bool");
              return out;
            },
-           py::arg("radius"), py::arg("start"), py::arg("end"), py::arg("tolerance") = query::MarchOptions{}.tolerance)
+           py::arg("radius"), py::arg("start"), py::arg("end"), py::arg("tolerance") = query::MarchOptions{}.tolerance,
+           py::arg("max_steps") = query::MarchOptions{}.maxSteps, py::arg("local_bounds") = query::MarchOptions{}.localBounds)
       .def("shape_cast",
            [](const Compiled& c, const Compiled& other, const py::array& from, const py::array& to, double timeTolerance,
-              const py::array& axis, const py::object& degrees) {
+              const py::array& axis, const py::object& degrees, int64_t maxCells) {
+             if (maxCells < 1) throw py::value_error("max_cells: expected a number >= 1");
              std::vector<Vec3> a = readVecs(from, "start"), b = readVecs(to, "end", a.size());
              if (b.size() != a.size()) throw py::value_error("end: expected as many rows as start");
              std::vector<Vec3> ax = readVecs(axis, "axis", a.size());
@@ -533,6 +550,7 @@ PYBIND11_MODULE(_sdfkit, m) {
              for (size_t i = 0; i < a.size(); ++i) paths[i] = query::ShapeCastPath{a[i], b[i], ax[i], deg[i]};
              query::ShapeCastOptions o;
              o.timeTolerance = timeTolerance;
+             o.maxCells = size_t(maxCells);
              std::vector<query::ShapeCastHit> r;
              {
                py::gil_scoped_release release;
@@ -541,10 +559,13 @@ PYBIND11_MODULE(_sdfkit, m) {
              std::vector<query::Status> st(r.size());
              std::vector<Vec3> contact(r.size()), n(r.size());
              std::vector<double> t(r.size()), tu(r.size());
+             std::vector<int32_t> m(r.size());
+             std::vector<int64_t> cells(r.size());
              for (size_t i = 0; i < r.size(); ++i) {
                st[i] = r[i].status, contact[i] = r[i].contact, n[i] = r[i].normal;
                t[i] = r[i].status == query::Status::Miss ? INFINITY : r[i].time;
                tu[i] = r[i].status == query::Status::Hit ? r[i].timeUpper : INFINITY;
+               m[i] = r[i].material, cells[i] = int64_t(r[i].cells);
              }
              py::dict out;
              out["status"] = statusArray(st);
@@ -552,10 +573,12 @@ PYBIND11_MODULE(_sdfkit, m) {
              out["time_upper"] = scalarArray(tu);
              out["contact"] = vecArray(contact);
              out["normal"] = vecArray(n);
+             out["material"] = scalarArray(m);
+             out["cells"] = scalarArray(cells);
              return out;
            },
            py::arg("other"), py::arg("start"), py::arg("end"), py::arg("time_tolerance") = query::ShapeCastOptions{}.timeTolerance,
-           py::arg("axis"), py::arg("degrees"))
+           py::arg("axis"), py::arg("degrees"), py::arg("max_cells") = int64_t(query::ShapeCastOptions{}.maxCells))
       .def("material_names",
            [](const Compiled& c) {
              std::vector<std::string> names;

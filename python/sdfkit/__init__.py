@@ -160,27 +160,34 @@ class Node:
     def closest(self, points, tolerance=1e-10):
         """Closest surface points of (N, 3) points: a dict of arrays point (N, 3), distance
         (negative inside), normal, lower_bound (|f| / L, proven), certified (distance within the
-        tolerance of the lower bound: a closest point), material (index)."""
+        tolerance of the lower bound: a closest point), material (index), searched (the local
+        search ran: projection alone did not certify), found (False: no surface point nearby)."""
         return self._core().closest(_asarray(points), tolerance)
 
-    def raycast(self, origins, directions, max_distance=None, tolerance=1e-10, max_steps=100000):
+    def raycast(self, origins, directions, max_distance=None, tolerance=1e-10, max_steps=100000,
+                local_bounds=False):
         """First hits of rays: a dict of arrays status ("hit", "miss", "unknown"), distance
         (along the unit direction; inf for a miss), point, normal, material, steps. Never a hit
-        later than the true one; "miss" only where the ray is proven clear."""
-        return self._core().raycast(_asarray(origins), _asarray(directions), max_distance, tolerance, max_steps)
+        later than the true one; "miss" only where the ray is proven clear. local_bounds: segment
+        tracing with eval::LocalBounds (the same guarantees; `sdfkit query --local-bounds`)."""
+        return self._core().raycast(_asarray(origins), _asarray(directions), max_distance, tolerance, max_steps,
+                                    local_bounds)
 
-    def sweep(self, radius, start, end, tolerance=1e-10):
+    def sweep(self, radius, start, end, tolerance=1e-10, max_steps=100000, local_bounds=False):
         """Time of impact (in [0, 1]) of spheres moving from start to end: a dict of arrays
-        status, time (inf for a miss), centre, contact, normal."""
-        return self._core().sweep(radius, _asarray(start), _asarray(end), tolerance)
+        status, time (inf for a miss), centre, contact, normal, material, steps,
+        initially_overlapping."""
+        return self._core().sweep(radius, _asarray(start), _asarray(end), tolerance, max_steps, local_bounds)
 
-    def shape_cast(self, other, start, end, axis=(0.0, 1.0, 0.0), degrees=0.0, time_tolerance=1e-5):
+    def shape_cast(self, other, start, end, axis=(0.0, 1.0, 0.0), degrees=0.0, time_tolerance=1e-5,
+                   max_cells=2000000):
         """First contact of the node `other` moving against this one: translated from start to
         end (N, 3) while it turns about its own origin by `degrees` (0 at the start) about
         `axis` (right-handed, as rotate). A dict of arrays status, time (a proven lower bound:
-        never later than the contact), time_upper, contact, normal."""
+        never later than the contact), time_upper, contact, normal, material (this scene's,
+        there), cells (of the moving shape examined; at most max_cells, then "unknown")."""
         return self._core().shape_cast(other._core(), _asarray(start), _asarray(end), time_tolerance,
-                                       _asarray(axis), degrees)
+                                       _asarray(axis), degrees, max_cells)
 
     # --- the pipeline -------------------------------------------------------------------
     def mesh(self, voxel_size=None, resolution=None, method="dc", **options):

@@ -77,6 +77,52 @@ class Queries(unittest.TestCase):
             if row[0] == "hit":
                 self.assertEqual(float(row[1]), t)
 
+    def test_every_field_and_option_of_the_command_line(self):
+        # materials, steps and cells as `sdfkit query` prints them; max_cells, max_steps and
+        # local_bounds as its --max-cells, --max-steps and --local-bounds.
+        root = os.environ["SDFKIT_SOURCE_DIR"]
+        scene_path = os.path.join(root, "data/scenes/materials.json")
+        s = sdfkit.load(scene_path)
+        names = s.material_names()
+
+        def cli(*args):
+            out = subprocess.run([CLI, "query", scene_path, *args], check=True, capture_output=True, text=True).stdout
+            head, row = out.splitlines()[0].split(","), out.splitlines()[1].split(",")
+            return dict(zip(head, row))
+
+        sw = s.sweep([0.1], [[-4, 0, 0]], [[4, 0, 0]])
+        row = cli("sweep", "--sphere", "0.1", "--from", "-4,0,0", "--to", "4,0,0")
+        self.assertEqual(sw["status"][0], "hit")
+        self.assertEqual(names[sw["material"][0]], row["material"])
+        self.assertEqual(sw["steps"][0], int(row["steps"]))
+        self.assertEqual(float(row["time"]), sw["time"][0])
+        self.assertFalse(sw["initially_overlapping"][0])
+        self.assertTrue(s.sweep([0.1], [[-1.1, 0, 0]], [[4, 0, 0]])["initially_overlapping"][0])  # inside the red sphere
+        blob = sdfkit.load(os.path.join(root, "data/scenes/blob.json"))
+        sc = s.shape_cast(blob, [[-4, 0, 0]], [[4, 0, 0]])
+        row = cli("shape-cast", os.path.join(root, "data/scenes/blob.json"), "--from", "-4,0,0", "--to", "4,0,0")
+        self.assertEqual(sc["status"][0], "hit")
+        self.assertEqual(names[sc["material"][0]], row["material"])
+        self.assertEqual(sc["cells"][0], int(row["cells"]))
+        self.assertGreater(sc["cells"][0], 0)
+        few = s.shape_cast(blob, [[-4, 0, 0]], [[4, 0, 0]], max_cells=10)
+        row = cli("shape-cast", os.path.join(root, "data/scenes/blob.json"), "--from", "-4,0,0", "--to", "4,0,0",
+                  "--max-cells", "10")
+        self.assertEqual((few["status"][0], few["cells"][0]), (row["status"], int(row["cells"])))
+        self.assertLess(few["cells"][0], sc["cells"][0] / 100)  # stopped early (the cap is checked per batch)
+        self.assertNotEqual(few["status"][0], "miss")  # never a miss it has not proven
+        # too few steps: unknown, never a miss; local bounds: the same hit
+        self.assertEqual(s.sweep([0.1], [[-4, 0, 0]], [[4, 0, 0]], max_steps=1)["status"][0], "unknown")
+        lb = s.raycast([[-4, 0, 0.05]], [[1, 0, 0]], local_bounds=True)
+        plain = s.raycast([[-4, 0, 0.05]], [[1, 0, 0]])
+        self.assertEqual(lb["status"][0], "hit")
+        self.assertAlmostEqual(lb["distance"][0], plain["distance"][0], delta=1e-9)
+        c = s.closest([[-4, 0, 0], [-1.1, 0, 0]])
+        self.assertTrue(c["found"].all())
+        self.assertEqual(c["searched"].dtype, np.bool_)
+        with self.assertRaises(ValueError):
+            s.shape_cast(blob, [[-4, 0, 0]], [[4, 0, 0]], max_cells=0)
+
     def test_bad_arguments_raise(self):
         s = sdfkit.sphere(1)
         with self.assertRaises(ValueError):
