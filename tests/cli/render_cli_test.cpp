@@ -116,8 +116,13 @@ TEST(RenderCli, SequencesWriteEveryFrameAndReportReuse) {
   r = run("render " + test::scenePath("csg.json") + " -o " + dir + "/path_%d.png --frames 3 --path " + path +
           " --width 32 --height 32 --tracer vdb --resolution 48 --no-reuse --json");
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_EQ(nlohmann::json::parse(r.out)["reuse"], false);
+  const nlohmann::json pj = nlohmann::json::parse(r.out);
+  EXPECT_EQ(pj["reuse"], false);
   EXPECT_TRUE(isPng(dir + "/path_2.png"));
+  // the frames' eyes: the keys, and half way between them
+  const double want[3][3] = {{2.2, 1.8, 2.6}, {0.0, 1.8, 2.6}, {-2.2, 1.8, 2.6}};
+  for (int i = 0; i < 3; ++i)
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(pj["per_frame"][size_t(i)]["eye"][size_t(k)].get<double>(), want[i][k], 1e-12) << i;
 }
 
 TEST(RenderCli, BadSequencesExitTwoAndWriteNothing) {

@@ -83,14 +83,18 @@ TEST(CameraPath, OrbitTurnsAboutTheVerticalAxisThroughTheCentre) {
 
 TEST(CameraPath, KeysAreInterpolatedLinearly) {
   render::Camera a, b, c;
-  a.eye = Vec3(0, 0, 5), a.fovDegrees = 40;
-  b.eye = Vec3(5, 0, 0), b.fovDegrees = 60;
+  a.eye = Vec3(0, 0, 5), a.fovDegrees = 40, a.up = Vec3(0, 1, 0);
+  b.eye = Vec3(5, 0, 0), b.fovDegrees = 60, b.target = Vec3(1, 0, 0), b.up = Vec3(0, 0, 1);
   c.eye = Vec3(0, 5, 5), c.fovDegrees = 40;
   std::vector<render::Camera> cams = render::interpolateCameras({a, b, c}, 5);
   ASSERT_EQ(cams.size(), 5u);
   EXPECT_NEAR(glm::length(cams[0].eye - a.eye), 0, 1e-12);
   EXPECT_NEAR(glm::length(cams[1].eye - Vec3(2.5, 0, 2.5)), 0, 1e-12);
   EXPECT_NEAR(cams[1].fovDegrees, 50, 1e-12);
+  // every field half way: the target, and the up vector (the camera normalises it)
+  EXPECT_NEAR(glm::length(cams[1].target - 0.5 * (a.target + b.target)), 0, 1e-12);
+  EXPECT_NEAR(glm::length(glm::normalize(cams[1].up) - glm::normalize(Vec3(0, 0.5, 0.5))), 0, 1e-12);
+  EXPECT_NEAR(glm::length(cams[2].up - b.up), 0, 1e-12);
   EXPECT_NEAR(glm::length(cams[2].eye - b.eye), 0, 1e-12);
   EXPECT_NEAR(glm::length(cams[4].eye - c.eye), 0, 1e-12);
   EXPECT_EQ(render::interpolateCameras({a}, 3).size(), 3u);
