@@ -9,6 +9,7 @@
 #include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
 
 #include <algorithm>
+#include <functional>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -91,9 +92,25 @@ class ModIntersectionT : public OpenMesh::Decimater::ModBaseT<MeshT> {
   DECIMATING_MODULE(ModIntersectionT, MeshT, Intersection);
   explicit ModIntersectionT(MeshT& mesh) : Base(mesh, true) {}
 
+  using Module = OpenMesh::Decimater::ModBaseT<MeshT>;
+  /// The decimater keeps, per vertex, the first of its outgoing edges with the lowest priority
+  /// among those every module allows (heap_vertex). Given what it asks too (its topological
+  /// test, the other binary modules, the priority module), this module, asked first, decides
+  /// for the whole vertex at its first edge: it ranks the vertex's edges that the others allow by
+  /// (priority, order) and tests them for intersections in that order up to the first free of
+  /// them, the edge the decimater would choose; it answers "legal" for that edge and "illegal"
+  /// for every other, so the decimater makes the same choice while the intersection test runs
+  /// about once per vertex update instead of once per edge, and the other modules are asked
+  /// again for the chosen edge only.
+  void setPeers(std::function<bool(const CollapseInfo&)> topologicallyLegal, std::vector<Module*> askedBefore,
+                Module* priority) {
+    legal_ = std::move(topologicallyLegal), before_ = std::move(askedBefore), priority_ = priority;
+  }
+
   void initialize() override {
     stamp_.assign(this->mesh().n_faces(), 0);
     build();
+    ++state_;
   }
 
   /// The grid of the live faces, cells 4 times their mean extent. Rebuilt each time half of the
@@ -117,6 +134,57 @@ class ModIntersectionT : public OpenMesh::Decimater::ModBaseT<MeshT> {
   }
 
   float collapse_priority(const CollapseInfo& ci) override {
+    if (!priority_) return test(ci);
+    if (rankedV0_ != ci.v0 || rankedState_ != state_) rank(ci.v0);
+    return ci.v0v1 == chosen_ ? float(Base::LEGAL_COLLAPSE) : float(Base::ILLEGAL_COLLAPSE);
+  }
+
+  void postprocess_collapse(const CollapseInfo& ci) override {
+    ++state_;
+    live_ -= std::min<size_t>(live_, size_t(ci.fl.is_valid()) + size_t(ci.fr.is_valid()));
+    if (2 * live_ < builtWith_) {
+      build();
+      return;
+    }
+    for (auto f : this->mesh().vf_range(ci.v1)) insert(f);
+  }
+
+ private:
+  /// v0's edge that heap_vertex will keep (see setPeers).
+  void rank(typename Mesh::VertexHandle v0) {
+    Mesh& m = this->mesh();
+    struct Candidate {
+      float priority;
+      int order;
+      typename Mesh::HalfedgeHandle h;
+    };
+    std::vector<Candidate> cand;
+    int order = 0;
+    for (auto h : m.voh_range(v0)) {
+      const CollapseInfo c(m, h);
+      ++order;
+      if (!legal_(c)) continue;
+      const float pr = priority_->collapse_priority(c);  // cheap; the others only as needed, below
+      if (pr >= 0.0f) cand.push_back({pr, order, h});
+    }
+    std::sort(cand.begin(), cand.end(), [](const Candidate& a, const Candidate& b) {
+      return a.priority < b.priority || (a.priority == b.priority && a.order < b.order);
+    });
+    chosen_ = typename Mesh::HalfedgeHandle();
+    for (const Candidate& c : cand) {
+      const CollapseInfo ci(m, c.h);
+      bool ok = true;
+      for (Module* b : before_) ok = ok && b->collapse_priority(ci) >= 0.0f;
+      if (ok && test(ci) >= 0.0f) {
+        chosen_ = c.h;
+        break;
+      }
+    }
+    rankedV0_ = v0, rankedState_ = state_;
+  }
+
+  /// Whether collapsing ci makes two triangles intersect (ILLEGAL) or not (LEGAL).
+  float test(const CollapseInfo& ci) {
     Mesh& m = this->mesh();
     // The triangles around v0 as they would be after the collapse (v0 -> v1, at p1).
     tris_.clear();
@@ -171,16 +239,6 @@ class ModIntersectionT : public OpenMesh::Decimater::ModBaseT<MeshT> {
     return Base::LEGAL_COLLAPSE;
   }
 
-  void postprocess_collapse(const CollapseInfo& ci) override {
-    live_ -= std::min<size_t>(live_, size_t(ci.fl.is_valid()) + size_t(ci.fr.is_valid()));
-    if (2 * live_ < builtWith_) {
-      build();
-      return;
-    }
-    for (auto f : this->mesh().vf_range(ci.v1)) insert(f);
-  }
-
- private:
   struct Box {
     Vec3f lo, hi;
   };
@@ -217,6 +275,12 @@ class ModIntersectionT : public OpenMesh::Decimater::ModBaseT<MeshT> {
   }
   double cell_ = 1.0;
   size_t live_ = 0, builtWith_ = 0;  // faces now, and when the grid was built
+  std::function<bool(const CollapseInfo&)> legal_;
+  std::vector<Module*> before_;
+  Module* priority_ = nullptr;
+  uint64_t state_ = 0, rankedState_ = ~uint64_t(0);  // collapses so far; when ranked_ was made
+  typename Mesh::VertexHandle rankedV0_;
+  typename Mesh::HalfedgeHandle chosen_;  // rankedV0_'s edge the decimater will keep (none: invalid)
   std::unordered_map<uint64_t, std::vector<int>> grid_;
   std::vector<uint32_t> stamp_;
   uint32_t epoch_ = 0;
@@ -540,16 +604,21 @@ void decimateOnce(Mesh& mesh, const DecimateOptions& opt, const std::vector<uint
   for (auto v : c.om.vertices())
     if (locked[c.om.property(c.original, v)]) c.om.status(v).set_locked(true);
   c.om.update_face_normals();
-  using Decimater = OpenMesh::Decimater::DecimaterT<OMesh>;
+  // The decimater's topological test made callable by the intersection module (setPeers).
+  struct Decimater : OpenMesh::Decimater::DecimaterT<OMesh> {
+    explicit Decimater(OMesh& m) : OpenMesh::Decimater::BaseDecimaterT<OMesh>(m), OpenMesh::Decimater::DecimaterT<OMesh>(m) {}
+    bool topologicallyLegal(const OpenMesh::Decimater::CollapseInfoT<OMesh>& ci) { return this->is_collapse_legal(ci); }
+  };
   Decimater dec(c.om);
   // OpenMesh asks the binary modules in the order they were added and stops at the first that
-  // refuses, then the priority module: the cheap tests first, the intersection test (the costly
-  // one) last. A collapse is legal when every module allows it, so the order changes the time,
-  // not the result.
+  // refuses, then the priority module. The intersection module is asked first and asks the
+  // others itself (in this order: the cheap tests first) before its own costly test.
   OpenMesh::Decimater::ModQuadricT<OMesh>::Handle quadric, quadricGate;
   OpenMesh::Decimater::ModNormalFlippingT<OMesh>::Handle flip;
   OpenMesh::Decimater::ModHausdorffT<OMesh>::Handle hausdorff;
   ModIntersectionT<OMesh>::Handle intersection;
+  // First: it asks the others itself and decides for a whole vertex at once (setPeers).
+  dec.add(intersection);
   if (opt.maxError > 0.0) {
     // The priority module's error bound as a binary module too, so that it refuses before the
     // others are asked (as the priority module it is asked last).
@@ -567,7 +636,15 @@ void decimateOnce(Mesh& mesh, const DecimateOptions& opt, const std::vector<uint
     dec.add(hausdorff);
     dec.module(hausdorff).set_tolerance(opt.maxError);
   }
-  dec.add(intersection);
+  {
+    using Module = OpenMesh::Decimater::ModBaseT<OMesh>;
+    std::vector<Module*> before;  // the binary modules, in the order they were added
+    if (opt.maxError > 0.0) before.push_back(&dec.module(quadricGate));
+    before.push_back(&dec.module(flip));
+    if (opt.maxError > 0.0) before.push_back(&dec.module(hausdorff));
+    if (opt.testChosenEdgeOnly) dec.module(intersection).setPeers([&dec](const auto& ci) { return dec.topologicallyLegal(ci); }, before,
+                                      &dec.module(quadric));
+  }
   dec.initialize();
   // The "decimating" stage counts collapses (a retry from the input counts them again: the bar
   // is clamped at its end).

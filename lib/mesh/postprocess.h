@@ -15,6 +15,9 @@ struct DecimateOptions {
                              ///< simplified surface (OpenMesh ModHausdorff); 0 = no error bound
   size_t maxTriangles = 0;   ///< stop at this many triangles; 0 = as far as maxError allows
   double maxNormalDeviationDeg = 60.0;  ///< refuse collapses that turn a face by more (no flips)
+  /// Test intersections once per vertex update (the edge the decimater will keep) instead of once
+  /// per edge: the same result, 2-3 times faster. false only for the test that shows the same result.
+  bool testChosenEdgeOnly = true;
 };
 
 struct PostStats {

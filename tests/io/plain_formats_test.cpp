@@ -254,8 +254,11 @@ TEST(PlainFormats, FailedWriteLeavesNoFileAndKeepsTheOldOne) {
     EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << name << " status " << status;
     if (existing) EXPECT_EQ(test::readFile(path), "the old file") << name;
     else EXPECT_FALSE(fs::exists(path)) << name;
-    if (existing && obj) EXPECT_EQ(test::readFile(mtl), "the old mtl") << name;
-    else if (obj) EXPECT_FALSE(fs::exists(mtl)) << name;
+    if (existing && obj) {
+      EXPECT_EQ(test::readFile(mtl), "the old mtl") << name;
+    } else if (obj) {
+      EXPECT_FALSE(fs::exists(mtl)) << name;
+    }
   }
   for (const auto& e : fs::directory_iterator(dir))
     EXPECT_EQ(e.path().filename().string().find(".sdfkit-tmp-"), std::string::npos) << e.path();

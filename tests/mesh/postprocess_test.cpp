@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <cstring>
+
 #include "core/error.h"
 #include "eval/program.h"
 #include "grid/level_set.h"
@@ -92,6 +94,34 @@ TEST(Decimate, DecimationAddsNoSelfIntersections) {
       const mesh::Topology t = mesh::analyzeTopology(d);
       EXPECT_TRUE(t.closed() && t.manifold() && t.oriented()) << name;
     }
+  }
+}
+
+TEST(Decimate, TestingTheChosenEdgeOnlyGivesTheSameMesh) {
+  // The intersection module decides a whole vertex at once (the edge the decimater keeps) instead
+  // of testing every edge: the same mesh, bit for bit, with an error bound, a budget and both, on
+  // flat faces (csg) and blends (showcase). Serial (OpenMesh): left out of the TSan run.
+  struct Case {
+    const char* scene;
+    double maxErrorVoxels;
+    size_t keep;  // maxTriangles = triangles / keep; 0 = none
+  } cases[] = {{"csg.json", 0.5, 0}, {"showcase.json", 0.0, 8}, {"csg.json", 0.5, 12}};
+  for (const Case& c : cases) {
+    sdf::Scene scene = sdf::loadSceneFile(test::scenePath(c.scene));
+    auto p = eval::compile(scene);
+    double h = 0;
+    const mesh::Mesh m = meshOf(scene, p, 28, &h);
+    mesh::DecimateOptions o;
+    o.maxError = c.maxErrorVoxels * h;
+    o.maxTriangles = c.keep ? m.triangleCount() / c.keep : 0;
+    mesh::Mesh lazy = m, eager = m;
+    mesh::decimate(lazy, o, &p);
+    o.testChosenEdgeOnly = false;
+    mesh::decimate(eager, o, &p);
+    EXPECT_LT(lazy.triangleCount(), m.triangleCount() / 2) << c.scene;
+    EXPECT_EQ(lazy.indices, eager.indices) << c.scene;
+    ASSERT_EQ(lazy.positions.size(), eager.positions.size()) << c.scene;
+    EXPECT_EQ(std::memcmp(lazy.positions.data(), eager.positions.data(), 12 * lazy.positions.size()), 0) << c.scene;
   }
 }
 
