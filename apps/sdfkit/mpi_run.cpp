@@ -101,9 +101,12 @@ json meshRankTiles(const MeshArgs& a, int rank, int ranks, const std::string& pa
     TiledReport r;
     if (!run.only.empty()) r = meshTiled(a.input, partsFolder, o, t, run);
     // This rank's thin-feature line goes: rank 0 gives one for the whole job.
+    json thinTiles = json::array();  // [x, y, z, edges] of this rank's tiles with thin features
     if (r.thinDetected > 0) {
-      const std::string own = tiledThinFeatureWarning(r.thinDetected);
+      const std::string own = tiledThinFeatureWarning(r.parts, r.voxelSize);
       r.warnings.erase(std::remove(r.warnings.begin(), r.warnings.end(), own), r.warnings.end());
+      for (const TilePart& p : r.parts)
+        if (p.thinDetected > 0) thinTiles.push_back({p.cell[0], p.cell[1], p.cell[2], p.thinDetected});
     }
     return {{"rank", rank},
             {"ok", true},
@@ -112,6 +115,8 @@ json meshRankTiles(const MeshArgs& a, int rank, int ranks, const std::string& pa
             {"seconds", clock.seconds()},
             {"peak_rss_mb", peakRssMb()},
             {"thin_features_detected", r.thinDetected},
+            {"thin_tiles", thinTiles},
+            {"voxel_size", r.voxelSize},
             {"warnings", r.warnings}};
   } catch (const Error& e) {
     return {{"rank", rank}, {"ok", false}, {"kind", int(e.kind())}, {"message", cliMessage(e)}};
@@ -126,6 +131,8 @@ int mergeRanks(const MeshArgs& a, const std::vector<std::string>& reports, int r
   json ranksJson = json::array();
   std::vector<std::string> warnings;
   uint64_t thin = 0;
+  double voxelSize = 0.0;
+  std::vector<TilePart> thinParts;  // the tiles with thin features, from every rank
   for (const std::string& s : reports) {
     json j = json::parse(s);
     if (!j.at("ok").get<bool>()) {
@@ -133,13 +140,22 @@ int mergeRanks(const MeshArgs& a, const std::vector<std::string>& reports, int r
       if (code == 0) code = exitCodeFor(ErrorKind(j.at("kind").get<int>()));
     } else {
       thin += j.at("thin_features_detected").get<uint64_t>();
+      voxelSize = std::max(voxelSize, j.at("voxel_size").get<double>());
+      for (const auto& t : j.at("thin_tiles")) {
+        TilePart p;
+        p.cell = {t[0].get<int>(), t[1].get<int>(), t[2].get<int>()};
+        p.thinDetected = t[3].get<uint64_t>();
+        thinParts.push_back(p);
+      }
       for (const auto& w : j.at("warnings"))
         if (std::find(warnings.begin(), warnings.end(), w.get<std::string>()) == warnings.end())
           warnings.push_back(w.get<std::string>());
     }
     ranksJson.push_back(j);
   }
-  if (thin > 0) warnings.push_back(tiledThinFeatureWarning(thin));
+  if (thin > 0) {
+    warnings.push_back(tiledThinFeatureWarning(thinParts, voxelSize));
+  }
   if (code != 0) return code;
   try {
     SaveOptions save;

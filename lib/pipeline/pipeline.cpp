@@ -327,7 +327,7 @@ void postProcess(mesh::Mesh& m, const eval::Program* program, const MeshOptions&
     });
   }
   r.meshSeconds += clock.seconds();
-  if (m.triangleCount() == 0) r.warnings.push_back("the surface is empty inside the bounds; writing an empty mesh");
+  if (m.triangleCount() == 0) r.warnings.push_back(detail::kEmptySurfaceWarning);
   if (program) r.sdfEvaluations = program->evaluationCount();
   r.triangles = m.triangleCount();
   r.vertices = m.vertexCount();

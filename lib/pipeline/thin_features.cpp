@@ -36,13 +36,15 @@ sdf::Node chainTree(const std::vector<const sdf::Node*>& chain) {
   return tree;
 }
 
-std::string fmt(double v) {
+std::string fmt(double v) { return warningNumber(v); }
+
+}  // namespace
+
+std::string warningNumber(double v) {
   char b[32];
   std::snprintf(b, sizeof b, "%.4g", v);
   return b;
 }
-
-}  // namespace
 
 std::vector<std::string> nodesNearThinFeatures(const sdf::Scene& scene, const std::vector<Vec3f>& samples) {
   constexpr size_t kMaxLeaves = 256;

@@ -15,6 +15,14 @@ namespace sdfkit::detail {
 /// with more than 256 leaves (the search compiles each leaf's chain), or without samples.
 std::vector<std::string> nodesNearThinFeatures(const sdf::Scene& scene, const std::vector<Vec3f>& samples);
 
+/// A number in a warning: 4 significant digits.
+std::string warningNumber(double v);
+
+/// When the mesh has no triangles: what happened, and what to look at.
+inline constexpr const char* kEmptySurfaceWarning =
+    "the surface is empty inside the bounds; writing an empty mesh (the field has one sign at every sample: check "
+    "the bounds against the shape, e.g. `sdfkit eval SCENE --random 1000` shows whether any distance is negative)";
+
 /// The warning text (option names in snake_case, as every library text).
 std::string thinFeatureWarning(const mesh::ContourStats& stats, double voxelSize, const sdf::Scene* scene);
 

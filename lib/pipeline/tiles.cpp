@@ -24,6 +24,7 @@
 #include "io/mesh_file.h"
 #include "mesh/postprocess.h"
 #include "pipeline/mesh_steps.h"
+#include "pipeline/thin_features.h"
 
 namespace sdfkit {
 
@@ -783,8 +784,8 @@ TiledReport meshTiled(const Scene& scene, const eval::Program& program, const st
   for (const TilePart& p : r.parts) thin += p.thinDetected;
   r.thinDetected = thin;
   if (r.triangles == 0 && tiles.size() == plan.size())
-    r.warnings.push_back("the surface is empty inside the bounds; writing an empty mesh");
-  if (thin > 0) r.warnings.push_back(tiledThinFeatureWarning(thin));
+    r.warnings.push_back(detail::kEmptySurfaceWarning);
+  if (thin > 0) r.warnings.push_back(tiledThinFeatureWarning(r.parts, plan.voxelSize));
   r.totalSeconds = total.seconds();
   r.peakRssMb = peakRssMb();
   return r;
@@ -862,10 +863,27 @@ TiledReport mergeParts(const std::string& folderPath, const std::string& mergedO
   return r;
 }
 
-std::string tiledThinFeatureWarning(uint64_t edges) {
-  return std::to_string(edges) +
-         " cell edges have a sign change between their samples that the grid missed (features thinner than a voxel; "
-         "counted per tile, margins included); try a finer voxel size (e.g. half the current one)";
+std::string tiledThinFeatureWarning(const std::vector<TilePart>& parts, double voxelSize) {
+  uint64_t edges = 0;
+  std::vector<const TilePart*> worst;
+  for (const TilePart& p : parts) {
+    edges += p.thinDetected;
+    if (p.thinDetected > 0) worst.push_back(&p);
+  }
+  std::sort(worst.begin(), worst.end(), [](const TilePart* a, const TilePart* b) {
+    return a->thinDetected != b->thinDetected ? a->thinDetected > b->thinDetected : a->cell < b->cell;
+  });
+  std::string w = std::to_string(edges) +
+                  " cell edges have a sign change between their samples that the grid missed (features thinner than a voxel, " +
+                  detail::warningNumber(voxelSize) + "; counted per tile, margins included), most in tile";
+  if (worst.size() > 1) w += "s";
+  for (size_t i = 0; i < worst.size() && i < 3; ++i) {
+    const TilePart& p = *worst[i];
+    w += std::string(i ? (i + 1 == std::min<size_t>(3, worst.size()) ? " and " : ", ") : " ") + std::to_string(p.cell[0]) + "," +
+         std::to_string(p.cell[1]) + "," + std::to_string(p.cell[2]) + " (" + std::to_string(p.thinDetected) + ")";
+  }
+  return w + "; to capture them mesh with voxel_size " + detail::warningNumber(voxelSize / 2) +
+         " (half the current one) or smaller; where two shapes only touch, the gap is real and a finer voxel only narrows it";
 }
 
 std::string toJson(const TiledReport& r) {

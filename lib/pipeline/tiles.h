@@ -177,8 +177,9 @@ bool isPartsFolder(const std::string& output);
 /// index.gltf and manifest.json; with `mergedOutput`, also the welded mesh as one file.
 TiledReport mergeParts(const std::string& folder, const std::string& mergedOutput = "", const SaveOptions& save = {});
 
-/// The thin-feature warning of a tiled job: `edges` summed over its tiles (their margins included).
-std::string tiledThinFeatureWarning(uint64_t edges);
+/// The thin-feature warning of a tiled job: the edges summed over its tiles (their margins
+/// included), the tiles with the most, and the voxel size that would capture them.
+std::string tiledThinFeatureWarning(const std::vector<TilePart>& parts, double voxelSize);
 
 std::string toJson(const TiledReport& report);
 

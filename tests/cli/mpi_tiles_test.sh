@@ -20,11 +20,15 @@ MPIRUN="mpirun --oversubscribe"
 
 for scene in csg gyroid showcase; do
   JOB="mesh $SRC/data/scenes/$scene.json --resolution 72 --tiles 3,1,2"
-  $SDFKIT $JOB -o "$WORK/$scene-1.glb" >/dev/null 2>&1 || fail "$scene: one process"
+  $SDFKIT $JOB -o "$WORK/$scene-1.glb" >/dev/null 2>"$WORK/$scene-1.err" || fail "$scene: one process"
+  grep '^sdfkit: warning' "$WORK/$scene-1.err" | sort >"$WORK/$scene-1.warnings"
   for np in 2 4; do
     $MPIRUN -np $np $SDFKIT $JOB -o "$WORK/$scene-$np.glb" --json >"$WORK/$scene-$np.json" 2>"$WORK/$scene-$np.err" ||
       fail "$scene: mpirun -np $np: $(cat "$WORK/$scene-$np.err")"
     cmp -s "$WORK/$scene-1.glb" "$WORK/$scene-$np.glb" || fail "$scene: $np ranks differ from one process"
+    # The same warnings, word for word (the thin-feature one names the same tiles).
+    grep '^sdfkit: warning' "$WORK/$scene-$np.err" | sort | cmp -s - "$WORK/$scene-1.warnings" ||
+      fail "$scene: the warnings of $np ranks differ: $(cat "$WORK/$scene-$np.err") vs $(cat "$WORK/$scene-1.warnings")"
     python3 - "$WORK/$scene-$np.json" "$np" <<'PY' || fail "$scene: report of $np ranks"
 import json, sys
 r = json.load(open(sys.argv[1])); np_ = int(sys.argv[2])
@@ -37,6 +41,10 @@ assert all(x["ok"] and x["peak_rss_mb"] > 0 and x["seconds"] > 0 for x in ranks)
 assert sum(x["triangles"] for x in ranks) == sum(p["triangles"] for p in r["parts"])
 PY
   done
+  if [ "$scene" = showcase ]; then  # thin features: the warning says where and what to do
+    grep -q "most in tiles .* (half the current one)" "$WORK/$scene-1.warnings" ||
+      fail "showcase: thin-feature warning without tiles: $(cat "$WORK/$scene-1.warnings")"
+  fi
   rm -rf "$WORK/$scene-"*.glb.parts
   [ -z "$(ls -d "$WORK"/*.parts 2>/dev/null)" ] || fail "$scene: parts folder of a merged output left behind"
 done
