@@ -20,12 +20,12 @@ const char* const kExitCodes =
     "Exit codes: 0 ok, 1 check failed (check --max-error), 2 bad input (file, option; nothing written), "
     "3 refused for resources (the job's estimated memory exceeds --max-memory), 4 internal error.";
 
-/// The end of a command's --help: examples (run from the source folder; they write into the
-/// current folder; tests/cli/delivery_cli_test.cpp runs every one), then the exit codes.
+/// The end of a command's --help: the exit codes, then examples, last (run from the source
+/// folder; they write into the current folder; tests/cli/delivery_cli_test.cpp runs every one).
 void setExamples(CLI::App* cmd, std::initializer_list<const char*> examples) {
-  std::string text = "Examples (from the sdfkit source folder):\n";
+  std::string text = std::string(kExitCodes) + "\n\nExamples (from the sdfkit source folder):\n";
   for (const char* e : examples) text += std::string("  ") + e + "\n";
-  cmd->footer(text + "\n" + kExitCodes);
+  cmd->footer(text);
 }
 
 void addResolution(CLI::App* cmd, sdfkit::app::ResolutionArgs& r) {

@@ -101,8 +101,8 @@ std::string quoted(const std::string& s) {
 }
 }  // namespace
 
-// Every command's --help ends with examples and the exit codes, and every example runs (exit 0)
-// as written, from a folder laid out as the source folder, with its outputs written there.
+// Every command's --help has the exit codes and ends with examples, and every example runs
+// (exit 0) as written, from a folder laid out as the source folder, with its outputs written there.
 TEST(Help, EveryCommandEndsWithExamplesThatRunAndTheExitCodes) {
   const std::vector<std::string> commands = subcommands();
   ASSERT_GE(commands.size(), 7u);  // mesh sample info render check eval query at least
@@ -117,7 +117,11 @@ TEST(Help, EveryCommandEndsWithExamplesThatRunAndTheExitCodes) {
     })) << h.out;
     const size_t exitAt = h.out.find("Exit codes: 0 ok, 1 check failed");
     EXPECT_NE(exitAt, std::string::npos) << h.out;
-    EXPECT_GT(exitAt, h.out.find("Examples"));  // the help ends with them
+    EXPECT_LT(exitAt, h.out.find("Examples"));
+    // the help ends with the examples: its last line is the last one
+    std::string tail = h.out.substr(0, h.out.find_last_not_of("\n") + 1);
+    tail = tail.substr(tail.rfind('\n') + 1);
+    EXPECT_EQ(tail, "  " + ex.back()) << h.out;
     EXPECT_NE(h.out.find("2 bad input", exitAt), std::string::npos);
     EXPECT_NE(h.out.find("4 internal error", exitAt), std::string::npos);
     const std::string dir = exampleFolder(c);
