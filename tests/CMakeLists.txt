@@ -33,7 +33,7 @@ sdfkit_test(test_eval SOURCES eval/program_test.cpp eval/catalogue_test.cpp eval
 # with the batch kernels: the same floating-point flags as the kernels.
 set_source_files_properties(eval/conformance_test.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math;-ffp-contract=off")
 sdfkit_test(test_grid SOURCES grid/sample_test.cpp LIBS sdfkit_grid OpenVDB::openvdb TBB::tbb)
-sdfkit_test(test_mesh SOURCES mesh/mesher_test.cpp mesh/contour_test.cpp mesh/postprocess_test.cpp mesh/qef_test.cpp LIBS sdfkit_mesh OpenVDB::openvdb TBB::tbb)
+sdfkit_test(test_mesh SOURCES mesh/mesher_test.cpp mesh/contour_test.cpp mesh/postprocess_test.cpp mesh/qef_test.cpp LIBS sdfkit_mesh sdfkit_validate OpenVDB::openvdb TBB::tbb)
 # Intersection-free meshes of every example scene (slow: one ctest test per scene, method, resolution).
 sdfkit_test(test_mesh_intersections SOURCES mesh/intersection_free_test.cpp LIBS sdfkit_pipeline)
 sdfkit_test(test_io SOURCES io/io_test.cpp io/plain_formats_test.cpp io/compact_gltf_test.cpp LIBS sdfkit_io TinyGLTF::TinyGLTF TBB::tbb OpenMeshCore)

@@ -180,6 +180,16 @@ TEST(Cli, NoRepairSkipsTheSelfIntersectionRepair) {
   EXPECT_EQ(jr.at("mesh_detail").at("intersecting_pairs_repaired").get<int>(), 0);
   EXPECT_EQ(jf.at("self_intersections").get<int>(), 0);
   EXPECT_GT(jf.at("mesh_detail").at("intersecting_pairs_repaired").get<int>(), 0);
+  // Counted only when asked: --topology asks (the text report and --json), --json alone does not.
+  Result plain = run("mesh " + scene + " --resolution 48 --json -o " + b);
+  ASSERT_EQ(plain.code, 0) << plain.err;
+  EXPECT_FALSE(nlohmann::json::parse(plain.out).contains("self_intersections")) << plain.out;
+  Result topo = run("mesh " + scene + " --resolution 48 --topology --json -o " + b);
+  ASSERT_EQ(topo.code, 0) << topo.err;
+  EXPECT_EQ(nlohmann::json::parse(topo.out).at("self_intersections").get<int>(), 0) << topo.out;
+  Result text = run("mesh " + scene + " --resolution 48 --topology -o " + b);
+  ASSERT_EQ(text.code, 0) << text.err;
+  EXPECT_NE(text.out.find("self-intersecting triangle pairs: 0"), std::string::npos) << text.out;
   const std::string c = test::tmpPath("norepair_vdb.glb");
   Result vdb = run("mesh " + scene + " --resolution 64 --method vdb --no-repair -o " + c);
   EXPECT_EQ(vdb.code, 2);

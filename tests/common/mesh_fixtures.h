@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <tuple>
 #include <vector>
 
 #include "core/material.h"
@@ -15,6 +16,23 @@
 #include "mesh/mesh.h"
 
 namespace sdfkit::test {
+
+/// The mesh with vertices of bit-identical positions merged (what importers and slicers do);
+/// *distinct: how many positions are left.
+inline mesh::Mesh weldedByPosition(const mesh::Mesh& m, size_t* distinct) {
+  std::map<std::tuple<float, float, float>, uint32_t> ids;
+  mesh::Mesh w;
+  std::vector<uint32_t> remap(m.positions.size());
+  for (size_t i = 0; i < m.positions.size(); ++i) {
+    const Vec3f& p = m.positions[i];
+    auto [it, fresh] = ids.emplace(std::make_tuple(p.x, p.y, p.z), uint32_t(w.positions.size()));
+    if (fresh) w.positions.push_back(p);
+    remap[i] = it->second;
+  }
+  for (uint32_t v : m.indices) w.indices.push_back(remap[v]);
+  *distinct = w.positions.size();
+  return w;
+}
 
 /// Icosphere: an icosahedron subdivided `levels` times, vertices pushed to radius r around
 /// `centre`. Closed, outward, genus 0: V - E + F = 2.

@@ -13,6 +13,7 @@
 #include "mesh/self_intersections.h"
 #include "mesh/vdb_mesher.h"
 #include "sdf/scene.h"
+#include "validate/validate.h"
 #include "mesh_expect.h"
 #include "mesh_fixtures.h"
 #include "test_util.h"
@@ -98,6 +99,8 @@ TEST(Contour, BoundsClipGivesFlatSharpBoxFaces) {
       {R"({"type": "plane"})", {Vec3(-0.97, -1.03, -1.011), Vec3(1.013, 0.5, 0.993)}, 1.983 * 1.03 * 2.004},
       {R"({"type": "sphere", "radius": 1})", {Vec3(-1.2, -0.5, -1.2), Vec3(1.2)}, capped(1.0, 0.5)},
       {R"({"type": "sphere", "radius": 1})", {Vec3(-1.2, -0.4837, -1.2), Vec3(1.2)}, capped(1.0, 0.4837)},
+      // the cut on voxel centres (h = 2.4 / 32 and 2.4 / 64: -0.6 is -8 and -16 voxels)
+      {R"({"type": "sphere", "radius": 1})", {Vec3(-1.2, -0.6, -1.2), Vec3(1.2)}, capped(1.0, 0.6)},
   };
   for (const Case& c : cases) {
     sdf::Scene scene = sdf::parseScene(c.sdf, "clip");
@@ -172,6 +175,15 @@ TEST(Contour, RandomFieldsAlwaysGiveClosedManifolds) {
       ASSERT_EQ(st.unresolvedEdges, 0u);
       ASSERT_EQ(st.remainingIntersections, 0u) << "seed " << seed << " " << methodName(method);
       ASSERT_TRUE(mesh::selfIntersectingPairs(m).empty()) << "seed " << seed << " " << methodName(method);
+      // As the example scenes are checked (IntersectionFree.*): CGAL's count, and closed,
+      // 2-manifold and oriented once welded by position, with no two vertices at one point.
+      const validate::TopologyReport cg = validate::analyzeTopology(m);
+      ASSERT_EQ(cg.selfIntersections, 0u) << "seed " << seed << " " << methodName(method);
+      ASSERT_EQ(cg.degenerateTriangles, 0u) << "seed " << seed << " " << methodName(method);
+      size_t distinct = 0;
+      const mesh::Topology w = mesh::analyzeTopology(test::weldedByPosition(m, &distinct));
+      ASSERT_EQ(distinct, m.positions.size()) << "seed " << seed << " " << methodName(method) << ": coincident vertices";
+      ASSERT_TRUE(w.closed() && w.manifold() && w.oriented()) << "seed " << seed << " " << methodName(method);
       repaired += st.intersectingPairs;
       if (method == ContourMethod::DualContouring) {
         ambiguous += st.ambiguousFaces;
@@ -211,17 +223,19 @@ TEST(Contour, DualContouringKeepsBoxCornersAndFacesSharp) {
   for (int c = 0; c < 8; ++c) corners.push_back(off + Vec3(c & 1 ? he.x : -he.x, c & 2 ? he.y : -he.y, c & 4 ? he.z : -he.z));
   std::string axisBox = R"({"type": "translate", "offset": [0.013, -0.021, 0.007], "child": {"type": "box", "half_extents": [0.53, 0.41, 0.29]}})";
   ContourMethod dc = ContourMethod::DualContouring;
+  // The figures of docs/meshing.md's table (no worse than documented; the issue's bound on
+  // corners is 0.05 voxel).
   Sharpness a = boxSharpness(axisBox, corners, 64, &dc);
-  EXPECT_LT(a.worstCornerVoxels, 0.05);
-  EXPECT_LT(a.meanNormalErrorDeg, 1.0);
+  EXPECT_LT(a.worstCornerVoxels, 0.02);
+  EXPECT_LT(a.meanNormalErrorDeg, 0.01);
 
   glm::dquat q = glm::angleAxis(glm::radians(30.0), glm::normalize(Vec3(1, 2, 3)));
   std::vector<Vec3> rc;
   for (const Vec3& c : corners) rc.push_back(q * (c - off) + off);
   std::string rotBox = R"({"type": "translate", "offset": [0.013, -0.021, 0.007], "child": {"type": "rotate", "axis": [1, 2, 3], "degrees": 30, "child": {"type": "box", "half_extents": [0.53, 0.41, 0.29]}}})";
   Sharpness r = boxSharpness(rotBox, rc, 64, &dc);
-  EXPECT_LT(r.worstCornerVoxels, 0.05);
-  EXPECT_LT(r.meanNormalErrorDeg, 1.0);
+  EXPECT_LT(r.worstCornerVoxels, 0.001);
+  EXPECT_LT(r.meanNormalErrorDeg, 0.18);
   std::cout << "[figures] dc axis box: corner " << a.worstCornerVoxels << " vox, normal " << a.meanNormalErrorDeg
             << " deg; rotated: corner " << r.worstCornerVoxels << " vox, normal " << r.meanNormalErrorDeg << " deg\n";
 }
@@ -234,7 +248,7 @@ TEST(Contour, VerticesLieOnSmoothSurfaces) {
       Meshed r = contourScene(scene, 128, method);
       double worst = 0;
       for (const Vec3f& v : r.mesh.positions) worst = std::max(worst, std::abs(p.distance(Vec3(v))));
-      EXPECT_LT(worst / r.h, 0.05) << methodName(method) << " " << name;
+      EXPECT_LT(worst / r.h, 0.012) << methodName(method) << " " << name;  // docs/meshing.md: 0.0116 and 0.0117
       std::cout << "[figures] " << methodName(method) << " " << name << " max |sdf| at vertices: " << worst / r.h << " voxel\n";
     }
   }
@@ -244,7 +258,7 @@ TEST(Contour, VerticesLieOnSmoothSurfaces) {
     Meshed r = contourScene(sphere, 128, method);
     double worst = 0;
     for (const Vec3f& v : r.mesh.positions) worst = std::max(worst, std::abs(sp.distance(Vec3(v))));
-    EXPECT_LT(worst / r.h, 0.05) << methodName(method);
+    EXPECT_LT(worst / r.h, 0.002) << methodName(method);  // docs/meshing.md: 0.0001 and 0.0010
   }
 }
 

@@ -19,28 +19,13 @@
 #include "mesh/self_intersections.h"
 #include "pipeline/pipeline.h"
 #include "sdf/scene.h"
+#include "mesh_fixtures.h"
 #include "test_util.h"
 #include "validate/validate.h"
 
 using namespace sdfkit;
 
 namespace {
-
-/// The mesh with vertices of bit-identical positions merged (what importers and slicers do).
-mesh::Mesh weldedByPosition(const mesh::Mesh& m, size_t* distinct) {
-  std::map<std::tuple<float, float, float>, uint32_t> ids;
-  mesh::Mesh w;
-  std::vector<uint32_t> remap(m.positions.size());
-  for (size_t i = 0; i < m.positions.size(); ++i) {
-    const Vec3f& p = m.positions[i];
-    auto [it, fresh] = ids.emplace(std::make_tuple(p.x, p.y, p.z), uint32_t(w.positions.size()));
-    if (fresh) w.positions.push_back(p);
-    remap[i] = it->second;
-  }
-  for (uint32_t v : m.indices) w.indices.push_back(remap[v]);
-  *distinct = w.positions.size();
-  return w;
-}
 
 /// A dc mesh as the mesher makes it before its repair (so that there are pairs to find), and the
 /// voxel size it was sampled at.
@@ -81,7 +66,7 @@ TEST_P(IntersectionFree, ClosedManifoldAfterWeldingNoCoincidentVertices) {
   EXPECT_EQ(t.selfIntersections, 0u) << what;
   EXPECT_EQ(t.degenerateTriangles, 0u) << what;
   size_t distinct = 0;
-  const mesh::Topology w = mesh::analyzeTopology(weldedByPosition(r.mesh, &distinct));
+  const mesh::Topology w = mesh::analyzeTopology(test::weldedByPosition(r.mesh, &distinct));
   EXPECT_EQ(distinct, r.mesh.positions.size()) << what << ": coincident vertices";
   EXPECT_TRUE(w.closed()) << what;
   EXPECT_TRUE(w.manifold()) << what;

@@ -82,10 +82,11 @@ TEST(Decimate, DecimationAddsNoSelfIntersections) {
     double h = 0;
     mesh::Mesh m = meshOf(scene, p, 40, &h);
     ASSERT_TRUE(mesh::selfIntersectingPairs(m).empty()) << name;
-    for (size_t keep : {size_t(10)}) {
+    for (size_t keep : {size_t(10), size_t(0)}) {  // a triangle budget; an error bound (0.5 voxel) only
       mesh::Mesh d = m;
       mesh::DecimateOptions o;
-      o.maxTriangles = m.triangleCount() / keep;
+      o.maxTriangles = keep ? m.triangleCount() / keep : 0;
+      o.maxError = keep ? 0.0 : 0.5 * h;
       mesh::PostStats st;
       mesh::decimate(d, o, &p, &st);
       EXPECT_LT(d.triangleCount(), m.triangleCount()) << name;
