@@ -102,9 +102,9 @@ class ModIntersectionT : public OpenMesh::Decimater::ModBaseT<MeshT> {
   /// for every other, so the decimater makes the same choice while the intersection test runs
   /// about once per vertex update instead of once per edge, and the other modules are asked
   /// again for the chosen edge only.
-  void setPeers(std::function<bool(const CollapseInfo&)> topologicallyLegal, std::vector<Module*> askedBefore,
+  void setPeers(std::function<bool(const CollapseInfo&)> topologicallyLegal, std::vector<Module*> otherBinary,
                 Module* priority) {
-    legal_ = std::move(topologicallyLegal), before_ = std::move(askedBefore), priority_ = priority;
+    legal_ = std::move(topologicallyLegal), others_ = std::move(otherBinary), priority_ = priority;
   }
 
   void initialize() override {
@@ -174,7 +174,7 @@ class ModIntersectionT : public OpenMesh::Decimater::ModBaseT<MeshT> {
     for (const Candidate& c : cand) {
       const CollapseInfo ci(m, c.h);
       bool ok = true;
-      for (Module* b : before_) ok = ok && b->collapse_priority(ci) >= 0.0f;
+      for (Module* b : others_) ok = ok && b->collapse_priority(ci) >= 0.0f;
       if (ok && test(ci) >= 0.0f) {
         chosen_ = c.h;
         break;
@@ -276,7 +276,7 @@ class ModIntersectionT : public OpenMesh::Decimater::ModBaseT<MeshT> {
   double cell_ = 1.0;
   size_t live_ = 0, builtWith_ = 0;  // faces now, and when the grid was built
   std::function<bool(const CollapseInfo&)> legal_;
-  std::vector<Module*> before_;
+  std::vector<Module*> others_;  // the other binary modules
   Module* priority_ = nullptr;
   uint64_t state_ = 0, rankedState_ = ~uint64_t(0);  // collapses so far; when ranked_ was made
   typename Mesh::VertexHandle rankedV0_;
@@ -612,19 +612,13 @@ void decimateOnce(Mesh& mesh, const DecimateOptions& opt, const std::vector<uint
   Decimater dec(c.om);
   // OpenMesh asks the binary modules in the order they were added and stops at the first that
   // refuses, then the priority module. The intersection module is asked first and asks the
-  // others itself (in this order: the cheap tests first) before its own costly test.
-  OpenMesh::Decimater::ModQuadricT<OMesh>::Handle quadric, quadricGate;
+  // priority module and the others itself before its own costly test (setPeers).
+  OpenMesh::Decimater::ModQuadricT<OMesh>::Handle quadric;
   OpenMesh::Decimater::ModNormalFlippingT<OMesh>::Handle flip;
   OpenMesh::Decimater::ModHausdorffT<OMesh>::Handle hausdorff;
   ModIntersectionT<OMesh>::Handle intersection;
   // First: it asks the others itself and decides for a whole vertex at once (setPeers).
   dec.add(intersection);
-  if (opt.maxError > 0.0) {
-    // The priority module's error bound as a binary module too, so that it refuses before the
-    // others are asked (as the priority module it is asked last).
-    dec.add(quadricGate);
-    dec.module(quadricGate).set_max_err(opt.maxError * opt.maxError, true);
-  }
   dec.add(quadric);
   // Quadric error (squared distance to the original planes) as priority; with an error bound
   // it also rejects early the collapses that the Hausdorff check would refuse anyway.
@@ -638,12 +632,13 @@ void decimateOnce(Mesh& mesh, const DecimateOptions& opt, const std::vector<uint
   }
   {
     using Module = OpenMesh::Decimater::ModBaseT<OMesh>;
-    std::vector<Module*> before;  // the binary modules, in the order they were added
-    if (opt.maxError > 0.0) before.push_back(&dec.module(quadricGate));
-    before.push_back(&dec.module(flip));
-    if (opt.maxError > 0.0) before.push_back(&dec.module(hausdorff));
-    if (opt.testChosenEdgeOnly) dec.module(intersection).setPeers([&dec](const auto& ci) { return dec.topologicallyLegal(ci); }, before,
-                                      &dec.module(quadric));
+    // The other binary modules, cheap first (the priority module's error bound is checked by
+    // the ranking, which asks the priority module before them).
+    std::vector<Module*> others = {&dec.module(flip)};
+    if (opt.maxError > 0.0) others.push_back(&dec.module(hausdorff));
+    if (opt.testChosenEdgeOnly)
+      dec.module(intersection).setPeers([&dec](const auto& ci) { return dec.topologicallyLegal(ci); }, others,
+                                        &dec.module(quadric));
   }
   dec.initialize();
   // The "decimating" stage counts collapses (a retry from the input counts them again: the bar

@@ -50,11 +50,16 @@ inline bool certainlySameSide(const Vec3f& a, const Vec3f& b, const Vec3f& c, co
 /// True when, projected onto the coordinate plane most orthogonal to a's normal, some edge line of
 /// either triangle certainly separates them (a margin far above rounding): then they are disjoint
 /// in 3D too. Decides the common coplanar pairs of flat regions without exact arithmetic.
-bool separatedInPlane(const Vec3f a[3], const Vec3f b[3]) {
-  const Vec3 n = glm::cross(Vec3(a[1]) - Vec3(a[0]), Vec3(a[2]) - Vec3(a[0]));
-  const Vec3 an = glm::abs(n);
+/// The two axes (u, w) of the coordinate plane most orthogonal to triangle (p, q, r)'s normal.
+inline void projectionAxes(const Vec3f& p, const Vec3f& q, const Vec3f& r, int& u, int& w) {
+  const Vec3 an = glm::abs(glm::cross(Vec3(q) - Vec3(p), Vec3(r) - Vec3(p)));
   const int drop = an.x >= an.y && an.x >= an.z ? 0 : an.y >= an.z ? 1 : 2;
-  const int u = (drop + 1) % 3, w = (drop + 2) % 3;
+  u = (drop + 1) % 3, w = (drop + 2) % 3;
+}
+
+bool separatedInPlane(const Vec3f a[3], const Vec3f b[3]) {
+  int u, w;
+  projectionAxes(a[0], a[1], a[2], u, w);
   auto sepBy = [&](const Vec3f t[3], const Vec3f o[3]) {
     // Orientation of t in the plane, so that "outside" an edge is well defined.
     const double ta = (double(t[1][u]) - t[0][u]) * (double(t[2][w]) - t[0][w]) -
@@ -86,10 +91,8 @@ bool separatedInPlane(const Vec3f a[3], const Vec3f b[3]) {
 /// flat fan (coplanar triangles around a vertex, as decimation ranks them by the thousand) without
 /// CGAL's exact coplanar predicates, whose filters fail on planes parallel to a coordinate plane.
 bool separatedAtSharedVertex(const Vec3f& v, const Vec3f& a1, const Vec3f& a2, const Vec3f& b1, const Vec3f& b2) {
-  const Vec3 n = glm::cross(Vec3(a1) - Vec3(v), Vec3(a2) - Vec3(v));
-  const Vec3 an = glm::abs(n);
-  const int drop = an.x >= an.y && an.x >= an.z ? 0 : an.y >= an.z ? 1 : 2;
-  const int u = (drop + 1) % 3, w = (drop + 2) % 3;
+  int u, w;
+  projectionAxes(v, a1, a2, u, w);
   // Sign of the side of q from the line v -> e (0 when not certain).
   auto side = [&](const Vec3f& e, const Vec3f& q) {
     const double ex = double(e[u]) - v[u], ey = double(e[w]) - v[w];
