@@ -355,6 +355,84 @@ class RepairRound {
     }
   }
 
+ public:
+  /// After the pairs are gone: every moved vertex goes back toward where the mesher put it, as
+  /// far as its triangles stay free of pairs (tested exactly, as every move is): all the way
+  /// back, else three quarters, half or a quarter of the way (projected onto the surface like
+  /// the repair's own targets). The repair moves a fold's vertices in big steps (halfway, then to
+  /// the fallback) and most need less: this gives back the sharpness the big steps took. A move
+  /// can only create pairs with the moved vertex's triangles, so testing those is the whole
+  /// check. Four sweeps (a vertex can go back once its neighbour has); before the first and the
+  /// third, the flips that are no longer needed are undone.
+  void pullBack() {
+    std::vector<uint32_t> verts;
+    for (size_t v = 0; v < level_.size(); ++v)
+      if ((level_[v] > 0 || smoothed_[v] > 0) && m_.positions[v] != original_[v]) verts.push_back(uint32_t(v));
+    // Corners first, then creases, then the rest: where a fold needs some vertex off its place,
+    // it should be one that costs no sharpness.
+    std::stable_sort(verts.begin(), verts.end(), [&](uint32_t a, uint32_t b) { return featureOf(a) > featureOf(b); });
+    for (int sweep = 0; sweep < 4; ++sweep) {
+      if (sweep == 0 || sweep == 2) unflip();
+      pullBackSweep(verts);
+    }
+  }
+
+ private:
+  /// Undoes the flips (latest first) whose two triangles are still as the flip left them, where
+  /// the quad's own diagonal is free again: no other triangle holds it, and neither triangle is
+  /// in a pair once restored.
+  void unflip() {
+    for (size_t i = journal_.size(); i >= 2; i -= 2) {
+      const uint32_t t = journal_[i - 2].first, t2 = journal_[i - 1].first;
+      const std::array<uint32_t, 3> a = journal_[i - 2].second, b = journal_[i - 1].second;  // (u, w, x), (w, u, y)
+      const uint32_t u = a[0], w = a[1], x = a[2], y = b[0] + b[1] + b[2] - u - w;
+      uint32_t* v = &m_.indices[3 * size_t(t)];
+      uint32_t* v2 = &m_.indices[3 * size_t(t2)];
+      if (!(v[0] == x && v[1] == u && v[2] == y && v2[0] == y && v2[1] == w && v2[2] == x)) continue;
+      if (edgeExists(m_, inc_, u, w)) continue;
+      const std::array<uint32_t, 3> fa{v[0], v[1], v[2]}, fb{v2[0], v2[1], v2[2]};
+      auto set = [&](const std::array<uint32_t, 3>& p, const std::array<uint32_t, 3>& q, uint32_t out1, uint32_t out2,
+                     uint32_t in1, uint32_t in2) {
+        std::copy(p.begin(), p.end(), v), std::copy(q.begin(), q.end(), v2);
+        inc_.remove(out1, t), inc_.remove(out2, t2);
+        inc_.tris[in1].push_back(t), inc_.tris[in2].push_back(t2);
+        changed_.add(m_, t), changed_.add(m_, t2);
+      };
+      // (x, u, y), (y, w, x) -> (u, w, x), (w, u, y): t loses y and gains w; t2 loses x, gains u.
+      set(a, b, y, x, w, u);
+      if (index_.pairsOf(m_, {t, t2}, changed_, 0.0).empty()) {
+        st_.unflippedEdges++;
+        continue;
+      }
+      set(fa, fb, w, u, y, x);
+    }
+  }
+
+  /// One sweep of pullBack over `verts`.
+  void pullBackSweep(const std::vector<uint32_t>& verts) {
+    std::vector<uint32_t> one(1);
+    std::vector<Vec3f> target(1);
+    for (uint32_t v : verts) {
+      const Vec3f here = m_.positions[v];
+      if (here == original_[v]) continue;
+      for (double f : {1.0, 0.75, 0.5, 0.25}) {
+        target[0] = f == 1.0 ? original_[v] : Vec3f(Vec3(here) + f * (Vec3(original_[v]) - Vec3(here)));
+        if (f < 1.0 && project_) one[0] = v, project_(one, target);
+        if (target[0] == here) break;
+        m_.positions[v] = target[0];
+        // v's triangles were filed where v was: the trial is within |target - here| of that.
+        const double reach = 2.0 * glm::length(Vec3(target[0]) - Vec3(here));
+        if (index_.pairsOf(m_, inc_.tris[v], changed_, reach).empty()) {
+          refile(v);
+          st_.pulledBackVertices++;
+          break;
+        }
+        m_.positions[v] = here;
+      }
+    }
+  }
+
+ private:
   Mesh& m_;
   const TriangleIndex& index_;
   const std::vector<Vec3f>& original_;
@@ -378,6 +456,7 @@ void repairRounds(Mesh& m, const TriangleIndex& index, std::vector<TrianglePair>
   for (int round = 0; round < maxRounds && !pairs.empty(); ++round)
     if (!state.run(pairs)) break;
   st.remainingPairs = pairs.size();
+  if (pairs.empty()) state.pullBack();
 }
 
 }  // namespace

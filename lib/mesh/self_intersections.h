@@ -145,6 +145,8 @@ struct RepairStats {
   size_t movedVertices = 0;  ///< vertices moved toward their fallback position
   size_t flippedEdges = 0;   ///< edges flipped (a quad split along its other diagonal)
   size_t smoothedVertices = 0;  ///< last resort: vertices moved toward their neighbours' centroid
+  size_t unflippedEdges = 0;  ///< flips undone once the vertices had gone back
+  size_t pulledBackVertices = 0;  ///< moved vertices brought back (part of the way) toward where they were
   size_t rounds = 0;         ///< detect-repair rounds
   size_t remainingPairs = 0; ///< pairs left after the repair (0 unless it gave up)
   size_t uncertifiedTriangles = 0;  ///< lattice check: triangles that needed pair tests (all, without it)
@@ -157,7 +159,9 @@ struct RepairStats {
 /// by `project` when given; then its longest edge (the diagonal of its quad) is flipped, when the
 /// flip keeps the mesh 2-manifold; then the corners of the triangles around it move; as a last
 /// resort a corner moves toward the centroid of its neighbours when that lowers its count of pairs. After each round the changed triangles are tested again against their
-/// neighbourhood, until no pair is left or `maxRounds` have run. Connectivity stays closed,
+/// neighbourhood, until no pair is left or `maxRounds` have run. Once none is left, every moved
+/// vertex goes back toward its input position as far as its triangles stay free (exact tests)
+/// and flips whose quad's own diagonal is free again are undone. Connectivity stays closed,
 /// 2-manifold and oriented (moves keep it; a flip replaces two triangles by two with the same
 /// boundary). `fallback` has one position per vertex.
 /// Moves points (the new positions of the given vertices) onto the surface, in place.

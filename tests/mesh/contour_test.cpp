@@ -3,6 +3,7 @@
 #include <tbb/global_control.h>
 
 #include <glm/gtc/constants.hpp>
+#include <map>
 #include <optional>
 #include <random>
 
@@ -235,9 +236,56 @@ TEST(Contour, DualContouringKeepsBoxCornersAndFacesSharp) {
   std::string rotBox = R"({"type": "translate", "offset": [0.013, -0.021, 0.007], "child": {"type": "rotate", "axis": [1, 2, 3], "degrees": 30, "child": {"type": "box", "half_extents": [0.53, 0.41, 0.29]}}})";
   Sharpness r = boxSharpness(rotBox, rc, 64, &dc);
   EXPECT_LT(r.worstCornerVoxels, 0.001);
-  EXPECT_LT(r.meanNormalErrorDeg, 0.18);
+  EXPECT_LT(r.meanNormalErrorDeg, 0.145);
   std::cout << "[figures] dc axis box: corner " << a.worstCornerVoxels << " vox, normal " << a.meanNormalErrorDeg
             << " deg; rotated: corner " << r.worstCornerVoxels << " vox, normal " << r.meanNormalErrorDeg << " deg\n";
+}
+
+// The repair's moves go halfway and then all the way to a vertex's mass point (a third of a voxel
+// and more here); once the pairs are gone every moved vertex goes back as far as its triangles
+// stay free, so no vertex of the rotated box, whose dc mesh has 24 pairs to repair at 64, ends
+// up more than a hundredth of a voxel from where the mesher put one.
+TEST(Contour, RepairedVerticesGoBackAsFarAsTheyStayFree) {
+  sdf::Scene scene = sdf::parseScene(R"({"type": "translate", "offset": [0.013, -0.021, 0.007], "child": {"type": "rotate",
+    "axis": [1, 2, 3], "degrees": 30, "child": {"type": "box", "half_extents": [0.53, 0.41, 0.29]}}})", "box");
+  auto p = eval::compile(scene);
+  grid::SampleOptions so = grid::sampleOptionsFor(p, scene.bounds, std::nullopt, 64);
+  const double h = so.voxelSize;
+  grid::LevelSet ls = grid::sample(p, so);
+  mesh::ContourOptions off;
+  off.repairIntersections = false;
+  mesh::ContourStats before, after;
+  mesh::Mesh input = mesh::contourLevelSet(ls, &p, ContourMethod::DualContouring, off, &before);
+  mesh::Mesh repaired = mesh::contourLevelSet(ls, &p, ContourMethod::DualContouring, {}, &after);
+  ASSERT_EQ(mesh::selfIntersectingPairs(input).size(), 24u);
+  EXPECT_EQ(validate::analyzeTopology(repaired).selfIntersections, 0u);
+  EXPECT_EQ(after.remainingIntersections, 0u);
+  EXPECT_GT(after.repairedVertices, 0u);
+  ASSERT_EQ(repaired.positions.size(), input.positions.size());
+  // Distance from every repaired vertex to the nearest input vertex (a grid of voxel cells).
+  std::map<std::array<int64_t, 3>, std::vector<Vec3f>> cells;
+  auto cellOf = [&](const Vec3f& q) {
+    return std::array<int64_t, 3>{int64_t(std::floor(q.x / h)), int64_t(std::floor(q.y / h)), int64_t(std::floor(q.z / h))};
+  };
+  for (const Vec3f& q : input.positions) cells[cellOf(q)].push_back(q);
+  double worst = 0.0;
+  size_t moved = 0;
+  for (const Vec3f& q : repaired.positions) {
+    const auto c = cellOf(q);
+    double best = 1e30;
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz) {
+          auto it = cells.find({c[0] + dx, c[1] + dy, c[2] + dz});
+          if (it == cells.end()) continue;
+          for (const Vec3f& r : it->second) best = std::min(best, glm::length(Vec3(q) - Vec3(r)));
+        }
+    worst = std::max(worst, best / h);
+    moved += best > 0.0;
+  }
+  std::cout << "[figures] rotated box: " << after.repairedVertices << " vertices repaired, " << moved
+            << " not back at their place, the farthest " << worst << " voxel away\n";
+  EXPECT_LT(worst, 0.01);
 }
 
 TEST(Contour, VerticesLieOnSmoothSurfaces) {
