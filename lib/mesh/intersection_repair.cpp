@@ -279,6 +279,9 @@ class RepairRound {
     if (!dirtyMark_[t]) dirtyMark_[t] = 1, dirty_.push_back(t);
   }
   bool done(uint32_t v) const { return level_[v] >= 2 || original_[v] == fallback_[v]; }
+  /// A corner kept in place in this attempt (its fallback is where it is): not even the last
+  /// resort moves it; an attempt that needs it to move fails, and the next frees it.
+  bool pinned(uint32_t v) const { return featureOf(v) == 2 && original_[v] == fallback_[v]; }
   int featureOf(uint32_t v) const { return feature_.empty() ? 0 : int(feature_[v]); }
   /// One step of vertex v toward its fallback (halfway, then all the way), once per round; the
   /// targets are projected onto the surface (when a projector is given) after the round's steps.
@@ -331,7 +334,7 @@ class RepairRound {
     std::sort(corners.begin(), corners.end());
     corners.erase(std::unique(corners.begin(), corners.end()), corners.end());
     for (uint32_t v : corners) {
-      if (smoothed_[v] >= 8) continue;
+      if (smoothed_[v] >= 8 || pinned(v)) continue;
       smoothed_[v]++;
       Vec3 c(0.0);
       int n = 0;

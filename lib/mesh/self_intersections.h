@@ -169,7 +169,7 @@ using Projector = std::function<void(const std::vector<uint32_t>& vertices, std:
 /// `feature` (empty, or one per vertex: 0 plain, 1 crease, 2 corner): features move only after the
 /// plain vertices of their triangle.
 /// `pinCornersFirst`: first repair with the corners (feature 2) kept in place (their fallback is
-/// their position) and, only if that leaves pairs, start again from the input with `fallback`
+/// their position, and the last resort does not move them either) and, only if that leaves pairs, start again from the input with `fallback`
 /// (projected, then, if pairs remain, not projected). The pinned fallbacks are made only when
 /// the check finds pairs.
 /// `latticeH` > 0: the first check (of the whole input) uses selfIntersectingPairsOnLattice with

@@ -236,7 +236,7 @@ TEST(Contour, DualContouringKeepsBoxCornersAndFacesSharp) {
   std::string rotBox = R"({"type": "translate", "offset": [0.013, -0.021, 0.007], "child": {"type": "rotate", "axis": [1, 2, 3], "degrees": 30, "child": {"type": "box", "half_extents": [0.53, 0.41, 0.29]}}})";
   Sharpness r = boxSharpness(rotBox, rc, 64, &dc);
   EXPECT_LT(r.worstCornerVoxels, 0.001);
-  EXPECT_LT(r.meanNormalErrorDeg, 0.145);
+  EXPECT_LT(r.meanNormalErrorDeg, 0.135);
   std::cout << "[figures] dc axis box: corner " << a.worstCornerVoxels << " vox, normal " << a.meanNormalErrorDeg
             << " deg; rotated: corner " << r.worstCornerVoxels << " vox, normal " << r.meanNormalErrorDeg << " deg\n";
 }
