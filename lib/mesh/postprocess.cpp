@@ -109,6 +109,7 @@ class ModIntersectionT : public OpenMesh::Decimater::ModBaseT<MeshT> {
 
   void initialize() override {
     stamp_.assign(this->mesh().n_faces(), 0);
+    box_.assign(this->mesh().n_faces(), Box{});
     build();
     ++state_;
   }
@@ -222,7 +223,7 @@ class ModIntersectionT : public OpenMesh::Decimater::ModBaseT<MeshT> {
             if (stamp_[size_t(fi)] == epoch_) continue;
             stamp_[size_t(fi)] = epoch_;
             const typename Mesh::FaceHandle g(fi);
-            if (m.status(g).deleted()) continue;
+            if (m.status(g).deleted() || !overlap(box_[size_t(fi)], all)) continue;
             Tri o;
             int k = 0;
             for (auto v : m.fv_range(g)) {
@@ -230,8 +231,7 @@ class ModIntersectionT : public OpenMesh::Decimater::ModBaseT<MeshT> {
               const auto& p = m.point(v);
               o.p[k++] = Vec3f(float(p[0]), float(p[1]), float(p[2]));
             }
-            o.box = {glm::min(o.p[0], glm::min(o.p[1], o.p[2])), glm::max(o.p[0], glm::max(o.p[1], o.p[2]))};
-            if (!overlap(o.box, all)) continue;
+            o.box = box_[size_t(fi)];
             for (const Tri& t : tris_)
               if (overlap(t.box, o.box) && trianglesIntersect(t.id, t.p, o.id, o.p)) return Base::ILLEGAL_COLLAPSE;
           }
@@ -264,8 +264,11 @@ class ModIntersectionT : public OpenMesh::Decimater::ModBaseT<MeshT> {
   static uint64_t key(int64_t x, int64_t y, int64_t z) {
     return (uint64_t(x & 0x1fffff) << 42) | (uint64_t(y & 0x1fffff) << 21) | uint64_t(z & 0x1fffff);
   }
+  /// Files f by its box, and keeps the box: a face's corners change only in the collapses that
+  /// insert it again (the faces around v1), so box_ stays exact for every live face.
   void insert(typename Mesh::FaceHandle f) {
     const Box b = boxOf(f);
+    box_[size_t(f.idx())] = b;
     for (int64_t x = cellOf(b.lo.x); x <= cellOf(b.hi.x); ++x)
       for (int64_t y = cellOf(b.lo.y); y <= cellOf(b.hi.y); ++y)
         for (int64_t z = cellOf(b.lo.z); z <= cellOf(b.hi.z); ++z) {
@@ -282,6 +285,7 @@ class ModIntersectionT : public OpenMesh::Decimater::ModBaseT<MeshT> {
   typename Mesh::VertexHandle rankedV0_;
   typename Mesh::HalfedgeHandle chosen_;  // rankedV0_'s edge the decimater will keep (none: invalid)
   std::unordered_map<uint64_t, std::vector<int>> grid_;
+  std::vector<Box> box_;  // per face, as filed
   std::vector<uint32_t> stamp_;
   uint32_t epoch_ = 0;
   std::vector<Tri> tris_;
