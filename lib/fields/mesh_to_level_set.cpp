@@ -13,6 +13,7 @@
 
 #include "core/error.h"
 #include "fields/fields.h"
+#include "grid/level_set.h"
 #include "grid/vdb_access.h"
 
 namespace sdfkit::fields {
@@ -21,6 +22,7 @@ grid::LevelSet meshToLevelSet(const mesh::Mesh& m, const MeshToLevelSetOptions& 
   const auto t0 = std::chrono::steady_clock::now();
   if (!(o.voxelSize > 0.0) || !std::isfinite(o.voxelSize))
     throw Error(ErrorKind::InvalidInput, "voxel_size", "expected a positive number");
+  grid::checkVoxelSize(o.voxelSize);
   if (!(o.halfWidth >= 1.0 && o.halfWidth <= 64.0))
     throw Error(ErrorKind::InvalidInput, "half_width", "expected a number of voxels in [1, 64]");
   openvdb::initialize();

@@ -94,8 +94,16 @@ Aabb samplingBounds(const eval::Program& program, const std::optional<Aabb>& sce
                     std::optional<double> voxelSize, std::optional<int> resolution, double halfWidth,
                     double* voxelSizeOut);
 
+/// The smallest voxel size an OpenVDB grid can have: its transform refuses a voxel volume below
+/// 3e-15 (an ArithmeticError "Non-zero scale values required"), that is an edge of 1.4423e-5.
+constexpr double kMinVoxelSize = 1.45e-5;
+/// Throws Error(InvalidInput) naming `option` when voxelSize is below kMinVoxelSize, saying
+/// what to do (scale the scene up, or a coarser voxel).
+void checkVoxelSize(double voxelSize, const char* option = "voxel_size");
+
 /// Options for sampling `program` at a voxel size (or resolution) over samplingBounds(), with
-/// the checks every caller needs: half width in [1, 64] voxels and a grid of at most 1e13 cells.
+/// the checks every caller needs: half width in [1, 64] voxels, a voxel size OpenVDB accepts
+/// (checkVoxelSize) and a grid of at most 1e13 cells.
 /// Throws Error(InvalidInput) naming the option.
 SampleOptions sampleOptionsFor(const eval::Program& program, const std::optional<Aabb>& sceneBounds,
                                std::optional<double> voxelSize, std::optional<int> resolution, double halfWidth = 3.0);

@@ -72,6 +72,16 @@ Aabb samplingBounds(const eval::Program& program, const std::optional<Aabb>& sce
   return nb.expanded((halfWidth + 2.0) * h);
 }
 
+void checkVoxelSize(double voxelSize, const char* option) {
+  if (voxelSize >= kMinVoxelSize) return;
+  char text[160];
+  std::snprintf(text, sizeof text,
+                "the voxel size %.4g is below OpenVDB's smallest, %.4g world units; scale the scene up or use a coarser "
+                "voxel",
+                voxelSize, kMinVoxelSize);
+  throw Error(ErrorKind::InvalidInput, option, text);
+}
+
 SampleOptions sampleOptionsFor(const eval::Program& program, const std::optional<Aabb>& sceneBounds,
                                std::optional<double> voxelSize, std::optional<int> resolution, double halfWidth) {
   if (!(halfWidth >= 1.0) || !(halfWidth <= 64.0))
@@ -79,6 +89,7 @@ SampleOptions sampleOptionsFor(const eval::Program& program, const std::optional
   SampleOptions opt;
   opt.halfWidth = halfWidth;
   opt.boundsWS = samplingBounds(program, sceneBounds, voxelSize, resolution, halfWidth, &opt.voxelSize);
+  checkVoxelSize(opt.voxelSize, voxelSize ? "voxel_size" : "resolution");
   const Vec3 cells = opt.boundsWS.size() / opt.voxelSize;
   if (cells.x * cells.y * cells.z > 1e13)
     throw Error(ErrorKind::InvalidInput, "the voxel size is too small for the bounds (" + std::to_string(uint64_t(cells.x)) +
