@@ -11,6 +11,7 @@
 #include <limits>
 #include <unordered_map>
 
+#include "core/color.h"
 #include "io/mesh_file.h"
 #include "io/plain_io.h"
 
@@ -466,10 +467,7 @@ void readPlyElement(const std::string& path, PlyBody& body, const PlyElement& e,
   float colourScale[3] = {1.0f, 1.0f, 1.0f};
   for (int j = 0; j < 3 && roles.colours(); ++j)
     colourScale[j] = plyInteger(e.properties[size_t(valueOf[6 + j])].type) ? 1.0f / 255.0f : 1.0f;
-  auto linear = [](double srgb) {
-    const double c = std::clamp(srgb, 0.0, 1.0);
-    return float(c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4));
-  };
+  auto linear = [](double srgb) { return float(linearFromSrgb(srgb)); };
   std::vector<uint32_t> poly;
   for (size_t i = 0; i < e.count; ++i) {
     const size_t startOffset = body.offset();

@@ -11,6 +11,7 @@
 #include <memory>
 #include <set>
 
+#include "core/color.h"
 #include "core/parallel.h"
 #include "core/progress.h"
 #include "core/atomic_file.h"
@@ -153,13 +154,6 @@ void writeStlBody(const mesh::Mesh& mesh, OutBuffer& out, bool binary, const Wri
   out.put("endsolid sdfkit\n");
 }
 
-/// Linear [0, 1] -> an 8-bit sRGB value (IEC 61966-2-1), as PLY viewers show vertex colours.
-uint8_t srgbByte(float linear) {
-  const double c = std::clamp(double(linear), 0.0, 1.0);
-  const double s = c <= 0.0031308 ? 12.92 * c : 1.055 * std::pow(c, 1.0 / 2.4) - 0.055;
-  return uint8_t(std::lround(s * 255.0));
-}
-
 void writePlyBody(const mesh::Mesh& mesh, OutBuffer& out, bool binary, const WriteOptions& options) {
   const size_t nv = mesh.positions.size(), nt = mesh.triangleCount();
   const bool normals = writesNormals(mesh, options);
@@ -167,7 +161,7 @@ void writePlyBody(const mesh::Mesh& mesh, OutBuffer& out, bool binary, const Wri
   // display (sRGB) bytes that MeshLab, CloudCompare and Blender show.
   const bool colours = options.vertexColors && nv > 0 && mesh.colors.size() == nv;
   auto rgb = [&](size_t i, uint8_t c[3]) {
-    for (int k = 0; k < 3; ++k) c[k] = srgbByte(mesh.colors[i][k]);
+    for (int k = 0; k < 3; ++k) c[k] = srgb8FromLinear(double(mesh.colors[i][k]));  // as PLY viewers show vertex colours
   };
   std::string h = "ply\nformat ";
   h += binary ? "binary_little_endian 1.0\n" : "ascii 1.0\n";

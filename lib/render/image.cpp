@@ -12,6 +12,7 @@
 #include <cstring>
 
 #include "core/atomic_file.h"
+#include "core/color.h"
 #include "core/error.h"
 
 namespace sdfkit::render {
@@ -42,11 +43,7 @@ void writePng(const Image& image, const std::string& path, bool withAlpha) {
   writeBytesAtomically(path, encodePng(image, withAlpha));
 }
 
-uint8_t linearToSrgb8Reference(double x) {
-  x = std::clamp(x, 0.0, 1.0);
-  double s = x <= 0.0031308 ? 12.92 * x : 1.055 * std::pow(x, 1.0 / 2.4) - 0.055;
-  return uint8_t(std::lround(s * 255.0));
-}
+uint8_t linearToSrgb8Reference(double x) { return srgb8FromLinear(x); }
 
 namespace {
 /// thresholds[k - 1]: the smallest double in [0, 1] that linearToSrgb8Reference maps to k or
