@@ -214,6 +214,8 @@ RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback,
     if (st.rounds > 0) {
       if (st.remainingPairs == 0) break;
       restore();
+      // The figures describe the mesh returned: the last attempt's moves (rounds count them all).
+      st.movedVertices = st.flippedEdges = st.smoothedVertices = st.unflippedEdges = st.pulledBackVertices = 0;
     }
     const std::vector<Vec3f>& fb = attempt == 0 ? *retry : fallback;
     repairRounds(m, index, found, original, fb, feature, attempt < 2 ? project : none, maxRounds, st, journal);
@@ -387,11 +389,19 @@ class RepairRound {
   void unflip() {
     for (size_t i = journal_.size(); i >= 2; i -= 2) {
       const uint32_t t = journal_[i - 2].first, t2 = journal_[i - 1].first;
-      const std::array<uint32_t, 3> a = journal_[i - 2].second, b = journal_[i - 1].second;  // (u, w, x), (w, u, y)
-      const uint32_t u = a[0], w = a[1], x = a[2], y = b[0] + b[1] + b[2] - u - w;
+      // Before the flip t and t2 were (u, w, x) and (w, u, y), each from any corner (flipEdgeOf
+      // flips an edge k of t, longest first); the flip wrote (x, u, y) and (y, w, x).
+      const std::array<uint32_t, 3> a = journal_[i - 2].second, b = journal_[i - 1].second;
       uint32_t* v = &m_.indices[3 * size_t(t)];
       uint32_t* v2 = &m_.indices[3 * size_t(t2)];
-      if (!(v[0] == x && v[1] == u && v[2] == y && v2[0] == y && v2[1] == w && v2[2] == x)) continue;
+      const uint32_t x = v[0], u = v[1], y = v[2], w = v2[1];
+      auto rotationOf = [](const std::array<uint32_t, 3>& c, uint32_t p, uint32_t q, uint32_t r) {
+        for (int k = 0; k < 3; ++k)
+          if (c[size_t(k)] == p && c[size_t((k + 1) % 3)] == q && c[size_t((k + 2) % 3)] == r) return true;
+        return false;
+      };
+      // Still as the flip left them (neither changed by a later flip)?
+      if (!(v2[0] == y && v2[2] == x && rotationOf(a, u, w, x) && rotationOf(b, w, u, y))) continue;
       if (edgeExists(m_, inc_, u, w)) continue;
       const std::array<uint32_t, 3> fa{v[0], v[1], v[2]}, fb{v2[0], v2[1], v2[2]};
       auto set = [&](const std::array<uint32_t, 3>& p, const std::array<uint32_t, 3>& q, uint32_t out1, uint32_t out2,

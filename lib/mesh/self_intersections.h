@@ -147,7 +147,7 @@ struct RepairStats {
   size_t smoothedVertices = 0;  ///< last resort: vertices moved toward their neighbours' centroid
   size_t unflippedEdges = 0;  ///< flips undone once the vertices had gone back
   size_t pulledBackVertices = 0;  ///< moved vertices brought back (part of the way) toward where they were
-  size_t rounds = 0;         ///< detect-repair rounds
+  size_t rounds = 0;         ///< detect-repair rounds, of every attempt (the counts above: the last attempt's)
   size_t remainingPairs = 0; ///< pairs left after the repair (0 unless it gave up)
   size_t uncertifiedTriangles = 0;  ///< lattice check: triangles that needed pair tests (all, without it)
 };
