@@ -159,7 +159,7 @@ void removeSelfIntersections(const Context& ctx, const std::vector<Vec3f>& fallb
   stats.uncertifiedTriangles = rs.uncertifiedTriangles;
   stats.intersectingPairs = rs.initialPairs;
   stats.repairedVertices = rs.movedVertices;
-  stats.flippedEdges = rs.flippedEdges;
+  stats.flippedEdges = rs.flippedEdges - rs.unflippedEdges;  // the flips the returned mesh keeps
   stats.remainingIntersections = rs.remainingPairs;
   if (rs.remainingPairs > 0 && ctx.opt->collapseEdges) {
     // What no move, flip or smoothing undid: collapse edges there (verified, self_intersections.h).

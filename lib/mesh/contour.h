@@ -70,7 +70,7 @@ struct ContourStats {
   std::vector<Vec3f> thinSamples;
   uint64_t intersectingPairs = 0;    ///< self-intersecting triangle pairs found before the repair
   uint64_t repairedVertices = 0;     ///< vertices the repair moved toward their mass point
-  uint64_t flippedEdges = 0;         ///< quad diagonals the repair flipped
+  uint64_t flippedEdges = 0;         ///< quad diagonals the repair flipped and kept (flips it undid are not counted)
   uint64_t remainingIntersections = 0;  ///< pairs left after the repair (0: verified free)
   uint64_t collapsedEdges = 0;  ///< edges collapsed by the last resort (collapseRemainingIntersections)
   uint64_t uncertifiedTriangles = 0;    ///< triangles the intersection check tested pair by pair
