@@ -288,6 +288,20 @@ TEST(Contour, RepairedVerticesGoBackAsFarAsTheyStayFree) {
   EXPECT_LT(worst, 0.01);
 }
 
+// Flips made while the vertices were at their fallbacks are undone once the vertices have gone
+// back, where the quad's own diagonal is free again, whichever edge of its triangle was flipped
+// (undoing only flips of a triangle's first edge left 2 in 3 of them in place). mandelbulb dc at
+// 96: 5,293 pairs, 150 flips made by the successful attempt, 9 kept.
+TEST(Contour, RepairUndoesTheFlipsItNoLongerNeeds) {
+  Meshed r = contourScene(sdf::loadSceneFile(test::scenePath("mandelbulb.json")), 96, ContourMethod::DualContouring);
+  EXPECT_GT(r.stats.intersectingPairs, 1000u);
+  EXPECT_EQ(r.stats.remainingIntersections, 0u);
+  EXPECT_LE(r.stats.flippedEdges, 20u);
+  EXPECT_EQ(validate::analyzeTopology(r.mesh).selfIntersections, 0u);
+  std::cout << "[figures] mandelbulb dc 96: " << r.stats.intersectingPairs << " pairs, " << r.stats.flippedEdges
+            << " flips kept\n";
+}
+
 TEST(Contour, VerticesLieOnSmoothSurfaces) {
   for (const char* name : {"blob.json"}) {
     sdf::Scene scene = sdf::loadSceneFile(test::scenePath(name));
