@@ -37,16 +37,16 @@ struct Traits : public OpenMesh::DefaultTraits {
   HalfedgeAttributes(OpenMesh::Attributes::PrevHalfedge);
 };
 /// OpenMesh's mesh, with its topological test of a collapse (is_collapse_ok, which the decimater
-/// calls on this type) remembered for the edges of one vertex until the next change: the
+/// calls on this type) remembered for the edges of one vertex until the next collapse: the
 /// intersection module asks it for every edge of a vertex when it ranks them (setPeers), and the
 /// decimater asks again for the same edges; the test was a third of decimation's time, half of
-/// it repeated. Every topological change the decimater makes goes through collapse(); anything
-/// else that changes the mesh calls changed().
+/// it repeated. Each decimation builds its mesh afresh (decimateOnce), and while it runs every
+/// change of the connectivity is the decimater's collapse().
 struct OMesh : OpenMesh::TriMesh_ArrayKernelT<Traits> {
   using Base = OpenMesh::TriMesh_ArrayKernelT<Traits>;
   bool is_collapse_ok(HalfedgeHandle h) {
     const VertexHandle v0 = from_vertex_handle(h);
-    if (v0 != okV0_ || okVersion_ != version_) okV0_ = v0, okVersion_ = version_, ok_.clear();
+    if (v0 != okV0_) okV0_ = v0, ok_.clear();
     for (const auto& e : ok_)
       if (e.first == h) return e.second;
     const bool r = Base::is_collapse_ok(h);
@@ -54,15 +54,13 @@ struct OMesh : OpenMesh::TriMesh_ArrayKernelT<Traits> {
     return r;
   }
   void collapse(HalfedgeHandle h) {
-    changed();
+    ok_.clear();
     Base::collapse(h);
   }
-  void changed() { ++version_; }
 
  private:
-  uint64_t version_ = 0, okVersion_ = ~uint64_t(0);
   VertexHandle okV0_;
-  std::vector<std::pair<HalfedgeHandle, bool>> ok_;
+  std::vector<std::pair<HalfedgeHandle, bool>> ok_;  // okV0_'s edges tested since the last collapse
 };
 
 struct Converted {

@@ -211,8 +211,7 @@ void validateSequenceSettings(const SequenceSettings& s) {
   validateRenderSettings(s.render);
   if (s.frames < 1 || s.frames > 100000) throwOptionError("frames", "expected an integer in [1, 100000]");
   if (s.orbitDegrees && !s.path.empty()) throwOptionError("orbit", "expected either an orbit or a path, not both");
-  if (s.orbitDegrees && !(std::abs(*s.orbitDegrees) <= 360.0))
-    throwOptionError("orbit", "expected degrees per frame in [-360, 360]");
+  if (s.orbitDegrees) render::checkOrbitDegrees(*s.orbitDegrees);
   if (!s.path.empty() && s.render.camera) throwOptionError("camera", "does not combine with a path (the path gives the cameras)");
   if (s.frames > 1 && !s.orbitDegrees && s.path.empty())
     throwOptionError("frames", std::to_string(s.frames) + " frames need a camera path: an orbit (degrees per frame) or a path of cameras");

@@ -16,11 +16,13 @@ Vec3 turnAboutY(const Vec3& p, const Vec3& centre, double c, double s) {
 }
 }  // namespace
 
+void checkOrbitDegrees(double degreesPerFrame) {
+  if (!(std::abs(degreesPerFrame) <= 360.0)) throwOptionError("orbit", "expected degrees per frame in [-360, 360]");
+}
+
 std::vector<Camera> orbitCameras(const Camera& start, const Vec3& centre, double degreesPerFrame, int frames) {
   if (frames < 1) throwOptionError("frames", "expected a number of frames >= 1");
-  // Beyond a turn per frame the angle only aliases; far beyond it, i * degrees overflows.
-  if (!(std::abs(degreesPerFrame) <= 360.0))
-    throwOptionError("orbit", "expected degrees per frame in [-360, 360]");
+  checkOrbitDegrees(degreesPerFrame);
   std::vector<Camera> out;
   out.reserve(size_t(frames));
   for (int i = 0; i < frames; ++i) {

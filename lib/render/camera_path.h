@@ -7,9 +7,14 @@
 
 namespace sdfkit::render {
 
+/// Throws Error(InvalidInput) naming --orbit unless degreesPerFrame is in [-360, 360] (beyond a
+/// turn per frame the angle only aliases; far beyond it, i * degrees overflows).
+void checkOrbitDegrees(double degreesPerFrame);
+
 /// `frames` cameras orbiting `centre` about the vertical (+y) axis through it: frame i is `start`
 /// (eye and target) turned by i * degreesPerFrame degrees, counter-clockwise seen from above;
-/// up and field of view are kept. Throws Error(InvalidInput) about "frames" when frames < 1.
+/// up and field of view are kept. Throws Error(InvalidInput) about "frames" when frames < 1, and
+/// as checkOrbitDegrees.
 std::vector<Camera> orbitCameras(const Camera& start, const Vec3& centre, double degreesPerFrame, int frames);
 
 /// `frames` cameras along the keys: frame i sits at u = i (K - 1) / (frames - 1) on the keys

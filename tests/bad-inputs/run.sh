@@ -31,7 +31,7 @@ while IFS=$'\t' read -r input args code message; do
   esac
   out="$tmp/out/result"
   a=${args//\{in\}/$path}; a=${a//\{out\}/$out}
-  m=${message//\{in\}/$path}; m=${m//\{out\}/$out}
+  m=${message//\{in\}/$path}; m=${m//\{out\}/$out}; m=${m//\{src\}/$src}
   start=$(date +%s.%N)
   # shellcheck disable=SC2086  # the arguments are split as a shell would split them
   timeout 30 "$sdfkit" $a >"$tmp/stdout" 2>"$tmp/stderr"
