@@ -344,6 +344,8 @@ int runInfo(const InfoArgs& a) {
     const Aabb& b = *info.boundsWS;
     std::printf("bounds: [%g, %g, %g] .. [%g, %g, %g]%s\n", b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z,
                 info.boundsFromScene ? " (from the scene file)" : " (from the nodes)");
+  } else if (info.empty) {
+    std::printf("bounds: empty (the nodes' bounds do not overlap: the SDF has no interior anywhere)\n");
   } else {
     std::printf("bounds: unbounded (add \"bounds\" to the scene to mesh it)\n");
   }

@@ -472,6 +472,7 @@ SceneInfo describe(const Scene& scene) {
   const Aabb& nb = program.bounds();
   auto boxOrNull = [](const Aabb& b) { return b.finite() && !b.empty() ? std::optional<Aabb>(b) : std::nullopt; };
   info.nodeBoundsWS = boxOrNull(nb);
+  info.empty = nb.empty();
   info.boundsWS = boxOrNull(scene.bounds ? *scene.bounds : nb);
   info.boundsFromScene = scene.bounds.has_value();
   info.lipschitz = program.lipschitz();

@@ -266,7 +266,8 @@ struct SceneInfo {
   size_t nodes = 0;
   std::optional<Aabb> boundsWS;      ///< the scene's bounds, else the nodes' (null when unbounded)
   bool boundsFromScene = false;
-  std::optional<Aabb> nodeBoundsWS;  ///< bounds derived from the nodes (null when unbounded)
+  std::optional<Aabb> nodeBoundsWS;  ///< bounds derived from the nodes (null when unbounded or empty)
+  bool empty = false;                ///< the nodes' bounds are empty: the SDF has no interior anywhere
   double lipschitz = 1.0;
   bool exact = true;
   size_t instructions = 0;

@@ -129,6 +129,7 @@ std::string toJson(const SceneInfo& info) {
   Json report{{"nodes", info.nodes},
               {"bounds", info.boundsWS ? boxJson(*info.boundsWS) : Json(nullptr)},
               {"node_bounds", info.nodeBoundsWS ? boxJson(*info.nodeBoundsWS) : Json(nullptr)},
+              {"empty", info.empty},
               {"lipschitz", info.lipschitz},
               {"exact", info.exact},
               {"instructions", info.instructions},

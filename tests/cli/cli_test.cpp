@@ -197,3 +197,24 @@ TEST(Cli, NoRepairSkipsTheSelfIntersectionRepair) {
       << vdb.err;
   EXPECT_FALSE(fs::exists(c));
 }
+
+// An intersection of shapes that do not overlap has empty bounds: info says so (it used to call
+// the scene unbounded and suggest adding bounds), and mesh stops with the same diagnosis.
+TEST(Cli, InfoTellsAnEmptySceneFromAnUnboundedOne) {
+  const std::string empty = test::tmpPath("empty-scene.json"), open = test::tmpPath("open-scene.json");
+  test::writeFile(empty, R"({"sdf": {"type": "intersection", "children": [
+    {"type": "sphere", "radius": 0.5}, {"type": "translate", "offset": [3, 0, 0], "child": {"type": "sphere", "radius": 0.5}}]}})");
+  test::writeFile(open, R"({"sdf": {"type": "plane"}})");
+  Result e = run("info " + empty);
+  ASSERT_EQ(e.code, 0) << e.err;
+  EXPECT_NE(e.out.find("bounds: empty (the nodes' bounds do not overlap: the SDF has no interior anywhere)"), std::string::npos) << e.out;
+  auto j = nlohmann::json::parse(run("info " + empty + " --json").out);
+  EXPECT_TRUE(j["bounds"].is_null());
+  EXPECT_TRUE(j["empty"].get<bool>());
+  Result o = run("info " + open);
+  EXPECT_NE(o.out.find("bounds: unbounded (add \"bounds\" to the scene to mesh it)"), std::string::npos) << o.out;
+  EXPECT_FALSE(nlohmann::json::parse(run("info " + open + " --json").out)["empty"].get<bool>());
+  Result m = run("mesh " + empty + " -o " + test::tmpPath("empty-scene.glb"));
+  EXPECT_EQ(m.code, 2);
+  EXPECT_NE(m.err.find("the scene is empty: its SDF has no interior anywhere"), std::string::npos) << m.err;
+}
