@@ -19,8 +19,8 @@ int main(int argc, char** argv) {
   char path[PATH_MAX];
   ssize_t n = readlink("/proc/self/exe", path, sizeof(path) - 16);
   if (n <= 0) {
-    std::perror("sdfkit: cannot locate itself (/proc/self/exe)");
-    return 2;
+    std::perror("sdfkit: internal error: cannot locate itself (/proc/self/exe)");
+    return 4;
   }
   path[n] = '\0';
   char* slash = std::strrchr(path, '/');
@@ -37,6 +37,8 @@ int main(int argc, char** argv) {
     }
   }
   execv(path, argv);
-  std::fprintf(stderr, "sdfkit: cannot run %s: %s\n", path, std::strerror(errno));
-  return 2;
+  // Not the user's input (exit 2) but a broken installation: exit 4, the internal-error code.
+  std::fprintf(stderr, "sdfkit: internal error: cannot run %s: %s (sdfkit-core belongs next to sdfkit; reinstall)\n",
+               path, std::strerror(errno));
+  return 4;
 }

@@ -218,3 +218,14 @@ TEST(Cli, InfoTellsAnEmptySceneFromAnUnboundedOne) {
   EXPECT_EQ(m.code, 2);
   EXPECT_NE(m.err.find("the scene is empty: its SDF has no interior anywhere"), std::string::npos) << m.err;
 }
+
+// The launcher without its core is a broken installation, not bad input: exit 4 (it said exit 2).
+TEST(Cli, LauncherWithoutItsCoreIsAnInternalError) {
+  const std::string dir = test::tmpPath("lonely-launcher");
+  std::filesystem::create_directories(dir);
+  std::filesystem::copy_file(SDFKIT_BINARY, dir + "/sdfkit", std::filesystem::copy_options::overwrite_existing);
+  test::CommandResult r = test::runCommand(dir + "/sdfkit --version");
+  EXPECT_EQ(r.code, 4);
+  EXPECT_NE(r.err.find("sdfkit: internal error: cannot run " + dir + "/sdfkit-core: No such file or directory"),
+            std::string::npos) << r.err;
+}
