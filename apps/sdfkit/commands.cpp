@@ -50,7 +50,10 @@ std::string cliText(const std::string& text) {
     const std::string n = name;
     for (size_t pos = out.find(n); pos != std::string::npos; pos = out.find(n, pos)) {
       auto word = [&](size_t i) { return i < out.size() && (std::isalnum((unsigned char)out[i]) || out[i] == '_'); };
-      if ((pos > 0 && word(pos - 1)) || word(pos + n.size())) { pos += n.size(); continue; }
+      // A JSON path ("/sdf/voxel_size") or a quoted member name ("voxel_size") is the scene's
+      // spelling, not an option: kept as written.
+      const bool member = pos > 0 && (out[pos - 1] == '/' || out[pos - 1] == '"');
+      if ((pos > 0 && word(pos - 1)) || word(pos + n.size()) || member) { pos += n.size(); continue; }
       std::string flag = "--" + n;
       for (char& c : flag) if (c == '_') c = '-';
       out.replace(pos, n.size(), flag);

@@ -542,6 +542,9 @@ class Parser {
     try {
       field = resolvers_.files(params, p.lexically_normal().string());
     } catch (const Error& e) {
+      // An error about one of the node's own parameters (voxel_size, half_width) points at it.
+      if (!e.option().empty() && std::string(e.what()).rfind(e.option() + ": ", 0) == 0)
+        fail(path + "/" + e.option(), std::string(e.what()).substr(e.option().size() + 2) + " (" + file + ")");
       fail(path + "/path", e.what());
     }
     if (!field || !field->function) fail(path + "/path", "the file gave no field");
