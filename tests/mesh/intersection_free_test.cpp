@@ -13,6 +13,7 @@
 #include <string>
 #include <tuple>
 
+#include "core/error.h"
 #include "eval/program.h"
 #include "mesh/contour.h"
 #include "mesh/postprocess.h"
@@ -20,6 +21,7 @@
 #include "pipeline/pipeline.h"
 #include "sdf/scene.h"
 #include "mesh_fixtures.h"
+#include "random_scenes.h"
 #include "test_util.h"
 #include "validate/validate.h"
 
@@ -95,6 +97,61 @@ std::string caseName(const ::testing::TestParamInfo<Case>& info) {
 }
 
 INSTANTIATE_TEST_SUITE_P(ExampleScenes, IntersectionFree, ::testing::ValuesIn(cases()), caseName);
+
+// Random scene trees (tests/common/random_scenes.h: every node type, nested, sometimes clipped by
+// bounds that cut the model or with an unbounded gyroid or plane): the same guarantees as the
+// example scenes, for dc (two trees in three) and mc at resolutions 32 to 72, some decimated or
+// reduced to a triangle budget. Eight batches of six trees, one ctest test each. 800 such trees
+// (sdfkit mesh with --topology and --self-intersections, tiles and decimation included) found
+// nothing when this test was written.
+class RandomTrees : public ::testing::TestWithParam<int> {};
+
+TEST_P(RandomTrees, IntersectionFreeClosedManifold) {
+  const int batch = GetParam();
+  test::RandomScenes scenes(uint32_t(1000 + batch));
+  int meshed = 0;
+  size_t repaired = 0;
+  for (int i = 0; i < 6; ++i) {
+    const std::string json = scenes.next();
+    sdf::Scene scene;
+    try {
+      scene = sdf::parseScene(json, "random.json");
+    } catch (const Error&) {
+      continue;  // rejected by the reader (e.g. a repetition cell smaller than its child)
+    }
+    MeshOptions o;
+    o.method = i % 3 == 2 ? MeshMethod::MarchingCubes : MeshMethod::DualContouring;
+    o.resolution = 32 + (13 * i + 7 * batch) % 41;
+    if (i == 3) o.decimate = Length::inVoxels(0.5);
+    if (i == 4 && batch % 2 == 0) o.maxTriangles = 1500;
+    const std::string what = "batch " + std::to_string(batch) + " tree " + std::to_string(i) + " @" +
+                             std::to_string(*o.resolution) + ": " + json;
+    MeshResult r;
+    try {
+      r = meshScene(scene, o);
+    } catch (const Error& e) {
+      ASSERT_EQ(e.kind(), ErrorKind::InvalidInput) << what << ": " << e.what();
+      continue;  // an empty scene (an intersection of shapes that do not overlap)
+    }
+    if (r.mesh.triangleCount() == 0) continue;  // bounds that miss the model
+    ++meshed;
+    if (r.report.contour) repaired += r.report.contour->intersectingPairs;
+    const validate::TopologyReport t = validate::analyzeTopology(r.mesh);
+    EXPECT_EQ(t.selfIntersections, 0u) << what;
+    EXPECT_EQ(t.degenerateTriangles, 0u) << what;
+    size_t distinct = 0;
+    const mesh::Topology w = mesh::analyzeTopology(test::weldedByPosition(r.mesh, &distinct));
+    EXPECT_EQ(distinct, r.mesh.positions.size()) << what << ": coincident vertices";
+    EXPECT_TRUE(w.closed()) << what;
+    EXPECT_TRUE(w.manifold()) << what;
+    EXPECT_TRUE(w.oriented()) << what;
+    EXPECT_GT(w.signedVolume, 0.0) << what;
+  }
+  std::printf("[ random   ] batch %d: %d of 6 trees meshed, %zu intersecting pairs repaired\n", batch, meshed, repaired);
+  EXPECT_GE(meshed, 3);
+}
+
+INSTANTIATE_TEST_SUITE_P(Batches, RandomTrees, ::testing::Range(0, 8));
 
 // The lattice certificate (mesh/self_intersections.h) finds exactly the pairs the general index
 // finds, on dc meshes before their repair (so that there are pairs to find): every example scene

@@ -14,6 +14,7 @@
 #include "core/error.h"
 #include "pipeline/pipeline.h"
 #include "query/query.h"
+#include "random_scenes.h"
 
 using namespace sdfkit;
 
@@ -546,3 +547,81 @@ TEST(QueryDeterminism, SameResultsForAnyThreadCount) {
 }
 
 }  // namespace
+
+// --- random scene trees ---------------------------------------------------------------------
+
+// Random trees of every node type (tests/common/random_scenes.h): the compiled program's Lipschitz
+// bound holds between random pairs of points, and a ray cast never reports a hit later than the
+// first point of the ray that dense sampling finds inside, nor a miss of a ray that sampling finds
+// entering. 4,000 such trees found nothing when this test was written; it keeps 80.
+TEST(RandomTrees, LipschitzBoundHoldsAndRayCastsFindTheFirstEntry) {
+  test::RandomScenes scenes(17);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> unit(0.0, 1.0), logStep(-4.0, -0.5);
+  std::normal_distribution<double> g(0.0, 1.0);
+  auto direction = [&] { Vec3 v(g(rng), g(rng), g(rng)); return glm::normalize(v); };
+  int compiled = 0;
+  size_t pairs = 0, rays = 0, hits = 0;
+  for (int i = 0; i < 80; ++i) {
+    const std::string json = scenes.next();
+    sdf::Scene scene;
+    try {
+      scene = parseScene(json, "random.json");
+    } catch (const Error&) {
+      continue;  // rejected by the reader (e.g. a repetition cell smaller than its child)
+    }
+    const eval::Program p = eval::compile(scene);
+    const Aabb box = scene.bounds ? *scene.bounds : p.bounds();
+    if (box.empty() || !box.finite()) continue;
+    ++compiled;
+    const double L = p.lipschitz();
+    auto ws = p.workspace();
+    auto inBox = [&] { return box.min + Vec3(unit(rng), unit(rng), unit(rng)) * (box.max - box.min); };
+    // Lipschitz: 4,000 pairs at distances from 1e-4 to 0.3.
+    std::vector<double> x(8000), y(8000), z(8000), f(8000);
+    for (size_t k = 0; k < 4000; ++k) {
+      const Vec3 a = inBox(), b = a + direction() * std::pow(10.0, logStep(rng));
+      x[2 * k] = a.x, y[2 * k] = a.y, z[2 * k] = a.z, x[2 * k + 1] = b.x, y[2 * k + 1] = b.y, z[2 * k + 1] = b.z;
+    }
+    p.eval(x.data(), y.data(), z.data(), x.size(), f.data(), ws);
+    for (size_t k = 0; k < 4000; ++k) {
+      const double d = glm::length(Vec3(x[2 * k] - x[2 * k + 1], y[2 * k] - y[2 * k + 1], z[2 * k] - z[2 * k + 1]));
+      ASSERT_LE(std::abs(f[2 * k] - f[2 * k + 1]), L * d * (1 + 1e-9) + 1e-12) << json;
+      ++pairs;
+    }
+    // Ray casts from a sphere around the box through random points of it, against 3,000 samples.
+    const Vec3 c = box.center();
+    const double R = 0.5 * glm::length(box.max - box.min);
+    std::vector<query::QueryRay> qs(60);
+    for (auto& q : qs) {
+      q.origin = c + direction() * (1.5 * R);
+      q.direction = glm::normalize(inBox() - q.origin);
+      q.maxDistance = 3 * R;
+    }
+    const std::vector<query::RayHit> hs = query::raycast(p, qs);
+    const size_t n = 3000;
+    std::vector<double> sx(n), sy(n), sz(n), sf(n);
+    for (size_t r = 0; r < qs.size(); ++r) {
+      for (size_t k = 0; k < n; ++k) {
+        const Vec3 q = qs[r].origin + qs[r].direction * (qs[r].maxDistance * double(k) / double(n - 1));
+        sx[k] = q.x, sy[k] = q.y, sz[k] = q.z;
+      }
+      p.eval(sx.data(), sy.data(), sz.data(), n, sf.data(), ws);
+      double first = INFINITY;
+      for (size_t k = 0; k < n; ++k)
+        if (sf[k] < 0) { first = qs[r].maxDistance * double(k) / double(n - 1); break; }
+      ++rays;
+      ASSERT_NE(hs[r].status, query::Status::Unknown) << json;
+      if (hs[r].status == query::Status::Miss) {
+        ASSERT_EQ(first, INFINITY) << "ray " << r << " reported a miss but enters at " << first << ": " << json;
+      } else {
+        ++hits;
+        ASSERT_LE(hs[r].distance, first + 1e-9) << "ray " << r << ": " << json;
+      }
+    }
+  }
+  std::printf("[ random   ] %d trees compiled of 80, %zu Lipschitz pairs, %zu rays (%zu hits)\n", compiled, pairs, rays, hits);
+  EXPECT_GE(compiled, 70);
+  EXPECT_GT(hits, rays / 4);
+  EXPECT_LT(hits, rays);
+}
