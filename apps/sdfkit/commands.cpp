@@ -50,9 +50,9 @@ std::string cliText(const std::string& text) {
     const std::string n = name;
     for (size_t pos = out.find(n); pos != std::string::npos; pos = out.find(n, pos)) {
       auto word = [&](size_t i) { return i < out.size() && (std::isalnum((unsigned char)out[i]) || out[i] == '_'); };
-      // A JSON path ("/sdf/voxel_size") or a quoted member name ("voxel_size") is the scene's
-      // spelling, not an option: kept as written.
-      const bool member = pos > 0 && (out[pos - 1] == '/' || out[pos - 1] == '"');
+      // A JSON path ("/sdf/voxel_size") or a quoted member name ("voxel_size", nlohmann's
+      // "key 'voxel_size' not found") is a file's spelling, not an option: kept as written.
+      const bool member = pos > 0 && (out[pos - 1] == '/' || out[pos - 1] == '"' || out[pos - 1] == '\'');
       if ((pos > 0 && word(pos - 1)) || word(pos + n.size()) || member) { pos += n.size(); continue; }
       std::string flag = "--" + n;
       for (char& c : flag) if (c == '_') c = '-';
@@ -347,6 +347,7 @@ int runInfo(const InfoArgs& a) {
     const Aabb& b = *info.boundsWS;
     std::printf("bounds: [%g, %g, %g] .. [%g, %g, %g]%s\n", b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z,
                 info.boundsFromScene ? " (from the scene file)" : " (from the nodes)");
+    if (info.empty) std::printf("empty: the nodes' bounds do not overlap (the SDF has no interior anywhere)\n");
   } else if (info.empty) {
     std::printf("bounds: empty (the nodes' bounds do not overlap: the SDF has no interior anywhere)\n");
   } else {

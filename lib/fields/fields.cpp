@@ -140,7 +140,6 @@ sdf::FileResolver fileResolver() {
         try {
           sdf = std::make_shared<MeshSdf>(mesh, m->sign);
         } catch (const Error& e) {
-          if (!e.option().empty()) throw;  // about the node's own voxel_size / half_width: the reader names it
           throw Error(e.kind(), path + ": " + e.what());
         }
         auto f = std::make_shared<sdf::FileField>(*meshField(sdf, stem));

@@ -308,8 +308,7 @@ MeshSdf::MeshSdf(const mesh::Mesh& m, sdf::MeshSign sign) : impl_(std::make_uniq
     im.cgalTris.emplace_back(K::Point_3(a.x, a.y, a.z), K::Point_3(b.x, b.y, b.z), K::Point_3(c.x, c.y, c.z));
   }
   if (m.triangleCount() == 0)
-    throw Error(ErrorKind::InvalidInput, "the mesh has no triangles (" + std::to_string(m.positions.size()) +
-                                             " vertices and no faces: a point cloud?); expected a closed triangle mesh");
+    throw Error(ErrorKind::InvalidInput, mesh::noTrianglesMessage(m) + "; expected a triangle mesh");
   if (im.tris.empty()) throw Error(ErrorKind::InvalidInput, "the mesh has no triangle of non-zero area");
   im.tree.insert(im.cgalTris.begin(), im.cgalTris.end());
   im.tree.build();

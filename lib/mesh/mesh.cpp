@@ -47,6 +47,12 @@ std::vector<MaterialRun> materialRuns(const Mesh& mesh) {
   return runs;
 }
 
+std::string noTrianglesMessage(const Mesh& mesh) {
+  if (mesh.positions.empty()) return "the mesh has no triangles";
+  return "the mesh has no triangles (" + std::to_string(mesh.positions.size()) +
+         " vertices and no faces: a point cloud?)";
+}
+
 Aabb boundsOf(const Mesh& mesh) {
   Aabb box;
   for (const Vec3f& p : mesh.positions) box.extend(Vec3(p));

@@ -57,5 +57,8 @@ Topology analyzeTopology(const Mesh& mesh);
 
 /// World-space box of the positions.
 Aabb boundsOf(const Mesh& mesh);
+/// For a mesh without triangles: "the mesh has no triangles", and for one with vertices
+/// "(N vertices and no faces: a point cloud?)" after it (readers' and samplers' messages).
+std::string noTrianglesMessage(const Mesh& mesh);
 
 }  // namespace sdfkit::mesh

@@ -82,7 +82,7 @@ std::unique_ptr<Loaded> load(const std::string& path, const sdf::CustomResolver&
     i.kind = CheckInput::Kind::Mesh;
     in->mesh = io::readMesh(path);
     if (in->mesh.triangleCount() == 0)
-      throw Error(ErrorKind::InvalidInput, path + ": the mesh has no triangles; expected a triangle mesh to measure");
+      throw Error(ErrorKind::InvalidInput, path + ": " + mesh::noTrianglesMessage(in->mesh) + "; expected a triangle mesh to measure");
     // Nothing to measure is never reported as 0 (docs/validation.md, exit codes): a mesh whose
     // triangles all have zero area is refused here, for a topology report as for a comparison.
     if (!hasArea(in->mesh))

@@ -121,7 +121,7 @@ Sampled sampleMesh(const mesh::Mesh& mesh, const SampleOptions& options, const s
   if (options.dense) throwOptionError("dense", "not supported for meshes (OpenVDB's meshToLevelSet is sparse)");
   ThreadLimit limit(options.threads);
   Stopwatch clock;
-  if (mesh.triangleCount() == 0) throw Error(ErrorKind::InvalidInput, name + ": the mesh has no triangles");
+  if (mesh.triangleCount() == 0) throw Error(ErrorKind::InvalidInput, name + ": " + mesh::noTrianglesMessage(mesh) + "; expected a triangle mesh");
   const Aabb box = mesh::boundsOf(mesh);
   const double extent = maxComponent(box.max - box.min);
   if (!(extent > 0.0) || !std::isfinite(extent))

@@ -542,8 +542,11 @@ class Parser {
     try {
       field = resolvers_.files(params, p.lexically_normal().string());
     } catch (const Error& e) {
-      // An error about one of the node's own parameters (voxel_size, half_width) points at it.
-      if (!e.option().empty() && std::string(e.what()).rfind(e.option() + ": ", 0) == 0)
+      // An error about one of a mesh node's own parameters (voxel_size, half_width: the level set
+      // it is sampled into) points at that member.
+      const bool ownParameter = std::holds_alternative<MeshFile>(params) &&
+                                (e.option() == "voxel_size" || e.option() == "half_width");
+      if (ownParameter && std::string(e.what()).rfind(e.option() + ": ", 0) == 0)
         fail(path + "/" + e.option(), std::string(e.what()).substr(e.option().size() + 2) + " (" + file + ")");
       fail(path + "/path", e.what());
     }

@@ -214,6 +214,13 @@ TEST(Cli, InfoTellsAnEmptySceneFromAnUnboundedOne) {
   Result o = run("info " + open);
   EXPECT_NE(o.out.find("bounds: unbounded (add \"bounds\" to the scene to mesh it)"), std::string::npos) << o.out;
   EXPECT_FALSE(nlohmann::json::parse(run("info " + open + " --json").out)["empty"].get<bool>());
+  // With "bounds" the box is the scene's, and info still says the nodes have no interior.
+  const std::string boxed = test::tmpPath("empty-boxed-scene.json");
+  test::writeFile(boxed, R"({"bounds": {"min": [-1, -1, -1], "max": [1, 1, 1]}, "sdf": {"type": "intersection", "children": [
+    {"type": "sphere", "radius": 0.5}, {"type": "translate", "offset": [3, 0, 0], "child": {"type": "sphere", "radius": 0.5}}]}})");
+  Result b = run("info " + boxed);
+  EXPECT_NE(b.out.find("bounds: [-1, -1, -1] .. [1, 1, 1] (from the scene file)\nempty: the nodes' bounds do not overlap (the SDF has no interior anywhere)"),
+            std::string::npos) << b.out;
   Result m = run("mesh " + empty + " -o " + test::tmpPath("empty-scene.glb"));
   EXPECT_EQ(m.code, 2);
   EXPECT_NE(m.err.find("the scene is empty: its SDF has no interior anywhere"), std::string::npos) << m.err;

@@ -98,12 +98,12 @@ std::string caseName(const ::testing::TestParamInfo<Case>& info) {
 
 INSTANTIATE_TEST_SUITE_P(ExampleScenes, IntersectionFree, ::testing::ValuesIn(cases()), caseName);
 
-// Random scene trees (tests/common/random_scenes.h: every node type, nested, sometimes clipped by
-// bounds that cut the model or with an unbounded gyroid or plane): the same guarantees as the
-// example scenes, for dc (two trees in three) and mc at resolutions 32 to 72, some decimated or
-// reduced to a triangle budget. Eight batches of six trees, one ctest test each. 800 such trees
-// (sdfkit mesh with --topology and --self-intersections, tiles and decimation included) found
-// nothing when this test was written.
+// Random scene trees (tests/common/random_scenes.h: every analytic node type, nested, sometimes
+// clipped by bounds that cut the model or joined to an unbounded sheet, plane or cylinder): the
+// same guarantees as the example scenes, for dc (two trees in three) and mc at resolutions 32 to
+// 72, some decimated or reduced to a triangle budget. Eight batches of six trees, one ctest test
+// each. 800 trees of an earlier version of the generator (sdfkit mesh with --topology and
+// --self-intersections, tiles and decimation included) found nothing before this test was written.
 class RandomTrees : public ::testing::TestWithParam<int> {};
 
 TEST_P(RandomTrees, IntersectionFreeClosedManifold) {
@@ -116,8 +116,9 @@ TEST_P(RandomTrees, IntersectionFreeClosedManifold) {
     sdf::Scene scene;
     try {
       scene = sdf::parseScene(json, "random.json");
+      (void)eval::compile(scene);
     } catch (const Error&) {
-      continue;  // rejected by the reader (e.g. a repetition cell smaller than its child)
+      continue;  // rejected by the reader or the compiler (e.g. a repetition cell smaller than its child)
     }
     MeshOptions o;
     o.method = i % 3 == 2 ? MeshMethod::MarchingCubes : MeshMethod::DualContouring;
@@ -130,8 +131,9 @@ TEST_P(RandomTrees, IntersectionFreeClosedManifold) {
     try {
       r = meshScene(scene, o);
     } catch (const Error& e) {
-      ASSERT_EQ(e.kind(), ErrorKind::InvalidInput) << what << ": " << e.what();
-      continue;  // an empty scene (an intersection of shapes that do not overlap)
+      // only an empty scene (an intersection of shapes that do not overlap) may be refused
+      ASSERT_NE(std::string(e.what()).find("the scene is empty"), std::string::npos) << what << ": " << e.what();
+      continue;
     }
     if (r.mesh.triangleCount() == 0) continue;  // bounds that miss the model
     ++meshed;
