@@ -5,7 +5,8 @@
 //  - exact() and lipschitz() report the declared class and constant;
 //  - Lipschitz: |f(a) - f(b)| <= L |a - b| on random near and far pairs;
 //  - never overshoots: the open ball of radius |f(p)| / L around p holds no point of the other
-//    sign (dense random samples in the ball, plus samples along the gradient);
+//    sign (dense random samples in the ball, plus samples along the gradient), also for centres
+//    close to the surface (the Mandelbulb's estimator: a bounded rate, see the test);
 //  - exact nodes: eikonal |grad f| = 1 almost everywhere, and the projection p - f(p) grad f(p)
 //    lands on the surface (f = 0 within 1e-4 relative). With the empty ball of radius |f(p)|
 //    this pins the true distance to |f(p)|: an independent check that needs no second formula;
@@ -95,6 +96,45 @@ TEST_P(Catalogue, NeverOvershoots) {
     }
   }
   EXPECT_EQ(bad, 0);
+}
+
+// The same promise close to the surface, where a distance estimate is most likely to overshoot
+// (NeverOvershoots' centres are mostly far from it): 1,500 centres with 0 < |f| < 0.05 extent,
+// 24 random probes in each empty ball. The Mandelbulb's estimator is an empirical bound that does
+// overshoot there (docs/scene-format.md: 494 of 512,000 probes at the defaults); its rate is held
+// below 0.3 % so that a change that makes it worse is seen.
+TEST_P(Catalogue, NeverOvershootsNearTheSurface) {
+  const Entry& e = GetParam();
+  auto p = eval::compile(sdfkit::test::parseEntry(e.json, e.name));
+  const double L = p.lipschitz();
+  std::mt19937 rng(61);
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<Vec3> centres;
+  for (unsigned seed = 62; centres.size() < 1500 && seed < 62 + 40; ++seed)
+    for (const Vec3& c : randomPoints(20000, e.extent, seed)) {
+      const double f = p.distance(c);
+      if (std::abs(f) > 1e-6 * e.extent && std::abs(f) < 0.05 * e.extent && !(e.exteriorOnly && f < 0)) centres.push_back(c);
+      if (centres.size() >= 1500) break;
+    }
+  ASSERT_GE(centres.size(), 200u) << e.name << ": too few points near the surface";
+  size_t bad = 0, probes = 0;
+  for (const Vec3& c : centres) {
+    const double f = p.distance(c), r = std::abs(f) / L * (1 - 1e-6);
+    for (int s = 0; s < 24; ++s) {
+      const double x = g(rng), y = g(rng), z = g(rng);
+      const double t = r * std::cbrt(u(rng));
+      const double fq = p.distance(c + t * glm::normalize(Vec3(x, y, z)));
+      ++probes;
+      if ((f > 0 && fq <= 0) || (f < 0 && fq >= 0)) ++bad;
+    }
+  }
+  if (std::string(e.name) == "mandelbulb") {
+    std::printf("[ estimate ] mandelbulb: %zu of %zu probes near the surface overshoot\n", bad, probes);
+    EXPECT_LT(double(bad), 0.003 * double(probes));
+  } else {
+    EXPECT_EQ(bad, 0u) << e.name << ": " << bad << " of " << probes << " probes";
+  }
 }
 
 TEST_P(Catalogue, ExactNodesAreTheDistance) {
