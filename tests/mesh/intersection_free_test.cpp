@@ -102,7 +102,7 @@ INSTANTIATE_TEST_SUITE_P(ExampleScenes, IntersectionFree, ::testing::ValuesIn(ca
 // clipped by bounds that cut the model or joined to an unbounded sheet, plane or cylinder): the
 // same guarantees as the example scenes, for dc (two trees in three) and mc at resolutions 32 to
 // 72, some decimated or reduced to a triangle budget. Eight batches of six trees, one ctest test
-// each. 800 trees of an earlier version of the generator (sdfkit mesh with --topology and
+// each. 773 trees of an earlier version of the generator (sdfkit mesh with --topology and
 // --self-intersections, tiles and decimation included) found nothing before this test was written.
 class RandomTrees : public ::testing::TestWithParam<int> {};
 
