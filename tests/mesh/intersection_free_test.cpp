@@ -155,6 +155,56 @@ TEST_P(RandomTrees, IntersectionFreeClosedManifold) {
 
 INSTANTIATE_TEST_SUITE_P(Batches, RandomTrees, ::testing::Range(0, 8));
 
+/// Bitwise equality of two meshes' arrays (floats compared as bits, so -0 and NaN count).
+::testing::AssertionResult sameBits(const mesh::Mesh& a, const mesh::Mesh& b) {
+  auto bytes = [](const auto& v) { return std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(v[0])); };
+  if (bytes(a.positions) != bytes(b.positions)) return ::testing::AssertionFailure() << "positions differ";
+  if (bytes(a.normals) != bytes(b.normals)) return ::testing::AssertionFailure() << "normals differ";
+  if (bytes(a.indices) != bytes(b.indices)) return ::testing::AssertionFailure() << "indices differ";
+  if (bytes(a.triangleMaterial) != bytes(b.triangleMaterial)) return ::testing::AssertionFailure() << "materials differ";
+  if (bytes(a.colors) != bytes(b.colors)) return ::testing::AssertionFailure() << "colours differ";
+  return ::testing::AssertionSuccess();
+}
+
+// The same random trees give the same mesh, bit for bit, on one thread and on all: every mesher,
+// with decimation, a triangle budget, vertex colours and welding on some (200 random cases of
+// sdfkit mesh and render, every format and tracer, found no difference before this test).
+TEST(RandomTrees, SameMeshWhateverTheThreadCount) {
+  test::RandomScenes scenes(2000);
+  int compared = 0;
+  for (int i = 0; i < 12; ++i) {
+    const std::string json = scenes.next();
+    sdf::Scene scene;
+    try {
+      scene = sdf::parseScene(json, "random.json");
+      (void)eval::compile(scene);
+    } catch (const Error&) {
+      continue;
+    }
+    MeshOptions o;
+    o.method = i % 3 == 0 ? MeshMethod::DualContouring : i % 3 == 1 ? MeshMethod::MarchingCubes : MeshMethod::Vdb;
+    o.resolution = 24 + (11 * i) % 33;
+    if (i % 4 == 1) o.decimate = Length::inVoxels(0.5);
+    if (i % 4 == 2) o.maxTriangles = 1200;
+    if (i % 4 == 3) o.vertexColors = true, o.weld = true;
+    MeshResult one, all;
+    try {
+      o.threads = 1;
+      one = meshScene(scene, o);
+      o.threads = 0;
+      all = meshScene(scene, o);
+    } catch (const Error& e) {
+      ASSERT_NE(std::string(e.what()).find("the scene is empty"), std::string::npos) << e.what() << ": " << json;
+      continue;
+    }
+    ++compared;
+    EXPECT_TRUE(sameBits(one.mesh, all.mesh)) << "tree " << i << " (" << one.mesh.triangleCount() << " and "
+                                              << all.mesh.triangleCount() << " triangles): " << json;
+  }
+  std::printf("[ random   ] %d trees meshed on one thread and on all\n", compared);
+  EXPECT_GE(compared, 8);
+}
+
 // The lattice certificate (mesh/self_intersections.h) finds exactly the pairs the general index
 // finds, on dc meshes before their repair (so that there are pairs to find): every example scene
 // but the city at 64 and 96, with band half widths 1 (as sdfkit mesh samples) and 3.

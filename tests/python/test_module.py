@@ -136,6 +136,15 @@ class Pipeline(unittest.TestCase):
         self.assertEqual(again.to_json(), f.to_json())
         info = json.loads(subprocess.run([CLI, "info", scene, "--json"], check=True, capture_output=True).stdout)
         self.assertEqual(info["instructions"], f.info()["instructions"])
+        self.assertFalse(f.info()["empty"])
+
+    def test_info_tells_a_shape_with_no_interior(self):
+        apart = sdfkit.sphere(0.5) & sdfkit.sphere(0.5).translate((3, 0, 0))
+        info = apart.info()
+        self.assertTrue(info["empty"])
+        self.assertIsNone(info["bounds"])
+        with self.assertRaisesRegex(sdfkit.InputError, "the scene is empty: its SDF has no interior anywhere"):
+            apart.mesh(resolution=16)
 
     def test_an_example_scene_loaded_in_python_meshes_to_the_cli_bytes(self):
         csg = sdfkit.load(os.path.join(SRC, "data", "scenes", "csg.json"))
