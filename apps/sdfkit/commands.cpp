@@ -347,12 +347,12 @@ int runInfo(const InfoArgs& a) {
     const Aabb& b = *info.boundsWS;
     std::printf("bounds: [%g, %g, %g] .. [%g, %g, %g]%s\n", b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z,
                 info.boundsFromScene ? " (from the scene file)" : " (from the nodes)");
-    if (info.empty) std::printf("empty: the nodes' bounds do not overlap (the SDF has no interior anywhere)\n");
   } else if (info.empty) {
-    std::printf("bounds: empty (the nodes' bounds do not overlap: the SDF has no interior anywhere)\n");
+    std::printf("bounds: none\n");
   } else {
     std::printf("bounds: unbounded (add \"bounds\" to the scene to mesh it)\n");
   }
+  if (info.empty) std::printf("empty: the nodes' bounds do not overlap (the SDF has no interior anywhere)\n");
   std::printf("materials:");
   for (const Material& m : info.materials) std::printf(" %s", m.name.c_str());
   std::printf("\n");

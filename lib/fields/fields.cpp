@@ -127,8 +127,7 @@ sdf::FileResolver fileResolver() {
         try {
           ls = meshToLevelSet(mesh, o, &rep);
         } catch (const Error& e) {
-          if (!e.option().empty()) throw;  // about the node's own voxel_size / half_width: the reader names it
-          throw Error(e.kind(), path + ": " + e.what());
+          throw e.inFile(path);  // an error about the node's voxel_size / half_width stays one: the reader names it
         }
         auto f = std::make_shared<sdf::FileField>(*levelSetField(std::move(ls), stem));
         f->warnings = rep.warnings;

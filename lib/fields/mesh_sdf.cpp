@@ -276,6 +276,8 @@ MeshSdf::MeshSdf(const mesh::Mesh& m, sdf::MeshSign sign) : impl_(std::make_uniq
   for (const Vec3f& v : m.positions)
     if (!std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z))
       throw Error(ErrorKind::InvalidInput, "the mesh has a vertex that is not a finite point");
+  if (m.triangleCount() == 0)
+    throw Error(ErrorKind::InvalidInput, mesh::noTrianglesMessage(m) + "; expected a triangle mesh");
   size_t merged = 0;
   const mesh::Mesh w = welded(m, &merged);
   im.diagnosis = diagnoseWelded(w);
@@ -307,8 +309,6 @@ MeshSdf::MeshSdf(const mesh::Mesh& m, sdf::MeshSign sign) : impl_(std::make_uniq
     }
     im.cgalTris.emplace_back(K::Point_3(a.x, a.y, a.z), K::Point_3(b.x, b.y, b.z), K::Point_3(c.x, c.y, c.z));
   }
-  if (m.triangleCount() == 0)
-    throw Error(ErrorKind::InvalidInput, mesh::noTrianglesMessage(m) + "; expected a triangle mesh");
   if (im.tris.empty()) throw Error(ErrorKind::InvalidInput, "the mesh has no triangle of non-zero area");
   im.tree.insert(im.cgalTris.begin(), im.cgalTris.end());
   im.tree.build();

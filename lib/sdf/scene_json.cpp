@@ -546,7 +546,7 @@ class Parser {
       // it is sampled into) points at that member.
       const bool ownParameter = std::holds_alternative<MeshFile>(params) &&
                                 (e.option() == "voxel_size" || e.option() == "half_width");
-      if (ownParameter && std::string(e.what()).rfind(e.option() + ": ", 0) == 0)
+      if (ownParameter)  // what() is "<option>: <what>" (core/error.h)
         fail(path + "/" + e.option(), std::string(e.what()).substr(e.option().size() + 2) + " (" + file + ")");
       fail(path + "/path", e.what());
     }

@@ -207,7 +207,7 @@ TEST(Cli, InfoTellsAnEmptySceneFromAnUnboundedOne) {
   test::writeFile(open, R"({"sdf": {"type": "plane"}})");
   Result e = run("info " + empty);
   ASSERT_EQ(e.code, 0) << e.err;
-  EXPECT_NE(e.out.find("bounds: empty (the nodes' bounds do not overlap: the SDF has no interior anywhere)"), std::string::npos) << e.out;
+  EXPECT_NE(e.out.find("bounds: none\nempty: the nodes' bounds do not overlap (the SDF has no interior anywhere)"), std::string::npos) << e.out;
   auto j = nlohmann::json::parse(run("info " + empty + " --json").out);
   EXPECT_TRUE(j["bounds"].is_null());
   EXPECT_TRUE(j["empty"].get<bool>());

@@ -42,6 +42,10 @@ std::vector<Vec3> randomPoints(size_t n, double extent, unsigned seed) {
   return pts;
 }
 
+/// q lies on the other side of the surface from a point whose value is f (a probe that an empty
+/// ball of radius |f| / L must not find).
+bool otherSide(double f, double fq) { return (f > 0 && fq <= 0) || (f < 0 && fq >= 0); }
+
 class Catalogue : public ::testing::TestWithParam<Entry> {};
 
 TEST_P(Catalogue, DeclaredClassAndConstant) {
@@ -89,7 +93,7 @@ TEST_P(Catalogue, NeverOvershoots) {
       else dir = glm::normalize(Vec3(g(rng), g(rng), g(rng)));
       double t = s < 8 ? r * (0.9 + 0.0125 * s) : r * std::cbrt(u(rng));
       double fq = p.distance(c + t * dir);
-      if ((f > 0 && fq <= 0) || (f < 0 && fq >= 0)) {
+      if (otherSide(f, fq)) {
         if (++bad < 4) ADD_FAILURE() << e.name << ": f(" << c.x << "," << c.y << "," << c.z << ") = " << f
                                      << " but f = " << fq << " at distance " << t;
       }
@@ -126,7 +130,7 @@ TEST_P(Catalogue, NeverOvershootsNearTheSurface) {
       const double t = r * std::cbrt(u(rng));
       const double fq = p.distance(c + t * glm::normalize(Vec3(x, y, z)));
       ++probes;
-      if ((f > 0 && fq <= 0) || (f < 0 && fq >= 0)) ++bad;
+      if (otherSide(f, fq)) ++bad;
     }
   }
   if (std::string(e.name) == "mandelbulb") {

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <algorithm>
 #include <map>
+#include <optional>
 #include <random>
 #include <string>
 #include <tuple>
@@ -50,6 +51,35 @@ mesh::Mesh unrepairedDcMesh(const sdf::Scene& scene, const eval::Program& progra
   return ::testing::AssertionSuccess();
 }
 
+/// The meshing guarantee (docs/meshing.md) on a mesh as users get it: no self-intersecting pairs
+/// (CGAL) or degenerate triangles; closed, 2-manifold, oriented and outward after welding by
+/// position; no two vertices at one position. Returns CGAL's report for further checks.
+validate::TopologyReport expectTheGuarantee(const mesh::Mesh& m, const std::string& what) {
+  const validate::TopologyReport t = validate::analyzeTopology(m);
+  EXPECT_EQ(t.selfIntersections, 0u) << what;
+  EXPECT_EQ(t.degenerateTriangles, 0u) << what;
+  size_t distinct = 0;
+  const mesh::Topology w = mesh::analyzeTopology(test::weldedByPosition(m, &distinct));
+  EXPECT_EQ(distinct, m.positions.size()) << what << ": coincident vertices";
+  EXPECT_TRUE(w.closed()) << what;
+  EXPECT_TRUE(w.manifold()) << what;
+  EXPECT_TRUE(w.oriented()) << what;
+  EXPECT_GT(w.signedVolume, 0.0) << what;
+  return t;
+}
+
+/// A random tree's scene, or none when the reader or the compiler refuses it (e.g. a repetition
+/// cell smaller than its child).
+std::optional<sdf::Scene> validTree(const std::string& json) {
+  try {
+    sdf::Scene scene = sdf::parseScene(json, "random.json");
+    (void)eval::compile(scene);
+    return scene;
+  } catch (const Error&) {
+    return std::nullopt;
+  }
+}
+
 using Case = std::tuple<std::string, std::string, int>;  // scene, method, resolution
 
 class IntersectionFree : public ::testing::TestWithParam<Case> {};
@@ -62,18 +92,9 @@ TEST_P(IntersectionFree, ClosedManifoldAfterWeldingNoCoincidentVertices) {
   o.resolution = resolution;
   MeshResult r = meshScene(sdfkit::loadScene(test::scenePath(name)), o);
   ASSERT_GT(r.mesh.triangleCount(), 0u) << what;
-  const validate::TopologyReport t = validate::analyzeTopology(r.mesh);
+  const validate::TopologyReport t = expectTheGuarantee(r.mesh, what);
   // The repair's own count of what it could not remove agrees with CGAL's.
   EXPECT_EQ(t.selfIntersections, r.report.contour->remainingIntersections) << what;
-  EXPECT_EQ(t.selfIntersections, 0u) << what;
-  EXPECT_EQ(t.degenerateTriangles, 0u) << what;
-  size_t distinct = 0;
-  const mesh::Topology w = mesh::analyzeTopology(test::weldedByPosition(r.mesh, &distinct));
-  EXPECT_EQ(distinct, r.mesh.positions.size()) << what << ": coincident vertices";
-  EXPECT_TRUE(w.closed()) << what;
-  EXPECT_TRUE(w.manifold()) << what;
-  EXPECT_TRUE(w.oriented()) << what;
-  EXPECT_GT(w.signedVolume, 0.0) << what;
 }
 
 std::vector<Case> cases() {
@@ -113,13 +134,8 @@ TEST_P(RandomTrees, IntersectionFreeClosedManifold) {
   size_t repaired = 0;
   for (int i = 0; i < 6; ++i) {
     const std::string json = scenes.next();
-    sdf::Scene scene;
-    try {
-      scene = sdf::parseScene(json, "random.json");
-      (void)eval::compile(scene);
-    } catch (const Error&) {
-      continue;  // rejected by the reader or the compiler (e.g. a repetition cell smaller than its child)
-    }
+    const std::optional<sdf::Scene> scene = validTree(json);
+    if (!scene) continue;
     MeshOptions o;
     o.method = i % 3 == 2 ? MeshMethod::MarchingCubes : MeshMethod::DualContouring;
     o.resolution = 32 + (13 * i + 7 * batch) % 41;
@@ -129,7 +145,7 @@ TEST_P(RandomTrees, IntersectionFreeClosedManifold) {
                              std::to_string(*o.resolution) + ": " + json;
     MeshResult r;
     try {
-      r = meshScene(scene, o);
+      r = meshScene(*scene, o);
     } catch (const Error& e) {
       // only an empty scene (an intersection of shapes that do not overlap) may be refused
       ASSERT_NE(std::string(e.what()).find("the scene is empty"), std::string::npos) << what << ": " << e.what();
@@ -138,16 +154,7 @@ TEST_P(RandomTrees, IntersectionFreeClosedManifold) {
     if (r.mesh.triangleCount() == 0) continue;  // bounds that miss the model
     ++meshed;
     if (r.report.contour) repaired += r.report.contour->intersectingPairs;
-    const validate::TopologyReport t = validate::analyzeTopology(r.mesh);
-    EXPECT_EQ(t.selfIntersections, 0u) << what;
-    EXPECT_EQ(t.degenerateTriangles, 0u) << what;
-    size_t distinct = 0;
-    const mesh::Topology w = mesh::analyzeTopology(test::weldedByPosition(r.mesh, &distinct));
-    EXPECT_EQ(distinct, r.mesh.positions.size()) << what << ": coincident vertices";
-    EXPECT_TRUE(w.closed()) << what;
-    EXPECT_TRUE(w.manifold()) << what;
-    EXPECT_TRUE(w.oriented()) << what;
-    EXPECT_GT(w.signedVolume, 0.0) << what;
+    expectTheGuarantee(r.mesh, what);
   }
   std::printf("[ random   ] batch %d: %d of 6 trees meshed, %zu intersecting pairs repaired\n", batch, meshed, repaired);
   EXPECT_GE(meshed, 3);
@@ -174,13 +181,8 @@ TEST(RandomTrees, SameMeshWhateverTheThreadCount) {
   int compared = 0;
   for (int i = 0; i < 12; ++i) {
     const std::string json = scenes.next();
-    sdf::Scene scene;
-    try {
-      scene = sdf::parseScene(json, "random.json");
-      (void)eval::compile(scene);
-    } catch (const Error&) {
-      continue;
-    }
+    const std::optional<sdf::Scene> scene = validTree(json);
+    if (!scene) continue;
     MeshOptions o;
     o.method = i % 3 == 0 ? MeshMethod::DualContouring : i % 3 == 1 ? MeshMethod::MarchingCubes : MeshMethod::Vdb;
     o.resolution = 24 + (11 * i) % 33;
@@ -190,9 +192,9 @@ TEST(RandomTrees, SameMeshWhateverTheThreadCount) {
     MeshResult one, all;
     try {
       o.threads = 1;
-      one = meshScene(scene, o);
+      one = meshScene(*scene, o);
       o.threads = 0;
-      all = meshScene(scene, o);
+      all = meshScene(*scene, o);
     } catch (const Error& e) {
       ASSERT_NE(std::string(e.what()).find("the scene is empty"), std::string::npos) << e.what() << ": " << json;
       continue;
