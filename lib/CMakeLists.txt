@@ -58,7 +58,7 @@ find_library(STB_LIBRARY stb REQUIRED)
 add_library(sdfkit::stb UNKNOWN IMPORTED)
 set_target_properties(sdfkit::stb PROPERTIES IMPORTED_LOCATION ${STB_LIBRARY})
 add_library(sdfkit_render STATIC
-  render/camera.cpp render/camera_path.cpp render/image.cpp render/reproject.cpp render/sdf_tracer.cpp render/shade.cpp
+  render/camera.cpp render/camera_path.cpp render/cones.cpp render/image.cpp render/reproject.cpp render/sdf_tracer.cpp render/shade.cpp
   render/vdb_tracer.cpp)
 target_include_directories(sdfkit_render PRIVATE ${STB_INCLUDE_DIR})
 target_link_libraries(sdfkit_render PUBLIC sdfkit_grid PRIVATE OpenVDB::openvdb TBB::tbb sdfkit::stb)

@@ -136,6 +136,8 @@ CLI::App* addRenderCommand(CLI::App& app, sdfkit::app::RenderArgs& renderArgs) {
   render->add_option("--max-steps", renderArgs.maxSteps, "Marching steps before a ray counts as a miss (default 256)");
   render->add_option("--epsilon", renderArgs.epsilon, "Hit threshold in pixel widths at the hit distance (default 0.25)");
   render->add_option("--omega", renderArgs.omega, "Enhanced tracer: starting cap of its per-ray adaptive over-relaxation, in [1, 2) (default 1.6)");
+  render->add_flag("--cones,!--no-cones", renderArgs.cones,
+                   "Cone pre-pass: start each tile's rays where cones over them proved the way clear (default: on for the enhanced tracer only)");
   render->add_option("--samples", renderArgs.samples, "Supersampling: N x N rays per pixel (default 1)");
   render->add_flag("--shadows", renderArgs.shadows, "Soft shadows from the key light");
   render->add_flag("--ao", renderArgs.ao, "Ambient occlusion");

@@ -18,6 +18,7 @@ int runRender(const RenderArgs& a) {
   opt.march.maxSteps = a.maxSteps;
   opt.march.epsilon = a.epsilon;
   opt.march.omega = a.omega;
+  if (a.cones != 0) opt.march.cones = a.cones > 0;
   opt.samples = a.samples;
   opt.shadows = a.shadows;
   opt.pruneRegions = !a.noPrune;

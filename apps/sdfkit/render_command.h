@@ -17,6 +17,7 @@ struct RenderArgs {
   int maxSteps = 256;
   double epsilon = 0.25;
   double omega = 1.6;
+  int cones = 0;  ///< --cones (> 0) / --no-cones (< 0); 0: the tracer's default (on for enhanced)
   int samples = 1;
   bool shadows = false;
   bool ao = false;

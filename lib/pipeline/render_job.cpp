@@ -148,6 +148,8 @@ std::string toJson(const RenderReport& r) {
               {"trace_evaluations", st.traceEvaluations},
               {"shading_evaluations", st.shadingEvaluations},
               {"lipschitz_queries", st.lipschitzQueries},
+              {"cones", render::usesCones(r.options.tracer, r.options.march)},
+              {"cone_evaluations", st.coneEvaluations},
               {"region_instructions", st.regionInstructions},
               {"seconds", st.seconds},
               {"mrays_per_s", st.mraysPerSecond()},

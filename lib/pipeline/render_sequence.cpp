@@ -345,6 +345,7 @@ std::string toJson(const SequenceReport& r) {
             {"reused_fraction", f.reusedFraction},
             {"certified_miss_fraction", f.missFraction},
             {"reuse_queries", f.stats.reuseQueries},
+            {"cone_evaluations", f.stats.coneEvaluations},
             {"seconds", f.stats.seconds}};
     evalsReuse += f.stats.traceEvaluations;
     queries += f.stats.reuseQueries;

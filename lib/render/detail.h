@@ -15,6 +15,7 @@ namespace sdfkit::render::detail {
 struct Counters {
   uint64_t steps = 0, maxSteps = 0, hits = 0, traceEvaluations = 0, shadingEvaluations = 0, lipschitzQueries = 0;
   uint64_t reusedRays = 0, certifiedMisses = 0, reuseQueries = 0;
+  uint64_t coneEvaluations = 0;  ///< cone pre-pass evaluations (also counted in traceEvaluations)
 };
 
 struct Primary {
@@ -62,6 +63,16 @@ class TileTracer {
   /// distance t along the ray (the hit threshold; a level set's voxel margin).
   virtual double clearance(const Ray& /*ray*/, double /*t*/) const { return 0.0; }
 };
+
+/// A distance bound at n points (the tracer's field).
+using FieldFn = std::function<void(const double* x, const double* y, const double* z, size_t n, double* d)>;
+
+/// Cone pre-pass (lib/render/cones.cpp): start[i] >= rays[i].tMin such that no point of ray i in
+/// [tMin, start[i]] is within the hit threshold of MarchOptions (f / L >= epsilon * footprint * t and
+/// >= minEpsilon), certified by cones over groups of the rays; start[i] > tMax when the whole ray
+/// is clear. Deterministic: depends only on the rays, their order and the field.
+void coneStarts(const std::vector<Ray>& rays, const MarchOptions& mo, double invL, const FieldFn& field,
+                std::vector<double>& start, uint64_t* evaluations);
 
 /// Temporal reuse, per ray of the sample grid: what the previous frame suggests.
 struct RayHint {

@@ -36,6 +36,11 @@ TracerKind parseTracer(const std::string& name) {
   throwOptionError("tracer", msg);
 }
 
+bool usesCones(TracerKind kind, const MarchOptions& options) {
+  if (kind == TracerKind::Vdb) return false;
+  return options.cones.value_or(kind == TracerKind::Enhanced);
+}
+
 bool clipRay(Ray& ray, const Aabb& box) {
   if (box.empty()) return false;
   double t0 = ray.tMin, t1 = ray.tMax;
@@ -85,7 +90,8 @@ struct Marcher {
   // segment
   double seg = 0.0;
 
-  void init(const Ray& r, TracerKind k, const MarchOptions& options, double lipschitz) {
+  /// start: where the march begins (r.tMin, or later when the cone pre-pass cleared the way).
+  void init(const Ray& r, TracerKind k, const MarchOptions& options, double lipschitz, double start) {
     kind = k;
     mo = &options;
     L = lipschitz > 0 ? lipschitz : 1.0;
@@ -93,12 +99,12 @@ struct Marcher {
     footprint = r.footprint;
     o = r.origin;
     d = r.direction;
-    t = r.tMin;
+    t = start;
     tEnd = r.tMax;
     clipped = r.tMin > 0;
     steps = 0;
     hit = atEntry = false;
-    done = !(r.tMin <= r.tMax);
+    done = !(start <= r.tMax);
     omega = options.omega;
     prevT = t;
     prevR = stepLen = 0.0;
@@ -197,7 +203,7 @@ struct Marcher {
 RayHit traceOne(const eval::Program& program, const Ray& ray, TracerKind kind, const MarchOptions& options,
                 eval::Workspace& ws, eval::LocalBounds* bounds) {
   Marcher m;
-  m.init(ray, kind, options, program.lipschitz());
+  m.init(ray, kind, options, program.lipschitz(), ray.tMin);
   while (!m.done) {
     Vec3 p = m.point();
     double f = 0;
@@ -316,7 +322,18 @@ class SdfTileTracer : public detail::TileTracer {
   void trace(const std::vector<Ray>& rays, std::vector<detail::Primary>& out, detail::Counters& c) override {
     const size_t n = rays.size();
     marchers_.resize(n);
-    for (size_t i = 0; i < n; ++i) marchers_[i].init(rays[i], opt_.tracer, opt_.march, prog_.lipschitz());
+    if (usesCones(opt_.tracer, opt_.march)) {
+      uint64_t evaluations = 0;
+      detail::coneStarts(rays, opt_.march, invLipschitz(),
+                         [&](const double* x, const double* y, const double* z, size_t m, double* d) { evalField(x, y, z, m, d); },
+                         starts_, &evaluations);
+      c.traceEvaluations += evaluations;
+      c.coneEvaluations += evaluations;
+    } else {
+      starts_.resize(n);
+      for (size_t i = 0; i < n; ++i) starts_[i] = rays[i].tMin;
+    }
+    for (size_t i = 0; i < n; ++i) marchers_[i].init(rays[i], opt_.tracer, opt_.march, prog_.lipschitz(), starts_[i]);
     active_.clear();
     for (size_t i = 0; i < n; ++i)
       if (!marchers_[i].done) active_.push_back(uint32_t(i));
@@ -446,6 +463,7 @@ class SdfTileTracer : public detail::TileTracer {
   std::unique_ptr<eval::LocalBounds> bounds_;
   std::unique_ptr<eval::LocalBounds> cert_;  // temporal reuse certificates (own query count)
   std::vector<Marcher> marchers_;
+  std::vector<double> starts_;
   std::vector<uint32_t> active_;
   std::vector<double> xs_, ys_, zs_, ds_;
   std::vector<eval::MaterialSample> mats_;

@@ -499,6 +499,7 @@ TraceStats sumCounters(const std::vector<Counters>& counters) {
     st.reusedRays += c.reusedRays;
     st.certifiedMisses += c.certifiedMisses;
     st.reuseQueries += c.reuseQueries;
+    st.coneEvaluations += c.coneEvaluations;
   }
   return st;
 }

@@ -44,7 +44,15 @@ struct MarchOptions {
   double minEpsilon = 1e-7; ///< absolute floor of the hit threshold (world units)
   double omega = 1.6;       ///< enhanced: starting cap of the per-ray adaptive over-relaxation, in [1, 2)
   double kappa = 2.0;       ///< segment: growth of the candidate segment after each step
+  /// Cone pre-pass of the image tracers (docs/rendering.md): the rays of each tile start where
+  /// cones over groups of them proved the way clear. Unset: on for the enhanced tracer only (the
+  /// sphere and segment tracers stay the published algorithms unless asked). Single-ray
+  /// functions (traceSphere, ...) never use it.
+  std::optional<bool> cones;
 };
+
+/// Whether the image tracers run the cone pre-pass for this tracer and these options.
+bool usesCones(TracerKind kind, const MarchOptions& options);
 
 /// The result of marching one ray.
 struct RayHit {
@@ -93,6 +101,7 @@ struct TraceStats {
   uint64_t reusedRays = 0;          ///< temporal reuse: rays started at the reprojected depth (certified)
   uint64_t certifiedMisses = 0;     ///< temporal reuse: rays certified to miss (no evaluation)
   uint64_t reuseQueries = 0;        ///< temporal reuse: local-bound queries of the certificates
+  uint64_t coneEvaluations = 0;     ///< cone pre-pass: evaluations on cone axes (part of traceEvaluations)
   double seconds = 0.0;
   double meanSteps() const { return rays ? double(steps) / double(rays) : 0.0; }
   uint64_t sdfEvaluations() const { return traceEvaluations + shadingEvaluations; }

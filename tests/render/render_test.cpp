@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <optional>
 #include <random>
 #include <tbb/task_arena.h>
 
@@ -10,7 +11,9 @@
 #include "eval/interval.h"
 #include "eval/program.h"
 #include "grid/level_set.h"
+#include "random_scenes.h"
 #include "render/camera.h"
+#include "render/detail.h"
 #include "render/image.h"
 #include "render/tracer.h"
 #include "sdf/scene.h"
@@ -184,52 +187,68 @@ TEST(Render, SceneAndItsSampledLevelSetAgree) {
 
 TEST(Render, EnhancedTakesFewerStepsForTheSameImage) {
   // Smooth scenes (smooth unions: the field is a distance bound, rays graze blended
-  // surfaces). Measured reductions are in docs/rendering.md.
+  // surfaces). Trace evaluations a ray, the cone pre-pass's included. Measured reductions are in
+  // docs/rendering.md.
   for (const char* name : {"blob.json", "materials.json"}) {
     sdf::Scene scene = sdf::loadSceneFile(test::scenePath(name));
     auto p = eval::compile(scene);
     render::RenderResult s = render::renderProgram(p, frameOf(scene, p), maskOptions(scene, TracerKind::Sphere));
     render::RenderResult e = render::renderProgram(p, frameOf(scene, p), maskOptions(scene, TracerKind::Enhanced));
     double iou = maskIoU(s.image, e.image);
-    double gain = 1.0 - e.stats.meanSteps() / s.stats.meanSteps();
-    std::printf("[ enhanced ] %s: mean steps %.3f -> %.3f (%.1f%% fewer), IoU %.4f\n", name, s.stats.meanSteps(),
-                e.stats.meanSteps(), 100 * gain, iou);
+    const double evS = double(s.stats.traceEvaluations) / double(s.stats.rays), evE = double(e.stats.traceEvaluations) / double(e.stats.rays);
+    double gain = 1.0 - evE / evS;
+    std::printf("[ enhanced ] %s: evaluations a ray %.3f -> %.3f (%.1f%% fewer), IoU %.4f\n", name, evS, evE, 100 * gain, iou);
     EXPECT_GE(iou, 0.99) << name;
-    // 19.1% (blob) and 20.1% (materials) since relaxed steps past the end of the ray are checked
-    // (before, such a step could skip a surface near the exit: see the next test)
-    EXPECT_GE(gain, 0.18) << name;
+    // 69.4 % (blob) and 51.2 % (materials) with the cone pre-pass; 19.1 % and 20.1 % without it
+    EXPECT_GE(gain, 0.30) << name;
     EXPECT_LE(e.stats.maxSteps, s.stats.maxSteps) << name;
   }
 }
 
-// Adaptive omega (issue 17): smooth scenes, the same hits pixel for pixel, nearly the same colours.
+// Issue 17's target: on smooth scenes the enhanced tracer takes at least 30 % fewer trace
+// evaluations a ray than sphere tracing (the cone pre-pass's own evaluations counted), with the
+// same hits pixel for pixel and nearly the same colours. Adaptive omega alone (cones off) is
+// checked as well: it saves 17.7 % to 22.9 % of the steps (docs/rendering.md).
 TEST(Render, EnhancedSavesStepsWithTheSameHitsOnSmoothScenes) {
   const std::pair<const char*, std::string> scenes[] = {
       {"tilted torus", R"({"camera": {"eye": [0, 1.2, 3.5], "target": [0, 0, 0], "fov": 40}, "sdf": {"type": "rotate",
         "axis": [1, 0, 0.3], "degrees": 35, "child": {"type": "torus", "major_radius": 0.8, "minor_radius": 0.3}}})"},
       {"sphere", R"({"camera": {"eye": [0, 0.5, 3], "target": [0, 0, 0], "fov": 40}, "sdf": {"type": "sphere", "radius": 0.8}})"},
       {"blob", test::readFile(test::scenePath("blob.json"))}};
+  auto perRay = [](const render::RenderResult& r) { return double(r.stats.traceEvaluations) / double(r.stats.rays); };
   for (const auto& [name, json] : scenes) {
     sdf::Scene scene = sdf::parseScene(json, name);
     auto p = eval::compile(scene);
     render::RenderResult s = render::renderProgram(p, frameOf(scene, p), maskOptions(scene, TracerKind::Sphere));
+    render::RenderOptions withoutCones = maskOptions(scene, TracerKind::Enhanced);
+    withoutCones.march.cones = false;
+    render::RenderResult w = render::renderProgram(p, frameOf(scene, p), withoutCones);
     render::RenderResult e = render::renderProgram(p, frameOf(scene, p), maskOptions(scene, TracerKind::Enhanced));
-    size_t maskDiff = 0, within = 0;
     const size_t n = s.image.rgba.size() / 4;
-    for (size_t i = 0; i < n; ++i) {
-      maskDiff += s.image.rgba[4 * i + 3] != e.image.rgba[4 * i + 3];
-      int d = 0;
-      for (int c = 0; c < 3; ++c) d = std::max(d, std::abs(int(s.image.rgba[4 * i + size_t(c)]) - int(e.image.rgba[4 * i + size_t(c)])));
-      within += d <= 1;
+    for (const render::RenderResult* x : {&w, &e}) {
+      size_t maskDiff = 0, within = 0;
+      for (size_t i = 0; i < n; ++i) {
+        maskDiff += s.image.rgba[4 * i + 3] != x->image.rgba[4 * i + 3];
+        int d = 0;
+        for (int c = 0; c < 3; ++c)
+          d = std::max(d, std::abs(int(s.image.rgba[4 * i + size_t(c)]) - int(x->image.rgba[4 * i + size_t(c)])));
+        within += d <= 1;
+      }
+      EXPECT_EQ(maskDiff, 0u) << name;
+      EXPECT_EQ(x->stats.hits, s.stats.hits) << name;
+      EXPECT_GE(double(within) / double(n), 0.995) << name;
+      std::printf("[ enhanced ] %s, cones %s: evaluations a ray %.3f -> %.3f (%.1f%% fewer; cone pre-pass %.3f), "
+                  "mean steps %.3f -> %.3f, hit mask differences %zu, colours within 1/255 %.4f\n",
+                  name, x == &e ? "on" : "off", perRay(s), perRay(*x), 100 * (1 - perRay(*x) / perRay(s)),
+                  double(x->stats.coneEvaluations) / double(x->stats.rays), s.stats.meanSteps(), x->stats.meanSteps(),
+                  maskDiff, double(within) / double(n));
     }
-    const double gain = 1.0 - e.stats.meanSteps() / s.stats.meanSteps();
-    std::printf("[ enhanced ] %s: mean steps %.3f -> %.3f (%.1f%% fewer), hit mask differences %zu, colours within 1/255 %.4f\n",
-                name, s.stats.meanSteps(), e.stats.meanSteps(), 100 * gain, maskDiff, double(within) / double(n));
-    EXPECT_EQ(maskDiff, 0u) << name;
-    EXPECT_EQ(e.stats.hits, s.stats.hits) << name;
-    // The issue asks for 30%; measured 17.7% (torus) to 22.9% (sphere): docs/rendering.md.
-    EXPECT_GE(gain, 0.17) << name;
-    EXPECT_GE(double(within) / double(n), 0.995) << name;
+    EXPECT_EQ(w.stats.coneEvaluations, 0u);
+    EXPECT_EQ(s.stats.coneEvaluations, 0u);  // sphere tracing stays Hart's unless asked
+    // adaptive omega alone: 17.7 % (torus) to 22.9 % (sphere)
+    EXPECT_GE(1 - perRay(w) / perRay(s), 0.17) << name;
+    // with the cone pre-pass (the enhanced tracer's default): the issue's 30 %
+    EXPECT_GE(1 - perRay(e) / perRay(s), 0.30) << name;
   }
 }
 
@@ -452,4 +471,113 @@ TEST(Srgb, TableEqualsTheTransferFunction) {
   for (double x : {-1.0, -0.0, 0.0, 1e-300, 0.0031308, 0.5, 1.0, 2.0, 1e300})
     EXPECT_EQ(render::linearToSrgb8(x), render::linearToSrgb8Reference(x)) << x;
   EXPECT_EQ(render::linearToSrgb8(std::nan("")), render::linearToSrgb8Reference(std::nan("")));
+}
+
+// The cone pre-pass's certificate (docs/rendering.md, "Cone pre-pass"): no point of a ray before
+// the start its cone gave it is within the hit threshold, so no tracer could have hit there.
+// Random scene trees (no Mandelbulb: its L is empirical), tiles of perspective rays from random
+// eyes (with supersampling) and bundles of parallel rays with spread-out origins, at three
+// thresholds; every ray is checked at 300 points of the skipped part and at its end.
+TEST(Cones, NoPointBeforeAConeStartIsWithinTheHitThreshold) {
+  test::RandomScenes scenes(23, /*fractals=*/false);
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::normal_distribution<double> g(0.0, 1.0);
+  auto direction = [&] {
+    const double x = g(rng), y = g(rng), z = g(rng);
+    return glm::normalize(Vec3(x, y, z));
+  };
+  size_t trees = 0, rays = 0, advanced = 0, clear = 0, points = 0, violations = 0;
+  uint64_t evaluations = 0;
+  double skipped = 0.0, segment = 0.0;
+  for (int i = 0; i < 60; ++i) {
+    const std::string json = scenes.next();
+    sdf::Scene scene;
+    std::optional<eval::Program> compiled;
+    try {
+      scene = sdf::parseScene(json, "random.json");
+      compiled.emplace(eval::compile(scene));
+    } catch (const Error&) {
+      continue;
+    }
+    const eval::Program& p = *compiled;
+    const Aabb box = scene.bounds ? *scene.bounds : p.bounds();
+    if (box.empty() || !box.finite()) continue;
+    ++trees;
+    auto ws = p.workspace();
+    const double L = p.lipschitz() > 0 ? p.lipschitz() : 1.0;
+    const Vec3 centre = box.center();
+    const double radius = 0.5 * glm::length(box.size());
+    const render::detail::FieldFn field = [&](const double* x, const double* y, const double* z, size_t n, double* d) {
+      p.eval(x, y, z, n, d, ws);
+    };
+    for (int view = 0; view < 6; ++view) {
+      render::MarchOptions mo;
+      mo.epsilon = view % 3 == 0 ? 0.25 : (view % 3 == 1 ? 2.0 : 0.02);
+      std::vector<render::Ray> tile;
+      if (view < 4) {  // a 16 x 16 tile (view 3: 2 x 2 samples of an 8 x 8 tile) of a 256 x 256 image
+        render::Camera cam;
+        cam.eye = centre + direction() * (radius * (1.2 + 2.0 * unit(rng)));
+        cam.target = centre + (box.size() * Vec3(unit(rng) - 0.5, unit(rng) - 0.5, unit(rng) - 0.5));
+        cam.fovDegrees = 20.0 + 50.0 * unit(rng);
+        const int S = view == 3 ? 2 : 1, size = 256 * S, x0 = int(unit(rng) * (size - 16)), y0 = int(unit(rng) * (size - 16));
+        for (int y = y0; y < y0 + 16; ++y)
+          for (int x = x0; x < x0 + 16; ++x) tile.push_back(cam.ray(x + 0.5, y + 0.5, size, size));
+      } else {  // parallel rays, origins on a grid across the box
+        const Vec3 w = direction(), a = glm::normalize(glm::cross(w, std::abs(w.y) < 0.9 ? Vec3(0, 1, 0) : Vec3(1, 0, 0)));
+        const Vec3 b = glm::cross(w, a);
+        const double h = radius * (view == 4 ? 0.01 : 0.1);
+        const Vec3 o = centre - w * (2.0 * radius) + (a + b) * (radius * (unit(rng) - 0.5));
+        for (int y = 0; y < 12; ++y)
+          for (int x = 0; x < 12; ++x) {
+            render::Ray r;
+            r.origin = o + a * (h * x) + b * (h * y);
+            r.direction = w;
+            r.tMax = 4.0 * radius;
+            r.footprint = 0.002;
+            tile.push_back(r);
+          }
+      }
+      for (render::Ray& r : tile)
+        if (!render::clipRay(r, box)) r.tMin = 1.0, r.tMax = 0.0;
+      std::vector<double> start;
+      render::detail::coneStarts(tile, mo, 1.0 / L, field, start, &evaluations);
+      ASSERT_EQ(start.size(), tile.size());
+      for (size_t k = 0; k < tile.size(); ++k) {
+        const render::Ray& r = tile[k];
+        if (!(r.tMin <= r.tMax)) continue;
+        ++rays;
+        ASSERT_GE(start[k], r.tMin);
+        segment += r.tMax - r.tMin;
+        if (!(start[k] > r.tMin)) continue;
+        ++advanced;
+        clear += start[k] > r.tMax;
+        const double t1 = std::min(start[k], r.tMax);
+        skipped += t1 - r.tMin;
+        std::vector<double> xs, ys, zs, ds, ts;
+        for (int j = 0; j <= 300; ++j) {
+          const double t = r.tMin + (t1 - r.tMin) * j / 300.0;
+          const Vec3 q = r.origin + t * r.direction;
+          xs.push_back(q.x), ys.push_back(q.y), zs.push_back(q.z), ts.push_back(t);
+        }
+        ds.resize(xs.size());
+        p.eval(xs.data(), ys.data(), zs.data(), xs.size(), ds.data(), ws);
+        for (size_t j = 0; j < ds.size(); ++j) {
+          ++points;
+          const double thr = std::max(mo.epsilon * r.footprint * ts[j], mo.minEpsilon);
+          if (!(ds[j] / L >= thr * (1.0 - 1e-9))) {
+            if (++violations <= 5)
+              ADD_FAILURE() << json << "\nview " << view << " ray " << k << " t " << ts[j] << " f/L " << ds[j] / L << " < " << thr
+                            << " (start " << start[k] << ", segment " << r.tMin << " .. " << r.tMax << ")";
+          }
+        }
+      }
+    }
+  }
+  std::printf("[ cones    ] %zu trees, %zu rays: %zu started later (%zu certified clear), %.1f%% of their length skipped, "
+              "%.3f evaluations a ray; %zu points checked, %zu within the threshold\n",
+              trees, rays, advanced, clear, 100.0 * skipped / segment, double(evaluations) / double(rays), points, violations);
+  EXPECT_EQ(violations, 0u);
+  EXPECT_GE(trees, 40u);
+  EXPECT_GT(double(advanced), 0.5 * double(rays));  // the pre-pass does something
 }
