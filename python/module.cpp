@@ -636,13 +636,14 @@ PYBIND11_MODULE(_sdfkit, m) {
            py::arg("voxel_size") = py::none(), py::arg("resolution") = py::none(), py::arg("half_width") = 3.0)
       .def("render",
            [](const Compiled& c, int width, int height, const std::string& tracer, bool shadows, bool ao,
-              std::optional<std::string> camera, std::optional<std::string> path) {
+              std::optional<std::string> camera, std::optional<std::string> path, std::optional<bool> cones) {
              RenderSettings s = renderSettings(width, height, shadows, ao, camera);
              s.tracer = render::parseTracer(tracer);
+             s.options.march.cones = cones;
              return renderToPython(s, path, [&](const RenderSettings& rs, RenderReport* r) { return renderScene(c.scene, rs, r); });
            },
            py::arg("width") = 640, py::arg("height") = 360, py::arg("tracer") = "sphere", py::arg("shadows") = false,
-           py::arg("ao") = false, py::arg("camera") = py::none(), py::arg("path") = py::none())
+           py::arg("ao") = false, py::arg("camera") = py::none(), py::arg("path") = py::none(), py::arg("cones") = py::none())
       .def("render_sequence",
            [](const Compiled& c, int width, int height, const std::string& tracer, int frames, std::optional<double> orbit,
               std::optional<std::string> cameras, bool reuse, bool compare, std::optional<std::string> camera) {

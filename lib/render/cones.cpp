@@ -165,29 +165,30 @@ void coneStarts(const std::vector<Ray>& rays, const MarchOptions& mo, double inv
       Cone halves[2];
       halves[0].begin = c.begin, halves[0].end = mid;
       halves[1].begin = mid, halves[1].end = c.end;
-      finished.push_back(c);  // its rays start at least at c.t (the halves only move them on)
+      // The halves start where the cone stopped (its certificate holds for their rays), so each
+      // ray ends in exactly one final cone, whose t is the farthest of the cones that held it.
       for (Cone& h : halves) {
         shape(h, rays, order, c.t);
-        if (h.done || !(c.r == c.r) || h.t != c.t) {
-          if (!h.done) next.push_back(h);
-          continue;
+        if (!h.done && c.r == c.r && h.t == c.t) {
+          // The half's axis point at t is within gap of the cone's, so its bound there is within
+          // gap of c.r: a half that could not step at all is final, and every half takes the
+          // step that all values in that range allow without evaluating.
+          const double gap = glm::length(h.o - c.o) + c.t * glm::length(h.w - c.w);
+          const double width = h.rho + h.t * (h.theta + e) + m, den = 1.0 + h.theta + e;
+          if (!((c.r + gap - width) / den > kStop * width)) {
+            finished.push_back(h);
+            continue;
+          }
+          const double skip = (c.r - gap - width) / den;
+          if (skip > 0) h.t += skip;
+          if (h.t >= h.tEnd) h.done = true;
         }
-        // The half's axis point at t is within gap of the cone's, so its bound there is within
-        // gap of c.r: skip a half that could not step at all, and take the step every value in
-        // that range allows without evaluating.
-        const double gap = glm::length(h.o - c.o) + c.t * glm::length(h.w - c.w);
-        const double width = h.rho + h.t * (h.theta + e) + m, den = 1.0 + h.theta + e;
-        if (!((c.r + gap - width) / den > kStop * width)) continue;
-        const double skip = (c.r - gap - width) / den;
-        if (skip > 0) h.t += skip;
-        if (h.t >= h.tEnd) h.done = true;
         if (h.done) finished.push_back(h);
         else next.push_back(h);
       }
     }
     level.swap(next);
   }
-  // each ray starts at the farthest stop of the cones that hold it (nested: the last one)
   for (const Cone& c : finished)
     for (uint32_t k = c.begin; k < c.end; ++k) {
       double& s = start[order[k]];

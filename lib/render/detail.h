@@ -35,6 +35,11 @@ struct Surface {
 class TileTracer {
  public:
   virtual ~TileTracer() = default;
+  /// Before anything else sees the tile's primary rays: may move each ray's tMin forward over a
+  /// part certified to hold no hit (the SDF tracers' cone pre-pass; tMin > tMax: certified clear).
+  /// Runs on the same rays with and without temporal reuse, so a ray that reuse leaves alone is
+  /// marched exactly as in a render without it. Default: nothing.
+  virtual void prepass(std::vector<Ray>& /*rays*/, Counters& /*c*/) {}
   /// Primary hits of the rays (rays are already clipped to the scene bounds for the SDF
   /// tracers; tMin > tMax marks a ray that missed the bounds).
   virtual void trace(const std::vector<Ray>& rays, std::vector<Primary>& out, Counters& c) = 0;

@@ -90,8 +90,7 @@ struct Marcher {
   // segment
   double seg = 0.0;
 
-  /// start: where the march begins (r.tMin, or later when the cone pre-pass cleared the way).
-  void init(const Ray& r, TracerKind k, const MarchOptions& options, double lipschitz, double start) {
+  void init(const Ray& r, TracerKind k, const MarchOptions& options, double lipschitz) {
     kind = k;
     mo = &options;
     L = lipschitz > 0 ? lipschitz : 1.0;
@@ -99,12 +98,12 @@ struct Marcher {
     footprint = r.footprint;
     o = r.origin;
     d = r.direction;
-    t = start;
+    t = r.tMin;
     tEnd = r.tMax;
     clipped = r.tMin > 0;
     steps = 0;
     hit = atEntry = false;
-    done = !(start <= r.tMax);
+    done = !(r.tMin <= r.tMax);
     omega = options.omega;
     prevT = t;
     prevR = stepLen = 0.0;
@@ -203,7 +202,7 @@ struct Marcher {
 RayHit traceOne(const eval::Program& program, const Ray& ray, TracerKind kind, const MarchOptions& options,
                 eval::Workspace& ws, eval::LocalBounds* bounds) {
   Marcher m;
-  m.init(ray, kind, options, program.lipschitz(), ray.tMin);
+  m.init(ray, kind, options, program.lipschitz());
   while (!m.done) {
     Vec3 p = m.point();
     double f = 0;
@@ -319,21 +318,22 @@ class SdfTileTracer : public detail::TileTracer {
     if (options.tracer == TracerKind::Segment) bounds_ = std::make_unique<eval::LocalBounds>(program);
   }
 
+  // The cone pre-pass (cones.cpp) moves each ray's start over what its cones certified clear.
+  void prepass(std::vector<Ray>& rays, detail::Counters& c) override {
+    if (!usesCones(opt_.tracer, opt_.march)) return;
+    uint64_t evaluations = 0;
+    detail::coneStarts(rays, opt_.march, invLipschitz(),
+                       [&](const double* x, const double* y, const double* z, size_t m, double* d) { evalField(x, y, z, m, d); },
+                       starts_, &evaluations);
+    for (size_t i = 0; i < rays.size(); ++i) rays[i].tMin = starts_[i];
+    c.traceEvaluations += evaluations;
+    c.coneEvaluations += evaluations;
+  }
+
   void trace(const std::vector<Ray>& rays, std::vector<detail::Primary>& out, detail::Counters& c) override {
     const size_t n = rays.size();
     marchers_.resize(n);
-    if (usesCones(opt_.tracer, opt_.march)) {
-      uint64_t evaluations = 0;
-      detail::coneStarts(rays, opt_.march, invLipschitz(),
-                         [&](const double* x, const double* y, const double* z, size_t m, double* d) { evalField(x, y, z, m, d); },
-                         starts_, &evaluations);
-      c.traceEvaluations += evaluations;
-      c.coneEvaluations += evaluations;
-    } else {
-      starts_.resize(n);
-      for (size_t i = 0; i < n; ++i) starts_[i] = rays[i].tMin;
-    }
-    for (size_t i = 0; i < n; ++i) marchers_[i].init(rays[i], opt_.tracer, opt_.march, prog_.lipschitz(), starts_[i]);
+    for (size_t i = 0; i < n; ++i) marchers_[i].init(rays[i], opt_.tracer, opt_.march, prog_.lipschitz());
     active_.clear();
     for (size_t i = 0; i < n; ++i)
       if (!marchers_[i].done) active_.push_back(uint32_t(i));

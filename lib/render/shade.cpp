@@ -476,6 +476,7 @@ void resolvePixels(const Frame& f, const TileRays& tr, const std::vector<Vec3>& 
 
 void renderTile(const Frame& f, TileTracer& tracer, int tile, Counters& c, RenderResult& res) {
   TileRays tr = primaryRays(f, tile);
+  tracer.prepass(tr.rays, c);
   if (!f.hints.empty()) applyHints(tracer, f.hints, tr.grid, tr.rays, c);
   tracer.trace(tr.rays, tr.prim, c);
   TileHits h = sortHits(f, tr, c);

@@ -229,11 +229,13 @@ class Node:
         """The sparse narrow-band level set (OpenVDB) of the node."""
         return LevelSet(self._core().sample(voxel_size=voxel_size, resolution=resolution, half_width=half_width))
 
-    def render(self, width=640, height=360, camera=None, tracer="sphere", shadows=False, ao=False, path=None):
+    def render(self, width=640, height=360, camera=None, tracer="sphere", shadows=False, ao=False, path=None,
+               cones=None):
         """Ray-march: an (H, W, 4) uint8 RGBA array; with path, also written as PNG. The report
-        (as `sdfkit render --json`) is in the attribute `last_render_report` of the module."""
+        (as `sdfkit render --json`) is in the attribute `last_render_report` of the module.
+        cones: the cone pre-pass (None: on for the enhanced tracer only, as `--cones`/`--no-cones`)."""
         global last_render_report
-        pixels, report = self._core().render(width, height, tracer, shadows, ao, camera, path)
+        pixels, report = self._core().render(width, height, tracer, shadows, ao, camera, path, cones)
         last_render_report = _json.loads(report)
         return pixels
 

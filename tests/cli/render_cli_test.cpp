@@ -40,6 +40,30 @@ TEST(RenderCli, WritesImageHeatmapAndJson) {
   EXPECT_TRUE(isPng(heat));
 }
 
+// The cone pre-pass is the enhanced tracer's by default; --cones and --no-cones override it for
+// the SDF tracers, and the report says which ran and what it cost.
+TEST(RenderCli, ConesFollowTheTracerUnlessAsked) {
+  const std::string out = test::tmpPath("cli_cones.png");
+  struct Case {
+    std::string flags;
+    bool cones;
+  } cases[] = {{"--tracer enhanced", true}, {"--tracer enhanced --no-cones", false}, {"--tracer sphere", false},
+               {"--tracer sphere --cones", true}, {"--tracer segment --cones", true}, {"--tracer vdb --cones --resolution 64", false}};
+  long long enhanced = 0, enhancedWithout = 0;
+  for (const Case& c : cases) {
+    Result r = run("render " + test::scenePath("showcase.json") + " -o " + out + " --width 96 --height 64 --json " + c.flags);
+    ASSERT_EQ(r.code, 0) << c.flags << ": " << r.err;
+    nlohmann::json j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["cones"], c.cones) << c.flags;
+    const long long cone = j["cone_evaluations"], trace = j["trace_evaluations"];
+    EXPECT_EQ(cone > 0, c.cones) << c.flags;
+    EXPECT_LT(cone, trace) << c.flags;
+    if (c.flags == "--tracer enhanced") enhanced = trace;
+    if (c.flags == "--tracer enhanced --no-cones") enhancedWithout = trace;
+  }
+  EXPECT_LT(enhanced, enhancedWithout);
+}
+
 TEST(RenderCli, RendersLevelSetsAndScenesSampledFirst) {
   std::string vdb = test::tmpPath("cli_csg.vdb"), a = test::tmpPath("cli_csg_vdb.png"), b = test::tmpPath("cli_csg_scene_vdb.png");
   ASSERT_EQ(run("sample " + test::scenePath("csg.json") + " -o " + vdb + " --resolution 96").code, 0);

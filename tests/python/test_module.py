@@ -220,6 +220,22 @@ class Pipeline(unittest.TestCase):
         with open(self.path("s.png"), "rb") as fh:
             self.assertEqual(fh.read(8), b"\x89PNG\r\n\x1a\n")
 
+    def test_render_cones_follow_the_tracer_unless_asked(self):
+        shape = sdfkit.smooth_union(sdfkit.sphere(0.6), sdfkit.box((0.4, 0.4, 0.4)).translate((0.5, 0, 0)), k=0.2)
+        reports = {}
+        for tracer, cones in (("sphere", None), ("enhanced", None), ("enhanced", False), ("sphere", True)):
+            img = shape.render(96, 64, tracer=tracer, cones=cones)
+            r = sdfkit.last_render_report
+            reports[(tracer, cones)] = (img, r)
+            self.assertEqual(r["cones"], cones if cones is not None else tracer == "enhanced")
+            self.assertEqual(r["cone_evaluations"] > 0, r["cones"])
+            self.assertLessEqual(r["cone_evaluations"], r["trace_evaluations"])
+        # the pre-pass takes evaluations off the march and never changes which rays hit here
+        on, off = reports[("enhanced", None)], reports[("enhanced", False)]
+        self.assertLess(on[1]["trace_evaluations"], off[1]["trace_evaluations"])
+        self.assertEqual(on[1]["hits"], off[1]["hits"])
+        self.assertEqual(reports[("sphere", True)][1]["hits"], reports[("sphere", None)][1]["hits"])
+
     def test_render_sequence_orbits_with_reuse(self):
         shape = sdfkit.smooth_union(sdfkit.sphere(0.6), sdfkit.box((0.4, 0.4, 0.4)).translate((0.5, 0, 0)), k=0.2)
         frames = shape.render_sequence(4, orbit=10.0, width=48, height=48, compare=True)
