@@ -79,7 +79,7 @@ struct Marcher {
   double L = 1.0, invL = 1.0, footprint = 0.0;
   Vec3 o{0.0}, d{0.0};
   double t = 0.0, tEnd = 0.0;
-  bool clipped = false;  // tMin > 0: the march starts on the bounds
+  bool clipped = false;  // the march starts on the bounds (at the clipped entry, tMin > 0)
   int steps = 0;
   bool done = false, hit = false, atEntry = false;
   // enhanced: omega is this ray's cap on the relaxation, grown after every step whose spheres
@@ -319,7 +319,11 @@ class SdfTileTracer : public detail::TileTracer {
   }
 
   // The cone pre-pass (cones.cpp) moves each ray's start over what its cones certified clear.
+  // Also records each ray's clipped entry, so that a ray whose start was moved (by the cones or
+  // by temporal reuse) is never taken for one that starts inside the solid at the bounds.
   void prepass(std::vector<Ray>& rays, detail::Counters& c) override {
+    entries_.resize(rays.size());
+    for (size_t i = 0; i < rays.size(); ++i) entries_[i] = rays[i].tMin;
     if (!usesCones(opt_.tracer, opt_.march)) return;
     uint64_t evaluations = 0;
     detail::coneStarts(rays, opt_.march, invLipschitz(),
@@ -333,7 +337,10 @@ class SdfTileTracer : public detail::TileTracer {
   void trace(const std::vector<Ray>& rays, std::vector<detail::Primary>& out, detail::Counters& c) override {
     const size_t n = rays.size();
     marchers_.resize(n);
-    for (size_t i = 0; i < n; ++i) marchers_[i].init(rays[i], opt_.tracer, opt_.march, prog_.lipschitz());
+    for (size_t i = 0; i < n; ++i) {
+      marchers_[i].init(rays[i], opt_.tracer, opt_.march, prog_.lipschitz());
+      if (entries_.size() == n) marchers_[i].clipped = entries_[i] > 0 && rays[i].tMin == entries_[i];
+    }
     active_.clear();
     for (size_t i = 0; i < n; ++i)
       if (!marchers_[i].done) active_.push_back(uint32_t(i));
@@ -463,7 +470,7 @@ class SdfTileTracer : public detail::TileTracer {
   std::unique_ptr<eval::LocalBounds> bounds_;
   std::unique_ptr<eval::LocalBounds> cert_;  // temporal reuse certificates (own query count)
   std::vector<Marcher> marchers_;
-  std::vector<double> starts_;
+  std::vector<double> starts_, entries_;  // cone starts; each ray's tMin before the pre-pass
   std::vector<uint32_t> active_;
   std::vector<double> xs_, ys_, zs_, ds_;
   std::vector<eval::MaterialSample> mats_;

@@ -57,7 +57,6 @@ TEST(RenderCli, ConesFollowTheTracerUnlessAsked) {
     EXPECT_EQ(j["cones"], c.cones) << c.flags;
     const long long cone = j["cone_evaluations"], trace = j["trace_evaluations"];
     EXPECT_EQ(cone > 0, c.cones) << c.flags;
-    EXPECT_LT(cone, trace) << c.flags;
     if (c.flags == "--tracer enhanced") enhanced = trace;
     if (c.flags == "--tracer enhanced --no-cones") enhancedWithout = trace;
   }

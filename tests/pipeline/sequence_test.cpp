@@ -221,3 +221,4 @@ TEST(Sequence, SameFramesWhateverTheThreadCount) {
   renderSequence(scene, s, [&](int, const render::RenderResult& f) { b.push_back(f.image.rgba); });
   EXPECT_EQ(a, b);
 }
+

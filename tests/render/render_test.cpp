@@ -199,7 +199,7 @@ TEST(Render, EnhancedTakesFewerStepsForTheSameImage) {
     double gain = 1.0 - evE / evS;
     std::printf("[ enhanced ] %s: evaluations a ray %.3f -> %.3f (%.1f%% fewer), IoU %.4f\n", name, evS, evE, 100 * gain, iou);
     EXPECT_GE(iou, 0.99) << name;
-    // 69.4 % (blob) and 51.2 % (materials) with the cone pre-pass; 19.1 % and 20.1 % without it
+    // 69.5 % (blob) and 51.3 % (materials) with the cone pre-pass; 19.1 % and 20.1 % without it
     EXPECT_GE(gain, 0.30) << name;
     EXPECT_LE(e.stats.maxSteps, s.stats.maxSteps) << name;
   }
@@ -344,25 +344,28 @@ TEST(LocalBounds, GrazingRaysGetSmallBounds) {
 TEST(Render, SameBytesWhateverTheThreadCount) {
   sdf::Scene scene = sdf::loadSceneFile(test::scenePath("showcase.json"));
   auto p = eval::compile(scene);
-  render::RenderOptions o = maskOptions(scene, TracerKind::Segment, 96);
-  o.transparent = false;
-  o.shadows = o.ao = true;
-  o.samples = 2;
-  o.tileSize = 8;
-  std::string first;
-  render::TraceStats st0;
-  for (int threads : {1, 2, 4}) {
-    tbb::task_arena arena(threads);
-    render::RenderResult r;
-    arena.execute([&] { r = render::renderProgram(p, frameOf(scene, p), o); });
-    std::string png = render::encodePng(r.image, false);
-    if (first.empty()) {
-      first = png;
-      st0 = r.stats;
+  for (TracerKind tracer : {TracerKind::Segment, TracerKind::Enhanced}) {  // enhanced: with the cone pre-pass
+    render::RenderOptions o = maskOptions(scene, tracer, 96);
+    o.transparent = false;
+    o.shadows = o.ao = true;
+    o.samples = 2;
+    o.tileSize = 8;
+    std::string first;
+    render::TraceStats st0;
+    for (int threads : {1, 2, 4}) {
+      tbb::task_arena arena(threads);
+      render::RenderResult r;
+      arena.execute([&] { r = render::renderProgram(p, frameOf(scene, p), o); });
+      std::string png = render::encodePng(r.image, false);
+      if (first.empty()) {
+        first = png;
+        st0 = r.stats;
+      }
+      EXPECT_EQ(png, first) << threads << " threads";
+      EXPECT_EQ(r.stats.steps, st0.steps);
+      EXPECT_EQ(r.stats.sdfEvaluations(), st0.sdfEvaluations());
+      EXPECT_EQ(r.stats.coneEvaluations, st0.coneEvaluations);
     }
-    EXPECT_EQ(png, first) << threads << " threads";
-    EXPECT_EQ(r.stats.steps, st0.steps);
-    EXPECT_EQ(r.stats.sdfEvaluations(), st0.sdfEvaluations());
   }
 }
 
@@ -477,7 +480,7 @@ TEST(Srgb, TableEqualsTheTransferFunction) {
 // the start its cone gave it is within the hit threshold, so no tracer could have hit there.
 // Random scene trees (no Mandelbulb: its L is empirical), tiles of perspective rays from random
 // eyes (with supersampling) and bundles of parallel rays with spread-out origins, at three
-// thresholds; every ray is checked at 300 points of the skipped part and at its end.
+// thresholds; every ray is checked at 501 points of the skipped part, its end included.
 TEST(Cones, NoPointBeforeAConeStartIsWithinTheHitThreshold) {
   test::RandomScenes scenes(23, /*fractals=*/false);
   std::mt19937_64 rng(11);
@@ -554,9 +557,12 @@ TEST(Cones, NoPointBeforeAConeStartIsWithinTheHitThreshold) {
         clear += start[k] > r.tMax;
         const double t1 = std::min(start[k], r.tMax);
         skipped += t1 - r.tMin;
+        // 301 points evenly spaced, 100 in the last 2 % (where the last cone's bound is tight)
+        // and 100 at random
         std::vector<double> xs, ys, zs, ds, ts;
-        for (int j = 0; j <= 300; ++j) {
-          const double t = r.tMin + (t1 - r.tMin) * j / 300.0;
+        for (int j = 0; j <= 500; ++j) {
+          const double f = j <= 300 ? j / 300.0 : (j <= 400 ? 1.0 - 0.02 * (j - 300) / 100.0 : unit(rng));
+          const double t = r.tMin + (t1 - r.tMin) * f;
           const Vec3 q = r.origin + t * r.direction;
           xs.push_back(q.x), ys.push_back(q.y), zs.push_back(q.z), ts.push_back(t);
         }
@@ -574,10 +580,109 @@ TEST(Cones, NoPointBeforeAConeStartIsWithinTheHitThreshold) {
       }
     }
   }
-  std::printf("[ cones    ] %zu trees, %zu rays: %zu started later (%zu certified clear), %.1f%% of their length skipped, "
+  std::printf("[ cones    ] %zu trees, %zu rays: %zu started later (%zu proved clear), %.1f%% of their length skipped, "
               "%.3f evaluations a ray; %zu points checked, %zu within the threshold\n",
               trees, rays, advanced, clear, 100.0 * skipped / segment, double(evaluations) / double(rays), points, violations);
   EXPECT_EQ(violations, 0u);
   EXPECT_GE(trees, 40u);
   EXPECT_GT(double(advanced), 0.5 * double(rays));  // the pre-pass does something
 }
+
+// What the pre-pass cannot certify it leaves alone: rays that start behind their origin (the
+// certificate needs s >= 0), rays that missed the bounds, NaN and negative field values; a field
+// that is +inf everywhere proves every ray clear.
+TEST(Cones, LeaveWhatTheyCannotCertify) {
+  render::Camera cam;
+  cam.eye = Vec3(0, 0, 3);
+  std::vector<render::Ray> tile;
+  for (int y = 0; y < 8; ++y)
+    for (int x = 0; x < 8; ++x) {
+      render::Ray r = cam.ray(x + 0.5, y + 0.5, 64, 64);
+      r.tMin = 1.0, r.tMax = 5.0;
+      tile.push_back(r);
+    }
+  tile[3].tMin = -0.5;               // behind the origin
+  tile[5].tMin = 6.0;                // missed the bounds (tMin > tMax)
+  tile[7].origin.x = std::nan("");  // not a ray
+  render::MarchOptions mo;
+  auto constant = [](double v) {
+    return render::detail::FieldFn([v](const double*, const double*, const double*, size_t n, double* d) {
+      for (size_t i = 0; i < n; ++i) d[i] = v;
+    });
+  };
+  std::vector<double> start;
+  uint64_t evaluations = 0;
+  for (double v : {std::nan(""), -1.0, 0.0}) {
+    render::detail::coneStarts(tile, mo, 1.0, constant(v), start, &evaluations);
+    for (size_t i = 0; i < tile.size(); ++i) EXPECT_EQ(start[i], tile[i].tMin) << v << " ray " << i;
+  }
+  render::detail::coneStarts(tile, mo, 1.0, constant(std::numeric_limits<double>::infinity()), start, &evaluations);
+  for (size_t i = 0; i < tile.size(); ++i) {
+    if (i == 3 || i == 5 || i == 7)
+      EXPECT_EQ(start[i], tile[i].tMin) << i;
+    else
+      EXPECT_GT(start[i], tile[i].tMax) << i;  // proved clear
+  }
+  // the plane z = -1 (f = z + 1, exact): every ray moves most of the way towards its crossing and
+  // stops in front of it by at least the hit threshold
+  auto plane = render::detail::FieldFn([](const double*, const double*, const double* z, size_t n, double* d) {
+    for (size_t i = 0; i < n; ++i) d[i] = z[i] + 1.0;
+  });
+  render::detail::coneStarts(tile, mo, 1.0, plane, start, &evaluations);
+  for (size_t i : {0, 1, 2, 4, 6, 8, 63}) {
+    const render::Ray& r = tile[i];
+    const double hit = (r.origin.z + 1.0) / -r.direction.z;  // where the ray crosses the plane
+    EXPECT_LT(start[i], hit - mo.epsilon * r.footprint * hit * 0.999) << i;
+    EXPECT_GT(start[i], r.tMin + 0.5 * (hit - r.tMin)) << i;
+  }
+}
+
+// The pre-pass is reentrant: a field may run parallel work (a mesh node's distances) during which
+// the waiting thread takes another tile's pre-pass, on this thread, inside this call. Here the
+// field itself runs a second tile's pre-pass at every batch; both results equal those of the
+// calls made one after the other.
+TEST(Cones, ANestedCallLeavesTheOuterOneAlone) {
+  auto p = prog(R"({"type": "smooth_union", "k": 0.2, "children": [{"type": "sphere", "radius": 0.6},
+    {"type": "translate", "offset": [0.5, 0.2, 0], "child": {"type": "box", "half_extents": [0.25, 0.2, 0.2]}}]})");
+  auto ws = p.workspace();
+  const Aabb box = p.bounds();
+  render::Camera cam;
+  cam.eye = Vec3(0.4, 0.8, 3.0);
+  auto tileAt = [&](int x0, int y0) {
+    std::vector<render::Ray> t;
+    for (int y = y0; y < y0 + 16; ++y)
+      for (int x = x0; x < x0 + 16; ++x) {
+        render::Ray r = cam.ray(x + 0.5, y + 0.5, 64, 64);
+        if (!render::clipRay(r, box)) r.tMin = 1.0, r.tMax = 0.0;
+        t.push_back(r);
+      }
+    return t;
+  };
+  const std::vector<render::Ray> a = tileAt(16, 16), b = tileAt(32, 24);
+  const double invL = 1.0 / p.lipschitz();
+  render::MarchOptions mo;
+  const render::detail::FieldFn plain = [&](const double* x, const double* y, const double* z, size_t n, double* d) {
+    p.eval(x, y, z, n, d, ws);
+  };
+  std::vector<double> startA, startB, nestedA, nestedB;
+  uint64_t ev = 0, evNested = 0;
+  render::detail::coneStarts(a, mo, invL, plain, startA, &ev);
+  render::detail::coneStarts(b, mo, invL, plain, startB, &ev);
+  int nestings = 0;
+  const render::detail::FieldFn nesting = [&](const double* x, const double* y, const double* z, size_t n, double* d) {
+    uint64_t unused = 0;
+    render::detail::coneStarts(b, mo, invL, plain, nestedB, &unused);
+    ++nestings;
+    EXPECT_EQ(nestedB, startB);
+    std::vector<double> xs(x, x + n), ys(y, y + n), zs(z, z + n);  // the outer batch, after the nested call
+    p.eval(xs.data(), ys.data(), zs.data(), n, d, ws);
+  };
+  render::detail::coneStarts(a, mo, invL, nesting, nestedA, &evNested);
+  EXPECT_GT(nestings, 3);
+  EXPECT_EQ(nestedA, startA);
+  size_t moved = 0, valid = 0;
+  for (size_t i = 0; i < a.size(); ++i) valid += a[i].tMin <= a[i].tMax, moved += startA[i] > a[i].tMin;
+  EXPECT_GT(valid, 0u);
+  EXPECT_GE(moved, valid / 4);  // measured 128 of 256: the node bounds are tight, many rays enter near the surface
+}
+
