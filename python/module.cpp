@@ -646,10 +646,12 @@ PYBIND11_MODULE(_sdfkit, m) {
            py::arg("ao") = false, py::arg("camera") = py::none(), py::arg("path") = py::none(), py::arg("cones") = py::none())
       .def("render_sequence",
            [](const Compiled& c, int width, int height, const std::string& tracer, int frames, std::optional<double> orbit,
-              std::optional<std::string> cameras, bool reuse, bool compare, std::optional<std::string> camera) {
+              std::optional<std::string> cameras, bool reuse, bool compare, std::optional<std::string> camera,
+              std::optional<bool> cones) {
              SequenceSettings q;
              q.render = renderSettings(width, height, false, false, camera);
              q.render.tracer = render::parseTracer(tracer);
+             q.render.options.march.cones = cones;
              q.frames = frames;
              q.orbitDegrees = orbit;
              if (cameras) q.path = parseCameraPath(*cameras, "cameras");
@@ -672,7 +674,7 @@ PYBIND11_MODULE(_sdfkit, m) {
            },
            py::arg("width") = 640, py::arg("height") = 360, py::arg("tracer") = "sphere", py::arg("frames") = 1,
            py::arg("orbit") = py::none(), py::arg("cameras") = py::none(), py::arg("reuse") = true,
-           py::arg("compare") = false, py::arg("camera") = py::none());
+           py::arg("compare") = false, py::arg("camera") = py::none(), py::arg("cones") = py::none());
 
   py::class_<PyMesh>(m, "Mesh")
       .def_property_readonly("vertices", [](const PyMesh& p) { return vec3Array(p.mesh.positions); })

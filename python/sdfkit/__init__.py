@@ -240,16 +240,17 @@ class Node:
         return pixels
 
     def render_sequence(self, frames, orbit=None, path=None, width=640, height=360, tracer="sphere", reuse=True,
-                        compare=False, camera=None):
+                        compare=False, camera=None, cones=None):
         """Frames along a camera path (as `sdfkit render --frames`): `orbit` degrees per frame about
         the bounds' centre, or `path`, a list of cameras {"eye": [x, y, z], "target": [...], "up": [...],
         "fov": deg} interpolated linearly. Temporal reuse is on unless reuse=False; compare=True
-        also renders every frame without it. A list of (H, W, 4) uint8 arrays; the sequence report
-        (as `sdfkit render --frames N --json`) is in `last_render_report`."""
+        also renders every frame without it. cones: the cone pre-pass, as in render(). A list of
+        (H, W, 4) uint8 arrays; the sequence report (as `sdfkit render --frames N --json`) is in
+        `last_render_report`."""
         global last_render_report
         cameras = _json.dumps(path) if path is not None else None
         frames_out, report = self._core().render_sequence(width, height, tracer, frames, orbit, cameras, reuse, compare,
-                                                          camera)
+                                                          camera, cones)
         last_render_report = _json.loads(report)
         return frames_out
 

@@ -254,6 +254,11 @@ class Pipeline(unittest.TestCase):
         path = shape.render_sequence(3, path=keys, width=32, height=32, reuse=False)
         self.assertEqual(len(path), 3)
         self.assertFalse(sdfkit.last_render_report["reuse"])
+        # the cone pre-pass in a sequence: off for the sphere tracer unless asked
+        for cones in (None, True):
+            shape.render_sequence(2, orbit=10.0, width=32, height=32, cones=cones)
+            per_frame = sdfkit.last_render_report["per_frame"]
+            self.assertEqual(all(f["cone_evaluations"] > 0 for f in per_frame), cones is True)
 
     def test_check_a_mesh_against_its_node(self):
         f = sdfkit.sphere(0.8)
