@@ -106,17 +106,18 @@ void coneStarts(const std::vector<Ray>& rays, const MarchOptions& mo, double inv
   std::vector<uint32_t>& order = scratch.order;
   order.clear();
   auto finite = [](const Vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); };
+  double footprint = 0.0;  // the largest of the cones' rays: the hit threshold grows no faster
   for (size_t i = 0; i < n; ++i) {
     const Ray& r = rays[i];
     start[i] = r.tMin;
     // the certificate needs s >= 0 and finite rays; others are left as they are
     if (r.tMin <= r.tMax && r.tMin >= 0 && std::isfinite(r.tMin) && finite(r.origin) && finite(r.direction) &&
-        std::isfinite(r.footprint))
+        std::isfinite(r.footprint)) {
       order.push_back(uint32_t(i));
+      footprint = std::max(footprint, r.footprint);
+    }
   }
   if (order.size() < 2) return;
-  double footprint = 0.0;
-  for (uint32_t i : order) footprint = std::max(footprint, rays[i].footprint);
   const double e = mo.epsilon * footprint, m = mo.minEpsilon;
 
   std::vector<Cone>&level = scratch.level, &next = scratch.next, &finished = scratch.finished;
