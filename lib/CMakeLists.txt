@@ -12,6 +12,13 @@ target_include_directories(sdfkit_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_
   $<INSTALL_INTERFACE:include> $<INSTALL_INTERFACE:include/sdfkit>)
 target_link_libraries(sdfkit_core PUBLIC glm::glm)
 target_compile_definitions(sdfkit_core PUBLIC SDFKIT_VERSION="${PROJECT_VERSION}")
+# ThreadSanitizer builds: TBB's waits wrapped so that TSan sees how they end (core/tsan_tbb.cpp).
+# The anchor makes every program that links sdfkit_core take the wrappers from the archive.
+if(SDFKIT_SANITIZE MATCHES "thread")
+  target_sources(sdfkit_core PRIVATE core/tsan_tbb.cpp)
+  target_link_libraries(sdfkit_core PUBLIC TBB::tbb ${CMAKE_DL_LIBS})
+  target_link_options(sdfkit_core INTERFACE "LINKER:--undefined=sdfkit_tsan_tbb_waits")
+endif()
 
 add_library(sdfkit_sdf STATIC sdf/node.cpp sdf/scene_json.cpp sdf/scene_write.cpp sdf/builder.cpp)
 target_link_libraries(sdfkit_sdf PUBLIC sdfkit_core PRIVATE nlohmann_json::nlohmann_json)

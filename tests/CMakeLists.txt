@@ -195,7 +195,7 @@ endif()
 if(SDFKIT_SANITIZE MATCHES "thread")
   add_executable(tsan_canary sanitizers/tsan_canary.cpp)
   target_include_directories(tsan_canary PRIVATE ${PROJECT_SOURCE_DIR}/lib)
-  target_link_libraries(tsan_canary PRIVATE OpenVDB::openvdb TBB::tbb)
+  target_link_libraries(tsan_canary PRIVATE sdfkit_core OpenVDB::openvdb TBB::tbb)  # with core/tsan_tbb.cpp's waits
   set(_tsan_env "TSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/sanitizers/tsan.supp:halt_on_error=1:report_signal_unsafe=0")
   add_test(NAME tsan_canary_clean COMMAND tsan_canary clean)
   add_test(NAME tsan_canary_race COMMAND tsan_canary race)

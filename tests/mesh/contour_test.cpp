@@ -124,8 +124,9 @@ TEST(Contour, BoundsClipGivesFlatSharpBoxFaces) {
         }
         EXPECT_LE(outside, 1e-6) << what;
         EXPECT_LE(worst, 0.05) << what;
-        if (method == ContourMethod::DualContouring)
+        if (method == ContourMethod::DualContouring) {
           EXPECT_NEAR(mesh::analyzeTopology(r.mesh).signedVolume, c.volume, 0.005 * c.volume) << what;
+        }
       }
   }
 }

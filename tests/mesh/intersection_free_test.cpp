@@ -376,7 +376,9 @@ TEST(LatticeCheck, AgreesWithCgalOnUnrepairedDcMeshes) {
       mesh::LatticeCheckStats ls;
       const std::vector<mesh::TrianglePair> a = mesh::selfIntersectingPairsOnLattice(m, h, &ls);
       // The fractal's crumbs leave too much uncertified: the check falls back to the index there.
-      if (name != "mandelbulb.json") EXPECT_FALSE(ls.fellBack) << what;
+      if (name != "mandelbulb.json") {
+        EXPECT_FALSE(ls.fellBack) << what;
+      }
       validate::TopologyOptions to;
       to.maxSelfIntersections = 10000000;
       const validate::TopologyReport t = validate::analyzeTopology(m, to);

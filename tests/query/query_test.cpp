@@ -640,8 +640,12 @@ TEST(RandomTrees, LipschitzBoundHoldsAndRayCastsFindTheFirstEntry) {
         }
       ++rays;
       const query::RayHit& h = hs[r];
-      if (sf[0] < 0) EXPECT_TRUE(h.inside && h.status == query::Status::Hit && h.distance == 0.0) << ray.str();
-      if (sf[0] > 1e-6) EXPECT_FALSE(h.inside) << ray.str();
+      if (sf[0] < 0) {
+        EXPECT_TRUE(h.inside && h.status == query::Status::Hit && h.distance == 0.0) << ray.str();
+      }
+      if (sf[0] > 1e-6) {
+        EXPECT_FALSE(h.inside) << ray.str();
+      }
       if (h.status == query::Status::Miss) {
         ASSERT_EQ(first, INFINITY) << "reported a miss, but enters at " << first << ": " << ray.str();
       } else {  // a hit, or unknown: proven clear up to distance

@@ -291,8 +291,9 @@ TEST(LocalBounds, BoundValuesAndSlopesOnSegments) {
     eval::LocalBounds lb(p);
     // Scenes made only of the ops LocalBounds knows get local bounds; others (e.g. gyroid.json)
     // fall back to the global Lipschitz bound, which the checks below must also accept.
-    if (name == "showcase.json" || name == "csg.json" || name == "blob.json" || name == "materials.json")
+    if (name == "showcase.json" || name == "csg.json" || name == "blob.json" || name == "materials.json") {
       EXPECT_TRUE(lb.complete()) << name;
+    }
     std::mt19937 rng(11);
     std::uniform_real_distribution<double> u(-1.5, 1.5), len(0.0, 0.6);
     std::normal_distribution<double> g;
