@@ -8,9 +8,9 @@
 // (instrumented) translation unit; the caller learns of it inside Debian's libtbb, which is not
 // instrumented. TSan then takes the caller's next use of that stack memory (after the algorithm
 // returned) for a race with the worker's decrement: "Previous atomic write of size 4 ... by
-// thread T5: [failed to restore the stack] ... Location is stack of main thread", in about one
-// run in three of Sampling.DenseModeGivesTheSameGrid (after OpenVDB's activeVoxelCount) and one
-// in four of Render.RegionPruningGivesTheSameImage.
+// thread T5: [failed to restore the stack] ... Location is stack of main thread", in 9 of 30
+// runs of Sampling.DenseModeGivesTheSameGrid (after OpenVDB's activeVoxelCount) and, by the
+// suppression it replaces, about one in four of Render.RegionPruningGivesTheSameImage.
 //
 // The wrappers call libtbb's functions (dlsym RTLD_NEXT) and then acquire every address of the
 // wait context and of the wait node around it: the decrements are atomic read-modify-writes on
@@ -39,9 +39,10 @@ Fn realFunction(const char* name) {
   return reinterpret_cast<Fn>(f);
 }
 
-// Offsets of the wait node's fields from its wait_context, measured on a real node.
+// Where a wait node begins relative to its wait_context (a negative offset), measured on a real
+// node: offsetof is not defined for it (its fields are split between node and wait_node).
 struct NodeLayout {
-  std::ptrdiff_t begin = 0;  // the node's first byte, relative to its m_wait
+  std::ptrdiff_t begin = 0;
   NodeLayout() {
     d1::wait_node probe;
     begin = reinterpret_cast<char*>(&probe) - reinterpret_cast<char*>(&probe.m_wait);
