@@ -15,29 +15,25 @@ namespace sdfkit::mesh {
 
 namespace {
 
-/// Vertex -> triangles, kept up to date across flips. A flat list for the whole mesh, copied into
-/// an editable list per vertex the first time the repair looks at that vertex (it looks at few).
+/// Vertex -> triangles, kept up to date across flips. The mesh's VertexCorners as it was when the
+/// attempt began (the input: every attempt starts from it), copied into an editable list per
+/// vertex the first time the repair looks at that vertex (it looks at few).
 struct Incidence {
   struct Lists {
-    std::vector<uint32_t> start, list;
+    const VertexCorners* base = nullptr;
     mutable std::unordered_map<uint32_t, std::vector<uint32_t>> live;
     std::vector<uint32_t>& operator[](uint32_t v) const {
       auto it = live.find(v);
-      if (it == live.end())
-        it = live.emplace(v, std::vector<uint32_t>(list.begin() + start[v], list.begin() + start[v + 1])).first;
+      if (it == live.end()) {
+        std::vector<uint32_t> l;
+        l.reserve(base->start[v + 1] - base->start[v]);
+        for (uint32_t i = base->start[v]; i < base->start[v + 1]; ++i) l.push_back(base->corner[i] / 3);
+        it = live.emplace(v, std::move(l)).first;
+      }
       return it->second;
     }
   } tris;
-  explicit Incidence(const Mesh& m) {
-    const size_t nv = m.positions.size(), nt = m.triangleCount();
-    tris.start.assign(nv + 1, 0);
-    tris.list.resize(3 * nt);
-    for (uint32_t v : m.indices) tris.start[v + 1]++;
-    for (size_t v = 0; v < nv; ++v) tris.start[v + 1] += tris.start[v];
-    std::vector<uint32_t> at(tris.start.begin(), tris.start.end() - 1);
-    for (size_t t = 0; t < nt; ++t)
-      for (int k = 0; k < 3; ++k) tris.list[at[m.indices[3 * t + size_t(k)]]++] = uint32_t(t);
-  }
+  explicit Incidence(const VertexCorners& base) { tris.base = &base; }
   void remove(uint32_t v, uint32_t t) {
     auto& l = tris[v];
     l.erase(std::remove(l.begin(), l.end(), t), l.end());
@@ -165,9 +161,9 @@ TriangleIndex localIndexAround(const Mesh& m, const std::vector<TrianglePair>& p
   return index;
 }
 
-void repairRounds(Mesh& m, const TriangleIndex& index, std::vector<TrianglePair> pairs, const std::vector<Vec3f>& original,
-                  const std::vector<Vec3f>& fallback, const std::vector<uint8_t>& feature, const Projector& project,
-                  int maxRounds, RepairStats& st, FlipJournal& journal);
+void repairRounds(Mesh& m, const TriangleIndex& index, const VertexCorners& corners, std::vector<TrianglePair> pairs,
+                  const std::vector<Vec3f>& original, const std::vector<Vec3f>& fallback, const std::vector<uint8_t>& feature,
+                  const Projector& project, int maxRounds, RepairStats& st, FlipJournal& journal);
 }  // namespace
 
 RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback, const std::vector<uint8_t>& feature,
@@ -176,9 +172,12 @@ RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback,
   RepairStats st;
   std::vector<TrianglePair> found;
   std::optional<TriangleIndex> built;
+  // The input's incidence: the check's and every attempt's (each starts from the input).
+  std::optional<VertexCorners> corners;
   if (latticeH > 0.0) {
     LatticeCheckStats ls;
-    found = selfIntersectingPairsOnLattice(m, latticeH, &ls);
+    corners.emplace(m);
+    found = selfIntersectingPairsOnLattice(m, latticeH, &ls, &*corners);
     st.uncertifiedTriangles = ls.uncertifiedTriangles;
   } else {
     built.emplace(m);
@@ -187,6 +186,7 @@ RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback,
   }
   st.initialPairs = found.size();
   if (found.empty()) return st;
+  if (!corners) corners.emplace(m);
   const std::vector<Vec3f> original = m.positions;
   std::vector<Vec3f> pinned;
   if (pinCornersFirst) {
@@ -218,7 +218,7 @@ RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback,
       st.movedVertices = st.flippedEdges = st.smoothedVertices = st.unflippedEdges = st.pulledBackVertices = 0;
     }
     const std::vector<Vec3f>& fb = attempt == 0 ? *retry : fallback;
-    repairRounds(m, index, found, original, fb, feature, attempt < 2 ? project : none, maxRounds, st, journal);
+    repairRounds(m, index, *corners, found, original, fb, feature, attempt < 2 ? project : none, maxRounds, st, journal);
   }
   if (index.incomplete()) {
     // A query left the local index's region: everything again with the full index.
@@ -236,11 +236,12 @@ namespace {
 /// fallback, per triangle whether its edge was flipped, and the triangles to test again.
 class RepairRound {
  public:
-  RepairRound(Mesh& m, const TriangleIndex& index, const std::vector<Vec3f>& original, const std::vector<Vec3f>& fallback,
+  RepairRound(Mesh& m, const TriangleIndex& index, const VertexCorners& corners, const std::vector<Vec3f>& original,
+              const std::vector<Vec3f>& fallback,
               const std::vector<uint8_t>& feature, const Projector& project, RepairStats& st, FlipJournal& journal)
       : m_(m), index_(index), original_(original), fallback_(fallback), feature_(feature), project_(project), st_(st),
         journal_(journal), level_(m.positions.size(), 0), moved_(m.positions.size(), 0), smoothed_(m.positions.size(), 0),
-        flipped_(m.triangleCount(), 0), dirtyMark_(m.triangleCount(), 0), inc_(m), changed_(index) {}
+        flipped_(m.triangleCount(), 0), dirtyMark_(m.triangleCount(), 0), inc_(corners), changed_(index) {}
 
   /// One round on the pairs left by the last: false when there was nothing left to try.
   bool run(std::vector<TrianglePair>& pairs) {
@@ -462,10 +463,10 @@ class RepairRound {
   std::vector<Vec3f> targets_;                  // this round's, one per changed vertex of the steps
 };
 
-void repairRounds(Mesh& m, const TriangleIndex& index, std::vector<TrianglePair> pairs, const std::vector<Vec3f>& original,
-                  const std::vector<Vec3f>& fallback, const std::vector<uint8_t>& feature, const Projector& project,
-                  int maxRounds, RepairStats& st, FlipJournal& journal) {
-  RepairRound state(m, index, original, fallback, feature, project, st, journal);
+void repairRounds(Mesh& m, const TriangleIndex& index, const VertexCorners& corners, std::vector<TrianglePair> pairs,
+                  const std::vector<Vec3f>& original, const std::vector<Vec3f>& fallback, const std::vector<uint8_t>& feature,
+                  const Projector& project, int maxRounds, RepairStats& st, FlipJournal& journal) {
+  RepairRound state(m, index, corners, original, fallback, feature, project, st, journal);
   for (int round = 0; round < maxRounds && !pairs.empty(); ++round)
     if (!state.run(pairs)) break;
   st.remainingPairs = pairs.size();

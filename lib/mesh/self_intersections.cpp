@@ -9,12 +9,14 @@
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/intersections.h>
 #include <tbb/blocked_range.h>
+#include <tbb/task_arena.h>
 #include <tbb/combinable.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_sort.h>
 
 #include <algorithm>
 #include <memory>
+#include <optional>
 #include <glm/gtc/constants.hpp>
 #include <cmath>
 
@@ -528,24 +530,37 @@ std::vector<TrianglePair> selfIntersectingPairs(const Mesh& m) {
 // The lattice certificate (selfIntersectingPairsOnLattice; the argument in docs/meshing.md).
 namespace sdfkit::mesh {
 
-namespace {
+// Each part owns a range of vertices and reads every corner, counting and then filing only its
+// own: the lists come out in triangle order whatever the number of parts, and no two threads
+// write one entry (scattered atomic increments cost more than reading the corners twice).
+VertexCorners::VertexCorners(const Mesh& m) {
+  const size_t nv = m.positions.size(), nc = m.indices.size();
+  start.assign(nv + 1, 0);
+  corner.resize(nc);
+  const size_t parts = std::max<size_t>(
+      1, std::min<size_t>(size_t(std::max(1, tbb::this_task_arena::max_concurrency())), nc / (1u << 18) + 1));
+  const auto first = [&](size_t p) { return uint32_t(uint64_t(nv) * p / parts); };
+  const uint32_t* idx = m.indices.data();
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, parts, 1), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t p = r.begin(); p < r.end(); ++p) {
+      const uint32_t a = first(p), n = first(p + 1) - a;
+      for (size_t c = 0; c < nc; ++c)
+        if (idx[c] - a < n) start[size_t(idx[c]) + 1]++;
+    }
+  });
+  for (size_t v = 0; v < nv; ++v) start[v + 1] += start[v];
+  sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, parts, 1), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t p = r.begin(); p < r.end(); ++p) {
+      const uint32_t a = first(p), n = first(p + 1) - a;
+      for (size_t c = 0; c < nc; ++c)
+        if (idx[c] - a < n) corner[start[idx[c]]++] = uint32_t(c);  // start[v]: v's cursor, then its end
+    }
+  });
+  for (size_t v = nv; v > 0; --v) start[v] = start[v - 1];
+  start[0] = 0;
+}
 
-/// Vertex -> its corners (3 t + k: corner k of triangle t), in triangle order (CSR). Serial: the
-/// two passes over the corners are the cost, and splitting the vertices between threads would
-/// have each of them read every corner.
-struct Incident {
-  std::vector<uint32_t> start, corner;
-  explicit Incident(const Mesh& m) {
-    const size_t nv = m.positions.size(), nc = m.indices.size();
-    start.assign(nv + 1, 0);
-    corner.resize(nc);
-    for (uint32_t v : m.indices) start[v + 1]++;
-    for (size_t v = 0; v < nv; ++v) start[v + 1] += start[v];
-    for (size_t c = 0; c < nc; ++c) corner[start[m.indices[c]]++] = uint32_t(c);  // start[v]: v's cursor, then its end
-    for (size_t v = nv; v > 0; --v) start[v] = start[v - 1];
-    start[0] = 0;
-  }
-};
+namespace {
 
 /// The triangle across the link edge a -> b of fan triangle o = (x, a, b) (x its corner k) that
 /// the certificate uses: o + 1, or else o - 1, when it holds the directed edge b -> a and its
@@ -770,7 +785,7 @@ constexpr uint32_t kMaxFan = 32;  // larger fans are not certified (tested pair 
 /// = corner k of fan triangle o = (x, a, b)), `across`: which neighbour of o (acrossOf: +1 -> 1,
 /// -1 -> 2) is in x's extended star, 0 for none: the triangle (b, a, w) across the link edge is
 /// positive in the same projection and w lies strictly inside the open sector of (x, a, b).
-void starCertificates(const Mesh& m, const Incident& inc, Cells& vc, std::vector<uint8_t>& across) {
+void starCertificates(const Mesh& m, const VertexCorners& inc, Cells& vc, std::vector<uint8_t>& across) {
   const size_t nv = m.positions.size();
   across.assign(m.indices.size(), 0);
   sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, nv, 4096), [&](const tbb::blocked_range<size_t>& r) {
@@ -850,14 +865,16 @@ struct Lattice {
   double h;
   Cells vc;
   Occupancy occ;
-  Incident inc;
+  std::optional<VertexCorners> own;  // when the caller gave none
+  const VertexCorners& inc;
   std::vector<uint8_t> across;
-  Lattice(const Mesh& mesh, double cell)
+  Lattice(const Mesh& mesh, double cell, const VertexCorners* given)
       : m(mesh),
         h(cell),
         vc{mesh, 1.0 / cell, std::vector<uint8_t>(mesh.positions.size(), 0), std::unique_ptr<PackedCell[]>(new PackedCell[mesh.positions.size()])},
         occ(vc),
-        inc(mesh) {
+        own(given ? std::nullopt : std::optional<VertexCorners>(std::in_place, mesh)),
+        inc(given ? *given : *own) {
     starCertificates(m, inc, vc, across);
   }
   /// t is in the extended star of q (the third corner of t's neighbour o across one of t's
@@ -994,11 +1011,12 @@ std::vector<TrianglePair> openAmongThemselves(const Mesh& m, const std::vector<u
 
 }  // namespace
 
-std::vector<TrianglePair> selfIntersectingPairsOnLattice(const Mesh& m, double h, LatticeCheckStats* stats) {
+std::vector<TrianglePair> selfIntersectingPairsOnLattice(const Mesh& m, double h, LatticeCheckStats* stats,
+                                                         const VertexCorners* corners) {
   const size_t nt = m.triangleCount();
   if (nt == 0) return {};
   // 1. Per vertex, the closed cells holding it; which cells have one occupant. 2. Star certificates.
-  const Lattice lattice(m, h);
+  const Lattice lattice(m, h, corners);
   // 3. Which triangles are certified.
   std::vector<uint8_t> certified(nt, 0);
   sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, nt, 8192), [&](const tbb::blocked_range<size_t>& r) {

@@ -33,13 +33,24 @@ struct LatticeCheckStats {
   bool fellBack = false;            ///< too many uncertified: the whole mesh went through TriangleIndex
 };
 
+/// Vertex -> its corners (3 t + k: corner k of triangle t), in triangle order (CSR): v's corners
+/// are corner[start[v]] .. corner[start[v + 1] - 1]. Built in parallel; the same lists for any
+/// thread count. The check and the repair below share one.
+struct VertexCorners {
+  std::vector<uint32_t> start, corner;
+  VertexCorners() = default;
+  explicit VertexCorners(const Mesh& mesh);
+};
+
 /// The same pairs as selfIntersectingPairs (exactly: the same set), found with a certificate on
 /// the lattice of cubes [i h, (i+1) h]^3 (the dc cells) that proves most of the mesh free
 /// without pair tests: a triangle whose cell box is covered by cells occupied by exactly one
 /// vertex each, that vertex in the triangle's extended star and that star certified embedded,
 /// cannot meet another such triangle (the argument is in docs/meshing.md). Only the pairs with an
 /// uncertified triangle are tested. Deterministic (independent of the thread count).
-std::vector<TrianglePair> selfIntersectingPairsOnLattice(const Mesh& mesh, double h, LatticeCheckStats* stats = nullptr);
+/// `corners`: the mesh's VertexCorners when the caller has them (built here otherwise).
+std::vector<TrianglePair> selfIntersectingPairsOnLattice(const Mesh& mesh, double h, LatticeCheckStats* stats = nullptr,
+                                                         const VertexCorners* corners = nullptr);
 
 struct Box {
   Vec3f lo, hi;

@@ -14,6 +14,8 @@
 #include <string>
 #include <tuple>
 
+#include <tbb/task_arena.h>
+
 #include "core/error.h"
 #include "eval/program.h"
 #include "mesh/contour.h"
@@ -232,6 +234,31 @@ TEST(LatticeCheck, FindsTheSamePairsAsTheIndexOnUnrepairedDcMeshes) {
   }
   EXPECT_GT(pairs, 100u);  // there was something to find
   std::printf("lattice check: %zu pairs, %zu of %zu triangles uncertified\n", pairs, uncertified, triangles);
+}
+
+// The incidence the check and the repair share (mesh/self_intersections.h): each vertex's corners
+// in triangle order, the same lists on 1, 2 and 3 threads, against a plain count. The mesh is
+// large enough (600,000 corners) to be split into parts; random corners, some vertices unused.
+TEST(VertexCorners, EveryVertexsCornersInTriangleOrderWhateverTheThreadCount) {
+  mesh::Mesh m;
+  const uint32_t nv = 70000;
+  m.positions.assign(nv, Vec3f(0.0f));
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<uint32_t> pick(0, nv - 1000);  // the last 999 vertices unused
+  for (int c = 0; c < 600000; ++c) m.indices.push_back(pick(rng));
+  std::vector<std::vector<uint32_t>> expected(nv);
+  for (size_t c = 0; c < m.indices.size(); ++c) expected[m.indices[c]].push_back(uint32_t(c));
+  for (int threads : {1, 2, 3}) {
+    tbb::task_arena arena(threads);
+    mesh::VertexCorners vc;
+    arena.execute([&] { vc = mesh::VertexCorners(m); });
+    ASSERT_EQ(vc.start.size(), size_t(nv) + 1) << threads;
+    ASSERT_EQ(vc.start.back(), m.indices.size()) << threads;
+    for (uint32_t v = 0; v < nv; ++v) {
+      const std::vector<uint32_t> got(vc.corner.begin() + vc.start[v], vc.corner.begin() + vc.start[v + 1]);
+      ASSERT_EQ(got, expected[v]) << "vertex " << v << " on " << threads << " threads";
+    }
+  }
 }
 
 // The lattice covers cell coordinates in (-2^20, 2^20) on each axis: a mesh 900,000 cells from
