@@ -63,6 +63,48 @@ bool edgeExists(const Mesh& m, const Incidence& inc, uint32_t u, uint32_t w) {
 /// reverse restores the input's connectivity without a copy of all of it.
 using FlipJournal = std::vector<std::pair<uint32_t, std::array<uint32_t, 3>>>;
 
+/// The input's positions, without a copy of them all: each vertex's position from before the
+/// repair's first write to it (a few vertices near the pairs); the others are where they were.
+/// Every write of a repair attempt goes through set(), so restore() gives back the input.
+class InputPositions {
+ public:
+  explicit InputPositions(Mesh& m) : m_(m) {}
+  Vec3f operator[](uint32_t v) const {
+    const auto it = saved_.find(v);
+    return it == saved_.end() ? m_.positions[v] : it->second;
+  }
+  void set(uint32_t v, const Vec3f& p) {
+    saved_.emplace(v, m_.positions[v]);  // the first write keeps the input's
+    m_.positions[v] = p;
+  }
+  void restore() {
+    for (const auto& [v, p] : saved_) m_.positions[v] = p;
+    saved_.clear();
+  }
+  /// The vertices written since the input (some may be back where they were), ascending.
+  std::vector<uint32_t> written() const {
+    std::vector<uint32_t> r;
+    r.reserve(saved_.size());
+    for (const auto& e : saved_) r.push_back(e.first);
+    std::sort(r.begin(), r.end());
+    return r;
+  }
+
+ private:
+  Mesh& m_;
+  std::unordered_map<uint32_t, Vec3f> saved_;
+};
+
+/// Where the repair moves each vertex: the mesher's fallbacks, or (`keepCorners`) the same with the
+/// corners (feature 2) kept where the input has them.
+struct Fallbacks {
+  const std::vector<Vec3f>& plain;
+  const std::vector<uint8_t>& feature;
+  const InputPositions& input;
+  bool keepCorners = false;
+  Vec3f operator[](uint32_t v) const { return keepCorners && v < feature.size() && feature[v] == 2 ? input[v] : plain[v]; }
+};
+
 /// Flips one edge of triangle t (longest first) whose flip keeps the mesh 2-manifold; returns the
 /// other triangle changed, or -1.
 int64_t flipEdgeOf(Mesh& m, Incidence& inc, uint32_t t, FlipJournal& journal) {
@@ -162,8 +204,8 @@ TriangleIndex localIndexAround(const Mesh& m, const std::vector<TrianglePair>& p
 }
 
 void repairRounds(Mesh& m, const TriangleIndex& index, const VertexCorners& corners, std::vector<TrianglePair> pairs,
-                  const std::vector<Vec3f>& original, const std::vector<Vec3f>& fallback, const std::vector<uint8_t>& feature,
-                  const Projector& project, int maxRounds, RepairStats& st, FlipJournal& journal);
+                  InputPositions& original, const Fallbacks& fallback, const Projector& project, int maxRounds,
+                  RepairStats& st, FlipJournal& journal);
 }  // namespace
 
 RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback, const std::vector<uint8_t>& feature,
@@ -187,29 +229,22 @@ RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback,
   st.initialPairs = found.size();
   if (found.empty()) return st;
   if (!corners) corners.emplace(m);
-  const std::vector<Vec3f> original = m.positions;
-  std::vector<Vec3f> pinned;
-  if (pinCornersFirst) {
-    pinned = fallback;
-    for (size_t v = 0; v < feature.size() && v < pinned.size(); ++v)
-      if (feature[v] == 2) pinned[v] = original[v];
-  }
-  const std::vector<Vec3f>* retry = pinCornersFirst ? &pinned : nullptr;
+  InputPositions original(m);
   FlipJournal journal;
   auto restore = [&] {
-    m.positions = original;
+    original.restore();
     for (size_t i = journal.size(); i-- > 0;)
       std::copy(journal[i].second.begin(), journal[i].second.end(), m.indices.begin() + std::ptrdiff_t(3 * size_t(journal[i].first)));
     journal.clear();
   };
   if (!built) built.emplace(localIndexAround(m, found, latticeH));
   const TriangleIndex& index = *built;
-  // Attempts, each from the input, until one leaves no pair: the preferred fallbacks (`retry`,
-  // e.g. corners kept) projected onto the surface; the plain fallbacks projected; the plain
+  // Attempts, each from the input, until one leaves no pair: the preferred fallbacks (with
+  // `pinCornersFirst`, corners kept) projected onto the surface; the plain fallbacks projected; the plain
   // fallbacks as they are (projection can bring a fold back).
   static const Projector none;
   for (int attempt = 0; attempt < 3; ++attempt) {
-    if (attempt == 0 && !retry) continue;
+    if (attempt == 0 && !pinCornersFirst) continue;
     if (attempt == 1 && !project) continue;
     if (st.rounds > 0) {
       if (st.remainingPairs == 0) break;
@@ -217,8 +252,8 @@ RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback,
       // The figures describe the mesh returned: the last attempt's moves (rounds count them all).
       st.movedVertices = st.flippedEdges = st.smoothedVertices = st.unflippedEdges = st.pulledBackVertices = 0;
     }
-    const std::vector<Vec3f>& fb = attempt == 0 ? *retry : fallback;
-    repairRounds(m, index, *corners, found, original, fb, feature, attempt < 2 ? project : none, maxRounds, st, journal);
+    const Fallbacks fb{fallback, feature, original, attempt == 0};
+    repairRounds(m, index, *corners, found, original, fb, attempt < 2 ? project : none, maxRounds, st, journal);
   }
   if (index.incomplete()) {
     // A query left the local index's region: everything again with the full index.
@@ -236,10 +271,9 @@ namespace {
 /// fallback, per triangle whether its edge was flipped, and the triangles to test again.
 class RepairRound {
  public:
-  RepairRound(Mesh& m, const TriangleIndex& index, const VertexCorners& corners, const std::vector<Vec3f>& original,
-              const std::vector<Vec3f>& fallback,
-              const std::vector<uint8_t>& feature, const Projector& project, RepairStats& st, FlipJournal& journal)
-      : m_(m), index_(index), original_(original), fallback_(fallback), feature_(feature), project_(project), st_(st),
+  RepairRound(Mesh& m, const TriangleIndex& index, const VertexCorners& corners, InputPositions& original,
+              const Fallbacks& fallback, const Projector& project, RepairStats& st, FlipJournal& journal)
+      : m_(m), index_(index), original_(original), fallback_(fallback), feature_(fallback.feature), project_(project), st_(st),
         journal_(journal), level_(m.positions.size(), 0), moved_(m.positions.size(), 0), smoothed_(m.positions.size(), 0),
         flipped_(m.triangleCount(), 0), dirtyMark_(m.triangleCount(), 0), inc_(corners), changed_(index) {}
 
@@ -255,7 +289,7 @@ class RepairRound {
     if (project_ && !changedVerts_.empty()) project_(changedVerts_, targets_);
     for (size_t i = 0; i < changedVerts_.size(); ++i) {
       const uint32_t v = changedVerts_[i];
-      m_.positions[v] = targets_[i];
+      original_.set(v, targets_[i]);
     }
     for (uint32_t v : changedVerts_) refile(v);
     if (changedVerts_.empty() && dirty_.empty()) smoothCorners(bad);
@@ -352,11 +386,11 @@ class RepairRound {
       size_t best = index_.pairsOf(m_, inc_.tris[v], changed_, reach).size();
       Vec3f bestAt = here;
       for (double f : {0.5, 1.0}) {
-        m_.positions[v] = Vec3f(Vec3(here) + f * (c - Vec3(here)));
+        original_.set(v, Vec3f(Vec3(here) + f * (c - Vec3(here))));
         const size_t k = index_.pairsOf(m_, inc_.tris[v], changed_, reach).size();
         if (k < best) best = k, bestAt = m_.positions[v];
       }
-      m_.positions[v] = bestAt;
+      original_.set(v, bestAt);
       if (bestAt != here) changedVerts_.push_back(v), st_.smoothedVertices++, refile(v);
     }
   }
@@ -372,8 +406,8 @@ class RepairRound {
   /// third, the flips that are no longer needed are undone.
   void pullBack() {
     std::vector<uint32_t> verts;
-    for (size_t v = 0; v < level_.size(); ++v)
-      if ((level_[v] > 0 || smoothed_[v] > 0) && m_.positions[v] != original_[v]) verts.push_back(uint32_t(v));
+    for (uint32_t v : original_.written())  // (a vertex off its place was written)
+      if ((level_[v] > 0 || smoothed_[v] > 0) && m_.positions[v] != original_[v]) verts.push_back(v);
     // Corners first, then creases, then the rest: where a fold needs some vertex off its place,
     // it should be one that costs no sharpness.
     std::stable_sort(verts.begin(), verts.end(), [&](uint32_t a, uint32_t b) { return featureOf(a) > featureOf(b); });
@@ -433,7 +467,7 @@ class RepairRound {
         target[0] = f == 1.0 ? original_[v] : Vec3f(Vec3(here) + f * (Vec3(original_[v]) - Vec3(here)));
         if (f < 1.0 && project_) one[0] = v, project_(one, target);
         if (target[0] == here) break;
-        m_.positions[v] = target[0];
+        original_.set(v, target[0]);
         // v's triangles were filed where v was: the trial is within |target - here| of that.
         const double reach = 2.0 * glm::length(Vec3(target[0]) - Vec3(here));
         if (index_.pairsOf(m_, inc_.tris[v], changed_, reach).empty()) {
@@ -441,7 +475,7 @@ class RepairRound {
           st_.pulledBackVertices++;
           break;
         }
-        m_.positions[v] = here;
+        original_.set(v, here);
       }
     }
   }
@@ -449,8 +483,8 @@ class RepairRound {
  private:
   Mesh& m_;
   const TriangleIndex& index_;
-  const std::vector<Vec3f>& original_;
-  const std::vector<Vec3f>& fallback_;
+  InputPositions& original_;  // every write of a position goes through original_.set
+  const Fallbacks& fallback_;
   const std::vector<uint8_t>& feature_;
   const Projector& project_;
   RepairStats& st_;
@@ -464,9 +498,9 @@ class RepairRound {
 };
 
 void repairRounds(Mesh& m, const TriangleIndex& index, const VertexCorners& corners, std::vector<TrianglePair> pairs,
-                  const std::vector<Vec3f>& original, const std::vector<Vec3f>& fallback, const std::vector<uint8_t>& feature,
-                  const Projector& project, int maxRounds, RepairStats& st, FlipJournal& journal) {
-  RepairRound state(m, index, corners, original, fallback, feature, project, st, journal);
+                  InputPositions& original, const Fallbacks& fallback, const Projector& project, int maxRounds,
+                  RepairStats& st, FlipJournal& journal) {
+  RepairRound state(m, index, corners, original, fallback, project, st, journal);
   for (int round = 0; round < maxRounds && !pairs.empty(); ++round)
     if (!state.run(pairs)) break;
   st.remainingPairs = pairs.size();
