@@ -532,13 +532,14 @@ namespace sdfkit::mesh {
 
 // Each part owns a range of vertices and reads every corner, counting and then filing only its
 // own: the lists come out in triangle order whatever the number of parts, and no two threads
-// write one entry (scattered atomic increments cost more than reading the corners twice).
+// write one entry (scattered atomic increments cost more than reading the corners twice). At most
+// 8 parts: each reads all the corners, so more would trade the scattered writes for bandwidth.
 VertexCorners::VertexCorners(const Mesh& m) {
   const size_t nv = m.positions.size(), nc = m.indices.size();
   start.assign(nv + 1, 0);
   corner.resize(nc);
   const size_t parts = std::max<size_t>(
-      1, std::min<size_t>(size_t(std::max(1, tbb::this_task_arena::max_concurrency())), nc / (1u << 18) + 1));
+      1, std::min<size_t>({size_t(std::max(1, tbb::this_task_arena::max_concurrency())), size_t(8), nc / (1u << 18) + 1}));
   const auto first = [&](size_t p) { return uint32_t(uint64_t(nv) * p / parts); };
   const uint32_t* idx = m.indices.data();
   sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, parts, 1), [&](const tbb::blocked_range<size_t>& r) {
