@@ -4,8 +4,8 @@
 #   SANITIZE_ONLY=asan|tsan    one of the two
 #   ASAN_TARGETS="test_io ..." build only these test executables (and what they depend on) and run
 #                              their tests (ctest -L: each test is labelled with its executable); CI's subset
-#   TSAN_TARGETS="test_grid ..." the same for the TSan build (default: test_grid test_mesh
-#                              test_render test_determinism_cli)
+#   TSAN_TARGETS="test_grid ..." the same for the TSan build (default: test_core test_grid
+#                              test_mesh test_render test_determinism_cli)
 #   TSAN_EXCLUDE=REGEX         TSan: leave out the tests whose names match (ctest -E); CI's subset
 #   JOBS=N                     build and test parallelism
 set -eu
@@ -46,7 +46,7 @@ if [ -z "$ONLY" ] || [ "$ONLY" = tsan ]; then
   # (test_render), and the command line with 1, 2 and 8 threads (test_determinism_cli: every
   # mesher, sample and every tracer through a TSan-built sdfkit). CI's subset leaves the last out
   # (it adds the rest of the library to the build).
-  TARGETS=${TSAN_TARGETS:-"test_grid test_mesh test_render test_determinism_cli"}
+  TARGETS=${TSAN_TARGETS:-"test_core test_grid test_mesh test_render test_determinism_cli"}
   # shellcheck disable=SC2086
   cmake --build "$B" -j "$JOBS" --target tsan_canary $TARGETS
   # Debian's TBB and OpenVDB are not instrumented: sdfkit's loops announce their fork and join

@@ -8,6 +8,10 @@ namespace {
 std::atomic<ProgressSink*> gSink{nullptr};
 std::atomic<bool> gStageOpen{false};
 std::atomic<ProgressStage*> gOpenStage{nullptr};  // the stage that is reported, for progressAdvance
+// progressAdvance calls that may hold gOpenStage's old value: a stage's end waits for them, so
+// that an advance from another job's thread never reaches a stage being destroyed. (Sequentially
+// consistent: an advance counted after the end cleared gOpenStage reads the cleared value.)
+std::atomic<int> gAdvancing{0};
 
 int64_t nowNs() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count();
@@ -32,6 +36,8 @@ ProgressStage::ProgressStage(const char* name, uint64_t total) {
 ProgressStage::~ProgressStage() {
   if (!sink_) return;
   gOpenStage.store(nullptr);
+  while (gAdvancing.load() != 0) {
+  }
   while (updating_.exchange(true, std::memory_order_acquire)) {
   }
   sink_->end();
@@ -54,7 +60,9 @@ void ProgressStage::add(uint64_t n) {
 }
 
 void progressAdvance(uint64_t n) {
-  if (ProgressStage* stage = gOpenStage.load(std::memory_order_relaxed)) stage->add(n);
+  gAdvancing.fetch_add(1);
+  if (ProgressStage* stage = gOpenStage.load()) stage->add(n);
+  gAdvancing.fetch_sub(1);
 }
 
 }  // namespace sdfkit

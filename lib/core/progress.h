@@ -22,6 +22,8 @@ class ProgressSink {
 
 /// Advances the open stage, if any, by n: for code inside a stage that does not hold its
 /// ProgressStage (a writer inside "writing", the decimater's observer inside "decimating").
+/// Safe from any thread at any time, also while the open stage ends (it may then count toward
+/// another job's stage: the bar is process-wide).
 void progressAdvance(uint64_t n);
 
 /// The process-wide sink; nullptr (the default) = none. Not owned.

@@ -1,12 +1,16 @@
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <bitset>
 #include <filesystem>
+#include <memory>
 #include <random>
+#include <thread>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/math.h"
+#include "core/progress.h"
 #include "test_util.h"
 
 using namespace sdfkit;
@@ -87,4 +91,33 @@ TEST(Popcount, CountsTheSetBitsOfEveryWidth) {
     if (i % 5 == 0) x = ~x;                       // denser ones
     ASSERT_EQ(popcount64(x), std::bitset<64>(x).count()) << x;
   }
+}
+
+// progressAdvance (core/progress.h) from one job's thread while another job's stages begin and
+// end: the advance must never reach a stage that is being destroyed (a library user with a sink
+// running two jobs at once). Each stage is on the heap, so that ASan sees any use after its end;
+// TSan sees the free racing with the advance.
+TEST(Progress, AdvanceFromAnotherThreadWhileStagesEnd) {
+  struct Sink final : sdfkit::ProgressSink {
+    std::atomic<int> begun{0}, ended{0};
+    void begin(const std::string&, uint64_t) override { begun++; }
+    void update(uint64_t) override {}
+    void end() override { ended++; }
+  } sink;
+  sdfkit::setProgressSink(&sink);
+  std::atomic<bool> stop{false};
+  std::atomic<uint64_t> advances{0};
+  std::thread other([&] {
+    while (!stop.load()) sdfkit::progressAdvance(1), advances++;
+  });
+  for (int i = 0; i < 200000; ++i) {
+    auto stage = std::make_unique<sdfkit::ProgressStage>("stage", 1000);
+    stage->add(1);
+  }
+  stop = true;
+  other.join();
+  sdfkit::setProgressSink(nullptr);
+  EXPECT_EQ(sink.begun.load(), 200000);
+  EXPECT_EQ(sink.ended.load(), 200000);
+  EXPECT_GT(advances.load(), 0u);
 }
