@@ -89,7 +89,10 @@ double segmentBoxDistance(const Vec3& a, const Vec3& v, double len, const Vec3& 
       if (t > 0.0 && t < len) ts[n++] = t;
     }
   }
-  std::sort(ts, ts + n);
+  // At most 8 values: an insertion sort (std::sort's threshold of 16 made GCC 12's
+  // -Warray-bounds see reads past the array that never happen).
+  for (int i = 1; i < n; ++i)
+    for (int j = i; j > 0 && ts[j] < ts[j - 1]; --j) std::swap(ts[j], ts[j - 1]);
   double best = std::min(dist2(0.0), dist2(len));
   for (int j = 0; j + 1 < n; ++j) {
     double t0 = ts[j], t1 = ts[j + 1];
