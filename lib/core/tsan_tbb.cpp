@@ -20,11 +20,10 @@
 #include <dlfcn.h>
 #include <oneapi/tbb/detail/_task.h>
 #include <oneapi/tbb/partitioner.h>
+#include <sanitizer/tsan_interface.h>  // __tsan_acquire
 
 #include <cstdio>
 #include <cstdlib>
-
-extern "C" void __tsan_acquire(void* addr);
 
 namespace {
 namespace d1 = tbb::detail::d1;

@@ -204,7 +204,7 @@ TriangleIndex localIndexAround(const Mesh& m, const std::vector<TrianglePair>& p
 }
 
 void repairRounds(Mesh& m, const TriangleIndex& index, const VertexCorners& corners, std::vector<TrianglePair> pairs,
-                  InputPositions& original, const Fallbacks& fallback, const Projector& project, int maxRounds,
+                  InputPositions& input, const Fallbacks& fallback, const Projector& project, int maxRounds,
                   RepairStats& st, FlipJournal& journal);
 }  // namespace
 
@@ -229,10 +229,10 @@ RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback,
   st.initialPairs = found.size();
   if (found.empty()) return st;
   if (!corners) corners.emplace(m);
-  InputPositions original(m);
+  InputPositions input(m);
   FlipJournal journal;
   auto restore = [&] {
-    original.restore();
+    input.restore();
     for (size_t i = journal.size(); i-- > 0;)
       std::copy(journal[i].second.begin(), journal[i].second.end(), m.indices.begin() + std::ptrdiff_t(3 * size_t(journal[i].first)));
     journal.clear();
@@ -252,8 +252,8 @@ RepairStats repairSelfIntersections(Mesh& m, const std::vector<Vec3f>& fallback,
       // The figures describe the mesh returned: the last attempt's moves (rounds count them all).
       st.movedVertices = st.flippedEdges = st.smoothedVertices = st.unflippedEdges = st.pulledBackVertices = 0;
     }
-    const Fallbacks fb{fallback, feature, original, attempt == 0};
-    repairRounds(m, index, *corners, found, original, fb, attempt < 2 ? project : none, maxRounds, st, journal);
+    const Fallbacks fb{fallback, feature, input, attempt == 0};
+    repairRounds(m, index, *corners, found, input, fb, attempt < 2 ? project : none, maxRounds, st, journal);
   }
   if (index.incomplete()) {
     // A query left the local index's region: everything again with the full index.
@@ -271,9 +271,9 @@ namespace {
 /// fallback, per triangle whether its edge was flipped, and the triangles to test again.
 class RepairRound {
  public:
-  RepairRound(Mesh& m, const TriangleIndex& index, const VertexCorners& corners, InputPositions& original,
+  RepairRound(Mesh& m, const TriangleIndex& index, const VertexCorners& corners, InputPositions& input,
               const Fallbacks& fallback, const Projector& project, RepairStats& st, FlipJournal& journal)
-      : m_(m), index_(index), original_(original), fallback_(fallback), feature_(fallback.feature), project_(project), st_(st),
+      : m_(m), index_(index), input_(input), fallback_(fallback), project_(project), st_(st),
         journal_(journal), level_(m.positions.size(), 0), moved_(m.positions.size(), 0), smoothed_(m.positions.size(), 0),
         flipped_(m.triangleCount(), 0), dirtyMark_(m.triangleCount(), 0), inc_(corners), changed_(index) {}
 
@@ -289,7 +289,7 @@ class RepairRound {
     if (project_ && !changedVerts_.empty()) project_(changedVerts_, targets_);
     for (size_t i = 0; i < changedVerts_.size(); ++i) {
       const uint32_t v = changedVerts_[i];
-      original_.set(v, targets_[i]);
+      input_.set(v, targets_[i]);
     }
     for (uint32_t v : changedVerts_) refile(v);
     if (changedVerts_.empty() && dirty_.empty()) smoothCorners(bad);
@@ -315,11 +315,11 @@ class RepairRound {
   void markDirty(uint32_t t) {
     if (!dirtyMark_[t]) dirtyMark_[t] = 1, dirty_.push_back(t);
   }
-  bool done(uint32_t v) const { return level_[v] >= 2 || original_[v] == fallback_[v]; }
+  bool done(uint32_t v) const { return level_[v] >= 2 || input_[v] == fallback_[v]; }
   /// A corner kept in place in this attempt (its fallback is where it is): not even the last
   /// resort moves it; an attempt that needs it to move fails, and the next frees it.
-  bool pinned(uint32_t v) const { return featureOf(v) == 2 && original_[v] == fallback_[v]; }
-  int featureOf(uint32_t v) const { return feature_.empty() ? 0 : int(feature_[v]); }
+  bool pinned(uint32_t v) const { return featureOf(v) == 2 && input_[v] == fallback_[v]; }
+  int featureOf(uint32_t v) const { return fallback_.feature.empty() ? 0 : int(fallback_.feature[v]); }
   /// One step of vertex v toward its fallback (halfway, then all the way), once per round; the
   /// targets are projected onto the surface (when a projector is given) after the round's steps.
   void step(uint32_t v) {
@@ -327,7 +327,7 @@ class RepairRound {
     moved_[v] = 1;
     if (level_[v] == 0) st_.movedVertices++;
     level_[v]++;
-    targets_.push_back(level_[v] == 1 ? Vec3f(0.5 * (Vec3(original_[v]) + Vec3(fallback_[v]))) : fallback_[v]);
+    targets_.push_back(level_[v] == 1 ? Vec3f(0.5 * (Vec3(input_[v]) + Vec3(fallback_[v]))) : fallback_[v]);
     changedVerts_.push_back(v);
   }
   /// Triangle t of a remaining pair: its corners toward their fallbacks; once there, its edge
@@ -386,11 +386,11 @@ class RepairRound {
       size_t best = index_.pairsOf(m_, inc_.tris[v], changed_, reach).size();
       Vec3f bestAt = here;
       for (double f : {0.5, 1.0}) {
-        original_.set(v, Vec3f(Vec3(here) + f * (c - Vec3(here))));
+        input_.set(v, Vec3f(Vec3(here) + f * (c - Vec3(here))));
         const size_t k = index_.pairsOf(m_, inc_.tris[v], changed_, reach).size();
         if (k < best) best = k, bestAt = m_.positions[v];
       }
-      original_.set(v, bestAt);
+      input_.set(v, bestAt);
       if (bestAt != here) changedVerts_.push_back(v), st_.smoothedVertices++, refile(v);
     }
   }
@@ -406,8 +406,8 @@ class RepairRound {
   /// third, the flips that are no longer needed are undone.
   void pullBack() {
     std::vector<uint32_t> verts;
-    for (uint32_t v : original_.written())  // (a vertex off its place was written)
-      if ((level_[v] > 0 || smoothed_[v] > 0) && m_.positions[v] != original_[v]) verts.push_back(v);
+    for (uint32_t v : input_.written())  // (a vertex off its place was written)
+      if ((level_[v] > 0 || smoothed_[v] > 0) && m_.positions[v] != input_[v]) verts.push_back(v);
     // Corners first, then creases, then the rest: where a fold needs some vertex off its place,
     // it should be one that costs no sharpness.
     std::stable_sort(verts.begin(), verts.end(), [&](uint32_t a, uint32_t b) { return featureOf(a) > featureOf(b); });
@@ -462,12 +462,12 @@ class RepairRound {
     std::vector<Vec3f> target(1);
     for (uint32_t v : verts) {
       const Vec3f here = m_.positions[v];
-      if (here == original_[v]) continue;
+      if (here == input_[v]) continue;
       for (double f : {1.0, 0.75, 0.5, 0.25}) {
-        target[0] = f == 1.0 ? original_[v] : Vec3f(Vec3(here) + f * (Vec3(original_[v]) - Vec3(here)));
+        target[0] = f == 1.0 ? input_[v] : Vec3f(Vec3(here) + f * (Vec3(input_[v]) - Vec3(here)));
         if (f < 1.0 && project_) one[0] = v, project_(one, target);
         if (target[0] == here) break;
-        original_.set(v, target[0]);
+        input_.set(v, target[0]);
         // v's triangles were filed where v was: the trial is within |target - here| of that.
         const double reach = 2.0 * glm::length(Vec3(target[0]) - Vec3(here));
         if (index_.pairsOf(m_, inc_.tris[v], changed_, reach).empty()) {
@@ -475,7 +475,7 @@ class RepairRound {
           st_.pulledBackVertices++;
           break;
         }
-        original_.set(v, here);
+        input_.set(v, here);
       }
     }
   }
@@ -483,9 +483,8 @@ class RepairRound {
  private:
   Mesh& m_;
   const TriangleIndex& index_;
-  InputPositions& original_;  // every write of a position goes through original_.set
+  InputPositions& input_;  // every write of a position goes through input_.set
   const Fallbacks& fallback_;
-  const std::vector<uint8_t>& feature_;
   const Projector& project_;
   RepairStats& st_;
   FlipJournal& journal_;
@@ -498,9 +497,9 @@ class RepairRound {
 };
 
 void repairRounds(Mesh& m, const TriangleIndex& index, const VertexCorners& corners, std::vector<TrianglePair> pairs,
-                  InputPositions& original, const Fallbacks& fallback, const Projector& project, int maxRounds,
+                  InputPositions& input, const Fallbacks& fallback, const Projector& project, int maxRounds,
                   RepairStats& st, FlipJournal& journal) {
-  RepairRound state(m, index, corners, original, fallback, project, st, journal);
+  RepairRound state(m, index, corners, input, fallback, project, st, journal);
   for (int round = 0; round < maxRounds && !pairs.empty(); ++round)
     if (!state.run(pairs)) break;
   st.remainingPairs = pairs.size();

@@ -9,10 +9,10 @@
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/intersections.h>
 #include <tbb/blocked_range.h>
-#include <tbb/task_arena.h>
 #include <tbb/combinable.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_sort.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <memory>
@@ -131,27 +131,20 @@ inline bool overlap(const Box& a, const Box& b) {
 /// edge or at the vertex. Pairs sharing such a vertex need no test. Conservative: a fan it cannot
 /// certify (open, non-manifold, steep, degenerate) is tested pair by pair.
 std::vector<uint8_t> embeddedFans(const Mesh& m) {
-  const size_t nv = m.positions.size(), nt = m.triangleCount();
-  std::vector<uint32_t> start(nv + 1, 0), list(3 * nt);
-  for (uint32_t v : m.indices) start[v + 1]++;
-  for (size_t v = 0; v < nv; ++v) start[v + 1] += start[v];
-  {
-    std::vector<uint32_t> at(start.begin(), start.end() - 1);
-    for (size_t t = 0; t < nt; ++t)
-      for (int k = 0; k < 3; ++k) list[at[m.indices[3 * t + size_t(k)]]++] = uint32_t(t);
-  }
+  const size_t nv = m.positions.size();
+  const VertexCorners inc(m);
   std::vector<uint8_t> safe(nv, 0);
   sdfkit::core::parallelFor(tbb::blocked_range<size_t>(0, nv, 4096), [&](const tbb::blocked_range<size_t>& r) {
     std::vector<uint32_t> as, bs;
     for (size_t v = r.begin(); v < r.end(); ++v) {
-      const uint32_t b0 = start[v], b1 = start[v + 1];
+      const uint32_t b0 = inc.start[v], b1 = inc.start[v + 1];
       if (b1 - b0 < 3) continue;
       const Vec3 c(m.positions[v]);
       Vec3 nsum(0.0);
       as.clear(), bs.clear();
       for (uint32_t i = b0; i < b1; ++i) {
-        const uint32_t* tv = &m.indices[3 * size_t(list[i])];
-        const int k = tv[0] == v ? 0 : tv[1] == v ? 1 : 2;
+        const uint32_t* tv = &m.indices[3 * size_t(inc.corner[i] / 3)];
+        const uint32_t k = inc.corner[i] % 3;
         const uint32_t a = tv[(k + 1) % 3], b = tv[(k + 2) % 3];
         as.push_back(a), bs.push_back(b);
         nsum += glm::cross(Vec3(m.positions[a]) - c, Vec3(m.positions[b]) - c);
@@ -169,8 +162,8 @@ std::vector<uint8_t> embeddedFans(const Mesh& m) {
       int winding = 0;
       bool ok = true;
       for (uint32_t i = b0; i < b1 && ok; ++i) {
-        const uint32_t* tv = &m.indices[3 * size_t(list[i])];
-        const int k = tv[0] == v ? 0 : tv[1] == v ? 1 : 2;
+        const uint32_t* tv = &m.indices[3 * size_t(inc.corner[i] / 3)];
+        const uint32_t k = inc.corner[i] % 3;
         const Vec3 pa = Vec3(m.positions[tv[(k + 1) % 3]]) - c, pb = Vec3(m.positions[tv[(k + 2) % 3]]) - c;
         const double ax = glm::dot(pa, e1), ay = glm::dot(pa, e2), bx = glm::dot(pb, e1), by = glm::dot(pb, e2);
         const double cr = ax * by - ay * bx;
@@ -869,6 +862,8 @@ struct Lattice {
   std::optional<VertexCorners> own;  // when the caller gave none
   const VertexCorners& inc;
   std::vector<uint8_t> across;
+  Lattice(const Lattice&) = delete;  // `inc` may refer to `own`
+  Lattice& operator=(const Lattice&) = delete;
   Lattice(const Mesh& mesh, double cell, const VertexCorners* given)
       : m(mesh),
         h(cell),

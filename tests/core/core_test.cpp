@@ -95,8 +95,9 @@ TEST(Popcount, CountsTheSetBitsOfEveryWidth) {
 
 // progressAdvance (core/progress.h) from one job's thread while another job's stages begin and
 // end: the advance must never reach a stage that is being destroyed (a library user with a sink
-// running two jobs at once). Each stage is on the heap, so that ASan sees any use after its end;
-// TSan sees the free racing with the advance.
+// running two jobs at once). The race is what this test is for, and only a TSan build sees it
+// (CI's TSan subset runs test_core): there it reported the stage's free racing with the advance
+// in 3 runs of 3 before the fix. In other builds it checks that every stage begins and ends.
 TEST(Progress, AdvanceFromAnotherThreadWhileStagesEnd) {
   struct Sink final : sdfkit::ProgressSink {
     std::atomic<int> begun{0}, ended{0};
